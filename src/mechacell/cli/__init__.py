@@ -1,0 +1,1 @@
+"""The ``mechacell`` command: thin Typer layers over the library."""

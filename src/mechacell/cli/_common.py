@@ -1,0 +1,47 @@
+"""What every command shares: error handling and JSON output."""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+
+import numpy as np
+import typer
+from rich.console import Console
+
+from ..errors import MechacellError
+
+console = Console()
+err_console = Console(stderr=True)
+
+EXIT_BAD_INPUT = 2
+
+
+def _default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def print_json(obj) -> None:
+    sys.stdout.write(json.dumps(obj, default=_default, indent=2) + "\n")
+
+
+def friendly_errors(fn):
+    """Turn library errors into one line on stderr and exit code 2, no traceback."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except MechacellError as e:
+            err_console.print(f"[bold red]error:[/] {e}", highlight=False)
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+        except (FileNotFoundError, IsADirectoryError, PermissionError) as e:
+            err_console.print(f"[bold red]error:[/] {e.strerror}: {e.filename}", highlight=False)
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+
+    return wrapper

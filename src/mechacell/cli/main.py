@@ -1,0 +1,33 @@
+"""Entry point of the ``mechacell`` console command."""
+
+from __future__ import annotations
+
+import typer
+
+from .. import __version__
+from . import piezo
+
+app = typer.Typer(help="mechacell: piezo active vibration control and learned robot inverse "
+                       "kinematics for the robotic milling cell.",
+                  no_args_is_help=True, pretty_exceptions_enable=False)
+app.add_typer(piezo.app, name="piezo")
+
+
+def _version(value: bool):
+    if value:
+        typer.echo(f"mechacell {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="print the version and exit")):
+    """mechacell command line."""
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()

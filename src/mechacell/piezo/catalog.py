@@ -1,0 +1,195 @@
+"""Catalog of the actuators and amplifiers the thesis uses, as TOML data files.
+
+Files give datasheet values in the units a datasheet prints (µm, N/µm, µF, mA);
+:func:`load_actuator` and :func:`load_amplifier` validate them and return SI objects.
+Derived values (Km, d33, Tem, blocked force) are computed here, never typed in a file.
+A user passes either a catalog id (``pst150``, the file stem, or the part name) or a
+path to a TOML file of the same shape.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ..errors import InputError
+from .amplifier import Amplifier
+from .creep import CreepLags, LogCreep
+from .hysteresis import BoucWen
+from .linear import LinearStack
+
+__all__ = ["Actuator", "load_actuator", "load_amplifier", "list_catalog", "ACTUATOR_ALIASES"]
+
+ACTUATOR_ALIASES = {"pst150": "pst150-10-40-vs15", "pst1000-25": "pst1000-25-40-vs35",
+                    "pst1000-16": "pst1000-16-40-vs25", "svr150": "svr150-3",
+                    "le500": "le500-200"}
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class _HysteresisSpec(_Strict):
+    k1: float
+    alpha: float
+    beta: float
+    gamma: float
+    n: float = Field(1.0, gt=0)
+    delta: float = 0.0
+    tau_s: float = Field(0.0, ge=0)
+
+
+class _CreepSpec(_Strict):
+    gamma: float
+    t0_s: float = Field(gt=0)
+
+
+class _ActuatorSpec(_Strict):
+    name: str
+    stroke_um: float = Field(gt=0)
+    stiffness_n_per_um: float = Field(gt=0)
+    capacitance_uf: float = Field(gt=0)
+    voltage_min: float
+    voltage_max: float
+    datasheet_blocking_force_n: float | None = Field(None, gt=0)
+    prestress_n: float | None = Field(None, ge=0)
+    hysteresis: _HysteresisSpec | None = None
+    creep: _CreepSpec | None = None
+
+    @model_validator(mode="after")
+    def _range(self):
+        if self.voltage_min >= self.voltage_max:
+            raise ValueError(f"voltage_min ({self.voltage_min}) must be below voltage_max "
+                             f"({self.voltage_max})")
+        return self
+
+
+class _AmplifierSpec(_Strict):
+    name: str
+    gain: float
+    offset_v: float = 0.0
+    input_min_v: float = -10.0
+    input_max_v: float = 10.0
+    output_min_v: float
+    output_max_v: float
+    peak_current_ma: float = Field(gt=0)
+    mean_current_ma: float | None = Field(None, gt=0)
+    output_resistance_ohm: float = Field(0.0, ge=0)
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """A catalog actuator: linear stack, voltage range, and optional nonlinear models."""
+
+    name: str
+    linear: LinearStack
+    voltage_min: float
+    voltage_max: float
+    hysteresis: BoucWen | None = None
+    creep: LogCreep | None = None
+    datasheet_blocking_force: float | None = None
+    prestress: float | None = None
+
+    @property
+    def voltage_span(self) -> float:
+        return self.voltage_max - self.voltage_min
+
+    @property
+    def transformer_ratio(self) -> float:
+        """Tem [N/V] = blocked force over the voltage span."""
+        return self.linear.transformer_ratio
+
+    @property
+    def blocked_force(self) -> float:
+        """Km times the full free stroke [N]."""
+        return self.linear.blocked_force(self.voltage_span)
+
+    def creep_lags(self, t_end: float = 100.0) -> CreepLags | None:
+        """The creep law as a steppable transfer function, fitted on [t0, t_end]."""
+        return None if self.creep is None else self.creep.to_lags(t_end).normalised()
+
+    def free_displacement(self, v, dt: float, *, hysteresis: bool = True):
+        """Unloaded elongation [m] for voltage samples ``v`` (from rest at ``v[0]``)."""
+        if hysteresis and self.hysteresis is not None:
+            v_eff, _ = self.hysteresis.run(v, dt)
+        else:
+            from .hysteresis import as_samples
+
+            v_eff = as_samples("voltage", v)
+        return self.linear.d33 * v_eff
+
+
+def _format_validation(kind: str, source: str, err: ValidationError) -> str:
+    parts = []
+    for e in err.errors():
+        loc = ".".join(str(x) for x in e["loc"]) or "(file)"
+        val = e.get("input")
+        shown = "" if isinstance(val, dict) else f" (got {val!r})"
+        parts.append(f"{loc}: {e['msg']}{shown}")
+    return f"{kind} file {source}: " + "; ".join(parts)
+
+
+def _resolve(kind: str, ref: str | Path) -> tuple[dict, str]:
+    path = Path(ref)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise InputError(f"{kind} file not found: {path}")
+        text, source = path.read_text(), str(path)
+    else:
+        key = re.sub(r"[^a-z0-9]+", "-", str(ref).lower()).strip("-")
+        key = ACTUATOR_ALIASES.get(key, key)
+        folder = resources.files("mechacell") / "data" / f"{kind}s"
+        entry = folder / f"{key}.toml"
+        if not entry.is_file():
+            names = sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+            raise InputError(f"unknown {kind} {ref!r}; catalog has: {', '.join(names)}")
+        text, source = entry.read_text(), f"catalog:{key}"
+    try:
+        return tomllib.loads(text), source
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"{kind} file {source} is not valid TOML: {e}") from None
+
+
+def load_actuator(ref: str | Path) -> Actuator:
+    """Load and validate an actuator by catalog id or TOML path; values in SI."""
+    raw, source = _resolve("actuator", ref)
+    try:
+        spec = _ActuatorSpec.model_validate(raw)
+    except ValidationError as e:
+        raise InputError(_format_validation("actuator", source, e)) from None
+    span = spec.voltage_max - spec.voltage_min
+    linear = LinearStack.from_datasheet(spec.stroke_um * 1e-6, span,
+                                        spec.stiffness_n_per_um * 1e6, spec.capacitance_uf * 1e-6)
+    hyst = None
+    if spec.hysteresis is not None:
+        h = spec.hysteresis
+        hyst = BoucWen(h.k1, h.alpha, h.beta, h.gamma, h.n, h.delta, h.tau_s)
+    creep = None if spec.creep is None else LogCreep(spec.creep.gamma, spec.creep.t0_s)
+    return Actuator(spec.name, linear, spec.voltage_min, spec.voltage_max, hyst, creep,
+                    spec.datasheet_blocking_force_n, spec.prestress_n)
+
+
+def load_amplifier(ref: str | Path) -> Amplifier:
+    """Load and validate an amplifier by catalog id or TOML path; values in SI."""
+    raw, source = _resolve("amplifier", ref)
+    try:
+        spec = _AmplifierSpec.model_validate(raw)
+    except ValidationError as e:
+        raise InputError(_format_validation("amplifier", source, e)) from None
+    try:
+        return Amplifier(spec.gain, spec.offset_v, spec.output_min_v, spec.output_max_v,
+                         spec.peak_current_ma * 1e-3, spec.output_resistance_ohm, spec.name)
+    except InputError as e:
+        raise InputError(f"amplifier file {source}: {e}") from None
+
+
+def list_catalog() -> dict[str, list[str]]:
+    """Catalog ids by kind."""
+    base = resources.files("mechacell") / "data"
+    return {kind: sorted(p.name[:-5] for p in (base / f"{kind}s").iterdir()
+                         if p.name.endswith(".toml")) for kind in ("actuator", "amplifier")}

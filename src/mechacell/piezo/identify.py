@@ -1,0 +1,189 @@
+"""Identify Bouc-Wen hysteresis parameters from a measured (t, v, x) record.
+
+The fitted model is the displacement form of :class:`~mechacell.piezo.hysteresis.BoucWen`:
+``x = x0 + k1 u + h`` with ``v`` in volts and ``x``, ``h`` in metres, so every parameter is
+identifiable (in the voltage-modifier form the PEA gain and ``k1`` trade off). ``x0`` and
+``k1`` enter linearly and are solved exactly for each trial of the others (variable
+projection); the rest are found by bounded least squares from several seeded starts, on
+data normalised to unit range so that one set of bounds serves any actuator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..errors import InputError
+from ..io.measurements import LoopData, loop_from_arrays
+from .boucwen_kernel import bw_run
+from .hysteresis import VARIANTS, BoucWen
+
+__all__ = ["HysteresisFit", "fit_hysteresis", "PARAM_UNITS"]
+
+#: Units of the displacement-form parameters as the CLI reports them (x in µm).
+PARAM_UNITS = {"x0": "um", "k1": "um/V", "alpha": "um/V", "beta": "1/(V um^(n-1))",
+               "gamma": "1/(V um^(n-1))", "n": "-", "delta": "um/V^2", "tau": "s"}
+
+# order of the nonlinear parameters in the optimiser's vector
+_NONLINEAR = ("alpha", "beta", "gamma", "n", "delta", "tau")
+_NEUTRAL = {"n": 1.0, "delta": 0.0, "tau": 0.0}
+
+
+@dataclass(frozen=True)
+class HysteresisFit:
+    """Result of :func:`fit_hysteresis`; lengths in metres, voltages in volts."""
+
+    variant: str
+    model: BoucWen
+    offset: float
+    rmse: float
+    rmse_pct_of_range: float
+    n_starts: int
+    resampled: bool
+
+    def predict(self, v, dt: float) -> np.ndarray:
+        """Displacement [m] the fitted model gives for voltage samples ``v``."""
+        y, _ = self.model.run(v, dt)
+        return self.offset + y
+
+    def params_um(self) -> dict[str, float]:
+        """The parameters with lengths in µm (units in :data:`PARAM_UNITS`)."""
+        m = self.model.rescaled_output(1e6)
+        out = {"x0": self.offset * 1e6}
+        out |= {k: getattr(m, k) for k in ("k1", "alpha", "beta", "gamma", "n", "delta", "tau")
+                if k in VARIANTS[self.variant] or k == "k1"}
+        return out
+
+
+def _sim(theta: dict, v, dt, params_buf, state_buf, out_h, out_u):
+    """Run h (k1 = 0) and the lagged input u for one trial; return False if it diverged."""
+    params_buf[:] = (0.0, theta["alpha"], theta["beta"], theta["gamma"], theta["n"],
+                     theta["delta"], theta["tau"])
+    state_buf[:] = (v[0], 0.0, v[0])
+    bw_run(params_buf, state_buf, v, dt, out_h)
+    if theta["tau"] > 0:
+        params_buf[:] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, theta["tau"])
+        state_buf[:] = (v[0], 0.0, v[0])
+        bw_run(params_buf, state_buf, v, dt, out_u)
+    else:
+        out_u[:] = v
+    return bool(np.all(np.isfinite(out_h)) and np.max(np.abs(out_h)) < 1e6)
+
+
+def fit_hysteresis(data: LoopData | tuple, variant: str = "asymmetric", *, n_starts: int = 8,
+                   seed: int = 0, fixed: dict[str, float] | None = None,
+                   max_nfev: int = 400) -> HysteresisFit:
+    """Fit a Bouc-Wen variant to a record.
+
+    Parameters
+    ----------
+    data : LoopData or (t [s], v [V], x [m])
+    variant : "generalized", "asymmetric" or "rate-dependent" (see ``VARIANTS``)
+    n_starts : number of seeded least-squares starts; the best is kept
+    seed : seed of the random starts
+    fixed : parameters held at a given value, e.g. ``{"n": 1.0}`` (the thesis's choice)
+
+    Returns
+    -------
+    HysteresisFit
+        With the RMSE of the fitted model against the data, in metres and as % of the
+        displacement range: the real error, whatever model made the data.
+    """
+    if variant not in VARIANTS:
+        raise InputError(f"unknown hysteresis model {variant!r}; choose from "
+                         f"{', '.join(VARIANTS)}")
+    if n_starts < 1:
+        raise InputError(f"n_starts must be >= 1, got {n_starts}")
+    if not isinstance(data, LoopData):
+        data = loop_from_arrays(*data, source="data")
+    resampled = not data.is_uniform()
+    data = data.resampled()
+    fixed = dict(fixed or {})
+    for k in fixed:
+        if k not in _NONLINEAR:
+            raise InputError(f"cannot fix {k!r}; fixable: {', '.join(_NONLINEAR)}")
+    dt = data.dt
+    v_scale = float(np.max(np.abs(data.v)))
+    x_mean = float(np.mean(data.x))
+    x_scale = float(np.ptp(data.x))
+    if v_scale == 0 or x_scale == 0:
+        raise InputError("the record has no voltage or no displacement variation to fit")
+    vn = np.ascontiguousarray(data.v / v_scale)
+    xn = (data.x - x_mean) / x_scale
+    duration = data.t[-1] - data.t[0]
+
+    free = [k for k in _NONLINEAR if (k in VARIANTS[variant] and k not in fixed)]
+    base = _NEUTRAL | {k: v for k, v in fixed.items()}
+    # normalised units: scale fixed values that have units of v or x
+    if "delta" in fixed:
+        base["delta"] = fixed["delta"] * v_scale**2 / x_scale
+    for k in ("alpha", "beta", "gamma"):
+        if k in fixed:
+            raise InputError(f"fixing {k!r} is not supported; fix n, delta or tau")
+    bounds = {"alpha": (-5.0, 5.0), "beta": (0.0, 500.0), "gamma": (-500.0, 500.0),
+              "n": (0.3, 4.0), "delta": (-5.0, 5.0), "tau": (0.0, max(duration / 5, 10 * dt))}
+    lo = np.array([bounds[k][0] for k in free])
+    hi = np.array([bounds[k][1] for k in free])
+
+    pbuf = np.empty(7)
+    sbuf = np.empty(3)
+    h = np.empty_like(vn)
+    u = np.empty_like(vn)
+    ones = np.ones_like(vn)
+
+    def theta_of(p):
+        return base | dict(zip(free, p, strict=True))
+
+    def solve_linear(theta):
+        if not _sim(theta, vn, dt, pbuf, sbuf, h, u):
+            return None
+        a = np.column_stack([ones, u])
+        coef, *_ = np.linalg.lstsq(a, xn - h, rcond=None)
+        return coef
+
+    def resid(p):
+        theta = theta_of(p)
+        coef = solve_linear(theta)
+        if coef is None:
+            return np.full_like(xn, 10.0)
+        return coef[0] + coef[1] * u + h - xn
+
+    rng = np.random.default_rng(seed)
+    starts = []
+    for i in range(n_starts):
+        if i == 0:
+            guess = {"alpha": 0.3, "beta": 3.0, "gamma": 1.0, "n": 1.0, "delta": 0.0,
+                     "tau": min(1e-4, bounds["tau"][1] / 10)}
+        else:
+            b = float(np.exp(rng.uniform(np.log(0.3), np.log(50.0))))
+            guess = {"alpha": float(rng.uniform(0.05, 1.5)) * (1 if rng.random() < 0.8 else -1),
+                     "beta": b, "gamma": float(rng.uniform(-0.9, 0.9)) * b,
+                     "n": float(rng.uniform(0.7, 2.0)), "delta": float(rng.uniform(-0.3, 0.3)),
+                     "tau": float(np.exp(rng.uniform(np.log(max(dt, 1e-7)),
+                                                     np.log(bounds["tau"][1]))))}
+        starts.append(np.clip([guess[k] for k in free], lo + 1e-12, hi - 1e-12))
+
+    best = None
+    for p0 in starts:
+        try:
+            sol = least_squares(resid, p0, bounds=(lo, hi), method="trf", x_scale="jac",
+                                max_nfev=max_nfev)
+        except ValueError:
+            continue
+        if best is None or sol.cost < best.cost:
+            best = sol
+    if best is None:
+        raise InputError("hysteresis fit failed from every start")
+    theta = theta_of(best.x)
+    coef = solve_linear(theta)
+    norm = BoucWen(k1=float(coef[1]), alpha=theta["alpha"], beta=theta["beta"],
+                   gamma=theta["gamma"], n=theta["n"], delta=theta["delta"], tau=theta["tau"])
+    model = norm.rescaled_input(v_scale).rescaled_output(x_scale)
+    offset = x_mean + x_scale * float(coef[0])
+    fit = HysteresisFit(variant, model, offset, 0.0, 0.0, len(starts), resampled)
+    err = fit.predict(data.v, dt) - data.x
+    rmse = float(np.sqrt(np.mean(err**2)))
+    return HysteresisFit(variant, model, offset, rmse, 100.0 * rmse / x_scale, len(starts),
+                         resampled)

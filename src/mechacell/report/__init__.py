@@ -1,0 +1,1 @@
+"""Figures and reports; reads results, never changes the models."""
