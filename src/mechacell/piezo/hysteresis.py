@@ -9,12 +9,12 @@ it is fitted straight to measured loops; the parameters then scale as
 Equations used, with ``'`` for d/dt::
 
     tau * u' = v_in - u                                                  (1)
-    h'       = v_in' * [(alpha + delta*v_in) - beta*sign(v_in')*|h|^(n-1)*h - gamma*|h|^n]  (2)
+    h'       = u' * [(alpha + delta*u) - beta*sign(u')*|h|^(n-1)*h - gamma*|h|^n]  (2)
     y        = k1 * u + h                                                (3)
 
 * ``k1`` [-] weight of the linear path; ``alpha`` [-] hysteresis amplitude; ``beta``,
   ``gamma`` [V^-n] loop shape; ``n`` [-] smoothness (the thesis takes n = 1).
-  Eq. 9 is (2) with ``delta = 0`` and ``tau = 0``.
+  Eq. 9 is (2)-(3) with ``delta = 0`` and ``tau = 0`` (then ``u = v_in``).
 * Asymmetry (eq. 10). The printed term ``delta*v_in*sign(v_in')`` has units of V/s with
   ``delta`` in 1/s; it would add hysteresis in proportion to the *time* spent moving, so
   a slow loop would grow without bound. We scale it by |v_in'|, which gives
@@ -22,10 +22,14 @@ Equations used, with ``'`` for d/dt::
   thesis's stated cause (higher voltage, stiffer stack, larger hysteretic component at
   the top of the loop). ``delta`` is in 1/V.
 * Rate dependence (eq. 11). ``(k1/tau) e^(-t/tau) v_in(t)`` is read as a convolution,
-  the impulse response of a first-order lag: the linear path passes through
-  ``1/(tau s + 1)``, eq. (1). At low frequency the loop is the rate-independent one; as
-  frequency rises the linear path loses amplitude and gains phase, so the loop widens
-  and the stroke shrinks, as the thesis measured (Figures 20, 28, 34, 44). ``tau`` [s].
+  the impulse response of a first-order lag ``1/(tau s + 1)``: the stack responds to its
+  applied voltage through a polarisation that relaxes with time constant ``tau`` [s],
+  eq. (1). At low frequency the loop is the rate-independent one; as frequency rises the
+  effective voltage loses amplitude and gains phase, so the loop widens and the stroke
+  shrinks, as the thesis measured (Figures 20, 28, 34, 44). The lag is put ahead of the
+  whole operator, not on the linear path alone as eq. 11 prints it: with the hysteretic
+  part instantaneous and the linear part lagged, a fast voltage step first moves a piezo
+  (``alpha < 0``, below) the wrong way and the model has no stable inverse.
 
 Loop direction. With ``alpha > 0``, ``h`` leads the input: a clockwise loop, as a
 dissipative restoring force draws it. A piezo's displacement lags its voltage, a

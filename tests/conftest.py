@@ -1,0 +1,43 @@
+import numpy as np
+import pytest
+
+from mechacell.piezo.hysteresis import BoucWen
+
+# Displacement-form PEA model (v in V, x in m) used to make synthetic records: the
+# PST 150 catalog shape times its d33 (0.222 µm/V).
+TRUE_PARAMS = {"k1": 1.0, "alpha": -0.2, "beta": 0.016, "gamma": -0.0107, "n": 1.0,
+               "delta": -2.67e-4, "tau": 1e-4}
+
+
+def true_model(variant: str) -> BoucWen:
+    p = dict(TRUE_PARAMS)
+    if variant in ("generalized",):
+        p["delta"] = 0.0
+    if variant != "rate-dependent":
+        p["tau"] = 0.0
+    if variant == "generalized":
+        p["n"] = 1.2
+        p["beta"], p["gamma"] = 0.016 * 7.5 ** (1 - 1.2), -0.0107 * 7.5 ** (1 - 1.2)
+    return BoucWen(**p).rescaled_output(2.222e-7)
+
+
+def rich_input(dt=1e-4, duration=0.6):
+    """Growing 20 Hz loops then 150 Hz loops: amplitudes and rates to identify every term."""
+    t = np.arange(0.0, duration, dt)
+    half = duration / 2
+    env = 0.3 + 0.7 * np.minimum(t / half, 1.0)
+    v = np.where(t < half, 75 + 75 * env * np.sin(2 * np.pi * 20 * t),
+                 75 + 60 * np.sin(2 * np.pi * 150 * t))
+    return t, v
+
+
+@pytest.fixture
+def synthetic_record():
+    def make(variant, noise=1e-3, seed=0):
+        t, v = rich_input()
+        x, _ = true_model(variant).run(v, t[1] - t[0])
+        rng = np.random.default_rng(seed)
+        x = x + noise * np.ptp(x) * rng.standard_normal(x.size)
+        return t, v, x
+
+    return make
