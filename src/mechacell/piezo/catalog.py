@@ -134,6 +134,10 @@ def _format_validation(kind: str, source: str, err: ValidationError) -> str:
     return f"{kind} file {source}: " + "; ".join(parts)
 
 
+def _squash(name: str) -> str:
+    return re.sub(r"[^a-z0-9]", "", name.lower())
+
+
 def _resolve(kind: str, ref: str | Path) -> tuple[dict, str]:
     path = Path(ref)
     if path.suffix == ".toml" or path.exists():
@@ -141,13 +145,15 @@ def _resolve(kind: str, ref: str | Path) -> tuple[dict, str]:
             raise InputError(f"{kind} file not found: {path}")
         text, source = path.read_text(), str(path)
     else:
-        key = re.sub(r"[^a-z0-9]+", "-", str(ref).lower()).strip("-")
-        key = ACTUATOR_ALIASES.get(key, key)
         folder = resources.files("mechacell") / "data" / f"{kind}s"
-        entry = folder / f"{key}.toml"
-        if not entry.is_file():
-            names = sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+        names = sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+        # "PST 150/10/40 VS15", "pst150-10-40-vs15" and the alias "pst150" all match
+        by_key = {_squash(n): n for n in names} | {
+            _squash(a): n for a, n in ACTUATOR_ALIASES.items() if n in names}
+        key = by_key.get(_squash(str(ref)))
+        if key is None:
             raise InputError(f"unknown {kind} {ref!r}; catalog has: {', '.join(names)}")
+        entry = folder / f"{key}.toml"
         text, source = entry.read_text(), f"catalog:{key}"
     try:
         return tomllib.loads(text), source

@@ -127,49 +127,61 @@ class PiezoStage:
                               - f_ext) / self.mass])
 
     def simulate(self, t, v, f_ext=None, *, rtol: float = 1e-8):
-        """Integrate the stage for sampled inputs (linear between samples).
+        """Simulate the stage for sampled inputs, linear between samples.
 
         Returns a dict with ``t``, ``x`` [m], ``q`` [C], ``force`` (the PEA force, eq. 21)
         and ``v_stack`` (voltage reaching the stack after a voltage-side hysteresis).
-        A stiff solver (Radau) handles the fast electrical pole R0 Cp.
+        The stage starts at rest in equilibrium with the first sample. Without a
+        charge-side hysteresis the stage is linear in the stack voltage and is stepped
+        exactly (first-order hold, uniform samples); with one, a stiff solver (Radau)
+        integrates :meth:`rhs`.
         """
+        from dataclasses import replace
+
+        from scipy.signal import cont2discrete, dlsim
+
         t = as_samples("time", t, min_len=2)
         v = as_samples("voltage", v, min_len=2)
         if v.size != t.size:
             raise InputError(f"time has {t.size} samples but voltage {v.size}")
-        if np.any(np.diff(t) <= 0):
+        d = np.diff(t)
+        if np.any(d <= 0):
             raise InputError("time must increase strictly")
         f = np.zeros_like(t) if f_ext is None else as_samples("external force", f_ext)
         if f.size != t.size:
             raise InputError(f"time has {t.size} samples but external force {f.size}")
         v_amp = self.k_amp * v
         if self.hysteresis is not None and self.hysteresis_input == "voltage":
-            dt = float(np.mean(np.diff(t)))
-            v_amp, _ = self.hysteresis.run(v_amp, dt)
+            v_amp, _ = self.hysteresis.run(v_amp, float(np.mean(d)))
         drive = v_amp / self.k_amp
+        x0 = self.tem * v_amp[0] / self.stiffness
+        q0 = self.cp * v_amp[0] + self.tem * x0
+        if not self._charge_hysteresis:
+            if np.max(np.abs(d - d.mean())) > 1e-6 * d.mean():
+                raise InputError("simulate needs uniformly spaced time samples")
+            lin = replace(self, hysteresis=None).statespace()
+            a_d, b_d, c_d, d_d, _ = cont2discrete((lin.A, lin.B, lin.C, lin.D),
+                                                  float(d.mean()), method="foh")
+            # the FOH realisation has its own state; start it from rest at the first input
+            u = np.column_stack([drive, f])
+            n = a_d.shape[0]
+            xs0 = np.linalg.solve(np.eye(n) - a_d, b_d @ u[0])
+            _, y, _ = dlsim((a_d, b_d, c_d, d_d, float(d.mean())), u, x0=xs0)
+            x, q, force = y[:, 0], y[:, 1], y[:, 2]
+            return {"t": t, "x": x, "q": q, "force": force, "v_stack": v_amp}
 
         def interp(series, tt):
             return float(np.interp(tt, t, series))
 
-        x0 = self.tem * v_amp[0] / self.stiffness
         if self.r0 == 0:
-            if self._charge_hysteresis:
-                raise InputError("charge-side hysteresis needs r0 > 0 (eq. 23 is implicit "
-                                 "in q when r0 = 0)")
-            sol = solve_ivp(lambda tt, y: self.rhs_eq25(y, interp(drive, tt), interp(f, tt)),
-                            (t[0], t[-1]), [x0, 0.0], t_eval=t, method="Radau", rtol=rtol,
-                            atol=1e-14, max_step=float(np.min(np.diff(t))))
-            x = sol.y[0]
-            q = self.cp * v_amp + self.tem * x
-        else:
-            q0 = self.cp * v_amp[0] + self.tem * x0
-            y0 = [q0, x0, 0.0] + ([0.0] if self._charge_hysteresis else [])
-            sol = solve_ivp(lambda tt, y: self.rhs(y, interp(drive, tt), interp(f, tt)),
-                            (t[0], t[-1]), y0, t_eval=t, method="Radau", rtol=rtol,
-                            atol=1e-14, max_step=float(np.min(np.diff(t))))
-            q, x = sol.y[0], sol.y[1]
+            raise InputError("charge-side hysteresis needs r0 > 0 (eq. 23 is implicit in q "
+                             "when r0 = 0)")
+        sol = solve_ivp(lambda tt, y: self.rhs(y, interp(drive, tt), interp(f, tt)),
+                        (t[0], t[-1]), [q0, x0, 0.0, 0.0], t_eval=t, method="Radau",
+                        rtol=rtol, atol=1e-14)
         if not sol.success:
             raise InputError(f"stage integration failed: {sol.message}")
+        q, x = sol.y[0], sol.y[1]
         force = self.tem / self.cp * q - self.tem**2 / self.cp * x
         return {"t": t, "x": x, "q": q, "force": force, "v_stack": v_amp}
 
