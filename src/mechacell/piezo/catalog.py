@@ -161,13 +161,17 @@ def _resolve(kind: str, ref: str | Path) -> tuple[dict, str]:
         raise InputError(f"{kind} file {source} is not valid TOML: {e}") from None
 
 
+def _load_spec(kind: str, ref: str | Path, schema: type[_Strict]):
+    raw, source = _resolve(kind, ref)
+    try:
+        return schema.model_validate(raw), source
+    except ValidationError as e:
+        raise InputError(_format_validation(kind, source, e)) from None
+
+
 def load_actuator(ref: str | Path) -> Actuator:
     """Load and validate an actuator by catalog id or TOML path; values in SI."""
-    raw, source = _resolve("actuator", ref)
-    try:
-        spec = _ActuatorSpec.model_validate(raw)
-    except ValidationError as e:
-        raise InputError(_format_validation("actuator", source, e)) from None
+    spec, _ = _load_spec("actuator", ref, _ActuatorSpec)
     span = spec.voltage_max - spec.voltage_min
     linear = LinearStack.from_datasheet(spec.stroke_um * 1e-6, span,
                                         spec.stiffness_n_per_um * 1e6, spec.capacitance_uf * 1e-6)
@@ -182,11 +186,7 @@ def load_actuator(ref: str | Path) -> Actuator:
 
 def load_amplifier(ref: str | Path) -> Amplifier:
     """Load and validate an amplifier by catalog id or TOML path; values in SI."""
-    raw, source = _resolve("amplifier", ref)
-    try:
-        spec = _AmplifierSpec.model_validate(raw)
-    except ValidationError as e:
-        raise InputError(_format_validation("amplifier", source, e)) from None
+    spec, source = _load_spec("amplifier", ref, _AmplifierSpec)
     try:
         return Amplifier(spec.gain, spec.offset_v, spec.output_min_v, spec.output_max_v,
                          spec.peak_current_ma * 1e-3, spec.output_resistance_ohm, spec.name)
