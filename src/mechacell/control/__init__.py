@@ -1,0 +1,8 @@
+"""Discrete controllers: PID family with bumpless switching, filters, active resonator,
+observers and margin-based tuning."""
+
+from .blocks import FIR, PD, PI, PID, Controller, Linear, LTIBlock, P, PIDParams
+from .graph import CompiledGraph, ControllerGraph, Signal
+
+__all__ = ["Controller", "PIDParams", "PID", "P", "PD", "PI", "LTIBlock", "FIR", "Linear",
+           "ControllerGraph", "CompiledGraph", "Signal"]

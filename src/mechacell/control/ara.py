@@ -1,0 +1,77 @@
+"""Active resonator absorber with extended distributed delay (thesis eqs. 47–50).
+
+``u(t) = g (1/tau) int_0^tau a(t - rho) d rho - h a(t)`` with ``h = k_a/w^2 - M_a``,
+``tau = pi/w`` and ``g = c_a pi/(2 w)``, on the absorber acceleration ``a``. Sampled at
+``dt`` the integral becomes a moving sum over the last ``tau/dt`` samples (trapezoidal
+weights, a fractional last weight when ``tau/dt`` is not whole).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import require_positive
+from .blocks import FIR
+
+__all__ = ["ActiveResonator"]
+
+
+@dataclass(frozen=True)
+class ActiveResonator:
+    """Gains of eqs. 48–50 for absorber ``(ma, ca, ka)`` tuned to ``freq_hz``."""
+
+    ma: float
+    ca: float
+    ka: float
+    freq_hz: float
+
+    def __post_init__(self):
+        for name in ("ma", "ka", "freq_hz"):
+            require_positive(name, getattr(self, name))
+        require_positive("ca", self.ca, allow_zero=True)
+
+    @property
+    def omega(self) -> float:
+        return 2 * math.pi * self.freq_hz
+
+    @property
+    def h(self) -> float:
+        return self.ka / self.omega**2 - self.ma
+
+    @property
+    def tau(self) -> float:
+        return math.pi / self.omega
+
+    @property
+    def g(self) -> float:
+        return self.ca * math.pi / (2 * self.omega)
+
+    def transfer_function(self, s):
+        """``P(s)`` acting on the absorber position: ``s^2 [g (1 - e^{-s tau})/(s tau) - h]``."""
+        s = np.asarray(s, dtype=complex)
+        return s**2 * (self.g * (1 - np.exp(-s * self.tau)) / (s * self.tau) - self.h)
+
+    def weights(self, dt: float) -> np.ndarray:
+        """FIR weights on acceleration samples ``a_k, a_(k-1), ...``."""
+        dt = require_positive("dt", dt)
+        span = self.tau / dt
+        n = int(math.floor(span))
+        frac = span - n
+        # trapezoid over [0, n dt] plus a partial interval to tau, interpolated
+        w = np.full(n + 2, 1.0)
+        w[0] = w[n] = 0.5
+        w[n + 1] = 0.0
+        if frac > 0:
+            w[n] += 0.5 * frac * (2 - frac)
+            w[n + 1] += 0.5 * frac * frac
+        w = w[: n + 2] if frac > 0 else w[: n + 1]
+        w *= self.g * dt / self.tau
+        w[0] -= self.h
+        return w
+
+    def block(self, dt: float) -> FIR:
+        """The controller block (input: absorber acceleration, output: force [N])."""
+        return FIR(self.weights(dt))

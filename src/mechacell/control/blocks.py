@@ -1,0 +1,248 @@
+"""Discrete controller blocks: PID family, LTI filters, moving sums, linear maps.
+
+Each block is a small object that only stores its settings; a
+:class:`~mechacell.control.graph.ControllerGraph` lays the blocks out as flat arrays
+that one compiled function steps (:mod:`mechacell.control.kernels`). Every block can
+also be run on its own over a sequence of inputs with :meth:`Controller.run`.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, require_finite, require_positive
+from . import kernels as K
+
+__all__ = ["Controller", "PIDParams", "PID", "P", "PD", "PI", "LTIBlock", "FIR", "Linear"]
+
+
+class Controller(abc.ABC):
+    """A block of a discrete controller.
+
+    Life of a block:
+
+    1. construct it with its settings (validated there);
+    2. a graph calls :meth:`layout` once with the sample period ``h`` to get the
+       compiled kind, the flat parameter vector and the initial state;
+    3. the compiled graph steps it every sample; :meth:`run` does the same for the
+       block alone, from its initial state.
+
+    Hooks with defaults: :attr:`n_inputs`, :attr:`n_outputs`.
+    """
+
+    n_inputs: int = 1
+    n_outputs: int = 1
+
+    @property
+    @abc.abstractmethod
+    def kind(self) -> int:
+        """The block kind of :mod:`~mechacell.control.kernels`."""
+
+    @abc.abstractmethod
+    def params(self, h: float) -> np.ndarray:
+        """The flat parameter vector for sample period ``h`` [s]."""
+
+    @abc.abstractmethod
+    def initial_state(self) -> np.ndarray:
+        """State at rest."""
+
+    def layout(self, h: float):
+        return self.kind, np.asarray(self.params(h), dtype=np.float64), np.asarray(
+            self.initial_state(), dtype=np.float64)
+
+    def run(self, inputs, h: float, t0: float = 0.0):
+        """Step the block alone over ``inputs`` (samples x n_inputs); returns outputs."""
+        from .graph import ControllerGraph
+
+        u = np.atleast_2d(np.asarray(inputs, dtype=np.float64))
+        if u.shape[0] == 1 and self.n_inputs != 1:
+            u = u.reshape(-1, self.n_inputs)
+        elif self.n_inputs == 1:
+            u = u.reshape(-1, 1)
+        g = ControllerGraph(n_measurements=self.n_inputs, dt=h)
+        outs = g.add(self, *[g.measurement(i) for i in range(self.n_inputs)])
+        g.set_outputs(outs if isinstance(outs, list) else [outs])
+        y, flags = g.compile().run(u, t0=t0)
+        return (y[:, 0] if self.n_outputs == 1 else y), flags[:, 0]
+
+
+@dataclass(frozen=True)
+class PIDParams:
+    """One parameter set of the ISA PID (eq. 52).
+
+    ``u = Kp[(b SP - Y) + Td s/(1 + Td s/N) (c SP - Y) + 1/(Ti s) (SP - Y)]`` with output
+    limits and back-calculation of time constant ``tt`` (``None``: ``sqrt(Ti Td)`` for a
+    PID, ``Ti`` for a PI; ``inf``: no back-calculation). ``ti = inf`` removes the integral, ``td = 0`` the derivative.
+    """
+
+    kp: float
+    ti: float = math.inf
+    td: float = 0.0
+    n: float = 10.0
+    b: float = 1.0
+    c: float = 0.0
+    tt: float | None = None
+    u_min: float = -math.inf
+    u_max: float = math.inf
+
+    def __post_init__(self):
+        require_finite("kp", self.kp)
+        if not (self.ti > 0):
+            raise InputError(f"ti must be > 0 (inf for no integral), got {self.ti!r}")
+        require_positive("td", self.td, allow_zero=True)
+        require_positive("n", self.n)
+        require_finite("b", self.b)
+        require_finite("c", self.c)
+        if self.tt is not None and not self.tt > 0:
+            raise InputError(f"tt must be > 0 (inf for no back-calculation), got {self.tt!r}")
+        if math.isnan(self.u_min) or math.isnan(self.u_max) or self.u_min >= self.u_max:
+            raise InputError(f"PID limits need u_min < u_max, got [{self.u_min}, {self.u_max}]")
+
+    @property
+    def tracking_time(self) -> float:
+        if self.tt is not None:
+            return self.tt
+        if math.isinf(self.ti):
+            return 0.0
+        return math.sqrt(self.ti * self.td) if self.td > 0 else self.ti
+
+    def vector(self) -> list[float]:
+        tt = self.tracking_time
+        # the kernel reads 0 as "absent" for Ti and Tt
+        return [self.kp, 0.0 if math.isinf(self.ti) else self.ti, self.td, self.n, self.b,
+                self.c, 0.0 if math.isinf(tt) else tt, self.u_min, self.u_max]
+
+
+class PID(Controller):
+    """ISA PID with bumpless switching between two parameter sets.
+
+    Inputs ``[set point, measurement]``. ``switch_times`` [s] toggle between ``params``
+    and ``alternate``; at each switch the integral is set so the output carries on from
+    its last value (bumpless transfer).
+
+    Examples
+    --------
+    >>> pid = PID(PIDParams(kp=2.0, ti=0.01, td=1e-3, n=10, b=1.0, c=0.0))
+    >>> u, flags = pid.run([[1.0, 0.0]] * 5, h=1e-4)
+    """
+
+    n_inputs = 2
+    kind = K.PID
+
+    def __init__(self, params: PIDParams, alternate: PIDParams | None = None,
+                 switch_times=()):
+        self.params_a = params
+        self.params_b = alternate if alternate is not None else params
+        times = [require_finite("switch time", t) for t in switch_times]
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise InputError(f"switch times must increase, got {times}")
+        if times and alternate is None:
+            raise InputError("switch times need an alternate parameter set")
+        self.switch_times = tuple(times)
+
+    def params(self, h):
+        return self.params_a.vector() + self.params_b.vector() + [
+            len(self.switch_times), *self.switch_times]
+
+    def initial_state(self):
+        return np.zeros(K.PID_NSTATE)
+
+
+def P(kp: float, **limits) -> PID:
+    """Proportional controller (a PID without integral and derivative)."""
+    return PID(PIDParams(kp=kp, **limits))
+
+
+def PD(kp: float, td: float, n: float = 10.0, c: float = 1.0, **limits) -> PID:
+    """Proportional-derivative controller with derivative filter ``N``."""
+    return PID(PIDParams(kp=kp, td=td, n=n, c=c, **limits))
+
+
+def PI(kp: float, ti: float, tt: float | None = None, **limits) -> PID:
+    """Proportional-integral controller with back-calculation time ``tt``."""
+    return PID(PIDParams(kp=kp, ti=ti, tt=tt, **limits))
+
+
+class LTIBlock(Controller):
+    """A linear filter, observer or compensator given as a python-control system.
+
+    A continuous system is discretised at the graph's period (``method``: ``"tustin"``
+    by default, or any method of ``control.sample_system``); a discrete one must have
+    the graph's period.
+    """
+
+    kind = K.LTI
+
+    def __init__(self, system, method: str = "tustin"):
+        import control
+
+        self.system = control.ss(system)
+        self.method = method
+        self.n_inputs = self.system.ninputs
+        self.n_outputs = self.system.noutputs
+
+    def discrete(self, h: float):
+        import control
+
+        sys = self.system
+        if control.isctime(sys, strict=True):
+            return control.sample_system(sys, h, method=self.method)
+        if not math.isclose(sys.dt, h, rel_tol=1e-9):
+            raise InputError(f"discrete block has dt = {sys.dt}, graph has {h}")
+        return sys
+
+    def params(self, h):
+        d = self.discrete(h)
+        nx, nu, ny = d.nstates, d.ninputs, d.noutputs
+        return np.concatenate([[nx, nu, ny], np.ravel(d.A), np.ravel(d.B), np.ravel(d.C),
+                               np.ravel(d.D)])
+
+    def initial_state(self):
+        return np.zeros(2 * self.system.nstates)  # state and a scratch copy
+
+
+class FIR(Controller):
+    """Weighted moving sum ``y_k = sum_i w_i u_(k-i)`` (a distributed delay)."""
+
+    kind = K.FIR
+
+    def __init__(self, weights):
+        w = np.asarray(weights, dtype=float).ravel()
+        if w.size == 0 or not np.all(np.isfinite(w)):
+            raise InputError("FIR weights must be a non-empty finite vector")
+        self.weights = w
+
+    def params(self, h):
+        return np.concatenate([[self.weights.size], self.weights])
+
+    def initial_state(self):
+        return np.zeros(1 + self.weights.size)
+
+
+class Linear(Controller):
+    """Static map ``y = clip(W u + bias, lo, hi)``: sums, gains, kinematic transforms."""
+
+    kind = K.LIN
+
+    def __init__(self, matrix, bias=None, lo=None, hi=None):
+        w = np.atleast_2d(np.asarray(matrix, dtype=float))
+        if not np.all(np.isfinite(w)):
+            raise InputError("Linear matrix must be finite")
+        self.matrix = w
+        self.n_outputs, self.n_inputs = w.shape
+        self.bias = np.zeros(self.n_outputs) if bias is None else np.asarray(bias, float)
+        self.lo = np.full(self.n_outputs, -np.inf) if lo is None else np.asarray(lo, float)
+        self.hi = np.full(self.n_outputs, np.inf) if hi is None else np.asarray(hi, float)
+        if np.any(self.lo >= self.hi):
+            raise InputError("Linear limits need lo < hi")
+
+    def params(self, h):
+        return np.concatenate([[self.n_outputs, self.n_inputs], self.matrix.ravel(), self.bias,
+                               self.lo, self.hi])
+
+    def initial_state(self):
+        return np.zeros(0)

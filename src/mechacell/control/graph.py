@@ -1,0 +1,157 @@
+"""Assemble controller blocks into one graph that a compiled loop evaluates."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..errors import InputError, require_positive
+from . import kernels as K
+from .blocks import Controller
+
+__all__ = ["Signal", "ControllerGraph", "CompiledGraph"]
+
+
+@dataclass(frozen=True)
+class Signal:
+    """A slot of the graph's signal bus."""
+
+    slot: int
+
+
+class ControllerGraph:
+    """Blocks wired through a signal bus: measurements, references, block outputs.
+
+    Examples
+    --------
+    >>> from mechacell.control import PI
+    >>> g = ControllerGraph(n_measurements=1, n_references=1, dt=1e-4)
+    >>> u = g.add(PI(kp=2.0, ti=1e-2), g.reference(0), g.measurement(0))
+    >>> g.set_outputs([u])
+    >>> compiled = g.compile()
+    """
+
+    def __init__(self, n_measurements: int, n_references: int = 0, dt: float = 1e-4):
+        if n_measurements < 0 or n_references < 0:
+            raise InputError("signal counts must be >= 0")
+        self.n_meas = n_measurements
+        self.n_ref = n_references
+        self.dt = require_positive("controller period", dt)
+        self._n_bus = n_measurements + n_references
+        self._blocks: list[tuple[Controller, list[int], int]] = []
+        self._outputs: list[int] | None = None
+
+    def measurement(self, i: int) -> Signal:
+        if not 0 <= i < self.n_meas:
+            raise InputError(f"measurement {i} does not exist (graph has {self.n_meas})")
+        return Signal(i)
+
+    def reference(self, i: int) -> Signal:
+        if not 0 <= i < self.n_ref:
+            raise InputError(f"reference {i} does not exist (graph has {self.n_ref})")
+        return Signal(self.n_meas + i)
+
+    def add(self, block: Controller, *inputs: Signal):
+        """Wire ``block`` to ``inputs``; returns its output signal (a list if several)."""
+        if len(inputs) != block.n_inputs:
+            raise InputError(f"{type(block).__name__} takes {block.n_inputs} inputs, got "
+                             f"{len(inputs)}")
+        for s in inputs:
+            if not isinstance(s, Signal) or not 0 <= s.slot < self._n_bus:
+                raise InputError(f"input {s!r} is not a signal of this graph")
+        out0 = self._n_bus
+        self._n_bus += block.n_outputs
+        self._blocks.append((block, [s.slot for s in inputs], out0))
+        outs = [Signal(out0 + i) for i in range(block.n_outputs)]
+        return outs[0] if block.n_outputs == 1 else outs
+
+    def set_outputs(self, signals) -> None:
+        """The signals sent to the DACs, in channel order."""
+        self._outputs = [s.slot for s in signals]
+
+    def compile(self) -> CompiledGraph:
+        if self._outputs is None:
+            raise InputError("the controller graph has no outputs (call set_outputs)")
+        kinds, p_parts, s_parts, in_idx, n_in, in_off, out_off = [], [], [], [], [], [], []
+        for block, slots, out0 in self._blocks:
+            kind, p, s = block.layout(self.dt)
+            kinds.append(kind)
+            p_parts.append(p)
+            s_parts.append(s)
+            in_off.append(len(in_idx))
+            n_in.append(len(slots))
+            in_idx.extend(slots)
+            out_off.append(out0)
+        p_off = np.cumsum([0] + [p.size for p in p_parts]).astype(np.int64)
+        s_off = np.cumsum([0] + [s.size for s in s_parts]).astype(np.int64)
+        cat = (lambda parts: np.concatenate(parts) if parts else np.zeros(0))  # noqa: E731
+        return CompiledGraph(
+            dt=self.dt, n_meas=self.n_meas, n_ref=self.n_ref, n_bus=self._n_bus,
+            kinds=np.array(kinds, dtype=np.int64), p_off=p_off, s_off=s_off,
+            in_off=np.array(in_off, dtype=np.int64), n_in=np.array(n_in, dtype=np.int64),
+            out_off=np.array(out_off, dtype=np.int64),
+            in_idx=np.array(in_idx, dtype=np.int64), params=cat(p_parts).astype(np.float64),
+            state0=cat(s_parts).astype(np.float64),
+            outputs=np.array(self._outputs, dtype=np.int64),
+            names=[type(b).__name__ for b, _, _ in self._blocks])
+
+
+@dataclass(frozen=True)
+class CompiledGraph:
+    """The flat arrays of a controller graph (see :mod:`mechacell.control.kernels`)."""
+
+    dt: float
+    n_meas: int
+    n_ref: int
+    n_bus: int
+    kinds: np.ndarray
+    p_off: np.ndarray
+    s_off: np.ndarray
+    in_off: np.ndarray
+    n_in: np.ndarray
+    out_off: np.ndarray
+    in_idx: np.ndarray
+    params: np.ndarray
+    state0: np.ndarray
+    outputs: np.ndarray
+    names: list
+
+    @property
+    def arrays(self):
+        """The arguments of :func:`~mechacell.control.kernels.graph_step` after the bus."""
+        return (self.kinds, self.p_off, self.s_off, self.in_off, self.n_in, self.out_off,
+                self.in_idx, self.params)
+
+    def run(self, measurements, references=None, t0: float = 0.0):
+        """Evaluate the graph on recorded inputs (open loop); returns (outputs, flags)."""
+        m = np.ascontiguousarray(np.atleast_2d(np.asarray(measurements, dtype=np.float64)))
+        n = m.shape[0]
+        r = np.zeros((n, self.n_ref)) if references is None else np.ascontiguousarray(
+            np.asarray(references, dtype=np.float64).reshape(n, self.n_ref))
+        y = np.empty((n, self.outputs.size))
+        flags = np.empty((n, self.kinds.size), dtype=np.int64)
+        _graph_run(m, r, t0, self.dt, self.n_bus, *self.arrays, self.state0.copy(),
+                   self.outputs, y, flags)
+        return y, flags
+
+
+@njit(cache=True, nogil=True)
+def _graph_run(meas, refs, t0, h, n_bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx,
+               params, state, outputs, y, flags):
+    bus = np.zeros(n_bus)
+    nm = meas.shape[1]
+    nr = refs.shape[1]
+    fl = np.zeros(kinds.shape[0], dtype=np.int64)
+    for k in range(meas.shape[0]):
+        for i in range(nm):
+            bus[i] = meas[k, i]
+        for i in range(nr):
+            bus[nm + i] = refs[k, i]
+        K.graph_step(t0 + k * h, h, bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx,
+                     params, state, fl)
+        for i in range(outputs.shape[0]):
+            y[k, i] = bus[outputs[i]]
+        for b in range(kinds.shape[0]):
+            flags[k, b] = fl[b]

@@ -1,0 +1,175 @@
+"""Compiled steps of the discrete controller blocks and of a whole controller graph.
+
+A controller is a small data-flow graph evaluated once per sample: a *bus* of float64
+signals holds the measurements, the references and every block's outputs; each block
+reads bus slots and writes its outputs to its own slots. Blocks are stored as flat
+arrays (kind, parameter/state offsets, input slots, output slots) so one compiled
+function evaluates any graph, and the simulation engine can call it inside its loop.
+
+Block kinds and their parameter layouts (``p`` = this block's parameters):
+
+``LTI``   discrete state space: ``p = [nx, nu, ny, A, B, C, D]`` (row-major),
+          ``x+ = A x + B u``, ``y = C x + D u``.
+``PID``   ISA PID of eq. 52 with set-point weights, filtered derivative and
+          back-calculation, two parameter sets and bumpless switching; inputs
+          ``[sp, y]``: see :func:`pid_step`.
+``FIR``   weighted moving sum over the last ``n`` inputs: ``p = [n, w0 .. w(n-1)]``
+          (the active resonator's distributed delay).
+``LIN``   ``y = clip(W u + bias, lo, hi)``: ``p = [ny, nu, W, bias, lo, hi]``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+__all__ = ["LTI", "PID", "FIR", "LIN", "PID_SET", "PID_NSTATE", "pid_step", "graph_step"]
+
+LTI, PID, FIR, LIN = 0, 1, 2, 3
+
+#: Parameters of one PID set: Kp, Ti, Td, N, b, c, Tt, u_min, u_max
+PID_SET = 9
+#: PID state: integral, derivative, previous (c sp - y), active set, previous output,
+#: initialised flag, index of the next switch
+PID_NSTATE = 7
+
+FLAG_SATURATED = 1
+
+
+@njit(cache=True, nogil=True)
+def pid_step(p, s, sp, y, t, h):
+    """One PID sample; returns ``(u, saturated)``.
+
+    ``p = [set A (9), set B (9), n_switch, t_switch_1 .. t_switch_n]``; the active set
+    toggles at each switch time, and the integral is reset so that the output is the
+    same as one sample before (bumpless transfer). With ``Ti <= 0`` there is no integral
+    action, with ``Td <= 0`` no derivative, with ``Tt <= 0`` no back-calculation.
+
+    Discretisation (Astrom and Hagglund): forward difference for the integral, backward
+    difference for the filtered derivative ``Td s / (1 + Td s / N)``.
+    """
+    n_switch = int(p[2 * PID_SET])
+    switched = False
+    k = int(s[6])
+    while k < n_switch and t >= p[2 * PID_SET + 1 + k] - 1e-12 * h:
+        s[3] = 1.0 - s[3]
+        k += 1
+        switched = True
+    s[6] = k
+    o = PID_SET * int(s[3])
+    kp, ti, td, nf, b, c, tt, umin, umax = (p[o], p[o + 1], p[o + 2], p[o + 3], p[o + 4],
+                                            p[o + 5], p[o + 6], p[o + 7], p[o + 8])
+    ed = c * sp - y
+    if s[5] == 0.0:
+        s[2] = ed
+        s[5] = 1.0
+    if td > 0.0:
+        ad = td / (td + nf * h)
+        s[1] = ad * s[1] - kp * nf * ad * (s[2] - ed)
+    else:
+        s[1] = 0.0
+    s[2] = ed
+    prop = kp * (b * sp - y)
+    if switched:
+        s[0] = s[4] - prop - s[1]
+    v = prop + s[0] + s[1]
+    u = min(max(v, umin), umax)
+    if ti > 0.0:
+        s[0] += kp * h / ti * (sp - y)
+        if tt > 0.0:
+            s[0] += h / tt * (u - v)
+    s[4] = u
+    return u, u != v
+
+
+@njit(cache=True, nogil=True)
+def _lti_step(p, s, bus, inp, out0):
+    nx, nu, ny = int(p[0]), int(p[1]), int(p[2])
+    ao = 3
+    bo = ao + nx * nx
+    co = bo + nx * nu
+    do = co + ny * nx
+    for i in range(ny):
+        acc = 0.0
+        for j in range(nx):
+            acc += p[co + i * nx + j] * s[j]
+        for j in range(nu):
+            acc += p[do + i * nu + j] * bus[inp[j]]
+        bus[out0 + i] = acc
+    # x+ = A x + B u, using a scratch copy held after the state
+    for i in range(nx):
+        acc = 0.0
+        for j in range(nx):
+            acc += p[ao + i * nx + j] * s[j]
+        for j in range(nu):
+            acc += p[bo + i * nu + j] * bus[inp[j]]
+        s[nx + i] = acc
+    for i in range(nx):
+        s[i] = s[nx + i]
+
+
+@njit(cache=True, nogil=True)
+def _fir_step(p, s, u):
+    n = int(p[0])
+    pos = int(s[0])
+    s[1 + pos] = u
+    acc = 0.0
+    for i in range(n):
+        j = pos - i
+        if j < 0:
+            j += n
+        acc += p[1 + i] * s[1 + j]
+    pos += 1
+    if pos >= n:
+        pos = 0
+    s[0] = pos
+    return acc
+
+
+@njit(cache=True, nogil=True)
+def _lin_step(p, bus, inp, out0):
+    ny, nu = int(p[0]), int(p[1])
+    wo = 2
+    bo = wo + ny * nu
+    lo = bo + ny
+    ho = lo + ny
+    for i in range(ny):
+        acc = p[bo + i]
+        for j in range(nu):
+            acc += p[wo + i * nu + j] * bus[inp[j]]
+        bus[out0 + i] = min(max(acc, p[lo + i]), p[ho + i])
+
+
+@njit(cache=True, nogil=True)
+def graph_step(t, h, bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params, state,
+               flags):
+    """Evaluate every block once, in order; ``flags[b]`` gets the block's limit flags."""
+    for b in range(kinds.shape[0]):
+        p = params[p_off[b]:p_off[b + 1]]
+        s = state[s_off[b]:s_off[b + 1]]
+        inp = in_idx[in_off[b]:in_off[b] + n_in[b]]
+        kind = kinds[b]
+        flags[b] = 0
+        if kind == LTI:
+            _lti_step(p, s, bus, inp, out_off[b])
+        elif kind == PID:
+            u, sat = pid_step(p, s, bus[inp[0]], bus[inp[1]], t, h)
+            bus[out_off[b]] = u
+            if sat:
+                flags[b] = FLAG_SATURATED
+        elif kind == FIR:
+            bus[out_off[b]] = _fir_step(p, s, bus[inp[0]])
+        else:
+            _lin_step(p, bus, inp, out_off[b])
+    return 0
+
+
+@njit(cache=True, nogil=True)
+def state_is_finite(state):
+    for v in state:
+        if not math.isfinite(v):
+            return False
+    return True
+
+

@@ -1,0 +1,168 @@
+"""Run a sampled-data loop: a :class:`~mechacell.sim.plant.Plant` under a controller graph."""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from ..control.graph import CompiledGraph, ControllerGraph
+from ..control.kernels import FLAG_SATURATED
+from ..errors import InputError, require_positive
+from .kernel import ACT_FLAG_CURRENT, ACT_FLAG_DAC, ACT_FLAG_RANGE, run_loop
+from .plant import MAX_LAGS, Plant
+from .result import SimResult, SimulationDiverged, events_from_flags
+
+__all__ = ["simulate", "simulate_batch", "DEFAULT_SUBSTEPS", "DEFAULT_FS"]
+
+DEFAULT_FS = 10_000.0
+#: Plant sub-steps per controller period; chosen by tests/test_sim_engine.py's
+#: convergence test (the Bouc-Wen + current-limited amplifier loop changes by < 0.1 %
+#: of its amplitude from 4 to 16 sub-steps).
+DEFAULT_SUBSTEPS = 4
+
+
+def _chain_output(plant: Plant, act_p, act_s):
+    out = np.zeros(len(plant.actuators))
+    for i, ch in enumerate(plant.actuators):
+        v = act_s[i, 0] if ch.amplifier is not None else 0.0
+        if ch.hysteresis is not None:
+            v = ch.hysteresis.k1 * v
+        if ch.creep is not None:
+            v = ch.creep.static_gain * v
+        out[i] = v
+    return out
+
+
+def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration: float, *,
+             disturbances=None, references=None, fs: float = DEFAULT_FS,
+             substeps: int = DEFAULT_SUBSTEPS, delay: bool = False, seed: int = 0
+             ) -> SimResult:
+    """Simulate the closed loop for ``duration`` seconds.
+
+    Parameters
+    ----------
+    plant : the continuous plant with its actuator chains, sensors and monitors.
+    controller : a graph whose measurements are the plant's sensors (in order) and whose
+        outputs are the actuator channels' DAC commands.
+    disturbances : callable ``f(t) -> (len(t), n_dist)`` evaluated on the sub-step grid,
+        or an array of that shape; ``None`` for none.
+    references : callable ``r(t) -> (len(t), n_ref)`` on the controller grid, or an array.
+    fs : controller sample rate [Hz]; ``substeps`` plant sub-steps per sample.
+    delay : hold the DAC one extra sample (computation delay).
+    seed : seed of the sensor noise.
+
+    Raises
+    ------
+    SimulationDiverged : when a state stops being finite (an unstable loop), naming the
+        time and the state.
+    """
+    fs = require_positive("fs", fs)
+    duration = require_positive("duration", duration)
+    if int(substeps) != substeps or substeps < 1:
+        raise InputError(f"substeps must be a whole number >= 1 (the plant sub-step must "
+                         f"divide the controller period), got {substeps!r}")
+    substeps = int(substeps)
+    graph = controller.compile() if isinstance(controller, ControllerGraph) else controller
+    big_t = 1.0 / fs
+    if not math.isclose(graph.dt, big_t, rel_tol=1e-9):
+        raise InputError(f"controller period {graph.dt} s does not match fs = {fs} Hz")
+    n_act, n_sens = len(plant.actuators), len(plant.sensors)
+    if graph.n_meas != n_sens:
+        raise InputError(f"controller takes {graph.n_meas} measurements, plant has "
+                         f"{n_sens} sensors")
+    if graph.outputs.size != n_act:
+        raise InputError(f"controller drives {graph.outputs.size} outputs, plant has "
+                         f"{n_act} actuators")
+    h = big_t / substeps
+    n = int(round(duration * fs))
+    t = np.arange(n) * big_t
+    t_sub = np.arange(n * substeps) * h
+    dist = _series("disturbances", disturbances, t_sub, plant.n_disturbances)
+    refs = _series("references", references, t, graph.n_ref)
+
+    phi, gam = plant.discretise(h)
+    sys = plant.system
+    cmat = np.ascontiguousarray(sys.C, dtype=float)
+    dmat = np.ascontiguousarray(sys.D, dtype=float)
+    act_p, act_s = plant.actuator_arrays(h)
+    stack0 = _chain_output(plant, act_p, act_s)
+    x = plant.x0.copy()
+    if not np.any(x):
+        u0 = np.concatenate([stack0, dist[0] if dist.size else np.zeros(0)])
+        try:
+            x = -np.linalg.solve(sys.A, sys.B @ u0) if np.any(u0) else x
+        except np.linalg.LinAlgError:
+            pass
+    sens_p = plant.sensor_arrays(big_t, h)
+    rng = np.random.default_rng(seed)
+    noise = rng.standard_normal((n, n_sens)) * sens_p[:, 5] if n_sens else np.zeros((n, 0))
+    mon_p = plant.monitor_arrays()
+
+    ny = sys.noutputs
+    log_y = np.empty((n, ny))
+    log_meas = np.empty((n, n_sens))
+    log_dac = np.empty((n, n_act))
+    log_amp = np.empty((n, n_act))
+    log_stack = np.empty((n, n_act))
+    act_flags = np.zeros((n, n_act), dtype=np.int64)
+    ctrl_flags = np.zeros((n, graph.kinds.size), dtype=np.int64)
+    mon_flags = np.zeros((n, len(plant.monitors)), dtype=np.int64)
+    cstate = graph.state0.copy()
+    k_fail = run_loop(n, substeps, h, delay, MAX_LAGS, phi, gam, cmat, dmat, x,
+                      act_p, act_s, stack0, sens_p, np.ascontiguousarray(noise), mon_p, dist,
+                      refs, graph.n_bus, *graph.arrays, cstate, graph.outputs,
+                      log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
+                      mon_flags)
+    if k_fail >= 0:
+        names = list(sys.state_labels)
+        bad = int(np.argmax(~(np.abs(x) < 1e30)))
+        raise SimulationDiverged(
+            f"the simulation diverged at t = {k_fail * big_t:.6g} s: state {names[bad]!r} "
+            f"reached {x[bad]:.3g} (is the loop unstable?)")
+    act_names = [ch.name or f"actuator{i}" for i, ch in enumerate(plant.actuators)]
+    events = events_from_flags(t, act_flags, act_names, {
+        ACT_FLAG_RANGE: "amplifier_output_range", ACT_FLAG_CURRENT: "amplifier_current_limit",
+        ACT_FLAG_DAC: "dac_saturation"})
+    events += events_from_flags(t, ctrl_flags, [f"{nm}{i}" for i, nm in enumerate(graph.names)],
+                                {FLAG_SATURATED: "controller_saturation"})
+    events += events_from_flags(t, mon_flags, [m.name for m in plant.monitors],
+                                {1: "limit_exceeded"})
+    return SimResult(t, log_y, list(sys.output_labels), log_meas, log_dac, log_amp, log_stack,
+                     refs, events, big_t)
+
+
+def _series(name, source, grid, width):
+    if width == 0:
+        return np.zeros((grid.size, 0))
+    if source is None:
+        return np.zeros((grid.size, width))
+    arr = source(grid) if callable(source) else source
+    arr = np.asarray(arr, dtype=float)
+    if arr.ndim == 1:
+        arr = arr[:, None]
+    if arr.shape != (grid.size, width):
+        raise InputError(f"{name} must have shape ({grid.size}, {width}), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} contain non-finite values")
+    return np.ascontiguousarray(arr)
+
+
+def simulate_batch(jobs, *, workers: int | None = None) -> list[SimResult]:
+    """Run many ``simulate`` calls (dicts of its arguments) on parallel threads.
+
+    The compiled loop releases the GIL, so threads use every core without copying data.
+    """
+    jobs = list(jobs)
+    workers = workers or min(len(jobs), os.cpu_count() or 1)
+
+    def one(job):
+        job = dict(job)
+        return simulate(job.pop("plant"), job.pop("controller"), job.pop("duration"), **job)
+
+    if workers <= 1:
+        return [one(j) for j in jobs]
+    with ThreadPoolExecutor(max_workers=workers) as ex:
+        return list(ex.map(one, jobs))

@@ -1,0 +1,192 @@
+"""The compiled sampled-data loop: plant sub-steps, actuator chains, sensors, controller.
+
+One call simulates a whole run. Per controller sample k (period T = m h):
+
+1. sensors read the plant outputs (band limit state, noise, resolution, ADC);
+2. references and measurements go on the controller bus; the graph is evaluated;
+3. the DAC commands are clipped and quantised, and held (optionally one sample late);
+4. m plant sub-steps: amplifier, Bouc-Wen and creep per actuator, disturbances, exact
+   ZOH update ``x = Phi x + Gamma u``, outputs, sensor band limits, monitors.
+
+Logged at the sample instants (before the update): outputs, measurements, DAC, amplifier
+and stack voltages, and limit flags. A non-finite or exploding state stops the loop and
+returns the sample index so the caller can say when and where it diverged.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..control.kernels import graph_step
+from ..piezo.amplifier_kernel import FLAG_CURRENT, FLAG_RANGE, amp_step
+from ..piezo.boucwen_kernel import bw_step
+
+__all__ = ["run_loop", "ACT_FLAG_DAC", "ACT_FLAG_RANGE", "ACT_FLAG_CURRENT", "DIVERGE_LIMIT"]
+
+ACT_FLAG_RANGE = FLAG_RANGE
+ACT_FLAG_CURRENT = FLAG_CURRENT
+ACT_FLAG_DAC = 4
+DIVERGE_LIMIT = 1e30
+_MAX_LAGS_OFF = 21  # creep gains start here in an actuator row (see Plant.actuator_arrays)
+
+
+@njit(cache=True, nogil=True)
+def _quantise(v, step, lo, hi):
+    if v > hi:
+        v = hi
+    elif v < lo:
+        v = lo
+    if step > 0.0:
+        v = lo + step * math.floor((v - lo) / step + 0.5)
+    return v
+
+
+@njit(cache=True, nogil=True)
+def _actuator(p, s, cmd, h, max_lags):
+    """One sub-step of an actuator chain; returns (voltage into the plant, flags)."""
+    flags = 0
+    v = cmd
+    if p[3] > 0.0:
+        v, _, fl = amp_step(p[4:10], s[0], cmd, h, p[10])
+        s[0] = v
+        flags |= fl
+    if p[11] > 0.0:
+        v = bw_step(p[12:19], s[1:4], v, h)
+    nl = int(p[19])
+    if nl > 0:
+        out = p[20] * v
+        for i in range(nl):
+            a = p[_MAX_LAGS_OFF + max_lags + i]
+            s[4 + i] = a * s[4 + i] + (1.0 - a) * v
+            out += p[_MAX_LAGS_OFF + i] * s[4 + i]
+        v = out
+    return v, flags
+
+
+@njit(cache=True, nogil=True)
+def run_loop(n_steps, m, h, delay, max_lags,
+             phi, gam, cmat, dmat, x,
+             act_p, act_s, stack0, sens_p, noise, mon_p, dist, refs,
+             n_bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params, cstate,
+             outputs,
+             log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags, mon_flags):
+    """Simulate ``n_steps`` controller samples; returns -1, or the sample that diverged."""
+    nx = phi.shape[0]
+    nu = gam.shape[1]
+    ny = cmat.shape[0]
+    n_act = act_p.shape[0]
+    n_sens = sens_p.shape[0]
+    n_mon = mon_p.shape[0]
+    n_dist = nu - n_act
+    n_ref = refs.shape[1]
+    big_t = m * h
+
+    u = np.zeros(nu)
+    xn = np.zeros(nx)
+    y = np.zeros(ny)
+    bus = np.zeros(n_bus)
+    lp = np.zeros(n_sens)
+    dac_prev = np.zeros(n_act)
+    dac = np.zeros(n_act)
+    stack = np.zeros(n_act)
+    amp_v = np.zeros(n_act)
+    fl_ctrl = np.zeros(kinds.shape[0], dtype=np.int64)
+
+    # plant inputs at rest: the chains' initial outputs, the first disturbance sample
+    for a in range(n_act):
+        stack[a] = stack0[a]
+        u[a] = stack0[a]
+        amp_v[a] = act_s[a, 0] if act_p[a, 3] > 0.0 else 0.0
+    for d in range(n_dist):
+        u[n_act + d] = dist[0, d]
+    for i in range(ny):
+        acc = 0.0
+        for j in range(nx):
+            acc += cmat[i, j] * x[j]
+        for j in range(nu):
+            acc += dmat[i, j] * u[j]
+        y[i] = acc
+    for s in range(n_sens):
+        lp[s] = y[int(sens_p[s, 0])]
+
+    for k in range(n_steps):
+        t = k * big_t
+        # 1. sensors
+        for s in range(n_sens):
+            val = lp[s] if sens_p[s, 3] > 0.0 else y[int(sens_p[s, 0])]
+            val += noise[k, s]
+            res = sens_p[s, 2]
+            if res > 0.0:
+                val = res * math.floor(val / res + 0.5)
+            g = sens_p[s, 1]
+            if sens_p[s, 6] > 0.0 or not math.isinf(sens_p[s, 7]):
+                val = _quantise(val * g, sens_p[s, 6], sens_p[s, 7], sens_p[s, 8]) / g
+            bus[s] = val
+            log_meas[k, s] = val
+        for r in range(n_ref):
+            bus[n_sens + r] = refs[k, r]
+        # 2. controller
+        graph_step(t, big_t, bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params,
+                   cstate, fl_ctrl)
+        for b in range(kinds.shape[0]):
+            ctrl_flags[k, b] = fl_ctrl[b]
+        # 3. DAC
+        for a in range(n_act):
+            raw = bus[outputs[a]]
+            q = _quantise(raw, act_p[a, 0], act_p[a, 1], act_p[a, 2])
+            if raw > act_p[a, 2] or raw < act_p[a, 1]:
+                act_flags[k, a] |= ACT_FLAG_DAC
+            if delay:
+                dac[a] = dac_prev[a]
+                dac_prev[a] = q
+            else:
+                dac[a] = q
+            log_dac[k, a] = dac[a]
+        for i in range(ny):
+            log_y[k, i] = y[i]
+        for a in range(n_act):
+            log_amp[k, a] = amp_v[a]
+            log_stack[k, a] = stack[a]
+        # 4. plant sub-steps
+        for j in range(m):
+            for a in range(n_act):
+                v, fl = _actuator(act_p[a], act_s[a], dac[a], h, max_lags)
+                act_flags[k, a] |= fl
+                stack[a] = v
+                amp_v[a] = act_s[a, 0] if act_p[a, 3] > 0.0 else dac[a]
+                u[a] = v
+            row = k * m + j
+            for d in range(n_dist):
+                u[n_act + d] = dist[row, d]
+            for i in range(nx):
+                acc = 0.0
+                for jj in range(nx):
+                    acc += phi[i, jj] * x[jj]
+                for jj in range(nu):
+                    acc += gam[i, jj] * u[jj]
+                xn[i] = acc
+            for i in range(nx):
+                x[i] = xn[i]
+            for i in range(ny):
+                acc = 0.0
+                for jj in range(nx):
+                    acc += cmat[i, jj] * x[jj]
+                for jj in range(nu):
+                    acc += dmat[i, jj] * u[jj]
+                y[i] = acc
+            for s in range(n_sens):
+                if sens_p[s, 3] > 0.0:
+                    a_lp = sens_p[s, 4]
+                    lp[s] = a_lp * lp[s] + (1.0 - a_lp) * y[int(sens_p[s, 0])]
+            for mo in range(n_mon):
+                val = y[int(mon_p[mo, 0])]
+                if val < mon_p[mo, 1] or val > mon_p[mo, 2]:
+                    mon_flags[k, mo] = 1
+        # 5. divergence
+        for i in range(nx):
+            if not (abs(x[i]) < DIVERGE_LIMIT):
+                return k
+    return -1

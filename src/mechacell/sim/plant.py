@@ -1,0 +1,222 @@
+"""The plant side of a sampled-data loop: continuous linear dynamics, the actuator chains
+that feed it and the sensors that read it.
+
+Signal path of one actuator channel, every plant sub-step::
+
+    DAC (held, quantised) -> amplifier (gain, range, current limit into C_load)
+        -> Bouc-Wen voltage modifier -> creep lags -> plant input
+
+and of one sensor, every controller sample::
+
+    plant output -> first-order band limit -> + seeded noise -> resolution -> ADC -> bus
+
+Inputs of the continuous system are the actuator channels first, then the disturbances.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError, require_finite, require_positive
+from ..piezo.amplifier import Amplifier
+from ..piezo.creep import CreepLags
+from ..piezo.hysteresis import BoucWen
+
+__all__ = ["Quantizer", "ActuatorChannel", "Sensor", "Monitor", "Plant", "ADC_12BIT",
+           "DAC_16BIT", "MAX_LAGS"]
+
+MAX_LAGS = 4
+
+
+@dataclass(frozen=True)
+class Quantizer:
+    """A converter: ``bits`` over ``[lo, hi]`` volts (clipping at the ends)."""
+
+    bits: int
+    lo: float = -10.0
+    hi: float = 10.0
+
+    def __post_init__(self):
+        if not 1 <= self.bits <= 32:
+            raise InputError(f"converter bits must be 1..32, got {self.bits}")
+        if not self.lo < self.hi:
+            raise InputError(f"converter range needs lo < hi, got [{self.lo}, {self.hi}]")
+
+    @property
+    def step(self) -> float:
+        return (self.hi - self.lo) / (2**self.bits - 1)
+
+
+#: The dSPACE 1104's converters (thesis Table 5).
+ADC_12BIT = Quantizer(12)
+DAC_16BIT = Quantizer(16)
+
+
+@dataclass(frozen=True)
+class ActuatorChannel:
+    """One DAC-to-plant-input chain; ``None`` parts are bypassed.
+
+    ``amplifier`` needs ``c_load`` [F], the capacitance it drives (for its current limit).
+    """
+
+    amplifier: Amplifier | None = None
+    c_load: float | None = None
+    hysteresis: BoucWen | None = None
+    creep: CreepLags | None = None
+    dac: Quantizer | None = DAC_16BIT
+    name: str = ""
+
+    def __post_init__(self):
+        if self.amplifier is not None:
+            if self.c_load is None:
+                raise InputError(f"actuator {self.name!r}: an amplifier needs c_load")
+            require_positive(f"actuator {self.name!r} c_load", self.c_load)
+        if self.creep is not None and len(self.creep.taus) > MAX_LAGS:
+            raise InputError(f"actuator {self.name!r}: creep may have at most {MAX_LAGS} lags")
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """Reads plant output ``output`` into the controller, in the plant output's units.
+
+    ``gain`` [V per unit] converts to the ADC's volts; ``resolution`` is the sensor's own
+    quantisation in output units; ``bandwidth_hz`` a first-order band limit; ``noise_std``
+    white noise in output units (seeded per run).
+    """
+
+    output: int
+    gain: float = 1.0
+    resolution: float = 0.0
+    bandwidth_hz: float | None = None
+    noise_std: float = 0.0
+    adc: Quantizer | None = None
+    name: str = ""
+
+    def __post_init__(self):
+        require_finite(f"sensor {self.name!r} gain", self.gain)
+        if self.gain == 0:
+            raise InputError(f"sensor {self.name!r}: gain must not be 0")
+        require_positive(f"sensor {self.name!r} resolution", self.resolution, allow_zero=True)
+        require_positive(f"sensor {self.name!r} noise_std", self.noise_std, allow_zero=True)
+        if self.bandwidth_hz is not None:
+            require_positive(f"sensor {self.name!r} bandwidth_hz", self.bandwidth_hz)
+
+
+@dataclass(frozen=True)
+class Monitor:
+    """A plant output that must stay within ``[lo, hi]`` (e.g. a PEA's elongation)."""
+
+    output: int
+    lo: float
+    hi: float
+    name: str
+
+    def __post_init__(self):
+        if not self.lo < self.hi:
+            raise InputError(f"monitor {self.name!r} needs lo < hi, got [{self.lo}, {self.hi}]")
+
+
+@dataclass
+class Plant:
+    """Continuous linear system plus actuator chains, sensors and monitored limits.
+
+    ``system`` is a continuous ``control.StateSpace`` whose inputs are the actuator
+    channels (in order) followed by ``n_disturbances`` disturbance inputs.
+    """
+
+    system: object
+    actuators: list[ActuatorChannel]
+    sensors: list[Sensor]
+    monitors: list[Monitor] = field(default_factory=list)
+    x0: np.ndarray | None = None
+
+    def __post_init__(self):
+        import control
+
+        sys = control.ss(self.system)
+        if not control.isctime(sys, strict=True):
+            raise InputError("the plant must be a continuous-time system")
+        for name, mat in (("A", sys.A), ("B", sys.B), ("C", sys.C), ("D", sys.D)):
+            if not np.all(np.isfinite(mat)):
+                raise InputError(f"plant matrix {name} has non-finite entries")
+        self.system = sys
+        if len(self.actuators) > sys.ninputs:
+            raise InputError(f"{len(self.actuators)} actuators but the plant has only "
+                             f"{sys.ninputs} inputs")
+        for s in list(self.sensors) + list(self.monitors):
+            if not 0 <= s.output < sys.noutputs:
+                raise InputError(f"{type(s).__name__.lower()} {s.name!r} reads output "
+                                 f"{s.output}; the plant has {sys.noutputs}")
+        if self.x0 is None:
+            self.x0 = np.zeros(sys.nstates)
+        self.x0 = np.asarray(self.x0, dtype=float)
+        if self.x0.shape != (sys.nstates,) or not np.all(np.isfinite(self.x0)):
+            raise InputError(f"x0 must be {sys.nstates} finite numbers")
+
+    @property
+    def n_disturbances(self) -> int:
+        return self.system.ninputs - len(self.actuators)
+
+    def discretise(self, h: float):
+        """Exact zero-order-hold matrices (Phi, Gamma) for sub-step ``h``."""
+        from scipy.linalg import expm
+
+        a, b = self.system.A, self.system.B
+        n, m = b.shape
+        big = np.zeros((n + m, n + m))
+        big[:n, :n] = a * h
+        big[:n, n:] = b * h
+        e = expm(big)
+        return np.ascontiguousarray(e[:n, :n]), np.ascontiguousarray(e[:n, n:])
+
+    # --- flat arrays for the kernel ------------------------------------------------------
+    ACT_LEN = 21 + 2 * MAX_LAGS
+    ACT_STATE = 4 + MAX_LAGS
+
+    def actuator_arrays(self, h: float):
+        n = len(self.actuators)
+        p = np.zeros((n, self.ACT_LEN))
+        s = np.zeros((n, self.ACT_STATE))
+        for i, ch in enumerate(self.actuators):
+            if ch.dac is not None:
+                p[i, 0:3] = (ch.dac.step, ch.dac.lo, ch.dac.hi)
+            else:
+                p[i, 0:3] = (0.0, -math.inf, math.inf)
+            if ch.amplifier is not None:
+                p[i, 3] = 1.0
+                p[i, 4:10] = ch.amplifier.param_vector()
+                p[i, 10] = ch.c_load
+                s[i, 0] = float(np.clip(ch.amplifier.offset, ch.amplifier.v_min,
+                                        ch.amplifier.v_max))
+            if ch.hysteresis is not None:
+                p[i, 11] = 1.0
+                p[i, 12:19] = ch.hysteresis.param_vector()
+                s[i, 1:4] = ch.hysteresis.initial_state(s[i, 0])
+            if ch.creep is not None:
+                nl = len(ch.creep.taus)
+                p[i, 19] = nl
+                p[i, 20] = ch.creep.k0
+                p[i, 21:21 + nl] = ch.creep.gains
+                p[i, 21 + MAX_LAGS:21 + MAX_LAGS + nl] = np.exp(-h / np.asarray(ch.creep.taus))
+                s[i, 4:4 + nl] = s[i, 0]  # lags settled at the initial voltage
+            else:
+                p[i, 20] = 1.0
+        return p, s
+
+    def sensor_arrays(self, h_ctrl: float, h_sub: float):
+        p = np.zeros((len(self.sensors), 9))
+        for i, sn in enumerate(self.sensors):
+            a = 0.0 if sn.bandwidth_hz is None else math.exp(-2 * math.pi * sn.bandwidth_hz
+                                                             * h_sub)
+            adc = sn.adc
+            p[i] = (sn.output, sn.gain, sn.resolution, 0.0 if sn.bandwidth_hz is None else 1.0,
+                    a, sn.noise_std, adc.step if adc else 0.0,
+                    adc.lo if adc else -math.inf, adc.hi if adc else math.inf)
+        return p
+
+    def monitor_arrays(self):
+        return np.array([[m.output, m.lo, m.hi] for m in self.monitors],
+                        dtype=float).reshape(-1, 3)

@@ -1,0 +1,75 @@
+"""What a simulation returns: time series, limit events, and the divergence error."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import MechacellError
+
+__all__ = ["LimitEvent", "SimResult", "SimulationDiverged", "events_from_flags"]
+
+
+class SimulationDiverged(MechacellError):
+    """The loop blew up; the message says when and in which state."""
+
+
+@dataclass(frozen=True)
+class LimitEvent:
+    """A limit that was hit: which, where, first and last time, share of samples."""
+
+    kind: str
+    channel: str
+    first_time_s: float
+    last_time_s: float
+    samples: int
+    fraction: float
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def events_from_flags(t, flags, names, kinds: dict[int, str]) -> list[LimitEvent]:
+    """One event per (bit, channel) that is set at least once in ``flags`` (n x channels)."""
+    out = []
+    for bit, kind in kinds.items():
+        hit = (flags & bit) > 0
+        for j, name in enumerate(names):
+            col = hit[:, j]
+            if col.any():
+                idx = np.flatnonzero(col)
+                out.append(LimitEvent(kind, name, float(t[idx[0]]), float(t[idx[-1]]),
+                                      int(idx.size), float(idx.size / col.size)))
+    return out
+
+
+@dataclass
+class SimResult:
+    """Time series at the controller's sample instants and the limit events.
+
+    ``outputs`` holds every plant output (columns named by ``output_names``),
+    ``measurements`` what the controller read, ``dac`` the commands, ``amplifier`` the
+    amplifier output voltages and ``stack`` the voltages reaching the plant after
+    hysteresis and creep. SI units.
+    """
+
+    t: np.ndarray
+    outputs: np.ndarray
+    output_names: list[str]
+    measurements: np.ndarray
+    dac: np.ndarray
+    amplifier: np.ndarray
+    stack: np.ndarray
+    references: np.ndarray
+    events: list[LimitEvent] = field(default_factory=list)
+    dt: float = 0.0
+
+    def output(self, name: str) -> np.ndarray:
+        """One plant output by name."""
+        if name not in self.output_names:
+            raise KeyError(f"no output {name!r}; outputs: {', '.join(self.output_names)}")
+        return self.outputs[:, self.output_names.index(name)]
+
+    def events_of(self, kind: str) -> list[LimitEvent]:
+        return [e for e in self.events if e.kind == kind]
