@@ -76,7 +76,8 @@ class PIDParams:
 
     ``u = Kp[(b SP - Y) + Td s/(1 + Td s/N) (c SP - Y) + 1/(Ti s) (SP - Y)]`` with output
     limits and back-calculation of time constant ``tt`` (``None``: ``sqrt(Ti Td)`` for a
-    PID, ``Ti`` for a PI; ``inf``: no back-calculation). ``ti = inf`` removes the integral, ``td = 0`` the derivative.
+    PID, ``Ti`` for a PI; ``inf``: no back-calculation). ``ti = inf`` removes the integral,
+    ``td = 0`` the derivative.
     """
 
     kp: float
@@ -189,7 +190,9 @@ class LTIBlock(Controller):
         import control
 
         sys = self.system
-        if control.isctime(sys, strict=True):
+        if sys.nstates == 0:
+            return sys  # a static gain is the same in any time base
+        if sys.dt is None or control.isctime(sys, strict=True):
             return control.sample_system(sys, h, method=self.method)
         if not math.isclose(sys.dt, h, rel_tol=1e-9):
             raise InputError(f"discrete block has dt = {sys.dt}, graph has {h}")

@@ -114,7 +114,7 @@ def bode(system, freqs_hz):
 
     w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)
     resp = control.frequency_response(control.ss(system), w)
-    h = np.squeeze(resp.complex)
+    h = np.atleast_1d(np.squeeze(resp.complex))
     return np.abs(h), np.degrees(np.unwrap(np.angle(h)))
 
 

@@ -91,7 +91,9 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     stack0 = _chain_output(plant, act_p, act_s)
     x = plant.x0.copy()
     if not np.any(x):
-        u0 = np.concatenate([stack0, dist[0] if dist.size else np.zeros(0)])
+        # at rest under the actuators' initial output (an amplifier offset); the
+        # disturbances start acting at t = 0
+        u0 = np.concatenate([stack0, np.zeros(plant.n_disturbances)])
         try:
             x = -np.linalg.solve(sys.A, sys.B @ u0) if np.any(u0) else x
         except np.linalg.LinAlgError:

@@ -1,0 +1,186 @@
+import math
+
+import control
+import numpy as np
+import pytest
+
+from mechacell.control import PID, ControllerGraph, LTIBlock, PIDParams
+from mechacell.errors import InputError
+from mechacell.piezo.amplifier import Amplifier
+from mechacell.piezo.hysteresis import BoucWen
+from mechacell.sim import (
+    DEFAULT_SUBSTEPS,
+    ActuatorChannel,
+    Monitor,
+    Plant,
+    Quantizer,
+    Sensor,
+    SimulationDiverged,
+    simulate,
+    simulate_batch,
+)
+from mechacell.sim.analysis import sine_amplitudes
+
+FS = 10_000.0
+H = 1 / FS
+M, C, K = 1.0, 60.0, 4e6  # a mass-spring, 318 Hz
+
+
+def mass_spring(outputs=("x",)):
+    a = [[0, 1], [-K / M, -C / M]]
+    b = [[0, 0], [1 / M, 1 / M]]
+    return control.ss(a, b, [[1, 0]], [[0, 0]], inputs=["f_act", "f_dist"], outputs=outputs,
+                      states=["x", "v"])
+
+
+def pi_graph(kp=2e6, ti=5e-3, td=2e-4, n=10.0, **kw):
+    g = ControllerGraph(1, 1, H)
+    u = g.add(PID(PIDParams(kp=kp, ti=ti, td=td, n=n, **kw)), g.reference(0),
+              g.measurement(0))
+    g.set_outputs([u])
+    return g
+
+
+def simple_plant(**sensor):
+    return Plant(mass_spring(), [ActuatorChannel(dac=None, name="act")],
+                 [Sensor(0, **sensor)])
+
+
+def test_closed_loop_amplitudes_equal_python_control():
+    freq = 125.0
+    dur = 0.4
+    plant = simple_plant()
+    # a disturbance held over each controller period: then the sampled loop is exactly
+    # the ZOH-discretised loop python-control builds
+    dist = lambda t: np.sin(2 * np.pi * freq * np.floor(t * FS + 1e-9) / FS)  # noqa: E731
+    res = simulate(plant, pi_graph(), dur, disturbances=dist, substeps=4)
+    amp = sine_amplitudes(res.t, res.output("x"), [freq], t_start=0.2)[0]
+
+    pd = control.sample_system(mass_spring(), H, "zoh")
+    z = np.exp(2j * np.pi * freq * H)
+    kp, ti, td, n = 2e6, 5e-3, 2e-4, 10.0
+    ad = td / (td + n * H)
+    # the PID as the kernel discretises it: forward-difference integral, backward-
+    # difference filtered derivative on -y (c = 0)
+    c_z = kp + kp * H / (ti * (z - 1)) + kp * n * ad * (1 - 1 / z) / (1 - ad / z)
+    ref_amp = abs(pd[0, 1](z) / (1 + pd[0, 0](z) * c_z))
+    assert amp == pytest.approx(ref_amp, rel=5e-3)
+
+
+def test_continuous_disturbance_converges_with_substeps():
+    freq = 125.0
+    dist = lambda t: np.sin(2 * np.pi * freq * t)  # noqa: E731
+    amps = [sine_amplitudes(*(lambda r: (r.t, r.output("x")))(
+        simulate(simple_plant(), pi_graph(), 0.4, disturbances=dist, substeps=m)),
+        [freq], t_start=0.2)[0] for m in (1, 2, 8, 32)]
+    diffs = np.abs(np.diff(amps))
+    assert diffs[0] > diffs[1] > diffs[2]
+
+
+def test_second_order_step_is_analytic():
+    g = ControllerGraph(1, 0, H)
+    zero = g.add(LTIBlock(control.ss([], [], [], [[0.0]])), g.measurement(0))
+    g.set_outputs([zero])
+    f0 = 3.0
+    res = simulate(simple_plant(), g, 0.05, disturbances=lambda t: np.full_like(t, f0))
+    wn = math.sqrt(K / M)
+    zeta = C / (2 * math.sqrt(K * M))
+    wd = wn * math.sqrt(1 - zeta**2)
+    t = res.t
+    x = f0 / K * (1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / math.sqrt(
+        1 - zeta**2) * np.sin(wd * t)))
+    np.testing.assert_allclose(res.output("x"), x, atol=1e-9 * f0 / K)
+
+
+def nonlinear_plant():
+    amp = Amplifier(gain=15.0, offset=0.0, v_min=-30.0, v_max=150.0, peak_current=0.06,
+                    output_resistance=4.42)
+    bw = BoucWen(1.0, -0.2, 0.016, -0.0107, 1.0, delta=-2.67e-4, tau=1e-4)
+    tem = 13.33
+    a = [[0, 1], [-K / M, -C / M]]
+    b = [[0, 0], [tem / M, 1 / M]]
+    sys = control.ss(a, b, [[1, 0]], [[0, 0]], inputs=["v", "f"], outputs=["x"],
+                     states=["x", "v"])
+    return Plant(sys, [ActuatorChannel(amp, c_load=14.4e-6, hysteresis=bw, name="pea")],
+                 [Sensor(0, gain=1e5, resolution=0.3e-6, adc=Quantizer(12))],
+                 [Monitor(0, -5e-6, 5e-6, "x")])
+
+
+def nonlinear_graph():
+    g = ControllerGraph(1, 1, H)
+    u = g.add(PID(PIDParams(kp=2e5, ti=2e-3, u_min=-10.0, u_max=10.0)), g.reference(0),
+              g.measurement(0))
+    g.set_outputs([u])
+    return g
+
+
+def test_default_substep_is_converged():
+    dist = lambda t: 400.0 * np.sin(2 * np.pi * 180.0 * t)  # noqa: E731
+    amps = {}
+    for m in (1, 2, DEFAULT_SUBSTEPS, 16):
+        r = simulate(nonlinear_plant(), nonlinear_graph(), 0.3, disturbances=dist, substeps=m)
+        amps[m] = sine_amplitudes(r.t, r.output("x"), [180.0], t_start=0.15)[0]
+    ref = amps[16]
+    assert abs(amps[DEFAULT_SUBSTEPS] - ref) < 1e-3 * ref
+    assert abs(amps[1] - ref) > abs(amps[DEFAULT_SUBSTEPS] - ref)
+
+
+def test_limit_events_are_reported():
+    dist = lambda t: 2e4 * np.sin(2 * np.pi * 180.0 * t)  # noqa: E731
+    r = simulate(nonlinear_plant(), nonlinear_graph(), 0.1, disturbances=dist)
+    kinds = {e.kind for e in r.events}
+    assert {"amplifier_current_limit", "limit_exceeded", "controller_saturation"} <= kinds
+    ev = r.events_of("limit_exceeded")[0]
+    assert ev.channel == "x" and 0 <= ev.first_time_s <= ev.last_time_s <= 0.1
+
+
+def test_sensor_quantisation_and_seeded_noise():
+    plant = simple_plant(resolution=0.3e-6, noise_std=0.1e-6)
+    kw = dict(disturbances=lambda t: 20.0 * np.sin(2 * np.pi * 50 * t))
+    a = simulate(plant, pi_graph(), 0.05, seed=3, **kw)
+    b = simulate(plant, pi_graph(), 0.05, seed=3, **kw)
+    c = simulate(plant, pi_graph(), 0.05, seed=4, **kw)
+    np.testing.assert_array_equal(a.measurements, b.measurements)
+    assert not np.array_equal(a.measurements, c.measurements)
+    steps = a.measurements[:, 0] / 0.3e-6
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-6)
+
+
+def test_batch_equals_sequential():
+    jobs = [dict(plant=simple_plant(), controller=pi_graph(), duration=0.05,
+                 disturbances=(lambda f: (lambda t: np.sin(2 * np.pi * f * t)))(f))
+            for f in (50.0, 100.0, 200.0)]
+    seq = [simulate(**j) for j in jobs]
+    par = simulate_batch(jobs, workers=2)
+    for s, p in zip(seq, par, strict=True):
+        np.testing.assert_array_equal(s.outputs, p.outputs)
+
+
+def test_computation_delay_shifts_the_command():
+    g = pi_graph()
+    r0 = simulate(simple_plant(), g, 0.01, references=lambda t: np.full((t.size, 1), 1e-6))
+    r1 = simulate(simple_plant(), g, 0.01, references=lambda t: np.full((t.size, 1), 1e-6),
+                  delay=True)
+    assert r1.dac[0, 0] == 0.0 and r0.dac[0, 0] != 0.0
+
+
+def test_bad_input():
+    with pytest.raises(InputError, match="substeps"):
+        simulate(simple_plant(), pi_graph(), 0.01, substeps=2.5)
+    with pytest.raises(InputError, match="non-finite"):
+        Plant(control.ss([[np.nan]], [[1.0]], [[1.0]], [[0.0]]), [ActuatorChannel()],
+              [Sensor(0)])
+    with pytest.raises(InputError, match="c_load"):
+        ActuatorChannel(Amplifier(1.0, 0.0, -1.0, 1.0, 1.0))
+    with pytest.raises(InputError, match="disturbances"):
+        simulate(simple_plant(), pi_graph(), 0.01, disturbances=lambda t: np.full_like(
+            t, np.nan))
+    with pytest.raises(InputError, match="fs"):
+        simulate(simple_plant(), pi_graph(), 0.01, fs=-1.0)
+
+
+def test_unstable_loop_raises_with_time_and_state():
+    # positive feedback through a huge gain
+    with pytest.raises(SimulationDiverged, match=r"t = .* state '(x|v)'"):
+        simulate(simple_plant(), pi_graph(kp=-5e7), 0.5,
+                 references=lambda t: np.full((t.size, 1), 1e-6))
