@@ -20,6 +20,7 @@ from mechacell.sim import (
     simulate_batch,
 )
 from mechacell.sim.analysis import sine_amplitudes
+from mechacell.sim.disturbances import Sines
 
 FS = 10_000.0
 H = 1 / FS
@@ -148,7 +149,7 @@ def test_sensor_quantisation_and_seeded_noise():
 
 def test_batch_equals_sequential():
     jobs = [dict(plant=simple_plant(), controller=pi_graph(), duration=0.05,
-                 disturbances=(lambda f: (lambda t: np.sin(2 * np.pi * f * t)))(f))
+                 disturbances=Sines((f,), (1.0,)))
             for f in (50.0, 100.0, 200.0)]
     seq = [simulate(**j) for j in jobs]
     par = simulate_batch(jobs, workers=2)
