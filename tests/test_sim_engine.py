@@ -185,3 +185,18 @@ def test_unstable_loop_raises_with_time_and_state():
     with pytest.raises(SimulationDiverged, match=r"t = .* state '(x|v)'"):
         simulate(simple_plant(), pi_graph(kp=-5e7), 0.5,
                  references=lambda t: np.full((t.size, 1), 1e-6))
+
+
+def test_accelerometer_output_is_the_state_derivative():
+    from mechacell.sim import with_acceleration_outputs
+
+    sys = with_acceleration_outputs(mass_spring(), ["v"], ["acc"])
+    plant = Plant(sys, [ActuatorChannel(dac=None)], [Sensor(0)])
+    g = ControllerGraph(1, 0, H)
+    zero = g.add(LTIBlock(control.ss([], [], [], [[0.0]])), g.measurement(0))
+    g.set_outputs([zero])
+    freq = 100.0
+    res = simulate(plant, g, 0.3, disturbances=Sines((freq,), (10.0,)), substeps=16)
+    x_amp = res.amplitudes("x", [freq], t_start=0.15)[0]
+    a_amp = res.amplitudes("acc", [freq], t_start=0.15)[0]
+    assert a_amp == pytest.approx((2 * np.pi * freq) ** 2 * x_amp, rel=1e-3)

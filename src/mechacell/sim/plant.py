@@ -25,10 +25,30 @@ from ..piezo.amplifier import Amplifier
 from ..piezo.creep import CreepLags
 from ..piezo.hysteresis import BoucWen
 
-__all__ = ["Quantizer", "ActuatorChannel", "Sensor", "Monitor", "Plant", "ADC_12BIT",
-           "DAC_16BIT", "MAX_LAGS"]
+__all__ = ["with_acceleration_outputs", "Quantizer", "ActuatorChannel", "Sensor", "Monitor",
+           "Plant", "ADC_12BIT", "DAC_16BIT", "MAX_LAGS"]
 
 MAX_LAGS = 4
+
+
+def with_acceleration_outputs(system, velocity_states, names):
+    """Append outputs equal to the derivatives of ``velocity_states`` (accelerometers).
+
+    An accelerometer reads ``x_dot[i] = A[i] x + B[i] u``, so its rows of C and D are the
+    state's rows of A and B.
+    """
+    import control
+
+    sys = control.ss(system)
+    idx = [list(sys.state_labels).index(s) if isinstance(s, str) else int(s)
+           for s in velocity_states]
+    if len(names) != len(idx):
+        raise InputError("one name per acceleration output")
+    c = np.vstack([sys.C, sys.A[idx]])
+    d = np.vstack([sys.D, sys.B[idx]])
+    return control.ss(sys.A, sys.B, c, d, inputs=list(sys.input_labels),
+                      outputs=list(sys.output_labels) + list(names),
+                      states=list(sys.state_labels))
 
 
 @dataclass(frozen=True)

@@ -73,3 +73,10 @@ class SimResult:
 
     def events_of(self, kind: str) -> list[LimitEvent]:
         return [e for e in self.events if e.kind == kind]
+
+    def amplitudes(self, name: str, freqs, *, t_start: float | None = None,
+                   t_end: float | None = None) -> np.ndarray:
+        """Steady-state amplitude of output ``name`` at ``freqs`` [Hz] (sine fit)."""
+        from .analysis import sine_amplitudes
+
+        return sine_amplitudes(self.t, self.output(name), freqs, t_start=t_start, t_end=t_end)
