@@ -45,6 +45,18 @@ def _quantise(v, step, lo, hi):
 
 
 @njit(cache=True, nogil=True)
+def _affine(m1, v1, m2, v2, out):
+    """out = m1 @ v1 + m2 @ v2 (small dense matrices; no temporaries in the loop)."""
+    for i in range(out.shape[0]):
+        acc = 0.0
+        for j in range(v1.shape[0]):
+            acc += m1[i, j] * v1[j]
+        for j in range(v2.shape[0]):
+            acc += m2[i, j] * v2[j]
+        out[i] = acc
+
+
+@njit(cache=True, nogil=True)
 def _actuator(p, s, cmd, h, max_lags):
     """One sub-step of an actuator chain; returns (voltage into the plant, flags)."""
     flags = 0
@@ -102,13 +114,7 @@ def run_loop(n_steps, m, h, delay, max_lags,
         amp_v[a] = act_s[a, 0] if act_p[a, 3] > 0.0 else 0.0
     for d in range(n_dist):
         u[n_act + d] = dist[0, d]
-    for i in range(ny):
-        acc = 0.0
-        for j in range(nx):
-            acc += cmat[i, j] * x[j]
-        for j in range(nu):
-            acc += dmat[i, j] * u[j]
-        y[i] = acc
+    _affine(cmat, x, dmat, u, y)
     for s in range(n_sens):
         lp[s] = y[int(sens_p[s, 0])]
 
@@ -161,22 +167,10 @@ def run_loop(n_steps, m, h, delay, max_lags,
             row = k * m + j
             for d in range(n_dist):
                 u[n_act + d] = dist[row, d]
-            for i in range(nx):
-                acc = 0.0
-                for jj in range(nx):
-                    acc += phi[i, jj] * x[jj]
-                for jj in range(nu):
-                    acc += gam[i, jj] * u[jj]
-                xn[i] = acc
+            _affine(phi, x, gam, u, xn)
             for i in range(nx):
                 x[i] = xn[i]
-            for i in range(ny):
-                acc = 0.0
-                for jj in range(nx):
-                    acc += cmat[i, jj] * x[jj]
-                for jj in range(nu):
-                    acc += dmat[i, jj] * u[jj]
-                y[i] = acc
+            _affine(cmat, x, dmat, u, y)
             for s in range(n_sens):
                 if sens_p[s, 3] > 0.0:
                     a_lp = sens_p[s, 4]
