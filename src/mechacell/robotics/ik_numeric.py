@@ -1,0 +1,195 @@
+"""Reference numerical inverse kinematics: batched damped least squares (Levenberg-
+Marquardt) with joint limits and seeded restarts.
+
+Used for ground truth (trajectory joints), as the baseline the learned IK is measured
+against, and to refine a learned guess. Every pose gets a success flag and its residual;
+a pose that does not converge is never returned as if it were solved.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from .robot import Robot
+
+__all__ = ["IKResult", "solve_ik", "orientation_error"]
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Joints (N, n) with per-pose success, position error [m] and orientation error [rad]."""
+
+    q: np.ndarray
+    success: np.ndarray
+    position_error: np.ndarray
+    orientation_error: np.ndarray
+    iterations: int
+
+
+def orientation_error(r, r_target) -> np.ndarray:
+    """Rotation angle [rad] between rotation matrices (N, 3, 3)."""
+    rel = np.einsum("nji,njk->nik", r, r_target)
+    c = np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
+    return np.arccos(c)
+
+
+def _rot_residual(r, rd):
+    # small-angle rotation vector taking r to rd: 0.5 sum_i r_i x rd_i (exact direction)
+    return 0.5 * (np.cross(r[:, :, 0], rd[:, :, 0]) + np.cross(r[:, :, 1], rd[:, :, 1])
+                  + np.cross(r[:, :, 2], rd[:, :, 2]))
+
+
+_TABLES: dict = {}
+
+
+def _nearest_seeds(robot, joints, bounds, q_fixed, pos_t, rot_t, k, table_size=20_000):
+    """(N, k, n_free) starting guesses: the k nearest table configurations to each target."""
+    from scipy.spatial import cKDTree
+
+    key = (robot.source_hash or id(robot), tuple(joints), bounds.tobytes(), q_fixed.tobytes(),
+           rot_t is not None)
+    if key not in _TABLES:
+        rng = np.random.default_rng(12345)
+        qs = rng.uniform(bounds[:, 0], bounds[:, 1], (table_size, len(joints)))
+        f = np.tile(q_fixed, (table_size, 1))
+        f[:, list(joints)] = qs
+        t = robot.fk(f)
+        feat = t[:, :3, 3]
+        if rot_t is not None:
+            scale = max(float(np.ptp(feat, axis=0).max()), 1e-3) / np.pi
+            feat = np.concatenate([feat, scale * t[:, :3, 0], scale * t[:, :3, 1]], axis=1)
+        else:
+            scale = 0.0
+        _TABLES[key] = (qs, cKDTree(feat), scale)
+    qs, tree, scale = _TABLES[key]
+    feat = pos_t if rot_t is None else np.concatenate(
+        [pos_t, scale * rot_t[:, :, 0], scale * rot_t[:, :, 1]], axis=1)
+    _, idx = tree.query(feat, k=k)
+    return qs[np.asarray(idx).reshape(pos_t.shape[0], k)]
+
+
+def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bounds=None,
+             orientation: bool | None = None, max_iter: int = 100, tol: float = 1e-9,
+             rot_tol: float = 1e-7, restarts: int = 4, seed: int = 0) -> IKResult:
+    """Solve joints for ``targets``: positions (N, 3) [m] or transforms (N, 4, 4).
+
+    Parameters
+    ----------
+    joints : indices of the joints to solve (default: the robot's learned joints); the
+        others stay at ``q_fixed`` (default: the robot's held values).
+    q0 : initial guesses (N, len(joints)); default the middle of the bounds.
+    bounds : (len(joints), 2); default the learned ranges for learned joints, else limits.
+    orientation : match the orientation too; default only when transforms are given and
+        six or more joints are free.
+    tol, rot_tol : success thresholds on position [m] and orientation [rad] error.
+    restarts : seeded random restarts for the poses that did not converge.
+    """
+    joints = tuple(robot.learn if joints is None else joints)
+    tg = np.asarray(targets, dtype=float)
+    if tg.ndim == 1:
+        tg = tg[None]
+    if tg.ndim == 2 and tg.shape[1] == 3:
+        pos_t, rot_t = tg, None
+    elif tg.ndim == 3 and tg.shape[1:] == (4, 4):
+        pos_t, rot_t = tg[:, :3, 3], tg[:, :3, :3]
+    else:
+        raise InputError(f"targets must be (N, 3) positions or (N, 4, 4) poses, got {tg.shape}")
+    if not np.all(np.isfinite(tg)):
+        raise InputError("targets must be finite")
+    use_rot = (rot_t is not None and len(joints) >= 6) if orientation is None else orientation
+    if use_rot and rot_t is None:
+        raise InputError("orientation matching needs (N, 4, 4) targets")
+    n = pos_t.shape[0]
+    nf = len(joints)
+    if bounds is None:
+        bounds = np.array([robot.learn_ranges[robot.learn.index(j)] if j in robot.learn
+                           else robot.limits[j] for j in joints])
+    bounds = np.asarray(bounds, dtype=float)
+    full = np.zeros((n, robot.n_joints))
+    if q_fixed is not None:
+        full[:] = q_fixed
+    elif robot.held:
+        full[:, list(robot.held)] = robot.hold
+    rng = np.random.default_rng(seed)
+    seeds = None
+    if q0 is None:
+        # start from the nearest of a table of FK samples; restarts take the next nearest
+        seeds = _nearest_seeds(robot, joints, bounds, full[0], pos_t, rot_t if use_rot else None,
+                               restarts + 1)
+        q = seeds[:, 0].copy()
+    else:
+        q = np.array(np.broadcast_to(q0, (n, nf)), dtype=float)
+    q = np.clip(q, bounds[:, 0], bounds[:, 1])
+
+    def residual(qq, idx):
+        f = full[idx].copy()
+        f[:, list(joints)] = qq
+        t = robot.fk(f)
+        e = pos_t[idx] - t[:, :3, 3]
+        if use_rot:
+            e = np.concatenate([e, _rot_residual(t[:, :3, :3], rot_t[idx])], axis=1)
+        return f, t, e
+
+    total_iter = 0
+    active = np.arange(n)
+    for attempt in range(restarts + 1):
+        if attempt > 0:
+            # the next-nearest table entry (random ones do worse over wide limits)
+            q[active] = (seeds[active, attempt] if seeds is not None and attempt < seeds.shape[1]
+                         else rng.uniform(bounds[:, 0], bounds[:, 1], (active.size, nf)))
+        # iterate only the poses still unsolved; each keeps its own damping
+        work = active.copy()
+        lam = np.full(work.size, 1e-3)
+        qa = q[work]
+        f, _, e = residual(qa, work)
+        cost = np.einsum("ni,ni->n", e, e)
+        for _ in range(max_iter):
+            total_iter += 1
+            jac = robot.jacobian(f)[:, :, list(joints)]
+            if not use_rot:
+                jac = jac[:, :3]
+            jtj = np.einsum("nki,nkj->nij", jac, jac)
+            g = np.einsum("nki,nk->ni", jac, e)
+            a = jtj + lam[:, None, None] * (np.eye(nf) + np.einsum(
+                "nii->ni", jtj)[:, :, None] * np.eye(nf))
+            step = np.linalg.solve(a, g[:, :, None])[:, :, 0]
+            q_new = np.clip(qa + step, bounds[:, 0], bounds[:, 1])
+            f_new, _, e_new = residual(q_new, work)
+            c_new = np.einsum("ni,ni->n", e_new, e_new)
+            better = c_new < cost
+            qa[better], f[better], e[better], cost[better] = (q_new[better], f_new[better],
+                                                              e_new[better], c_new[better])
+            lam = np.where(better, lam / 3, lam * 4).clip(1e-12, 1e12)
+            done = np.linalg.norm(e[:, :3], axis=1) < tol
+            if use_rot:
+                done &= np.linalg.norm(e[:, 3:], axis=1) < rot_tol
+            stuck = lam >= 1e12
+            finished = done | stuck
+            if finished.any():
+                q[work[finished]] = qa[finished]
+                keep = ~finished
+                work, qa, f, e, cost, lam = (work[keep], qa[keep], f[keep], e[keep], cost[keep],
+                                             lam[keep])
+            if work.size == 0:
+                break
+        q[work] = qa
+        full_now = full[active].copy()
+        full_now[:, list(joints)] = q[active]
+        t_now = robot.fk(full_now)
+        ok = np.linalg.norm(pos_t[active] - t_now[:, :3, 3], axis=1) < tol
+        if use_rot:
+            ok &= orientation_error(t_now[:, :3, :3], rot_t[active]) < rot_tol
+        active = active[~ok]
+        if active.size == 0:
+            break
+    full[:, list(joints)] = q
+    t = robot.fk(full)
+    pe = np.linalg.norm(pos_t - t[:, :3, 3], axis=1)
+    oe = orientation_error(t[:, :3, :3], rot_t) if rot_t is not None else np.zeros(n)
+    success = pe < tol
+    if use_rot:
+        success &= oe < rot_tol
+    return IKResult(full, success, pe, oe, total_iter)

@@ -1,0 +1,181 @@
+"""Serial robots in standard Denavit-Hartenberg form, with batched forward kinematics.
+
+``A_k = Rz(theta_k) Tz(d_k) Tx(a_k) Rx(alpha_k)`` and ``T = base A_1 ... A_n``
+(thesis eqs. 54–56), with ``theta_k = q_k + theta_offset_k`` for a revolute joint and
+``d_k = q_k + d_k`` for a prismatic one. Lengths in metres, angles in radians.
+
+Orientation encoding for learned models: the first two columns of the rotation matrix
+(the "6D" representation of Zhou et al., CVPR 2019). Unlike Euler angles it has no
+singularity and unlike quaternions no double cover (q and -q), so nearby poses always
+have nearby encodings: a network's input is continuous in the pose.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["Robot", "pose_features", "rotation_to_quaternion", "quaternion_to_rotation"]
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A serial robot: DH table, joint types and limits, learned/held joint split."""
+
+    name: str
+    theta_offset: np.ndarray
+    d: np.ndarray
+    a: np.ndarray
+    alpha: np.ndarray
+    limits: np.ndarray                  # (n, 2)
+    prismatic: np.ndarray = None        # (n,) bool
+    learn: tuple[int, ...] = ()          # 0-based indices of learned joints
+    learn_ranges: np.ndarray | None = None   # (len(learn), 2)
+    hold: np.ndarray | None = None       # values of the other joints, in order
+    base: np.ndarray = field(default_factory=lambda: np.eye(4))
+    source_hash: str = ""
+
+    def __post_init__(self):
+        n = len(self.d)
+        if self.prismatic is None:
+            object.__setattr__(self, "prismatic", np.zeros(n, dtype=bool))
+        if not self.learn:
+            object.__setattr__(self, "learn", tuple(range(n)))
+        if self.learn_ranges is None:
+            object.__setattr__(self, "learn_ranges", self.limits[list(self.learn)].copy())
+        if self.hold is None:
+            object.__setattr__(self, "hold", np.zeros(n - len(self.learn)))
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.d)
+
+    @property
+    def held(self) -> tuple[int, ...]:
+        return tuple(i for i in range(self.n_joints) if i not in self.learn)
+
+    def full_joints(self, q_learned) -> np.ndarray:
+        """Joint vectors with the held joints filled in: (N, n_learn) -> (N, n)."""
+        q = np.atleast_2d(np.asarray(q_learned, dtype=float))
+        if q.shape[1] != len(self.learn):
+            raise InputError(f"expected {len(self.learn)} learned joints, got {q.shape[1]}")
+        full = np.empty((q.shape[0], self.n_joints))
+        full[:, list(self.learn)] = q
+        if self.held:
+            full[:, list(self.held)] = self.hold
+        return full
+
+    # --- forward kinematics ------------------------------------------------------------
+    def fk(self, q) -> np.ndarray:
+        """Homogeneous tool transforms for joint vectors ``q`` (N, n) -> (N, 4, 4)."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        if q.shape[1] != self.n_joints:
+            raise InputError(f"{self.name} has {self.n_joints} joints, got {q.shape[1]} values")
+        if not np.all(np.isfinite(q)):
+            raise InputError("joint values must be finite")
+        t = np.broadcast_to(self.base, (q.shape[0], 4, 4)).copy()
+        for k in range(self.n_joints):
+            t = t @ self._link(k, q[:, k])
+        return t
+
+    def frames(self, q) -> np.ndarray:
+        """Every frame's transform, base first: (N, n+1, 4, 4)."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        out = np.empty((q.shape[0], self.n_joints + 1, 4, 4))
+        t = np.broadcast_to(self.base, (q.shape[0], 4, 4)).copy()
+        out[:, 0] = t
+        for k in range(self.n_joints):
+            t = t @ self._link(k, q[:, k])
+            out[:, k + 1] = t
+        return out
+
+    def _link(self, k, qk):
+        if self.prismatic[k]:
+            th = np.full_like(qk, self.theta_offset[k])
+            dk = qk + self.d[k]
+        else:
+            th = qk + self.theta_offset[k]
+            dk = np.full_like(qk, self.d[k])
+        ct, st = np.cos(th), np.sin(th)
+        ca, sa = np.cos(self.alpha[k]), np.sin(self.alpha[k])
+        m = np.zeros((qk.size, 4, 4))
+        m[:, 0, 0], m[:, 0, 1], m[:, 0, 2], m[:, 0, 3] = ct, -st * ca, st * sa, self.a[k] * ct
+        m[:, 1, 0], m[:, 1, 1], m[:, 1, 2], m[:, 1, 3] = st, ct * ca, -ct * sa, self.a[k] * st
+        m[:, 2, 1], m[:, 2, 2], m[:, 2, 3] = sa, ca, dk
+        m[:, 3, 3] = 1.0
+        return m
+
+    def position(self, q) -> np.ndarray:
+        return self.fk(q)[:, :3, 3]
+
+    def jacobian(self, q) -> np.ndarray:
+        """Geometric Jacobian (N, 6, n): rows linear then angular velocity."""
+        f = self.frames(q)
+        pe = f[:, -1, :3, 3]
+        jac = np.empty((f.shape[0], 6, self.n_joints))
+        for k in range(self.n_joints):
+            z = f[:, k, :3, 2]
+            if self.prismatic[k]:
+                jac[:, :3, k] = z
+                jac[:, 3:, k] = 0.0
+            else:
+                jac[:, :3, k] = np.cross(z, pe - f[:, k, :3, 3])
+                jac[:, 3:, k] = z
+        return jac
+
+    def fk_torch(self, q):
+        """Forward kinematics in torch (differentiable, any device/dtype of ``q``)."""
+        import torch
+
+        n = q.shape[0]
+        dev, dt = q.device, q.dtype
+        t = torch.as_tensor(self.base, dtype=dt, device=dev).expand(n, 4, 4)
+        zero = torch.zeros(n, dtype=dt, device=dev)
+        one = torch.ones(n, dtype=dt, device=dev)
+        for k in range(self.n_joints):
+            if self.prismatic[k]:
+                th = zero + self.theta_offset[k]
+                dk = q[:, k] + self.d[k]
+            else:
+                th = q[:, k] + self.theta_offset[k]
+                dk = zero + self.d[k]
+            ct, st = torch.cos(th), torch.sin(th)
+            ca, sa = float(np.cos(self.alpha[k])), float(np.sin(self.alpha[k]))
+            ak = float(self.a[k])
+            m = torch.stack([
+                torch.stack([ct, -st * ca, st * sa, ak * ct], -1),
+                torch.stack([st, ct * ca, -ct * sa, ak * st], -1),
+                torch.stack([zero, zero + sa, zero + ca, dk], -1),
+                torch.stack([zero, zero, zero, one], -1)], -2)
+            t = t @ m
+        return t
+
+
+def pose_features(t) -> np.ndarray:
+    """Position [m] and 6D orientation of transforms (N, 4, 4) -> (N, 9)."""
+    t = np.asarray(t)
+    return np.concatenate([t[:, :3, 3], t[:, :3, 0], t[:, :3, 1]], axis=1)
+
+
+def rotation_to_quaternion(r) -> np.ndarray:
+    """Unit quaternions [w, x, y, z] (w >= 0) of rotation matrices (N, 3, 3)."""
+    from scipy.spatial.transform import Rotation
+
+    q = Rotation.from_matrix(np.asarray(r)).as_quat()  # x, y, z, w
+    q = np.concatenate([q[:, 3:], q[:, :3]], axis=1)
+    return q * np.where(q[:, :1] < 0, -1.0, 1.0)
+
+
+def quaternion_to_rotation(q) -> np.ndarray:
+    """Rotation matrices of quaternions [w, x, y, z] (normalised first)."""
+    from scipy.spatial.transform import Rotation
+
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    norm = np.linalg.norm(q, axis=1, keepdims=True)
+    if np.any(norm < 1e-9) or not np.all(np.isfinite(q)):
+        raise InputError("quaternion must be finite and non-zero")
+    q = q / norm
+    return Rotation.from_quat(np.concatenate([q[:, 1:], q[:, :1]], axis=1)).as_matrix()

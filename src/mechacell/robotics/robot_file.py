@@ -1,0 +1,173 @@
+"""Robot files (TOML, see DESIGN.md): validation, loading, writing.
+
+Catalog names (``irb140``, ``lrmate200ic``) or a path. Lengths in the file's ``units``
+(mm or m), angles in rad. Optional ``[learn]`` picks the learned joints (1-based), their
+ranges (default: the joint limits) and the values of the held joints.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ..errors import InputError
+from .robot import Robot
+
+__all__ = ["load_robot", "robot_to_toml", "CATALOG"]
+
+CATALOG = ("irb140", "lrmate200ic")
+_SCALE = {"mm": 1e-3, "m": 1.0}
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class _Joint(_Strict):
+    theta_offset: float = 0.0
+    d: float = 0.0
+    a: float = 0.0
+    alpha: float = 0.0
+    type: Literal["revolute", "prismatic"] = "revolute"
+    limits: tuple[float, float]
+
+    @model_validator(mode="after")
+    def _limits(self):
+        if not self.limits[0] < self.limits[1]:
+            raise ValueError(f"limits min ({self.limits[0]}) must be below max "
+                             f"({self.limits[1]})")
+        return self
+
+
+class _Learn(_Strict):
+    joints: list[int] = Field(min_length=1)
+    ranges: list[tuple[float, float]] | None = None
+    hold: list[float] = []
+
+
+class _RobotFile(_Strict):
+    name: str
+    units: Literal["mm", "m"] = "mm"
+    joint: list[_Joint] = Field(min_length=1)
+    learn: _Learn | None = None
+    base: list[list[float]] | None = None
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        n = len(self.joint)
+        if self.learn is None:
+            return self
+        js = self.learn.joints
+        if len(set(js)) != len(js) or any(not 1 <= j <= n for j in js):
+            raise ValueError(f"learn.joints must be distinct joint numbers 1..{n}, got {js}")
+        if len(self.learn.hold) != n - len(js):
+            raise ValueError(f"learn.hold needs {n - len(js)} values (one per joint not "
+                             f"learned), got {len(self.learn.hold)}")
+        held = [i for i in range(1, n + 1) if i not in js]
+        for j, v in zip(held, self.learn.hold, strict=True):
+            lo, hi = self.joint[j - 1].limits
+            if not lo <= v <= hi:
+                raise ValueError(f"learn.hold value {v} for joint {j} is outside its limits "
+                                 f"[{lo}, {hi}]")
+        if self.learn.ranges is not None:
+            if len(self.learn.ranges) != len(js):
+                raise ValueError("learn.ranges needs one [min, max] per learned joint")
+            for j, (lo, hi) in zip(js, self.learn.ranges, strict=True):
+                if not lo < hi:
+                    raise ValueError(f"learn.ranges for joint {j}: min ({lo}) must be below "
+                                     f"max ({hi})")
+                jl = self.joint[j - 1].limits
+                if lo < jl[0] - 1e-12 or hi > jl[1] + 1e-12:
+                    raise ValueError(f"learn.ranges for joint {j} [{lo}, {hi}] exceeds its "
+                                     f"limits {list(jl)}")
+        if self.base is not None:
+            b = np.asarray(self.base, dtype=float)
+            if b.shape != (4, 4):
+                raise ValueError("base must be a 4x4 matrix")
+        return self
+
+
+def _format(source: str, err: ValidationError) -> str:
+    parts = []
+    for e in err.errors():
+        loc = ".".join(str(x) if not isinstance(x, int) else f"[{x + 1}]" for x in e["loc"])
+        loc = loc.replace(".[", "[") or "(file)"
+        val = e.get("input")
+        shown = "" if isinstance(val, dict | list) else f" (got {val!r})"
+        msg = e["msg"].removeprefix("Value error, ")
+        parts.append(f"{loc}: {msg}{shown}")
+    return f"robot file {source}: " + "; ".join(parts)
+
+
+def load_robot(ref: str | Path) -> Robot:
+    """Load a robot by catalog name or TOML path, validated, in SI units."""
+    path = Path(ref)
+    if str(ref).lower() in CATALOG:
+        entry = resources.files("mechacell") / "data" / "robots" / f"{str(ref).lower()}.toml"
+        text, source = entry.read_text(), f"catalog:{str(ref).lower()}"
+    elif path.is_file():
+        text, source = path.read_text(), str(path)
+    else:
+        raise InputError(f"robot {str(ref)!r} is neither a catalog name ({', '.join(CATALOG)}) "
+                         "nor a file")
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"robot file {source} is not valid TOML: {e}") from None
+    try:
+        spec = _RobotFile.model_validate(raw)
+    except ValidationError as e:
+        raise InputError(_format(source, e)) from None
+    return _to_robot(spec, hashlib.sha256(text.encode()).hexdigest())
+
+
+def _to_robot(spec: _RobotFile, digest: str) -> Robot:
+    s = _SCALE[spec.units]
+    js = spec.joint
+    pris = np.array([j.type == "prismatic" for j in js])
+    limits = np.array([j.limits for j in js], dtype=float)
+    # a prismatic joint's limits are lengths
+    limits[pris] *= s
+    learn = tuple(j - 1 for j in spec.learn.joints) if spec.learn else ()
+    ranges = None
+    if spec.learn and spec.learn.ranges is not None:
+        ranges = np.array(spec.learn.ranges, dtype=float)
+        ranges[[pris[i] for i in learn]] *= s
+    hold = np.array(spec.learn.hold, dtype=float) if spec.learn else None
+    base = np.eye(4) if spec.base is None else np.array(spec.base, dtype=float)
+    base[:3, 3] *= s
+    return Robot(spec.name, np.array([j.theta_offset for j in js]),
+                 np.array([j.d for j in js]) * s, np.array([j.a for j in js]) * s,
+                 np.array([j.alpha for j in js]), limits, pris, learn, ranges, hold, base,
+                 digest)
+
+
+def robot_to_toml(robot: Robot, comment: str = "") -> str:
+    """The robot as a TOML robot file (lengths in mm)."""
+    lines = [f"# {ln}" for ln in comment.splitlines()] if comment else []
+    lines += [f'name = "{robot.name}"', 'units = "mm"']
+    if not np.allclose(robot.base, np.eye(4)):
+        b = robot.base.copy()
+        b[:3, 3] *= 1e3
+        lines.append("base = [" + ", ".join("[" + ", ".join(repr(float(x)) for x in row) + "]"
+                                            for row in b) + "]")
+    for k in range(robot.n_joints):
+        lim = robot.limits[k] * (1e3 if robot.prismatic[k] else 1.0)
+        lines += ["", "[[joint]]", f"theta_offset = {float(robot.theta_offset[k])!r}",
+                  f"d = {float(robot.d[k]) * 1e3!r}", f"a = {float(robot.a[k]) * 1e3!r}",
+                  f"alpha = {float(robot.alpha[k])!r}",
+                  f'type = "{"prismatic" if robot.prismatic[k] else "revolute"}"',
+                  f"limits = [{float(lim[0])!r}, {float(lim[1])!r}]"]
+    lines += ["", "[learn]", f"joints = {[i + 1 for i in robot.learn]}",
+              "ranges = [" + ", ".join(f"[{float(lo)!r}, {float(hi)!r}]"
+                                       for lo, hi in robot.learn_ranges) + "]",
+              f"hold = {[float(h) for h in robot.hold]}", ""]
+    return "\n".join(lines)
+
+
