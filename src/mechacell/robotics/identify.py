@@ -277,33 +277,51 @@ def identify_dh(jog: JogData, *, name: str = "identified robot", min_samples: in
     ident = _dh_from_axes(name, axes, tool, home, pris, parallel_tol, intersect_tol,
                           warn_angle_deg)
     if refine:
-        ident.robot, ident.rms_before, ident.rms_after = _refine(ident.robot, jog)
+        frozen = [k for k, pc in enumerate(ident.pairs) if pc.case in ("parallel",
+                                                                          "coincident")]
+        ident.robot, ident.rms_before, ident.rms_after = _refine(ident.robot, jog, frozen)
     return ident
 
 
-def _refine(robot: Robot, jog: JogData):
-    """Kinematic calibration: all DH parameters and the base pose by least squares on
-    every jog point at once (starting from the geometric identification). Redundant
-    directions (nearly parallel axes) are left where the start put them by the
-    trust-region solver's minimum-norm steps."""
+def _refine(robot: Robot, jog: JogData, frozen_d):
+    """Kinematic calibration: the DH parameters and the base pose by least squares on
+    every jog point at once, starting from the geometric identification.
+
+    Directions that change nothing are held so the table stays the geometric one where
+    data cannot decide: the base's rotation about and shift along axis 1 (the same as
+    theta_1 and d_1), and ``d`` after a parallel pair (``frozen_d``: the common normal
+    may slide along parallel axes), and the last frame's twist (it only turns the
+    tool frame about the tool point)."""
     from dataclasses import replace
 
     from scipy.optimize import least_squares
-    from scipy.spatial.transform import Rotation
 
     n = robot.n_joints
-    x0 = np.concatenate([robot.theta_offset, robot.d, robot.a, robot.alpha, np.zeros(6)])
+    free_d = np.ones(n, bool)
+    free_d[list(frozen_d)] = False
+    nd = int(free_d.sum())
+    b0 = robot.base
 
     def build(x):
-        b = robot.base.copy()
-        b[:3, :3] = Rotation.from_rotvec(x[4 * n:4 * n + 3]).as_matrix() @ robot.base[:3, :3]
-        b[:3, 3] = robot.base[:3, 3] + x[4 * n + 3:]
-        return replace(robot, theta_offset=x[:n], d=x[n:2 * n], a=x[2 * n:3 * n],
-                       alpha=x[3 * n:4 * n], base=b)
+        d = robot.d.copy()
+        d[free_d] = x[n:n + nd]
+        o = n + nd
+        rx, ry, tx, ty = x[o + 2 * n - 1:]
+        tilt = np.array([[1.0, 0, ry], [0, 1.0, -rx], [-ry, rx, 1.0]])
+        u, _, vt = np.linalg.svd(tilt)  # nearest rotation to the small-angle matrix
+        b = b0.copy()
+        b[:3, :3] = b0[:3, :3] @ (u @ vt)
+        b[:3, 3] = b0[:3, 3] + b0[:3, :3] @ np.array([tx, ty, 0.0])
+        alpha = np.append(x[o + n:o + 2 * n - 1], robot.alpha[-1])
+        wrap = lambda v: np.remainder(v + np.pi, 2 * np.pi) - np.pi  # noqa: E731
+        return replace(robot, theta_offset=wrap(x[:n]), d=d, a=x[o:o + n], alpha=wrap(alpha),
+                       base=b)
 
     def resid(x):
         return (build(x).position(jog.q) - jog.p).ravel()
 
+    x0 = np.concatenate([robot.theta_offset, robot.d[free_d], robot.a, robot.alpha[:-1],
+                         np.zeros(4)])
     r0 = resid(x0)
     sol = least_squares(resid, x0, method="trf", x_scale="jac", xtol=1e-12, ftol=1e-12,
                         max_nfev=200)
@@ -363,10 +381,12 @@ def _dh_from_axes(name, axes, tool, home, pris, parallel_tol, intersect_tol, war
         if k < n - 1:
             warn = ""
             if min(ang, math.pi - ang) < math.radians(warn_angle_deg):
-                warn = (f"axes {k + 1} and {k + 2} are {'parallel' if near_par else 'nearly parallel'}"
-                        f" ({math.degrees(min(ang, math.pi - ang)):.3g} deg): their DH offsets are "
-                        "ill-conditioned" + (" (common normal taken through the previous "
-                                             "origin, d = 0)" if near_par else ""))
+                kind = "parallel" if near_par else "nearly parallel"
+                warn = (f"axes {k + 1} and {k + 2} are {kind} "
+                        f"({math.degrees(min(ang, math.pi - ang)):.3g} deg): their DH offsets "
+                        "are ill-conditioned")
+                if near_par:
+                    warn += " (common normal taken through the previous origin, d = 0)"
                 warnings.append(warn)
             pairs.append(PairCondition((k + 1, k + 2), case, math.degrees(ang), dist * 1e3, warn))
         o_prev, x_prev, z_prev = o_k, x_k, zb

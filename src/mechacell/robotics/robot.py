@@ -36,6 +36,8 @@ class Robot:
     learn_ranges: np.ndarray | None = None   # (len(learn), 2)
     hold: np.ndarray | None = None       # values of the other joints, in order
     base: np.ndarray = field(default_factory=lambda: np.eye(4))
+    tool: np.ndarray = field(default_factory=lambda: np.zeros(3))   # tool point, last frame
+    trajectory_tilt: tuple[float, float] = (0.0, 0.0)                 # deg about X, Y
     source_hash: str = ""
 
     def __post_init__(self):
@@ -79,10 +81,16 @@ class Robot:
         t = np.broadcast_to(self.base, (q.shape[0], 4, 4)).copy()
         for k in range(self.n_joints):
             t = t @ self._link(k, q[:, k])
+        return self._with_tool(t)
+
+    def _with_tool(self, t):
+        if np.any(self.tool):
+            t = t.copy()
+            t[..., :3, 3] += t[..., :3, :3] @ self.tool
         return t
 
     def frames(self, q) -> np.ndarray:
-        """Every frame's transform, base first: (N, n+1, 4, 4)."""
+        """Every frame's transform, base first: (N, n+1, 4, 4); the last carries the tool."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
         out = np.empty((q.shape[0], self.n_joints + 1, 4, 4))
         t = np.broadcast_to(self.base, (q.shape[0], 4, 4)).copy()
@@ -90,6 +98,7 @@ class Robot:
         for k in range(self.n_joints):
             t = t @ self._link(k, q[:, k])
             out[:, k + 1] = t
+        out[:, -1] = self._with_tool(out[:, -1])
         return out
 
     def _link(self, k, qk):
@@ -151,6 +160,10 @@ class Robot:
                 torch.stack([zero, zero + sa, zero + ca, dk], -1),
                 torch.stack([zero, zero, zero, one], -1)], -2)
             t = t @ m
+        if np.any(self.tool):
+            tool = torch.as_tensor(self.tool, dtype=dt, device=dev)
+            pos = t[:, :3, 3] + t[:, :3, :3] @ tool
+            t = torch.cat([torch.cat([t[:, :3, :3], pos[:, :, None]], 2), t[:, 3:]], 1)
         return t
 
 

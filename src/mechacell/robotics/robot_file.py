@@ -51,12 +51,22 @@ class _Learn(_Strict):
     hold: list[float] = []
 
 
+class _Tool(_Strict):
+    offset: tuple[float, float, float]
+
+
+class _Trajectories(_Strict):
+    tilt_deg: tuple[float, float] = (0.0, 0.0)
+
+
 class _RobotFile(_Strict):
     name: str
     units: Literal["mm", "m"] = "mm"
     joint: list[_Joint] = Field(min_length=1)
     learn: _Learn | None = None
     base: list[list[float]] | None = None
+    tool: _Tool | None = None
+    trajectories: _Trajectories | None = None
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -142,10 +152,12 @@ def _to_robot(spec: _RobotFile, digest: str) -> Robot:
     hold = np.array(spec.learn.hold, dtype=float) if spec.learn else None
     base = np.eye(4) if spec.base is None else np.array(spec.base, dtype=float)
     base[:3, 3] *= s
+    tool = np.zeros(3) if spec.tool is None else np.array(spec.tool.offset) * s
+    tilt = (0.0, 0.0) if spec.trajectories is None else tuple(spec.trajectories.tilt_deg)
     return Robot(spec.name, np.array([j.theta_offset for j in js]),
                  np.array([j.d for j in js]) * s, np.array([j.a for j in js]) * s,
                  np.array([j.alpha for j in js]), limits, pris, learn, ranges, hold, base,
-                 digest)
+                 tool, tilt, digest)
 
 
 def robot_to_toml(robot: Robot, comment: str = "") -> str:
@@ -164,6 +176,11 @@ def robot_to_toml(robot: Robot, comment: str = "") -> str:
                   f"alpha = {float(robot.alpha[k])!r}",
                   f'type = "{"prismatic" if robot.prismatic[k] else "revolute"}"',
                   f"limits = [{float(lim[0])!r}, {float(lim[1])!r}]"]
+    if np.any(robot.tool):
+        lines += ["", "[tool]", "offset = [" + ", ".join(repr(float(x) * 1e3)
+                                                          for x in robot.tool) + "]"]
+    if any(robot.trajectory_tilt):
+        lines += ["", "[trajectories]", f"tilt_deg = {list(map(float, robot.trajectory_tilt))}"]
     lines += ["", "[learn]", f"joints = {[i + 1 for i in robot.learn]}",
               "ranges = [" + ", ".join(f"[{float(lo)!r}, {float(hi)!r}]"
                                        for lo, hi in robot.learn_ranges) + "]",

@@ -1,0 +1,175 @@
+"""``mechacell robot``: forward kinematics, DH identification, validation, trajectories."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from ..errors import InputError
+from ._common import console, friendly_errors, print_json
+
+app = typer.Typer(help="Serial robots: FK, DH identification, validation trajectories.",
+                  no_args_is_help=True)
+
+ROBOT_HELP = "catalog name (irb140, lrmate200ic) or a robot TOML file"
+
+
+def _parse_floats(text: str, what: str) -> np.ndarray:
+    try:
+        vals = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise InputError(f"{what} must be comma-separated numbers, got {text!r}") from None
+    if not np.all(np.isfinite(vals)):
+        raise InputError(f"{what} must be finite, got {text!r}")
+    return vals
+
+
+def _write_new(path: Path, text: str, force: bool) -> None:
+    if path.exists() and not force:
+        raise InputError(f"{path} exists; pass --force to replace it")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+
+
+@app.command("fk")
+@friendly_errors
+def fk_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
+           joints: str = typer.Option(..., help="joint values q1,q2,... [rad]"),
+           json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """Forward kinematics of one joint vector: tool position, rotation and quaternion."""
+    from ..robotics import load_robot, rotation_to_quaternion
+
+    rb = load_robot(robot)
+    q = _parse_floats(joints, "--joints")
+    if q.size != rb.n_joints:
+        raise InputError(f"{rb.name} has {rb.n_joints} joints, --joints gave {q.size}")
+    for k, (v, (lo, hi)) in enumerate(zip(q, rb.limits, strict=True)):
+        if not lo <= v <= hi:
+            raise InputError(f"joint {k + 1} = {v} is outside its limits [{lo}, {hi}]")
+    t = rb.fk(q[None])[0]
+    out = {"position_mm": (t[:3, 3] * 1e3).tolist(), "rotation": t[:3, :3].tolist(),
+           "quaternion": rotation_to_quaternion(t[None, :3, :3])[0].tolist()}
+    if json_out:
+        print_json(out)
+        return
+    console.print(f"{rb.name}: position [mm] {np.round(out['position_mm'], 4).tolist()}")
+    console.print(f"quaternion [w, x, y, z] {np.round(out['quaternion'], 6).tolist()}")
+
+
+def _dh_table(rb, title):
+    table = Table(title=title)
+    for col in ("joint", "theta offset [rad]", "d [mm]", "a [mm]", "alpha [rad]"):
+        table.add_column(col, justify="right")
+    for k in range(rb.n_joints):
+        table.add_row(str(k + 1), f"{rb.theta_offset[k]:.6f}", f"{rb.d[k] * 1e3:.4f}",
+                      f"{rb.a[k] * 1e3:.4f}", f"{rb.alpha[k]:.6f}")
+    return table
+
+
+@app.command("identify-dh")
+@friendly_errors
+def identify_cmd(jog: Path = typer.Argument(..., help="jog CSV: joint, q1..qn [rad], x,y,z [mm]"),
+                 out: Path = typer.Option(None, help="write the identified robot TOML here"),
+                 force: bool = typer.Option(False, help="replace --out if it exists"),
+                 min_samples: int = typer.Option(400, help="least samples per joint jog"),
+                 min_sweep: float = typer.Option(0.5, help="least swept angle per joint [rad]"),
+                 json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """Identify a DH model from joint-by-joint jog measurements."""
+    from ..robotics import robot_to_toml
+    from ..robotics.identify import identify_dh, read_jog
+
+    ident = identify_dh(read_jog(jog), name=f"identified from {jog.name}",
+                        min_samples=min_samples, min_sweep=min_sweep)
+    rb = ident.robot
+    result = {"dh": [{"theta_offset": float(rb.theta_offset[k]), "d_mm": float(rb.d[k] * 1e3),
+                      "a_mm": float(rb.a[k] * 1e3), "alpha": float(rb.alpha[k])}
+                     for k in range(rb.n_joints)],
+              "base": rb.base.tolist(), "pairs": [p.__dict__ for p in ident.pairs],
+              "warnings": ident.warnings, "jog_rms_mm_geometric": ident.rms_before * 1e3,
+              "jog_rms_mm_calibrated": ident.rms_after * 1e3}
+    if out is not None:
+        _write_new(out, robot_to_toml(rb, f"Identified by mechacell from {jog.name}.\n"
+                                          "Limits are placeholders: set the robot's own."),
+                   force)
+        result["out"] = str(out)
+    if json_out:
+        print_json(result)
+        return
+    console.print(_dh_table(rb, f"DH identified from {jog.name}"))
+    for p in ident.pairs:
+        console.print(f"axes {p.joints[0]}-{p.joints[1]}: {p.case}, {p.angle_deg:.4f} deg, "
+                      f"{p.distance_mm:.4f} mm apart")
+    for w in ident.warnings:
+        console.print(f"[yellow]warning:[/] {w}")
+    console.print(f"jog residual: {result['jog_rms_mm_geometric']:.4f} mm geometric, "
+                  f"{result['jog_rms_mm_calibrated']:.4f} mm calibrated")
+    if out is not None:
+        console.print(f"wrote {out}")
+
+
+@app.command("validate")
+@friendly_errors
+def validate_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
+                 jog: Path = typer.Option(None, help="jog CSV to identify and validate"),
+                 threshold: float = typer.Option(0.06, help="largest acceptable MEE [mm]"),
+                 out: Path = typer.Option(None, help="write the chosen model's TOML here"),
+                 force: bool = typer.Option(False, help="replace --out if it exists"),
+                 json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """Validate a robot model (thesis Figure 100): MEE on the four trajectories."""
+    from ..robotics import load_robot, robot_to_toml
+    from ..robotics.identify import read_jog
+    from ..robotics.validation import validation_workflow
+
+    ref = load_robot(robot)
+    if threshold <= 0:
+        raise InputError(f"--threshold must be > 0, got {threshold}")
+    report = validation_workflow(ref, read_jog(jog) if jog else None, threshold_mm=threshold)
+    model = report.pop("identified_robot", None)
+    if out is not None:
+        chosen = model if report["model"] == "identified" else ref
+        _write_new(out, robot_to_toml(chosen, report["decision"]), force)
+        report["out"] = str(out)
+    if json_out:
+        print_json(report)
+        return
+    console.print(f"{ref.name}: IK(FK) round trip on the trajectories within "
+                  f"{report['round_trip_max_error_mm']:.2e} mm")
+    if "mee" in report:
+        table = Table(title="FK model error (cf. thesis Table 14)")
+        for col in ("path", "MEE [mm]", "low", "high"):
+            table.add_column(col, justify="right")
+        for r in report["mee"]:
+            table.add_row(r["name"], f"{r['mee_mm']:.4f}", f"{r['low_change_pct']:+.1f} %",
+                          f"{r['high_change_pct']:+.1f} %")
+        console.print(table)
+    console.print(report["decision"])
+
+
+@app.command("trajectories")
+@friendly_errors
+def trajectories_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
+                     plot: Path = typer.Option(..., help="PNG of the workspace and paths"),
+                     json_out: bool = typer.Option(False, "--json",
+                                                   help="print one JSON object")):
+    """The four validation trajectories, placed and solved, drawn over the workspace."""
+    from ..report import piezo_figures
+    from ..report.robot_figures import plot_workspace_and_trajectories
+    from ..robotics import load_robot
+    from ..robotics.trajectories import validation_trajectories
+
+    rb = load_robot(robot)
+    trs = validation_trajectories(rb)
+    piezo_figures.save(plot_workspace_and_trajectories(rb, trs), plot)
+    rows = [{"name": t.name, "level": t.level, "points": int(t.points.shape[0]),
+             "center_mm": (t.points.mean(axis=0) * 1e3).tolist(),
+             "extent_mm": (np.ptp(t.points, axis=0) * 1e3).tolist()} for t in trs]
+    if json_out:
+        print_json({"robot": rb.name, "trajectories": rows, "plot": str(plot)})
+        return
+    for r in rows:
+        console.print(f"{r['name']:10s} {r['level']:8s} {r['points']:4d} points, extent "
+                      f"{np.round(r['extent_mm'], 1).tolist()} mm")
+    console.print(f"wrote {plot}")

@@ -1,0 +1,93 @@
+"""IK data sets: unique random joint samples of the learned joints, their FK poses, and a
+seeded 70/15/15 split (thesis Section II §3.2–3.3), saved with their provenance.
+
+Inputs are the pose features of :func:`~mechacell.robotics.robot.pose_features`
+(position in metres and the 6D orientation); outputs the learned joints [rad].
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..errors import InputError
+from ..robotics.robot import Robot, pose_features
+
+__all__ = ["IKDataset", "make_dataset", "load_dataset", "SPLIT"]
+
+SPLIT = (0.70, 0.15, 0.15)
+
+
+@dataclass(frozen=True)
+class IKDataset:
+    """Joint samples ``q`` (N, n_learn), features ``x`` (N, 9), split index arrays."""
+
+    q: np.ndarray
+    x: np.ndarray
+    train: np.ndarray
+    val: np.ndarray
+    test: np.ndarray
+    meta: dict
+
+    def part(self, name: str):
+        idx = {"train": self.train, "val": self.val, "test": self.test}[name]
+        return self.x[idx], self.q[idx]
+
+    def save(self, path: str | Path) -> Path:
+        """Write an ``.npz`` (arrays plus the metadata as JSON). Refuses to overwrite."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(".npz")
+        if path.exists():
+            raise InputError(f"{path} exists; remove it or choose another name")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, q=self.q, x=self.x, train=self.train, val=self.val,
+                            test=self.test, meta=json.dumps(self.meta))
+        return path
+
+
+def make_dataset(robot: Robot, n: int = 10_000, seed: int = 0, split=SPLIT) -> IKDataset:
+    """``n`` unique joint samples drawn uniformly in the learned ranges, held joints fixed."""
+    if int(n) != n or n < 10:
+        raise InputError(f"n must be a whole number >= 10, got {n!r}")
+    n = int(n)
+    if len(split) != 3 or abs(sum(split) - 1) > 1e-9 or min(split) <= 0:
+        raise InputError(f"split must be three positive shares adding to 1, got {split}")
+    rng = np.random.default_rng(seed)
+    lo, hi = robot.learn_ranges[:, 0], robot.learn_ranges[:, 1]
+    q = rng.uniform(lo, hi, (n, len(robot.learn)))
+    # sampling without repetition: redraw any duplicated row (rare with floats, but the
+    # contract is that every row is unique)
+    while True:
+        _, first = np.unique(q, axis=0, return_index=True)
+        dup = np.setdiff1d(np.arange(n), first)
+        if dup.size == 0:
+            break
+        q[dup] = rng.uniform(lo, hi, (dup.size, len(robot.learn)))
+    x = pose_features(robot.fk(robot.full_joints(q)))
+    perm = rng.permutation(n)
+    n_tr = int(round(split[0] * n))
+    n_va = int(round(split[1] * n))
+    meta = {"robot": robot.name, "robot_sha256": robot.source_hash, "seed": seed, "n": n,
+            "split": list(split), "learn_joints": [i + 1 for i in robot.learn],
+            "ranges": robot.learn_ranges.tolist(), "hold": robot.hold.tolist(),
+            "features": "position_m(3), rotation_col1(3), rotation_col2(3)",
+            "mechacell_version": __version__}
+    return IKDataset(q, x, np.sort(perm[:n_tr]), np.sort(perm[n_tr:n_tr + n_va]),
+                     np.sort(perm[n_tr + n_va:]), meta)
+
+
+def load_dataset(path: str | Path) -> IKDataset:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"data set not found: {path}")
+    try:
+        z = np.load(path, allow_pickle=False)
+        meta = json.loads(str(z["meta"]))
+        return IKDataset(z["q"], z["x"], z["train"], z["val"], z["test"], meta)
+    except (OSError, ValueError, KeyError) as e:
+        raise InputError(f"{path} is not a mechacell IK data set ({e})") from None
