@@ -43,15 +43,18 @@ def _rot_residual(r, rd):
 
 
 _TABLES: dict = {}
+_NN_SEEDS = 5
 
 
-def _nearest_seeds(robot, joints, bounds, q_fixed, pos_t, rot_t, k, table_size=20_000):
+def _nearest_seeds(robot, joints, bounds, q_fixed, pos_t, rot_t, k, table_size=None):
     """(N, k, n_free) starting guesses: the k nearest table configurations to each target."""
     from scipy.spatial import cKDTree
 
     key = (robot.source_hash or id(robot), tuple(joints), bounds.tobytes(), q_fixed.tobytes(),
            rot_t is not None)
     if key not in _TABLES:
+        # denser in more dimensions: 20k samples cover three joints, 6-D needs ~10x more
+        table_size = table_size or (20_000 if len(joints) <= 3 else 200_000)
         rng = np.random.default_rng(12345)
         qs = rng.uniform(bounds[:, 0], bounds[:, 1], (table_size, len(joints)))
         f = np.tile(q_fixed, (table_size, 1))
@@ -118,7 +121,7 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
     if q0 is None:
         # start from the nearest of a table of FK samples; restarts take the next nearest
         seeds = _nearest_seeds(robot, joints, bounds, full[0], pos_t, rot_t if use_rot else None,
-                               restarts + 1)
+                               min(restarts + 1, _NN_SEEDS))
         q = seeds[:, 0].copy()
     else:
         q = np.array(np.broadcast_to(q0, (n, nf)), dtype=float)

@@ -1,0 +1,84 @@
+import json
+import subprocess
+import sys
+from importlib import resources
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from mechacell.cli.main import app
+from mechacell.robotics import load_robot
+from mechacell.robotics.identify import synthetic_jog, write_jog
+
+runner = CliRunner()
+
+
+def run(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def test_fk_json_contract():
+    res = run("robot", "fk", "irb140", "--joints", "0,0,0,0,0,0", "--json")
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["position_mm"] == pytest.approx([515.0, 0.0, 712.0], abs=1e-9)
+    assert np.array(out["rotation"]).shape == (3, 3)
+    assert np.linalg.norm(out["quaternion"]) == pytest.approx(1.0)
+
+
+def test_identify_validate_and_trajectories(tmp_path):
+    rb = load_robot("lrmate200ic")
+    jog = tmp_path / "jog.csv"
+    write_jog(jog, synthetic_jog(rb, tool=(0.05, 0.0, 0.03), noise=2e-5))
+    out = tmp_path / "ident.toml"
+    res = run("robot", "identify-dh", jog, "--out", out, "--json")
+    assert res.exit_code == 0, res.output
+    rep = json.loads(res.stdout)
+    assert len(rep["dh"]) == 6 and rep["pairs"][1]["case"] == "parallel"
+    assert out.exists()
+    # never overwrite what is saved
+    res = run("robot", "identify-dh", jog, "--out", out)
+    assert res.exit_code == 2 and "exists" in res.output
+    ref = tmp_path / "ref.toml"
+    catalog = resources.files("mechacell") / "data" / "robots" / "lrmate200ic.toml"
+    ref.write_text(catalog.read_text() + "\n[tool]\noffset = [50.0, 0.0, 30.0]\n")
+    res = run("robot", "validate", ref, "--jog", jog, "--threshold", "0.02", "--json")
+    assert res.exit_code == 0, res.output
+    rep = json.loads(res.stdout)
+    assert rep["model"] == "identified" and rep["max_mee_mm"] <= 0.02
+    res = run("robot", "trajectories", "irb140", "--plot", tmp_path / "t.png", "--json")
+    assert res.exit_code == 0, res.output
+    assert len(json.loads(res.stdout)["trajectories"]) == 12
+    assert (tmp_path / "t.png").stat().st_size > 1000
+
+
+def test_ik_dataset_command(tmp_path):
+    res = run("ik", "dataset", "irb140", "--n", "500", "--seed", "1", "--out",
+              tmp_path / "d.npz", "--json")
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["train"] == 350
+    res = run("ik", "dataset", "irb140", "--n", "500", "--out", tmp_path / "d.npz")
+    assert res.exit_code == 2 and "exists" in res.output
+
+
+@pytest.mark.parametrize("args, message", [
+    (["robot", "fk", "irb140", "--joints", "0,0,0"], "has 6 joints"),
+    (["robot", "fk", "irb140", "--joints", "0,0,nan,0,0,0"], "finite"),
+    (["robot", "fk", "irb140", "--joints", "9,0,0,0,0,0"], "outside its limits"),
+    (["robot", "fk", "nosuchrobot", "--joints", "0"], "neither a catalog name"),
+    (["ik", "dataset", "irb140", "--n", "3", "--out", "x.npz"], "n must be"),
+])
+def test_bad_input_exits_2_without_traceback(args, message):
+    proc = subprocess.run([sys.executable, "-m", "mechacell.cli.main", *args],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert message in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_bad_robot_file_min_above_max(tmp_path):
+    p = tmp_path / "r.toml"
+    p.write_text('name = "x"\n[[joint]]\na = 100.0\nlimits = [1.0, -1.0]\n')
+    res = run("robot", "fk", p, "--joints", "0")
+    assert res.exit_code == 2 and "joint[1]" in res.output

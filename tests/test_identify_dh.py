@@ -1,0 +1,99 @@
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from mechacell.errors import InputError
+from mechacell.robotics import load_robot
+from mechacell.robotics.identify import (
+    JogData,
+    identify_dh,
+    read_jog,
+    synthetic_jog,
+    write_jog,
+)
+from mechacell.robotics.validation import fk_validation, validation_workflow
+
+TOOL = np.array([0.05, 0.0, 0.03])
+
+
+@pytest.mark.parametrize("name", ["irb140", "lrmate200ic"])
+def test_noise_free_jogs_give_the_exact_fk(name):
+    rb = load_robot(name)
+    ident = identify_dh(synthetic_jog(rb, tool=TOOL, noise=0.0))
+    q = np.random.default_rng(0).uniform(-2, 2, (200, 6))
+    truth = replace(rb, tool=TOOL)
+    np.testing.assert_allclose(ident.robot.position(q), truth.position(q), atol=1e-9)
+    # J2 and J3 are parallel on both robots: reported and warned
+    cases = [p.case for p in ident.pairs]
+    assert cases[1] == "parallel"
+    assert any("axes 2 and 3 are parallel" in w for w in ident.warnings)
+
+
+@pytest.mark.parametrize("name", ["irb140", "lrmate200ic"])
+def test_noisy_jogs_meet_the_mee_goal(name):
+    # 0.02 mm measurement noise; goal MEE <= 0.02 mm on the validation trajectories
+    rb = load_robot(name)
+    truth = replace(rb, tool=TOOL)
+    ident = identify_dh(synthetic_jog(rb, tool=TOOL, noise=2e-5, seed=1))
+    model = replace(ident.robot, learn=rb.learn, learn_ranges=rb.learn_ranges, hold=rb.hold)
+    rows = fk_validation(truth, model)
+    assert {r["name"] for r in rows} == {"circle", "spiral", "rectangle", "s-shape"}
+    assert max(r["mee_mm"] for r in rows) <= 0.02
+    assert max(max(r["mee_low_mm"], r["mee_high_mm"]) for r in rows) <= 0.02
+    # the calibrated jog residual is at the noise level (sqrt(3) * 0.02 mm)
+    assert ident.rms_after == pytest.approx(np.sqrt(3) * 2e-5, rel=0.15)
+
+
+def test_workflow_accepts_good_and_rejects_poor_identification():
+    rb = load_robot("irb140")
+    truth = replace(rb, tool=TOOL)
+    good = validation_workflow(truth, synthetic_jog(rb, tool=TOOL, noise=2e-5),
+                               threshold_mm=0.02)
+    assert good["model"] == "identified"
+    poor = validation_workflow(truth, synthetic_jog(rb, tool=TOOL, noise=2e-3),
+                               threshold_mm=0.02)
+    assert poor["model"] == "reference" and "repeat" in poor["decision"]
+
+
+def test_jog_file_roundtrip(tmp_path):
+    jog = synthetic_jog(load_robot("lrmate200ic"), tool=TOOL, noise=0.0)
+    p = tmp_path / "jog.csv"
+    write_jog(p, jog)
+    back = read_jog(p)
+    np.testing.assert_allclose(back.p, jog.p, atol=1e-9)
+    np.testing.assert_array_equal(back.joint, jog.joint)
+
+
+def test_bad_jogs():
+    rb = load_robot("irb140")
+    jog = synthetic_jog(rb, tool=TOOL, noise=0.0)
+    # joint 4 barely moves
+    q = jog.q.copy()
+    rows = jog.joint == 3
+    q[rows, 3] = np.linspace(0, 0.01, rows.sum())
+    with pytest.raises(InputError, match="joint 4 barely moved"):
+        identify_dh(JogData(jog.joint, q, rb.fk(q)[:, :3, 3], None))
+    # tool point on the last axis: collinear points
+    on_axis = synthetic_jog(rb, tool=(0.0, 0.0, 0.0), noise=0.0)
+    with pytest.raises(InputError, match="tool point on the axis"):
+        identify_dh(on_axis)
+    with pytest.raises(InputError, match="at least 400"):
+        identify_dh(synthetic_jog(rb, tool=TOOL, samples=100))
+    q2 = jog.q.copy()
+    q2[jog.joint == 1, 0] += np.linspace(0, 0.1, (jog.joint == 1).sum())
+    with pytest.raises(InputError, match="joint 1 moves during the jog of joint 2"):
+        identify_dh(JogData(jog.joint, q2, jog.p, None))
+
+
+def test_bad_jog_files(tmp_path):
+    p = tmp_path / "j.csv"
+    p.write_text("joint,q1,q2,x,y\n1,0,0,1,2\n")
+    with pytest.raises(InputError, match="missing column 'z'"):
+        read_jog(p)
+    p.write_text("joint,q1,q2,x,y,z\n1,0,nan,1,2,3\n")
+    with pytest.raises(InputError, match="'q2' row 2 is not finite"):
+        read_jog(p)
+    p.write_text("joint,q1,q2,x,y,z\n7,0,0,1,2,3\n")
+    with pytest.raises(InputError, match="joint numbers 1..2"):
+        read_jog(p)
