@@ -1,11 +1,16 @@
-"""``mechacell ik``: data sets for learned inverse kinematics."""
+"""``mechacell ik``: data sets, training (optionally with the GA search), evaluation,
+solving poses and ONNX export of learned IK models."""
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
+import numpy as np
 import typer
+from rich.table import Table
 
+from ..errors import InputError
 from ._common import console, friendly_errors, print_json
 
 app = typer.Typer(help="Learned inverse kinematics.", no_args_is_help=True)
@@ -31,3 +36,208 @@ def dataset_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOM
         return
     console.print(f"wrote {path}: {n} samples ({ds.train.size} train, {ds.val.size} val, "
                   f"{ds.test.size} test) of {ds.meta['robot']}")
+
+
+def _robot_text(robot: str) -> str:
+    from importlib import resources
+
+    from ..robotics.robot_file import CATALOG
+
+    if robot.lower() in CATALOG:
+        return (resources.files("mechacell") / "data" / "robots" / f"{robot.lower()}.toml"
+                ).read_text()
+    return Path(robot).read_text()
+
+
+@app.command("train")
+@friendly_errors
+def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML file"),
+              scheme: str = typer.Option("sequential-base",
+                                         help="sequential-base | sequential-tcp | global"),
+              layers: str = typer.Option(None, help="hidden sizes per network, e.g. "
+                                         "'20,20,20;25,20;20,20,20' (J1;J2;J3)"),
+              n: int = typer.Option(10_000, help="data set size"),
+              seed: int = typer.Option(0, help="seed of data, split and initial weights"),
+              epochs: int = typer.Option(1000, help="training iterations per network"),
+              teacher: str = typer.Option("true", help="earlier joints as inputs in training: "
+                                          "true | predicted"),
+              search: str = typer.Option(None, help="'ga': search the layers first"),
+              trials: int = typer.Option(30, help="GA trials per network"),
+              workers: int = typer.Option(1, help="parallel search workers (processes)"),
+              storage: str = typer.Option(None, help="optuna storage URL (default: a journal "
+                                          "file next to --out)"),
+              resume: bool = typer.Option(False, help="continue an interrupted search"),
+              search_epochs: int = typer.Option(150, help="training iterations per trial"),
+              out: Path = typer.Option(..., help="model file to write (.npz, not overwritten)"),
+              json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """Train a learned IK model; with --search ga, tune its layers with a genetic search."""
+    from ..ik.api import build_model, evaluate_model, trajectory_summary
+    from ..ik.dataset import make_dataset
+    from ..ik.persist import save_model
+    from ..ik.training import TrainConfig
+    from ..robotics import load_robot
+
+    rb = load_robot(robot)
+    out = out if out.suffix == ".npz" else out.with_suffix(".npz")
+    if out.exists():
+        raise InputError(f"{out} exists; remove it or choose another name")
+    ds = make_dataset(rb, n=n, seed=seed)
+    search_report = None
+    if search is not None:
+        if search != "ga":
+            raise InputError(f"--search takes 'ga', got {search!r}")
+        from ..ik.search import run_search
+
+        search_report = run_search(
+            rb, ds, scheme=scheme, trials=trials, workers=workers,
+            storage=storage or f"journal:{out.with_suffix('.search.log')}",
+            resume=resume, epochs=search_epochs, seed=seed, progress=not json_out)
+        layers = search_report["layers"]
+        scheme = search_report["scheme"]
+    model = build_model(scheme, len(rb.learn), layers, TrainConfig(epochs=epochs, seed=seed),
+                        teacher=teacher)
+    with console.status(f"training {scheme} on {ds.train.size} samples"):
+        model.fit(ds)
+    metrics = evaluate_model(model, rb, ds)
+    save_model(model, out, robot_toml=_robot_text(robot), robot_sha256=rb.source_hash,
+               dataset_meta=ds.meta, metrics=metrics)
+    summary = {"out": str(out), "scheme": scheme, "layers": model.layers,
+               "test": {k: metrics["test"][k] for k in ("mse_rad2", "rmse_rad", "maxe_rad")},
+               "trajectories": trajectory_summary(metrics["trajectories"]),
+               "search": search_report}
+    if json_out:
+        print_json(summary)
+        return
+    console.print(f"wrote {out}: test RMSE {summary['test']['rmse_rad']:.3g} rad, trajectory "
+                  f"MAE {summary['trajectories']['mae_mm_min']:.4f}-"
+                  f"{summary['trajectories']['mae_mm_max']:.4f} mm")
+
+
+def _load(model_path: Path):
+    import tempfile
+
+    from ..ik.persist import load_model
+    from ..robotics import load_robot
+
+    model, meta = load_model(model_path)
+    with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as fh:
+        fh.write(meta["robot_toml"])
+    rb = load_robot(fh.name)
+    Path(fh.name).unlink()
+    if rb.source_hash != meta["robot_sha256"]:
+        raise InputError(f"{model_path}: the embedded robot file does not match its hash")
+    return model, meta, rb
+
+
+@app.command("eval")
+@friendly_errors
+def eval_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
+             json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """Test-set and trajectory errors of a model, beside the thesis's (Tables 16-17, 20-21)."""
+    from ..ik.api import THESIS, evaluate_model
+    from ..ik.dataset import make_dataset
+
+    model, meta, rb = _load(model_path)
+    d = meta["dataset"]
+    ds = make_dataset(rb, n=d["n"], seed=d["seed"], split=tuple(d["split"]))
+    m = evaluate_model(model, rb, ds)
+    result = {"test": {k: m["test"][k] for k in ("mse_rad2", "rmse_rad", "maxe_rad", "mae_rad",
+                                                  "nrmse", "r2")},
+              "per_joint": m["test"]["per_joint"],
+              "trajectories": m["trajectories"], "scheme": meta["scheme"],
+              "thesis": THESIS.get(_catalog_key(rb.name), {})}
+    if json_out:
+        print_json(result)
+        return
+    console.print(f"{rb.name}, {meta['scheme']} {meta.get('order') or ''}: test MSE "
+                  f"{result['test']['mse_rad2']:.3g} rad² (thesis "
+                  f"{result['thesis'].get('test_mse_rad2', 'n/a')}), RMSE "
+                  f"{result['test']['rmse_rad']:.3g} rad")
+    table = Table(title="Cartesian error on the validation trajectories (cf. Table 16)")
+    for col in ("path", "size", "MAE [mm]", "RMSE [mm]", "MAXE [mm]"):
+        table.add_column(col, justify="right")
+    for r in result["trajectories"]:
+        table.add_row(r["name"], r["level"], f"{r['mae_mm']:.4f}", f"{r['rmse_mm']:.4f}",
+                      f"{r['maxe_mm']:.4f}")
+    console.print(table)
+
+
+def _catalog_key(name: str) -> str:
+    return {"ABB IRB 140": "irb140", "FANUC LR Mate 200iC": "lrmate200ic"}.get(name, "")
+
+
+def _poses_from(pose: str | None, poses: Path | None) -> np.ndarray:
+    from ..robotics.robot import quaternion_to_rotation
+
+    if (pose is None) == (poses is None):
+        raise InputError("give exactly one of --pose or --poses")
+    if pose is not None:
+        rows = [pose.split(",")]
+        source = "--pose"
+    else:
+        if not poses.is_file():
+            raise InputError(f"poses file not found: {poses}")
+        with poses.open(newline="") as fh:
+            reader = list(csv.reader(fh))
+        header = [h.strip().lower() for h in reader[0]]
+        need = ["x", "y", "z", "qw", "qx", "qy", "qz"]
+        missing = [c for c in need if c not in header]
+        if missing:
+            raise InputError(f"{poses}: missing column(s) {', '.join(missing)}")
+        rows = [[r[header.index(c)] for c in need] for r in reader[1:] if r]
+        source = str(poses)
+    try:
+        arr = np.array([[float(v) for v in r] for r in rows])
+    except ValueError:
+        raise InputError(f"{source}: poses must be numbers x,y,z,qw,qx,qy,qz") from None
+    if arr.ndim != 2 or arr.shape[1] != 7:
+        raise InputError(f"{source}: a pose is 7 numbers x,y,z [mm], qw,qx,qy,qz")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{source}: poses must be finite")
+    t = np.tile(np.eye(4), (arr.shape[0], 1, 1))
+    t[:, :3, :3] = quaternion_to_rotation(arr[:, 3:])
+    t[:, :3, 3] = arr[:, :3] * 1e-3
+    return t
+
+
+@app.command("solve")
+@friendly_errors
+def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
+              pose: str = typer.Option(None, help="x,y,z,qw,qx,qy,qz (mm, unit quaternion)"),
+              poses: Path = typer.Option(None, help="CSV with columns x,y,z,qw,qx,qy,qz"),
+              refine: bool = typer.Option(False, help="refine on the FK (Gauss-Newton)"),
+              json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """Joint solutions for poses; poses outside the learned workspace are flagged."""
+    from ..ik.refine import solve_poses
+
+    model, _, rb = _load(model_path)
+    sol = solve_poses(model, rb, _poses_from(pose, poses), refine=refine)
+    out = {"solutions": [{"joints_rad": rb.full_joints(q[None])[0].tolist(),
+                          "position_error_mm": float(e * 1e3), "ok": bool(ok),
+                          **({"reason": why} if why else {})}
+                         for q, e, ok, why in zip(sol.q, sol.position_error, sol.ok, sol.reason,
+                                                  strict=True)]}
+    if json_out:
+        print_json(out)
+        return
+    for i, s in enumerate(out["solutions"]):
+        flag = "ok" if s["ok"] else f"NOT OK ({s.get('reason')})"
+        console.print(f"pose {i}: joints {np.round(s['joints_rad'], 6).tolist()} rad, error "
+                      f"{s['position_error_mm']:.2e} mm, {flag}")
+
+
+@app.command("export")
+@friendly_errors
+def export_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
+               onnx: Path = typer.Option(..., help="ONNX file to write (not overwritten)"),
+               json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """Export a model to ONNX (checked with onnxruntime where it is installed)."""
+    from ..ik.export import export_onnx
+
+    model, _, _ = _load(model_path)
+    report = export_onnx(model, onnx)
+    if json_out:
+        print_json(report)
+        return
+    console.print(f"wrote {onnx}" + (f", onnxruntime agrees to {report['max_abs_diff_rad']:.2e} "
+                                     "rad" if report.get("checked") else ""))

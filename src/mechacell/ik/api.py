@@ -1,0 +1,64 @@
+"""Train, evaluate and apply learned IK models (what the ``mechacell ik`` commands call)."""
+
+from __future__ import annotations
+
+
+
+from ..errors import InputError
+from ..robotics.robot import Robot, pose_features
+from ..robotics.trajectories import validation_trajectories
+from .dataset import IKDataset
+from .metrics import cartesian_metrics, joint_metrics
+from .models import GlobalIK, SequentialIK, parse_layers
+from .training import TrainConfig
+
+__all__ = ["SCHEMES", "DEFAULT_LAYERS", "build_model", "evaluate_model", "THESIS"]
+
+SCHEMES = ("sequential-base", "sequential-tcp", "global")
+#: Small networks that Levenberg-Marquardt trains to ~1e-5 rad (see ik/training.py).
+DEFAULT_LAYERS = {"sequential": "20,20,20", "global": "30,30,30"}
+
+#: Published values to stand beside ours (thesis Tables 16-17, 20-21; READING-NOTES).
+THESIS = {
+    "irb140": {"test_mse_rad2": 1.73e-6, "trajectory_mae_mm": (0.42, 0.50),
+               "global_trajectory_mae_mm": (0.69, 1.07)},
+    "lrmate200ic": {"test_mse_rad2": 1.90e-6},
+}
+
+
+def build_model(scheme: str, n_joints: int, layers: str | None = None,
+                config: TrainConfig | None = None, teacher: str = "true"):
+    """An untrained model for ``scheme`` (``sequential-base``, ``sequential-tcp``, ``global``)."""
+    if scheme not in SCHEMES:
+        raise InputError(f"unknown scheme {scheme!r}; choose from {', '.join(SCHEMES)}")
+    if scheme == "global":
+        return GlobalIK(parse_layers(layers or DEFAULT_LAYERS["global"], 1)[0], config)
+    return SequentialIK(parse_layers(layers or DEFAULT_LAYERS["sequential"], n_joints),
+                        order=scheme.split("-")[1], teacher=teacher, config=config)
+
+
+def evaluate_model(model, robot: Robot, dataset: IKDataset | None = None,
+                   trajectories=None) -> dict:
+    """Joint-space metrics on train/val/test and Cartesian errors on the trajectories."""
+    out: dict = {}
+    if dataset is not None:
+        for part in ("train", "val", "test"):
+            x, q = dataset.part(part)
+            out[part] = joint_metrics(model.predict(x), q)
+    trajectories = trajectories or validation_trajectories(robot)
+    rows = []
+    for tr in trajectories:
+        q_pred = model.predict(pose_features(robot.fk(tr.q)))
+        p_pred = robot.position(robot.full_joints(q_pred))
+        rows.append({"name": tr.name, "level": tr.level} | cartesian_metrics(p_pred, tr.points))
+    out["trajectories"] = rows
+    return out
+
+
+def trajectory_summary(rows) -> dict:
+    nominal = [r for r in rows if r["level"] == "nominal"]
+    return {"mae_mm_min": min(r["mae_mm"] for r in nominal),
+            "mae_mm_max": max(r["mae_mm"] for r in nominal),
+            "maxe_mm": max(r["maxe_mm"] for r in rows)}
+
+

@@ -1,0 +1,161 @@
+"""Learned IK models: the thesis's sequential scheme (one network per joint, chained base
+to TCP or TCP to base) and the global scheme (one network for all joints).
+
+Scikit-learn shaped: the constructor stores hyperparameters, :meth:`fit` learns
+(attributes ending in ``_``), :meth:`predict` answers. Networks are tanh multilayer
+perceptrons with inputs and outputs scaled to [-1, 1] (MATLAB's ``mapminmax``, which
+the thesis used), trained as :mod:`mechacell.ik.training` describes.
+
+Sequential training: each joint's network takes the pose features plus the joints
+computed before it. ``teacher="true"`` trains it on the true earlier joints (teacher
+forcing), ``"predicted"`` on the earlier networks' outputs; see
+:func:`mechacell.ik.training.compare_teachers` for the measurement that picks the
+default.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from .training import TrainConfig, train_network
+
+__all__ = ["Scaler", "TrainConfig", "SequentialIK", "GlobalIK", "parse_layers", "joint_order"]
+
+
+def parse_layers(text: str, n_nets: int) -> list[list[int]]:
+    """``"65,65,45;65,60"`` -> one list of hidden sizes per network."""
+    try:
+        nets = [[int(v) for v in part.split(",") if v.strip()] for part in text.split(";")]
+    except ValueError:
+        raise InputError(f"layers must look like '65,65,45;60,55', got {text!r}") from None
+    if len(nets) == 1 and n_nets > 1:
+        nets = nets * n_nets
+    if len(nets) != n_nets or any(not n or min(n) < 1 for n in nets):
+        raise InputError(f"layers needs {n_nets} non-empty list(s) of positive sizes, got "
+                         f"{text!r}")
+    return nets
+
+
+def joint_order(n: int, order: str) -> list[int]:
+    if order not in ("base", "tcp"):
+        raise InputError(f"order must be 'base' or 'tcp', got {order!r}")
+    return list(range(n)) if order == "base" else list(range(n - 1, -1, -1))
+
+
+@dataclass
+class Scaler:
+    """Affine map of each column to [-1, 1] from its training range."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+
+    @classmethod
+    def fit(cls, x):
+        x = np.asarray(x, dtype=float)
+        lo, hi = x.min(axis=0), x.max(axis=0)
+        hi = np.where(hi - lo < 1e-12, lo + 1.0, hi)
+        return cls(lo, hi)
+
+    def forward(self, x):
+        return 2.0 * (x - self.lo) / (self.hi - self.lo) - 1.0
+
+    def inverse(self, y):
+        return (y + 1.0) * 0.5 * (self.hi - self.lo) + self.lo
+
+
+def _predict_net(net, x):
+    return net(np.asarray(x, dtype=float))
+
+
+class SequentialIK:
+    """One network per learned joint, chained (thesis Figure 102).
+
+    Parameters
+    ----------
+    layers : hidden sizes per network, in joint order J1, J2, ... (not chain order).
+    order : ``"base"`` (J1 first) or ``"tcp"`` (last learned joint first).
+    teacher : ``"true"`` or ``"predicted"`` earlier joints as training inputs.
+    config : :class:`TrainConfig`.
+    """
+
+    scheme = "sequential"
+
+    def __init__(self, layers, order: str = "base", teacher: str = "true",
+                 config: TrainConfig | None = None):
+        if teacher not in ("true", "predicted"):
+            raise InputError(f"teacher must be 'true' or 'predicted', got {teacher!r}")
+        joint_order(1, order)
+        self.layers = [list(map(int, h)) for h in layers]
+        self.order = order
+        self.teacher = teacher
+        self.config = config or TrainConfig()
+
+    def fit(self, dataset):
+        x_tr, q_tr = dataset.part("train")
+        x_va, q_va = dataset.part("val")
+        n = q_tr.shape[1]
+        if len(self.layers) != n:
+            raise InputError(f"{n} learned joints need {n} layer lists, got {len(self.layers)}")
+        self.n_joints_ = n
+        self.x_scaler_ = Scaler.fit(dataset.x)
+        self.q_scaler_ = Scaler.fit(dataset.q)
+        xs_tr, xs_va = self.x_scaler_.forward(x_tr), self.x_scaler_.forward(x_va)
+        qs_tr, qs_va = self.q_scaler_.forward(q_tr), self.q_scaler_.forward(q_va)
+        self.chain_ = joint_order(n, self.order)
+        self.nets_ = {}
+        self.history_ = {}
+        prev_tr, prev_va = [], []
+        for step, j in enumerate(self.chain_):
+            inp_tr = np.column_stack([xs_tr] + prev_tr)
+            inp_va = np.column_stack([xs_va] + prev_va)
+            net, hist = train_network(self.layers[j], inp_tr, qs_tr[:, [j]], inp_va,
+                                      qs_va[:, [j]], self.config, seed_offset=step)
+            self.nets_[j] = net
+            self.history_[j] = hist
+            if self.teacher == "true":
+                prev_tr.append(qs_tr[:, [j]])
+                prev_va.append(qs_va[:, [j]])
+            else:
+                prev_tr.append(_predict_net(net, inp_tr))
+                prev_va.append(_predict_net(net, inp_va))
+        return self
+
+    def predict(self, x) -> np.ndarray:
+        """Learned joints [rad] for pose features ``x`` (N, 9), chained as trained."""
+        xs = self.x_scaler_.forward(np.atleast_2d(np.asarray(x, dtype=float)))
+        out = np.empty((xs.shape[0], self.n_joints_))
+        prev = []
+        for j in self.chain_:
+            y = _predict_net(self.nets_[j], np.column_stack([xs] + prev))
+            out[:, j] = y[:, 0]
+            prev.append(y)
+        return self.q_scaler_.inverse(out)
+
+
+class GlobalIK:
+    """One network from the pose to all learned joints (the thesis's comparison)."""
+
+    scheme = "global"
+
+    def __init__(self, layers, config: TrainConfig | None = None):
+        self.layers = list(map(int, layers[0] if layers and isinstance(layers[0], list | tuple)
+                               else layers))
+        self.config = config or TrainConfig()
+
+    def fit(self, dataset):
+        x_tr, q_tr = dataset.part("train")
+        x_va, q_va = dataset.part("val")
+        self.n_joints_ = q_tr.shape[1]
+        self.x_scaler_ = Scaler.fit(dataset.x)
+        self.q_scaler_ = Scaler.fit(dataset.q)
+        self.net_, self.history_ = train_network(
+            self.layers, self.x_scaler_.forward(x_tr), self.q_scaler_.forward(q_tr),
+            self.x_scaler_.forward(x_va), self.q_scaler_.forward(q_va), self.config)
+        return self
+
+    def predict(self, x) -> np.ndarray:
+        xs = self.x_scaler_.forward(np.atleast_2d(np.asarray(x, dtype=float)))
+        return self.q_scaler_.inverse(_predict_net(self.net_, xs))

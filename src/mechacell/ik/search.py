@@ -1,0 +1,187 @@
+"""Genetic-algorithm search of the network layers (thesis Section II §3.3, eq. 58) on Optuna.
+
+Search space: 3–7 hidden layers of 10–80 neurons in steps of 5 and, for the sequential
+scheme, the direction (from the base or from the TCP). The cost is eq. 58
+(:func:`mechacell.ik.metrics.ga_cost`). Sequential: one study per joint (its network
+takes the pose and the true earlier joints of the chosen direction); the direction whose
+best networks cost least in total is kept. Global: one study.
+
+The sampler is Optuna's NSGA-II, a genetic algorithm (selection, crossover, mutation).
+Trials run in worker processes that share one storage: by default an append-only journal
+file next to the model (safe under kill -9: a finished trial is on disk before the next
+starts), or any Optuna storage URL (``postgresql://...``) so workers on many machines can
+join one study. ``resume`` continues a study, counting only finished trials; trials that
+were running when a worker died are marked failed.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+
+import numpy as np
+
+from ..errors import InputError
+from .metrics import ga_cost, joint_metrics
+from .models import Scaler, joint_order
+from .training import TrainConfig, train_network
+
+__all__ = ["run_search", "make_storage", "suggest_layers", "SPACE"]
+
+SPACE = {"layers": (3, 7), "neurons": (10, 80, 5)}
+
+
+def make_storage(url: str):
+    """An Optuna storage from ``journal:PATH``, ``sqlite:///PATH`` or an RDB URL."""
+    import optuna
+
+    if url.startswith("journal:"):
+        from optuna.storages import JournalStorage
+        from optuna.storages.journal import JournalFileBackend
+
+        return JournalStorage(JournalFileBackend(url[len("journal:"):]))
+    return optuna.storages.RDBStorage(url)
+
+
+def suggest_layers(trial) -> list[int]:
+    lo, hi = SPACE["layers"]
+    nlo, nhi, step = SPACE["neurons"]
+    n = trial.suggest_int("n_layers", lo, hi)
+    return [trial.suggest_int(f"n{i + 1}", nlo, nhi, step=step) for i in range(n)]
+
+
+def _objective_factory(x, q, train, val, joint, directions, epochs, seed):
+    xs = Scaler.fit(x).forward(x)
+    qs = Scaler.fit(q).forward(q)
+    n = q.shape[1]
+
+    def objective(trial):
+        hidden = suggest_layers(trial)
+        if joint is None:
+            cols, target = [xs], qs
+        else:
+            d = trial.suggest_categorical("direction", directions)
+            chain = joint_order(n, d)
+            before = chain[: chain.index(joint)]
+            cols, target = [xs] + [qs[:, [k]] for k in before], qs[:, [joint]]
+        inp = np.column_stack(cols)
+        net, _ = train_network(hidden, inp[train], target[train], inp[val], target[val],
+                               TrainConfig(epochs=epochs, seed=seed, patience=20))
+        m_tr = joint_metrics(net(inp[train]), target[train])
+        m_va = joint_metrics(net(inp[val]), target[val])
+        trial.set_user_attr("val_nrmse", m_va["nrmse"])
+        return ga_cost(m_va, m_tr)
+
+    return objective
+
+
+def _worker(storage_url, study_name, n_trials, payload, seed):
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.load_study(study_name=study_name, storage=make_storage(storage_url),
+                              sampler=optuna.samplers.NSGAIISampler(seed=seed))
+    study.optimize(_objective_factory(*payload), n_trials=n_trials)
+
+
+def _complete(study):
+    import optuna
+
+    return [t for t in study.get_trials(deepcopy=False)
+            if t.state == optuna.trial.TrialState.COMPLETE]
+
+
+def _prepare(storage_url, name, resume, seed):
+    import optuna
+
+    storage = make_storage(storage_url)
+    names = [s.study_name for s in optuna.get_all_study_summaries(storage)]
+    if name in names and not resume:
+        raise InputError(f"study {name!r} already exists in {storage_url}; pass --resume to "
+                         "continue it")
+    study = optuna.create_study(study_name=name, storage=storage, direction="minimize",
+                                sampler=optuna.samplers.NSGAIISampler(seed=seed),
+                                load_if_exists=True)
+    for t in study.get_trials(deepcopy=False):  # left RUNNING by a killed worker
+        if t.state == optuna.trial.TrialState.RUNNING:
+            storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
+    return study
+
+
+def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1,
+               storage="journal:search.log", resume=False, epochs=150, seed=0,
+               progress=True, study_prefix=None) -> dict:
+    """Run the search; returns the chosen ``layers`` string, ``scheme`` and the studies."""
+    import optuna
+
+    if trials < 1 or workers < 1:
+        raise InputError("trials and workers must be >= 1")
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    prefix = study_prefix or f"{robot.source_hash[:10]}-{dataset.meta['seed']}"
+    n = dataset.q.shape[1]
+    sequential = scheme.startswith("sequential")
+    jobs = [(f"{prefix}-seq-J{j + 1}", j) for j in range(n)] if sequential else [
+        (f"{prefix}-global", None)]
+    t0 = time.perf_counter()
+    ctx = mp.get_context("spawn")
+    for name, joint in jobs:
+        study = _prepare(storage, name, resume, seed)
+        remaining = trials - len(_complete(study))
+        if remaining <= 0:
+            continue
+        payload = (dataset.x, dataset.q, dataset.train, dataset.val, joint,
+                   ["base", "tcp"], epochs, seed)
+        shares = [remaining // workers + (i < remaining % workers) for i in range(workers)]
+        procs = [ctx.Process(target=_worker, args=(storage, name, k, payload, seed + i))
+                 for i, k in enumerate(shares) if k > 0]
+        for p in procs:
+            p.start()
+        _watch(study, trials, procs, name, progress)
+        for p in procs:
+            p.join()
+            if p.exitcode not in (0, None):
+                raise InputError(f"a search worker of {name} failed (exit {p.exitcode}); "
+                                 "rerun with --resume")
+    studies = {}
+    for name, joint in jobs:
+        study = optuna.load_study(study_name=name, storage=make_storage(storage))
+        done = _complete(study)
+        if not done:
+            raise InputError(f"study {name} has no finished trial")
+        studies[name] = (joint, done)
+    if not sequential:
+        best = min(studies[jobs[0][0]][1], key=lambda t: t.value)
+        layers = [best.params[f"n{i + 1}"] for i in range(best.params["n_layers"])]
+        return {"scheme": "global", "layers": ",".join(map(str, layers)),
+                "best_cost": best.value, "trials": len(studies[jobs[0][0]][1]),
+                "wall_s": time.perf_counter() - t0}
+    totals = {}
+    for d in ("base", "tcp"):
+        picks = []
+        for _name, (_joint, done) in studies.items():
+            cand = [t for t in done if t.params.get("direction") == d]
+            picks.append(min(cand, key=lambda t: t.value) if cand else None)
+        if all(p is not None for p in picks):
+            totals[d] = (sum(p.value for p in picks), picks)
+    if not totals:
+        raise InputError("no direction has a finished trial for every joint; run more trials")
+    d = min(totals, key=lambda k: totals[k][0])
+    layers = ";".join(",".join(str(p.params[f"n{i + 1}"]) for i in range(p.params["n_layers"]))
+                      for p in totals[d][1])
+    return {"scheme": f"sequential-{d}", "layers": layers, "best_cost": totals[d][0],
+            "costs_by_direction": {k: v[0] for k, v in totals.items()},
+            "trials": {name: len(done) for name, (_, done) in studies.items()},
+            "wall_s": time.perf_counter() - t0}
+
+
+def _watch(study, trials, procs, name, progress):
+    if not progress:
+        return
+    from rich.progress import Progress
+
+    with Progress(transient=True) as bar:
+        task = bar.add_task(f"GA {name}", total=trials)
+        while any(p.is_alive() for p in procs):
+            bar.update(task, completed=len(_complete(study)))
+            time.sleep(0.5)
+        bar.update(task, completed=len(_complete(study)))

@@ -1,0 +1,216 @@
+"""Training of one tanh MLP on scaled data: Levenberg-Marquardt or L-BFGS, full batch,
+MSE loss, early stopping on the validation set, seeded.
+
+Levenberg-Marquardt (MATLAB's ``trainlm``) is the default for networks up to
+``TrainConfig.lm_max_params`` weights: with the Jacobian of every residual it reaches
+1e-5 rad where first-order and quasi-Newton methods stall near 1e-3 rad on the same net
+(measured on the IRB140 J3 network: L-BFGS 1.7e-3 rad after 1000 iterations, LM 8e-5 rad
+after 400). Larger networks fall back to L-BFGS (torch) after an Adam warm start.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["TrainConfig", "MLPWeights", "train_network"]
+
+
+@dataclass
+class TrainConfig:
+    """How networks are trained (shared by both schemes)."""
+
+    epochs: int = 1000            # iterations of the second-order method
+    method: str = "auto"          # "lm", "lbfgs" or "auto" (LM up to lm_max_params)
+    lm_max_params: int = 4000
+    adam_steps: int = 300         # warm start before L-BFGS
+    adam_lr: float = 3e-3
+    patience: int = 50            # iterations without validation improvement
+    seed: int = 0
+
+
+@dataclass
+class MLPWeights:
+    """A tanh MLP as arrays: ``layers = [(W (out, in), b (out,)), ...]``, linear output."""
+
+    layers: list
+
+    @property
+    def n_params(self) -> int:
+        return int(sum(w.size + b.size for w, b in self.layers))
+
+    def __call__(self, x):
+        a = x
+        last = len(self.layers) - 1
+        for i, (w, b) in enumerate(self.layers):
+            a = a @ w.T + b
+            if i < last:
+                np.tanh(a, out=a)
+        return a
+
+    def flat(self):
+        return np.concatenate([np.concatenate([w.ravel(), b]) for w, b in self.layers])
+
+    def with_flat(self, v):
+        out, o = [], 0
+        for w, b in self.layers:
+            w2 = v[o:o + w.size].reshape(w.shape)
+            o += w.size
+            b2 = v[o:o + b.size]
+            o += b.size
+            out.append((w2, b2))
+        return MLPWeights(out)
+
+    def torch_module(self, dtype="float32"):
+        import torch
+
+        mods = []
+        for i, (w, b) in enumerate(self.layers):
+            lin = torch.nn.Linear(w.shape[1], w.shape[0])
+            with torch.no_grad():
+                lin.weight.copy_(torch.as_tensor(w))
+                lin.bias.copy_(torch.as_tensor(b))
+            mods.append(lin)
+            if i < len(self.layers) - 1:
+                mods.append(torch.nn.Tanh())
+        return torch.nn.Sequential(*mods).to(getattr(torch, dtype))
+
+
+def _init(sizes, rng):
+    layers = []
+    for a, b in zip(sizes[:-1], sizes[1:], strict=False):
+        lim = math.sqrt(6.0 / (a + b))
+        layers.append((rng.uniform(-lim, lim, (b, a)), np.zeros(b)))
+    return MLPWeights(layers)
+
+
+def _forward_acts(net: MLPWeights, x):
+    acts = [x]
+    last = len(net.layers) - 1
+    for i, (w, b) in enumerate(net.layers):
+        z = acts[-1] @ w.T + b
+        acts.append(np.tanh(z) if i < last else z)
+    return acts
+
+
+def _jacobian(net: MLPWeights, acts, n_out_index=0):
+    """d output / d parameters for every sample (N, P), by back-propagating per sample."""
+    n = acts[0].shape[0]
+    cols = []
+    delta = np.zeros((n, net.layers[-1][0].shape[0]))
+    delta[:, n_out_index] = 1.0
+    for i in range(len(net.layers) - 1, -1, -1):
+        w, _ = net.layers[i]
+        a = acts[i]
+        cols.append(np.concatenate([(delta[:, :, None] * a[:, None, :]).reshape(n, -1), delta],
+                                   axis=1))
+        if i > 0:
+            delta = (delta @ w) * (1.0 - acts[i] ** 2)
+    return np.concatenate(cols[::-1], axis=1)
+
+
+def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg):
+    n_out = y_tr.shape[1]
+    w = net.flat()
+    acts = _forward_acts(net, x_tr)
+    r = (acts[-1] - y_tr).ravel(order="F")
+    cost = float(r @ r)
+    mu = 1e-2
+    best = (math.inf, w.copy(), 0)
+    history = []
+    for it in range(cfg.epochs):
+        cur = net.with_flat(w)
+        jac = np.concatenate([_jacobian(cur, acts, k) for k in range(n_out)], axis=0)
+        a = jac.T @ jac
+        g = jac.T @ r
+        diag = np.diag(a).copy() + 1e-9
+        improved = False
+        while mu < 1e10:
+            try:
+                step = np.linalg.solve(a + mu * np.diag(diag), g)
+            except np.linalg.LinAlgError:
+                mu *= 4
+                continue
+            w2 = w - step
+            acts2 = _forward_acts(net.with_flat(w2), x_tr)
+            r2 = (acts2[-1] - y_tr).ravel(order="F")
+            c2 = float(r2 @ r2)
+            if c2 < cost:
+                w, acts, r, cost = w2, acts2, r2, c2
+                mu = max(mu / 3, 1e-12)
+                improved = True
+                break
+            mu *= 4
+        v = float(np.mean((net.with_flat(w)(x_va) - y_va) ** 2))
+        history.append(v)
+        if v < best[0] * (1 - 1e-9):
+            best = (v, w.copy(), it)
+        if not improved or it - best[2] > cfg.patience:
+            break
+    return net.with_flat(best[1]), history
+
+
+def _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg):
+    import torch
+
+    mod = net.torch_module("float64")
+    xt, yt = torch.as_tensor(x_tr), torch.as_tensor(y_tr)
+    xv, yv = torch.as_tensor(x_va), torch.as_tensor(y_va)
+    mse = torch.nn.MSELoss()
+    best = [math.inf, None, 0]
+    history = []
+
+    def check(it):
+        with torch.no_grad():
+            v = float(mse(mod(xv), yv))
+        history.append(v)
+        if v < best[0] * (1 - 1e-9):
+            best[:] = [v, [p.detach().clone() for p in mod.parameters()], it]
+        return it - best[2] > cfg.patience
+
+    opt = torch.optim.Adam(mod.parameters(), lr=cfg.adam_lr)
+    for _ in range(cfg.adam_steps):
+        opt.zero_grad()
+        loss = mse(mod(xt), yt)
+        loss.backward()
+        opt.step()
+    # max_iter > 1: with one iteration per call the line search gets a single evaluation
+    lbfgs = torch.optim.LBFGS(mod.parameters(), lr=1.0, max_iter=10, history_size=50,
+                              line_search_fn="strong_wolfe", tolerance_grad=1e-15,
+                              tolerance_change=1e-20)
+
+    def closure():
+        lbfgs.zero_grad()
+        loss = mse(mod(xt), yt)
+        loss.backward()
+        return loss
+
+    for it in range(max(1, cfg.epochs // 10)):
+        loss = lbfgs.step(closure)
+        if not math.isfinite(float(loss.detach())) or check(it * 10):
+            break
+    if best[1] is not None:
+        with torch.no_grad():
+            for p, b in zip(mod.parameters(), best[1], strict=True):
+                p.copy_(b)
+    lins = [m for m in mod if isinstance(m, torch.nn.Linear)]
+    return MLPWeights([(m.weight.detach().numpy().copy(), m.bias.detach().numpy().copy())
+                       for m in lins]), history
+
+
+def train_network(hidden, x_tr, y_tr, x_va, y_va, cfg: TrainConfig, seed_offset: int = 0):
+    """Train one MLP on scaled arrays; returns ``(weights, validation history)`` with the
+    best-validation weights."""
+    rng = np.random.default_rng(cfg.seed + 1000 * seed_offset)
+    sizes = [x_tr.shape[1], *hidden, y_tr.shape[1]]
+    net = _init(sizes, rng)
+    method = cfg.method
+    if method == "auto":
+        method = "lm" if net.n_params * y_tr.shape[1] <= cfg.lm_max_params else "lbfgs"
+    if method == "lm":
+        return _train_lm(net, x_tr, y_tr, x_va, y_va, cfg)
+    if method == "lbfgs":
+        return _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg)
+    raise ValueError(f"unknown training method {method!r}")

@@ -1,0 +1,168 @@
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from mechacell.cli.main import app
+from mechacell.errors import InputError
+from mechacell.ik import make_dataset
+from mechacell.ik.api import build_model, evaluate_model
+from mechacell.ik.metrics import PENALTY_COST, ga_cost, joint_metrics
+from mechacell.ik.models import SequentialIK, joint_order, parse_layers
+from mechacell.ik.persist import load_model, save_model
+from mechacell.ik.refine import solve_poses
+from mechacell.ik.training import TrainConfig
+from mechacell.robotics import load_robot
+
+runner = CliRunner()
+FAST = TrainConfig(epochs=40, patience=10)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("irb140")
+
+
+@pytest.fixture(scope="module")
+def data(robot):
+    return make_dataset(robot, n=1500, seed=0)
+
+
+@pytest.fixture(scope="module")
+def seq_model(data):
+    return build_model("sequential-base", 3, "8,8", FAST).fit(data)
+
+
+def test_parse_layers_and_order():
+    assert parse_layers("5,5;6;7,7,7", 3) == [[5, 5], [6], [7, 7, 7]]
+    assert parse_layers("5,5", 3) == [[5, 5]] * 3
+    assert joint_order(3, "tcp") == [2, 1, 0]
+    with pytest.raises(InputError):
+        parse_layers("5,x", 3)
+    with pytest.raises(InputError):
+        parse_layers("5;5", 3)
+
+
+def test_metrics_closed_forms():
+    t = np.array([[0.0], [1.0], [2.0], [3.0]])
+    m = joint_metrics(t + 0.1, t)
+    assert m["rmse_rad"] == pytest.approx(0.1)
+    assert m["maxe_rad"] == pytest.approx(0.1)
+    assert m["nrmse"] == pytest.approx(0.1 / 3)
+    assert m["r2"] == pytest.approx(1 - 0.04 / 5)
+    cost = ga_cost(m, m)
+    assert cost == pytest.approx(0.8 * 0.1 / 3 + 0.2 * 0.1 / 3 + 0.1 * 0.04 / 5)
+    bad = joint_metrics(t[::-1], t)
+    assert ga_cost(bad, m) == PENALTY_COST
+
+
+def test_sequential_learns_and_chains(seq_model, data, robot):
+    x, q = data.part("test")
+    m = joint_metrics(seq_model.predict(x), q)
+    assert m["r2"] > 0.99
+    assert seq_model.chain_ == [0, 1, 2]
+
+
+def test_training_is_seeded(data):
+    a = build_model("global", 3, "6,6", FAST).fit(data)
+    b = build_model("global", 3, "6,6", FAST).fit(data)
+    x, _ = data.part("val")
+    np.testing.assert_array_equal(a.predict(x), b.predict(x))
+
+
+def test_save_load_roundtrip_and_refusals(seq_model, data, robot, tmp_path):
+    path = save_model(seq_model, tmp_path / "m.npz", robot_toml="x", robot_sha256="abc",
+                      dataset_meta=data.meta)
+    back, meta = load_model(path)
+    x, _ = data.part("test")
+    np.testing.assert_array_equal(back.predict(x), seq_model.predict(x))
+    with pytest.raises(InputError, match="another robot"):
+        load_model(path, robot_sha256="def")
+    with pytest.raises(InputError, match="exists"):
+        save_model(seq_model, path, robot_toml="x", robot_sha256="abc", dataset_meta={})
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(path.read_bytes()[:200])
+    with pytest.raises(InputError, match="not a readable"):
+        load_model(broken)
+
+
+def test_refinement_reaches_micrometres_and_flags_outside(seq_model, robot, data):
+    x, q = data.part("test")
+    poses = robot.fk(robot.full_joints(q[:50]))
+    raw = solve_poses(seq_model, robot, poses, refine=False)
+    ref = solve_poses(seq_model, robot, poses, refine=True)
+    assert np.median(ref.position_error) < 1e-6 < np.median(raw.position_error)
+    assert ref.ok.mean() > 0.9
+    far = poses[:1].copy()
+    far[0, :3, 3] = [2.0, 2.0, 2.0]
+    out = solve_poses(seq_model, robot, far, refine=True)
+    assert not out.ok[0] and "outside" in out.reason[0]
+
+
+def test_teacher_choice_validated():
+    with pytest.raises(InputError, match="teacher"):
+        SequentialIK([[5]] * 3, teacher="oracle")
+
+
+def test_evaluate_has_thesis_shaped_tables(seq_model, robot, data):
+    ev = evaluate_model(seq_model, robot, data)
+    assert {"train", "val", "test", "trajectories"} <= ev.keys()
+    assert len(ev["trajectories"]) == 12
+    assert {"mae_mm", "mse_mm2", "rmse_mm", "maxe_mm"} <= ev["trajectories"][0].keys()
+
+
+def test_cli_train_eval_solve_export(tmp_path):
+    model = tmp_path / "m.npz"
+    res = runner.invoke(app, ["ik", "train", "irb140", "--layers", "8,8", "--n", "800",
+                              "--epochs", "30", "--out", str(model), "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["test"]["rmse_rad"] < 0.1
+    res = runner.invoke(app, ["ik", "eval", str(model), "--json"])
+    assert res.exit_code == 0, res.output
+    ev = json.loads(res.stdout)
+    assert {"mse_rad2", "rmse_rad", "maxe_rad"} <= ev["test"].keys()
+    assert {"name", "mae_mm", "mse_mm2", "rmse_mm", "maxe_mm"} <= ev["trajectories"][0].keys()
+    rb = load_robot("irb140")
+    t = rb.fk(rb.full_joints([[0.2, 0.7, -0.3]]))[0]
+    from mechacell.robotics import rotation_to_quaternion
+
+    qt = rotation_to_quaternion(t[None, :3, :3])[0]
+    pose = ",".join(f"{v:.9f}" for v in [*(t[:3, 3] * 1e3), *qt])
+    res = runner.invoke(app, ["ik", "solve", str(model), "--pose", pose, "--refine", "--json"])
+    assert res.exit_code == 0, res.output
+    sol = json.loads(res.stdout)["solutions"][0]
+    assert sol["ok"] and sol["position_error_mm"] < 1e-3
+    assert sol["joints_rad"][:3] == pytest.approx([0.2, 0.7, -0.3], abs=1e-6)
+    res = runner.invoke(app, ["ik", "solve", str(model), "--pose", "5000,0,0,1,0,0,0",
+                              "--json"])
+    assert res.exit_code == 0 and not json.loads(res.stdout)["solutions"][0]["ok"]
+    pytest.importorskip("onnx")
+    onnx_path = tmp_path / "m.onnx"
+    res = runner.invoke(app, ["ik", "export", str(model), "--onnx", str(onnx_path), "--json"])
+    assert res.exit_code == 0, res.output
+    rep = json.loads(res.stdout)
+    assert Path(rep["onnx"]).exists()
+    if rep["checked"]:
+        assert rep["max_abs_diff_rad"] < 1e-4
+
+
+@pytest.mark.parametrize("args, message", [
+    (["ik", "solve", "nothing.npz", "--pose", "1,2,3,1,0,0,0"], "not found"),
+    (["ik", "train", "irb140", "--scheme", "deep", "--out", "x.npz"], "unknown scheme"),
+])
+def test_cli_bad_input(args, message, tmp_path):
+    res = runner.invoke(app, args)
+    assert res.exit_code == 2 and message in res.output
+
+
+def test_cli_bad_pose(tmp_path, seq_model, data):
+    model = save_model(seq_model, tmp_path / "m.npz",
+                       robot_toml=(Path(__file__).parents[1] / "src/mechacell/data/robots/"
+                                   "irb140.toml").read_text(),
+                       robot_sha256=load_robot("irb140").source_hash, dataset_meta=data.meta)
+    for pose, msg in (("1,2,3", "7 numbers"), ("1,2,3,0,0,0,0", "non-zero"),
+                      ("1,2,nan,1,0,0,0", "finite")):
+        res = runner.invoke(app, ["ik", "solve", str(model), "--pose", pose])
+        assert res.exit_code == 2 and msg in res.output, res.output
