@@ -59,8 +59,8 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
               n: int = typer.Option(10_000, help="data set size"),
               seed: int = typer.Option(0, help="seed of data, split and initial weights"),
               epochs: int = typer.Option(1000, help="training iterations per network"),
-              teacher: str = typer.Option("true", help="earlier joints as inputs in training: "
-                                          "true | predicted"),
+              teacher: str = typer.Option("predicted", help="earlier joints as inputs in "
+                                          "training: predicted | true"),
               search: str = typer.Option(None, help="'ga': search the layers first"),
               trials: int = typer.Option(30, help="GA trials per network"),
               workers: int = typer.Option(1, help="parallel search workers (processes)"),

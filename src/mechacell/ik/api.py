@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-
-
 from ..errors import InputError
 from ..robotics.robot import Robot, pose_features
 from ..robotics.trajectories import validation_trajectories
@@ -27,7 +25,7 @@ THESIS = {
 
 
 def build_model(scheme: str, n_joints: int, layers: str | None = None,
-                config: TrainConfig | None = None, teacher: str = "true"):
+                config: TrainConfig | None = None, teacher: str = "predicted"):
     """An untrained model for ``scheme`` (``sequential-base``, ``sequential-tcp``, ``global``)."""
     if scheme not in SCHEMES:
         raise InputError(f"unknown scheme {scheme!r}; choose from {', '.join(SCHEMES)}")

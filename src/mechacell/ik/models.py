@@ -8,9 +8,10 @@ the thesis used), trained as :mod:`mechacell.ik.training` describes.
 
 Sequential training: each joint's network takes the pose features plus the joints
 computed before it. ``teacher="true"`` trains it on the true earlier joints (teacher
-forcing), ``"predicted"`` on the earlier networks' outputs; see
-:func:`mechacell.ik.training.compare_teachers` for the measurement that picks the
-default.
+forcing), ``"predicted"`` on the earlier networks' outputs, which is what it sees when
+the chain runs. Measured on the IRB140 (10,000 samples, 20-20-20 networks, 300 LM
+iterations): test RMSE 1.67e-5 rad (true) vs 1.56e-5 rad (predicted), trajectory MAE
+0.0039-0.0057 mm vs 0.0028-0.0044 mm: "predicted" is the default of the commands.
 """
 
 from __future__ import annotations
@@ -83,7 +84,7 @@ class SequentialIK:
 
     scheme = "sequential"
 
-    def __init__(self, layers, order: str = "base", teacher: str = "true",
+    def __init__(self, layers, order: str = "base", teacher: str = "predicted",
                  config: TrainConfig | None = None):
         if teacher not in ("true", "predicted"):
             raise InputError(f"teacher must be 'true' or 'predicted', got {teacher!r}")

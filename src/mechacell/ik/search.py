@@ -75,12 +75,21 @@ def _objective_factory(x, q, train, val, joint, directions, epochs, seed):
     return objective
 
 
-def _worker(storage_url, study_name, n_trials, payload, seed):
+def _sampler(trials, seed):
+    import optuna
+
+    # small generations so that a search of a few dozen trials evolves (the default 50
+    # would make it a random search)
+    return optuna.samplers.NSGAIISampler(population_size=max(4, min(20, trials // 3)),
+                                         seed=seed)
+
+
+def _worker(storage_url, study_name, n_trials, payload, seed, trials):
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.load_study(study_name=study_name, storage=make_storage(storage_url),
-                              sampler=optuna.samplers.NSGAIISampler(seed=seed))
+                              sampler=_sampler(trials, seed))
     study.optimize(_objective_factory(*payload), n_trials=n_trials)
 
 
@@ -91,7 +100,7 @@ def _complete(study):
             if t.state == optuna.trial.TrialState.COMPLETE]
 
 
-def _prepare(storage_url, name, resume, seed):
+def _prepare(storage_url, name, resume, seed, trials):
     import optuna
 
     storage = make_storage(storage_url)
@@ -100,8 +109,7 @@ def _prepare(storage_url, name, resume, seed):
         raise InputError(f"study {name!r} already exists in {storage_url}; pass --resume to "
                          "continue it")
     study = optuna.create_study(study_name=name, storage=storage, direction="minimize",
-                                sampler=optuna.samplers.NSGAIISampler(seed=seed),
-                                load_if_exists=True)
+                                sampler=_sampler(trials, seed), load_if_exists=True)
     for t in study.get_trials(deepcopy=False):  # left RUNNING by a killed worker
         if t.state == optuna.trial.TrialState.RUNNING:
             storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
@@ -124,16 +132,17 @@ def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1
         (f"{prefix}-global", None)]
     t0 = time.perf_counter()
     ctx = mp.get_context("spawn")
-    for name, joint in jobs:
-        study = _prepare(storage, name, resume, seed)
+    for k, (name, joint) in enumerate(jobs):
+        study = _prepare(storage, name, resume, seed, trials)
         remaining = trials - len(_complete(study))
         if remaining <= 0:
             continue
         payload = (dataset.x, dataset.q, dataset.train, dataset.val, joint,
                    ["base", "tcp"], epochs, seed)
         shares = [remaining // workers + (i < remaining % workers) for i in range(workers)]
-        procs = [ctx.Process(target=_worker, args=(storage, name, k, payload, seed + i))
-                 for i, k in enumerate(shares) if k > 0]
+        procs = [ctx.Process(target=_worker,
+                             args=(storage, name, share, payload, seed + 100 * k + i, trials))
+                 for i, share in enumerate(shares) if share > 0]
         for p in procs:
             p.start()
         _watch(study, trials, procs, name, progress)

@@ -1,0 +1,75 @@
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from mechacell.ik import make_dataset
+from mechacell.ik.search import make_storage, run_search
+from mechacell.robotics import load_robot
+
+
+def _complete(storage_url, name):
+    import optuna
+
+    try:
+        study = optuna.load_study(study_name=name, storage=make_storage(storage_url))
+    except KeyError:
+        return 0
+    return sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.get_trials())
+
+
+def test_search_runs_resumes_and_refuses_to_clobber(tmp_path):
+    rb = load_robot("irb140")
+    ds = make_dataset(rb, 500, 0)
+    url = f"journal:{tmp_path / 'g.log'}"
+    first = run_search(rb, ds, scheme="global", trials=3, workers=2, storage=url, epochs=5,
+                       progress=False)
+    assert first["scheme"] == "global" and first["trials"] == 3
+    layers = [int(v) for v in first["layers"].split(",")]
+    assert 3 <= len(layers) <= 7 and all(10 <= n <= 80 and n % 5 == 0 for n in layers)
+    from mechacell.errors import InputError
+
+    with pytest.raises(InputError, match="--resume"):
+        run_search(rb, ds, scheme="global", trials=3, storage=url, epochs=5, progress=False)
+    more = run_search(rb, ds, scheme="global", trials=5, workers=1, storage=url, epochs=5,
+                      progress=False, resume=True)
+    assert more["trials"] == 5
+
+
+def test_kill_9_then_resume_loses_no_finished_trial(tmp_path):
+    out = tmp_path / "m.npz"
+    log = tmp_path / "m.search.log"
+    cmd = [sys.executable, "-m", "mechacell.cli.main", "ik", "train", "irb140", "--n", "500",
+           "--scheme", "global", "--search", "ga", "--trials", "6", "--workers", "1",
+           "--search-epochs", "30", "--epochs", "5", "--out", str(out), "--json"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    rb = load_robot("irb140")
+    name = f"{rb.source_hash[:10]}-0-global"
+    url = f"journal:{log}"
+    deadline = time.time() + 120
+    while time.time() < deadline and (not log.exists() or _complete(url, name) < 2):
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)  # the command and its worker, mid-search
+    proc.wait()
+    done_before = _complete(url, name)
+    assert 2 <= done_before < 6 and not out.exists()
+    res = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert _complete(url, name) >= 6 and out.exists()
+
+
+@pytest.mark.skipif(not os.environ.get("MECHACELL_TEST_PG_URL"),
+                    reason="set MECHACELL_TEST_PG_URL to a PostgreSQL URL (.ci/run does)")
+def test_two_workers_share_a_postgresql_study():
+    url = os.environ["MECHACELL_TEST_PG_URL"]
+    rb = load_robot("irb140")
+    ds = make_dataset(rb, 500, 0)
+    prefix = f"ci-{os.getpid()}-{int(time.time())}"
+    rep = run_search(rb, ds, scheme="global", trials=4, workers=2, storage=url, epochs=5,
+                     progress=False, study_prefix=prefix)
+    assert rep["trials"] == 4
+    assert _complete(url, f"{prefix}-global") == 4
