@@ -208,7 +208,7 @@ def train_network(hidden, x_tr, y_tr, x_va, y_va, cfg: TrainConfig, seed_offset:
     net = _init(sizes, rng)
     method = cfg.method
     if method == "auto":
-        method = "lm" if net.n_params * y_tr.shape[1] <= cfg.lm_max_params else "lbfgs"
+        method = "lm" if net.n_params <= cfg.lm_max_params else "lbfgs"
     if method == "lm":
         return _train_lm(net, x_tr, y_tr, x_va, y_va, cfg)
     if method == "lbfgs":
