@@ -9,6 +9,7 @@ import typer
 from rich.table import Table
 
 from ..errors import InputError
+from ..io.files import new_file
 from ._common import console, friendly_errors, print_json
 
 app = typer.Typer(help="Serial robots: FK, DH identification, validation trajectories.",
@@ -28,10 +29,7 @@ def _parse_floats(text: str, what: str) -> np.ndarray:
 
 
 def _write_new(path: Path, text: str, force: bool) -> None:
-    if path.exists() and not force:
-        raise InputError(f"{path} exists; pass --force to replace it")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
+    new_file(path, overwrite=force).write_text(text)
 
 
 @app.command("fk")

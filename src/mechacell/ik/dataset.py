@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import InputError
+from ..io.files import new_file
 from ..robotics.robot import Robot, pose_features
 
 __all__ = ["IKDataset", "make_dataset", "load_dataset", "SPLIT"]
@@ -39,12 +40,7 @@ class IKDataset:
 
     def save(self, path: str | Path) -> Path:
         """Write an ``.npz`` (arrays plus the metadata as JSON). Refuses to overwrite."""
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_suffix(".npz")
-        if path.exists():
-            raise InputError(f"{path} exists; remove it or choose another name")
-        path.parent.mkdir(parents=True, exist_ok=True)
+        path = new_file(path, ".npz")
         np.savez_compressed(path, q=self.q, x=self.x, train=self.train, val=self.val,
                             test=self.test, meta=json.dumps(self.meta))
         return path

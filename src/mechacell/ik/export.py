@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..io.files import new_file
 
 __all__ = ["to_torch", "export_onnx"]
 
@@ -53,13 +53,10 @@ def export_onnx(model, path: str | Path, *, check: bool = True, overwrite: bool 
     onnxruntime is installed, check it against the numpy model."""
     import torch
 
-    path = Path(path)
-    if path.exists() and not overwrite:
-        raise InputError(f"{path} exists; remove it or choose another name")
+    path = new_file(path, overwrite=overwrite)
     mod = to_torch(model)
     example = torch.as_tensor(0.5 * (model.x_scaler_.lo + model.x_scaler_.hi)[None],
                               dtype=torch.float32)
-    path.parent.mkdir(parents=True, exist_ok=True)
     torch.onnx.export(mod, (example,), str(path), input_names=["pose_features"],
                       output_names=["joints"], dynamic_axes={"pose_features": {0: "n"},
                                                              "joints": {0: "n"}},

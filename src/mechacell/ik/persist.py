@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import InputError
+from ..io.files import new_file
 from .models import GlobalIK, Scaler, SequentialIK
 from .training import MLPWeights, TrainConfig
 
@@ -38,11 +39,7 @@ def _unpack(prefix, n, z):
 def save_model(model, path: str | Path, *, robot_toml: str, robot_sha256: str,
                dataset_meta: dict, metrics: dict | None = None, overwrite: bool = False) -> Path:
     """Write the model file; refuses to replace an existing file unless ``overwrite``."""
-    path = Path(path)
-    if path.suffix != ".npz":
-        path = path.with_suffix(".npz")
-    if path.exists() and not overwrite:
-        raise InputError(f"{path} exists; remove it or choose another name")
+    path = new_file(path, ".npz", overwrite=overwrite)
     arrays = {"x_lo": model.x_scaler_.lo, "x_hi": model.x_scaler_.hi,
               "q_lo": model.q_scaler_.lo, "q_hi": model.q_scaler_.hi}
     nets = {}
@@ -58,7 +55,6 @@ def save_model(model, path: str | Path, *, robot_toml: str, robot_sha256: str,
             "robot_toml": robot_toml, "robot_sha256": robot_sha256, "dataset": dataset_meta,
             "metrics": metrics or {}}
     arrays["meta"] = np.array(json.dumps(meta))
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".part.npz")
     np.savez(tmp, **arrays)
     tmp.replace(path)  # never leave a half-written model under the real name
