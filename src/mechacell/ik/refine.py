@@ -41,13 +41,17 @@ def solve_poses(model, robot: Robot, poses, *, refine: bool = False, steps: int 
     q = model.predict(x)
     learn = list(robot.learn)
     target = poses[:, :3, 3]
-    if refine:
+    if refine and (~outside).any():
+        # a pose outside the learned workspace keeps its (flagged) guess
+        inside = ~outside
+        qi = q[inside]
         for _ in range(steps):
-            full = robot.full_joints(q)
-            e = target - robot.position(full)
+            full = robot.full_joints(qi)
+            e = target[inside] - robot.position(full)
             jac = robot.jacobian(full)[:, :3, learn]
             jtj = np.einsum("nki,nkj->nij", jac, jac) + damping * np.eye(len(learn))
-            q = q + np.linalg.solve(jtj, np.einsum("nki,nk->ni", jac, e)[:, :, None])[:, :, 0]
+            qi = qi + np.linalg.solve(jtj, np.einsum("nki,nk->ni", jac, e)[:, :, None])[:, :, 0]
+        q[inside] = qi
     err = np.linalg.norm(target - robot.position(robot.full_joints(q)), axis=1)
     rl, rh = robot.learn_ranges[:, 0], robot.learn_ranges[:, 1]
     rspan = rh - rl
