@@ -58,7 +58,7 @@ def main():
                                axis=1)
     nr = args.refined_poses
     t0 = time.perf_counter()
-    sol = solve_poses(model, rb, poses[:nr], refine=True, steps=3, tol=TOL)
+    sol = solve_poses(model, rb, poses[:nr], refine=True, steps=2, tol=TOL)
     w_ref = time.perf_counter() - t0
 
     print("IRB140, learned J1-J3 (J4-J6 held)")
@@ -88,7 +88,11 @@ def main():
     except ImportError:
         print("  roboticstoolbox not installed")
     try:
-        from benchmarks.ik_reference import run_ikpy
+        import sys
+        from pathlib import Path
+
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from ik_reference import run_ikpy
 
         n = args.ikpy_poses
         qs, w = run_ikpy(rb, poses[:n])

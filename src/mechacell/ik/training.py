@@ -42,10 +42,11 @@ class MLPWeights:
         return int(sum(w.size + b.size for w, b in self.layers))
 
     def __call__(self, x):
-        a = x
         last = len(self.layers) - 1
+        a = x
         for i, (w, b) in enumerate(self.layers):
-            a = a @ w.T + b
+            a = a @ w.T
+            a += b
             if i < last:
                 np.tanh(a, out=a)
         return a
