@@ -38,17 +38,6 @@ def dataset_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOM
                   f"{ds.test.size} test) of {ds.meta['robot']}")
 
 
-def _robot_text(robot: str) -> str:
-    from importlib import resources
-
-    from ..robotics.robot_file import CATALOG
-
-    if robot.lower() in CATALOG:
-        return (resources.files("mechacell") / "data" / "robots" / f"{robot.lower()}.toml"
-                ).read_text()
-    return Path(robot).read_text()
-
-
 @app.command("train")
 @friendly_errors
 def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML file"),
@@ -76,6 +65,7 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     from ..ik.persist import save_model
     from ..ik.training import TrainConfig
     from ..robotics import load_robot
+    from ..robotics.robot_file import read_robot_text
 
     rb = load_robot(robot)
     out = out if out.suffix == ".npz" else out.with_suffix(".npz")
@@ -99,8 +89,8 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     with console.status(f"training {scheme} on {ds.train.size} samples"):
         model.fit(ds)
     metrics = evaluate_model(model, rb, ds)
-    save_model(model, out, robot_toml=_robot_text(robot), robot_sha256=rb.source_hash,
-               dataset_meta=ds.meta, metrics=metrics)
+    save_model(model, out, robot_toml=read_robot_text(robot)[0], robot_sha256=rb.source_hash,
+               dataset_meta=ds.meta | {"robot_ref": robot.lower()}, metrics=metrics)
     summary = {"out": str(out), "scheme": scheme, "layers": model.layers,
                "test": {k: metrics["test"][k] for k in ("mse_rad2", "rmse_rad", "maxe_rad")},
                "trajectories": trajectory_summary(metrics["trajectories"]),
@@ -114,16 +104,11 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
 
 
 def _load(model_path: Path):
-    import tempfile
-
     from ..ik.persist import load_model
-    from ..robotics import load_robot
+    from ..robotics.robot_file import robot_from_toml
 
     model, meta = load_model(model_path)
-    with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as fh:
-        fh.write(meta["robot_toml"])
-    rb = load_robot(fh.name)
-    Path(fh.name).unlink()
+    rb = robot_from_toml(meta["robot_toml"], f"{model_path} (embedded)")
     if rb.source_hash != meta["robot_sha256"]:
         raise InputError(f"{model_path}: the embedded robot file does not match its hash")
     return model, meta, rb
@@ -145,7 +130,7 @@ def eval_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
                                                   "nrmse", "r2")},
               "per_joint": m["test"]["per_joint"],
               "trajectories": m["trajectories"], "scheme": meta["scheme"],
-              "thesis": THESIS.get(_catalog_key(rb.name), {})}
+              "thesis": THESIS.get(meta["dataset"].get("robot_ref", ""), {})}
     if json_out:
         print_json(result)
         return
@@ -160,10 +145,6 @@ def eval_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
         table.add_row(r["name"], r["level"], f"{r['mae_mm']:.4f}", f"{r['rmse_mm']:.4f}",
                       f"{r['maxe_mm']:.4f}")
     console.print(table)
-
-
-def _catalog_key(name: str) -> str:
-    return {"ABB IRB 140": "irb140", "FANUC LR Mate 200iC": "lrmate200ic"}.get(name, "")
 
 
 def _poses_from(pose: str | None, poses: Path | None) -> np.ndarray:

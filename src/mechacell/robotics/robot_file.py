@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from ..errors import InputError
 from .robot import Robot
 
-__all__ = ["load_robot", "robot_to_toml", "CATALOG"]
+__all__ = ["load_robot", "read_robot_text", "robot_from_toml", "robot_to_toml", "CATALOG"]
 
 CATALOG = ("irb140", "lrmate200ic")
 _SCALE = {"mm": 1e-3, "m": 1.0}
@@ -115,17 +115,25 @@ def _format(source: str, err: ValidationError) -> str:
     return f"robot file {source}: " + "; ".join(parts)
 
 
-def load_robot(ref: str | Path) -> Robot:
-    """Load a robot by catalog name or TOML path, validated, in SI units."""
+def read_robot_text(ref: str | Path) -> tuple[str, str]:
+    """The robot file's text and a name for messages, by catalog name or path."""
     path = Path(ref)
     if str(ref).lower() in CATALOG:
         entry = resources.files("mechacell") / "data" / "robots" / f"{str(ref).lower()}.toml"
-        text, source = entry.read_text(), f"catalog:{str(ref).lower()}"
-    elif path.is_file():
-        text, source = path.read_text(), str(path)
-    else:
-        raise InputError(f"robot {str(ref)!r} is neither a catalog name ({', '.join(CATALOG)}) "
-                         "nor a file")
+        return entry.read_text(), f"catalog:{str(ref).lower()}"
+    if path.is_file():
+        return path.read_text(), str(path)
+    raise InputError(f"robot {str(ref)!r} is neither a catalog name ({', '.join(CATALOG)}) "
+                     "nor a file")
+
+
+def load_robot(ref: str | Path) -> Robot:
+    """Load a robot by catalog name or TOML path, validated, in SI units."""
+    return robot_from_toml(*read_robot_text(ref))
+
+
+def robot_from_toml(text: str, source: str = "(text)") -> Robot:
+    """Parse and validate robot-file text (what a model file embeds)."""
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
