@@ -153,14 +153,14 @@ def trajectories_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
                      json_out: bool = typer.Option(False, "--json",
                                                    help="print one JSON object")):
     """The four validation trajectories, placed and solved, drawn over the workspace."""
-    from ..report import piezo_figures
+    from ..report.figures import save
     from ..report.robot_figures import plot_workspace_and_trajectories
     from ..robotics import load_robot
     from ..robotics.trajectories import validation_trajectories
 
     rb = load_robot(robot)
     trs = validation_trajectories(rb)
-    piezo_figures.save(plot_workspace_and_trajectories(rb, trs), plot)
+    save(plot_workspace_and_trajectories(rb, trs), plot)
     rows = [{"name": t.name, "level": t.level, "points": int(t.points.shape[0]),
              "center_mm": (t.points.mean(axis=0) * 1e3).tolist(),
              "extent_mm": (np.ptp(t.points, axis=0) * 1e3).tolist()} for t in trs]

@@ -24,7 +24,8 @@ DEFAULT_FS = 10_000.0
 DEFAULT_SUBSTEPS = 4
 
 
-def _chain_output(plant: Plant, act_p, act_s):
+def _chain_output(plant: Plant, act_s):
+    """Each actuator chain's output at rest (what the plant input starts at)."""
     out = np.zeros(len(plant.actuators))
     for i, ch in enumerate(plant.actuators):
         v = act_s[i, 0] if ch.amplifier is not None else 0.0
@@ -88,7 +89,7 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     cmat = np.ascontiguousarray(sys.C, dtype=float)
     dmat = np.ascontiguousarray(sys.D, dtype=float)
     act_p, act_s = plant.actuator_arrays(h)
-    stack0 = _chain_output(plant, act_p, act_s)
+    stack0 = _chain_output(plant, act_s)
     x = plant.x0.copy()
     if not np.any(x):
         # at rest under the actuators' initial output (an amplifier offset); the
