@@ -84,27 +84,30 @@ def pid_step(p, s, sp, y, t, h):
 
 
 @njit(cache=True, nogil=True)
+def _flat_affine(p, m_off, n_off, rows, s, bus, inp, out, out0):
+    """out[out0 + i] = M[i] . s + N[i] . bus[inp], M and N stored row-major in ``p``."""
+    nx = s.shape[0]
+    nu = inp.shape[0]
+    for i in range(rows):
+        acc = 0.0
+        for j in range(nx):
+            acc += p[m_off + i * nx + j] * s[j]
+        for j in range(nu):
+            acc += p[n_off + i * nu + j] * bus[inp[j]]
+        out[out0 + i] = acc
+
+
+@njit(cache=True, nogil=True)
 def _lti_step(p, s, bus, inp, out0):
     nx, nu, ny = int(p[0]), int(p[1]), int(p[2])
     ao = 3
     bo = ao + nx * nx
     co = bo + nx * nu
     do = co + ny * nx
-    for i in range(ny):
-        acc = 0.0
-        for j in range(nx):
-            acc += p[co + i * nx + j] * s[j]
-        for j in range(nu):
-            acc += p[do + i * nu + j] * bus[inp[j]]
-        bus[out0 + i] = acc
-    # x+ = A x + B u, using a scratch copy held after the state
-    for i in range(nx):
-        acc = 0.0
-        for j in range(nx):
-            acc += p[ao + i * nx + j] * s[j]
-        for j in range(nu):
-            acc += p[bo + i * nu + j] * bus[inp[j]]
-        s[nx + i] = acc
+    x = s[:nx]
+    _flat_affine(p, co, do, ny, x, bus, inp, bus, out0)
+    # x+ = A x + B u, into the scratch copy held after the state, then back
+    _flat_affine(p, ao, bo, nx, x, bus, inp, s, nx)
     for i in range(nx):
         s[i] = s[nx + i]
 
