@@ -111,6 +111,43 @@ class PIDParams:
             return 0.0
         return math.sqrt(self.ti * self.td) if self.td > 0 else self.ti
 
+    def frequency_response(self, freqs_hz, h: float) -> np.ndarray:
+        """Complex gain from the error ``-Y`` to ``u`` of the discrete law the kernel runs
+        (set point held), at ``freqs_hz`` for sample period ``h``: ::
+
+            C(z) = Kp [1 + (h/Ti) / (z - 1) + N a (z - 1) / (z - a)],  a = Td / (Td + N h)
+        """
+        z = np.exp(2j * np.pi * np.asarray(freqs_hz, dtype=float) * h)
+        c = np.ones_like(z)
+        if math.isfinite(self.ti):
+            c = c + (h / self.ti) / (z - 1)
+        if self.td > 0:
+            a = self.td / (self.td + self.n * h)
+            c = c + self.n * a * (z - 1) / (z - a)
+        return self.kp * c
+
+    def polynomials(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """Numerator and denominator of :meth:`frequency_response`'s ``C(z)``, highest
+        power first."""
+        integ = math.isfinite(self.ti)
+        num, den = np.array([1.0]), np.array([1.0])
+        if integ:                       # 1 + (h/Ti)/(z - 1)
+            num, den = np.array([1.0, -1.0 + h / self.ti]), np.array([1.0, -1.0])
+        if self.td > 0:                 # + N a (z - 1)/(z - a)
+            a = self.td / (self.td + self.n * h)
+            pole = np.array([1.0, -a])
+            deriv = self.n * a * np.polymul([1.0, -1.0], den)
+            num = np.polyadd(np.polymul(num, pole), deriv)
+            den = np.polymul(den, pole)
+        return self.kp * num, den
+
+    def transfer_function(self, h: float):
+        """The same law as a discrete ``control.TransferFunction`` (period ``h``)."""
+        import control
+
+        num, den = self.polynomials(h)
+        return control.tf(num, den, h)
+
     def vector(self) -> list[float]:
         tt = self.tracking_time
         # the kernel reads 0 as "absent" for Ti and Tt

@@ -23,7 +23,8 @@ from .creep import CreepLags, LogCreep
 from .hysteresis import BoucWen
 from .linear import LinearStack
 
-__all__ = ["Actuator", "load_actuator", "load_amplifier", "list_catalog", "ACTUATOR_ALIASES"]
+__all__ = ["Actuator", "load_actuator", "load_amplifier", "list_catalog", "load_spec",
+           "ACTUATOR_ALIASES"]
 
 ACTUATOR_ALIASES = {"pst150": "pst150-10-40-vs15", "pst1000-25": "pst1000-25-40-vs35",
                     "pst1000-16": "pst1000-16-40-vs25", "svr150": "svr150-3",
@@ -161,7 +162,9 @@ def _resolve(kind: str, ref: str | Path) -> tuple[dict, str]:
         raise InputError(f"{kind} file {source} is not valid TOML: {e}") from None
 
 
-def _load_spec(kind: str, ref: str | Path, schema: type[_Strict]):
+def load_spec(kind: str, ref: str | Path, schema: type[BaseModel]):
+    """Validate the TOML file ``ref`` (a path or an id of ``data/<kind>s/``) with ``schema``;
+    returns ``(spec, source)``."""
     raw, source = _resolve(kind, ref)
     try:
         return schema.model_validate(raw), source
@@ -171,7 +174,7 @@ def _load_spec(kind: str, ref: str | Path, schema: type[_Strict]):
 
 def load_actuator(ref: str | Path) -> Actuator:
     """Load and validate an actuator by catalog id or TOML path; values in SI."""
-    spec, _ = _load_spec("actuator", ref, _ActuatorSpec)
+    spec, _ = load_spec("actuator", ref, _ActuatorSpec)
     span = spec.voltage_max - spec.voltage_min
     linear = LinearStack.from_datasheet(spec.stroke_um * 1e-6, span,
                                         spec.stiffness_n_per_um * 1e6, spec.capacitance_uf * 1e-6)
@@ -186,7 +189,7 @@ def load_actuator(ref: str | Path) -> Actuator:
 
 def load_amplifier(ref: str | Path) -> Amplifier:
     """Load and validate an amplifier by catalog id or TOML path; values in SI."""
-    spec, source = _load_spec("amplifier", ref, _AmplifierSpec)
+    spec, source = load_spec("amplifier", ref, _AmplifierSpec)
     try:
         return Amplifier(spec.gain, spec.offset_v, spec.output_min_v, spec.output_max_v,
                          spec.peak_current_ma * 1e-3, spec.output_resistance_ohm, spec.name)

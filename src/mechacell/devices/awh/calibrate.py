@@ -1,0 +1,85 @@
+"""Calibrate the workpiece holder's unprinted platform parameters to the thesis.
+
+The thesis's M and C came from FEM and hammer tests that it does not print. What it does
+print is the open-loop (OL) column of Table 4: the line elongations under 3 kN line
+forces at 100, 500 and 1000 Hz. The tilt patterns grow by 18 % at 1 kHz: a tilt mode
+near 2.5 kHz, which fixes ``Ix = Iy``. This module fits that inertia by least squares on
+the relative errors of the tilt rows; ``python -m mechacell.devices.awh.calibrate``
+prints the fit, which ``data/devices/awh.toml`` records.
+
+The z rows *shrink* by 2 % from 100 Hz to 1 kHz, which no lightly damped mode does
+(a free fit runs to an overdamped z mode, zeta ~ 1.9, and a 0.1 kg platform). So the
+mass and the damping ratios are chosen, not fitted (see the device file), and the z
+rows are reported as a prediction.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import replace
+from importlib import resources
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .geometry import ACTUATORS
+from .model import AWH
+
+__all__ = ["open_loop_targets", "calibrate_open_loop"]
+
+
+def open_loop_targets(campaign=None):
+    """``(freq_hz, forces_N, actuator_index, ol_m)`` from Table 4 for single-pattern tests."""
+    from ...scenarios.awh.spec import load_campaign
+
+    campaign = campaign or load_campaign()
+    thesis = tomllib.loads((resources.files("mechacell") / "data" / "thesis" / "awh.toml")
+                           .read_text())
+    out = []
+    for row in thesis["table4"]:
+        test = campaign.get_test(row["test"])
+        if len({tuple(c.forces_kn) for c in test.components}) != 1:
+            continue  # mixed patterns (test 10) are checks, not fit data
+        comp = next(c for c in test.components if c.freq_hz == row["freq_hz"])
+        for i, name in enumerate(ACTUATORS):
+            if f"{name}_um" in row:
+                out.append((comp.freq_hz, np.array(comp.forces_kn) * 1e3, i,
+                            row[f"{name}_um"][0] * 1e-6))
+    return out
+
+
+def _with(awh: AWH, x) -> AWH:
+    inertia = float(np.exp(x[0]))
+    return replace(awh, inertia_x=inertia, inertia_y=inertia)
+
+
+def _residuals(awh: AWH, targets) -> np.ndarray:
+    return np.array([abs(awh.force_response([f], forces)[0, i]) / ol - 1.0
+                     for f, forces, i, ol in targets])
+
+
+def calibrate_open_loop(awh: AWH | None = None):
+    """Fit ``Ix = Iy`` to the tilt rows of Table 4's OL column.
+
+    Returns ``(awh, tilt_residuals, z_residuals)``, residuals relative (OL model / thesis - 1).
+    """
+    awh = awh or AWH.from_file()
+    targets = open_loop_targets()
+    tilt = [t for t in targets if np.sum(t[1]) == 0]   # zero net force: a pure tilt
+    z_rows = [t for t in targets if np.sum(t[1]) != 0]
+    sol = least_squares(lambda x: _residuals(_with(awh, x), tilt), np.log([awh.inertia_x]),
+                        bounds=(np.log([1e-5]), np.log([1.0])))
+    dev = _with(awh, sol.x)
+    return dev, _residuals(dev, tilt), _residuals(dev, z_rows)
+
+
+def main() -> None:  # pragma: no cover - a maintenance script
+    dev, tilt, z_rows = calibrate_open_loop()
+    print(f"inertia_x_kg_m2 = inertia_y_kg_m2 = {dev.inertia_x:.4g}")
+    print(f"modes [Hz]: {np.round(dev.natural_frequencies_hz(), 0)}")
+    print(f"tilt rows, relative residuals [%]: {np.round(100 * tilt, 2)}")
+    print(f"z rows (prediction), relative errors [%]: {np.round(100 * z_rows, 2)}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

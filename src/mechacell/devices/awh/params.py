@@ -1,0 +1,54 @@
+"""Parameter files of the workpiece holder (``data/devices/*.toml``), validated."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from ...errors import InputError
+from ...piezo.catalog import load_spec
+
+__all__ = ["AWHSpec", "load_awh_spec"]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class _Platform(_Strict):
+    mass_kg: float = Field(gt=0)
+    inertia_x_kg_m2: float = Field(gt=0)
+    inertia_y_kg_m2: float = Field(gt=0)
+    damping_ratio: tuple[float, float, float]
+
+
+class _FullScheme(_Strict):
+    rod_stiffness_n_per_um: float = Field(gt=0)
+    tip_mass_kg: float = Field(gt=0)
+    tip_damping_ratio: float = Field(ge=0)
+
+
+class _Sensor(_Strict):
+    bandwidth_hz: float = Field(gt=0)
+    noise_um: float = Field(0.0, ge=0)
+
+
+class AWHSpec(_Strict):
+    name: str
+    radius_mm: float = Field(gt=0)
+    actuator: str
+    amplifier: str
+    platform: _Platform
+    full_scheme: _FullScheme
+    sensor: _Sensor
+
+
+def load_awh_spec(ref: str | Path = "awh") -> AWHSpec:
+    """A device file by catalog id (``awh``) or path, validated."""
+    spec, source = load_spec("device", ref, AWHSpec)
+    for i, z in enumerate(spec.platform.damping_ratio):
+        if not 0 <= z < 5:
+            raise InputError(f"device file {source}: platform.damping_ratio[{i}] must be in "
+                             f"[0, 5), got {z}")
+    return spec

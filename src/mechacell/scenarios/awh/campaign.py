@@ -1,0 +1,191 @@
+"""Run the workpiece holder's thesis campaign: step tests and disturbance tests 1–10.
+
+Every test positions the platform to half stroke with the tracking PID, switches to the
+rejection PID, lets the cutting force ramp in, switches back and returns home (the
+thesis's protocol, timings in ``data/scenarios/awh.toml``). The same tuned controller
+serves every test. The open loop (OL) is the same plant with the stacks held at the
+closed loop's mid-stroke command; amplitudes are sine fits over the steady window.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from ...control.blocks import PID, Linear
+from ...control.graph import ControllerGraph
+from ...devices.awh import ACTUATORS, AWH, DOFS
+from ...errors import InputError
+from ...sim.analysis import containment_pct, overshoot, settling_time
+from ...sim.disturbances import Mix, RampIn, Sines
+from ...sim.engine import simulate
+from ...sim.result import LimitEvent, SimResult
+from .spec import CampaignSpec, TestSpec, load_campaign
+from .tuning import Tuning, tune
+
+__all__ = ["Campaign", "TestResult", "StepResult", "STEP_TARGETS"]
+
+#: the thesis's step set-points (§4.3.2), [z m, theta_x rad, theta_y rad]
+STEP_TARGETS = {"z": (20e-6, 0.0, 0.0), "theta_x": (20e-6, 185.2e-6, 0.0),
+                "theta_y": (20e-6, 0.0, 107.0e-6)}
+#: units at the edges: name suffix and scale from SI
+UNITS = {"z": ("z_um", 1e6), "theta_x": ("theta_x_urad", 1e6), "theta_y": ("theta_y_urad", 1e6)}
+
+
+@dataclass
+class TestResult:
+    """One disturbance test: OL/CL amplitudes per component, DOF and actuator (SI)."""
+
+    test: int
+    freqs_hz: list[float]
+    dof_ol: np.ndarray          # (n_freq, 3) [m, rad, rad]
+    dof_cl: np.ndarray
+    act_ol: np.ndarray          # (n_freq, 3) [m]
+    act_cl: np.ndarray
+    events: list[LimitEvent] = field(default_factory=list)
+    closed: SimResult | None = None
+    open: SimResult | None = None
+
+    def as_dict(self) -> dict:
+        comps = []
+        for k, f in enumerate(self.freqs_hz):
+            dof = {}
+            for j, name in enumerate(DOFS):
+                key, scale = UNITS[name]
+                dof[key] = _row(self.dof_ol[k, j], self.dof_cl[k, j], scale)
+            act = {f"{a}_um": _row(self.act_ol[k, i], self.act_cl[k, i], 1e6)
+                   for i, a in enumerate(ACTUATORS)}
+            comps.append({"freq_hz": f, "dof": dof, "actuators": act})
+        return {"test": self.test, "components": comps,
+                "limit_events": [e.as_dict() for e in self.events]}
+
+
+def _row(ol, cl, scale) -> dict:
+    # a component the pattern leaves (nearly) still has no meaningful containment
+    pct = float(containment_pct(ol, cl)) if ol * scale > 1e-3 else None
+    return {"ol": float(ol * scale), "cl": float(cl * scale), "containment_pct": pct}
+
+
+@dataclass
+class StepResult:
+    axis: str
+    target: np.ndarray          # [z, theta_x, theta_y] SI
+    settling_time_s: float
+    overshoot: float            # in the axis's SI unit
+    final: float
+    result: SimResult | None = None
+
+    def as_dict(self) -> dict:
+        key, scale = UNITS[self.axis]
+        return {"axis": self.axis, "target": float(self.target[DOFS.index(self.axis)] * scale),
+                "unit": key.split("_")[-1], "settling_time_s": self.settling_time_s,
+                "overshoot": self.overshoot * scale, "final": self.final * scale}
+
+
+@lru_cache(maxsize=8)
+def _tuned(awh: AWH, spec_json: str) -> Tuning:
+    return tune(awh, CampaignSpec.model_validate_json(spec_json))
+
+
+class Campaign:
+    """The thesis campaign on a device (the prototype by default)."""
+
+    def __init__(self, awh: AWH | None = None, spec: CampaignSpec | None = None, *,
+                 hysteresis: bool = True, creep: bool = True):
+        self.spec = spec or load_campaign()
+        self.awh = awh or AWH.from_file(self.spec.device)
+        self.hysteresis = hysteresis
+        self.creep = creep
+
+    @property
+    def tuning(self) -> Tuning:
+        return _tuned(self.awh, self.spec.model_dump_json())
+
+    # --- pieces ----------------------------------------------------------------------------
+    def controller(self, switch_times=()) -> ControllerGraph:
+        tu = self.tuning
+        g = ControllerGraph(n_measurements=3, n_references=3, dt=1.0 / self.spec.fs_hz)
+        outs = [g.add(PID(tu.tracking, tu.rejection, switch_times), g.reference(i),
+                      g.measurement(i)) for i in range(3)]
+        g.set_outputs(outs)
+        return g
+
+    def _held(self, command) -> ControllerGraph:
+        g = ControllerGraph(n_measurements=3, dt=1.0 / self.spec.fs_hz)
+        outs = g.add(Linear(np.zeros((3, 3)), bias=np.asarray(command, dtype=float)),
+                     *[g.measurement(i) for i in range(3)])
+        g.set_outputs(outs)
+        return g
+
+    def references(self, setpoints):
+        """A reference function from ``[(t_start, S), ...]`` (DOF set-points, held)."""
+        ws = self.awh.workspace
+        table = [(t0, ws.require(np.asarray(s, dtype=float))) for t0, s in setpoints]
+
+        def ref(t):
+            out = np.zeros((t.size, 3))
+            for t0, z in table:
+                out[t >= t0] = z
+            return out
+        return ref
+
+    def disturbance(self, test: TestSpec) -> Mix:
+        p = self.spec.protocol
+        env = RampIn(p.disturbance_start_s, p.disturbance_rise_s, p.disturbance_stop_s)
+        lines = []
+        for i in range(3):
+            comps = [(c.freq_hz, c.forces_kn[i] * 1e3) for c in test.components
+                     if c.forces_kn[i] != 0]
+            lines.append(Sines(tuple(f for f, _ in comps), tuple(a for _, a in comps)) * env
+                         if comps else None)
+        return Mix(tuple(lines))
+
+    # --- experiments -----------------------------------------------------------------------
+    def run_test(self, test_id: int, *, keep_series: bool = False) -> TestResult:
+        test = self.spec.get_test(test_id)
+        p = self.spec.protocol
+        mid = np.array([p.mid_stroke_um * 1e-6, 0.0, 0.0])
+        home = np.array([p.home_um * 1e-6, 0.0, 0.0])
+        plant = self.awh.plant(hysteresis=self.hysteresis, creep=self.creep)
+        refs = self.references([(0.0, mid), (p.return_home_s, home)])
+        dist = self.disturbance(test)
+        cl = simulate(plant, self.controller(p.switch_times_s), p.duration_s,
+                      disturbances=dist, references=refs, fs=self.spec.fs_hz)
+        t0, t1 = p.analysis_window_s
+        steady = (cl.t >= t0) & (cl.t <= t1)
+        held = np.mean(cl.dac[steady], axis=0)
+        ol = simulate(plant, self._held(held), p.duration_s, disturbances=dist,
+                      fs=self.spec.fs_hz)
+        freqs = [c.freq_hz for c in test.components]
+        amps = {}
+        for tag, res in (("cl", cl), ("ol", ol)):
+            amps[tag, "act"] = np.column_stack([res.amplitudes(f"z_{a}", freqs, t_start=t0,
+                                                               t_end=t1) for a in ACTUATORS])
+            amps[tag, "dof"] = np.column_stack([res.amplitudes(d, freqs, t_start=t0, t_end=t1)
+                                                for d in DOFS])
+        return TestResult(test_id, freqs, amps["ol", "dof"], amps["cl", "dof"],
+                          amps["ol", "act"], amps["cl", "act"], cl.events,
+                          cl if keep_series else None, ol if keep_series else None)
+
+    def run_step(self, axis: str, *, target=None, keep_series: bool = False) -> StepResult:
+        if axis not in DOFS:
+            raise InputError(f"axis must be one of {', '.join(DOFS)}, got {axis!r}")
+        s = np.asarray(STEP_TARGETS[axis] if target is None else target, dtype=float)
+        st = self.spec.steps
+        t_step = 0.1
+        refs = self.references([(t_step, s), (t_step + st.hold_s, np.zeros(3))])
+        res = simulate(self.awh.plant(hysteresis=self.hysteresis, creep=self.creep),
+                       self.controller(), st.duration_s, references=refs, fs=self.spec.fs_hz)
+        j = DOFS.index(axis)
+        y = res.output(axis)
+        hold = res.t < t_step + st.hold_s
+        ts = settling_time(res.t[hold], y[hold], t_step=t_step, final=s[j], initial=0.0)
+        # overshoot over every DOF that moves, in its own unit: the largest excursion past
+        # the target of the step's axis
+        ov = overshoot(res.t[hold], y[hold], t_step=t_step, final=s[j], initial=0.0)
+        return StepResult(axis, s, ts, ov, float(y[hold][-1]), res if keep_series else None)
+
+    def run_all(self) -> list[TestResult]:
+        return [self.run_test(t.id) for t in self.spec.test]

@@ -1,0 +1,108 @@
+"""Workpiece-holder controller and campaign on small cases."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from mechacell.cli.main import app
+from mechacell.control.blocks import PID, PIDParams
+from mechacell.errors import InputError
+from mechacell.scenarios.awh.campaign import Campaign
+from mechacell.scenarios.awh.tuning import containment_curve
+
+
+@pytest.fixture(scope="module")
+def camp():
+    return Campaign()
+
+
+def test_discrete_pid_law_matches_the_compiled_block():
+    p = PIDParams(kp=2.0, ti=3e-3, td=2e-4, n=10)
+    h = 1e-4
+    t = np.arange(20000) * h
+    for f in (50.0, 2000.0):
+        y = np.sin(2 * np.pi * f * t)
+        u, _ = PID(p).run(np.column_stack([np.zeros_like(y), -y]), h)
+        keep = t > 1.0
+        a = np.column_stack([np.ones(keep.sum()), t[keep] - t[keep].mean(),
+                             np.sin(2 * np.pi * f * t[keep]), np.cos(2 * np.pi * f * t[keep])])
+        c, *_ = np.linalg.lstsq(a, u[keep], rcond=None)
+        assert complex(c[2], c[3]) == pytest.approx(p.frequency_response([f], h)[0], rel=1e-9)
+        num, den = p.polynomials(h)
+        z = np.exp(2j * np.pi * f * h)
+        assert np.polyval(num, z) / np.polyval(den, z) == pytest.approx(
+            p.frequency_response([f], h)[0], rel=1e-12)
+
+
+def test_tuning_meets_its_design_targets(camp):
+    tu = camp.tuning
+    assert min(tu.tracking_phase_margin_deg.values()) > 75.0
+    assert max(tu.rejection_peak_sensitivity.values()) <= 2.0 * 1.01
+    # back-calculation as the thesis sets it
+    assert tu.rejection.tracking_time == pytest.approx(np.sqrt(tu.rejection.ti * tu.rejection.td))
+    c = containment_curve(camp.awh, tu, np.geomspace(100, 1000, 10))
+    assert np.all(c > 20.0)                 # contains everywhere in the band
+    c_lin = containment_curve(camp.awh, tu, [1000.0], hysteresis=False)
+    assert c_lin[0] > c[-1]                 # the hysteresis lag costs containment at 1 kHz
+
+
+def test_step_is_first_order_like(camp):
+    r = camp.run_step("theta_y")
+    assert 0.008 < r.settling_time_s < 0.03
+    assert r.overshoot * 1e6 < 0.5          # thesis: < 0.5 on theta_y
+    assert r.final == pytest.approx(107e-6, rel=0.01)
+
+
+def test_out_of_workspace_set_point_is_refused(camp):
+    with pytest.raises(InputError, match="outside the workspace"):
+        camp.run_step("z", target=(45e-6, 0.0, 0.0))
+
+
+def test_tilt_test_contains_and_reports_limits(camp):
+    r = camp.run_test(5)
+    d = r.as_dict()
+    comp = d["components"][0]
+    tx = comp["dof"]["theta_x_urad"]
+    assert tx["ol"] == pytest.approx(145.5, rel=0.05)
+    assert 15 < tx["containment_pct"] < 40
+    assert comp["dof"]["z_um"]["containment_pct"] is None   # a pure tilt leaves z still
+    assert d["limit_events"]                                 # the positioning step slews
+
+
+def test_cli_json_contracts():
+    runner = CliRunner()
+    res = runner.invoke(app, ["awh", "step", "--axis", "z", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    assert {"axis", "target", "settling_time_s", "overshoot", "final"} <= d.keys()
+    res = runner.invoke(app, ["awh", "run", "--test", "7", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    assert d["test"] == 7 and "limit_events" in d
+    comp = d["components"][0]
+    assert set(comp["dof"]) == {"z_um", "theta_x_urad", "theta_y_urad"}
+    assert set(comp["actuators"]) == {"A_um", "B_um", "C_um"}
+    assert {"ol", "cl", "containment_pct"} <= comp["actuators"]["B_um"].keys()
+    res = runner.invoke(app, ["awh", "workspace", "--json"])
+    assert json.loads(res.output)["theta_x_urad"] == pytest.approx(493.83, abs=0.01)
+
+
+def test_cli_bad_test_is_a_clear_error():
+    res = CliRunner().invoke(app, ["awh", "run", "--test", "11"])
+    assert res.exit_code == 2
+    assert "no test 11" in res.output
+
+
+@pytest.mark.slow
+def test_whole_campaign_against_tables_3_and_4():
+    from mechacell.scenarios.awh.compare import compare
+
+    rows = compare(Campaign().run_all())
+    assert len(rows) == 56
+    assert sum(r.ol_ok for r in rows) >= 50
+    # away from 100 Hz the containment follows the thesis within 8 points (the 100 Hz rows
+    # are the documented mismatch: a sampled PID cannot hold 56 % there and 25 % at 1 kHz)
+    above = [r for r in rows if r.freq_hz >= 500]
+    assert sum(r.pct_ok for r in above) >= 0.9 * len(above)
