@@ -97,9 +97,13 @@ def test_cli_bad_test_is_a_clear_error():
 
 @pytest.mark.slow
 def test_whole_campaign_against_tables_3_and_4():
-    from mechacell.scenarios.awh.compare import compare
+    from pathlib import Path
+
+    from mechacell.scenarios.awh.compare import compare, to_markdown
 
     rows = compare(Campaign().run_all())
+    doc = Path(__file__).parents[1] / "docs" / "awh-tables.md"
+    assert to_markdown(rows) in doc.read_text(), "regenerate docs/awh-tables.md"
     assert len(rows) == 56
     assert sum(r.ol_ok for r in rows) >= 50
     # away from 100 Hz the containment follows the thesis within 8 points (the 100 Hz rows

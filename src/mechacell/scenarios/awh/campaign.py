@@ -3,8 +3,11 @@
 Every test positions the platform to half stroke with the tracking PID, switches to the
 rejection PID, lets the cutting force ramp in, switches back and returns home (the
 thesis's protocol, timings in ``data/scenarios/awh.toml``). The same tuned controller
-serves every test. The open loop (OL) is the same plant with the stacks held at the
-closed loop's mid-stroke command; amplitudes are sine fits over the steady window.
+serves every test. The open loop (OL) is the plant with the stacks held at the closed
+loop's mid-stroke command; a held voltage makes the Bouc-Wen operator and the creep lags
+inert, so the OL runs the linear stage (no hysteresis, no creep: the same numbers,
+faster). Amplitudes are sine fits over the steady
+window.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from ...devices.awh import ACTUATORS, AWH, DOFS
 from ...errors import InputError
 from ...sim.analysis import containment_pct, overshoot, settling_time
 from ...sim.disturbances import Mix, RampIn, Sines
-from ...sim.engine import simulate
+from ...sim.engine import DEFAULT_SUBSTEPS, simulate
 from ...sim.result import LimitEvent, SimResult
 from .spec import CampaignSpec, TestSpec, load_campaign
 from .tuning import Tuning, tune
@@ -150,14 +153,16 @@ class Campaign:
         home = np.array([p.home_um * 1e-6, 0.0, 0.0])
         plant = self.awh.plant(hysteresis=self.hysteresis, creep=self.creep)
         refs = self.references([(0.0, mid), (p.return_home_s, home)])
-        dist = self.disturbance(test)
+        # one evaluation on the plant's sub-step grid serves both runs
+        n_sub = int(round(p.duration_s * self.spec.fs_hz)) * DEFAULT_SUBSTEPS
+        dist = self.disturbance(test)(np.arange(n_sub) / (self.spec.fs_hz * DEFAULT_SUBSTEPS))
         cl = simulate(plant, self.controller(p.switch_times_s), p.duration_s,
                       disturbances=dist, references=refs, fs=self.spec.fs_hz)
         t0, t1 = p.analysis_window_s
         steady = (cl.t >= t0) & (cl.t <= t1)
         held = np.mean(cl.dac[steady], axis=0)
-        ol = simulate(plant, self._held(held), p.duration_s, disturbances=dist,
-                      fs=self.spec.fs_hz)
+        ol = simulate(self.awh.plant(hysteresis=False, creep=False), self._held(held),
+                      p.duration_s, disturbances=dist, fs=self.spec.fs_hz)
         freqs = [c.freq_hz for c in test.components]
         amps = {}
         for tag, res in (("cl", cl), ("ol", ol)):
