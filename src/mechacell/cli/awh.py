@@ -26,6 +26,16 @@ def _campaign(device: str, no_hysteresis: bool = False):
                     creep=not no_hysteresis)
 
 
+def _save_plot(out: dict, key: str, path: Path | None, make_figure) -> None:
+    """Draw ``make_figure()`` into ``path`` (when given) and record it under ``out[key]``."""
+    if path is None:
+        return
+    from ..report.figures import save
+
+    save(make_figure(), path)
+    out[key] = str(path)
+
+
 def _events_note(events):
     if events:
         kinds = sorted({(e["kind"], e["channel"]) for e in events})
@@ -42,12 +52,10 @@ def run_cmd(test: int = typer.Option(..., help="disturbance test 1..10 (Table 2)
     camp = _campaign(device, no_hysteresis)
     res = camp.run_test(test, keep_series=plot is not None)
     out = res.as_dict()
-    if plot is not None:
-        from ..report import awh_figures as figs
-        from ..report.figures import save
+    from ..report import awh_figures as figs
 
-        save(figs.plot_test(res, camp.spec.protocol.analysis_window_s), plot)
-        out["plot"] = str(plot)
+    _save_plot(out, "plot", plot,
+               lambda: figs.plot_test(res, camp.spec.protocol.analysis_window_s))
     if json_out:
         print_json(out)
         return
@@ -72,12 +80,9 @@ def step_cmd(axis: str = typer.Option(..., help="z | theta_x | theta_y"),
     camp = _campaign(device, no_hysteresis)
     res = camp.run_step(axis, keep_series=plot is not None)
     out = res.as_dict()
-    if plot is not None:
-        from ..report import awh_figures as figs
-        from ..report.figures import save
+    from ..report import awh_figures as figs
 
-        save(figs.plot_step(res), plot)
-        out["plot"] = str(plot)
+    _save_plot(out, "plot", plot, lambda: figs.plot_step(res))
     if json_out:
         print_json(out)
         return
@@ -147,14 +152,10 @@ def bode_cmd(device: str = _DEVICE,
            "hysteresis_lowpass": {"gain": tu.lowpass.gain, "cutoff_hz": tu.lowpass.cutoff_hz},
            "containment_curve": {"freq_hz": fc, **curves}}
     from ..report import awh_figures as figs
-    from ..report.figures import save
 
-    if plot is not None:
-        save(figs.plot_coupling(freqs, mag, ph), plot)
-        out["plot"] = str(plot)
-    if containment_plot is not None:
-        save(figs.plot_containment(fc, curves), containment_plot)
-        out["containment_plot"] = str(containment_plot)
+    _save_plot(out, "plot", plot, lambda: figs.plot_coupling(freqs, mag, ph))
+    _save_plot(out, "containment_plot", containment_plot,
+               lambda: figs.plot_containment(fc, curves))
     if json_out:
         print_json(out)
         return

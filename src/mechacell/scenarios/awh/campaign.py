@@ -187,8 +187,6 @@ class Campaign:
         y = res.output(axis)
         hold = res.t < t_step + st.hold_s
         ts = settling_time(res.t[hold], y[hold], t_step=t_step, final=s[j], initial=0.0)
-        # overshoot over every DOF that moves, in its own unit: the largest excursion past
-        # the target of the step's axis
         ov = overshoot(res.t[hold], y[hold], t_step=t_step, final=s[j], initial=0.0)
         return StepResult(axis, s, ts, ov, float(y[hold][-1]), res if keep_series else None)
 
