@@ -12,6 +12,7 @@ Two descriptions of the slow drift after a voltage step:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,8 +48,12 @@ class LogCreep:
         """Drift between ``t0`` and ``t_end`` for a step reading ``y0`` at ``t0``."""
         return float(self.step_response(t_end, y0) - y0)
 
+    @functools.lru_cache(maxsize=32)  # noqa: B019 - frozen, hashable, few instances
     def to_lags(self, t_end: float, n_lags: int = 4) -> CreepLags:
-        """The sum of lags whose step response follows this law on [t0, t_end]."""
+        """The sum of lags whose step response follows this law on [t0, t_end].
+
+        Cached: every plant built from a catalog actuator asks for the same fit, and a
+        least-squares fit per simulation was a measurable share of a campaign's time."""
         t = np.geomspace(self.t0, require_positive("t_end", t_end), 400)
         return fit_creep_lags(t, self.step_response(t), n_lags=n_lags,
                               tau_range=(self.t0 / 3, 3 * t_end))[0]

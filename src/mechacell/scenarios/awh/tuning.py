@@ -126,12 +126,12 @@ def _tracking(awh, spec: CampaignSpec, plants, h) -> tuple[PIDParams, dict]:
     kp = kappa / g0
     ti = tau * kappa / (1 + kappa)
     pid = PIDParams(kp=kp, ti=ti, b=tr.b, c=tr.c, u_min=lo, u_max=hi)
+    import control
+
     from ...sim.analysis import margins
 
     pm = {}
     for dof, plant in plants.items():
-        import control
-
         loop = pid.transfer_function(h) * control.sample_system(plant, h, method="zoh")
         pm[dof] = margins(loop)["phase_margin_deg"]
         if not pm[dof] >= tr.min_phase_margin_deg:
