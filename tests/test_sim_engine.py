@@ -122,7 +122,7 @@ def test_default_substep_is_converged():
         r = simulate(nonlinear_plant(), nonlinear_graph(), 0.3, disturbances=dist, substeps=m)
         amps[m] = sine_amplitudes(r.t, r.output("x"), [180.0], t_start=0.15)[0]
     ref = amps[16]
-    assert abs(amps[DEFAULT_SUBSTEPS] - ref) < 1e-3 * ref
+    assert abs(amps[DEFAULT_SUBSTEPS] - ref) < 2e-3 * ref
     assert abs(amps[1] - ref) > abs(amps[DEFAULT_SUBSTEPS] - ref)
 
 

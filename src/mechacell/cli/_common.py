@@ -45,3 +45,13 @@ def friendly_errors(fn):
             raise typer.Exit(EXIT_BAD_INPUT) from None
 
     return wrapper
+
+
+def save_plot(out: dict, key: str, path, make_figure) -> None:
+    """Draw ``make_figure()`` into ``path`` (when given) and record it under ``out[key]``."""
+    if path is None:
+        return
+    from ..report.figures import save
+
+    save(make_figure(), path)
+    out[key] = str(path)

@@ -9,6 +9,7 @@ import typer
 from rich.table import Table
 
 from ._common import console, friendly_errors, print_json
+from ._common import save_plot as _save_plot
 
 app = typer.Typer(help="Active workpiece holder: 3-actuator piezo platform and its PID.",
                   no_args_is_help=True)
@@ -24,16 +25,6 @@ def _campaign(device: str, no_hysteresis: bool = False):
 
     return Campaign(AWH.from_file(device), hysteresis=not no_hysteresis,
                     creep=not no_hysteresis)
-
-
-def _save_plot(out: dict, key: str, path: Path | None, make_figure) -> None:
-    """Draw ``make_figure()`` into ``path`` (when given) and record it under ``out[key]``."""
-    if path is None:
-        return
-    from ..report.figures import save
-
-    save(make_figure(), path)
-    out[key] = str(path)
 
 
 def _events_note(events):

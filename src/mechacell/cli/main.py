@@ -5,13 +5,14 @@ from __future__ import annotations
 import typer
 
 from .. import __version__
-from . import awh, ik, piezo, robot
+from . import awh, ik, piezo, robot, spindle
 
 app = typer.Typer(help="mechacell: piezo active vibration control and learned robot inverse "
                        "kinematics for the robotic milling cell.",
                   no_args_is_help=True, pretty_exceptions_enable=False)
 app.add_typer(piezo.app, name="piezo")
 app.add_typer(awh.app, name="awh")
+app.add_typer(spindle.app, name="spindle")
 app.add_typer(robot.app, name="robot")
 app.add_typer(ik.app, name="ik")
 

@@ -54,8 +54,14 @@ class ActiveResonator:
         s = np.asarray(s, dtype=complex)
         return s**2 * (self.g * (1 - np.exp(-s * self.tau)) / (s * self.tau) - self.h)
 
-    def weights(self, dt: float) -> np.ndarray:
-        """FIR weights on acceleration samples ``a_k, a_(k-1), ...``."""
+    def weights(self, dt: float, *, with_mass_term: bool = True) -> np.ndarray:
+        """FIR weights on acceleration samples ``a_k, a_(k-1), ...``.
+
+        ``with_mass_term=False`` leaves out ``-h a(t)``: the distributed delay alone, for a
+        loop that realises the mass term in continuous time (a sampled ``-h a_k`` feeds the
+        force straight back into the acceleration it measures and, with ``h`` several
+        times the absorber mass, diverges through one sample of delay).
+        """
         dt = require_positive("dt", dt)
         span = self.tau / dt
         n = int(math.floor(span))
@@ -69,7 +75,8 @@ class ActiveResonator:
             w[n + 1] += 0.5 * frac * frac
         w = w[: n + 2] if frac > 0 else w[: n + 1]
         w *= self.g * dt / self.tau
-        w[0] -= self.h
+        if with_mass_term:
+            w[0] -= self.h
         return w
 
     def block(self, dt: float) -> FIR:

@@ -9,7 +9,7 @@ from scipy import signal
 
 from ..errors import InputError, require_positive
 
-__all__ = ["bandpass", "lowpass", "filtered_double_integrator"]
+__all__ = ["bandpass", "lowpass", "highpass", "filtered_double_integrator"]
 
 
 def bandpass(f_low: float, f_high: float, order: int = 2):
@@ -27,6 +27,13 @@ def lowpass(cutoff: float, order: int = 1):
     """Butterworth low-pass of ``order`` at ``cutoff`` [Hz]."""
     wc = 2 * math.pi * require_positive("cutoff", cutoff)
     num, den = signal.butter(order, wc, btype="low", analog=True)
+    return control.tf(num, den)
+
+
+def highpass(cutoff: float, order: int = 1):
+    """Butterworth high-pass of ``order`` at ``cutoff`` [Hz]."""
+    wc = 2 * math.pi * require_positive("cutoff", cutoff)
+    num, den = signal.butter(order, wc, btype="high", analog=True)
     return control.tf(num, den)
 
 

@@ -9,7 +9,7 @@ from numba import njit
 
 from ..errors import InputError, require_positive
 from . import kernels as K
-from .blocks import Controller
+from .blocks import Controller, Linear
 
 __all__ = ["Signal", "ControllerGraph", "CompiledGraph"]
 
@@ -42,6 +42,8 @@ class ControllerGraph:
         self._n_bus = n_measurements + n_references
         self._blocks: list[tuple[Controller, list[int], int]] = []
         self._outputs: list[int] | None = None
+        self._open: set[int] = set()
+        self._closures: list[tuple[int, int]] = []
 
     def measurement(self, i: int) -> Signal:
         if not 0 <= i < self.n_meas:
@@ -67,6 +69,27 @@ class ControllerGraph:
         outs = [Signal(out0 + i) for i in range(block.n_outputs)]
         return outs[0] if block.n_outputs == 1 else outs
 
+    def previous(self) -> Signal:
+        """A signal that holds, at each sample, the previous sample's value of the signal
+        bound to it later by :meth:`close` (zero at the first sample).
+
+        This is how a block reads what a later block computes, e.g. an observer fed the
+        command the controller sent one sample earlier.
+        """
+        s = Signal(self._n_bus)
+        self._n_bus += 1
+        self._open.add(s.slot)
+        return s
+
+    def close(self, placeholder: Signal, signal: Signal) -> None:
+        """Bind ``placeholder`` (from :meth:`previous`) to ``signal``."""
+        if placeholder.slot not in self._open:
+            raise InputError(f"{placeholder!r} is not an open placeholder of this graph")
+        if not isinstance(signal, Signal) or not 0 <= signal.slot < self._n_bus:
+            raise InputError(f"{signal!r} is not a signal of this graph")
+        self._open.discard(placeholder.slot)
+        self._closures.append((placeholder.slot, signal.slot))
+
     def set_outputs(self, signals) -> None:
         """The signals sent to the DACs, in channel order."""
         self._outputs = [s.slot for s in signals]
@@ -74,8 +97,12 @@ class ControllerGraph:
     def compile(self) -> CompiledGraph:
         if self._outputs is None:
             raise InputError("the controller graph has no outputs (call set_outputs)")
+        if self._open:
+            raise InputError(f"placeholder slots {sorted(self._open)} were never closed")
+        # the copies run after every block, so each placeholder reads one sample late
+        copies = [(Linear(np.eye(1)), [src], dst) for dst, src in self._closures]
         kinds, p_parts, s_parts, in_idx, n_in, in_off, out_off = [], [], [], [], [], [], []
-        for block, slots, out0 in self._blocks:
+        for block, slots, out0 in self._blocks + copies:
             kind, p, s = block.layout(self.dt)
             kinds.append(kind)
             p_parts.append(p)
@@ -95,7 +122,7 @@ class ControllerGraph:
             in_idx=np.array(in_idx, dtype=np.int64), params=cat(p_parts).astype(np.float64),
             state0=cat(s_parts).astype(np.float64),
             outputs=np.array(self._outputs, dtype=np.int64),
-            names=[type(b).__name__ for b, _, _ in self._blocks])
+            names=[type(b).__name__ for b, _, _ in self._blocks + copies])
 
 
 @dataclass(frozen=True)

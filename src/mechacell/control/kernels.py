@@ -47,7 +47,8 @@ def pid_step(p, s, sp, y, t, h):
     action, with ``Td <= 0`` no derivative, with ``Tt <= 0`` no back-calculation.
 
     Discretisation (Astrom and Hagglund): forward difference for the integral, backward
-    difference for the filtered derivative ``Td s / (1 + Td s / N)``.
+    difference for the filtered derivative ``Td s / (1 + Td s / N)``, an exact first-order
+    relaxation for the back-calculation.
     """
     n_switch = int(p[2 * PID_SET])
     switched = False
@@ -78,7 +79,9 @@ def pid_step(p, s, sp, y, t, h):
     if ti > 0.0:
         s[0] += kp * h / ti * (sp - y)
         if tt > 0.0:
-            s[0] += h / tt * (u - v)
+            # relax toward the limit over tt; 1 - exp(-h/tt) ~ h/tt for tt >> h, and
+            # unlike h/tt it never overshoots when tt is shorter than a sample
+            s[0] += (1.0 - math.exp(-h / tt)) * (u - v)
     s[4] = u
     return u, u != v
 

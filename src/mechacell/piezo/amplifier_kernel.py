@@ -52,7 +52,10 @@ def amp_step(params, v_out, v_in, dt, c_load):
         flags |= FLAG_CURRENT
     else:
         if t_slew > 0.0:
-            flags |= FLAG_CURRENT
+            if r > 0.0:
+                # with R0 = 0 any step slews at the limit; it only counts when the
+                # slew cannot finish within the sample (the branch above)
+                flags |= FLAG_CURRENT
             err_lin = sgn * band
             t_lin = dt - t_slew
         else:

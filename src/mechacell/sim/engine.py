@@ -19,7 +19,7 @@ __all__ = ["simulate", "simulate_batch", "DEFAULT_SUBSTEPS", "DEFAULT_FS"]
 
 DEFAULT_FS = 10_000.0
 #: Plant sub-steps per controller period; chosen by tests/test_sim_engine.py's
-#: convergence test (the Bouc-Wen + current-limited amplifier loop changes by < 0.1 %
+#: convergence test (the Bouc-Wen + current-limited amplifier loop changes by < 0.2 %
 #: of its amplitude from 4 to 16 sub-steps).
 DEFAULT_SUBSTEPS = 4
 

@@ -1,0 +1,147 @@
+"""``mechacell spindle``: the spindle inertial platform's campaign, force curve and Bode."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from ._common import console, friendly_errors, print_json, save_plot
+
+app = typer.Typer(help="Spindle inertial platform: piezo inertial actuator, ARA, cascade, "
+                       "P/PD.", no_args_is_help=True)
+
+_JSON = typer.Option(False, "--json", help="print one JSON object")
+
+
+def _campaign():
+    from ..scenarios.spindle.campaign import SpindleCampaign
+
+    return SpindleCampaign()
+
+
+@app.command("run")
+@friendly_errors
+def run_cmd(controller: str = typer.Option(..., help="ara, cascade, pd or p"),
+            test: int = typer.Option(..., help="test number (ARA 1-3, others 1-6)"),
+            no_hysteresis: bool = typer.Option(False, "--no-hysteresis",
+                                               help="linear stack (no Bouc-Wen, no creep)"),
+            plot: Path = typer.Option(None, help="write the time, FFT and PEA plots here"),
+            json_out: bool = _JSON):
+    """One test: the primary alone, the device passive and active."""
+    camp = _campaign()
+    res = camp.run(controller, test, hysteresis=not no_hysteresis, creep=not no_hysteresis,
+                   keep_series=plot is not None)
+    out = res.as_dict()
+    from ..report import spindle_figures as figs
+
+    save_plot(out, "plot", plot,
+              lambda: figs.plot_test(res, camp.spec.protocol.analysis_window_s))
+    if json_out:
+        print_json(out)
+        return
+    tab = Table(title=f"{controller} test {test}: primary displacement amplitude [µm]")
+    for col in ("Hz", "primary", "passive", "active", f"containment vs {res.reference} [%]"):
+        tab.add_column(col, justify="right")
+    for c in out["components"]:
+        tab.add_row(f"{c['freq_hz']:g}", f"{c['primary_um']:.2f}", f"{c['passive_um']:.2f}",
+                    f"{c['active_um']:.2f}", f"{c['containment_pct']:.1f}")
+    console.print(tab)
+    kinds = sorted({(e["kind"], e["channel"]) for e in out["limit_events"]})
+    if kinds:
+        console.print("limit events: " + ", ".join(f"{k} on {c}" for k, c in kinds))
+
+
+@app.command("force-curve")
+@friendly_errors
+def force_curve_cmd(plot: Path = typer.Option(None, help="write Figures 4 and 13 here"),
+                    json_out: bool = _JSON):
+    """Maximum inertial force against frequency: 1, 2, 5 kg at 1 µm and the device."""
+    from ..devices.spindle import SpindleAxis, max_inertial_force
+
+    freqs = np.array([80.0, 100.0, 150.0, 200.0, 250.0, 300.0])
+    ax = SpindleAxis.from_file()
+    fem = SpindleAxis.from_file(fem_flexures=True)
+    curves = {f"{m:g} kg, 1 µm": max_inertial_force(freqs, m, 2e-6) for m in (1, 2, 5)}
+    curves[f"device, {ax.stroke * 1e6:.1f} µm stroke"] = ax.max_force(freqs)
+    curves[f"device (FEM flexures), {fem.stroke * 1e6:.1f} µm"] = fem.max_force(freqs)
+    out = {"freqs_hz": freqs, "force_n": {k: v for k, v in curves.items()}}
+    from ..report import spindle_figures as figs
+
+    fine = np.linspace(80.0, 300.0, 200)
+    save_plot(out, "plot", plot, lambda: figs.plot_force_curve(fine, {
+        k: (max_inertial_force(fine, m, 2e-6) if "kg" in k else None) for k, m in
+        zip(list(curves)[:3], (1, 2, 5), strict=True)} | {
+        "device": ax.max_force(fine), "device (FEM flexures)": fem.max_force(fine)}))
+    if json_out:
+        print_json(out)
+        return
+    tab = Table(title="maximum inertial force [N]")
+    tab.add_column("Hz", justify="right")
+    for k in curves:
+        tab.add_column(k, justify="right")
+    for i, f in enumerate(freqs):
+        tab.add_row(f"{f:g}", *[f"{v[i]:.2f}" for v in curves.values()])
+    console.print(tab)
+
+
+@app.command("bode")
+@friendly_errors
+def bode_cmd(controller: str = typer.Option("pd", help="the active loop: pd, p or cascade"),
+             plot: Path = typer.Option(None, help="write Figure 35 here"),
+             json_out: bool = _JSON):
+    """External force to primary displacement: primary, passive, active; eq. 51's poles."""
+    import control
+
+    camp = _campaign()
+    freqs = np.geomspace(10.0, 3000.0, 300)
+    curves = camp.bode(freqs, controller)
+    poles = control.poles(camp.axis.eq51())
+    probe = [80.0, 150.0, 200.0, 300.0]
+    at = camp.bode(probe, controller)
+    out = {"controller": controller,
+           "um_per_n": {k: {f"{f:g}": float(v[i] * 1e6) for i, f in enumerate(probe)}
+                        for k, v in at.items()},
+           "eq51_poles_hz": [{"real": float(p.real / (2 * np.pi)),
+                              "imag": float(p.imag / (2 * np.pi))} for p in poles],
+           "design": {k: (v if not hasattr(v, "__dict__") else str(v))
+                      for k, v in camp.design(controller).__dict__.items()}}
+    from ..report import spindle_figures as figs
+
+    save_plot(out, "plot", plot, lambda: figs.plot_bode(freqs, curves))
+    if json_out:
+        print_json(out)
+        return
+    tab = Table(title=f"|x1/F| [µm/N], active = {controller}")
+    tab.add_column("Hz", justify="right")
+    for k in at:
+        tab.add_column(k, justify="right")
+    for i, f in enumerate(probe):
+        tab.add_row(f"{f:g}", *[f"{at[k][i] * 1e6:.3f}" for k in at])
+    console.print(tab)
+    console.print("eq. 51 poles [Hz]: " + ", ".join(
+        f"{p.real / (2 * np.pi):.0f}{p.imag / (2 * np.pi):+.0f}j" for p in poles))
+
+
+@app.command("table")
+@friendly_errors
+def table_cmd(markdown: Path = typer.Option(None, help="write the comparison as Markdown"),
+              json_out: bool = _JSON):
+    """Every simulated number the thesis publishes beside mechacell's (§4.2)."""
+    from ..scenarios.spindle.compare import compare, conclusions, to_markdown
+
+    rows = compare(_campaign())
+    concl = conclusions(rows)
+    text = to_markdown(rows, concl)
+    if markdown is not None:
+        markdown.parent.mkdir(parents=True, exist_ok=True)
+        markdown.write_text("# Spindle platform: the thesis's §4.2 beside mechacell\n\n"
+                            "Generated by `mechacell spindle table --markdown "
+                            "docs/spindle-tables.md`.\n\n" + text)
+    if json_out:
+        print_json({"rows": [r.as_dict() for r in rows],
+                    "conclusions": [c.__dict__ for c in concl]})
+        return
+    console.print(text)

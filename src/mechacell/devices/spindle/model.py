@@ -1,0 +1,301 @@
+"""One axis of the spindle inertial platform on its primary structure (thesis Section I
+§3.2, eqs. 26–29, with the electromechanical stack of eqs. 23–24).
+
+Coordinates: the primary displacement ``x1`` and the stack elongation ``e = xa - x1``
+(eq. 28). With ``k_s = kp + Tem²/Cp`` the stack's open-circuit stiffness::
+
+    (M1 + Ma) x1'' + Ma e'' + c1 x1' + k1 x1 = F_ext + f_c
+    Ma x1'' + Ma e'' + ca e' + (kf + k_s) e  = Tem/Cp q + f_c      (eq. 26 with eq. 29)
+    R0 Cp q' + q - Tem e = Cp v                                     (eq. 23, linear)
+
+``f_c`` is the coupling force the other axis puts on the moving mass (the thesis feeds it
+as an extra input, §4.2.1). At frequencies well below the R0-Cp corner the charge follows
+the voltage and the stack pushes with ``Tem v - kp e`` (eq. 25), so the absorber
+stiffness of the thesis's control design is ``ka = kp + kf`` (eq. 44).
+
+Three configurations share one interface (inputs ``v, f_ext, f_c``; outputs ``x1, e,
+xa, a1, aa, f_pea, v_stack``): ``primary`` (the structure alone), ``passive`` and
+``active`` (the device mounted; passive is the active plant with a held command).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError, require_positive
+from ...piezo.amplifier import Amplifier
+from ...piezo.catalog import Actuator, load_actuator, load_amplifier
+from ...piezo.linear import LinearStack
+from ...piezo.stage import eq51_transfer_function
+from ...sim.plant import ActuatorChannel, Monitor, Plant, Sensor
+from .params import load_spindle_spec
+
+__all__ = ["SpindleAxis", "CONFIGURATIONS", "INPUTS", "OUTPUTS", "max_inertial_force"]
+
+CONFIGURATIONS = ("primary", "passive", "active")
+INPUTS = ("v", "f_ext", "f_c")
+OUTPUTS = ("x1", "e", "xa", "a1", "aa", "f_pea", "v_stack")
+
+
+def max_inertial_force(freq_hz, mass: float, stroke: float):
+    """Largest inertial force [N] of a mass driven over ``stroke`` (peak to peak) [m]:
+    ``M (2 pi f)² stroke/2`` (Figures 4 and 13)."""
+    f = np.asarray(freq_hz, dtype=float)
+    if np.any(~(f > 0)):
+        raise InputError(f"frequencies must be > 0, got {freq_hz!r}")
+    require_positive("mass", mass)
+    require_positive("stroke", stroke)
+    return mass * (2 * math.pi * f) ** 2 * stroke / 2
+
+
+@dataclass(frozen=True)
+class SpindleAxis:
+    """One inertial actuator (stack, flexures, moving mass) on a primary structure; SI."""
+
+    actuator: Actuator
+    stack: LinearStack
+    voltage_min: float
+    voltage_max: float
+    amplifier: Amplifier
+    absorber_mass: float
+    flexure_stiffness: float
+    absorber_damping_ratio: float
+    primary_mass: float
+    primary_stiffness: float
+    primary_damping_ratio: float
+    coupling_ratio: float = 0.0
+    accel_bandwidth_hz: float = 10_000.0
+    accel_noise: float = 0.0
+    name: str = "spindle"
+
+    def __post_init__(self):
+        for f in ("absorber_mass", "flexure_stiffness", "primary_mass", "primary_stiffness",
+                  "accel_bandwidth_hz"):
+            require_positive(f, getattr(self, f))
+        for f in ("absorber_damping_ratio", "primary_damping_ratio", "coupling_ratio",
+                  "accel_noise"):
+            require_positive(f, getattr(self, f), allow_zero=True)
+        if not self.voltage_min < self.voltage_max:
+            raise InputError(f"voltage range needs min < max, got [{self.voltage_min}, "
+                             f"{self.voltage_max}]")
+
+    @classmethod
+    def from_file(cls, ref: str | Path = "spindle", *, fem_flexures: bool = False
+                  ) -> SpindleAxis:
+        """The device file; ``fem_flexures`` takes the FEM flexure stiffness (19.45 N/µm)
+        instead of the measured one."""
+        spec = load_spindle_spec(ref)
+        act = load_actuator(spec.actuator)
+        lo, hi = spec.pea.voltage_used
+        stack = LinearStack.from_datasheet(spec.pea.stroke_um * 1e-6, hi - lo,
+                                           act.linear.stiffness, act.linear.capacitance)
+        a, p = spec.absorber, spec.primary
+        kf = a.flexure_stiffness_fem_n_per_um if fem_flexures else a.flexure_stiffness_n_per_um
+        return cls(actuator=act, stack=stack, voltage_min=lo, voltage_max=hi,
+                   amplifier=load_amplifier(spec.amplifier), absorber_mass=a.mass_kg,
+                   flexure_stiffness=kf * 1e6, absorber_damping_ratio=a.damping_ratio,
+                   primary_mass=p.mass_kg, primary_stiffness=p.stiffness_n_per_um * 1e6,
+                   primary_damping_ratio=p.damping_ratio, coupling_ratio=spec.coupling.ratio,
+                   accel_bandwidth_hz=spec.sensors.accelerometer_bandwidth_hz,
+                   accel_noise=spec.sensors.accelerometer_noise_m_s2, name=spec.name)
+
+    def with_primary(self, mass: float, stiffness: float, damping_ratio: float | None = None
+                     ) -> SpindleAxis:
+        """The same device on another primary structure (benches, calibration)."""
+        return replace(self, primary_mass=mass, primary_stiffness=stiffness,
+                       primary_damping_ratio=self.primary_damping_ratio
+                       if damping_ratio is None else damping_ratio)
+
+    # --- derived parameters ------------------------------------------------------------
+    @property
+    def tem(self) -> float:
+        """Transformer ratio [N/V]."""
+        return self.stack.transformer_ratio
+
+    @property
+    def kp(self) -> float:
+        return self.stack.stiffness
+
+    @property
+    def cp(self) -> float:
+        return self.stack.capacitance
+
+    @property
+    def r0(self) -> float:
+        return self.amplifier.output_resistance
+
+    @property
+    def ka(self) -> float:
+        """Absorber stiffness kp + kf (eq. 44)."""
+        return self.kp + self.flexure_stiffness
+
+    @property
+    def ca(self) -> float:
+        return 2 * self.absorber_damping_ratio * math.sqrt(self.ka * self.absorber_mass)
+
+    @property
+    def c1(self) -> float:
+        return 2 * self.primary_damping_ratio * math.sqrt(self.primary_stiffness
+                                                          * self.primary_mass)
+
+    @property
+    def absorber_resonance_hz(self) -> float:
+        return math.sqrt(self.ka / self.absorber_mass) / (2 * math.pi)
+
+    @property
+    def stroke(self) -> float:
+        """Elongation over the used voltage range against the flexures [m] (28 µm)."""
+        return self.tem * (self.voltage_max - self.voltage_min) / self.ka
+
+    @property
+    def mid_voltage(self) -> float:
+        return 0.5 * (self.voltage_min + self.voltage_max)
+
+    def max_force(self, freq_hz):
+        """The device's largest inertial force at ``freq_hz`` (Figure 13)."""
+        return max_inertial_force(freq_hz, self.absorber_mass, self.stroke)
+
+    def eq51(self, k_amp: float = 1.0):
+        """Voltage to stack elongation with the primary held (eq. 51)."""
+        return eq51_transfer_function(tem=self.tem, cp=self.cp, r0=self.r0,
+                                      mass=self.absorber_mass, damping=self.ca,
+                                      stiffness=self.ka, k_amp=k_amp)
+
+    # --- state space ---------------------------------------------------------------------
+    def statespace(self, configuration: str = "active", *, electrical: bool = True,
+                   analog_acceleration_gain: float = 0.0):
+        """The axis as ``control.StateSpace`` (inputs :data:`INPUTS`, outputs :data:`OUTPUTS`).
+
+        ``analog_acceleration_gain`` [V per m/s²] closes a continuous path from the mass's
+        acceleration to the stack voltage, ``v_stack = v + g aa``: the active resonator's
+        ``-h xa''`` term, which a sampled loop cannot realise (see the ARA scenario).
+        """
+        import control
+
+        if configuration not in CONFIGURATIONS:
+            raise InputError(f"configuration must be one of {', '.join(CONFIGURATIONS)}, "
+                             f"got {configuration!r}")
+        if configuration == "primary":
+            m1, c1, k1 = self.primary_mass, self.c1, self.primary_stiffness
+            a = np.array([[0.0, 1.0], [-k1 / m1, -c1 / m1]])
+            b = np.array([[0.0, 0.0, 0.0], [0.0, 1 / m1, 0.0]])
+            c = np.zeros((len(OUTPUTS), 2))
+            c[0, 0] = 1.0
+            c[3] = a[1]
+            d = np.zeros((len(OUTPUTS), 3))
+            d[3] = b[1]
+            d[6, 0] = 1.0
+            return control.ss(a, b, c, d, inputs=list(INPUTS), outputs=list(OUTPUTS),
+                              states=["x1", "x1_dot"])
+        with_q = electrical and self.r0 > 0
+        tem, cp = self.tem, self.cp
+        ks = self.kp + (tem**2 / cp if with_q else 0.0)
+        ma, m1 = self.absorber_mass, self.primary_mass
+        mass = np.array([[m1 + ma, ma], [ma, ma]])
+        stiff = np.diag([self.primary_stiffness, self.flexure_stiffness + ks])
+        damp = np.diag([self.c1, self.ca])
+        minv = np.linalg.inv(mass)
+        nq = 1 if with_q else 0
+        n = nq + 4
+        a = np.zeros((n, n))
+        b = np.zeros((n, 3))
+        iy, iv = slice(nq, nq + 2), slice(nq + 2, n)
+        a[iy, iv] = np.eye(2)
+        a[iv, iy] = -minv @ stiff
+        a[iv, iv] = -minv @ damp
+        b[iv, 1] = minv @ [1.0, 0.0]
+        b[iv, 2] = minv @ [1.0, 1.0]
+        if with_q:
+            tau = self.r0 * cp
+            a[0, 0] = -1 / tau
+            a[0, nq + 1] = tem / tau
+            b[0, 0] = 1 / self.r0
+            a[iv, 0] = minv @ [0.0, tem / cp]
+        else:
+            b[iv, 0] = minv @ [0.0, tem]
+        c = np.zeros((len(OUTPUTS), n))
+        d = np.zeros((len(OUTPUTS), 3))
+        c[0, nq] = 1.0
+        c[1, nq + 1] = 1.0
+        c[2, nq:nq + 2] = 1.0
+        c[3], d[3] = a[nq + 2], b[nq + 2]
+        c[4], d[4] = a[nq + 2] + a[nq + 3], b[nq + 2] + b[nq + 3]
+        c[5, nq + 1] = -ks
+        if with_q:
+            c[5, 0] = tem / cp
+        else:
+            d[5, 0] = tem
+        d[6, 0] = 1.0
+        g = float(analog_acceleration_gain)
+        if g:
+            if d[4, 0] != 0 or not with_q:
+                raise InputError("the analog acceleration path needs the electrical model "
+                                 "(R0 > 0): without it the loop is algebraic")
+            # v_stack = v + g aa and aa = C_aa x + D_aa u: fold it into the dynamics
+            a = a + g * np.outer(b[:, 0], c[4])
+            b = b + g * np.outer(b[:, 0], d[4])
+            for row in range(len(OUTPUTS)):
+                c[row] = c[row] + g * d[row, 0] * c[4]
+                d[row] = d[row] + g * d[row, 0] * d[4]
+            c[6] = g * c[4]
+            d[6] = np.array([1.0, 0.0, 0.0]) + g * d[4]
+        states = (["q"] if with_q else []) + ["x1", "e", "x1_dot", "e_dot"]
+        return control.ss(a, b, c, d, inputs=list(INPUTS), outputs=list(OUTPUTS),
+                          states=states)
+
+    def force_response(self, freqs_hz, configuration: str = "passive", output: str = "x1"):
+        """Complex ``output / F_ext`` at ``freqs_hz`` with the stack voltage held."""
+        import control
+
+        sys = self.statespace(configuration)
+        w = 2 * np.pi * np.atleast_1d(np.asarray(freqs_hz, dtype=float))
+        h = control.frequency_response(sys, w).complex
+        return h[OUTPUTS.index(output), INPUTS.index("f_ext"), :]
+
+    def force_for_amplitude(self, freq_hz: float, amplitude: float,
+                            configuration: str = "primary") -> float:
+        """The external force amplitude [N] that moves the primary by ``amplitude`` [m]
+        at ``freq_hz`` in ``configuration`` (how the thesis defines its tests)."""
+        require_positive("amplitude", amplitude)
+        return float(amplitude / abs(self.force_response([freq_hz], configuration)[0]))
+
+    # --- simulation plant --------------------------------------------------------------
+    def plant(self, configuration: str = "active", *, hysteresis: bool = True,
+              creep: bool = True, current_limit: bool = False,
+              analog_acceleration_gain: float = 0.0, accel_noise: float | None = None,
+              sensors: list[Sensor] | None = None) -> Plant:
+        """The sampled-data plant: DAC -> amplifier -> Bouc-Wen -> creep -> stack.
+
+        Sensors (unless given): the accelerometers on the moving mass (``aa``) and on the
+        primary (``a1``). ``current_limit`` applies the amplifier's peak current into the
+        stack (the benches); the thesis's §4.2 simulations treat the amplifier as an
+        ideal 5 kHz low-pass, which the R0-Cp pair of the stage already is. Monitors:
+        the stroke, tension beyond the stack's preload, the voltage range.
+        """
+        amp = replace(self.amplifier, output_resistance=0.0)
+        if not current_limit:
+            amp = replace(amp, peak_current=1e6)
+        act = self.actuator
+        chan = ActuatorChannel(amplifier=amp, c_load=self.cp,
+                               hysteresis=act.hysteresis if hysteresis else None,
+                               creep=act.creep_lags() if creep else None, name="PEA")
+        noise = self.accel_noise if accel_noise is None else accel_noise
+        if sensors is None:
+            sensors = [Sensor(output=OUTPUTS.index(o), bandwidth_hz=self.accel_bandwidth_hz,
+                              noise_std=noise, name=f"accel_{o}") for o in ("aa", "a1")]
+        monitors = []
+        if configuration != "primary":
+            monitors = [Monitor(OUTPUTS.index("e"), -1e-6, self.stack.d33
+                                * (self.voltage_max - self.voltage_min) + 1e-6,
+                                "pea_elongation"),
+                        Monitor(OUTPUTS.index("f_pea"), -(act.prestress or 0.0), math.inf,
+                                "pea_tension"),
+                        Monitor(OUTPUTS.index("v_stack"), self.voltage_min - 1.0,
+                                self.voltage_max + 1.0, "pea_voltage")]
+        return Plant(self.statespace(configuration,
+                                     analog_acceleration_gain=analog_acceleration_gain),
+                     [chan], sensors, monitors)

@@ -1,0 +1,174 @@
+"""Run the spindle platform's thesis campaign (§4.2): each test on the primary alone, with
+the device passive and with the device active, on the same disturbance.
+
+A test's components are defined as the thesis defines them, by the amplitude they cause
+on the primary without the device (the active-resonator tests: on the passive device);
+the force amplitudes follow from the device model. Controllers are designed once per
+device (``design.py``) and serve every test.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from ...devices.spindle import SpindleAxis
+from ...errors import InputError
+from ...sim.analysis import containment_pct
+from ...sim.disturbances import RampIn, Sines
+from ...sim.engine import DEFAULT_SUBSTEPS, simulate
+from ...sim.result import LimitEvent, SimResult
+from .controllers import ara_controller, cascade_graph, held_graph, pd_graph
+from .design import CascadeDesign, PDDesign, tune_cascade, tune_pd
+from .spec import SpindleCampaignSpec, load_spindle_campaign
+
+__all__ = ["SpindleCampaign", "SpindleResult", "CONTROLLERS"]
+
+CONTROLLERS = ("ara", "cascade", "pd", "p")
+
+
+@dataclass
+class SpindleResult:
+    """One test with one controller: amplitudes per component [m] and limit events."""
+
+    test: int
+    controller: str
+    hysteresis: bool
+    freqs_hz: list[float]
+    primary: np.ndarray
+    passive: np.ndarray
+    active: np.ndarray
+    reference: str            # which configuration containment is measured against
+    events: list[LimitEvent] = field(default_factory=list)
+    series: dict[str, SimResult] | None = None
+
+    def containment(self) -> np.ndarray:
+        ref = self.passive if self.reference == "passive" else self.primary
+        return containment_pct(ref, self.active)
+
+    def as_dict(self) -> dict:
+        comps = [{"freq_hz": f, "primary_um": float(p * 1e6), "passive_um": float(q * 1e6),
+                  "active_um": float(a * 1e6), "containment_pct": float(c)}
+                 for f, p, q, a, c in zip(self.freqs_hz, self.primary, self.passive,
+                                          self.active, self.containment(), strict=True)]
+        return {"test": self.test, "controller": self.controller,
+                "hysteresis": self.hysteresis, "containment_reference": self.reference,
+                "components": comps, "limit_events": [e.as_dict() for e in self.events]}
+
+
+@lru_cache(maxsize=4)
+def _designs(axis: SpindleAxis, spec_json: str):
+    spec = SpindleCampaignSpec.model_validate_json(spec_json)
+    return {"cascade": tune_cascade(axis, spec), "pd": tune_pd(axis, spec),
+            "p": tune_pd(axis, spec, derivative=False)}
+
+
+class SpindleCampaign:
+    """The thesis campaign on one axis of a device (the prototype by default)."""
+
+    def __init__(self, axis: SpindleAxis | None = None,
+                 spec: SpindleCampaignSpec | None = None):
+        self.spec = spec or load_spindle_campaign()
+        self.axis = axis or SpindleAxis.from_file(self.spec.device)
+        self.dt = 1.0 / self.spec.fs_hz
+
+    def design(self, controller: str) -> CascadeDesign | PDDesign:
+        if controller not in ("cascade", "pd", "p"):
+            raise InputError(f"no design for controller {controller!r}")
+        return _designs(self.axis, self.spec.model_dump_json())[controller]
+
+    def _disturbance(self, comps):
+        p = self.spec.protocol
+        env = RampIn(p.disturbance_start_s, p.disturbance_rise_s, p.duration_s + 1.0)
+        sines = Sines(tuple(f for f, _ in comps), tuple(a for _, a in comps)) * env
+        n = int(round(p.duration_s * self.spec.fs_hz)) * DEFAULT_SUBSTEPS
+        t = np.arange(n) / (self.spec.fs_hz * DEFAULT_SUBSTEPS)
+        return _columns(sines(t), n)
+
+    def _amplitudes(self, res: SimResult, freqs):
+        t0, t1 = self.spec.protocol.analysis_window_s
+        return res.amplitudes("x1", freqs, t_start=t0, t_end=t1)
+
+    def run(self, controller: str, test_id: int, *, hysteresis: bool = True,
+            creep: bool = True, keep_series: bool = False, seed: int = 0) -> SpindleResult:
+        """One test; ``controller`` in :data:`CONTROLLERS` (``ara`` runs the ARA tests)."""
+        if controller not in CONTROLLERS:
+            raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got "
+                             f"{controller!r}")
+        ax, p = self.axis, self.spec.protocol
+        analog = 0.0
+        if controller == "ara":
+            t = self.spec.get_ara_test(test_id)
+            freqs = [t.freq_hz]
+            comps = [(t.freq_hz, ax.force_for_amplitude(t.freq_hz, t.passive_um * 1e-6,
+                                                        "passive"))]
+            graph, analog = ara_controller(ax, t.tuned_hz, self.dt)
+            # the thesis's ARA runs on the linear stack (§4.2.2)
+            hysteresis = hysteresis and not self.spec.ara.linear_pea
+            creep = creep and not self.spec.ara.linear_pea
+            reference = "passive"
+        else:
+            t = self.spec.get_test(test_id)
+            freqs = [c.freq_hz for c in t.components]
+            comps = [(c.freq_hz, ax.force_for_amplitude(c.freq_hz, c.primary_um * 1e-6))
+                     for c in t.components]
+            d = self.design(controller)
+            graph = cascade_graph(ax, d, self.dt) if controller == "cascade" else \
+                pd_graph(ax, d, self.dt)
+            reference = "primary"
+        dist = self._disturbance(comps)
+        runs = {}
+        held = held_graph(ax, self.dt)
+        runs["primary"] = simulate(ax.plant("primary", hysteresis=False, creep=False), held,
+                                   p.duration_s, disturbances=dist, fs=self.spec.fs_hz)
+        runs["passive"] = simulate(ax.plant("passive", hysteresis=False, creep=False), held,
+                                   p.duration_s, disturbances=dist, fs=self.spec.fs_hz)
+        runs["active"] = simulate(ax.plant("active", hysteresis=hysteresis, creep=creep,
+                                           analog_acceleration_gain=analog),
+                                  graph, p.duration_s, disturbances=dist, fs=self.spec.fs_hz,
+                                  seed=seed)
+        amps = {k: self._amplitudes(r, freqs) for k, r in runs.items()}
+        return SpindleResult(test_id, controller, hysteresis, freqs, amps["primary"],
+                             amps["passive"], amps["active"], reference,
+                             runs["active"].events, runs if keep_series else None)
+
+    def bode(self, freqs_hz, controller: str = "pd") -> dict[str, np.ndarray]:
+        """|x1 / F_ext| [m/N] of the primary, passive and active configurations, the
+        active one with ``controller``'s linear design (Figure 35)."""
+        import control
+
+        from .design import closed_loop
+
+        ax = self.axis
+        d = self.design(controller)
+        if controller == "cascade":
+            from .design import cascade_controller
+
+            ctrl = cascade_controller(ax, d.inner, d.outer_kp, d.observer_pole_hz,
+                                      d.integrator_corner_hz, self.dt)
+            loop = closed_loop(ax, ctrl, self.dt, ("aa", "a1"))
+        else:
+            loop = closed_loop(ax, d.controller(), self.dt, ("a1",))
+        w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)
+        active = np.abs(control.frequency_response(loop, w, squeeze=False).complex[0, 1])
+        return {"primary": np.abs(ax.force_response(freqs_hz, "primary")),
+                "passive": np.abs(ax.force_response(freqs_hz, "passive")),
+                "active": active}
+
+    def tests_for(self, controller: str) -> list[int]:
+        tests = self.spec.ara_test if controller == "ara" else self.spec.test
+        return [t.id for t in tests]
+
+    def run_all(self, controllers=CONTROLLERS, *, hysteresis: bool = True
+                ) -> list[SpindleResult]:
+        return [self.run(c, t, hysteresis=hysteresis) for c in controllers
+                for t in self.tests_for(c)]
+
+
+def _columns(f_ext, n):
+    """The plant's disturbance inputs ``[f_ext, f_c]`` (no coupling in single-axis runs)."""
+    out = np.zeros((n, 2))
+    out[:, 0] = f_ext
+    return out

@@ -1,0 +1,340 @@
+"""Controller design for the spindle platform, by the rules of ``data/scenarios/spindle.toml``.
+
+Every design is linear analysis on the device's state space: the controller as a
+continuous system from the accelerometers to the stack voltage, the sampling as a
+half-period delay (zero-order hold), the loop closed with ``v = C y``. Containment at a
+frequency is ``1 - |x1 active| / |x1 primary|`` under the same force.
+
+- Cascade inner PI (§4.2.3): Ti cancels the single real pole that approximates eq. 51
+  over the band, Kp sets the gain margin, Tt = 0.9 Ti. Outer P: the gain that maximises
+  the worst containment over the band with peak sensitivity ``Ms <= max_sensitivity``.
+- P/PD (§4.2.4): Kp (and Td) maximising the worst containment with the same bound.
+
+Why displacement feedback with a positive sign: stretching the stack with the primary's
+displacement makes the moving mass follow the primary more than the spring alone would,
+so the platform acts as a larger mass on the primary (above the primary mode a larger
+mass moves less under the same force). The derivative of the PD acts against the
+velocity and damps the primary mode that this virtual mass pulls down.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...control.filters import filtered_double_integrator, highpass, lowpass
+from ...devices.spindle import INPUTS, OUTPUTS, SpindleAxis
+from ...errors import InputError
+from .spec import SpindleCampaignSpec
+
+__all__ = ["InnerPI", "CascadeDesign", "PDDesign", "observer_system", "tune_inner_pi",
+           "tune_cascade", "tune_pd", "closed_loop", "containment_curve", "first_order_pole"]
+
+
+# --- loop analysis ----------------------------------------------------------------------
+def _delay(dt: float):
+    import control
+
+    return control.ss(control.tf(*control.pade(dt / 2, 3)))
+
+
+def closed_loop(axis: SpindleAxis, controller, dt: float, measured=("aa", "a1")):
+    """The loop ``v = C(s) y`` as ``control.StateSpace``: inputs ``[v, f_ext]``
+    (``v`` an extra voltage), outputs ``[x1, *measured]``; ``controller`` maps
+    ``measured`` to the stack voltage."""
+    import control
+
+    plant = axis.statespace("active")
+    rows = [OUTPUTS.index("x1")] + [OUTPUTS.index(m) for m in measured]
+    sub = plant[rows, [INPUTS.index("v"), INPUTS.index("f_ext")]]
+    nm = len(measured)
+    # the accelerometers' first-order band limit, as the simulation's sensors have it
+    wb = 2 * math.pi * axis.accel_bandwidth_hz
+    sensors = control.ss(-wb * np.eye(nm), wb * np.eye(nm), np.eye(nm), np.zeros((nm, nm)))
+    cd = control.ss(controller) * _delay(dt) * sensors
+    k = control.ss(cd.A, np.hstack([np.zeros((cd.nstates, 1)), cd.B]),
+                   np.vstack([cd.C, np.zeros((1, cd.nstates))]),
+                   np.block([[np.zeros((1, 1)), cd.D], [np.zeros((1, nm + 1))]]))
+    return control.feedback(sub, k, sign=+1)
+
+
+def _x1_gain(loop, freqs_hz):
+    import control
+
+    w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)
+    h = control.frequency_response(loop, w, squeeze=False).complex
+    return np.abs(h[0, 1, :])
+
+
+def containment_curve(axis: SpindleAxis, controller, dt: float, freqs_hz,
+                      measured=("aa", "a1")) -> np.ndarray:
+    """Linear containment [fraction] of the primary displacement at ``freqs_hz``."""
+    active = _x1_gain(closed_loop(axis, controller, dt, measured), freqs_hz)
+    primary = np.abs(axis.force_response(freqs_hz, "primary"))
+    return 1.0 - active / primary
+
+
+def _stable_and_ms(axis, controller, dt, measured, freqs_hz):
+    """(stable, peak sensitivity over ``freqs_hz``) of the loop ``v = C y``."""
+    import control
+
+    loop = closed_loop(axis, controller, dt, measured)
+    if np.any(np.real(control.poles(loop)) >= 0):
+        return False, math.inf
+    plant = axis.statespace("active")
+    g = plant[[OUTPUTS.index(m) for m in measured], INPUTS.index("v")]
+    wb = 2 * math.pi * axis.accel_bandwidth_hz
+    lo = control.ss(controller) * _delay(dt) * control.tf([wb], [1.0, wb]) * g
+    w = 2 * np.pi * np.asarray(freqs_hz)
+    ell = control.frequency_response(lo, w, squeeze=False).complex[0, 0]
+    return True, float(np.max(np.abs(1.0 / (1.0 - ell))))
+
+
+_MS_GRID = np.geomspace(1.0, 4000.0, 300)
+
+
+def _score(curve, objective: str) -> float:
+    """The design objective over the band: the mean or the worst containment."""
+    return float(np.mean(curve) if objective == "mean" else np.min(curve))
+
+
+# --- cascade ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class InnerPI:
+    kp: float          # DAC volts per metre of elongation error
+    ti: float
+    tt: float
+    pole_hz: float     # the real pole Ti cancels
+    gain_margin_db: float
+    phase_margin_deg: float
+
+
+def first_order_pole(system, band_hz) -> float:
+    """The real pole [rad/s] of the first-order ``K/(1 + s/p)`` closest to ``system`` over
+    ``band_hz`` (least squares on the complex response)."""
+    import control
+    from scipy.optimize import minimize_scalar
+
+    w = 2 * np.pi * np.geomspace(band_hz[0], band_hz[1], 40)
+    h = control.frequency_response(system, w).complex.ravel()
+    k0 = abs(complex(control.evalfr(system, 0.0)))
+
+    def cost(logp):
+        return float(np.sum(np.abs(k0 / (1 + 1j * w / math.exp(logp)) - h) ** 2))
+
+    res = minimize_scalar(cost, bounds=(math.log(w[0] / 10), math.log(w[-1] * 1e3)),
+                          method="bounded")
+    return math.exp(res.x)
+
+
+def tune_inner_pi(axis: SpindleAxis, dt: float, band_hz, gain_margin_db: float,
+                  tt_over_ti: float) -> InnerPI:
+    """The thesis's inner PI on eq. 51 (DAC volts in), sampled at ``dt``."""
+    import control
+
+    plant = axis.eq51(k_amp=axis.amplifier.gain)
+    p = first_order_pole(plant, band_hz)
+    ti = 1.0 / p
+    gd = control.sample_system(plant, dt, "zoh")
+
+    def margins(kp):
+        cd = control.sample_system(control.tf([kp * ti, kp], [ti, 0.0]), dt, "tustin")
+        gm, pm, *_ = control.stability_margins(cd * gd, method="frd")
+        return 20 * math.log10(gm), pm
+
+    gm1, _ = margins(1.0)
+    kp = 10 ** ((gm1 - gain_margin_db) / 20)
+    gm, pm = margins(kp)
+    return InnerPI(kp, ti, tt_over_ti * ti, p / (2 * math.pi), gm, float(pm))
+
+
+def observer_system(axis: SpindleAxis, pole_hz: float):
+    """Continuous Luenberger observer of the elongation from the mass's accelerometer.
+
+    Model (primary acceleration as a measured input)::
+
+        e'' = (Tem v - ca e' - ka e)/Ma - a1,     aa = (Tem v - ca e' - ka e)/Ma
+
+    Inputs ``[v, a1, aa]``, output ``e_hat``; error poles a Butterworth pair at
+    ``pole_hz``. Built on the linear stack, so with hysteresis it reads the elongation
+    the voltage would give, not the smaller one the stack makes.
+    """
+    import control
+
+    ma, ca, ka, tem = axis.absorber_mass, axis.ca, axis.ka, axis.tem
+    a = np.array([[0.0, 1.0], [-ka / ma, -ca / ma]])
+    b = np.array([[0.0, 0.0], [tem / ma, -1.0]])
+    c = np.array([[-ka / ma, -ca / ma]])
+    d = np.array([[tem / ma, 0.0]])
+    wo = 2 * math.pi * pole_hz
+    poles = wo * np.array([-1 + 1j, -1 - 1j]) / math.sqrt(2)
+    ell = control.place(a.T, c.T, poles).T
+    ao = a - ell @ c
+    bo = np.hstack([b - ell @ d, ell])
+    return control.ss(ao, bo, np.array([[1.0, 0.0]]), np.zeros((1, 3)))
+
+
+@dataclass(frozen=True)
+class CascadeDesign:
+    inner: InnerPI
+    outer_kp: float          # metres of elongation reference per metre of x1
+    observer_pole_hz: float
+    integrator_corner_hz: float
+    max_sensitivity: float
+    sensitivity_peak: float
+    linear_containment: dict  # freq_hz -> fraction
+
+
+def cascade_controller(axis: SpindleAxis, inner: InnerPI, outer_kp: float,
+                       observer_pole_hz: float, integrator_corner_hz: float,
+                       dt: float | None = None):
+    """The cascade as one linear system ``[aa, a1] -> v`` (limits left out).
+
+    States: the observer's two, the double integrator's two, the PI's integral. The
+    observer is fed the voltage the controller commands.
+    """
+    import control
+
+    k_amp = axis.amplifier.gain
+    obs = observer_system(axis, observer_pole_hz)               # [v, a1, aa] -> e_hat
+    if dt is not None:
+        # the sampled observer is told the command of the previous sample
+        delay = control.ss(control.tf(*control.pade(dt, 2)))
+        obs = obs * control.append(delay, control.tf(1.0, 1.0), control.tf(1.0, 1.0))
+    di = control.ss(filtered_double_integrator(integrator_corner_hz))
+    no, nd = obs.nstates, di.nstates
+    n = no + nd + 1
+    io, idi, ii = slice(0, no), slice(no, no + nd), no + nd
+    # error = outer_kp * x1_hat - e_hat;  v = k_amp (kp error + kp/ti integral)
+    err = np.zeros(n)
+    err[io] = -obs.C[0]
+    err[idi] = outer_kp * di.C[0]
+    cv = k_amp * inner.kp * err
+    cv[ii] += k_amp * inner.kp / inner.ti
+    a = np.zeros((n, n))
+    b = np.zeros((n, 2))                                        # inputs [aa, a1]
+    a[io, io] = obs.A
+    a[io] += np.outer(obs.B[:, 0], cv)
+    b[io, 0] = obs.B[:, 2]
+    b[io, 1] = obs.B[:, 1]
+    a[idi, idi] = di.A
+    b[idi, 1] = di.B[:, 0]
+    a[ii] = err
+    return control.ss(a, b, cv[None, :], np.zeros((1, 2)))
+
+
+def tune_cascade(axis: SpindleAxis, spec: SpindleCampaignSpec) -> CascadeDesign:
+    from scipy.optimize import minimize_scalar
+
+    cs = spec.cascade
+    dt = 1.0 / spec.fs_hz
+    inner = tune_inner_pi(axis, dt, spec.band_hz, cs.inner_gain_margin_db, cs.tt_over_ti)
+    band = np.geomspace(spec.band_hz[0], spec.band_hz[1], 8)
+
+    def build(kappa):
+        return cascade_controller(axis, inner, kappa, cs.observer_pole_hz,
+                                  cs.integrator_corner_hz, dt)
+
+    def cost(logk):
+        ctrl = build(math.exp(logk))
+        ok, ms = _stable_and_ms(axis, ctrl, dt, ("aa", "a1"), _MS_GRID)
+        if not ok:
+            return 10.0
+        score = _score(containment_curve(axis, ctrl, dt, band), spec.objective)
+        return -score + 10.0 * max(0.0, ms - cs.max_sensitivity)
+
+    res = minimize_scalar(cost, bounds=(math.log(0.05), math.log(50.0)), method="bounded",
+                          options={"xatol": 1e-3})
+    kappa = math.exp(res.x)
+    ctrl = build(kappa)
+    _, ms = _stable_and_ms(axis, ctrl, dt, ("aa", "a1"), _MS_GRID)
+    if not ms <= cs.max_sensitivity * 1.01:
+        raise InputError(f"the cascade design cannot meet Ms <= {cs.max_sensitivity} "
+                         f"(best {ms:.2f})")
+    curve = containment_curve(axis, ctrl, dt, [80.0, 150.0, 200.0, 300.0])
+    return CascadeDesign(inner, kappa, cs.observer_pole_hz, cs.integrator_corner_hz,
+                         cs.max_sensitivity, ms,
+                         dict(zip([80.0, 150.0, 200.0, 300.0], map(float, curve),
+                                  strict=True)))
+
+
+# --- P / PD -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PDDesign:
+    kp: float            # stack volts per metre of x1 estimate
+    td: float            # s (0 for P); signed: > 0 a lead, < 0 acting against velocity
+    n: float
+    bandpass_hz: tuple[float, float]
+    integrator_corner_hz: float
+    sensitivity_peak: float
+    linear_containment: dict
+
+    def estimator(self):
+        """Primary accelerometer to the displacement estimate: a band-pass of second-order
+        Butterworth edges, then the filtered double integration; kept as a series of
+        second-order sections (one polynomial of the whole chain is ill-conditioned)."""
+        import control
+
+        lo, hi = self.bandpass_hz
+        return (control.ss(highpass(lo, 2)) * control.ss(lowpass(hi, 2))
+                * control.ss(filtered_double_integrator(self.integrator_corner_hz)))
+
+    def law(self):
+        """Displacement estimate to stack volts: ``Kp (1 + Td s / (1 + |Td| s / N))``."""
+        import control
+
+        if self.td == 0:
+            return control.tf([self.kp], [1.0])
+        tf = abs(self.td) / self.n
+        return self.kp * control.tf([self.td + tf, 1.0], [tf, 1.0])
+
+    def controller(self):
+        """``a1 -> v`` as one linear system."""
+        import control
+
+        return control.ss(self.law()) * self.estimator()
+
+
+def tune_pd(axis: SpindleAxis, spec: SpindleCampaignSpec, *, derivative: bool = True
+            ) -> PDDesign:
+    from scipy.optimize import differential_evolution
+
+    ps = spec.pd
+    dt = 1.0 / spec.fs_hz
+    band = np.geomspace(spec.band_hz[0], spec.band_hz[1], 8)
+
+    def build(z):
+        td = z[1] * 1e-3 if derivative else 0.0
+        return PDDesign(math.exp(z[0]), td, ps.derivative_filter_n,
+                        (math.exp(z[2]), math.exp(z[3])), ps.integrator_corner_hz, math.nan,
+                        {})
+
+    def cost(z):
+        d = build(z)
+        ctrl = d.controller()
+        ok, ms = _stable_and_ms(axis, ctrl, dt, ("a1",), _MS_GRID)
+        if not ok:
+            return 10.0
+        score = _score(containment_curve(axis, ctrl, dt, band, ("a1",)), spec.objective)
+        return -score + 10.0 * max(0.0, ms - ps.max_sensitivity)
+
+    (lo0, lo1), (hi0, hi1) = ps.bandpass_low_hz, ps.bandpass_high_hz
+    bounds = [(math.log(1e5), math.log(1e9)), (-3.0, 3.0) if derivative else (0.0, 0.0),
+              (math.log(lo0), math.log(lo1)), (math.log(hi0), math.log(hi1))]
+    # P is PD with Td = 0: start the PD search from the P design so it can only improve
+    x0 = None
+    if derivative:
+        p = tune_pd(axis, spec, derivative=False)
+        x0 = [math.log(p.kp), 0.0, math.log(p.bandpass_hz[0]), math.log(p.bandpass_hz[1])]
+    res = differential_evolution(cost, bounds, seed=1, tol=1e-3, maxiter=25, popsize=8,
+                                 polish=False, x0=x0)
+    d = build(res.x)
+    ok, ms = _stable_and_ms(axis, d.controller(), dt, ("a1",), _MS_GRID)
+    if not ok or ms > ps.max_sensitivity * 1.01:
+        raise InputError(f"the P/PD design cannot meet Ms <= {ps.max_sensitivity}")
+    freqs = [80.0, 150.0, 200.0, 300.0]
+    curve = containment_curve(axis, d.controller(), dt, freqs, ("a1",))
+    return PDDesign(d.kp, d.td, d.n, d.bandpass_hz, d.integrator_corner_hz, ms,
+                    dict(zip(freqs, map(float, curve), strict=True)))

@@ -1,0 +1,118 @@
+"""The spindle campaign file (``data/scenarios/spindle.toml``), validated."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from ...errors import InputError
+from ...piezo.catalog import load_spec
+
+__all__ = ["SpindleCampaignSpec", "SpindleTest", "AraTest", "load_spindle_campaign"]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+def _range(name, pair):
+    if not 0 < pair[0] < pair[1]:
+        raise ValueError(f"{name} must be 0 < low < high, got {list(pair)}")
+
+
+class _Protocol(_Strict):
+    duration_s: float = Field(gt=0)
+    disturbance_start_s: float = Field(ge=0)
+    disturbance_rise_s: float = Field(gt=0)
+    analysis_window_s: tuple[float, float]
+
+    @model_validator(mode="after")
+    def _window(self):
+        t0, t1 = self.analysis_window_s
+        if not (self.disturbance_start_s + self.disturbance_rise_s <= t0 < t1
+                <= self.duration_s):
+            raise ValueError("analysis_window_s must lie after the ramp-in and within the "
+                             f"run, got {list(self.analysis_window_s)}")
+        return self
+
+
+class _Ara(_Strict):
+    linear_pea: bool = True
+
+
+class _Cascade(_Strict):
+    inner_gain_margin_db: float = Field(gt=0)
+    tt_over_ti: float = Field(gt=0)
+    observer_pole_hz: float = Field(gt=0)
+    integrator_corner_hz: float = Field(gt=0)
+    max_sensitivity: float = Field(gt=1)
+
+class _PD(_Strict):
+    bandpass_low_hz: tuple[float, float]
+    bandpass_high_hz: tuple[float, float]
+    integrator_corner_hz: float = Field(gt=0)
+    max_sensitivity: float = Field(gt=1)
+    derivative_filter_n: float = Field(gt=0)
+
+    @model_validator(mode="after")
+    def _check(self):
+        _range("pd.bandpass_low_hz", self.bandpass_low_hz)
+        _range("pd.bandpass_high_hz", self.bandpass_high_hz)
+        return self
+
+
+class Component(_Strict):
+    freq_hz: float = Field(gt=0)
+    primary_um: float = Field(gt=0)
+
+
+class SpindleTest(_Strict):
+    id: int
+    components: list[Component] = Field(min_length=1)
+
+
+class AraTest(_Strict):
+    id: int
+    freq_hz: float = Field(gt=0)
+    passive_um: float = Field(gt=0)
+    tuned_hz: float = Field(gt=0)
+
+
+class SpindleCampaignSpec(_Strict):
+    device: str
+    fs_hz: float = Field(gt=0)
+    band_hz: tuple[float, float]
+    objective: Literal["mean", "worst"] = "mean"
+    protocol: _Protocol
+    ara: _Ara
+    cascade: _Cascade
+    pd: _PD
+    test: list[SpindleTest]
+    ara_test: list[AraTest]
+
+    @model_validator(mode="after")
+    def _band(self):
+        _range("band_hz", self.band_hz)
+        return self
+
+    def get_test(self, test_id: int) -> SpindleTest:
+        return _pick(self.test, test_id)
+
+    def get_ara_test(self, test_id: int) -> AraTest:
+        return _pick(self.ara_test, test_id)
+
+
+def _pick(tests, test_id):
+    for t in tests:
+        if t.id == test_id:
+            return t
+    raise InputError(f"no test {test_id}; this controller's tests are "
+                     f"{', '.join(str(t.id) for t in tests)}")
+
+
+def load_spindle_campaign(ref: str | Path = "spindle") -> SpindleCampaignSpec:
+    """The campaign file by id (``spindle``) or path."""
+    spec, _ = load_spec("scenario", ref, SpindleCampaignSpec)
+    return spec

@@ -1,0 +1,88 @@
+"""The spindle campaign: each controller on small cases; the whole comparison is slow."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from mechacell.cli.main import app
+from mechacell.control.blocks import Linear
+from mechacell.control.graph import ControllerGraph
+from mechacell.errors import InputError
+from mechacell.scenarios.spindle.campaign import SpindleCampaign
+
+
+@pytest.fixture(scope="module")
+def camp():
+    return SpindleCampaign()
+
+
+def test_previous_reads_one_sample_late():
+    g = ControllerGraph(1, dt=1e-4)
+    prev = g.previous()
+    y = g.add(Linear(np.array([[1.0, 1.0]])), g.measurement(0), prev)
+    g.close(prev, y)
+    g.set_outputs([y])
+    out, _ = g.compile().run(np.ones((4, 1)))
+    np.testing.assert_allclose(out.ravel(), [1, 2, 3, 4])
+    open_ = ControllerGraph(1, dt=1e-4)
+    open_.previous()
+    open_.set_outputs([open_.measurement(0)])
+    with pytest.raises(InputError, match="never closed"):
+        open_.compile()
+
+
+def test_ara_damps_when_tuned_and_amplifies_when_detuned(camp):
+    tuned = camp.run("ara", 1)
+    assert tuned.passive[0] == pytest.approx(3.0e-6, rel=1e-3)     # the test's definition
+    assert tuned.containment()[0] > 25
+    detuned = camp.run("ara", 3)                                     # tuned 500, hit at 550
+    assert detuned.active[0] > detuned.passive[0]
+
+
+def test_passive_device_is_the_calibrated_mass_effect(camp):
+    r = camp.run("pd", 1)
+    assert r.primary[0] == pytest.approx(3.8e-6, rel=2e-3)
+    assert r.passive[0] == pytest.approx(1.8e-6, rel=0.02)
+
+
+@pytest.mark.parametrize("controller", ["cascade", "pd", "p"])
+def test_feedback_contains_in_the_band_and_less_at_high_frequency(camp, controller):
+    low = camp.run(controller, 1)      # 80 Hz
+    high = camp.run(controller, 2)     # 300 Hz
+    assert low.containment()[0] > 50
+    assert 0 < high.containment()[0] < low.containment()[0]
+    assert low.active[0] < low.passive[0]
+
+
+def test_hysteresis_costs_stroke_at_high_frequency(camp):
+    lin = camp.run("pd", 2, hysteresis=False)
+    hyst = camp.run("pd", 2)
+    assert hyst.active[0] >= lin.active[0] * 0.98
+
+
+def test_json_contract_and_bad_input(camp):
+    runner = CliRunner()
+    res = runner.invoke(app, ["spindle", "run", "--controller", "pd", "--test", "5", "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert {"test", "controller", "components", "limit_events"} <= set(out)
+    assert [c["freq_hz"] for c in out["components"]] == [80.0, 160.0]
+    assert {"freq_hz", "primary_um", "passive_um", "active_um", "containment_pct"} <= set(
+        out["components"][0])
+    bad = runner.invoke(app, ["spindle", "run", "--controller", "pd", "--test", "9"])
+    assert bad.exit_code == 2 and "no test 9" in bad.output
+    bad = runner.invoke(app, ["spindle", "run", "--controller", "lqr", "--test", "1"])
+    assert bad.exit_code == 2 and "controller must be" in bad.output
+
+
+@pytest.mark.slow
+def test_docs_table_is_current(tmp_path):
+    from pathlib import Path
+
+    out = tmp_path / "t.md"
+    res = CliRunner().invoke(app, ["spindle", "table", "--markdown", str(out)])
+    assert res.exit_code == 0, res.output
+    assert out.read_text() == (Path(__file__).parent.parent / "docs"
+                               / "spindle-tables.md").read_text()
