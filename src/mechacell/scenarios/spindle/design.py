@@ -34,30 +34,50 @@ __all__ = ["InnerPI", "CascadeDesign", "PDDesign", "observer_system", "tune_inne
 
 
 # --- loop analysis ----------------------------------------------------------------------
-def _delay(dt: float):
-    import control
-
-    return control.ss(control.tf(*control.pade(dt / 2, 3)))
-
-
-def closed_loop(axis: SpindleAxis, controller, dt: float, measured=("aa", "a1")):
-    """The loop ``v = C(s) y`` as ``control.StateSpace``: inputs ``[v, f_ext]``
-    (``v`` an extra voltage), outputs ``[x1, *measured]``; ``controller`` maps
-    ``measured`` to the stack voltage."""
+def _sampled_plant(axis: SpindleAxis, dt: float, measured):
+    """``[v, f_ext] -> [x1, *measured]`` through the accelerometers' first-order band
+    limit, zero-order-hold sampled at ``dt`` (the DAC holds each command)."""
     import control
 
     plant = axis.statespace("active")
-    rows = [OUTPUTS.index("x1")] + [OUTPUTS.index(m) for m in measured]
-    sub = plant[rows, [INPUTS.index("v"), INPUTS.index("f_ext")]]
     nm = len(measured)
-    # the accelerometers' first-order band limit, as the simulation's sensors have it
     wb = 2 * math.pi * axis.accel_bandwidth_hz
-    sensors = control.ss(-wb * np.eye(nm), wb * np.eye(nm), np.eye(nm), np.zeros((nm, nm)))
-    cd = control.ss(controller) * _delay(dt) * sensors
+    rows = [OUTPUTS.index(m) for m in measured]
+    sens = control.ss(-wb * np.eye(nm), wb * np.eye(nm), np.eye(nm), np.zeros((nm, nm)))
+    cols = [INPUTS.index("v"), INPUTS.index("f_ext")]
+    meas = sens * plant[rows, cols]
+    x1 = plant[[OUTPUTS.index("x1")], cols]
+    both = control.ss(np.block([[x1.A, np.zeros((x1.nstates, meas.nstates))],
+                                [np.zeros((meas.nstates, x1.nstates)), meas.A]]),
+                      np.vstack([x1.B, meas.B]),
+                      np.block([[x1.C, np.zeros((1, meas.nstates))],
+                                [np.zeros((nm, x1.nstates)), meas.C]]),
+                      np.vstack([x1.D, meas.D]))
+    return control.sample_system(both, dt, "zoh")
+
+
+def _discrete(controller, dt: float):
+    import control
+
+    c = control.ss(controller)
+    if c.dt is None or c.dt == 0:
+        return control.sample_system(c, dt, "tustin")   # as LTIBlock discretises it
+    return c
+
+
+def closed_loop(axis: SpindleAxis, controller, dt: float, measured=("aa", "a1")):
+    """The sampled loop ``v = C y`` as a discrete ``control.StateSpace``: inputs ``[v,
+    f_ext]`` (``v`` an extra voltage), outputs ``[x1, *measured]``. ``controller`` maps
+    ``measured`` to the stack voltage: discrete at ``dt``, or continuous (then sampled
+    the way :class:`~mechacell.control.LTIBlock` samples it)."""
+    import control
+
+    cd = _discrete(controller, dt)
+    nm = len(measured)
     k = control.ss(cd.A, np.hstack([np.zeros((cd.nstates, 1)), cd.B]),
                    np.vstack([cd.C, np.zeros((1, cd.nstates))]),
-                   np.block([[np.zeros((1, 1)), cd.D], [np.zeros((1, nm + 1))]]))
-    return control.feedback(sub, k, sign=+1)
+                   np.block([[np.zeros((1, 1)), cd.D], [np.zeros((1, nm + 1))]]), dt)
+    return control.feedback(_sampled_plant(axis, dt, measured), k, sign=+1)
 
 
 def _x1_gain(loop, freqs_hz):
@@ -77,22 +97,20 @@ def containment_curve(axis: SpindleAxis, controller, dt: float, freqs_hz,
 
 
 def _stable_and_ms(axis, controller, dt, measured, freqs_hz):
-    """(stable, peak sensitivity over ``freqs_hz``) of the loop ``v = C y``."""
+    """(stable, peak sensitivity over ``freqs_hz``) of the sampled loop ``v = C y``."""
     import control
 
     loop = closed_loop(axis, controller, dt, measured)
-    if np.any(np.real(control.poles(loop)) >= 0):
+    if np.any(np.abs(control.poles(loop)) >= 1.0):
         return False, math.inf
-    plant = axis.statespace("active")
-    g = plant[[OUTPUTS.index(m) for m in measured], INPUTS.index("v")]
-    wb = 2 * math.pi * axis.accel_bandwidth_hz
-    lo = control.ss(controller) * _delay(dt) * control.tf([wb], [1.0, wb]) * g
+    g = _sampled_plant(axis, dt, measured)[1:, 0]
+    lo = _discrete(controller, dt) * g
     w = 2 * np.pi * np.asarray(freqs_hz)
     ell = control.frequency_response(lo, w, squeeze=False).complex[0, 0]
     return True, float(np.max(np.abs(1.0 / (1.0 - ell))))
 
 
-_MS_GRID = np.geomspace(1.0, 4000.0, 300)
+_MS_GRID = np.geomspace(1.0, 4990.0, 300)
 
 
 def _score(curve, objective: str) -> float:
@@ -188,76 +206,87 @@ class CascadeDesign:
 
 
 def cascade_controller(axis: SpindleAxis, inner: InnerPI, outer_kp: float,
-                       observer_pole_hz: float, integrator_corner_hz: float,
-                       dt: float | None = None):
-    """The cascade as one linear system ``[aa, a1] -> v`` (limits left out).
+                       observer_pole_hz: float, integrator_corner_hz: float, dt: float):
+    """The cascade exactly as :func:`~.controllers.cascade_graph` runs it, as one discrete
+    linear system ``[aa, a1] -> v`` (limits left out).
 
-    States: the observer's two, the double integrator's two, the PI's integral. The
-    observer is fed the voltage the controller commands.
+    States: the observer's two and the double integrator's two (Tustin, as the graph's
+    LTI blocks), the PI's integral (forward difference, as the PID kernel) and the
+    command of the previous sample, which the observer is told.
     """
     import control
 
     k_amp = axis.amplifier.gain
-    obs = observer_system(axis, observer_pole_hz)               # [v, a1, aa] -> e_hat
-    if dt is not None:
-        # the sampled observer is told the command of the previous sample
-        delay = control.ss(control.tf(*control.pade(dt, 2)))
-        obs = obs * control.append(delay, control.tf(1.0, 1.0), control.tf(1.0, 1.0))
-    di = control.ss(filtered_double_integrator(integrator_corner_hz))
+    obs = control.sample_system(observer_system(axis, observer_pole_hz), dt, "tustin")
+    di = control.sample_system(control.ss(filtered_double_integrator(integrator_corner_hz)),
+                               dt, "tustin")
     no, nd = obs.nstates, di.nstates
-    n = no + nd + 1
-    io, idi, ii = slice(0, no), slice(no, no + nd), no + nd
-    # error = outer_kp * x1_hat - e_hat;  v = k_amp (kp error + kp/ti integral)
-    err = np.zeros(n)
-    err[io] = -obs.C[0]
-    err[idi] = outer_kp * di.C[0]
-    cv = k_amp * inner.kp * err
-    cv[ii] += k_amp * inner.kp / inner.ti
+    n = no + nd + 2
+    io, idi, ii, iv = slice(0, no), slice(no, no + nd), no + nd, no + nd + 1
+    # error = outer_kp x1_hat - e_hat, in states X and inputs y = [aa, a1]
+    ex = np.zeros(n)
+    ex[io] = -obs.C[0]
+    ex[iv] = -obs.D[0, 0]
+    ex[idi] = outer_kp * di.C[0]
+    ey = np.array([-obs.D[0, 2], -obs.D[0, 1] + outer_kp * di.D[0, 0]])
+    # v = k_amp (kp error + I)
+    cx = k_amp * inner.kp * ex
+    cx[ii] += k_amp
+    cy = k_amp * inner.kp * ey
     a = np.zeros((n, n))
-    b = np.zeros((n, 2))                                        # inputs [aa, a1]
+    b = np.zeros((n, 2))
     a[io, io] = obs.A
-    a[io] += np.outer(obs.B[:, 0], cv)
+    a[io, iv] = obs.B[:, 0]
     b[io, 0] = obs.B[:, 2]
     b[io, 1] = obs.B[:, 1]
     a[idi, idi] = di.A
     b[idi, 1] = di.B[:, 0]
-    a[ii] = err
-    return control.ss(a, b, cv[None, :], np.zeros((1, 2)))
+    gain = inner.kp * dt / inner.ti
+    a[ii] = gain * ex
+    a[ii, ii] += 1.0
+    b[ii] = gain * ey
+    a[iv] = cx
+    b[iv] = cy
+    return control.ss(a, b, cx[None, :], cy[None, :], dt)
 
 
 def tune_cascade(axis: SpindleAxis, spec: SpindleCampaignSpec) -> CascadeDesign:
-    from scipy.optimize import minimize_scalar
+    """Inner PI by the thesis's rule, then the outer gain and the double integrator's
+    corner that maximise the objective under the sensitivity bound (the corner matters:
+    near it the integrator's phase turns the virtual mass into a slowly growing mode)."""
+    from scipy.optimize import differential_evolution
 
     cs = spec.cascade
     dt = 1.0 / spec.fs_hz
     inner = tune_inner_pi(axis, dt, spec.band_hz, cs.inner_gain_margin_db, cs.tt_over_ti)
     band = np.geomspace(spec.band_hz[0], spec.band_hz[1], 8)
 
-    def build(kappa):
-        return cascade_controller(axis, inner, kappa, cs.observer_pole_hz,
-                                  cs.integrator_corner_hz, dt)
+    def build(z):
+        return cascade_controller(axis, inner, math.exp(z[0]), cs.observer_pole_hz,
+                                  math.exp(z[1]), dt)
 
-    def cost(logk):
-        ctrl = build(math.exp(logk))
+    def cost(z):
+        ctrl = build(z)
         ok, ms = _stable_and_ms(axis, ctrl, dt, ("aa", "a1"), _MS_GRID)
         if not ok:
             return 10.0
         score = _score(containment_curve(axis, ctrl, dt, band), spec.objective)
         return -score + 10.0 * max(0.0, ms - cs.max_sensitivity)
 
-    res = minimize_scalar(cost, bounds=(math.log(0.05), math.log(50.0)), method="bounded",
-                          options={"xatol": 1e-3})
-    kappa = math.exp(res.x)
-    ctrl = build(kappa)
-    _, ms = _stable_and_ms(axis, ctrl, dt, ("aa", "a1"), _MS_GRID)
-    if not ms <= cs.max_sensitivity * 1.01:
+    lo, hi = cs.integrator_corner_hz
+    res = differential_evolution(cost, [(math.log(0.05), math.log(50.0)),
+                                        (math.log(lo), math.log(hi))],
+                                 seed=1, tol=1e-3, maxiter=25, popsize=8, polish=False)
+    kappa, corner = math.exp(res.x[0]), math.exp(res.x[1])
+    ctrl = build(res.x)
+    ok, ms = _stable_and_ms(axis, ctrl, dt, ("aa", "a1"), _MS_GRID)
+    if not ok or ms > cs.max_sensitivity * 1.01:
         raise InputError(f"the cascade design cannot meet Ms <= {cs.max_sensitivity} "
                          f"(best {ms:.2f})")
-    curve = containment_curve(axis, ctrl, dt, [80.0, 150.0, 200.0, 300.0])
-    return CascadeDesign(inner, kappa, cs.observer_pole_hz, cs.integrator_corner_hz,
-                         cs.max_sensitivity, ms,
-                         dict(zip([80.0, 150.0, 200.0, 300.0], map(float, curve),
-                                  strict=True)))
+    freqs = [80.0, 150.0, 200.0, 300.0]
+    curve = containment_curve(axis, ctrl, dt, freqs)
+    return CascadeDesign(inner, kappa, cs.observer_pole_hz, corner, cs.max_sensitivity, ms,
+                         dict(zip(freqs, map(float, curve), strict=True)))
 
 
 # --- P / PD -----------------------------------------------------------------------------

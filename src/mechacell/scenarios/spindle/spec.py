@@ -46,8 +46,13 @@ class _Cascade(_Strict):
     inner_gain_margin_db: float = Field(gt=0)
     tt_over_ti: float = Field(gt=0)
     observer_pole_hz: float = Field(gt=0)
-    integrator_corner_hz: float = Field(gt=0)
+    integrator_corner_hz: tuple[float, float]
     max_sensitivity: float = Field(gt=1)
+
+    @model_validator(mode="after")
+    def _check(self):
+        _range("cascade.integrator_corner_hz", self.integrator_corner_hz)
+        return self
 
 class _PD(_Strict):
     bandpass_low_hz: tuple[float, float]
