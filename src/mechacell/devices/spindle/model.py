@@ -138,6 +138,12 @@ class SpindleAxis:
         return 2 * self.absorber_damping_ratio * math.sqrt(self.ka * self.absorber_mass)
 
     @property
+    def ca_electrical(self) -> float:
+        """Damping the amplifier's R0 adds to the absorber, ``R0 Tem²`` [N s/m]: the charge
+        lags the elongation through R0, as eq. 51's ``(R0 Tem² + ca + ...) s`` term shows."""
+        return self.r0 * self.tem**2
+
+    @property
     def c1(self) -> float:
         return 2 * self.primary_damping_ratio * math.sqrt(self.primary_stiffness
                                                           * self.primary_mass)

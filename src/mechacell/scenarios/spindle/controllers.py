@@ -46,8 +46,14 @@ def held_graph(axis: SpindleAxis, dt: float, command: float | None = None
 
 def ara_controller(axis: SpindleAxis, tuned_hz: float, dt: float):
     """``(graph, analog_gain)``: the distributed delay on the mass's accelerometer and
-    the analog ``-h/Tem`` path [V per m/s²] for the plant."""
-    ara = ActiveResonator(axis.absorber_mass, axis.ca, axis.ka, tuned_hz)
+    the analog ``-h/Tem`` path [V per m/s²] for the plant.
+
+    The resonator cancels all of the absorber's damping: the mechanical ``ca`` and the
+    ``R0 Tem²`` the amplifier's output resistance adds (eq. 51); with ``ca`` alone
+    (eq. 50 as printed) the 500 Hz test contains 40 % instead of 53 %.
+    """
+    ara = ActiveResonator(axis.absorber_mass, axis.ca + axis.ca_electrical, axis.ka,
+                          tuned_hz)
     k, bias, lo, hi = _dac(axis)
     g = ControllerGraph(N_MEASUREMENTS, dt=dt)
     force = g.add(FIR(ara.weights(dt, with_mass_term=False)), g.measurement(0))
