@@ -14,8 +14,10 @@ the voltage and the stack pushes with ``Tem v - kp e`` (eq. 25), so the absorber
 stiffness of the thesis's control design is ``ka = kp + kf`` (eq. 44).
 
 Three configurations share one interface (inputs ``v, f_ext, f_c``; outputs ``x1, e,
-xa, a1, aa, f_pea, v_stack``): ``primary`` (the structure alone), ``passive`` and
-``active`` (the device mounted; passive is the active plant with a held command).
+xa, a1, aa, f_pea, v_stack, v_pea``: ``v_stack`` is the amplifier's source voltage,
+``v_pea`` the voltage at the stack's terminals, behind R0): ``primary`` (the structure
+alone), ``passive`` and ``active`` (the device mounted; passive is the active plant with
+a held command).
 """
 
 from __future__ import annotations
@@ -34,11 +36,22 @@ from ...piezo.stage import eq51_transfer_function
 from ...sim.plant import ActuatorChannel, Monitor, Plant, Sensor
 from .params import load_spindle_spec
 
-__all__ = ["SpindleAxis", "CONFIGURATIONS", "INPUTS", "OUTPUTS", "max_inertial_force"]
+__all__ = ["SpindleAxis", "CONFIGURATIONS", "INPUTS", "OUTPUTS", "max_inertial_force",
+           "response"]
 
 CONFIGURATIONS = ("primary", "passive", "active")
 INPUTS = ("v", "f_ext", "f_c")
-OUTPUTS = ("x1", "e", "xa", "a1", "aa", "f_pea", "v_stack")
+OUTPUTS = ("x1", "e", "xa", "a1", "aa", "f_pea", "v_stack", "v_pea")
+
+
+def response(system, freqs_hz, output: str, inp: str) -> np.ndarray:
+    """Complex ``output / inp`` of a device system at ``freqs_hz``, in the order given
+    (``control.frequency_response`` sorts its frequencies)."""
+    f = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
+    a, b = system.A, system.B[:, INPUTS.index(inp)]
+    c, d = system.C[OUTPUTS.index(output)], system.D[OUTPUTS.index(output), INPUTS.index(inp)]
+    eye = np.eye(a.shape[0])
+    return np.array([c @ np.linalg.solve(2j * np.pi * fk * eye - a, b) + d for fk in f])
 
 
 def max_inertial_force(freq_hz, mass: float, stroke: float):
@@ -144,6 +157,13 @@ class SpindleAxis:
         return self.r0 * self.tem**2
 
     @property
+    def loaded_capacitance(self) -> float:
+        """Charge per volt of the stack moving against its flexures, ``Cp + Tem²/ka``
+        [F]: what an amplifier charges at low frequency (the thesis measured about twice
+        the datasheet's Cp under load, §5.2.4)."""
+        return self.cp + self.tem**2 / self.ka
+
+    @property
     def c1(self) -> float:
         return 2 * self.primary_damping_ratio * math.sqrt(self.primary_stiffness
                                                           * self.primary_mass)
@@ -194,7 +214,7 @@ class SpindleAxis:
             c[3] = a[1]
             d = np.zeros((len(OUTPUTS), 3))
             d[3] = b[1]
-            d[6, 0] = 1.0
+            d[6, 0] = d[7, 0] = 1.0
             return control.ss(a, b, c, d, inputs=list(INPUTS), outputs=list(OUTPUTS),
                               states=["x1", "x1_dot"])
         with_q = electrical and self.r0 > 0
@@ -233,8 +253,10 @@ class SpindleAxis:
         c[5, nq + 1] = -ks
         if with_q:
             c[5, 0] = tem / cp
+            c[7, 0], c[7, nq + 1] = 1 / cp, -tem / cp    # (q - Tem e) / Cp
         else:
             d[5, 0] = tem
+            d[7, 0] = 1.0
         d[6, 0] = 1.0
         g = float(analog_acceleration_gain)
         if g:
@@ -255,12 +277,12 @@ class SpindleAxis:
 
     def force_response(self, freqs_hz, configuration: str = "passive", output: str = "x1"):
         """Complex ``output / F_ext`` at ``freqs_hz`` with the stack voltage held."""
-        import control
+        return response(self.statespace(configuration), freqs_hz, output, "f_ext")
 
-        sys = self.statespace(configuration)
-        w = 2 * np.pi * np.atleast_1d(np.asarray(freqs_hz, dtype=float))
-        h = control.frequency_response(sys, w).complex
-        return h[OUTPUTS.index(output), INPUTS.index("f_ext"), :]
+    def voltage_response(self, freqs_hz, configuration: str = "passive",
+                         output: str = "v_pea"):
+        """Complex ``output / v`` (the amplifier's source voltage) at ``freqs_hz``."""
+        return response(self.statespace(configuration), freqs_hz, output, "v")
 
     def force_for_amplitude(self, freq_hz: float, amplitude: float,
                             configuration: str = "primary") -> float:
@@ -277,16 +299,23 @@ class SpindleAxis:
         """The sampled-data plant: DAC -> amplifier -> Bouc-Wen -> creep -> stack.
 
         Sensors (unless given): the accelerometers on the moving mass (``aa``) and on the
-        primary (``a1``). ``current_limit`` applies the amplifier's peak current into the
-        stack (the benches); the thesis's §4.2 simulations treat the amplifier as an
-        ideal 5 kHz low-pass, which the R0-Cp pair of the stage already is. Monitors:
-        the stroke, tension beyond the stack's preload, the voltage range.
+        primary (``a1``). Monitors: the stroke, tension beyond the stack's preload, the
+        voltage range.
+
+        Without ``current_limit`` (the thesis's §4.2 simulations: the amplifier as an
+        ideal 5 kHz low-pass) the amplifier's R0 sits in the stage's charge dynamics.
+        With it (the benches), the amplifier kernel drives the stack's loaded capacitance
+        through R0 with its current clipped at the peak, and the stage follows the
+        amplifier's output voltage (eq. 25): the current through R0 is what the limit
+        acts on.
         """
-        amp = replace(self.amplifier, output_resistance=0.0)
-        if not current_limit:
-            amp = replace(amp, peak_current=1e6)
+        if current_limit:
+            amp, c_load, electrical = self.amplifier, self.loaded_capacitance, False
+        else:
+            amp = replace(self.amplifier, output_resistance=0.0, peak_current=1e6)
+            c_load, electrical = self.cp, True
         act = self.actuator
-        chan = ActuatorChannel(amplifier=amp, c_load=self.cp,
+        chan = ActuatorChannel(amplifier=amp, c_load=c_load,
                                hysteresis=act.hysteresis if hysteresis else None,
                                creep=act.creep_lags() if creep else None, name="PEA")
         noise = self.accel_noise if accel_noise is None else accel_noise
@@ -302,6 +331,6 @@ class SpindleAxis:
                                 "pea_tension"),
                         Monitor(OUTPUTS.index("v_stack"), self.voltage_min - 1.0,
                                 self.voltage_max + 1.0, "pea_voltage")]
-        return Plant(self.statespace(configuration,
+        return Plant(self.statespace(configuration, electrical=electrical,
                                      analog_acceleration_gain=analog_acceleration_gain),
                      [chan], sensors, monitors)

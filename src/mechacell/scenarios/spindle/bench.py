@@ -1,0 +1,305 @@
+"""Run the bench twins (thesis Chapter 5) and set them beside Tables 6, 8, 10 and 11.
+
+``python -m mechacell.scenarios.spindle.bench`` redoes the calibrations that
+``data/devices/spindle_benches.toml`` records and prints the fitted values.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...control.blocks import PID, Linear, PIDParams
+from ...control.graph import ControllerGraph
+from ...devices.spindle.bench import BenchAxis, load_benches, thesis_bench_data
+from ...errors import InputError
+from ...sim.disturbances import RampIn, Sines
+from ...sim.engine import DEFAULT_FS, DEFAULT_SUBSTEPS, simulate
+from ...sim.result import LimitEvent, SimResult
+
+__all__ = ["BenchResult", "BenchRow", "bench_graph", "run_bench", "run_thesis_test",
+           "bench_rows", "bench_tests", "bench_markdown", "amplifier_monitor_ratio"]
+
+#: derivative filter of the thesis's PD (not given; chosen)
+PD_FILTER_N = 10.0
+
+
+def bench_graph(twin: BenchAxis, controller: str, dt: float = 1.0 / DEFAULT_FS):
+    """The thesis's P or PD on the eddy sensor's voltage, around mid-stroke."""
+    if controller not in twin.gains:
+        raise InputError(f"the {twin.bench}-frequency bench's {twin.axis_name} axis has "
+                         f"controllers {', '.join(twin.gains)}, not {controller!r}")
+    kp, kd = twin.gains[controller]
+    # the gains act on sensor volts; the controller reads metres (the sensor's units)
+    kp, kd = kp * twin.sensor_gain, kd * twin.sensor_gain
+    ax = twin.axis
+    k = ax.amplifier.gain
+    bias, lo, hi = ax.mid_voltage / k, ax.voltage_min / k, ax.voltage_max / k
+    g = ControllerGraph(1, dt=dt)
+    zero = g.add(Linear(np.zeros((1, 1))), g.measurement(0))
+    # u = -kp (0 - y) - kd d(0 - y)/dt: stretching the stack with the structure's
+    # displacement (the platform acts as a larger mass)
+    par = PIDParams(kp=-kp, td=kd / kp if kd else 0.0, n=PD_FILTER_N, c=0.0,
+                    u_min=lo - bias, u_max=hi - bias)
+    dev = g.add(PID(par), zero, g.measurement(0))
+    g.set_outputs([g.add(Linear(np.eye(1), bias=[bias]), dev)])
+    return g
+
+
+@dataclass
+class BenchResult:
+    bench: str
+    axis: str
+    controller: str
+    freqs_hz: list[float]
+    volts: list[float]
+    open_loop: np.ndarray       # m
+    closed_loop: np.ndarray     # m
+    events: list[LimitEvent] = field(default_factory=list)
+    series: SimResult | None = None
+
+    def side_peak(self, window=None, guard_hz: float = 4.0):
+        """The largest spectral line of the closed loop away from the disturbance lines
+        (``(freq_hz, amplitude_m)``): the P controller's "new peaks" (§5.5)."""
+        from ...sim.analysis import spectrum
+
+        if self.series is None:
+            raise InputError("run with keep_series=True to look at the spectrum")
+        t0 = (window or load_benches().analysis_window_s)[0]
+        f, amp = spectrum(self.series.t, self.series.output("x1"), t_start=t0)
+        keep = (f > 5.0) & (f < 400.0)
+        for fd in self.freqs_hz:
+            keep &= np.abs(f - fd) > guard_hz
+        i = int(np.argmax(np.where(keep, amp, 0.0)))
+        return float(f[i]), float(amp[i])
+
+    def containment(self) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return 100.0 * (1.0 - self.closed_loop / self.open_loop)
+
+    def as_dict(self) -> dict:
+        comps = [{"freq_hz": f, "disturbance_v": v, "ol_um": float(o * 1e6),
+                  "cl_um": float(c * 1e6),
+                  "containment_pct": float(p) if np.isfinite(p) else None}
+                 for f, v, o, c, p in zip(self.freqs_hz, self.volts, self.open_loop,
+                                          self.closed_loop, self.containment(), strict=True)]
+        return {"bench": self.bench, "axis": self.axis, "controller": self.controller,
+                "components": comps, "limit_events": [e.as_dict() for e in self.events]}
+
+
+def run_bench(twin: BenchAxis, controller: str, components, *, duration: float | None = None,
+              window=None, hysteresis: bool = True, keep_series: bool = False,
+              seed: int = 0) -> BenchResult:
+    """One bench test: ``components`` = ``[(freq_hz, volts), ...]`` on the external stack."""
+    spec = load_benches()
+    duration = duration or spec.duration_s
+    t0, t1 = window or spec.analysis_window_s
+    freqs = [float(f) for f, _ in components]
+    volts = [float(v) for _, v in components]
+    if not freqs:
+        raise InputError("a bench test needs at least one disturbance component")
+    n = int(round(duration * DEFAULT_FS)) * DEFAULT_SUBSTEPS
+    t = np.arange(n) / (DEFAULT_FS * DEFAULT_SUBSTEPS)
+    force = (Sines(tuple(freqs), tuple(twin.disturbance_gain * v for v in volts))
+             * RampIn(0.1, 0.2, duration + 1.0))(t)
+    dist = np.zeros((n, 2))
+    dist[:, 0] = force
+    res = simulate(twin.plant(hysteresis=hysteresis), bench_graph(twin, controller),
+                   duration, disturbances=dist, seed=seed)
+    cl = res.amplitudes("x1", freqs, t_start=t0, t_end=t1)
+    return BenchResult(twin.bench, twin.axis_name, controller, freqs, volts,
+                       twin.open_loop(freqs, volts), cl, res.events,
+                       res if keep_series else None)
+
+
+def bench_tests(bench: str, axis: str) -> dict[int, list]:
+    """The thesis's tests of a bench axis: ``{test: [component, ...]}``, each component
+    ``[freq_hz, volts, ol_um, cl_p_um, cl_pd_um | None]``."""
+    out = {}
+    for rec in thesis_bench_data()["test"]:
+        if rec["bench"] == bench and rec["axis"] == axis:
+            out[int(rec["id"])] = [list(c) + [None] * (5 - len(c)) for c in rec["components"]]
+    if not out:
+        raise InputError(f"no thesis tests for bench {bench!r}, axis {axis!r}")
+    return out
+
+
+def run_thesis_test(twin: BenchAxis, controller: str, test: int, **kw) -> BenchResult:
+    """One of the thesis's tests (Tables 6, 8, 10, 11) on the twin."""
+    tests = bench_tests(twin.bench, twin.axis_name)
+    if test not in tests:
+        raise InputError(f"no test {test} on the {twin.bench}-frequency bench's "
+                         f"{twin.axis_name} axis; it has {', '.join(map(str, tests))}")
+    return run_bench(twin, controller, [(c[0], c[1]) for c in tests[test]], **kw)
+
+
+@dataclass(frozen=True)
+class BenchRow:
+    bench: str
+    axis: str
+    test: int
+    controller: str
+    freq_hz: float
+    volts: float
+    thesis_ol_um: float
+    twin_ol_um: float
+    thesis_cl_um: float
+    twin_cl_um: float
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def bench_rows(bench: str, axis: str, twin: BenchAxis | None = None) -> list[BenchRow]:
+    """Every component of the bench axis's table, thesis beside twin."""
+    twin = twin or BenchAxis.build(bench, axis)
+    rows = []
+    for test, comps in bench_tests(bench, axis).items():
+        for ctrl, col in (("p", 3), ("pd", 4)):
+            if comps[0][col] is None or ctrl not in twin.gains:
+                continue
+            r = run_thesis_test(twin, ctrl, test)
+            for k, c in enumerate(comps):
+                rows.append(BenchRow(bench, axis, test, ctrl, c[0], c[1], c[2],
+                                     float(r.open_loop[k] * 1e6), c[col],
+                                     float(r.closed_loop[k] * 1e6)))
+    return rows
+
+
+def bench_markdown(rows: list[BenchRow]) -> str:
+    lines = ["| bench | axis | test | ctrl | Hz | V | OL thesis | OL twin | CL thesis | "
+             "CL twin | containment thesis % | containment twin % |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def pct(ol, cl):
+        return f"{100 * (1 - cl / ol):.0f}" if ol > 0.15 else "-"
+
+    for r in rows:
+        lines.append(f"| {r.bench} | {r.axis} | {r.test} | {r.controller} | {r.freq_hz:g} | "
+                     f"{r.volts:g} | {r.thesis_ol_um:.1f} | {r.twin_ol_um:.2f} | "
+                     f"{r.thesis_cl_um:.1f} | {r.twin_cl_um:.2f} | "
+                     f"{pct(r.thesis_ol_um, r.thesis_cl_um)} | "
+                     f"{pct(r.twin_ol_um, r.twin_cl_um)} |")
+    return "\n".join(lines) + "\n"
+
+
+def amplifier_monitor_ratio(twin: BenchAxis, freqs_hz) -> np.ndarray:
+    """Small-signal |output / commanded voltage| of the twin's amplifier: R0 into the
+    stack's loaded capacitance."""
+    ax = twin.axis
+    w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)
+    return 1.0 / np.abs(1.0 + 1j * w * ax.r0 * ax.loaded_capacitance)
+
+
+# --- calibration ------------------------------------------------------------------------
+def _fit_amplifier(spec):
+    from scipy.optimize import minimize_scalar
+
+    rows = np.array(thesis_bench_data()["amplifier_monitor"])
+    small = rows[rows[:, 1] <= 22.5]
+
+    def cost(logr):
+        s = spec.model_copy(deep=True)
+        s.amplifier.output_resistance_ohm = math.exp(logr)
+        twin = BenchAxis.build("low", "y", s)
+        pred = amplifier_monitor_ratio(twin, small[:, 0])
+        return float(np.sum(np.log(pred / (small[:, 2] / small[:, 1])) ** 2))
+
+    res = minimize_scalar(cost, bounds=(math.log(10.0), math.log(1e4)), method="bounded")
+    return math.exp(res.x)
+
+
+def _fit_open_loop(spec, bench, axis, free_resonance: bool):
+    from scipy.optimize import least_squares
+
+    # every open-loop reading of the table (the open loop is linear, so the components of
+    # a multi-frequency test count alone)
+    comps = [c for t in bench_tests(bench, axis).values() for c in t if c[2] > 0]
+    f = np.array([c[0] for c in comps])
+    v = np.array([c[1] for c in comps])
+    ol = np.array([c[2] for c in comps]) * 1e-6
+    base = getattr(getattr(spec, bench), axis)
+
+    def twin_for(z):
+        a = replace_axis(spec, bench, axis, damping_ratio=math.exp(z[0]),
+                         disturbance_n_per_v=math.exp(z[1]),
+                         **({"resonance_hz": math.exp(z[2])} if free_resonance else {}))
+        return BenchAxis.build(bench, axis, a)
+
+    def resid(z):
+        # the sensor reads in 0.3 um steps: weigh each row by its reading's resolution
+        return (twin_for(z).open_loop(f, v) - ol) / np.maximum(ol, 0.3e-6)
+
+    z0 = [math.log(base.damping_ratio), math.log(base.disturbance_n_per_v)] + (
+        [math.log(base.resonance_hz)] if free_resonance else [])
+    # a damping ratio below 0.2 % is not a steel structure's (the fit would take it)
+    lo = [math.log(0.002), -math.inf] + ([-math.inf] if free_resonance else [])
+    hi = [math.log(0.2), math.inf] + ([math.inf] if free_resonance else [])
+    sol = least_squares(resid, np.clip(z0, lo, hi), bounds=(lo, hi))
+    return sol.x, resid(sol.x)
+
+
+def _fit_stiffness(spec, axis):
+    """Scale the high bench's stiffness (and the force per volt with it, so the open
+    loop stays fitted) to the P controller's closed-loop rows; the PD rows are then
+    predictions."""
+    from scipy.optimize import minimize_scalar
+
+    rows = [(t[0][0], t[0][1], t[0][3]) for t in bench_tests("high", axis).values()
+            if len(t) == 1]
+    base = getattr(spec.high, axis)
+    k_min = 1.2 * spec.high.model_dump()[axis]["resonance_hz"] ** 2 * 4 * math.pi**2 * 1.109e-6
+
+    def trial(logs):
+        sc = math.exp(logs)
+        return replace_axis(spec, "high", axis,
+                            stiffness_n_per_um=base.stiffness_n_per_um * sc,
+                            disturbance_n_per_v=base.disturbance_n_per_v * sc)
+
+    def cost(logs):
+        twin = BenchAxis.build("high", axis, trial(logs))
+        err = 0.0
+        for f, v, cl in rows:
+            ours = run_bench(twin, "p", [(f, v)]).closed_loop[0] * 1e6
+            err += math.log(max(ours, 0.3) / max(cl, 0.3)) ** 2
+        return err
+
+    lo = math.log(k_min / base.stiffness_n_per_um)
+    res = minimize_scalar(cost, bounds=(lo, math.log(50.0)), method="bounded",
+                          options={"xatol": 1e-2})
+    return trial(res.x)
+
+
+def replace_axis(spec, bench, axis, **changes):
+    s = spec.model_copy(deep=True)
+    a = getattr(getattr(s, bench), axis)
+    for k, val in changes.items():
+        setattr(a, k, val)
+    return s
+
+
+def main():  # pragma: no cover - a maintenance script
+    spec = load_benches()
+    r0 = _fit_amplifier(spec)
+    print(f"amplifier output resistance {r0:.1f} Ohm")
+    spec.amplifier.output_resistance_ohm = r0
+    for bench, axis in (("low", "x"), ("low", "y"), ("high", "x"), ("high", "y")):
+        z, res = _fit_open_loop(spec, bench, axis, free_resonance=bench == "high")
+        vals = dict(damping_ratio=math.exp(z[0]), disturbance_n_per_v=math.exp(z[1]))
+        if bench == "high":
+            vals["resonance_hz"] = math.exp(z[2])
+        spec = replace_axis(spec, bench, axis, **vals)
+        if bench == "high":
+            spec = _fit_stiffness(spec, axis)
+            a = getattr(spec.high, axis)
+            vals.update(stiffness_n_per_um=a.stiffness_n_per_um,
+                        disturbance_n_per_v=a.disturbance_n_per_v)
+        print(bench, axis, {k: round(x, 6) for k, x in vals.items()},
+              "open-loop relative residuals", np.round(res, 2))
+    print(spec.model_dump_json(indent=1))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

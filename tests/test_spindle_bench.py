@@ -1,0 +1,78 @@
+"""The bench twins (thesis Chapter 5): amplifier, resolution floor, saturation trend."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from mechacell.cli.main import app
+from mechacell.devices.spindle.bench import BenchAxis, thesis_bench_data
+from mechacell.errors import InputError
+from mechacell.scenarios.spindle.bench import (
+    amplifier_monitor_ratio,
+    run_bench,
+    run_thesis_test,
+)
+
+
+@pytest.fixture(scope="module")
+def low_x():
+    return BenchAxis.build("low", "x")
+
+
+def test_amplifier_low_pass_matches_the_monitor_columns(low_x):
+    rows = np.array(thesis_bench_data()["amplifier_monitor"])
+    pred = amplifier_monitor_ratio(low_x, rows[:, 0])
+    measured = rows[:, 2] / rows[:, 1]
+    small = rows[:, 1] <= 22.5          # what the resistance was fitted to
+    assert np.max(np.abs(pred[small] / measured[small] - 1)) < 0.35
+    assert np.median(np.abs(pred / measured - 1)) < 0.1
+    # the loaded capacitance is the stack's plus the electromechanical part
+    assert low_x.axis.loaded_capacitance == pytest.approx(10.19e-6, rel=0.01)
+
+
+def test_low_bench_p_contains_to_the_sensor_resolution(low_x):
+    r = run_thesis_test(low_x, "p", 1)          # 250 V at the 15.75 Hz resonance
+    assert r.open_loop[0] == pytest.approx(2.1e-6, rel=0.15)
+    assert r.closed_loop[0] < 0.3e-6            # thesis: 0.3 um (one sensor step)
+
+
+def test_high_bench_containment_falls_as_the_disturbance_grows():
+    """The saturation trend of Tables 10 and 11: the amplifier runs out of current."""
+    y = BenchAxis.build("high", "y")
+    pct = [run_bench(y, "p", [(130.0, v)]).containment()[0] for v in (100.0, 200.0, 250.0)]
+    assert pct[0] > pct[1] > pct[2] > 0
+    x = BenchAxis.build("high", "x")
+    small, big = (run_bench(x, "p", [(110.0, v)]).containment()[0] for v in (50.0, 100.0))
+    assert small > 60 and big < small - 30
+
+
+def test_bad_bench_input(low_x):
+    with pytest.raises(InputError, match="bench must be"):
+        BenchAxis.build("mid", "x")
+    with pytest.raises(InputError, match="not 'pd'"):
+        run_thesis_test(low_x, "pd", 1)
+    with pytest.raises(InputError, match="no test 9"):
+        run_thesis_test(low_x, "p", 9)
+
+
+def test_bench_cli_json():
+    res = CliRunner().invoke(app, ["spindle", "bench", "--bench", "high", "--axis", "y",
+                                   "--test", "8", "--controller", "pd", "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert [c["freq_hz"] for c in out["components"]] == [120.0, 130.0]
+    assert {"ol_um", "cl_um", "thesis_ol_um", "thesis_cl_um"} <= set(out["components"][0])
+    assert "side_peak" in out and "limit_events" in out
+
+
+@pytest.mark.slow
+def test_bench_docs_are_current(tmp_path):
+    from pathlib import Path
+
+    out = tmp_path / "b.md"
+    res = CliRunner().invoke(app, ["spindle", "bench-table", "--markdown", str(out)])
+    assert res.exit_code == 0, res.output
+    assert out.read_text() == (Path(__file__).parent.parent / "docs"
+                               / "spindle-bench-tables.md").read_text()
