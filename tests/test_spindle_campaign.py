@@ -86,3 +86,18 @@ def test_docs_table_is_current(tmp_path):
     assert res.exit_code == 0, res.output
     assert out.read_text() == (Path(__file__).parent.parent / "docs"
                                / "spindle-tables.md").read_text()
+
+
+def test_designs_round_trip_through_the_cache(camp, tmp_path, monkeypatch):
+    from mechacell.io.cache import cached_json
+    from mechacell.scenarios.spindle.design import from_dict, to_dict
+
+    for name in ("cascade", "pd", "p"):
+        d = camp.design(name)
+        assert from_dict(to_dict(d)) == d
+    monkeypatch.setenv("MECHACELL_CACHE_DIR", str(tmp_path))
+    calls = []
+    first = cached_json("t", ["a", 1], lambda: calls.append(1) or {"x": 1.5})
+    again = cached_json("t", ["a", 1], lambda: calls.append(1) or {"x": 2.0})
+    other = cached_json("t", ["a", 2], lambda: calls.append(1) or {"x": 3.0})
+    assert first == again == {"x": 1.5} and other == {"x": 3.0} and len(calls) == 2

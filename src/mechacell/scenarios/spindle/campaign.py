@@ -60,9 +60,28 @@ class SpindleResult:
 
 @lru_cache(maxsize=4)
 def _designs(axis: SpindleAxis, spec_json: str):
+    """The three feedback designs; stored on disk, keyed by the device, the campaign file
+    and the design code, since they take tens of seconds."""
+    from importlib import resources
+
+    from ... import __version__
+    from ...io.cache import cached_json
+    from . import design
+
     spec = SpindleCampaignSpec.model_validate_json(spec_json)
-    return {"cascade": tune_cascade(axis, spec), "pd": tune_pd(axis, spec),
-            "p": tune_pd(axis, spec, derivative=False)}
+
+    def compute():
+        return {"cascade": design.to_dict(tune_cascade(axis, spec)),
+                "pd": design.to_dict(tune_pd(axis, spec)),
+                "p": design.to_dict(tune_pd(axis, spec, derivative=False))}
+
+    root = resources.files("mechacell")
+    code = [(root / p).read_bytes() for p in ("scenarios/spindle/design.py",
+                                              "devices/spindle/model.py",
+                                              "control/filters.py")]
+    raw = cached_json("spindle-designs", [__version__, repr(axis), spec_json, *code],
+                      compute)
+    return {k: design.from_dict(v) for k, v in raw.items()}
 
 
 class SpindleCampaign:

@@ -29,7 +29,7 @@ from ...devices.spindle import INPUTS, OUTPUTS, SpindleAxis
 from ...errors import InputError
 from .spec import SpindleCampaignSpec
 
-__all__ = ["InnerPI", "CascadeDesign", "PDDesign", "observer_system", "tune_inner_pi",
+__all__ = ["to_dict", "from_dict", "InnerPI", "CascadeDesign", "PDDesign", "observer_system", "tune_inner_pi",
            "tune_cascade", "tune_pd", "closed_loop", "containment_curve", "first_order_pole"]
 
 
@@ -367,3 +367,25 @@ def tune_pd(axis: SpindleAxis, spec: SpindleCampaignSpec, *, derivative: bool = 
     curve = containment_curve(axis, d.controller(), dt, freqs, ("a1",))
     return PDDesign(d.kp, d.td, d.n, d.bandpass_hz, d.integrator_corner_hz, ms,
                     dict(zip(freqs, map(float, curve), strict=True)))
+
+
+# --- storage ----------------------------------------------------------------------------
+def to_dict(d: CascadeDesign | PDDesign) -> dict:
+    """A design as plain JSON types (for the design cache)."""
+    from dataclasses import asdict
+
+    out = asdict(d)
+    out["linear_containment"] = [[f, c] for f, c in d.linear_containment.items()]
+    out["kind"] = type(d).__name__
+    return out
+
+
+def from_dict(raw: dict) -> CascadeDesign | PDDesign:
+    raw = dict(raw)
+    kind = raw.pop("kind")
+    raw["linear_containment"] = {float(f): float(c) for f, c in raw["linear_containment"]}
+    if kind == "CascadeDesign":
+        raw["inner"] = InnerPI(**raw["inner"])
+        return CascadeDesign(**raw)
+    raw["bandpass_hz"] = tuple(raw["bandpass_hz"])
+    return PDDesign(**raw)
