@@ -76,3 +76,13 @@ def test_bench_docs_are_current(tmp_path):
     assert res.exit_code == 0, res.output
     assert out.read_text() == (Path(__file__).parent.parent / "docs"
                                / "spindle-bench-tables.md").read_text()
+
+
+def test_coupling_twin_reproduces_the_open_loop_and_contains(low_x):
+    from mechacell.scenarios.spindle.bench import run_coupling_test
+
+    r = run_coupling_test(low_x, 3)          # 37.5 V expected on the Y stack, 15.75 Hz
+    assert r.open_loop[0] == pytest.approx(5.1e-6, rel=0.3)
+    assert r.closed_loop[0] < 0.3 * r.open_loop[0]
+    off = run_coupling_test(low_x, 9)        # 35 and 50 Hz: the bench filters them out
+    assert np.all(off.open_loop < 0.1e-6)

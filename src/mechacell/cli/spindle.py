@@ -153,16 +153,29 @@ def bench_cmd(bench: str = typer.Option(..., help="low or high (Chapter 5's benc
               axis: str = typer.Option(..., help="x or y"),
               test: int = typer.Option(..., help="the thesis's test number (Tables 6-11)"),
               controller: str = typer.Option("p", help="p, or pd on the high bench"),
+              coupling: bool = typer.Option(False, "--coupling",
+                                            help="the low bench's coupling tests (Tables 7, "
+                                                 "9): the other axis's stack as the source"),
               plot: Path = typer.Option(None, help="write the closed loop's time plot here"),
               json_out: bool = _JSON):
     """One test of a bench's digital twin beside the thesis's measurement."""
     from ..devices.spindle.bench import BenchAxis
-    from ..scenarios.spindle.bench import bench_tests, run_thesis_test
+    from ..scenarios.spindle.bench import (
+        bench_tests,
+        coupling_tests,
+        run_coupling_test,
+        run_thesis_test,
+    )
 
     twin = BenchAxis.build(bench, axis)
-    res = run_thesis_test(twin, controller, test, keep_series=True)
-    measured = bench_tests(bench, axis)[test]
-    col = 3 if controller == "p" else 4
+    if coupling:
+        res = run_coupling_test(twin, test, keep_series=True)
+        measured = [[c[0], c[1], c[3], c[4]] for c in coupling_tests(axis)[test]]
+        col = 3
+    else:
+        res = run_thesis_test(twin, controller, test, keep_series=True)
+        measured = bench_tests(bench, axis)[test]
+        col = 3 if controller == "p" else 4
     out = res.as_dict() | {"test": test}
     side_f, side_a = res.side_peak()
     out["side_peak"] = {"freq_hz": side_f, "amplitude_um": side_a * 1e6}
@@ -199,10 +212,10 @@ def bench_cmd(bench: str = typer.Option(..., help="low or high (Chapter 5's benc
 def bench_table_cmd(markdown: Path = typer.Option(None, help="write the tables as Markdown"),
                     json_out: bool = _JSON):
     """Tables 6, 8, 10 and 11 beside the bench twins."""
-    from ..scenarios.spindle.bench import bench_markdown, bench_rows
+    from ..scenarios.spindle.bench import bench_markdown, bench_rows, coupling_rows
 
     rows = [r for b, a in (("low", "x"), ("low", "y"), ("high", "x"), ("high", "y"))
-            for r in bench_rows(b, a)]
+            for r in bench_rows(b, a)] + [r for a in ("x", "y") for r in coupling_rows(a)]
     text = bench_markdown(rows)
     if markdown is not None:
         markdown.parent.mkdir(parents=True, exist_ok=True)

@@ -53,6 +53,7 @@ class _Axis(_Strict):
     resonance_hz: float = Field(gt=0)
     damping_ratio: float = Field(gt=0, lt=1)
     disturbance_n_per_v: float = Field(gt=0)
+    coupling_n_per_v: float | None = Field(None, gt=0)
     p_kp: float = Field(gt=0)
     pd_kp: float | None = Field(None, gt=0)
     pd_kd: float | None = Field(None, ge=0)
@@ -97,6 +98,7 @@ class BenchAxis:
     sensor_bandwidth_hz: float
     disturbance_gain: float     # N per volt on the external stack
     gains: dict                 # controller -> (kp, kd) on sensor volts
+    coupling_gain: float | None = None   # N per volt on the other axis's stack
 
     @classmethod
     def build(cls, bench: str, axis_name: str, spec: BenchSpec | None = None,
@@ -122,7 +124,8 @@ class BenchAxis:
             gains["pd"] = (a.pd_kp, a.pd_kd or 0.0)
         return cls(bench, axis_name, dev.with_primary(m1, k1, a.damping_ratio),
                    spec.sensor.gain_v_per_um * 1e6, spec.sensor.resolution_um * 1e-6,
-                   spec.sensor.bandwidth_hz, a.disturbance_n_per_v, gains)
+                   spec.sensor.bandwidth_hz, a.disturbance_n_per_v, gains,
+                   a.coupling_n_per_v)
 
     def sensor(self) -> Sensor:
         return Sensor(output=OUTPUTS.index("x1"), gain=self.sensor_gain,
@@ -136,9 +139,24 @@ class BenchAxis:
         return self.axis.plant("active", hysteresis=hysteresis, creep=hysteresis,
                                current_limit=True, sensors=[self.sensor()])
 
-    def open_loop(self, freqs_hz, volts) -> np.ndarray:
-        """Open-loop (device passive) amplitude [m] per component: the structure is
-        linear, so the frequency response gives it exactly."""
+    def open_loop(self, freqs_hz, volts, gain: float | None = None) -> np.ndarray:
+        """Open-loop (device passive) amplitude [m] per component under ``gain`` newtons
+        per volt (the external stack's by default): the structure is linear, so the
+        frequency response gives it exactly."""
         f = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
         v = np.broadcast_to(np.asarray(volts, dtype=float), f.shape)
-        return np.abs(self.axis.force_response(f, "passive")) * self.disturbance_gain * v
+        g = self.disturbance_gain if gain is None else gain
+        return np.abs(self.axis.force_response(f, "passive")) * g * v
+
+    def source_voltage(self, freqs_hz, volts, t) -> np.ndarray:
+        """The other axis's stack voltage when its amplifier is commanded ``volts`` at
+        ``freqs_hz`` about mid-stroke (the coupling tests' source): the same SVR150/3
+        low-pass and current limit, into the same loaded stack."""
+        ax = self.axis
+        amp = ax.amplifier
+        mid = ax.mid_voltage
+        cmd = mid + sum(v * np.sin(2 * np.pi * f * t) for f, v in zip(freqs_hz, volts,
+                                                                      strict=True))
+        dt = float(t[1] - t[0])
+        out = amp.run((cmd - amp.offset) / amp.gain, dt, ax.loaded_capacitance, v0=mid)
+        return out.v_out - mid

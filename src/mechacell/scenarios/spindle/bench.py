@@ -15,12 +15,14 @@ from ...control.blocks import PID, Linear, PIDParams
 from ...control.graph import ControllerGraph
 from ...devices.spindle.bench import BenchAxis, load_benches, thesis_bench_data
 from ...errors import InputError
+from ...sim.analysis import sine_amplitudes
 from ...sim.disturbances import RampIn, Sines
 from ...sim.engine import DEFAULT_FS, DEFAULT_SUBSTEPS, simulate
 from ...sim.result import LimitEvent, SimResult
 
 __all__ = ["BenchResult", "BenchRow", "bench_graph", "run_bench", "run_thesis_test",
-           "bench_rows", "bench_tests", "bench_markdown", "amplifier_monitor_ratio"]
+           "run_coupling_test", "bench_rows", "coupling_rows", "bench_tests",
+           "coupling_tests", "bench_markdown", "amplifier_monitor_ratio"]
 
 #: derivative filter of the thesis's PD (not given; chosen)
 PD_FILTER_N = 10.0
@@ -91,8 +93,10 @@ class BenchResult:
 
 def run_bench(twin: BenchAxis, controller: str, components, *, duration: float | None = None,
               window=None, hysteresis: bool = True, keep_series: bool = False,
-              seed: int = 0) -> BenchResult:
-    """One bench test: ``components`` = ``[(freq_hz, volts), ...]`` on the external stack."""
+              seed: int = 0, source: str = "external") -> BenchResult:
+    """One bench test: ``components`` = ``[(freq_hz, volts), ...]`` on the external stack
+    (``source="external"``), or commanded to the other axis's stack, whose force reaches
+    this axis through the bench's coupling (``source="coupling"``, the low bench)."""
     spec = load_benches()
     duration = duration or spec.duration_s
     t0, t1 = window or spec.analysis_window_s
@@ -102,16 +106,26 @@ def run_bench(twin: BenchAxis, controller: str, components, *, duration: float |
         raise InputError("a bench test needs at least one disturbance component")
     n = int(round(duration * DEFAULT_FS)) * DEFAULT_SUBSTEPS
     t = np.arange(n) / (DEFAULT_FS * DEFAULT_SUBSTEPS)
-    force = (Sines(tuple(freqs), tuple(twin.disturbance_gain * v for v in volts))
-             * RampIn(0.1, 0.2, duration + 1.0))(t)
+    ramp = RampIn(0.1, 0.2, duration + 1.0)(t)
+    if source == "external":
+        force = Sines(tuple(freqs), tuple(twin.disturbance_gain * v for v in volts))(t)
+        ol = twin.open_loop(freqs, volts)
+    elif source == "coupling":
+        if twin.coupling_gain is None:
+            raise InputError(f"the {twin.bench}-frequency bench has no coupling twin")
+        v_src = twin.source_voltage(freqs, volts, t)
+        force = twin.coupling_gain * v_src
+        real = sine_amplitudes(t, v_src, freqs, t_start=t0, t_end=t1)
+        ol = twin.open_loop(freqs, real, gain=twin.coupling_gain)
+    else:
+        raise InputError(f"source must be 'external' or 'coupling', got {source!r}")
     dist = np.zeros((n, 2))
-    dist[:, 0] = force
+    dist[:, 0] = force * ramp
     res = simulate(twin.plant(hysteresis=hysteresis), bench_graph(twin, controller),
                    duration, disturbances=dist, seed=seed)
     cl = res.amplitudes("x1", freqs, t_start=t0, t_end=t1)
-    return BenchResult(twin.bench, twin.axis_name, controller, freqs, volts,
-                       twin.open_loop(freqs, volts), cl, res.events,
-                       res if keep_series else None)
+    return BenchResult(twin.bench, twin.axis_name, controller, freqs, volts, ol, cl,
+                       res.events, res if keep_series else None)
 
 
 def bench_tests(bench: str, axis: str) -> dict[int, list]:
@@ -124,6 +138,24 @@ def bench_tests(bench: str, axis: str) -> dict[int, list]:
     if not out:
         raise InputError(f"no thesis tests for bench {bench!r}, axis {axis!r}")
     return out
+
+
+def coupling_tests(axis: str) -> dict[int, list]:
+    """Tables 7 and 9: ``{test: [[freq_hz, expected_v, real_v, ol_um, cl_um], ...]}``."""
+    for rec in thesis_bench_data()["coupling_test"]:
+        if rec["axis"] == axis:
+            return {int(tid): comps for tid, comps in rec["tests"]}
+    raise InputError(f"no coupling tests for axis {axis!r}")
+
+
+def run_coupling_test(twin: BenchAxis, test: int, **kw) -> BenchResult:
+    """One of the low bench's coupling tests (Tables 7, 9) on the twin, P controller."""
+    tests = coupling_tests(twin.axis_name)
+    if test not in tests:
+        raise InputError(f"no coupling test {test}; the tables have "
+                         f"{', '.join(map(str, tests))}")
+    return run_bench(twin, "p", [(c[0], c[1]) for c in tests[test]], source="coupling",
+                     **kw)
 
 
 def run_thesis_test(twin: BenchAxis, controller: str, test: int, **kw) -> BenchResult:
@@ -165,6 +197,20 @@ def bench_rows(bench: str, axis: str, twin: BenchAxis | None = None) -> list[Ben
                 rows.append(BenchRow(bench, axis, test, ctrl, c[0], c[1], c[2],
                                      float(r.open_loop[k] * 1e6), c[col],
                                      float(r.closed_loop[k] * 1e6)))
+    return rows
+
+
+def coupling_rows(axis: str, twin: BenchAxis | None = None) -> list[BenchRow]:
+    """Every component of Table 7 (x) or 9 (y), thesis beside twin (``volts`` is the
+    expected amplitude on the source stack)."""
+    twin = twin or BenchAxis.build("low", axis)
+    rows = []
+    for test, comps in coupling_tests(axis).items():
+        r = run_coupling_test(twin, test)
+        for k, c in enumerate(comps):
+            rows.append(BenchRow("low (coupling)", axis, test, "p", c[0], c[1], c[3],
+                                 float(r.open_loop[k] * 1e6), c[4],
+                                 float(r.closed_loop[k] * 1e6)))
     return rows
 
 
@@ -280,6 +326,29 @@ def replace_axis(spec, bench, axis, **changes):
     return s
 
 
+def _fit_coupling(spec, axis):
+    """Force per volt of the other axis's stack: linear in the open-loop readings."""
+    s = replace_axis(spec, "low", axis, coupling_n_per_v=1.0)
+    twin = BenchAxis.build("low", axis, s)
+    load = load_benches()
+    n = int(round(load.duration_s * DEFAULT_FS)) * DEFAULT_SUBSTEPS
+    t = np.arange(n) / (DEFAULT_FS * DEFAULT_SUBSTEPS)
+    unit, ol = [], []
+    for comps in coupling_tests(axis).values():
+        freqs = [c[0] for c in comps]
+        v = twin.source_voltage(freqs, [c[1] for c in comps], t)
+        real = sine_amplitudes(t, v, freqs, t_start=load.analysis_window_s[0])
+        per = twin.open_loop(freqs, real, gain=1.0)
+        for c, p_ in zip(comps, per, strict=True):
+            if c[3] > 0:
+                unit.append(p_)
+                ol.append(c[3] * 1e-6)
+    unit, ol = np.array(unit), np.array(ol)
+    w = 1.0 / np.maximum(ol, 0.3e-6)
+    g = float(np.sum(w**2 * unit * ol) / np.sum(w**2 * unit**2))
+    return g, (g * unit - ol) / np.maximum(ol, 0.3e-6)
+
+
 def main():  # pragma: no cover - a maintenance script
     spec = load_benches()
     r0 = _fit_amplifier(spec)
@@ -296,6 +365,11 @@ def main():  # pragma: no cover - a maintenance script
             a = getattr(spec.high, axis)
             vals.update(stiffness_n_per_um=a.stiffness_n_per_um,
                         disturbance_n_per_v=a.disturbance_n_per_v)
+        if bench == "low":
+            g, res_c = _fit_coupling(spec, axis)
+            spec = replace_axis(spec, bench, axis, coupling_n_per_v=g)
+            vals["coupling_n_per_v"] = g
+            print("  coupling open-loop relative residuals", np.round(res_c, 2))
         print(bench, axis, {k: round(x, 6) for k, x in vals.items()},
               "open-loop relative residuals", np.round(res, 2))
     print(spec.model_dump_json(indent=1))

@@ -29,8 +29,9 @@ from ...devices.spindle import INPUTS, OUTPUTS, SpindleAxis
 from ...errors import InputError
 from .spec import SpindleCampaignSpec
 
-__all__ = ["to_dict", "from_dict", "InnerPI", "CascadeDesign", "PDDesign", "observer_system", "tune_inner_pi",
-           "tune_cascade", "tune_pd", "closed_loop", "containment_curve", "first_order_pole"]
+__all__ = ["to_dict", "from_dict", "InnerPI", "CascadeDesign", "PDDesign", "observer_system",
+           "tune_inner_pi", "tune_cascade", "tune_pd", "closed_loop", "containment_curve",
+           "first_order_pole", "cascade_controller"]
 
 
 # --- loop analysis ----------------------------------------------------------------------
