@@ -108,3 +108,22 @@ def test_sampled_mass_term_diverges_and_the_analog_one_is_stable(axis):
 def test_bad_configuration(axis):
     with pytest.raises(InputError, match="configuration"):
         axis.statespace("flying")
+
+
+def test_two_axis_platform_coupling(axis):
+    from dataclasses import replace
+
+    from mechacell.devices.spindle import OUTPUTS, SpindlePlatform
+
+    free = replace(axis, coupling_ratio=0.0)
+    plat = SpindlePlatform(free, free)
+    assert np.all(plat.cross_talk([80.0, 300.0]) < 1e-12)
+    # uncoupled, each axis is the single-axis model
+    w = 2 * np.pi * np.array([80.0, 300.0])
+    two = control.frequency_response(plat.statespace()[OUTPUTS.index("x1"), 1], w)
+    one = control.frequency_response(free.statespace()[OUTPUTS.index("x1"), 1], w)
+    np.testing.assert_allclose(two.complex.ravel(), one.complex.ravel(), rtol=1e-9)
+    # the leak grows with the ratio (first order for small ratios)
+    a, b = (SpindlePlatform(replace(axis, coupling_ratio=r), replace(axis, coupling_ratio=r))
+            .cross_talk([300.0])[0] for r in (0.001, 0.002))
+    assert b / a == pytest.approx(2.0, rel=0.02)

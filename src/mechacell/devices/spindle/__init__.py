@@ -2,6 +2,7 @@
 
 from .model import CONFIGURATIONS, INPUTS, OUTPUTS, SpindleAxis, max_inertial_force
 from .params import SpindleSpec, load_spindle_spec
+from .platform import SpindlePlatform
 
 __all__ = ["CONFIGURATIONS", "INPUTS", "OUTPUTS", "SpindleAxis", "max_inertial_force",
-           "SpindleSpec", "load_spindle_spec"]
+           "SpindleSpec", "load_spindle_spec", "SpindlePlatform"]
