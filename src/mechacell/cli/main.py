@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from .. import __version__
-from . import awh, ik, piezo, robot, spindle
+from . import awh, ik, piezo, reproduce, robot, spindle
 
 app = typer.Typer(help="mechacell: piezo active vibration control and learned robot inverse "
                        "kinematics for the robotic milling cell.",
@@ -15,6 +15,7 @@ app.add_typer(awh.app, name="awh")
 app.add_typer(spindle.app, name="spindle")
 app.add_typer(robot.app, name="robot")
 app.add_typer(ik.app, name="ik")
+app.command("reproduce")(reproduce.reproduce_cmd)
 
 
 def _version(value: bool):

@@ -1,0 +1,236 @@
+"""The thesis's experiments as ``mechacell reproduce`` runs them.
+
+Each experiment is a function ``(profile, out_dir) -> ExperimentResult`` that calls the
+library, puts every published number beside mechacell's (``Number``), draws the figures
+the thesis shows and states each mismatch with its cause. ``quick`` trims only what
+costs time and does not change the model (data set sizes, training iterations).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .figures import save
+from .results import ExperimentResult, Number
+
+__all__ = ["EXPERIMENTS"]
+
+
+def _fig(res: ExperimentResult, fig, path: Path, caption: str) -> None:
+    save(fig, path)
+    res.figures.append((str(path), caption))
+
+
+# --- piezo ------------------------------------------------------------------------------
+def piezo(profile: str, out: Path) -> ExperimentResult:
+    from .piezo_demo import run_piezo_demo
+
+    res = ExperimentResult("piezo", "Piezo models: hysteresis loops, creep, amplifier limit")
+    s = run_piezo_demo(out)
+    captions = ["PST 150/10/40 hysteresis at 1-200 Hz (cf. Figure 20)",
+                "PST 1000/25/40 loop at 200 Hz (cf. Figure 44)",
+                "Creep after a full-stroke step (cf. Figure 21)",
+                "SVR150/3 current limit into the stack (cf. Figure 65)"]
+    res.figures += list(zip(s["figures"], captions, strict=True))
+    res.numbers.append(Number("creep", "drift in 16 s after a full step (log law)", 1.0,
+                              s["creep"]["drift_16s_um_log_law"], "µm", 0.1))
+    res.numbers.append(Number("creep", "drift in 16 s (fitted lags)", 1.0,
+                              s["creep"]["drift_16s_um_lags"], "µm", 0.15))
+    a = s["amplifier"]
+    res.numbers.append(Number("amplifier", "largest undistorted sine at 100 Hz, loaded",
+                              6.6, a["max_undistorted_amplitude_v"], "V", 0.3))
+    loops = s["pst150_loops"]
+    res.notes.append("PST 150 stroke and hysteresis width with frequency (the Bouc-Wen "
+                     "parameters are chosen, not fitted: the thesis prints its loops only "
+                     "as a figure): " + ", ".join(
+                         f"{lp['freq_hz']:g} Hz {lp['stroke_um']:.1f} µm, "
+                         f"{lp['hysteresis_pct']:.1f} %" for lp in loops))
+    return res
+
+
+# --- spindle ----------------------------------------------------------------------------
+_SPINDLE_CAUSES = {
+    "ara": "At 1300 Hz the distributed delay spans 3.85 samples and the zero-order hold "
+           "plus the amplifier's 5 kHz corner add ~38° to it, which detunes the resonator; "
+           "the thesis's Simulink delay was continuous.",
+    "cascade": "Both feedbacks act as a virtual mass on the primary; the mode they pull "
+               "down into the integrator corner caps the gain under the Ms <= 2 design "
+               "rule, so 80-160 Hz containment stays at 25-65 % against the thesis's "
+               "48-84 %. The thesis's primary structure and filters are not published.",
+    "pd": "As for the cascade: relaxing Ms to 3-4 lifts the linear P/PD only from 61 % to "
+          "67 % at 80 Hz, so the thesis's 88-92 % is out of reach of this model.",
+}
+
+
+def spindle(profile: str, out: Path) -> ExperimentResult:
+    from ..scenarios.spindle.campaign import SpindleCampaign
+    from ..scenarios.spindle.compare import compare, conclusions
+    from . import spindle_figures as sf
+
+    res = ExperimentResult("spindle", "Spindle platform: ARA, cascade and P/PD (§4.2)")
+    camp = SpindleCampaign()
+    rows = compare(camp)
+    for r in rows:
+        name = r.controller + ("" if r.hysteresis else ", no hysteresis")
+        unit = "%" if r.quantity == "containment_pct" else "µm"
+        res.numbers.append(Number(f"{name} test {r.test}",
+                                  f"{r.freq_hz:g} Hz {r.quantity.replace('_um', '')}",
+                                  r.thesis, r.mechacell, unit, r.tolerance))
+    failing = sorted({r.controller for r in rows if not r.ok})
+    res.mismatches += [f"{c}: {_SPINDLE_CAUSES[c]}" for c in failing if c in _SPINDLE_CAUSES]
+    for c in conclusions(rows):
+        (res.notes if c.holds else res.mismatches).append(
+            f"Conclusion '{c.claim}': {'holds' if c.holds else 'does not hold'} ({c.detail}).")
+    freqs = np.geomspace(10.0, 3000.0, 300)
+    _fig(res, sf.plot_bode(freqs, camp.bode(freqs, "pd")), out / "spindle_bode.png",
+         "Force to primary displacement: primary, passive, active P/PD (cf. Figure 35)")
+    from ..devices.spindle import max_inertial_force
+
+    f = np.linspace(80.0, 300.0, 200)
+    _fig(res, sf.plot_force_curve(f, {"1 kg, 1 µm": max_inertial_force(f, 1.0, 2e-6),
+                                      "device": camp.axis.max_force(f)}),
+         out / "spindle_force.png", "Maximum inertial force (cf. Figures 4 and 13)")
+    t4 = camp.run("pd", 4, keep_series=True)
+    _fig(res, sf.plot_test(t4, camp.spec.protocol.analysis_window_s),
+         out / "spindle_pd_test4.png", "P/PD test 4 (80 + 300 Hz): time, FFT, PEA (cf. "
+         "Figures 39 and 42)")
+    return res
+
+
+def spindle_benches(profile: str, out: Path) -> ExperimentResult:
+    from ..scenarios.spindle.bench import bench_rows, coupling_rows
+
+    res = ExperimentResult("spindle-benches",
+                           "Spindle platform benches: digital twins (Chapter 5)")
+    rows = [r for b, a in (("low", "x"), ("low", "y"), ("high", "x"), ("high", "y"))
+            for r in bench_rows(b, a)] + [r for a in ("x", "y") for r in coupling_rows(a)]
+    for r in rows:
+        tol = max(0.2 * r.thesis_cl_um, 0.3)
+        res.numbers.append(Number(f"{r.bench} {r.axis} test {r.test}",
+                                  f"{r.controller} {r.freq_hz:g} Hz {r.volts:g} V CL",
+                                  r.thesis_cl_um, r.twin_cl_um, "µm", tol))
+        res.numbers.append(Number(f"{r.bench} {r.axis} test {r.test}",
+                                  f"{r.freq_hz:g} Hz {r.volts:g} V OL (calibrated)",
+                                  r.thesis_ol_um, r.twin_ol_um, "µm",
+                                  max(0.2 * r.thesis_ol_um, 0.3)))
+    res.mismatches.append(
+        "High bench: one structural mode misses the open-loop readings by up to 60 % (the "
+        "bench has more modes), and the closed loops follow the saturation trend but "
+        "contain less than measured; the P controller's side peaks do not appear.")
+    res.mismatches.append(
+        "Low bench, X coupling tests 1-2: measured 11.7 and 6.3 µm, the twin contains them "
+        "to below 0.5 µm: its coupling is one force per volt, not the thesis's 'force "
+        "limitation ... and the mechanical scheme of the structure'.")
+    return res
+
+
+# --- workpiece holder -------------------------------------------------------------------
+def awh(profile: str, out: Path) -> ExperimentResult:
+    from ..scenarios.awh.campaign import Campaign
+    from ..scenarios.awh.compare import OL_TOL_PCT, PCT_TOL_PP, compare, thesis_tables
+    from . import awh_figures as af
+
+    res = ExperimentResult("awh", "Active workpiece holder: steps and tests 1-10 (§4.3)")
+    camp = Campaign()
+    results = camp.run_all()
+    for c in compare(results):
+        grp = f"Table {c.table} test {c.test}"
+        lab = f"{c.freq_hz:g} Hz {c.quantity}"
+        res.numbers.append(Number(grp, lab + " OL", c.thesis[0], c.mechacell[0], "",
+                                  abs(c.thesis[0]) * OL_TOL_PCT / 100))
+        if c.mechacell[2] is not None:
+            res.numbers.append(Number(grp, lab + " containment", c.thesis[2], c.mechacell[2],
+                                      "%", PCT_TOL_PP))
+    steps = thesis_tables().get("steps", {})
+    for axis in ("z", "theta_x", "theta_y"):
+        st = camp.run_step(axis, keep_series=axis == "theta_y")
+        target = steps.get(axis, {}).get("settling_time_s")
+        res.numbers.append(Number("steps", f"{axis} 2 % settling", target,
+                                  st.settling_time_s, "s", 0.004 if target else None))
+        if st.result is not None:
+            _fig(res, af.plot_step(st), out / f"awh_step_{axis}.png",
+                 f"Step on {axis} (cf. Figures 47-49)")
+    t5 = camp.run_test(5, keep_series=True)
+    _fig(res, af.plot_test(t5, camp.spec.protocol.analysis_window_s), out / "awh_test5.png",
+         "Test 5 (1 kHz, tilt pattern): DOFs and actuators, OL and CL (cf. Figure 50)")
+    res.mismatches.append(
+        "100 Hz containment is 26 % against the thesis's 54-56.5 %: with the platform's "
+        "~2.5 kHz tilt mode a PID sampled at 10 kHz cannot reach the thesis's Figure 46b "
+        "curve, which is that of a continuous PID (unstable when sampled). Table 3's "
+        "700 Hz row of test 10 contradicts the thesis's own Table 4 through T^-1.")
+    return res
+
+
+# --- robots -----------------------------------------------------------------------------
+_TABLE14_UM = {"circle": 0.015, "spiral": 0.017, "s-shape": 0.014, "rectangle": 0.013}
+
+
+def robots(profile: str, out: Path) -> ExperimentResult:
+    from ..robotics import load_robot
+    from ..robotics.identify import identify_dh, synthetic_jog
+    from ..robotics.trajectories import validation_trajectories
+    from ..robotics.validation import fk_validation
+    from .robot_figures import plot_workspace_and_trajectories
+
+    res = ExperimentResult("robots", "Robots: automatic DH identification and FK validation "
+                                     "(Section II §3.2, §5.2)")
+    from dataclasses import replace
+
+    tool = (0.05, 0.0, 0.03)   # a tracked point off the flange axis (joint 6 must circle it)
+    for ref in ("irb140", "lrmate200ic"):
+        rb = load_robot(ref)
+        truth = replace(rb, tool=np.asarray(tool))
+        # the thesis identified from simulated (noise-free) jogs in RobotStudio
+        ident = identify_dh(synthetic_jog(rb, tool=tool, noise=0.0),
+                            name=f"{rb.name} (identified)")
+        model = replace(ident.robot, learn=rb.learn, learn_ranges=rb.learn_ranges,
+                        hold=rb.hold, trajectory_tilt=rb.trajectory_tilt)
+        trs = validation_trajectories(rb)
+        for row in fk_validation(truth, model, trs):
+            thesis = _TABLE14_UM.get(row["name"]) if ref == "irb140" else None
+            res.numbers.append(Number(f"{rb.name} FK model", f"{row['name']} MEE", thesis,
+                                      row["mee_mm"] * 1e3, "µm", 0.0, mode="at_most"))
+        _fig(res, plot_workspace_and_trajectories(rb, trs), out / f"robot_{ref}.png",
+             f"{rb.name}: workspace and the four validation trajectories (cf. Figure 101)")
+    res.notes.append("The identified models reproduce the catalog DH tables (Tables 13 and "
+                     "18) through the FK; the LR Mate's Table 14 counterpart is not printed.")
+    return res
+
+
+# --- learned IK -------------------------------------------------------------------------
+_IK_THESIS = {"irb140": (1.73e-6, 0.42, 0.50), "lrmate200ic": (1.90e-6, 0.370, 0.699)}
+
+
+def ik(profile: str, out: Path) -> ExperimentResult:
+    from ..ik.api import build_model, evaluate_model, trajectory_summary
+    from ..ik.dataset import make_dataset
+    from ..ik.training import TrainConfig
+    from ..robotics import load_robot
+
+    n, epochs = (2000, 200) if profile == "quick" else (10_000, 1000)
+    res = ExperimentResult("ik", "Learned inverse kinematics: sequential networks "
+                                 "(Section II Ch. 4-5)")
+    for ref, (mse, mae_lo, mae_hi) in _IK_THESIS.items():
+        rb = load_robot(ref)
+        ds = make_dataset(rb, n=n, seed=0)
+        model = build_model("sequential-base", len(rb.learn), None,
+                            TrainConfig(epochs=epochs, seed=0))
+        model.fit(ds)
+        m = evaluate_model(model, rb, ds)
+        tr = trajectory_summary(m["trajectories"])
+        res.numbers.append(Number(rb.name, "test MSE (sequential from base)", mse,
+                                  m["test"]["mse_rad2"], "rad²", 0.0, mode="at_most"))
+        res.numbers.append(Number(rb.name, "trajectory MAE, worst nominal path", mae_hi,
+                                  tr["mae_mm_max"], "mm", 0.0, mode="at_most"))
+        res.numbers.append(Number(rb.name, "trajectory MAE, best nominal path", mae_lo,
+                                  tr["mae_mm_min"], "mm", 0.0, mode="at_most"))
+    res.notes.append(f"{profile} profile: {n} samples, {epochs} training iterations per "
+                     "network, default layers (no GA search); the thesis's numbers are "
+                     "goals to beat, so 'pass' means at or below them.")
+    return res
+
+
+EXPERIMENTS = {"piezo": piezo, "spindle": spindle, "spindle-benches": spindle_benches,
+               "awh": awh, "robots": robots, "ik": ik}

@@ -1,0 +1,94 @@
+"""``report.html``: one self-contained page (figures embedded as data URIs), one section
+per experiment, the thesis's numbers beside mechacell's, and every mismatch stated."""
+
+from __future__ import annotations
+
+import base64
+import html
+from pathlib import Path
+
+from .results import ExperimentResult
+
+__all__ = ["render_report"]
+
+_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:0;color:#222;
+     background:#fafafa;line-height:1.45}
+main{max-width:1100px;margin:0 auto;padding:1rem 1.2rem 3rem}
+h1{font-size:1.6rem} h2{font-size:1.25rem;border-bottom:2px solid #ddd;padding-bottom:.2rem}
+section{background:#fff;border:1px solid #e3e3e3;border-radius:6px;padding:.6rem 1rem 1rem;
+        margin:1.2rem 0}
+.scroll{overflow-x:auto;max-height:32rem;overflow-y:auto}
+table{border-collapse:collapse;font-size:.85rem;width:100%}
+th,td{border-bottom:1px solid #eee;padding:.2rem .45rem;text-align:right;white-space:nowrap}
+th{background:#f2f2f2;position:sticky;top:0} td.l,th.l{text-align:left}
+tr.fail td{background:#fff1f0} tr.pass td.flag{color:#137333} tr.fail td.flag{color:#b3261e}
+figure{margin:.8rem 0} figure img{max-width:100%;height:auto;border:1px solid #eee}
+figcaption{font-size:.85rem;color:#555}
+.failed{color:#b3261e;font-weight:600} .ok{color:#137333;font-weight:600}
+nav a{margin-right:.8rem}
+"""
+
+
+def _img(path: str) -> str:
+    data = base64.b64encode(Path(path).read_bytes()).decode()
+    return f"data:image/png;base64,{data}"
+
+
+def _fmt(x) -> str:
+    if x is None:
+        return "–"
+    if isinstance(x, float):
+        return f"{x:.3g}" if abs(x) < 1e-3 and x != 0 else f"{x:.3f}".rstrip("0").rstrip(".")
+    return html.escape(str(x))
+
+
+def _section(r: ExperimentResult) -> str:
+    ok, n = r.counts()
+    state = (f'<span class="failed">failed: {html.escape(r.error or "")}</span>'
+             if r.status == "failed" else
+             f'<span class="ok">{ok} of {n} published numbers within tolerance</span>')
+    parts = [f'<section id="{r.name}" class="experiment"><h2>{html.escape(r.title)}</h2>',
+             f"<p>{state} · {r.seconds:.1f} s</p>"]
+    if r.numbers:
+        rows = []
+        for x in r.numbers:
+            d = x.as_dict()
+            cls = "" if d["pass"] is None else ("pass" if d["pass"] else "fail")
+            flag = {None: "", True: "✓", False: "✗"}[d["pass"]]
+            tol = ("≤ thesis" if x.mode == "at_most" else
+                   ("±" + _fmt(x.tolerance) if x.tolerance is not None else "–"))
+            rows.append(f'<tr class="{cls}"><td class="l">{html.escape(x.group)}</td>'
+                        f'<td class="l">{html.escape(x.label)}</td><td>{_fmt(x.thesis)}</td>'
+                        f"<td>{_fmt(x.mechacell)}</td><td>{_fmt(d['difference'])}</td>"
+                        f"<td>{tol}</td><td class=\"l\">{html.escape(x.unit)}</td>"
+                        f'<td class="flag">{flag}</td></tr>')
+        parts.append('<div class="scroll"><table class="numbers"><thead><tr>'
+                     '<th class="l">case</th><th class="l">quantity</th><th>thesis</th>'
+                     '<th>mechacell</th><th>difference</th><th>tolerance</th>'
+                     '<th class="l">unit</th><th>pass</th></tr></thead><tbody>'
+                     + "".join(rows) + "</tbody></table></div>")
+    if r.mismatches:
+        parts.append("<h3>Mismatches and their causes</h3><ul class=\"mismatches\">"
+                     + "".join(f"<li>{html.escape(m)}</li>" for m in r.mismatches) + "</ul>")
+    if r.notes:
+        parts.append("<ul class=\"notes\">" + "".join(f"<li>{html.escape(m)}</li>"
+                                                      for m in r.notes) + "</ul>")
+    for path, caption in r.figures:
+        parts.append(f'<figure><img alt="{html.escape(caption)}" src="{_img(path)}">'
+                     f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+    parts.append("</section>")
+    return "\n".join(parts)
+
+
+def render_report(results: list[ExperimentResult], profile: str, path: Path,
+                  version: str) -> Path:
+    nav = " ".join(f'<a href="#{r.name}">{html.escape(r.name)}</a>' for r in results)
+    body = "\n".join(_section(r) for r in results)
+    page = (f"<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+            f"<title>mechacell reproduce ({profile})</title><style>{_CSS}</style></head>"
+            f"<body><main><h1>mechacell {html.escape(version)}: the thesis reproduced "
+            f"({html.escape(profile)} profile)</h1><nav>{nav}</nav>{body}</main></body></html>")
+    path.write_text(page, encoding="utf-8")
+    return path

@@ -1,0 +1,112 @@
+"""``mechacell reproduce``: the result format, failure isolation and the HTML report."""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+
+import pytest
+from typer.testing import CliRunner
+
+from mechacell.cli.main import app
+from mechacell.report import experiments
+from mechacell.report.figures import plt
+from mechacell.report.reproduce import reproduce
+from mechacell.report.results import ExperimentResult, Number
+
+
+def _good(profile, out):
+    res = ExperimentResult("good", "A good experiment")
+    res.numbers += [Number("g", "close", 1.0, 1.04, "µm", 0.1),
+                    Number("g", "far", 1.0, 2.0, "µm", 0.1),
+                    Number("g", "an error to beat", 0.5, 0.01, "mm", 0.0, mode="at_most"),
+                    Number("g", "no thesis value", None, 3.0)]
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    path = out / "good.png"
+    fig.savefig(path)
+    plt.close(fig)
+    res.figures.append((str(path), "a line"))
+    res.mismatches.append("far: because the model is different")
+    return res
+
+
+def _bad(profile, out):
+    raise RuntimeError("this experiment breaks")
+
+
+@pytest.fixture()
+def fake(monkeypatch):
+    monkeypatch.setattr(experiments, "EXPERIMENTS", {"good": _good, "bad": _bad})
+    import mechacell.report.reproduce as rp
+
+    monkeypatch.setattr(rp, "EXPERIMENTS", {"good": _good, "bad": _bad})
+
+
+def test_a_failing_experiment_is_reported_and_the_others_run(fake, tmp_path):
+    seen = []
+    res = reproduce(tmp_path, progress=lambda n, s, r: seen.append((n, s)))
+    assert [r.status for r in res] == ["ok", "failed"]
+    assert "this experiment breaks" in res[1].error
+    assert seen == [("good", "start"), ("good", "done"), ("bad", "start"), ("bad", "done")]
+    doc = json.loads((tmp_path / "results.json").read_text())
+    nums = doc["experiments"][0]["numbers"]
+    assert {"thesis", "mechacell", "difference", "tolerance", "pass"} <= set(nums[0])
+    assert [n["pass"] for n in nums] == [True, False, True, None]
+    assert nums[1]["difference"] == pytest.approx(1.0)
+    assert doc["summary"]["failed"] == ["bad"] and doc["summary"]["judged"] == 3
+    page = (tmp_path / "report.html").read_text()
+    assert page.count('class="experiment"') == 2
+    assert 'src="data:image/png;base64,' in page and "because the model is different" in page
+
+
+def test_cli_only_and_exit_code(fake, tmp_path):
+    r = CliRunner().invoke(app, ["reproduce", "--only", "good", "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(app, ["reproduce", "--only", "bad", "--out", str(tmp_path)])
+    assert r.exit_code == 1 and "failed" in r.output
+    r = CliRunner().invoke(app, ["reproduce", "--only", "nope", "--out", str(tmp_path)])
+    assert r.exit_code == 2 and "unknown experiment" in r.output
+
+
+def test_real_fast_experiments(tmp_path):
+    """The piezo and robot experiments end to end (seconds)."""
+    res = reproduce(tmp_path, only=["piezo", "robots"])
+    assert all(r.status == "ok" for r in res)
+    ok, n = res[0].counts()
+    assert n >= 3 and ok == n
+    assert len(res[1].figures) == 2
+
+
+def _chromium():
+    path = os.environ.get("MECHACELL_TEST_CHROMIUM") or shutil.which("chromium") \
+        or shutil.which("chromium-browser")
+    if not path:
+        pytest.skip("no Chromium here (.ci/run installs Debian's chromium package)")
+    return path
+
+
+def test_report_renders_in_headless_chromium(fake, tmp_path):
+    browser = _chromium()
+    reproduce(tmp_path / "r")
+    page = (tmp_path / "r" / "report.html").read_text()
+    # measure the layout at a laptop's width from inside the page
+    probe = page.replace("</body>", "<script>document.title = 'W' + "
+                         "document.documentElement.scrollWidth + 'x' + window.innerWidth + "
+                         "'I' + [...document.images].filter(i => i.naturalWidth > 0).length"
+                         "</script></body>")
+    test_page = tmp_path / "probe.html"
+    test_page.write_text(probe)
+    out = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu",
+                          "--window-size=1366,768", "--virtual-time-budget=5000",
+                          "--dump-dom", test_page.as_uri()],
+                         capture_output=True, text=True, timeout=120)
+    dom = out.stdout
+    assert dom, out.stderr[-2000:]
+    assert dom.count('class="experiment"') == 2
+    m = re.search(r"<title>W(\d+)x(\d+)I(\d+)</title>", dom)
+    assert m, dom[:500]
+    scroll, width, images = map(int, m.groups())
+    assert scroll <= width           # no horizontal scrolling at 1366 px
+    assert images == 1               # the figure decoded
