@@ -71,6 +71,7 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     out = out if out.suffix == ".npz" else out.with_suffix(".npz")
     if out.exists():
         raise InputError(f"{out} exists; remove it or choose another name")
+    out.parent.mkdir(parents=True, exist_ok=True)   # the search journal lives beside it
     ds = make_dataset(rb, n=n, seed=seed)
     search_report = None
     if search is not None:

@@ -1,0 +1,38 @@
+"""Regenerate the shipped example data (run from the repository root):
+
+    python examples/data/make_data.py
+
+- ``loop.csv``: a "recorded" loop of the PST 150/10/40 (t [s], v [V], x [µm]): the
+  catalog's Bouc-Wen stack driven 0-150 V at 1 Hz for two cycles, sampled at 1 kHz, with
+  0.02 µm of Gaussian sensor noise (seed 0). It stands in for a measurement, which the
+  thesis does not publish.
+- ``demo_arm_jog.csv``: joint-by-joint jogs of ``demo_arm.toml`` with a tracked point
+  50 mm / 30 mm off the flange and 0.02 mm measurement noise (seed 0).
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from mechacell.piezo import load_actuator
+from mechacell.robotics import load_robot
+from mechacell.robotics.identify import synthetic_jog, write_jog
+
+HERE = Path(__file__).parent
+
+
+def main():
+    pst = load_actuator("pst150")
+    t = np.arange(0.0, 2.0, 1e-3)
+    v = 75.0 - 75.0 * np.cos(2 * np.pi * t)
+    x = pst.free_displacement(v, 1e-3) * 1e6
+    x += np.random.default_rng(0).normal(0.0, 0.02, x.size)
+    np.savetxt(HERE / "loop.csv", np.column_stack([t, v, x]), delimiter=",",
+               header="t,v,x", comments="", fmt="%.6g")
+    arm = load_robot(HERE / "demo_arm.toml")
+    write_jog(HERE / "demo_arm_jog.csv", synthetic_jog(arm, tool=(0.05, 0.0, 0.03),
+                                                         noise=2e-5, seed=0))
+
+
+if __name__ == "__main__":
+    main()
