@@ -41,6 +41,7 @@ def piezo(profile: str, out: Path) -> ExperimentResult:
     a = s["amplifier"]
     res.numbers.append(Number("amplifier", "largest undistorted sine at 100 Hz, loaded",
                               6.6, a["max_undistorted_amplitude_v"], "V", 0.3))
+    _identification(res, out, profile)
     loops = s["pst150_loops"]
     res.notes.append("PST 150 stroke and hysteresis width with frequency (the Bouc-Wen "
                      "parameters are chosen, not fitted: the thesis prints its loops only "
@@ -48,6 +49,38 @@ def piezo(profile: str, out: Path) -> ExperimentResult:
                          f"{lp['freq_hz']:g} Hz {lp['stroke_um']:.1f} µm, "
                          f"{lp['hysteresis_pct']:.1f} %" for lp in loops))
     return res
+
+
+def _identification(res: ExperimentResult, out: Path, profile: str) -> None:
+    """Identify the catalog stack's Bouc-Wen model back from a simulated record with
+    sensor noise: the fitting pipeline the thesis used on its measured loops (Figure 20),
+    checked on a case whose answer is known."""
+    from ..piezo import load_actuator
+    from ..piezo.identify import fit_hysteresis
+    from . import piezo_figures as pf
+
+    pst = load_actuator("pst150")
+    dt = 1e-3
+    t = np.arange(0.0, 2.0, dt)
+    v = 75.0 - 75.0 * np.cos(2 * np.pi * t)
+    x_true = pst.free_displacement(v, dt)
+    noise = 0.02e-6
+    x = x_true + np.random.default_rng(0).normal(0.0, noise, x_true.size)
+    fit = fit_hysteresis((t, v, x), "asymmetric", n_starts=2 if profile == "quick" else 8,
+                         seed=0)
+    err = float(np.sqrt(np.mean((fit.predict(v, dt) - x_true) ** 2)))
+    res.numbers.append(Number("identification", "Bouc-Wen fit RMSE on a noisy record",
+                              None, fit.rmse * 1e6, "µm"))
+    res.numbers.append(Number("identification", "fitted model against the true loop", None,
+                              err * 1e6, "µm"))
+    res.notes.append(f"Identification round trip: a 0-150 V, 1 Hz record of the catalog "
+                     f"PST 150 with {noise * 1e6:.2f} µm sensor noise is fitted to "
+                     f"{fit.rmse * 1e6:.3f} µm RMSE; the fitted model is within "
+                     f"{err * 1e6:.3f} µm of the true loop (the thesis publishes no fit "
+                     f"numbers, only Figure 20).")
+    _fig(res, pf.plot_fit(v, x, fit.predict(v, dt), "Bouc-Wen identification round trip"),
+         out / "piezo_fit.png", "Asymmetric Bouc-Wen fitted to a noisy record (measured "
+         "against fitted)")
 
 
 # --- spindle ----------------------------------------------------------------------------
@@ -206,29 +239,46 @@ _IK_THESIS = {"irb140": (1.73e-6, 0.42, 0.50), "lrmate200ic": (1.90e-6, 0.370, 0
 def ik(profile: str, out: Path) -> ExperimentResult:
     from ..ik.api import build_model, evaluate_model, trajectory_summary
     from ..ik.dataset import make_dataset
+    from ..ik.search import run_search
     from ..ik.training import TrainConfig
     from ..robotics import load_robot
 
-    n, epochs = (2000, 200) if profile == "quick" else (10_000, 1000)
+    # quick: the default small layers, no search (a GA budget small enough for minutes
+    # still picks wide networks whose final training takes ~10 min each); full: the
+    # thesis's data set, a GA search of 30 trials per network, 1000 iterations
+    n, epochs, trials, search_epochs = ((2000, 200, 0, 0) if profile == "quick"
+                                        else (10_000, 1000, 30, 150))
     res = ExperimentResult("ik", "Learned inverse kinematics: sequential networks "
                                  "(Section II Ch. 4-5)")
     for ref, (mse, mae_lo, mae_hi) in _IK_THESIS.items():
         rb = load_robot(ref)
         ds = make_dataset(rb, n=n, seed=0)
-        model = build_model("sequential-base", len(rb.learn), None,
+        search = {"scheme": "sequential-base", "layers": None}
+        if trials:
+            journal = out / f"ik_{ref}_{profile}_search.log"
+            journal.unlink(missing_ok=True)
+            search = run_search(rb, ds, scheme="sequential-base", trials=trials, workers=2,
+                                storage=f"journal:{journal}", epochs=search_epochs, seed=0,
+                                progress=False)
+        model = build_model(search["scheme"], len(rb.learn), search["layers"],
                             TrainConfig(epochs=epochs, seed=0))
         model.fit(ds)
         m = evaluate_model(model, rb, ds)
         tr = trajectory_summary(m["trajectories"])
-        res.numbers.append(Number(rb.name, "test MSE (sequential from base)", mse,
+        res.numbers.append(Number(rb.name, "test MSE (sequential)", mse,
                                   m["test"]["mse_rad2"], "rad²", 0.0, mode="at_most"))
         res.numbers.append(Number(rb.name, "trajectory MAE, worst nominal path", mae_hi,
                                   tr["mae_mm_max"], "mm", 0.0, mode="at_most"))
         res.numbers.append(Number(rb.name, "trajectory MAE, best nominal path", mae_lo,
                                   tr["mae_mm_min"], "mm", 0.0, mode="at_most"))
-    res.notes.append(f"{profile} profile: {n} samples, {epochs} training iterations per "
-                     "network, default layers (no GA search); the thesis's numbers are "
-                     "goals to beat, so 'pass' means at or below them.")
+        how = "GA search" if trials else "no search"
+        res.notes.append(f"{rb.name}: {search['scheme']} with layers "
+                         f"{search['layers'] or 'default'} ({how}).")
+    budget = (f"GA search of {trials} trials per network ({search_epochs} iterations each, "
+              "2 workers)" if trials else "no layer search")
+    res.notes.append(f"{profile} profile: {n} samples, {budget}, final training {epochs} "
+                     "iterations; the thesis's numbers are goals to beat, so 'pass' means "
+                     "at or below them.")
     return res
 
 
