@@ -61,29 +61,31 @@ def force_curve_cmd(plot: Path = typer.Option(None, help="write Figures 4 and 13
     """Maximum inertial force against frequency: 1, 2, 5 kg at 1 µm and the device."""
     from ..devices.spindle import SpindleAxis, max_inertial_force
 
-    freqs = np.array([80.0, 100.0, 150.0, 200.0, 250.0, 300.0])
     ax = SpindleAxis.from_file()
     fem = SpindleAxis.from_file(fem_flexures=True)
-    curves = {f"{m:g} kg, 1 µm": max_inertial_force(freqs, m, 2e-6) for m in (1, 2, 5)}
-    curves[f"device, {ax.stroke * 1e6:.1f} µm stroke"] = ax.max_force(freqs)
-    curves[f"device (FEM flexures), {fem.stroke * 1e6:.1f} µm"] = fem.max_force(freqs)
-    out = {"freqs_hz": freqs, "force_n": {k: v for k, v in curves.items()}}
+
+    def curves(f):
+        out = {f"{m:g} kg, 1 µm": max_inertial_force(f, m, 2e-6) for m in (1, 2, 5)}
+        out[f"device, {ax.stroke * 1e6:.1f} µm stroke"] = ax.max_force(f)
+        out[f"device (FEM flexures), {fem.stroke * 1e6:.1f} µm"] = fem.max_force(f)
+        return out
+
+    freqs = np.array([80.0, 100.0, 150.0, 200.0, 250.0, 300.0])
+    table = curves(freqs)
+    out = {"freqs_hz": freqs, "force_n": table}
     from ..report import spindle_figures as figs
 
     fine = np.linspace(80.0, 300.0, 200)
-    save_plot(out, "plot", plot, lambda: figs.plot_force_curve(fine, {
-        k: (max_inertial_force(fine, m, 2e-6) if "kg" in k else None) for k, m in
-        zip(list(curves)[:3], (1, 2, 5), strict=True)} | {
-        "device": ax.max_force(fine), "device (FEM flexures)": fem.max_force(fine)}))
+    save_plot(out, "plot", plot, lambda: figs.plot_force_curve(fine, curves(fine)))
     if json_out:
         print_json(out)
         return
     tab = Table(title="maximum inertial force [N]")
     tab.add_column("Hz", justify="right")
-    for k in curves:
+    for k in table:
         tab.add_column(k, justify="right")
     for i, f in enumerate(freqs):
-        tab.add_row(f"{f:g}", *[f"{v[i]:.2f}" for v in curves.values()])
+        tab.add_row(f"{f:g}", *[f"{v[i]:.2f}" for v in table.values()])
     console.print(tab)
 
 

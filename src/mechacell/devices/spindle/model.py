@@ -279,11 +279,6 @@ class SpindleAxis:
         """Complex ``output / F_ext`` at ``freqs_hz`` with the stack voltage held."""
         return response(self.statespace(configuration), freqs_hz, output, "f_ext")
 
-    def voltage_response(self, freqs_hz, configuration: str = "passive",
-                         output: str = "v_pea"):
-        """Complex ``output / v`` (the amplifier's source voltage) at ``freqs_hz``."""
-        return response(self.statespace(configuration), freqs_hz, output, "v")
-
     def force_for_amplitude(self, freq_hz: float, amplitude: float,
                             configuration: str = "primary") -> float:
         """The external force amplitude [N] that moves the primary by ``amplitude`` [m]

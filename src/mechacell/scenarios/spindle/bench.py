@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...control.blocks import PID, Linear, PIDParams
+from ...control.blocks import PIDParams
 from ...control.graph import ControllerGraph
 from ...devices.spindle.bench import BenchAxis, load_benches, thesis_bench_data
 from ...errors import InputError
@@ -19,6 +19,7 @@ from ...sim.analysis import sine_amplitudes
 from ...sim.disturbances import RampIn, Sines
 from ...sim.engine import DEFAULT_FS, DEFAULT_SUBSTEPS, simulate
 from ...sim.result import LimitEvent, SimResult
+from .controllers import biased_feedback
 
 __all__ = ["BenchResult", "BenchRow", "bench_graph", "run_bench", "run_thesis_test",
            "run_coupling_test", "bench_rows", "coupling_rows", "bench_tests",
@@ -40,13 +41,11 @@ def bench_graph(twin: BenchAxis, controller: str, dt: float = 1.0 / DEFAULT_FS):
     k = ax.amplifier.gain
     bias, lo, hi = ax.mid_voltage / k, ax.voltage_min / k, ax.voltage_max / k
     g = ControllerGraph(1, dt=dt)
-    zero = g.add(Linear(np.zeros((1, 1))), g.measurement(0))
-    # u = -kp (0 - y) - kd d(0 - y)/dt: stretching the stack with the structure's
+    # u = bias - kp (0 - y) - kd d(0 - y)/dt: stretching the stack with the structure's
     # displacement (the platform acts as a larger mass)
     par = PIDParams(kp=-kp, td=kd / kp if kd else 0.0, n=PD_FILTER_N, c=0.0,
                     u_min=lo - bias, u_max=hi - bias)
-    dev = g.add(PID(par), zero, g.measurement(0))
-    g.set_outputs([g.add(Linear(np.eye(1), bias=[bias]), dev)])
+    g.set_outputs([biased_feedback(g, g.measurement(0), par, bias)])
     return g
 
 

@@ -22,7 +22,8 @@ from ...control.graph import ControllerGraph
 from ...devices.spindle import SpindleAxis
 from .design import CascadeDesign, PDDesign, observer_system
 
-__all__ = ["ara_controller", "cascade_graph", "pd_graph", "held_graph", "N_MEASUREMENTS"]
+__all__ = ["ara_controller", "cascade_graph", "pd_graph", "held_graph", "biased_feedback",
+           "N_MEASUREMENTS"]
 
 N_MEASUREMENTS = 2   # [aa, a1]
 
@@ -31,6 +32,14 @@ def _dac(axis: SpindleAxis):
     """(gain, bias, lo, hi) of the DAC command for the used stack-voltage range."""
     k = axis.amplifier.gain
     return k, axis.mid_voltage / k, axis.voltage_min / k, axis.voltage_max / k
+
+
+def biased_feedback(g: ControllerGraph, measured, params: PIDParams, bias: float):
+    """``bias + PID(0 - measured)``: a feedback about an operating point (mid-stroke),
+    its limits (``params.u_min/u_max``, relative to the bias) flagged when hit."""
+    zero = g.add(Linear(np.zeros((1, 1))), measured)
+    dev = g.add(PID(params), zero, measured)
+    return g.add(Linear(np.eye(1), bias=[bias]), dev)
 
 
 def held_graph(axis: SpindleAxis, dt: float, command: float | None = None
@@ -67,11 +76,9 @@ def pd_graph(axis: SpindleAxis, design: PDDesign, dt: float) -> ControllerGraph:
     k, bias, lo, hi = _dac(axis)
     g = ControllerGraph(N_MEASUREMENTS, dt=dt)
     x1 = g.add(LTIBlock(design.controller() * (1.0 / k)), g.measurement(1))
-    # a P block for its limits and saturation flags: u = -1 * (0 - x1)
-    dev = g.add(PID(PIDParams(kp=-1.0, u_min=lo - bias, u_max=hi - bias)),
-                g.add(Linear(np.zeros((1, 1))), g.measurement(0)), x1)
-    u = g.add(Linear(np.eye(1), bias=[bias]), dev)
-    g.set_outputs([u])
+    # a unit P block for the limits and saturation flags: u = bias - (0 - x1)
+    g.set_outputs([biased_feedback(g, x1, PIDParams(kp=-1.0, u_min=lo - bias,
+                                                    u_max=hi - bias), bias)])
     return g
 
 
@@ -89,9 +96,8 @@ def cascade_graph(axis: SpindleAxis, design: CascadeDesign, dt: float) -> Contro
                   g.measurement(1), g.measurement(0))
     x1 = g.add(LTIBlock(filtered_double_integrator(design.integrator_corner_hz)),
                g.measurement(1))
-    zero = g.add(Linear(np.zeros((1, 1))), g.measurement(0))
-    e_dev = g.add(PID(PIDParams(kp=-design.outer_kp, u_min=-e_mid, u_max=e_mid)), zero, x1)
-    e_ref = g.add(Linear(np.eye(1), bias=[e_mid]), e_dev)
+    e_ref = biased_feedback(g, x1, PIDParams(kp=-design.outer_kp, u_min=-e_mid,
+                                             u_max=e_mid), e_mid)
     inner = design.inner
     u = g.add(PID(PIDParams(kp=inner.kp, ti=inner.ti, tt=inner.tt, u_min=lo, u_max=hi)),
               e_ref, e_hat)
