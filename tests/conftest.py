@@ -41,3 +41,24 @@ def synthetic_record():
         return t, v, x
 
     return make
+
+
+@pytest.fixture
+def doc_is_current(tmp_path):
+    """``check(args, doc_name)``: run a ``mechacell`` command that writes ``--markdown``
+    and compare its output with the file in docs/."""
+    return lambda args, doc_name: _doc_is_current(tmp_path, args, doc_name)
+
+
+def _doc_is_current(tmp_path, args, doc_name):
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from mechacell.cli.main import app
+
+    out = tmp_path / doc_name
+    res = CliRunner().invoke(app, [*args, "--markdown", str(out)])
+    assert res.exit_code == 0, res.output
+    doc = Path(__file__).parent.parent / "docs" / doc_name
+    assert out.read_text() == doc.read_text(), f"regenerate docs/{doc_name}"

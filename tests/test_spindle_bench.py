@@ -68,14 +68,8 @@ def test_bench_cli_json():
 
 
 @pytest.mark.slow
-def test_bench_docs_are_current(tmp_path):
-    from pathlib import Path
-
-    out = tmp_path / "b.md"
-    res = CliRunner().invoke(app, ["spindle", "bench-table", "--markdown", str(out)])
-    assert res.exit_code == 0, res.output
-    assert out.read_text() == (Path(__file__).parent.parent / "docs"
-                               / "spindle-bench-tables.md").read_text()
+def test_bench_docs_are_current(doc_is_current):
+    doc_is_current(["spindle", "bench-table"], "spindle-bench-tables.md")
 
 
 def test_coupling_twin_reproduces_the_open_loop_and_contains(low_x):

@@ -78,14 +78,8 @@ def test_json_contract_and_bad_input(camp):
 
 
 @pytest.mark.slow
-def test_docs_table_is_current(tmp_path):
-    from pathlib import Path
-
-    out = tmp_path / "t.md"
-    res = CliRunner().invoke(app, ["spindle", "table", "--markdown", str(out)])
-    assert res.exit_code == 0, res.output
-    assert out.read_text() == (Path(__file__).parent.parent / "docs"
-                               / "spindle-tables.md").read_text()
+def test_docs_table_is_current(doc_is_current):
+    doc_is_current(["spindle", "table"], "spindle-tables.md")
 
 
 def test_designs_round_trip_through_the_cache(camp, tmp_path, monkeypatch):

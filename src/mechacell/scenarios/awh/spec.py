@@ -7,6 +7,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ...piezo.catalog import load_spec
+from ..tests import pick_test
 
 __all__ = ["CampaignSpec", "TestSpec", "Component", "load_campaign"]
 
@@ -83,13 +84,7 @@ class CampaignSpec(_Strict):
     test: list[TestSpec]
 
     def get_test(self, test_id: int) -> TestSpec:
-        from ...errors import InputError
-
-        for t in self.test:
-            if t.id == test_id:
-                return t
-        raise InputError(f"no test {test_id}; the campaign has tests "
-                         f"{', '.join(str(t.id) for t in self.test)}")
+        return pick_test(self.test, test_id)
 
 
 def load_campaign(ref: str | Path = "awh") -> CampaignSpec:

@@ -7,8 +7,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ...errors import InputError
 from ...piezo.catalog import load_spec
+from ..tests import pick_test
 
 __all__ = ["SpindleCampaignSpec", "SpindleTest", "AraTest", "load_spindle_campaign"]
 
@@ -103,18 +103,10 @@ class SpindleCampaignSpec(_Strict):
         return self
 
     def get_test(self, test_id: int) -> SpindleTest:
-        return _pick(self.test, test_id)
+        return pick_test(self.test, test_id, "this controller's tests are")
 
     def get_ara_test(self, test_id: int) -> AraTest:
-        return _pick(self.ara_test, test_id)
-
-
-def _pick(tests, test_id):
-    for t in tests:
-        if t.id == test_id:
-            return t
-    raise InputError(f"no test {test_id}; this controller's tests are "
-                     f"{', '.join(str(t.id) for t in tests)}")
+        return pick_test(self.ara_test, test_id, "this controller's tests are")
 
 
 def load_spindle_campaign(ref: str | Path = "spindle") -> SpindleCampaignSpec:
