@@ -125,6 +125,11 @@ def spindle(profile: str, out: Path) -> ExperimentResult:
     _fig(res, sf.plot_force_curve(f, {"1 kg, 1 µm": max_inertial_force(f, 1.0, 2e-6),
                                       "device": camp.axis.max_force(f)}),
          out / "spindle_force.png", "Maximum inertial force (cf. Figures 4 and 13)")
+    import control
+
+    _fig(res, sf.plot_poles(control.poles(camp.axis.eq51())), out / "spindle_eq51_poles.png",
+         "Voltage to PEA displacement, eq. 51: one real pole and a complex pair (cf. "
+         "Figure 25)")
     t4 = camp.run("pd", 4, keep_series=True)
     _fig(res, sf.plot_test(t4, camp.spec.protocol.analysis_window_s),
          out / "spindle_pd_test4.png", "P/PD test 4 (80 + 300 Hz): time, FFT, PEA (cf. "
@@ -185,6 +190,7 @@ def awh(profile: str, out: Path) -> ExperimentResult:
         if st.result is not None:
             _fig(res, af.plot_step(st), out / f"awh_step_{axis}.png",
                  f"Step on {axis} (cf. Figures 47-49)")
+    _awh_device_numbers(res, camp, out)
     t5 = camp.run_test(5, keep_series=True)
     _fig(res, af.plot_test(t5, camp.spec.protocol.analysis_window_s), out / "awh_test5.png",
          "Test 5 (1 kHz, tilt pattern): DOFs and actuators, OL and CL (cf. Figure 50)")
@@ -194,6 +200,40 @@ def awh(profile: str, out: Path) -> ExperimentResult:
         "curve, which is that of a continuous PID (unstable when sampled). Table 3's "
         "700 Hz row of test 10 contradicts the thesis's own Table 4 through T^-1.")
     return res
+
+
+def _awh_device_numbers(res: ExperimentResult, camp, out: Path) -> None:
+    """Workspace, scheme gap, coupling Bode (Figure 43) and containment curve (46b)."""
+    from ..scenarios.awh.compare import thesis_tables
+    from ..scenarios.awh.tuning import containment_curve
+    from . import awh_figures as af
+
+    dev = camp.awh
+    z, tx, ty = dev.workspace.half_ranges
+    for label, thesis, ours, unit in (("z range", 20.0, z * 1e6, "±µm"),
+                                      ("theta_x range", 493.8, tx * 1e6, "±µrad"),
+                                      ("theta_y range", 427.7, ty * 1e6, "±µrad")):
+        res.numbers.append(Number("workspace (READING-NOTES labels)", label, thesis, ours,
+                                  unit, 0.1))
+    freqs = np.geomspace(10, 10_000, 300)
+    res.numbers.append(Number("full vs simplified scheme (Figure 16)", "largest gap", 4.93,
+                              dev.scheme_difference_db(freqs), "dB", 0.0, mode="at_most"))
+    mag, ph = dev.coupling_bode(freqs)
+    _fig(res, af.plot_coupling(freqs, mag, ph), out / "awh_coupling.png",
+         "Coupling between the actuator lines (cf. Figure 43)")
+    fc = np.geomspace(100, 1000, 31)
+    curves = {"without hysteresis": containment_curve(dev, camp.tuning, fc, hysteresis=False),
+              "with low-pass hysteresis": containment_curve(dev, camp.tuning, fc)}
+    f46 = thesis_tables()["figure46b"]
+    pick = {"at_100_hz": lambda c: c[0], "at_1000_hz": lambda c: c[-1],
+            "min_300_400_hz": lambda c: float(np.min(c[(fc >= 300) & (fc <= 400)]))}
+    for key, curve in (("without_hysteresis", "without hysteresis"),
+                       ("with_lowpass_hysteresis", "with low-pass hysteresis")):
+        for point, thesis in f46[key].items():
+            res.numbers.append(Number("Figure 46b", f"{curve}, {point.replace('_', ' ')}",
+                                      thesis, float(pick[point](curves[curve])), "%", 8.0))
+    _fig(res, af.plot_containment(fc, curves), out / "awh_containment.png",
+         "Linear containment of the rejection loop (cf. Figure 46b)")
 
 
 # --- robots -----------------------------------------------------------------------------

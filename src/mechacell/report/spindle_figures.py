@@ -6,7 +6,7 @@ import numpy as np
 
 from .figures import plt
 
-__all__ = ["plot_test", "plot_force_curve", "plot_bode"]
+__all__ = ["plot_test", "plot_force_curve", "plot_bode", "plot_poles"]
 
 _COLOURS = {"primary": "tab:blue", "passive": "tab:red", "active": "tab:green"}
 
@@ -50,4 +50,18 @@ def plot_bode(freqs_hz, curves: dict):
         ax.semilogx(freqs_hz, 20 * np.log10(mag * 1e6), color=_COLOURS.get(name), label=name)
     ax.set(xlabel="frequency [Hz]", ylabel="|x1/F| [dB re 1 µm/N]")
     ax.legend()
+    return fig
+
+
+def plot_poles(poles, title: str = "eq. 51 poles"):
+    """Pole map of eq. 51 in Hz (Figure 25)."""
+    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+    p = np.asarray(poles) / (2 * np.pi)
+    ax.plot(p.real, p.imag, "x", ms=10, mew=2)
+    for z in p:
+        ax.annotate(f"{z.real:.0f}{z.imag:+.0f}j Hz", (z.real, z.imag),
+                    textcoords="offset points", xytext=(6, 6), fontsize=8)
+    ax.axhline(0, color="0.6", lw=0.8)
+    ax.axvline(0, color="0.6", lw=0.8)
+    ax.set(xlabel="real [Hz]", ylabel="imaginary [Hz]", title=title)
     return fig
