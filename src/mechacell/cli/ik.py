@@ -64,14 +64,12 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     from ..ik.dataset import make_dataset
     from ..ik.persist import save_model
     from ..ik.training import TrainConfig
+    from ..io.files import new_file
     from ..robotics import load_robot
     from ..robotics.robot_file import read_robot_text
 
     rb = load_robot(robot)
-    out = out if out.suffix == ".npz" else out.with_suffix(".npz")
-    if out.exists():
-        raise InputError(f"{out} exists; remove it or choose another name")
-    out.parent.mkdir(parents=True, exist_ok=True)   # the search journal lives beside it
+    out = new_file(out, ".npz")   # its folder also holds the search journal
     ds = make_dataset(rb, n=n, seed=seed)
     search_report = None
     if search is not None:

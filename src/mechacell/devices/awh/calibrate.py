@@ -15,13 +15,12 @@ rows are reported as a prediction.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import replace
-from importlib import resources
 
 import numpy as np
 from scipy.optimize import least_squares
 
+from ...piezo.catalog import thesis_data
 from .geometry import ACTUATORS
 from .model import AWH
 
@@ -33,8 +32,7 @@ def open_loop_targets(campaign=None):
     from ...scenarios.awh.spec import load_campaign
 
     campaign = campaign or load_campaign()
-    thesis = tomllib.loads((resources.files("mechacell") / "data" / "thesis" / "awh.toml")
-                           .read_text())
+    thesis = thesis_data("awh")
     out = []
     for row in thesis["table4"]:
         test = campaign.get_test(row["test"])

@@ -4,16 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from ...errors import InputError
-from ...piezo.catalog import load_spec
+from ...piezo.catalog import StrictModel, load_spec
 
 __all__ = ["AWHSpec", "load_awh_spec"]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+_Strict = StrictModel
 
 
 class _Platform(_Strict):

@@ -15,16 +15,14 @@ and force per volt to its table's open-loop column, and, for the high-frequency 
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, replace
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from ...errors import InputError
-from ...piezo.catalog import load_spec
+from ...piezo.catalog import StrictModel, load_spec, thesis_data
 from ...sim.plant import ADC_12BIT, Sensor
 from .model import OUTPUTS, SpindleAxis
 
@@ -34,8 +32,7 @@ BENCHES = ("low", "high")
 AXES = ("x", "y")
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+_Strict = StrictModel
 
 
 class _Amp(_Strict):
@@ -81,9 +78,7 @@ def load_benches(ref: str | Path = "spindle_benches") -> BenchSpec:
 
 def thesis_bench_data() -> dict:
     """Tables 6-11 as ``data/thesis/spindle_benches.toml`` records them."""
-    text = (resources.files("mechacell") / "data" / "thesis" / "spindle_benches.toml"
-            ).read_text()
-    return tomllib.loads(text)
+    return thesis_data("spindle_benches")
 
 
 @dataclass(frozen=True)

@@ -6,10 +6,9 @@ The thesis values are read from ``data/thesis/awh.toml``; mechacell's from a cam
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
-from importlib import resources
 
+from ...piezo.catalog import thesis_data
 from .campaign import TestResult
 
 __all__ = ["Comparison", "thesis_tables", "compare", "to_markdown", "OL_TOL_PCT", "PCT_TOL_PP"]
@@ -19,8 +18,7 @@ PCT_TOL_PP = 8.0
 
 
 def thesis_tables() -> dict:
-    return tomllib.loads((resources.files("mechacell") / "data" / "thesis" / "awh.toml")
-                         .read_text())
+    return thesis_data("awh")
 
 
 @dataclass(frozen=True)

@@ -4,16 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
-from ...piezo.catalog import load_spec
+from ...piezo.catalog import StrictModel, load_spec
 from ..tests import pick_test
 
 __all__ = ["CampaignSpec", "TestSpec", "Component", "load_campaign"]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+_Strict = StrictModel
 
 
 class _Tracking(_Strict):

@@ -7,12 +7,11 @@ cascade and P/PD tests and against the open loop (passive device) for the ARA.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
-from importlib import resources
 
 import numpy as np
 
+from ...piezo.catalog import thesis_data
 from .campaign import SpindleCampaign, SpindleResult
 
 __all__ = ["Row", "Conclusion", "thesis_rows", "compare", "conclusions", "to_markdown"]
@@ -44,8 +43,7 @@ class Row:
 
 
 def thesis_rows() -> list[dict]:
-    text = (resources.files("mechacell") / "data" / "thesis" / "spindle.toml").read_text()
-    return tomllib.loads(text)["row"]
+    return thesis_data("spindle")["row"]
 
 
 def _pct(ref, act):
