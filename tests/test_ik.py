@@ -65,6 +65,16 @@ def test_sequential_learns_and_chains(seq_model, data, robot):
     assert seq_model.chain_ == [0, 1, 2]
 
 
+def test_fit_reports_progress_per_network(data):
+    seen = {}
+    build_model("sequential-tcp", 3, "6", TrainConfig(epochs=5, patience=10)).fit(
+        data, progress=lambda k, it, v: seen.setdefault(k, []).append((it, v)))
+    assert sorted(seen) == [0, 1, 2]
+    for calls in seen.values():
+        assert [it for it, _ in calls] == list(range(1, len(calls) + 1))
+        assert all(v >= 0 for _, v in calls)
+
+
 def test_training_is_seeded(data):
     a = build_model("global", 3, "6,6", FAST).fit(data)
     b = build_model("global", 3, "6,6", FAST).fit(data)
@@ -113,6 +123,17 @@ def test_evaluate_has_thesis_shaped_tables(seq_model, robot, data):
     assert {"mae_mm", "mse_mm2", "rmse_mm", "maxe_mm"} <= ev["trajectories"][0].keys()
 
 
+def test_thesis_results_follow_the_scheme():
+    from mechacell.ik.thesis import thesis_results
+
+    glob = thesis_results("irb140", "global")
+    assert glob["trajectories"]["circle"] == {"mae_mm": 1.07, "mse_mm2": 1.17, "rmse_mm": 1.08,
+                                              "maxe_mm": 1.32}
+    assert glob["parts"] == {}          # the thesis gives no data-set numbers for it
+    assert thesis_results("LRMate200iC", "sequential-tcp")["parts"]["test"]["mse_rad2"] == 2.78e-6
+    assert thesis_results("my_arm.toml", "sequential-base") == {}
+
+
 def test_cli_train_eval_solve_export(tmp_path):
     model = tmp_path / "m.npz"
     res = runner.invoke(app, ["ik", "train", "irb140", "--layers", "8,8", "--n", "800",
@@ -124,6 +145,18 @@ def test_cli_train_eval_solve_export(tmp_path):
     ev = json.loads(res.stdout)
     assert {"mse_rad2", "rmse_rad", "maxe_rad"} <= ev["test"].keys()
     assert {"name", "mae_mm", "mse_mm2", "rmse_mm", "maxe_mm"} <= ev["trajectories"][0].keys()
+    # Tables 16-17 of the thesis stand beside ours, for the model's own scheme
+    rows = {r["name"]: r for r in ev["tables"]["trajectories"]}
+    assert rows.keys() == {"circle", "spiral", "rectangle", "s-shape"}
+    assert rows["circle"]["thesis_mae_mm"] == 0.424
+    assert rows["circle"]["mae_mm"] == next(r["mae_mm"] for r in ev["trajectories"]
+                                            if r["name"] == "circle" and r["level"] == "nominal")
+    test_row = ev["tables"]["parts"][2]
+    assert test_row["part"] == "test" and test_row["thesis_mse_rad2"] == 1.73e-6
+    assert test_row["mse_rad2"] == ev["test"]["mse_rad2"]
+    res = runner.invoke(app, ["ik", "eval", str(model)])
+    assert res.exit_code == 0 and "(0.424)" in res.output and "(1.73e-06)" in res.output
+    assert "MAE [mm]" in res.output
     rb = load_robot("irb140")
     t = rb.fk(rb.full_joints([[0.2, 0.7, -0.3]]))[0]
     from mechacell.robotics import rotation_to_quaternion
@@ -162,7 +195,8 @@ def test_cli_bad_pose(tmp_path, seq_model, data):
                        robot_toml=(Path(__file__).parents[1] / "src/mechacell/data/robots/"
                                    "irb140.toml").read_text(),
                        robot_sha256=load_robot("irb140").source_hash, dataset_meta=data.meta)
-    for pose, msg in (("1,2,3", "7 numbers"), ("1,2,3,0,0,0,0", "non-zero"),
+    # units in brackets survive the console (they are not read as markup)
+    for pose, msg in (("1,2,3", "7 numbers x,y,z [mm]"), ("1,2,3,0,0,0,0", "non-zero"),
                       ("1,2,nan,1,0,0,0", "finite")):
         res = runner.invoke(app, ["ik", "solve", str(model), "--pose", pose])
         assert res.exit_code == 2 and msg in res.output, res.output

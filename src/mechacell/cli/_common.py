@@ -9,11 +9,19 @@ import sys
 import numpy as np
 import typer
 from rich.console import Console
+from rich.text import Text
 
 from ..errors import MechacellError
 
-console = Console()
-err_console = Console(stderr=True)
+# markup off: unit labels such as "[mm]" or "[Hz]" would otherwise be read as style tags
+# and vanish from tables and messages; styled words go through ``styled``
+console = Console(markup=False)
+err_console = Console(stderr=True, markup=False)
+
+
+def styled(word: str, style: str, rest: str = "") -> Text:
+    """``word`` in ``style`` followed by plain ``rest`` (no markup parsing of either)."""
+    return Text.assemble((word, style), rest)
 
 EXIT_BAD_INPUT = 2
 
@@ -38,10 +46,11 @@ def friendly_errors(fn):
         try:
             return fn(*args, **kwargs)
         except MechacellError as e:
-            err_console.print(f"[bold red]error:[/] {e}", highlight=False)
+            err_console.print(styled("error:", "bold red", f" {e}"), highlight=False)
             raise typer.Exit(EXIT_BAD_INPUT) from None
         except (FileNotFoundError, IsADirectoryError, PermissionError) as e:
-            err_console.print(f"[bold red]error:[/] {e.strerror}: {e.filename}", highlight=False)
+            err_console.print(styled("error:", "bold red", f" {e.strerror}: {e.filename}"),
+                              highlight=False)
             raise typer.Exit(EXIT_BAD_INPUT) from None
 
     return wrapper

@@ -85,8 +85,7 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
         scheme = search_report["scheme"]
     model = build_model(scheme, len(rb.learn), layers, TrainConfig(epochs=epochs, seed=seed),
                         teacher=teacher)
-    with console.status(f"training {scheme} on {ds.train.size} samples"):
-        model.fit(ds)
+    _fit(model, ds, epochs, quiet=json_out)
     metrics = evaluate_model(model, rb, ds)
     save_model(model, out, robot_toml=read_robot_text(robot)[0], robot_sha256=rb.source_hash,
                dataset_meta=ds.meta | {"robot_ref": robot.lower()}, metrics=metrics)
@@ -100,6 +99,34 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     console.print(f"wrote {out}: test RMSE {summary['test']['rmse_rad']:.3g} rad, trajectory "
                   f"MAE {summary['trajectories']['mae_mm_min']:.4f}-"
                   f"{summary['trajectories']['mae_mm_max']:.4f} mm")
+
+
+def _fit(model, ds, epochs: int, quiet: bool):
+    """Train with one progress bar per network (iterations and validation MSE)."""
+    if quiet:
+        return model.fit(ds)
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from ..ik.models import joint_order
+
+    nets = ([f"J{j + 1}" for j in joint_order(len(model.layers), model.order)]
+            if model.scheme == "sequential" else ["all joints"])
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[val]}"),
+                  TimeElapsedColumn(), console=console) as bar:
+        tasks = [bar.add_task(f"training the {name} network on {ds.train.size} samples",
+                              total=epochs, val="", start=False) for name in nets]
+
+        def progress(k, iteration, val_mse):
+            if iteration <= 1:
+                bar.start_task(tasks[k])
+                for t in tasks[:k]:     # early stopping ends a network before its budget
+                    bar.update(t, total=bar.tasks[t].completed)
+            bar.update(tasks[k], completed=iteration, val=f"val MSE {val_mse:.2e}")
+
+        model.fit(ds, progress=progress)
+        for t in tasks:
+            bar.update(t, total=bar.tasks[t].completed)
+    return model
 
 
 def _load(model_path: Path):
@@ -118,32 +145,54 @@ def _load(model_path: Path):
 def eval_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
              json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """Test-set and trajectory errors of a model, beside the thesis's (Tables 16-17, 20-21)."""
-    from ..ik.api import THESIS, evaluate_model
+    from ..ik.api import evaluate_model
     from ..ik.dataset import make_dataset
+    from ..ik.thesis import scheme_name, side_by_side, thesis_results
 
     model, meta, rb = _load(model_path)
     d = meta["dataset"]
     ds = make_dataset(rb, n=d["n"], seed=d["seed"], split=tuple(d["split"]))
     m = evaluate_model(model, rb, ds)
+    scheme = scheme_name(model)
+    thesis = thesis_results(d.get("robot_ref", ""), scheme)
     result = {"test": {k: m["test"][k] for k in ("mse_rad2", "rmse_rad", "maxe_rad", "mae_rad",
                                                   "nrmse", "r2")},
               "per_joint": m["test"]["per_joint"],
-              "trajectories": m["trajectories"], "scheme": meta["scheme"],
-              "thesis": THESIS.get(meta["dataset"].get("robot_ref", ""), {})}
+              "trajectories": m["trajectories"], "scheme": scheme,
+              "thesis": thesis, "tables": side_by_side(m, thesis)}
     if json_out:
         print_json(result)
         return
-    console.print(f"{rb.name}, {meta['scheme']} {meta.get('order') or ''}: test MSE "
-                  f"{result['test']['mse_rad2']:.3g} rad² (thesis "
-                  f"{result['thesis'].get('test_mse_rad2', 'n/a')}), RMSE "
-                  f"{result['test']['rmse_rad']:.3g} rad")
-    table = Table(title="Cartesian error on the validation trajectories (cf. Table 16)")
-    for col in ("path", "size", "MAE [mm]", "RMSE [mm]", "MAXE [mm]"):
-        table.add_column(col, justify="right")
-    for r in result["trajectories"]:
-        table.add_row(r["name"], r["level"], f"{r['mae_mm']:.4f}", f"{r['rmse_mm']:.4f}",
-                      f"{r['maxe_mm']:.4f}")
-    console.print(table)
+    _print_tables(rb.name, scheme, result["tables"], m["trajectories"])
+
+
+def _pair(ours, theirs) -> str:
+    return f"{ours:.3g}" + ("" if theirs is None else f" ({theirs:.3g})")
+
+
+def _print_tables(name, scheme, tables, rows):
+    where = "" if any(r["thesis_mae_mm"] is not None for r in tables["trajectories"]) else \
+        " (the thesis has no values for this robot and scheme)"
+    t = Table(title=f"{name}, {scheme}: nominal trajectories, mechacell (thesis), "
+                    f"cf. Tables 16/20{where}")
+    for col in ("path", "MAE [mm]", "MSE [mm²]", "RMSE [mm]", "MAXE [mm]"):
+        t.add_column(col, justify="right")
+    for r in tables["trajectories"]:
+        t.add_row(r["name"], *(_pair(r[k], r[f"thesis_{k}"])
+                               for k in ("mae_mm", "mse_mm2", "rmse_mm", "maxe_mm")))
+    console.print(t)
+    t = Table(title="joint space, mechacell (thesis), cf. Tables 17/21")
+    for col in ("set", "MSE [rad²]", "RMSE [rad]", "MAXE [rad]"):
+        t.add_column(col, justify="right")
+    for r in tables["parts"]:
+        t.add_row(r["part"], *(_pair(r[k], r[f"thesis_{k}"])
+                               for k in ("mse_rad2", "rmse_rad", "maxe_rad")))
+    console.print(t)
+    sized = [r for r in rows if r["level"] != "nominal"]
+    if sized:
+        console.print("paths at -20 % / +20 % size: MAE "
+                      + ", ".join(f"{r['name']} {r['level']} {r['mae_mm']:.3g}" for r in sized)
+                      + " mm")
 
 
 def _poses_from(pose: str | None, poses: Path | None) -> np.ndarray:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from ._common import console, friendly_errors, print_json
+from ._common import console, friendly_errors, print_json, styled
 
 
 @friendly_errors
@@ -24,9 +24,9 @@ def reproduce_cmd(profile: str = typer.Option("quick", help="quick (minutes) or 
         if json_out:
             return
         if state == "start":
-            console.print(f"[bold]{name}[/] ...")
+            console.print(styled(name, "bold", " ..."))
         elif res.status == "failed":
-            console.print(f"  [red]failed[/] after {res.seconds:.0f} s: {res.error}")
+            console.print(styled("  failed", "red", f" after {res.seconds:.0f} s: {res.error}"))
         else:
             ok, n = res.counts()
             console.print(f"  done in {res.seconds:.0f} s: {ok}/{n} numbers within tolerance")

@@ -10,7 +10,7 @@ from rich.table import Table
 
 from ..errors import InputError
 from ..io.files import new_file
-from ._common import console, friendly_errors, print_json
+from ._common import console, friendly_errors, print_json, styled
 
 app = typer.Typer(help="Serial robots: FK, DH identification, validation trajectories.",
                   no_args_is_help=True)
@@ -101,7 +101,7 @@ def identify_cmd(jog: Path = typer.Argument(..., help="jog CSV: joint, q1..qn [r
         console.print(f"axes {p.joints[0]}-{p.joints[1]}: {p.case}, {p.angle_deg:.4f} deg, "
                       f"{p.distance_mm:.4f} mm apart")
     for w in ident.warnings:
-        console.print(f"[yellow]warning:[/] {w}")
+        console.print(styled("warning:", "yellow", f" {w}"))
     console.print(f"jog residual: {result['jog_rms_mm_geometric']:.4f} mm geometric, "
                   f"{result['jog_rms_mm_calibrated']:.4f} mm calibrated")
     if out is not None:

@@ -10,19 +10,11 @@ from .metrics import cartesian_metrics, joint_metrics
 from .models import GlobalIK, SequentialIK, parse_layers
 from .training import TrainConfig
 
-__all__ = ["SCHEMES", "DEFAULT_LAYERS", "build_model", "evaluate_model", "THESIS"]
+__all__ = ["SCHEMES", "DEFAULT_LAYERS", "build_model", "evaluate_model"]
 
 SCHEMES = ("sequential-base", "sequential-tcp", "global")
 #: Small networks that Levenberg-Marquardt trains to ~1e-5 rad (see ik/training.py).
 DEFAULT_LAYERS = {"sequential": "20,20,20", "global": "30,30,30"}
-
-#: Published values to stand beside ours (thesis Tables 16-17, 20-21; READING-NOTES).
-THESIS = {
-    "irb140": {"test_mse_rad2": 1.73e-6, "trajectory_mae_mm": (0.42, 0.50),
-               "global_trajectory_mae_mm": (0.69, 1.07)},
-    "lrmate200ic": {"test_mse_rad2": 1.90e-6},
-}
-
 
 def build_model(scheme: str, n_joints: int, layers: str | None = None,
                 config: TrainConfig | None = None, teacher: str = "predicted"):

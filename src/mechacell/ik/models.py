@@ -67,6 +67,10 @@ class Scaler:
         return (y + 1.0) * 0.5 * (self.hi - self.lo) + self.lo
 
 
+def _for_network(progress, k):
+    return None if progress is None else (lambda it, v: progress(k, it, v))
+
+
 def _predict_net(net, x):
     return net(np.asarray(x, dtype=float))
 
@@ -94,7 +98,9 @@ class SequentialIK:
         self.teacher = teacher
         self.config = config or TrainConfig()
 
-    def fit(self, dataset):
+    def fit(self, dataset, progress=None):
+        """Train the chain; ``progress(network, iteration, validation_mse)`` follows it
+        (``network`` counts from 0 in chain order)."""
         x_tr, q_tr = dataset.part("train")
         x_va, q_va = dataset.part("val")
         n = q_tr.shape[1]
@@ -113,7 +119,8 @@ class SequentialIK:
             inp_tr = np.column_stack([xs_tr] + prev_tr)
             inp_va = np.column_stack([xs_va] + prev_va)
             net, hist = train_network(self.layers[j], inp_tr, qs_tr[:, [j]], inp_va,
-                                      qs_va[:, [j]], self.config, seed_offset=step)
+                                      qs_va[:, [j]], self.config, seed_offset=step,
+                                      report=_for_network(progress, step))
             self.nets_[j] = net
             self.history_[j] = hist
             if self.teacher == "true":
@@ -146,7 +153,8 @@ class GlobalIK:
                                else layers))
         self.config = config or TrainConfig()
 
-    def fit(self, dataset):
+    def fit(self, dataset, progress=None):
+        """Train the network; ``progress(0, iteration, validation_mse)`` follows it."""
         x_tr, q_tr = dataset.part("train")
         x_va, q_va = dataset.part("val")
         self.n_joints_ = q_tr.shape[1]
@@ -154,7 +162,8 @@ class GlobalIK:
         self.q_scaler_ = Scaler.fit(dataset.q)
         self.net_, self.history_ = train_network(
             self.layers, self.x_scaler_.forward(x_tr), self.q_scaler_.forward(q_tr),
-            self.x_scaler_.forward(x_va), self.q_scaler_.forward(q_va), self.config)
+            self.x_scaler_.forward(x_va), self.q_scaler_.forward(q_va), self.config,
+            report=_for_network(progress, 0))
         return self
 
     def predict(self, x) -> np.ndarray:

@@ -112,7 +112,7 @@ def _jacobian(net: MLPWeights, acts, n_out_index=0):
     return np.concatenate(cols[::-1], axis=1)
 
 
-def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg):
+def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report):
     n_out = y_tr.shape[1]
     w = net.flat()
     acts = _forward_acts(net, x_tr)
@@ -146,6 +146,7 @@ def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg):
             mu *= 4
         v = float(np.mean((net.with_flat(w)(x_va) - y_va) ** 2))
         history.append(v)
+        report(it + 1, v)
         if v < best[0] * (1 - 1e-9):
             best = (v, w.copy(), it)
         if not improved or it - best[2] > cfg.patience:
@@ -153,7 +154,7 @@ def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg):
     return net.with_flat(best[1]), history
 
 
-def _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg):
+def _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg, report):
     import torch
 
     mod = net.torch_module("float64")
@@ -167,6 +168,7 @@ def _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg):
         with torch.no_grad():
             v = float(mse(mod(xv), yv))
         history.append(v)
+        report(it + 10, v)
         if v < best[0] * (1 - 1e-9):
             best[:] = [v, [p.detach().clone() for p in mod.parameters()], it]
         return it - best[2] > cfg.patience
@@ -201,9 +203,15 @@ def _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg):
                        for m in lins]), history
 
 
-def train_network(hidden, x_tr, y_tr, x_va, y_va, cfg: TrainConfig, seed_offset: int = 0):
+def _silent(iteration, val_mse):
+    pass
+
+
+def train_network(hidden, x_tr, y_tr, x_va, y_va, cfg: TrainConfig, seed_offset: int = 0,
+                  report=None):
     """Train one MLP on scaled arrays; returns ``(weights, validation history)`` with the
-    best-validation weights."""
+    best-validation weights. ``report(iteration, validation_mse)`` is called as it goes."""
+    report = report or _silent
     rng = np.random.default_rng(cfg.seed + 1000 * seed_offset)
     sizes = [x_tr.shape[1], *hidden, y_tr.shape[1]]
     net = _init(sizes, rng)
@@ -211,7 +219,7 @@ def train_network(hidden, x_tr, y_tr, x_va, y_va, cfg: TrainConfig, seed_offset:
     if method == "auto":
         method = "lm" if net.n_params <= cfg.lm_max_params else "lbfgs"
     if method == "lm":
-        return _train_lm(net, x_tr, y_tr, x_va, y_va, cfg)
+        return _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report)
     if method == "lbfgs":
-        return _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg)
+        return _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg, report)
     raise ValueError(f"unknown training method {method!r}")

@@ -237,10 +237,8 @@ def _awh_device_numbers(res: ExperimentResult, camp, out: Path) -> None:
 
 
 # --- robots -----------------------------------------------------------------------------
-_TABLE14_UM = {"circle": 0.015, "spiral": 0.017, "s-shape": 0.014, "rectangle": 0.013}
-
-
 def robots(profile: str, out: Path) -> ExperimentResult:
+    from ..piezo.catalog import thesis_data
     from ..robotics import load_robot
     from ..robotics.identify import identify_dh, synthetic_jog
     from ..robotics.trajectories import validation_trajectories
@@ -261,8 +259,9 @@ def robots(profile: str, out: Path) -> ExperimentResult:
         model = replace(ident.robot, learn=rb.learn, learn_ranges=rb.learn_ranges,
                         hold=rb.hold, trajectory_tilt=rb.trajectory_tilt)
         trs = validation_trajectories(rb)
+        table14 = thesis_data("robots").get(ref, {}).get("fk_mee_um", {})
         for row in fk_validation(truth, model, trs):
-            thesis = _TABLE14_UM.get(row["name"]) if ref == "irb140" else None
+            thesis = table14.get(row["name"])
             res.numbers.append(Number(f"{rb.name} FK model", f"{row['name']} MEE", thesis,
                                       row["mee_mm"] * 1e3, "µm", 0.0, mode="at_most"))
         _fig(res, plot_workspace_and_trajectories(rb, trs), out / f"robot_{ref}.png",
@@ -273,13 +272,11 @@ def robots(profile: str, out: Path) -> ExperimentResult:
 
 
 # --- learned IK -------------------------------------------------------------------------
-_IK_THESIS = {"irb140": (1.73e-6, 0.42, 0.50), "lrmate200ic": (1.90e-6, 0.370, 0.699)}
-
-
 def ik(profile: str, out: Path) -> ExperimentResult:
-    from ..ik.api import build_model, evaluate_model, trajectory_summary
+    from ..ik.api import build_model, evaluate_model
     from ..ik.dataset import make_dataset
     from ..ik.search import run_search
+    from ..ik.thesis import scheme_name, side_by_side, thesis_results
     from ..ik.training import TrainConfig
     from ..robotics import load_robot
 
@@ -290,7 +287,7 @@ def ik(profile: str, out: Path) -> ExperimentResult:
                                         else (10_000, 1000, 30, 150))
     res = ExperimentResult("ik", "Learned inverse kinematics: sequential networks "
                                  "(Section II Ch. 4-5)")
-    for ref, (mse, mae_lo, mae_hi) in _IK_THESIS.items():
+    for ref in ("irb140", "lrmate200ic"):
         rb = load_robot(ref)
         ds = make_dataset(rb, n=n, seed=0)
         search = {"scheme": "sequential-base", "layers": None}
@@ -304,13 +301,15 @@ def ik(profile: str, out: Path) -> ExperimentResult:
                             TrainConfig(epochs=epochs, seed=0))
         model.fit(ds)
         m = evaluate_model(model, rb, ds)
-        tr = trajectory_summary(m["trajectories"])
-        res.numbers.append(Number(rb.name, "test MSE (sequential)", mse,
-                                  m["test"]["mse_rad2"], "rad²", 0.0, mode="at_most"))
-        res.numbers.append(Number(rb.name, "trajectory MAE, worst nominal path", mae_hi,
-                                  tr["mae_mm_max"], "mm", 0.0, mode="at_most"))
-        res.numbers.append(Number(rb.name, "trajectory MAE, best nominal path", mae_lo,
-                                  tr["mae_mm_min"], "mm", 0.0, mode="at_most"))
+        tables = side_by_side(m, thesis_results(ref, scheme_name(model)))
+        for r in tables["parts"]:
+            if r["part"] == "test":
+                res.numbers.append(Number(rb.name, f"test MSE ({scheme_name(model)})",
+                                          r["thesis_mse_rad2"], r["mse_rad2"], "rad²", 0.0,
+                                          mode="at_most"))
+        for r in tables["trajectories"]:
+            res.numbers.append(Number(rb.name, f"{r['name']} trajectory MAE", r["thesis_mae_mm"],
+                                      r["mae_mm"], "mm", 0.0, mode="at_most"))
         how = "GA search" if trials else "no search"
         res.notes.append(f"{rb.name}: {search['scheme']} with layers "
                          f"{search['layers'] or 'default'} ({how}).")
