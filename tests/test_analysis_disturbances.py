@@ -102,3 +102,34 @@ def test_bad_disturbances():
         Sines((-5.0,), (1.0,))
     with pytest.raises(InputError, match="teeth"):
         Milling(rpm=1000, teeth=0, feed_per_tooth=1e-4, depth=1e-3)
+
+
+def test_sine_fit_of_several_signals_at_once_equals_one_by_one():
+    t = np.arange(4000) / 1e4
+    y = np.column_stack([2 * np.sin(2 * np.pi * 100 * t) + 0.3, 0.5 * np.cos(2 * np.pi * 300 * t),
+                         np.sin(2 * np.pi * 300 * t + 1) + 1e3 * t])
+    both = sine_amplitudes(t, y, [100, 300], t_start=0.05)
+    assert both.shape == (2, 3)
+    for k in range(3):
+        np.testing.assert_allclose(both[:, k], sine_amplitudes(t, y[:, k], [100, 300],
+                                                               t_start=0.05), atol=1e-12)
+    with pytest.raises(InputError, match=r"y \(N,\) or \(N, k\)"):
+        sine_amplitudes(t, y[:-1], [100])
+
+
+def test_mix_evaluates_a_shared_envelope_once():
+    calls = []
+
+    class Counted(RampIn):
+        def __call__(self, t):
+            calls.append(1)
+            return super().__call__(t)
+
+    env = Counted(0.01, 0.02)
+    lines = (Sines((100.0,), (2.0,)) * env, Sines((100.0,), (2.0,)) * env,
+             Sines((300.0,), (1.0,)) * env, None, lambda t: np.ones_like(t))
+    t = np.linspace(0, 0.1, 1001)
+    out = Mix(lines)(t)
+    assert len(calls) == 1
+    expect = [(line(t) if line is not None else np.zeros_like(t)) for line in lines]
+    np.testing.assert_array_equal(out, np.column_stack(expect))

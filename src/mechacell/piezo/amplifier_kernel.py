@@ -22,15 +22,30 @@ import math
 
 from numba import njit
 
-__all__ = ["amp_step", "amp_run", "FLAG_RANGE", "FLAG_CURRENT"]
+__all__ = ["amp_step", "amp_step_settle", "settle_factor", "amp_run", "FLAG_RANGE",
+           "FLAG_CURRENT"]
 
 FLAG_RANGE = 1
 FLAG_CURRENT = 2
 
 
 @njit(cache=True)
+def settle_factor(params, dt, c_load):
+    """``exp(-dt / (r c_load))``: the settling over a whole sample (0 when r = 0)."""
+    r = params[5]
+    return math.exp(-dt / (r * c_load)) if r > 0.0 else 0.0
+
+
+@njit(cache=True)
 def amp_step(params, v_out, v_in, dt, c_load):
     """Return ``(v_out_new, mean_current, flags)`` after one sample of length ``dt``."""
+    return amp_step_settle(params, v_out, v_in, dt, c_load, settle_factor(params, dt, c_load))
+
+
+@njit(cache=True)
+def amp_step_settle(params, v_out, v_in, dt, c_load, settle):
+    """:func:`amp_step` with ``settle = settle_factor(params, dt, c_load)`` computed once
+    by the caller (a loop with a fixed step saves an exp per sample)."""
     gain, offset, v_min, v_max, i_peak, r = (
         params[0], params[1], params[2], params[3], params[4], params[5]
     )
@@ -62,7 +77,8 @@ def amp_step(params, v_out, v_in, dt, c_load):
             err_lin = err
             t_lin = dt
         if r > 0.0:
-            v_new = target - err_lin * math.exp(-t_lin / (r * c_load))
+            decay = settle if t_lin == dt else math.exp(-t_lin / (r * c_load))
+            v_new = target - err_lin * decay
         else:
             v_new = target
     return v_new, c_load * (v_new - v_out) / dt, flags
@@ -72,8 +88,9 @@ def amp_step(params, v_out, v_in, dt, c_load):
 def amp_run(params, state, v_in, dt, c_load, v_out, current, flags):
     """Step over the command samples ``v_in``; ``state[0]`` is the output voltage."""
     v = state[0]
+    settle = settle_factor(params, dt, c_load)
     for i in range(v_in.shape[0]):
-        v, cur, fl = amp_step(params, v, v_in[i], dt, c_load)
+        v, cur, fl = amp_step_settle(params, v, v_in[i], dt, c_load, settle)
         v_out[i] = v
         current[i] = cur
         flags[i] = fl

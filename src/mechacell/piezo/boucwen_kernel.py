@@ -25,7 +25,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["N_PARAMS", "N_STATE", "bw_slope", "bw_step", "bw_run", "bw_inverse_run"]
+__all__ = ["N_PARAMS", "N_STATE", "bw_slope", "bw_step", "bw_step_lag", "lag_coeffs",
+           "bw_run", "bw_inverse_run"]
 
 N_PARAMS = 7
 N_STATE = 3
@@ -127,6 +128,13 @@ def lag_step(u, v0, v1, a, b):
 def bw_step(params, state, v1, dt):
     """Advance ``state`` in place to the new input sample ``v1``; return the output y."""
     a, b = lag_coeffs(params[6], dt)
+    return bw_step_lag(params, state, v1, a, b)
+
+
+@njit(cache=True)
+def bw_step_lag(params, state, v1, a, b):
+    """:func:`bw_step` with the lag's ``lag_coeffs(tau, dt)`` computed once by the caller
+    (a loop with a fixed step saves an exp per sample)."""
     u1 = lag_step(state[2], state[0], v1, a, b)
     h = h_step(state[1], state[2], u1, params[1], params[2], params[3], params[4], params[5])
     state[0] = v1

@@ -21,12 +21,13 @@ def sine_amplitudes(t, y, freqs, *, t_start: float | None = None, t_end: float |
 
     A least-squares fit of ``sum_i a_i sin + b_i cos`` (plus a constant and, with
     ``detrend``, a slope) returns ``sqrt(a_i^2 + b_i^2)``. The window should hold whole
-    or many periods of the slowest component.
+    or many periods of the slowest component. ``y`` of shape (N, k) fits k signals on
+    one factorisation and returns (n_freq, k).
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
-    if t.shape != y.shape:
-        raise InputError(f"t and y must have the same shape, got {t.shape} and {y.shape}")
+    if t.ndim != 1 or y.shape[:1] != t.shape or y.ndim > 2:
+        raise InputError(f"t must be (N,) and y (N,) or (N, k), got {t.shape} and {y.shape}")
     f = np.atleast_1d(np.asarray(freqs, dtype=float))
     if np.any(f <= 0) or not np.all(np.isfinite(f)):
         raise InputError(f"frequencies must be finite and > 0, got {freqs!r}")

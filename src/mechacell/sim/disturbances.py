@@ -40,6 +40,9 @@ class _Sum(Disturbance):
     def __call__(self, t):
         return self.a(t) + self.b(t)
 
+    def _memo_call(self, t, memo):
+        return _evaluate(self.a, t, memo) + _evaluate(self.b, t, memo)
+
 
 @dataclass(frozen=True)
 class _Product(Disturbance):
@@ -48,6 +51,22 @@ class _Product(Disturbance):
 
     def __call__(self, t):
         return self.a(t) * self.b(t)
+
+    def _memo_call(self, t, memo):
+        return _evaluate(self.a, t, memo) * _evaluate(self.b, t, memo)
+
+
+def _evaluate(d, t, memo):
+    """``d(t)``, evaluating each equal sub-disturbance once per grid (an envelope shared
+    by several lines, the same sines on several inputs)."""
+    try:
+        hit = memo.get(d)
+    except TypeError:           # an unhashable user callable: no sharing
+        return d(t)
+    if hit is None:
+        hit = d._memo_call(t, memo) if hasattr(d, "_memo_call") else d(t)
+        memo[d] = hit
+    return hit
 
 
 @dataclass(frozen=True)
@@ -194,5 +213,6 @@ class Mix:
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
-        return np.column_stack([p(t) if p is not None else np.zeros_like(t)
+        memo: dict = {}
+        return np.column_stack([_evaluate(p, t, memo) if p is not None else np.zeros_like(t)
                                 for p in self.parts])

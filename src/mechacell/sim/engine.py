@@ -103,6 +103,8 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     rng = np.random.default_rng(seed)
     noise = rng.standard_normal((n, n_sens)) * sens_p[:, 5] if n_sens else np.zeros((n, 0))
     mon_p = plant.monitor_arrays()
+    sub_rows = np.unique(np.concatenate([sens_p[sens_p[:, 3] > 0.0, 0], mon_p[:, 0]])
+                         ).astype(np.int64)
 
     ny = sys.noutputs
     log_y = np.empty((n, ny))
@@ -115,7 +117,8 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     mon_flags = np.zeros((n, len(plant.monitors)), dtype=np.int64)
     cstate = graph.state0.copy()
     k_fail = run_loop(n, substeps, h, delay, MAX_LAGS, phi, gam, cmat, dmat, x,
-                      act_p, act_s, stack0, sens_p, np.ascontiguousarray(noise), mon_p, dist,
+                      act_p, act_s, stack0, sens_p, np.ascontiguousarray(noise), mon_p,
+                      sub_rows, dist,
                       refs, graph.n_bus, *graph.arrays, cstate, graph.outputs,
                       log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
                       mon_flags)

@@ -21,8 +21,8 @@ import numpy as np
 from numba import njit
 
 from ..control.kernels import graph_step
-from ..piezo.amplifier_kernel import FLAG_CURRENT, FLAG_RANGE, amp_step
-from ..piezo.boucwen_kernel import bw_step
+from ..piezo.amplifier_kernel import FLAG_CURRENT, FLAG_RANGE, amp_step_settle
+from ..piezo.boucwen_kernel import bw_step_lag
 
 __all__ = ["run_loop", "ACT_FLAG_DAC", "ACT_FLAG_RANGE", "ACT_FLAG_CURRENT", "DIVERGE_LIMIT"]
 
@@ -57,16 +57,30 @@ def _affine(m1, v1, m2, v2, out):
 
 
 @njit(cache=True, nogil=True)
+def _rows_affine(m1, v1, m2, v2, out, rows):
+    """``_affine`` for the listed rows of ``out`` only."""
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        acc = 0.0
+        for j in range(v1.shape[0]):
+            acc += m1[i, j] * v1[j]
+        for j in range(v2.shape[0]):
+            acc += m2[i, j] * v2[j]
+        out[i] = acc
+
+
+@njit(cache=True, nogil=True)
 def _actuator(p, s, cmd, h, max_lags):
     """One sub-step of an actuator chain; returns (voltage into the plant, flags)."""
     flags = 0
     v = cmd
+    consts = _MAX_LAGS_OFF + 2 * max_lags   # Plant.ACT_STEP_CONSTS
     if p[3] > 0.0:
-        v, _, fl = amp_step(p[4:10], s[0], cmd, h, p[10])
+        v, _, fl = amp_step_settle(p[4:10], s[0], cmd, h, p[10], p[consts + 2])
         s[0] = v
         flags |= fl
     if p[11] > 0.0:
-        v = bw_step(p[12:19], s[1:4], v, h)
+        v = bw_step_lag(p[12:19], s[1:4], v, p[consts], p[consts + 1])
     nl = int(p[19])
     if nl > 0:
         out = p[20] * v
@@ -81,11 +95,14 @@ def _actuator(p, s, cmd, h, max_lags):
 @njit(cache=True, nogil=True)
 def run_loop(n_steps, m, h, delay, max_lags,
              phi, gam, cmat, dmat, x,
-             act_p, act_s, stack0, sens_p, noise, mon_p, dist, refs,
+             act_p, act_s, stack0, sens_p, noise, mon_p, sub_rows, dist, refs,
              n_bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params, cstate,
              outputs,
              log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags, mon_flags):
-    """Simulate ``n_steps`` controller samples; returns -1, or the sample that diverged."""
+    """Simulate ``n_steps`` controller samples; returns -1, or the sample that diverged.
+
+    Between samples only the outputs in ``sub_rows`` (what band-limited sensors and
+    monitors read) are computed; all of them after the last sub-step, for the log."""
     nx = phi.shape[0]
     nu = gam.shape[1]
     ny = cmat.shape[0]
@@ -170,7 +187,10 @@ def run_loop(n_steps, m, h, delay, max_lags,
             _affine(phi, x, gam, u, xn)
             for i in range(nx):
                 x[i] = xn[i]
-            _affine(cmat, x, dmat, u, y)
+            if j == m - 1:
+                _affine(cmat, x, dmat, u, y)
+            else:
+                _rows_affine(cmat, x, dmat, u, y, sub_rows)
             for s in range(n_sens):
                 if sens_p[s, 3] > 0.0:
                     a_lp = sens_p[s, 4]

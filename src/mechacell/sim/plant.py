@@ -22,6 +22,8 @@ import numpy as np
 
 from ..errors import InputError, require_finite, require_positive
 from ..piezo.amplifier import Amplifier
+from ..piezo.amplifier_kernel import settle_factor
+from ..piezo.boucwen_kernel import lag_coeffs
 from ..piezo.creep import CreepLags
 from ..piezo.hysteresis import BoucWen
 
@@ -193,7 +195,10 @@ class Plant:
         return np.ascontiguousarray(e[:n, :n]), np.ascontiguousarray(e[:n, n:])
 
     # --- flat arrays for the kernel ------------------------------------------------------
-    ACT_LEN = 21 + 2 * MAX_LAGS
+    #: after the creep lags: the Bouc-Wen lag coefficients (a, b) and the amplifier's
+    #: settling factor for the sub-step, computed once instead of an exp per sub-step
+    ACT_STEP_CONSTS = 21 + 2 * MAX_LAGS
+    ACT_LEN = ACT_STEP_CONSTS + 3
     ACT_STATE = 4 + MAX_LAGS
 
     def actuator_arrays(self, h: float):
@@ -209,11 +214,13 @@ class Plant:
                 p[i, 3] = 1.0
                 p[i, 4:10] = ch.amplifier.param_vector()
                 p[i, 10] = ch.c_load
+                p[i, self.ACT_STEP_CONSTS + 2] = settle_factor(p[i, 4:10], h, ch.c_load)
                 s[i, 0] = float(np.clip(ch.amplifier.offset, ch.amplifier.v_min,
                                         ch.amplifier.v_max))
             if ch.hysteresis is not None:
                 p[i, 11] = 1.0
                 p[i, 12:19] = ch.hysteresis.param_vector()
+                p[i, self.ACT_STEP_CONSTS:self.ACT_STEP_CONSTS + 2] = lag_coeffs(p[i, 18], h)
                 s[i, 1:4] = ch.hysteresis.initial_state(s[i, 0])
             if ch.creep is not None:
                 nl = len(ch.creep.taus)

@@ -74,9 +74,12 @@ class SimResult:
     def events_of(self, kind: str) -> list[LimitEvent]:
         return [e for e in self.events if e.kind == kind]
 
-    def amplitudes(self, name: str, freqs, *, t_start: float | None = None,
+    def amplitudes(self, name: str | list[str], freqs, *, t_start: float | None = None,
                    t_end: float | None = None) -> np.ndarray:
-        """Steady-state amplitude of output ``name`` at ``freqs`` [Hz] (sine fit)."""
+        """Steady-state amplitude of output ``name`` at ``freqs`` [Hz] (sine fit); a list
+        of names gives (n_freq, n_names) from one fit."""
         from .analysis import sine_amplitudes
 
-        return sine_amplitudes(self.t, self.output(name), freqs, t_start=t_start, t_end=t_end)
+        y = (self.output(name) if isinstance(name, str)
+             else np.column_stack([self.output(n) for n in name]))
+        return sine_amplitudes(self.t, y, freqs, t_start=t_start, t_end=t_end)

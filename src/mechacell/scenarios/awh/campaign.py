@@ -165,11 +165,10 @@ class Campaign:
                       p.duration_s, disturbances=dist, fs=self.spec.fs_hz)
         freqs = [c.freq_hz for c in test.components]
         amps = {}
+        names = [f"z_{a}" for a in ACTUATORS] + list(DOFS)
         for tag, res in (("cl", cl), ("ol", ol)):
-            amps[tag, "act"] = np.column_stack([res.amplitudes(f"z_{a}", freqs, t_start=t0,
-                                                               t_end=t1) for a in ACTUATORS])
-            amps[tag, "dof"] = np.column_stack([res.amplitudes(d, freqs, t_start=t0, t_end=t1)
-                                                for d in DOFS])
+            both = res.amplitudes(names, freqs, t_start=t0, t_end=t1).reshape(len(freqs), 6)
+            amps[tag, "act"], amps[tag, "dof"] = both[:, :3], both[:, 3:]
         return TestResult(test_id, freqs, amps["ol", "dof"], amps["cl", "dof"],
                           amps["ol", "act"], amps["cl", "act"], cl.events,
                           cl if keep_series else None, ol if keep_series else None)
