@@ -45,20 +45,8 @@ def _quantise(v, step, lo, hi):
 
 
 @njit(cache=True, nogil=True)
-def _affine(m1, v1, m2, v2, out):
-    """out = m1 @ v1 + m2 @ v2 (small dense matrices; no temporaries in the loop)."""
-    for i in range(out.shape[0]):
-        acc = 0.0
-        for j in range(v1.shape[0]):
-            acc += m1[i, j] * v1[j]
-        for j in range(v2.shape[0]):
-            acc += m2[i, j] * v2[j]
-        out[i] = acc
-
-
-@njit(cache=True, nogil=True)
-def _rows_affine(m1, v1, m2, v2, out, rows):
-    """``_affine`` for the listed rows of ``out`` only."""
+def _affine(m1, v1, m2, v2, out, rows):
+    """out[rows] = (m1 @ v1 + m2 @ v2)[rows] (small dense matrices; no temporaries)."""
     for r in range(rows.shape[0]):
         i = rows[r]
         acc = 0.0
@@ -123,6 +111,8 @@ def run_loop(n_steps, m, h, delay, max_lags,
     stack = np.zeros(n_act)
     amp_v = np.zeros(n_act)
     fl_ctrl = np.zeros(kinds.shape[0], dtype=np.int64)
+    all_x = np.arange(nx)
+    all_y = np.arange(ny)
 
     # plant inputs at rest: the chains' initial outputs, the first disturbance sample
     for a in range(n_act):
@@ -131,7 +121,7 @@ def run_loop(n_steps, m, h, delay, max_lags,
         amp_v[a] = act_s[a, 0] if act_p[a, 3] > 0.0 else 0.0
     for d in range(n_dist):
         u[n_act + d] = dist[0, d]
-    _affine(cmat, x, dmat, u, y)
+    _affine(cmat, x, dmat, u, y, all_y)
     for s in range(n_sens):
         lp[s] = y[int(sens_p[s, 0])]
 
@@ -184,13 +174,13 @@ def run_loop(n_steps, m, h, delay, max_lags,
             row = k * m + j
             for d in range(n_dist):
                 u[n_act + d] = dist[row, d]
-            _affine(phi, x, gam, u, xn)
+            _affine(phi, x, gam, u, xn, all_x)
             for i in range(nx):
                 x[i] = xn[i]
             if j == m - 1:
-                _affine(cmat, x, dmat, u, y)
+                _affine(cmat, x, dmat, u, y, all_y)
             else:
-                _rows_affine(cmat, x, dmat, u, y, sub_rows)
+                _affine(cmat, x, dmat, u, y, sub_rows)
             for s in range(n_sens):
                 if sens_p[s, 3] > 0.0:
                     a_lp = sens_p[s, 4]
