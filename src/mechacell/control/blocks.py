@@ -148,11 +148,15 @@ class PIDParams:
         num, den = self.polynomials(h)
         return control.tf(num, den, h)
 
-    def vector(self) -> list[float]:
+    def vector(self, h: float) -> list[float]:
+        """The set as the compiled PID reads it at sample period ``h`` (kernels.PID_SET)."""
         tt = self.tracking_time
-        # the kernel reads 0 as "absent" for Ti and Tt
-        return [self.kp, 0.0 if math.isinf(self.ti) else self.ti, self.td, self.n, self.b,
-                self.c, 0.0 if math.isinf(tt) else tt, self.u_min, self.u_max]
+        has_i = self.ti > 0 and not math.isinf(self.ti)
+        ki = self.kp * h / self.ti if has_i else 0.0
+        ad = self.td / (self.td + self.n * h) if self.td > 0 else 0.0
+        relax = 1.0 - math.exp(-h / tt) if has_i and tt > 0 and not math.isinf(tt) else 0.0
+        return [self.kp, ki, ad, self.kp * self.n * ad, self.b, self.c, relax, self.u_min,
+                self.u_max, 1.0 if has_i else 0.0]
 
 
 class PID(Controller):
@@ -183,7 +187,7 @@ class PID(Controller):
         self.switch_times = tuple(times)
 
     def params(self, h):
-        return self.params_a.vector() + self.params_b.vector() + [
+        return self.params_a.vector(h) + self.params_b.vector(h) + [
             len(self.switch_times), *self.switch_times]
 
     def initial_state(self):

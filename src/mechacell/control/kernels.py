@@ -28,8 +28,11 @@ __all__ = ["LTI", "PID", "FIR", "LIN", "PID_SET", "PID_NSTATE", "pid_step", "gra
 
 LTI, PID, FIR, LIN = 0, 1, 2, 3
 
-#: Parameters of one PID set: Kp, Ti, Td, N, b, c, Tt, u_min, u_max
-PID_SET = 9
+#: One PID set as the kernel reads it, the sample period folded in once (no division or
+#: exp per sample): Kp, integral gain Kp h / Ti, derivative pole Td / (Td + N h), its gain
+#: Kp N Td / (Td + N h), b, c, back-calculation 1 - exp(-h / Tt), u_min, u_max, and 1
+#: where there is integral action (Ti > 0).
+PID_SET = 10
 #: PID state: integral, derivative, previous (c sp - y), active set, previous output,
 #: initialised flag, index of the next switch
 PID_NSTATE = 7
@@ -43,8 +46,9 @@ def pid_step(p, s, sp, y, t, h):
 
     ``p = [set A (9), set B (9), n_switch, t_switch_1 .. t_switch_n]``; the active set
     toggles at each switch time, and the integral is reset so that the output is the
-    same as one sample before (bumpless transfer). With ``Ti <= 0`` there is no integral
-    action, with ``Td <= 0`` no derivative, with ``Tt <= 0`` no back-calculation.
+    same as one sample before (bumpless transfer). A set is :data:`PID_SET` numbers
+    (``PIDParams.vector(h)``): no integral action without Ti, no derivative without Td,
+    no back-calculation without Tt.
 
     Discretisation (Astrom and Hagglund): forward difference for the integral, backward
     difference for the filtered derivative ``Td s / (1 + Td s / N)``, an exact first-order
@@ -59,15 +63,15 @@ def pid_step(p, s, sp, y, t, h):
         switched = True
     s[6] = k
     o = PID_SET * int(s[3])
-    kp, ti, td, nf, b, c, tt, umin, umax = (p[o], p[o + 1], p[o + 2], p[o + 3], p[o + 4],
-                                            p[o + 5], p[o + 6], p[o + 7], p[o + 8])
+    kp, ki, ad, bd, b, c, relax, umin, umax, has_i = (p[o], p[o + 1], p[o + 2], p[o + 3],
+                                                      p[o + 4], p[o + 5], p[o + 6], p[o + 7],
+                                                      p[o + 8], p[o + 9])
     ed = c * sp - y
     if s[5] == 0.0:
         s[2] = ed
         s[5] = 1.0
-    if td > 0.0:
-        ad = td / (td + nf * h)
-        s[1] = ad * s[1] - kp * nf * ad * (s[2] - ed)
+    if ad > 0.0:
+        s[1] = ad * s[1] - bd * (s[2] - ed)
     else:
         s[1] = 0.0
     s[2] = ed
@@ -76,12 +80,11 @@ def pid_step(p, s, sp, y, t, h):
         s[0] = s[4] - prop - s[1]
     v = prop + s[0] + s[1]
     u = min(max(v, umin), umax)
-    if ti > 0.0:
-        s[0] += kp * h / ti * (sp - y)
-        if tt > 0.0:
-            # relax toward the limit over tt; 1 - exp(-h/tt) ~ h/tt for tt >> h, and
-            # unlike h/tt it never overshoots when tt is shorter than a sample
-            s[0] += (1.0 - math.exp(-h / tt)) * (u - v)
+    if has_i > 0.0:
+        s[0] += ki * (sp - y)
+        # relax toward the limit over tt; 1 - exp(-h/tt) ~ h/tt for tt >> h, and unlike
+        # h/tt it never overshoots when tt is shorter than a sample
+        s[0] += relax * (u - v)
     s[4] = u
     return u, u != v
 

@@ -22,7 +22,7 @@ import math
 
 from numba import njit
 
-__all__ = ["amp_step", "amp_step_settle", "settle_factor", "amp_run", "FLAG_RANGE",
+__all__ = ["amp_step", "amp_step_settle", "amp_advance", "settle_factor", "amp_run", "FLAG_RANGE",
            "FLAG_CURRENT"]
 
 FLAG_RANGE = 1
@@ -46,9 +46,13 @@ def amp_step(params, v_out, v_in, dt, c_load):
 def amp_step_settle(params, v_out, v_in, dt, c_load, settle):
     """:func:`amp_step` with ``settle = settle_factor(params, dt, c_load)`` computed once
     by the caller (a loop with a fixed step saves an exp per sample)."""
-    gain, offset, v_min, v_max, i_peak, r = (
-        params[0], params[1], params[2], params[3], params[4], params[5]
-    )
+    return amp_advance(params[0], params[1], params[2], params[3], params[4], params[5],
+                       v_out, v_in, dt, c_load, settle)
+
+
+@njit(cache=True, inline="always")
+def amp_advance(gain, offset, v_min, v_max, i_peak, r, v_out, v_in, dt, c_load, settle):
+    """The step on scalars (what compiled loops call, with no array views per step)."""
     flags = 0
     target = gain * v_in + offset
     if target > v_max:

@@ -25,7 +25,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["N_PARAMS", "N_STATE", "bw_slope", "bw_step", "bw_step_lag", "lag_coeffs",
+__all__ = ["N_PARAMS", "N_STATE", "bw_slope", "bw_step", "bw_step_lag", "bw_advance",
+           "lag_coeffs",
            "bw_run", "bw_inverse_run"]
 
 N_PARAMS = 7
@@ -135,12 +136,21 @@ def bw_step(params, state, v1, dt):
 def bw_step_lag(params, state, v1, a, b):
     """:func:`bw_step` with the lag's ``lag_coeffs(tau, dt)`` computed once by the caller
     (a loop with a fixed step saves an exp per sample)."""
-    u1 = lag_step(state[2], state[0], v1, a, b)
-    h = h_step(state[1], state[2], u1, params[1], params[2], params[3], params[4], params[5])
+    y, h, u1 = bw_advance(params[0], params[1], params[2], params[3], params[4], params[5],
+                          state[0], state[1], state[2], v1, a, b)
     state[0] = v1
     state[1] = h
     state[2] = u1
-    return params[0] * u1 + h
+    return y
+
+
+@njit(cache=True, inline="always")
+def bw_advance(k1, alpha, beta, gamma, n, delta, v0, h, u, v1, a, b):
+    """The step on scalars: previous input ``v0``, state ``h``, ``u``; returns
+    ``(y, h_new, u_new)`` (what compiled loops call, with no array views per step)."""
+    u1 = lag_step(u, v0, v1, a, b)
+    h1 = h_step(h, u, u1, alpha, beta, gamma, n, delta)
+    return k1 * u1 + h1, h1, u1
 
 
 @njit(cache=True)

@@ -21,8 +21,8 @@ import numpy as np
 from numba import njit
 
 from ..control.kernels import graph_step
-from ..piezo.amplifier_kernel import FLAG_CURRENT, FLAG_RANGE, amp_step_settle
-from ..piezo.boucwen_kernel import bw_step_lag
+from ..piezo.amplifier_kernel import FLAG_CURRENT, FLAG_RANGE, amp_advance
+from ..piezo.boucwen_kernel import bw_advance
 
 __all__ = ["run_loop", "ACT_FLAG_DAC", "ACT_FLAG_RANGE", "ACT_FLAG_CURRENT", "DIVERGE_LIMIT"]
 
@@ -44,7 +44,7 @@ def _quantise(v, step, lo, hi):
     return v
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=True)
 def _affine(m1, v1, m2, v2, out, rows):
     """out[rows] = (m1 @ v1 + m2 @ v2)[rows] (small dense matrices; no temporaries)."""
     for r in range(rows.shape[0]):
@@ -57,25 +57,32 @@ def _affine(m1, v1, m2, v2, out, rows):
         out[i] = acc
 
 
-@njit(cache=True, nogil=True)
-def _actuator(p, s, cmd, h, max_lags):
-    """One sub-step of an actuator chain; returns (voltage into the plant, flags)."""
+@njit(cache=True, nogil=True, inline="always")
+def _actuator(p, s, a, cmd, h, max_lags):
+    """One sub-step of actuator chain ``a`` (rows of ``p``, ``s``); returns (voltage into
+    the plant, flags). Scalars only: array views per sub-step cost more than the maths."""
     flags = 0
     v = cmd
     consts = _MAX_LAGS_OFF + 2 * max_lags   # Plant.ACT_STEP_CONSTS
-    if p[3] > 0.0:
-        v, _, fl = amp_step_settle(p[4:10], s[0], cmd, h, p[10], p[consts + 2])
-        s[0] = v
+    if p[a, 3] > 0.0:
+        v, _, fl = amp_advance(p[a, 4], p[a, 5], p[a, 6], p[a, 7], p[a, 8], p[a, 9], s[a, 0],
+                               cmd, h, p[a, 10], p[a, consts + 2])
+        s[a, 0] = v
         flags |= fl
-    if p[11] > 0.0:
-        v = bw_step_lag(p[12:19], s[1:4], v, p[consts], p[consts + 1])
-    nl = int(p[19])
+    if p[a, 11] > 0.0:
+        y, hh, u = bw_advance(p[a, 12], p[a, 13], p[a, 14], p[a, 15], p[a, 16], p[a, 17],
+                              s[a, 1], s[a, 2], s[a, 3], v, p[a, consts], p[a, consts + 1])
+        s[a, 1] = v
+        s[a, 2] = hh
+        s[a, 3] = u
+        v = y
+    nl = int(p[a, 19])
     if nl > 0:
-        out = p[20] * v
+        out = p[a, 20] * v
         for i in range(nl):
-            a = p[_MAX_LAGS_OFF + max_lags + i]
-            s[4 + i] = a * s[4 + i] + (1.0 - a) * v
-            out += p[_MAX_LAGS_OFF + i] * s[4 + i]
+            c = p[a, _MAX_LAGS_OFF + max_lags + i]
+            s[a, 4 + i] = c * s[a, 4 + i] + (1.0 - c) * v
+            out += p[a, _MAX_LAGS_OFF + i] * s[a, 4 + i]
         v = out
     return v, flags
 
@@ -166,7 +173,7 @@ def run_loop(n_steps, m, h, delay, max_lags,
         # 4. plant sub-steps
         for j in range(m):
             for a in range(n_act):
-                v, fl = _actuator(act_p[a], act_s[a], dac[a], h, max_lags)
+                v, fl = _actuator(act_p, act_s, a, dac[a], h, max_lags)
                 act_flags[k, a] |= fl
                 stack[a] = v
                 amp_v[a] = act_s[a, 0] if act_p[a, 3] > 0.0 else dac[a]
