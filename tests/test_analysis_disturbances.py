@@ -3,6 +3,8 @@ import math
 import control
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mechacell.errors import InputError
 from mechacell.sim.analysis import (
@@ -133,3 +135,14 @@ def test_mix_evaluates_a_shared_envelope_once():
     assert len(calls) == 1
     expect = [(line(t) if line is not None else np.zeros_like(t)) for line in lines]
     np.testing.assert_array_equal(out, np.column_stack(expect))
+
+
+@settings(max_examples=60, deadline=None)
+@given(start=st.floats(-1, 2), rise=st.floats(1e-3, 1), gap=st.floats(-1, 3))
+def test_ramp_in_equals_its_closed_form(start, rise, gap):
+    env = RampIn(start, rise, start + gap)
+    t = np.linspace(-2, 6, 4001)
+    up = np.clip((t - env.start) / rise, 0.0, 1.0)
+    down = np.clip((env.stop + rise - t) / rise, 0.0, 1.0)
+    closed = 0.25 * (1 - np.cos(np.pi * up)) * (1 - np.cos(np.pi * down))
+    np.testing.assert_allclose(env(t), closed, atol=1e-12)

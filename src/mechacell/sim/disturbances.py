@@ -110,10 +110,19 @@ class RampIn(Disturbance):
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
-        up = np.clip((t - self.start) / self.rise, 0.0, 1.0)
-        down = np.clip((self.stop + self.rise - t) / self.rise, 0.0, 1.0) if math.isfinite(
-            self.stop) else np.ones_like(t)
-        return 0.5 * (1 - np.cos(np.pi * up)) * 0.5 * (1 - np.cos(np.pi * down))
+        flat = np.atleast_1d(t)
+        env = self._edge(flat, self.start, 1.0) * self._edge(flat, self.stop, -1.0)
+        return np.broadcast_to(env, flat.shape).reshape(t.shape).copy()
+
+    def _edge(self, t, at, sign):
+        """A raised-cosine step up (``sign`` 1) or down (-1) over ``rise`` from ``at``;
+        the cosine only where it moves (a long run is mostly 0 or 1)."""
+        if not math.isfinite(at):
+            return 1.0
+        out = (t >= at + self.rise if sign > 0 else t <= at).astype(float)
+        ramp = (t > at) & (t < at + self.rise)
+        out[ramp] = 0.5 * (1 - sign * np.cos(np.pi * (t[ramp] - at) / self.rise))
+        return out
 
 
 @dataclass(frozen=True)

@@ -100,8 +100,10 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
         except np.linalg.LinAlgError:
             pass
     sens_p = plant.sensor_arrays(big_t, h)
-    rng = np.random.default_rng(seed)
-    noise = rng.standard_normal((n, n_sens)) * sens_p[:, 5] if n_sens else np.zeros((n, 0))
+    if np.any(sens_p[:, 5] > 0):
+        noise = np.random.default_rng(seed).standard_normal((n, n_sens)) * sens_p[:, 5]
+    else:
+        noise = np.zeros((n, n_sens))
     mon_p = plant.monitor_arrays()
     sub_rows = np.unique(np.concatenate([sens_p[sens_p[:, 3] > 0.0, 0], mon_p[:, 0]])
                          ).astype(np.int64)
