@@ -88,11 +88,18 @@ class Sines(Disturbance):
             require_finite("disturbance amplitude", a)
 
     def __call__(self, t):
+        return self._memo_call(t, {})
+
+    def _memo_call(self, t, memo):
+        # unit sines are shared through ``memo`` by every line of a Mix at that frequency
         t = np.asarray(t, dtype=float)
         out = np.zeros_like(t)
         phases = self.phases or (0.0,) * len(self.freqs_hz)
         for f, a, p in zip(self.freqs_hz, self.amplitudes, phases, strict=True):
-            out += a * np.sin(2 * np.pi * f * t + p)
+            key = ("unit sine", f, p)
+            if key not in memo:
+                memo[key] = np.sin(2 * np.pi * f * t + p)
+            out += a * memo[key]
         return out
 
 
@@ -112,7 +119,9 @@ class RampIn(Disturbance):
         t = np.asarray(t, dtype=float)
         flat = np.atleast_1d(t)
         env = self._edge(flat, self.start, 1.0) * self._edge(flat, self.stop, -1.0)
-        return np.broadcast_to(env, flat.shape).reshape(t.shape).copy()
+        if np.ndim(env) == 0:           # no finite edge: always on
+            env = np.full(flat.shape, float(env))
+        return env.reshape(t.shape)
 
     def _edge(self, t, at, sign):
         """A raised-cosine step up (``sign`` 1) or down (-1) over ``rise`` from ``at``;
