@@ -39,6 +39,28 @@ def test_search_runs_resumes_and_refuses_to_clobber(tmp_path):
     assert more["trials"] == 5
 
 
+def test_a_new_search_starts_from_the_baseline_in_both_directions(tmp_path):
+    import optuna
+
+    rb = load_robot("irb140")
+    ds = make_dataset(rb, 400, 0)
+    url = f"journal:{tmp_path / 's.log'}"
+    rep = run_search(rb, ds, scheme="sequential-base", trials=2, workers=1, storage=url,
+                     epochs=3, progress=False, baseline=[10, 10, 10])
+    for j in (1, 2, 3):
+        trials = optuna.load_study(study_name=f"{rb.source_hash[:10]}-0-seq-J{j}",
+                                   storage=make_storage(url)).get_trials()
+        first = [t.params for t in trials[:2]]
+        assert [p["direction"] for p in first] == ["base", "tcp"]
+        assert all(p["n_layers"] == 3 and p["n1"] == p["n2"] == p["n3"] == 10 for p in first)
+    assert sum(rep["trials"].values()) == 6
+    from mechacell.errors import InputError
+
+    with pytest.raises(InputError, match="outside the search space"):
+        run_search(rb, ds, scheme="global", trials=1, storage=url, epochs=3, progress=False,
+                   baseline=[12, 10, 10])
+
+
 def test_kill_9_then_resume_loses_no_finished_trial(tmp_path):
     out = tmp_path / "m.npz"
     log = tmp_path / "m.search.log"

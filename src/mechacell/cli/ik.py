@@ -57,10 +57,12 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
                                           "file next to --out)"),
               resume: bool = typer.Option(False, help="continue an interrupted search"),
               search_epochs: int = typer.Option(150, help="training iterations per trial"),
+              baseline: bool = typer.Option(True, help="start a new search from the default "
+                                            "layers (enqueued as its first trials)"),
               out: Path = typer.Option(..., help="model file to write (.npz, not overwritten)"),
               json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """Train a learned IK model; with --search ga, tune its layers with a genetic search."""
-    from ..ik.api import build_model, evaluate_model, trajectory_summary
+    from ..ik.api import baseline_layers, build_model, evaluate_model, trajectory_summary
     from ..ik.dataset import make_dataset
     from ..ik.persist import save_model
     from ..ik.training import TrainConfig
@@ -80,7 +82,8 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
         search_report = run_search(
             rb, ds, scheme=scheme, trials=trials, workers=workers,
             storage=storage or f"journal:{out.with_suffix('.search.log')}",
-            resume=resume, epochs=search_epochs, seed=seed, progress=not json_out)
+            resume=resume, epochs=search_epochs, seed=seed, progress=not json_out,
+            baseline=baseline_layers(scheme) if baseline else None)
         layers = search_report["layers"]
         scheme = search_report["scheme"]
     model = build_model(scheme, len(rb.learn), layers, TrainConfig(epochs=epochs, seed=seed),

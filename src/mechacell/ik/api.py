@@ -10,11 +10,17 @@ from .metrics import cartesian_metrics, joint_metrics
 from .models import GlobalIK, SequentialIK, parse_layers
 from .training import TrainConfig
 
-__all__ = ["SCHEMES", "DEFAULT_LAYERS", "build_model", "evaluate_model"]
+__all__ = ["SCHEMES", "DEFAULT_LAYERS", "baseline_layers", "build_model", "evaluate_model"]
 
 SCHEMES = ("sequential-base", "sequential-tcp", "global")
 #: Small networks that Levenberg-Marquardt trains to ~1e-5 rad (see ik/training.py).
 DEFAULT_LAYERS = {"sequential": "20,20,20", "global": "30,30,30"}
+
+def baseline_layers(scheme: str) -> list[int]:
+    """The default hidden sizes of one network of ``scheme`` (what a GA search starts from)."""
+    kind = "global" if scheme == "global" else "sequential"
+    return [int(n) for n in DEFAULT_LAYERS[kind].split(",")]
+
 
 def build_model(scheme: str, n_joints: int, layers: str | None = None,
                 config: TrainConfig | None = None, teacher: str = "predicted"):

@@ -12,6 +12,12 @@ file next to the model (safe under kill -9: a finished trial is on disk before t
 starts), or any Optuna storage URL (``postgresql://...``) so workers on many machines can
 join one study. ``resume`` continues a study, counting only finished trials; trials that
 were running when a worker died are marked failed.
+
+A new study starts from a ``baseline`` network (the library's default layers, in each
+direction for the sequential scheme), enqueued as its first trials: most of the space
+(3-7 layers of up to 80 neurons) is networks too large for Levenberg-Marquardt, which a
+small search budget cannot explore, and the baseline keeps the pick at least as good, at
+the search's budget, as not searching. It counts towards ``trials``.
 """
 
 from __future__ import annotations
@@ -100,7 +106,7 @@ def _complete(study):
             if t.state == optuna.trial.TrialState.COMPLETE]
 
 
-def _prepare(storage_url, name, resume, seed, trials):
+def _prepare(storage_url, name, resume, seed, trials, baselines=()):
     import optuna
 
     storage = make_storage(storage_url)
@@ -110,16 +116,28 @@ def _prepare(storage_url, name, resume, seed, trials):
                          "continue it")
     study = optuna.create_study(study_name=name, storage=storage, direction="minimize",
                                 sampler=_sampler(trials, seed), load_if_exists=True)
-    for t in study.get_trials(deepcopy=False):  # left RUNNING by a killed worker
+    existing = study.get_trials(deepcopy=False)
+    for t in existing:  # left RUNNING by a killed worker
         if t.state == optuna.trial.TrialState.RUNNING:
             storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
+    if not existing:
+        for params in baselines[:trials]:
+            study.enqueue_trial(params)
     return study
+
+
+def _baseline_params(layers, directions) -> list[dict]:
+    if not layers:
+        return []
+    base = {"n_layers": len(layers)} | {f"n{i + 1}": int(n) for i, n in enumerate(layers)}
+    return [base | {"direction": d} for d in directions] if directions else [base]
 
 
 def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1,
                storage="journal:search.log", resume=False, epochs=150, seed=0,
-               progress=True, study_prefix=None) -> dict:
-    """Run the search; returns the chosen ``layers`` string, ``scheme`` and the studies."""
+               progress=True, study_prefix=None, baseline=None) -> dict:
+    """Run the search; returns the chosen ``layers`` string, ``scheme`` and the studies.
+    ``baseline``: hidden sizes tried first in every new study (``None``: none)."""
     import optuna
 
     if trials < 1 or workers < 1:
@@ -132,8 +150,16 @@ def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1
         (f"{prefix}-global", None)]
     t0 = time.perf_counter()
     ctx = mp.get_context("spawn")
+    if baseline is not None:
+        lo, hi = SPACE["layers"]
+        nlo, nhi, step = SPACE["neurons"]
+        if not (lo <= len(baseline) <= hi and all(nlo <= n <= nhi and n % step == 0
+                                                   for n in baseline)):
+            raise InputError(f"baseline layers {baseline} are outside the search space "
+                             f"({lo}-{hi} layers of {nlo}-{nhi} neurons in steps of {step})")
+    seeds = _baseline_params(baseline, ["base", "tcp"] if sequential else [])
     for k, (name, joint) in enumerate(jobs):
-        study = _prepare(storage, name, resume, seed, trials)
+        study = _prepare(storage, name, resume, seed, trials, seeds)
         remaining = trials - len(_complete(study))
         if remaining <= 0:
             continue

@@ -273,7 +273,7 @@ def robots(profile: str, out: Path) -> ExperimentResult:
 
 # --- learned IK -------------------------------------------------------------------------
 def ik(profile: str, out: Path) -> ExperimentResult:
-    from ..ik.api import build_model, evaluate_model
+    from ..ik.api import baseline_layers, build_model, evaluate_model
     from ..ik.dataset import make_dataset
     from ..ik.search import run_search
     from ..ik.thesis import scheme_name, side_by_side, thesis_results
@@ -296,7 +296,7 @@ def ik(profile: str, out: Path) -> ExperimentResult:
             journal.unlink(missing_ok=True)
             search = run_search(rb, ds, scheme="sequential-base", trials=trials, workers=2,
                                 storage=f"journal:{journal}", epochs=search_epochs, seed=0,
-                                progress=False)
+                                progress=False, baseline=baseline_layers("sequential-base"))
         model = build_model(search["scheme"], len(rb.learn), search["layers"],
                             TrainConfig(epochs=epochs, seed=0))
         model.fit(ds)
