@@ -80,3 +80,24 @@ def test_coupling_twin_reproduces_the_open_loop_and_contains(low_x):
     assert r.closed_loop[0] < 0.3 * r.open_loop[0]
     off = run_coupling_test(low_x, 9)        # 35 and 50 Hz: the bench filters them out
     assert np.all(off.open_loop < 0.1e-6)
+
+
+def test_amplitude_step_keeps_the_loop_contained_on_both_sides():
+    """Table 8, test 4: the disturbance steps from 62.5 to 250 V (+400 %) under P; the
+    loop stays stable and at the sensor's resolution on both sides, as measured."""
+    from mechacell.scenarios.spindle.bench import run_step_test
+
+    y = BenchAxis.build("low", "y")
+    before, after = run_step_test(y, 4)
+    assert after.open_loop[0] == pytest.approx(4 * before.open_loop[0])   # linear structure
+    for half, thesis_cl in ((before, 0.0), (after, 0.3e-6)):
+        assert half.closed_loop[0] <= max(thesis_cl, 0.3e-6)
+        assert half.closed_loop[0] < 0.3 * half.open_loop[0]
+    with pytest.raises(InputError, match="amplitude-step test 9"):
+        run_step_test(y, 9)
+    res = CliRunner().invoke(app, ["spindle", "bench", "--bench", "low", "--axis", "y",
+                                   "--test", "4", "--json"])
+    assert res.exit_code == 0, res.output
+    comps = json.loads(res.stdout)["components"]
+    assert [(c["phase"], c["disturbance_v"], c["thesis_ol_um"]) for c in comps] == [
+        ("before", 62.5, 0.9), ("after", 250.0, 4.2)]

@@ -166,19 +166,33 @@ def bench_cmd(bench: str = typer.Option(..., help="low or high (Chapter 5's benc
         bench_tests,
         coupling_tests,
         run_coupling_test,
+        run_step_test,
         run_thesis_test,
+        step_tests,
     )
 
     twin = BenchAxis.build(bench, axis)
+    steps = step_tests(axis) if bench == "low" and not coupling else {}
     if coupling:
         res = run_coupling_test(twin, test, keep_series=True)
         measured = [[c[0], c[1], c[3], c[4]] for c in coupling_tests(axis)[test]]
+        col = 3
+    elif test in steps:
+        # an amplitude-step test: one run, read before and after the step
+        halves = run_step_test(twin, test, keep_series=True)
+        res = halves[0]
+        rec = steps[test]
+        measured = [[rec["freq_hz"], *rec[h]] for h in ("before", "after")]
         col = 3
     else:
         res = run_thesis_test(twin, controller, test, keep_series=True)
         measured = bench_tests(bench, axis)[test]
         col = 3 if controller == "p" else 4
     out = res.as_dict() | {"test": test}
+    if test in steps and not coupling:
+        out["components"] = [dict(c, phase=h) for h, half in zip(("before", "after"), halves,
+                                                                  strict=True)
+                             for c in half.as_dict()["components"]]
     side_f, side_a = res.side_peak()
     out["side_peak"] = {"freq_hz": side_f, "amplitude_um": side_a * 1e6}
     for comp, m in zip(out["components"], measured, strict=True):
@@ -213,11 +227,10 @@ def bench_cmd(bench: str = typer.Option(..., help="low or high (Chapter 5's benc
 @friendly_errors
 def bench_table_cmd(markdown: Path = typer.Option(None, help="write the tables as Markdown"),
                     json_out: bool = _JSON):
-    """Tables 6, 8, 10 and 11 beside the bench twins."""
-    from ..scenarios.spindle.bench import bench_markdown, bench_rows, coupling_rows
+    """Tables 6-11 (with the amplitude-step and coupling tests) beside the bench twins."""
+    from ..scenarios.spindle.bench import all_rows, bench_markdown
 
-    rows = [r for b, a in (("low", "x"), ("low", "y"), ("high", "x"), ("high", "y"))
-            for r in bench_rows(b, a)] + [r for a in ("x", "y") for r in coupling_rows(a)]
+    rows = all_rows()
     text = bench_markdown(rows)
     if markdown is not None:
         markdown.parent.mkdir(parents=True, exist_ok=True)

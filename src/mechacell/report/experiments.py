@@ -138,19 +138,18 @@ def spindle(profile: str, out: Path) -> ExperimentResult:
 
 
 def spindle_benches(profile: str, out: Path) -> ExperimentResult:
-    from ..scenarios.spindle.bench import bench_rows, coupling_rows
+    from ..scenarios.spindle.bench import all_rows
 
     res = ExperimentResult("spindle-benches",
                            "Spindle platform benches: digital twins (Chapter 5)")
-    rows = [r for b, a in (("low", "x"), ("low", "y"), ("high", "x"), ("high", "y"))
-            for r in bench_rows(b, a)] + [r for a in ("x", "y") for r in coupling_rows(a)]
-    for r in rows:
+    for r in all_rows():
         tol = max(0.2 * r.thesis_cl_um, 0.3)
         res.numbers.append(Number(f"{r.bench} {r.axis} test {r.test}",
                                   f"{r.controller} {r.freq_hz:g} Hz {r.volts:g} V CL",
                                   r.thesis_cl_um, r.twin_cl_um, "µm", tol))
         res.numbers.append(Number(f"{r.bench} {r.axis} test {r.test}",
-                                  f"{r.freq_hz:g} Hz {r.volts:g} V OL (calibrated)",
+                                  f"{r.freq_hz:g} Hz {r.volts:g} V OL "
+                                  f"({'predicted' if 'step' in r.bench else 'calibrated'})",
                                   r.thesis_ol_um, r.twin_ol_um, "µm",
                                   max(0.2 * r.thesis_ol_um, 0.3)))
     res.mismatches.append(

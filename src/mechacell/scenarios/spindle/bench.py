@@ -22,6 +22,7 @@ from ...sim.result import LimitEvent, SimResult
 from .controllers import biased_feedback
 
 __all__ = ["BenchResult", "BenchRow", "bench_graph", "run_bench", "run_thesis_test",
+           "step_tests", "run_step_test", "step_rows", "all_rows",
            "run_coupling_test", "bench_rows", "coupling_rows", "bench_tests",
            "coupling_tests", "bench_markdown", "amplifier_monitor_ratio"]
 
@@ -103,9 +104,7 @@ def run_bench(twin: BenchAxis, controller: str, components, *, duration: float |
     volts = [float(v) for _, v in components]
     if not freqs:
         raise InputError("a bench test needs at least one disturbance component")
-    n = int(round(duration * DEFAULT_FS)) * DEFAULT_SUBSTEPS
-    t = np.arange(n) / (DEFAULT_FS * DEFAULT_SUBSTEPS)
-    ramp = RampIn(0.1, 0.2, duration + 1.0)(t)
+    t = _substep_grid(duration)
     if source == "external":
         force = Sines(tuple(freqs), tuple(twin.disturbance_gain * v for v in volts))(t)
         ol = twin.open_loop(freqs, volts)
@@ -118,13 +117,63 @@ def run_bench(twin: BenchAxis, controller: str, components, *, duration: float |
         ol = twin.open_loop(freqs, real, gain=twin.coupling_gain)
     else:
         raise InputError(f"source must be 'external' or 'coupling', got {source!r}")
-    dist = np.zeros((n, 2))
-    dist[:, 0] = force * ramp
-    res = simulate(twin.plant(hysteresis=hysteresis), bench_graph(twin, controller),
-                   duration, disturbances=dist, seed=seed)
+    res = _closed_loop(twin, controller, force, t, duration, hysteresis, seed)
     cl = res.amplitudes("x1", freqs, t_start=t0, t_end=t1)
     return BenchResult(twin.bench, twin.axis_name, controller, freqs, volts, ol, cl,
                        res.events, res if keep_series else None)
+
+
+def _substep_grid(duration):
+    n = int(round(duration * DEFAULT_FS)) * DEFAULT_SUBSTEPS
+    return np.arange(n) / (DEFAULT_FS * DEFAULT_SUBSTEPS)
+
+
+def _closed_loop(twin, controller, force, t, duration, hysteresis, seed) -> SimResult:
+    """The twin under ``force`` on the structure, ramped in as the thesis's tests start."""
+    dist = np.zeros((t.size, 2))
+    dist[:, 0] = force * RampIn(0.1, 0.2, duration + 1.0)(t)
+    return simulate(twin.plant(hysteresis=hysteresis), bench_graph(twin, controller),
+                    duration, disturbances=dist, seed=seed)
+
+
+def step_tests(axis: str) -> dict[int, dict]:
+    """Tables 6 (x) and 8 (y), the amplitude-step tests: ``{test: record}``."""
+    out = {int(r["id"]): r for r in thesis_bench_data()["step_test"] if r["axis"] == axis}
+    if not out:
+        raise InputError(f"no amplitude-step tests for axis {axis!r}")
+    return out
+
+
+def run_step_test(twin: BenchAxis, test: int, *, hysteresis: bool = True,
+                  keep_series: bool = False, seed: int = 0) -> tuple[BenchResult, BenchResult]:
+    """One of the low bench's amplitude-step tests (P controller): the disturbance runs
+    at the ``before`` amplitude for the bench's usual duration, then steps at once (the
+    function generator's knob; chosen) to ``after`` for as long again; each amplitude is
+    read over the usual window of its half. Returns ``(before, after)``, both carrying
+    the whole run's limit events."""
+    tests = step_tests(twin.axis_name)
+    if twin.bench != "low" or test not in tests:
+        raise InputError(f"no amplitude-step test {test} on the {twin.bench}-frequency "
+                         f"bench's {twin.axis_name} axis; the low bench's have "
+                         f"{', '.join(map(str, tests))}")
+    rec = tests[test]
+    spec = load_benches()
+    half = spec.duration_s
+    t0, t1 = spec.analysis_window_s
+    f, v0, v1 = float(rec["freq_hz"]), float(rec["before"][0]), float(rec["after"][0])
+    t = _substep_grid(2 * half)
+    volts = np.where(t < half, v0, v1)
+    force = twin.disturbance_gain * volts * np.sin(2 * np.pi * f * t)
+    res = _closed_loop(twin, "p", force, t, 2 * half, hysteresis, seed)
+    out = []
+    for v, start in ((v0, 0.0), (v1, half)):
+        win = (start + t0, start + t1)
+        cl = res.amplitudes("x1", [f], t_start=win[0], t_end=win[1])
+        # the limit events are the whole run's (one simulation)
+        out.append(BenchResult(twin.bench, twin.axis_name, "p", [f], [v],
+                               twin.open_loop([f], [v]), cl, res.events,
+                               res if keep_series else None))
+    return out[0], out[1]
 
 
 def bench_tests(bench: str, axis: str) -> dict[int, list]:
@@ -161,8 +210,10 @@ def run_thesis_test(twin: BenchAxis, controller: str, test: int, **kw) -> BenchR
     """One of the thesis's tests (Tables 6, 8, 10, 11) on the twin."""
     tests = bench_tests(twin.bench, twin.axis_name)
     if test not in tests:
+        more = (f" (amplitude steps: {', '.join(map(str, step_tests(twin.axis_name)))})"
+                if twin.bench == "low" else "")
         raise InputError(f"no test {test} on the {twin.bench}-frequency bench's "
-                         f"{twin.axis_name} axis; it has {', '.join(map(str, tests))}")
+                         f"{twin.axis_name} axis; it has {', '.join(map(str, tests))}{more}")
     return run_bench(twin, controller, [(c[0], c[1]) for c in tests[test]], **kw)
 
 
@@ -199,6 +250,20 @@ def bench_rows(bench: str, axis: str, twin: BenchAxis | None = None) -> list[Ben
     return rows
 
 
+def step_rows(axis: str, twin: BenchAxis | None = None) -> list[BenchRow]:
+    """The amplitude-step tests of Table 6 (x) or 8 (y), each half a row, thesis beside
+    twin (``bench`` says which half)."""
+    twin = twin or BenchAxis.build("low", axis)
+    rows = []
+    for test, rec in step_tests(axis).items():
+        for half, r in zip(("before", "after"), run_step_test(twin, test), strict=True):
+            v, ol, cl = rec[half]
+            rows.append(BenchRow(f"low (step, {half})", axis, test, "p", rec["freq_hz"], v,
+                                 ol, float(r.open_loop[0] * 1e6), cl,
+                                 float(r.closed_loop[0] * 1e6)))
+    return rows
+
+
 def coupling_rows(axis: str, twin: BenchAxis | None = None) -> list[BenchRow]:
     """Every component of Table 7 (x) or 9 (y), thesis beside twin (``volts`` is the
     expected amplitude on the source stack)."""
@@ -211,6 +276,14 @@ def coupling_rows(axis: str, twin: BenchAxis | None = None) -> list[BenchRow]:
                                  float(r.open_loop[k] * 1e6), c[4],
                                  float(r.closed_loop[k] * 1e6)))
     return rows
+
+
+def all_rows() -> list[BenchRow]:
+    """Every published bench reading beside the twin: Tables 6, 8, 10, 11 (with the
+    amplitude-step tests), then the coupling Tables 7 and 9."""
+    return ([r for b, a in (("low", "x"), ("low", "y"), ("high", "x"), ("high", "y"))
+             for r in bench_rows(b, a)] + [r for a in ("x", "y") for r in step_rows(a)]
+            + [r for a in ("x", "y") for r in coupling_rows(a)])
 
 
 def bench_markdown(rows: list[BenchRow]) -> str:
