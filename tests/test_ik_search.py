@@ -27,7 +27,7 @@ def test_search_runs_resumes_and_refuses_to_clobber(tmp_path):
     url = f"journal:{tmp_path / 'g.log'}"
     first = run_search(rb, ds, scheme="global", trials=3, workers=2, storage=url, epochs=5,
                        progress=False)
-    assert first["scheme"] == "global" and first["trials"] == 3
+    assert first["scheme"] == "global" and first["trials"] + first["pruned"] == 3
     layers = [int(v) for v in first["layers"].split(",")]
     assert 3 <= len(layers) <= 7 and all(10 <= n <= 80 and n % 5 == 0 for n in layers)
     from mechacell.errors import InputError
@@ -59,6 +59,28 @@ def test_a_new_search_starts_from_the_baseline_in_both_directions(tmp_path):
     with pytest.raises(InputError, match="outside the search space"):
         run_search(rb, ds, scheme="global", trials=1, storage=url, epochs=3, progress=False,
                    baseline=[12, 10, 10])
+
+
+def test_a_trial_trailing_the_median_is_pruned_at_a_report():
+    import optuna
+
+    from mechacell.ik.search import PRUNE_EVERY, _reporter
+
+    class Trial:
+        reports = []
+
+        def report(self, value, step):
+            self.reports.append(step)
+
+        def should_prune(self):
+            return len(self.reports) >= 2
+
+    rep = _reporter(Trial())
+    for it in range(1, 2 * PRUNE_EVERY):
+        rep(it, 1.0)                       # one report at PRUNE_EVERY, not pruned yet
+    assert Trial.reports == [PRUNE_EVERY]
+    with pytest.raises(optuna.TrialPruned, match="worse than the median"):
+        rep(2 * PRUNE_EVERY, 1.0)
 
 
 def test_kill_9_then_resume_loses_no_finished_trial(tmp_path):

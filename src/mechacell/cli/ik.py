@@ -59,6 +59,8 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
               search_epochs: int = typer.Option(150, help="training iterations per trial"),
               baseline: bool = typer.Option(True, help="start a new search from the default "
                                             "layers (enqueued as its first trials)"),
+              prune: bool = typer.Option(True, help="stop trials whose validation error "
+                                         "trails the median (Optuna's median pruner)"),
               out: Path = typer.Option(..., help="model file to write (.npz, not overwritten)"),
               json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """Train a learned IK model; with --search ga, tune its layers with a genetic search."""
@@ -83,7 +85,7 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
             rb, ds, scheme=scheme, trials=trials, workers=workers,
             storage=storage or f"journal:{out.with_suffix('.search.log')}",
             resume=resume, epochs=search_epochs, seed=seed, progress=not json_out,
-            baseline=baseline_layers(scheme) if baseline else None)
+            baseline=baseline_layers(scheme) if baseline else None, prune=prune)
         layers = search_report["layers"]
         scheme = search_report["scheme"]
     model = build_model(scheme, len(rb.learn), layers, TrainConfig(epochs=epochs, seed=seed),

@@ -56,6 +56,33 @@ def suggest_layers(trial) -> list[int]:
     return [trial.suggest_int(f"n{i + 1}", nlo, nhi, step=step) for i in range(n)]
 
 
+#: a trial reports its validation MSE every this many iterations; the median pruner stops
+#: it when it is worse than the median of earlier trials at the same iteration
+PRUNE_EVERY = 10
+
+
+def _pruner(enabled: bool):
+    import optuna
+
+    if not enabled:
+        return optuna.pruners.NopPruner()
+    # the first trials (the baseline among them) run in full to set the median
+    return optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=2 * PRUNE_EVERY,
+                                       interval_steps=PRUNE_EVERY)
+
+
+def _reporter(trial):
+    import optuna
+
+    def report(iteration, val_mse):
+        if iteration % PRUNE_EVERY == 0:
+            trial.report(val_mse, iteration)
+            if trial.should_prune():
+                raise optuna.TrialPruned(f"validation MSE {val_mse:.3g} at iteration "
+                                         f"{iteration}, worse than the median")
+    return report
+
+
 def _objective_factory(x, q, train, val, joint, directions, epochs, seed):
     xs = Scaler.fit(x).forward(x)
     qs = Scaler.fit(q).forward(q)
@@ -72,7 +99,8 @@ def _objective_factory(x, q, train, val, joint, directions, epochs, seed):
             cols, target = [xs] + [qs[:, [k]] for k in before], qs[:, [joint]]
         inp = np.column_stack(cols)
         net, _ = train_network(hidden, inp[train], target[train], inp[val], target[val],
-                               TrainConfig(epochs=epochs, seed=seed, patience=20))
+                               TrainConfig(epochs=epochs, seed=seed, patience=20),
+                               report=_reporter(trial))
         m_tr = joint_metrics(net(inp[train]), target[train])
         m_va = joint_metrics(net(inp[val]), target[val])
         trial.set_user_attr("val_nrmse", m_va["nrmse"])
@@ -90,12 +118,12 @@ def _sampler(trials, seed):
                                          seed=seed)
 
 
-def _worker(storage_url, study_name, n_trials, payload, seed, trials):
+def _worker(storage_url, study_name, n_trials, payload, seed, trials, prune):
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.load_study(study_name=study_name, storage=make_storage(storage_url),
-                              sampler=_sampler(trials, seed))
+                              sampler=_sampler(trials, seed), pruner=_pruner(prune))
     study.optimize(_objective_factory(*payload), n_trials=n_trials)
 
 
@@ -104,6 +132,14 @@ def _complete(study):
 
     return [t for t in study.get_trials(deepcopy=False)
             if t.state == optuna.trial.TrialState.COMPLETE]
+
+
+def _finished(study):
+    """Trials that used their share of the budget: completed or pruned."""
+    import optuna
+
+    done = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+    return [t for t in study.get_trials(deepcopy=False) if t.state in done]
 
 
 def _prepare(storage_url, name, resume, seed, trials, baselines=()):
@@ -135,9 +171,11 @@ def _baseline_params(layers, directions) -> list[dict]:
 
 def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1,
                storage="journal:search.log", resume=False, epochs=150, seed=0,
-               progress=True, study_prefix=None, baseline=None) -> dict:
+               progress=True, study_prefix=None, baseline=None, prune=True) -> dict:
     """Run the search; returns the chosen ``layers`` string, ``scheme`` and the studies.
-    ``baseline``: hidden sizes tried first in every new study (``None``: none)."""
+    ``baseline``: hidden sizes tried first in every new study (``None``: none);
+    ``prune``: stop trials whose validation error trails the median (they count towards
+    ``trials`` but are never picked)."""
     import optuna
 
     if trials < 1 or workers < 1:
@@ -160,14 +198,15 @@ def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1
     seeds = _baseline_params(baseline, ["base", "tcp"] if sequential else [])
     for k, (name, joint) in enumerate(jobs):
         study = _prepare(storage, name, resume, seed, trials, seeds)
-        remaining = trials - len(_complete(study))
+        remaining = trials - len(_finished(study))
         if remaining <= 0:
             continue
         payload = (dataset.x, dataset.q, dataset.train, dataset.val, joint,
                    ["base", "tcp"], epochs, seed)
         shares = [remaining // workers + (i < remaining % workers) for i in range(workers)]
         procs = [ctx.Process(target=_worker,
-                             args=(storage, name, share, payload, seed + 100 * k + i, trials))
+                             args=(storage, name, share, payload, seed + 100 * k + i, trials,
+                                   prune))
                  for i, share in enumerate(shares) if share > 0]
         for p in procs:
             p.start()
@@ -177,10 +216,11 @@ def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1
             if p.exitcode not in (0, None):
                 raise InputError(f"a search worker of {name} failed (exit {p.exitcode}); "
                                  "rerun with --resume")
-    studies = {}
+    studies, pruned = {}, {}
     for name, joint in jobs:
         study = optuna.load_study(study_name=name, storage=make_storage(storage))
         done = _complete(study)
+        pruned[name] = len(_finished(study)) - len(done)
         if not done:
             raise InputError(f"study {name} has no finished trial")
         studies[name] = (joint, done)
@@ -189,6 +229,7 @@ def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1
         layers = [best.params[f"n{i + 1}"] for i in range(best.params["n_layers"])]
         return {"scheme": "global", "layers": ",".join(map(str, layers)),
                 "best_cost": best.value, "trials": len(studies[jobs[0][0]][1]),
+                "pruned": pruned[jobs[0][0]],
                 "wall_s": time.perf_counter() - t0}
     totals = {}
     for d in ("base", "tcp"):
@@ -206,6 +247,7 @@ def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1
     return {"scheme": f"sequential-{d}", "layers": layers, "best_cost": totals[d][0],
             "costs_by_direction": {k: v[0] for k, v in totals.items()},
             "trials": {name: len(done) for name, (_, done) in studies.items()},
+            "pruned": pruned,
             "wall_s": time.perf_counter() - t0}
 
 
@@ -217,6 +259,6 @@ def _watch(study, trials, procs, name, progress):
     with Progress(transient=True) as bar:
         task = bar.add_task(f"GA {name}", total=trials)
         while any(p.is_alive() for p in procs):
-            bar.update(task, completed=len(_complete(study)))
+            bar.update(task, completed=len(_finished(study)))
             time.sleep(0.5)
-        bar.update(task, completed=len(_complete(study)))
+        bar.update(task, completed=len(_finished(study)))
