@@ -18,7 +18,9 @@ def _complete(storage_url, name):
         study = optuna.load_study(study_name=name, storage=make_storage(storage_url))
     except KeyError:
         return 0
-    return sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.get_trials())
+    # a pruned trial has finished too (it used its share of the budget)
+    done = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+    return sum(t.state in done for t in study.get_trials())
 
 
 def test_search_runs_resumes_and_refuses_to_clobber(tmp_path):
