@@ -44,9 +44,11 @@ def _quantise(v, step, lo, hi):
     return v
 
 
-@njit(cache=True, nogil=True, fastmath=True)
+@njit(cache=True, nogil=True, fastmath={"contract", "reassoc", "nsz", "arcp"})
 def _affine(m1, v1, m2, v2, out, rows):
-    """out[rows] = (m1 @ v1 + m2 @ v2)[rows] (small dense matrices; no temporaries)."""
+    """out[rows] = (m1 @ v1 + m2 @ v2)[rows] (small dense matrices; no temporaries).
+    Reassociation lets the sums vectorise; no nnan/ninf, so a diverging state still
+    reaches the loop's divergence check as inf or nan."""
     for r in range(rows.shape[0]):
         i = rows[r]
         acc = 0.0
