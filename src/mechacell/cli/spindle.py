@@ -173,6 +173,7 @@ def bench_cmd(bench: str = typer.Option(..., help="low or high (Chapter 5's benc
 
     twin = BenchAxis.build(bench, axis)
     steps = step_tests(axis) if bench == "low" and not coupling else {}
+    halves = ()
     if coupling:
         res = run_coupling_test(twin, test, keep_series=True)
         measured = [[c[0], c[1], c[3], c[4]] for c in coupling_tests(axis)[test]]
@@ -189,7 +190,7 @@ def bench_cmd(bench: str = typer.Option(..., help="low or high (Chapter 5's benc
         measured = bench_tests(bench, axis)[test]
         col = 3 if controller == "p" else 4
     out = res.as_dict() | {"test": test}
-    if test in steps and not coupling:
+    if halves:
         out["components"] = [dict(c, phase=h) for h, half in zip(("before", "after"), halves,
                                                                   strict=True)
                              for c in half.as_dict()["components"]]

@@ -44,7 +44,7 @@ FLAG_SATURATED = 1
 def pid_step(p, s, sp, y, t, h):
     """One PID sample; returns ``(u, saturated)``.
 
-    ``p = [set A (9), set B (9), n_switch, t_switch_1 .. t_switch_n]``; the active set
+    ``p = [set A, set B, n_switch, t_switch_1 .. t_switch_n]``; the active set
     toggles at each switch time, and the integral is reset so that the output is the
     same as one sample before (bumpless transfer). A set is :data:`PID_SET` numbers
     (``PIDParams.vector(h)``): no integral action without Ti, no derivative without Td,

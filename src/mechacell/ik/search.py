@@ -127,18 +127,13 @@ def _worker(storage_url, study_name, n_trials, payload, seed, trials, prune):
     study.optimize(_objective_factory(*payload), n_trials=n_trials)
 
 
-def _complete(study):
+def _complete(study, *, or_pruned: bool = False):
+    """Completed trials; with ``or_pruned``, every trial that used its share of the budget."""
     import optuna
 
-    return [t for t in study.get_trials(deepcopy=False)
-            if t.state == optuna.trial.TrialState.COMPLETE]
-
-
-def _finished(study):
-    """Trials that used their share of the budget: completed or pruned."""
-    import optuna
-
-    done = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+    done = {optuna.trial.TrialState.COMPLETE}
+    if or_pruned:
+        done.add(optuna.trial.TrialState.PRUNED)
     return [t for t in study.get_trials(deepcopy=False) if t.state in done]
 
 
@@ -198,7 +193,7 @@ def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1
     seeds = _baseline_params(baseline, ["base", "tcp"] if sequential else [])
     for k, (name, joint) in enumerate(jobs):
         study = _prepare(storage, name, resume, seed, trials, seeds)
-        remaining = trials - len(_finished(study))
+        remaining = trials - len(_complete(study, or_pruned=True))
         if remaining <= 0:
             continue
         payload = (dataset.x, dataset.q, dataset.train, dataset.val, joint,
@@ -220,7 +215,7 @@ def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1
     for name, joint in jobs:
         study = optuna.load_study(study_name=name, storage=make_storage(storage))
         done = _complete(study)
-        pruned[name] = len(_finished(study)) - len(done)
+        pruned[name] = len(_complete(study, or_pruned=True)) - len(done)
         if not done:
             raise InputError(f"study {name} has no finished trial")
         studies[name] = (joint, done)
@@ -259,6 +254,6 @@ def _watch(study, trials, procs, name, progress):
     with Progress(transient=True) as bar:
         task = bar.add_task(f"GA {name}", total=trials)
         while any(p.is_alive() for p in procs):
-            bar.update(task, completed=len(_finished(study)))
+            bar.update(task, completed=len(_complete(study, or_pruned=True)))
             time.sleep(0.5)
-        bar.update(task, completed=len(_finished(study)))
+        bar.update(task, completed=len(_complete(study, or_pruned=True)))

@@ -25,8 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["N_PARAMS", "N_STATE", "bw_slope", "bw_step", "bw_step_lag", "bw_advance",
-           "lag_coeffs",
+__all__ = ["N_PARAMS", "N_STATE", "bw_slope", "bw_step", "bw_advance", "lag_coeffs",
            "bw_run", "bw_inverse_run"]
 
 N_PARAMS = 7
@@ -129,18 +128,9 @@ def lag_step(u, v0, v1, a, b):
 def bw_step(params, state, v1, dt):
     """Advance ``state`` in place to the new input sample ``v1``; return the output y."""
     a, b = lag_coeffs(params[6], dt)
-    return bw_step_lag(params, state, v1, a, b)
-
-
-@njit(cache=True)
-def bw_step_lag(params, state, v1, a, b):
-    """:func:`bw_step` with the lag's ``lag_coeffs(tau, dt)`` computed once by the caller
-    (a loop with a fixed step saves an exp per sample)."""
-    y, h, u1 = bw_advance(params[0], params[1], params[2], params[3], params[4], params[5],
-                          state[0], state[1], state[2], v1, a, b)
+    y, state[1], state[2] = bw_advance(params[0], params[1], params[2], params[3], params[4],
+                                       params[5], state[0], state[1], state[2], v1, a, b)
     state[0] = v1
-    state[1] = h
-    state[2] = u1
     return y
 
 
@@ -166,12 +156,8 @@ def bw_run(params, state, v, dt, out):
     h = state[1]
     u = state[2]
     for i in range(v.shape[0]):
-        v1 = v[i]
-        u1 = lag_step(u, v0, v1, a, b)
-        h = h_step(h, u, u1, alpha, beta, gamma, n, delta)
-        u = u1
-        v0 = v1
-        out[i] = k1 * u + h
+        out[i], h, u = bw_advance(k1, alpha, beta, gamma, n, delta, v0, h, u, v[i], a, b)
+        v0 = v[i]
     state[0] = v0
     state[1] = h
     state[2] = u

@@ -15,32 +15,24 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from ..errors import InputError
+from ..schema import StrictModel
 from .amplifier import Amplifier
 from .creep import CreepLags, LogCreep
 from .hysteresis import BoucWen
 from .linear import LinearStack
 
 __all__ = ["Actuator", "load_actuator", "load_amplifier", "list_catalog", "load_spec",
-           "thesis_data", "StrictModel", "ACTUATOR_ALIASES"]
+           "thesis_data", "ACTUATOR_ALIASES"]
 
 ACTUATOR_ALIASES = {"pst150": "pst150-10-40-vs15", "pst1000-25": "pst1000-25-40-vs35",
                     "pst1000-16": "pst1000-16-40-vs25", "svr150": "svr150-3",
                     "le500": "le500-200"}
 
 
-class StrictModel(BaseModel):
-    """Base of every data-file schema: unknown keys and NaN/inf are errors."""
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-_Strict = StrictModel
-
-
-class _HysteresisSpec(_Strict):
+class _HysteresisSpec(StrictModel):
     k1: float
     alpha: float
     beta: float
@@ -50,12 +42,12 @@ class _HysteresisSpec(_Strict):
     tau_s: float = Field(0.0, ge=0)
 
 
-class _CreepSpec(_Strict):
+class _CreepSpec(StrictModel):
     gamma: float
     t0_s: float = Field(gt=0)
 
 
-class _ActuatorSpec(_Strict):
+class _ActuatorSpec(StrictModel):
     name: str
     stroke_um: float = Field(gt=0)
     stiffness_n_per_um: float = Field(gt=0)
@@ -75,7 +67,7 @@ class _ActuatorSpec(_Strict):
         return self
 
 
-class _AmplifierSpec(_Strict):
+class _AmplifierSpec(StrictModel):
     name: str
     gain: float
     offset_v: float = 0.0

@@ -149,7 +149,7 @@ def spindle_benches(profile: str, out: Path) -> ExperimentResult:
                                   r.thesis_cl_um, r.twin_cl_um, "µm", tol))
         res.numbers.append(Number(f"{r.bench} {r.axis} test {r.test}",
                                   f"{r.freq_hz:g} Hz {r.volts:g} V OL "
-                                  f"({'predicted' if 'step' in r.bench else 'calibrated'})",
+                                  f"({'calibrated' if r.ol_calibrated else 'predicted'})",
                                   r.thesis_ol_um, r.twin_ol_um, "µm",
                                   max(0.2 * r.thesis_ol_um, 0.3)))
     res.mismatches.append(
@@ -300,12 +300,11 @@ def ik(profile: str, out: Path) -> ExperimentResult:
                             TrainConfig(epochs=epochs, seed=0))
         model.fit(ds)
         m = evaluate_model(model, rb, ds)
-        tables = side_by_side(m, thesis_results(ref, scheme_name(model)))
-        for r in tables["parts"]:
-            if r["part"] == "test":
-                res.numbers.append(Number(rb.name, f"test MSE ({scheme_name(model)})",
-                                          r["thesis_mse_rad2"], r["mse_rad2"], "rad²", 0.0,
-                                          mode="at_most"))
+        scheme = scheme_name(model)
+        tables = side_by_side(m, thesis_results(ref, scheme))
+        test = next(r for r in tables["parts"] if r["part"] == "test")
+        res.numbers.append(Number(rb.name, f"test MSE ({scheme})", test["thesis_mse_rad2"],
+                                  test["mse_rad2"], "rad²", 0.0, mode="at_most"))
         for r in tables["trajectories"]:
             res.numbers.append(Number(rb.name, f"{r['name']} trajectory MAE", r["thesis_mae_mm"],
                                       r["mae_mm"], "mm", 0.0, mode="at_most"))

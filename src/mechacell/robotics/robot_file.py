@@ -14,9 +14,10 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from ..errors import InputError
+from ..schema import StrictModel
 from .robot import Robot
 
 __all__ = ["load_robot", "read_robot_text", "robot_from_toml", "robot_to_toml", "CATALOG"]
@@ -25,11 +26,7 @@ CATALOG = ("irb140", "lrmate200ic")
 _SCALE = {"mm": 1e-3, "m": 1.0}
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-class _Joint(_Strict):
+class _Joint(StrictModel):
     theta_offset: float = 0.0
     d: float = 0.0
     a: float = 0.0
@@ -45,21 +42,21 @@ class _Joint(_Strict):
         return self
 
 
-class _Learn(_Strict):
+class _Learn(StrictModel):
     joints: list[int] = Field(min_length=1)
     ranges: list[tuple[float, float]] | None = None
     hold: list[float] = []
 
 
-class _Tool(_Strict):
+class _Tool(StrictModel):
     offset: tuple[float, float, float]
 
 
-class _Trajectories(_Strict):
+class _Trajectories(StrictModel):
     tilt_deg: tuple[float, float] = (0.0, 0.0)
 
 
-class _RobotFile(_Strict):
+class _RobotFile(StrictModel):
     name: str
     units: Literal["mm", "m"] = "mm"
     joint: list[_Joint] = Field(min_length=1)

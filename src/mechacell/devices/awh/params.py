@@ -7,33 +7,32 @@ from pathlib import Path
 from pydantic import Field
 
 from ...errors import InputError
-from ...piezo.catalog import StrictModel, load_spec
+from ...piezo.catalog import load_spec
+from ...schema import StrictModel
 
 __all__ = ["AWHSpec", "load_awh_spec"]
 
 
-_Strict = StrictModel
 
-
-class _Platform(_Strict):
+class _Platform(StrictModel):
     mass_kg: float = Field(gt=0)
     inertia_x_kg_m2: float = Field(gt=0)
     inertia_y_kg_m2: float = Field(gt=0)
     damping_ratio: tuple[float, float, float]
 
 
-class _FullScheme(_Strict):
+class _FullScheme(StrictModel):
     rod_stiffness_n_per_um: float = Field(gt=0)
     tip_mass_kg: float = Field(gt=0)
     tip_damping_ratio: float = Field(ge=0)
 
 
-class _Sensor(_Strict):
+class _Sensor(StrictModel):
     bandwidth_hz: float = Field(gt=0)
     noise_um: float = Field(0.0, ge=0)
 
 
-class AWHSpec(_Strict):
+class AWHSpec(StrictModel):
     name: str
     radius_mm: float = Field(gt=0)
     actuator: str

@@ -22,7 +22,8 @@ import numpy as np
 from pydantic import Field
 
 from ...errors import InputError
-from ...piezo.catalog import StrictModel, load_spec, thesis_data
+from ...piezo.catalog import load_spec, thesis_data
+from ...schema import StrictModel
 from ...sim.plant import ADC_12BIT, Sensor
 from .model import OUTPUTS, SpindleAxis
 
@@ -32,20 +33,18 @@ BENCHES = ("low", "high")
 AXES = ("x", "y")
 
 
-_Strict = StrictModel
 
-
-class _Amp(_Strict):
+class _Amp(StrictModel):
     output_resistance_ohm: float = Field(gt=0)
 
 
-class _Sensor(_Strict):
+class _Sensor(StrictModel):
     gain_v_per_um: float = Field(gt=0)
     resolution_um: float = Field(ge=0)
     bandwidth_hz: float = Field(gt=0)
 
 
-class _Axis(_Strict):
+class _Axis(StrictModel):
     stiffness_n_per_um: float = Field(gt=0)
     resonance_hz: float = Field(gt=0)
     damping_ratio: float = Field(gt=0, lt=1)
@@ -56,12 +55,12 @@ class _Axis(_Strict):
     pd_kd: float | None = Field(None, ge=0)
 
 
-class _Bench(_Strict):
+class _Bench(StrictModel):
     x: _Axis
     y: _Axis
 
 
-class BenchSpec(_Strict):
+class BenchSpec(StrictModel):
     device: str
     duration_s: float = Field(gt=0)
     analysis_window_s: tuple[float, float]

@@ -6,15 +6,14 @@ from pathlib import Path
 
 from pydantic import Field, model_validator
 
-from ...piezo.catalog import StrictModel, load_spec
+from ...piezo.catalog import load_spec
+from ...schema import StrictModel
 
 __all__ = ["SpindleSpec", "load_spindle_spec"]
 
 
-_Strict = StrictModel
 
-
-class _Pea(_Strict):
+class _Pea(StrictModel):
     voltage_used: tuple[float, float]
     stroke_um: float = Field(gt=0)
 
@@ -26,29 +25,29 @@ class _Pea(_Strict):
         return self
 
 
-class _Absorber(_Strict):
+class _Absorber(StrictModel):
     mass_kg: float = Field(gt=0)
     flexure_stiffness_n_per_um: float = Field(gt=0)
     flexure_stiffness_fem_n_per_um: float = Field(gt=0)
     damping_ratio: float = Field(ge=0, lt=1)
 
 
-class _Primary(_Strict):
+class _Primary(StrictModel):
     mass_kg: float = Field(gt=0)
     stiffness_n_per_um: float = Field(gt=0)
     damping_ratio: float = Field(ge=0, lt=1)
 
 
-class _Coupling(_Strict):
+class _Coupling(StrictModel):
     ratio: float = Field(ge=0, lt=1)
 
 
-class _Sensors(_Strict):
+class _Sensors(StrictModel):
     accelerometer_bandwidth_hz: float = Field(gt=0)
     accelerometer_noise_m_s2: float = Field(ge=0)
 
 
-class SpindleSpec(_Strict):
+class SpindleSpec(StrictModel):
     name: str
     actuator: str
     amplifier: str

@@ -6,16 +6,15 @@ from pathlib import Path
 
 from pydantic import Field, model_validator
 
-from ...piezo.catalog import StrictModel, load_spec
+from ...piezo.catalog import load_spec
+from ...schema import StrictModel
 from ..tests import pick_test
 
 __all__ = ["CampaignSpec", "TestSpec", "Component", "load_campaign"]
 
 
-_Strict = StrictModel
 
-
-class _Tracking(_Strict):
+class _Tracking(StrictModel):
     bandwidth_hz: float = Field(gt=0)
     proportional_ratio: float = Field(ge=0)
     b: float = 0.0
@@ -23,7 +22,7 @@ class _Tracking(_Strict):
     min_phase_margin_deg: float = Field(gt=0, lt=180)
 
 
-class _Rejection(_Strict):
+class _Rejection(StrictModel):
     band_hz: tuple[float, float]
     max_sensitivity: float = Field(gt=1)
     derivative_filter_n: tuple[float, float]
@@ -41,13 +40,13 @@ class _Rejection(_Strict):
         return self
 
 
-class _Controller(_Strict):
+class _Controller(StrictModel):
     command_limits_v: tuple[float, float]
     tracking: _Tracking
     rejection: _Rejection
 
 
-class _Protocol(_Strict):
+class _Protocol(StrictModel):
     duration_s: float = Field(gt=0)
     home_um: float
     mid_stroke_um: float
@@ -59,22 +58,22 @@ class _Protocol(_Strict):
     analysis_window_s: tuple[float, float]
 
 
-class _Steps(_Strict):
+class _Steps(StrictModel):
     hold_s: float = Field(gt=0)
     duration_s: float = Field(gt=0)
 
 
-class Component(_Strict):
+class Component(StrictModel):
     freq_hz: float = Field(gt=0)
     forces_kn: tuple[float, float, float]
 
 
-class TestSpec(_Strict):
+class TestSpec(StrictModel):
     id: int
     components: list[Component] = Field(min_length=1)
 
 
-class CampaignSpec(_Strict):
+class CampaignSpec(StrictModel):
     device: str
     fs_hz: float = Field(gt=0)
     controller: _Controller

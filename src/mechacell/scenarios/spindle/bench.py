@@ -229,6 +229,7 @@ class BenchRow:
     twin_ol_um: float
     thesis_cl_um: float
     twin_cl_um: float
+    ol_calibrated: bool = True      # the twin's OL was fitted to this row's table
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -260,7 +261,7 @@ def step_rows(axis: str, twin: BenchAxis | None = None) -> list[BenchRow]:
             v, ol, cl = rec[half]
             rows.append(BenchRow(f"low (step, {half})", axis, test, "p", rec["freq_hz"], v,
                                  ol, float(r.open_loop[0] * 1e6), cl,
-                                 float(r.closed_loop[0] * 1e6)))
+                                 float(r.closed_loop[0] * 1e6), ol_calibrated=False))
     return rows
 
 

@@ -7,13 +7,12 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from ...piezo.catalog import StrictModel, load_spec
+from ...piezo.catalog import load_spec
+from ...schema import StrictModel
 from ..tests import pick_test
 
 __all__ = ["SpindleCampaignSpec", "SpindleTest", "AraTest", "load_spindle_campaign"]
 
-
-_Strict = StrictModel
 
 
 def _range(name, pair):
@@ -21,7 +20,7 @@ def _range(name, pair):
         raise ValueError(f"{name} must be 0 < low < high, got {list(pair)}")
 
 
-class _Protocol(_Strict):
+class _Protocol(StrictModel):
     duration_s: float = Field(gt=0)
     disturbance_start_s: float = Field(ge=0)
     disturbance_rise_s: float = Field(gt=0)
@@ -37,11 +36,11 @@ class _Protocol(_Strict):
         return self
 
 
-class _Ara(_Strict):
+class _Ara(StrictModel):
     linear_pea: bool = True
 
 
-class _Cascade(_Strict):
+class _Cascade(StrictModel):
     inner_gain_margin_db: float = Field(gt=0)
     tt_over_ti: float = Field(gt=0)
     observer_pole_hz: float = Field(gt=0)
@@ -53,7 +52,7 @@ class _Cascade(_Strict):
         _range("cascade.integrator_corner_hz", self.integrator_corner_hz)
         return self
 
-class _PD(_Strict):
+class _PD(StrictModel):
     bandpass_low_hz: tuple[float, float]
     bandpass_high_hz: tuple[float, float]
     integrator_corner_hz: float = Field(gt=0)
@@ -67,24 +66,24 @@ class _PD(_Strict):
         return self
 
 
-class Component(_Strict):
+class Component(StrictModel):
     freq_hz: float = Field(gt=0)
     primary_um: float = Field(gt=0)
 
 
-class SpindleTest(_Strict):
+class SpindleTest(StrictModel):
     id: int
     components: list[Component] = Field(min_length=1)
 
 
-class AraTest(_Strict):
+class AraTest(StrictModel):
     id: int
     freq_hz: float = Field(gt=0)
     passive_um: float = Field(gt=0)
     tuned_hz: float = Field(gt=0)
 
 
-class SpindleCampaignSpec(_Strict):
+class SpindleCampaignSpec(StrictModel):
     device: str
     fs_hz: float = Field(gt=0)
     band_hz: tuple[float, float]
