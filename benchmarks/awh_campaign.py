@@ -102,7 +102,8 @@ def main():
     print(f"AWH campaign: {n_tests} disturbance tests (CL + OL) and {n_steps} steps, "
           f"{sim:g} s simulated, full nonlinear model, 10 kHz")
     print(f"  tuning (both PID sets): {t_tune:.2f} s")
-    print(f"  simulations: {wall:.2f} s wall, {sim / wall:.0f}x real time")
+    print(f"  simulations: {wall:.2f} s wall, {sim / wall:.0f}x real time "
+          f"(goal >= 100x: {'met' if sim / wall >= 100 else 'NOT met'})")
     w_m, w_p, diff = peer_comparison()
     print(f"Linear closed loop, {PEER_S:g} s at 10 kHz, three PIDs")
     print(f"  mechacell simulate:                        {w_m * 1e3:8.2f} ms")

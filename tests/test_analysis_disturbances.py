@@ -146,3 +146,12 @@ def test_ramp_in_equals_its_closed_form(start, rise, gap):
     down = np.clip((env.stop + rise - t) / rise, 0.0, 1.0)
     closed = 0.25 * (1 - np.cos(np.pi * up)) * (1 - np.cos(np.pi * down))
     np.testing.assert_allclose(env(t), closed, atol=1e-12)
+
+
+def test_sine_fit_of_close_frequencies_on_a_short_window():
+    # 100 and 100.001 Hz over 0.1 s: nearly collinear columns (Gram condition 1.3e8), where
+    # the normal equations would be off by 3e-8; the fit switches to the SVD solve
+    t = np.arange(1000) / 1e4
+    f2 = 100.001
+    y = 2.0 * np.sin(2 * np.pi * 100 * t) + 0.5 * np.cos(2 * np.pi * f2 * t) + 0.3
+    np.testing.assert_allclose(sine_amplitudes(t, y, [100, f2]), [2.0, 0.5], rtol=1e-9)

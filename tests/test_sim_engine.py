@@ -200,3 +200,26 @@ def test_accelerometer_output_is_the_state_derivative():
     x_amp = res.amplitudes("x", [freq], t_start=0.15)[0]
     a_amp = res.amplitudes("acc", [freq], t_start=0.15)[0]
     assert a_amp == pytest.approx((2 * np.pi * freq) ** 2 * x_amp, rel=1e-3)
+
+
+def test_lifted_update_is_the_substep_recursion():
+    # a 3-state, 2-input, 2-output plant with direct feed-through
+    rng = np.random.default_rng(3)
+    a = np.array([[0, 1, 0], [-K / M, -C / M, 1e3], [0, 0, -2e3]])
+    sys = control.ss(a, rng.standard_normal((3, 2)), rng.standard_normal((2, 3)),
+                     rng.standard_normal((2, 2)))
+    plant = Plant(sys, [ActuatorChannel(dac=None)], [Sensor(1)])
+    h, m, rows = 2.5e-5, 3, [1]
+    phi, gam = plant.discretise(h)
+    x = rng.standard_normal(3)
+    us = rng.standard_normal((m, 2))
+    lift = plant.lifted(h, m, rows)
+    got = lift @ np.concatenate([x, us.ravel()])
+    ys = []
+    for u in us:
+        x = phi @ x + gam @ u
+        ys.append(sys.C @ x + sys.D @ u)
+    np.testing.assert_allclose(got[:3], x, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(got[3:5], ys[-1], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(got[5:], [ys[0][1], ys[1][1]], rtol=1e-12, atol=1e-12)
+    assert lift.shape == (3 + 2 + (m - 1) * len(rows), 3 + m * 2)

@@ -39,12 +39,32 @@ def sine_amplitudes(t, y, freqs, *, t_start: float | None = None, t_end: float |
     tt, yy = t[keep], y[keep]
     if tt.size < 2 * f.size + 3:
         raise InputError("the analysis window holds too few samples")
-    cols = [np.ones_like(tt)] + ([tt - tt.mean()] if detrend else [])
-    for fi in f:
-        cols += [np.sin(2 * np.pi * fi * tt), np.cos(2 * np.pi * fi * tt)]
-    coef, *_ = np.linalg.lstsq(np.column_stack(cols), yy, rcond=None)
     k = 2 if detrend else 1
+    x = np.empty((tt.size, k + 2 * f.size))
+    x[:, 0] = 1.0
+    if detrend:
+        tc = tt - tt.mean()
+        x[:, 1] = tc / max(float(np.sqrt(np.mean(tc * tc))), 1e-300)
+    for i, fi in enumerate(f):
+        np.sin(2 * np.pi * fi * tt, out=x[:, k + 2 * i])
+        np.cos(2 * np.pi * fi * tt, out=x[:, k + 2 * i + 1])
+    coef = _least_squares(x, yy)
     return np.hypot(coef[k::2], coef[k + 1::2])
+
+
+#: Above this condition number of the Gram matrix (close frequencies on a short window)
+#: the normal equations lose digits, and the SVD solve is used instead.
+_GRAM_COND_MAX = 1e8
+
+
+def _least_squares(x, y):
+    """Least-squares coefficients. The columns (a constant, a unit-RMS slope, sines) are
+    close to orthogonal over a long window, so the normal equations are accurate and several
+    times faster than an SVD of the tall matrix (a campaign fits hundreds of windows)."""
+    gram = x.T @ x
+    if np.linalg.cond(gram) < _GRAM_COND_MAX:
+        return np.linalg.solve(gram, x.T @ y)
+    return np.linalg.lstsq(x, y, rcond=None)[0]
 
 
 def spectrum(t, y, *, t_start: float | None = None):

@@ -84,7 +84,6 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     dist = _series("disturbances", disturbances, t_sub, plant.n_disturbances)
     refs = _series("references", references, t, graph.n_ref)
 
-    phi, gam = plant.discretise(h)
     sys = plant.system
     cmat = np.ascontiguousarray(sys.C, dtype=float)
     dmat = np.ascontiguousarray(sys.D, dtype=float)
@@ -107,6 +106,7 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     mon_p = plant.monitor_arrays()
     sub_rows = np.unique(np.concatenate([sens_p[sens_p[:, 3] > 0.0, 0], mon_p[:, 0]])
                          ).astype(np.int64)
+    lift = plant.lifted(h, substeps, sub_rows)
 
     ny = sys.noutputs
     log_y = np.empty((n, ny))
@@ -118,7 +118,7 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     ctrl_flags = np.zeros((n, graph.kinds.size), dtype=np.int64)
     mon_flags = np.zeros((n, len(plant.monitors)), dtype=np.int64)
     cstate = graph.state0.copy()
-    k_fail = run_loop(n, substeps, h, delay, MAX_LAGS, phi, gam, cmat, dmat, x,
+    k_fail = run_loop(n, substeps, h, delay, MAX_LAGS, lift, cmat, dmat, x,
                       act_p, act_s, stack0, sens_p, np.ascontiguousarray(noise), mon_p,
                       sub_rows, dist,
                       refs, graph.n_bus, *graph.arrays, cstate, graph.outputs,

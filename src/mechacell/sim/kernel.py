@@ -5,8 +5,12 @@ One call simulates a whole run. Per controller sample k (period T = m h):
 1. sensors read the plant outputs (band limit state, noise, resolution, ADC);
 2. references and measurements go on the controller bus; the graph is evaluated;
 3. the DAC commands are clipped and quantised, and held (optionally one sample late);
-4. m plant sub-steps: amplifier, Bouc-Wen and creep per actuator, disturbances, exact
-   ZOH update ``x = Phi x + Gamma u``, outputs, sensor band limits, monitors.
+4. m plant sub-steps: amplifier, Bouc-Wen and creep per actuator first (the chains do
+   not read the plant), then one *lifted* update: with ``z = [x, u_0 .. u_{m-1}]`` a single
+   dense product ``Lift z`` (:meth:`Plant.lifted`) gives the state after the m exact ZOH
+   sub-steps ``x = Phi x + Gamma u_j``, the outputs after the last one, and the outputs
+   that sensor band limits and monitors read after every other one. One long product
+   vectorises where m short ones did not (30 % of a campaign's time).
 
 Logged at the sample instants (before the update): outputs, measurements, DAC, amplifier
 and stack voltages, and limit flags. A non-finite or exploding state stops the loop and
@@ -45,17 +49,13 @@ def _quantise(v, step, lo, hi):
 
 
 @njit(cache=True, nogil=True, fastmath={"contract", "reassoc", "nsz", "arcp"})
-def _affine(m1, v1, m2, v2, out, rows):
-    """out[rows] = (m1 @ v1 + m2 @ v2)[rows] (small dense matrices; no temporaries).
-    Reassociation lets the sums vectorise; no nnan/ninf, so a diverging state still
-    reaches the loop's divergence check as inf or nan."""
-    for r in range(rows.shape[0]):
-        i = rows[r]
+def _matvec(mat, z, out):
+    """out = mat @ z without temporaries. Reassociation lets the sums vectorise; no
+    nnan/ninf, so a diverging state still reaches the loop's divergence check."""
+    for i in range(out.shape[0]):
         acc = 0.0
-        for j in range(v1.shape[0]):
-            acc += m1[i, j] * v1[j]
-        for j in range(v2.shape[0]):
-            acc += m2[i, j] * v2[j]
+        for j in range(z.shape[0]):
+            acc += mat[i, j] * z[j]
         out[i] = acc
 
 
@@ -91,17 +91,17 @@ def _actuator(p, s, a, cmd, h, max_lags):
 
 @njit(cache=True, nogil=True)
 def run_loop(n_steps, m, h, delay, max_lags,
-             phi, gam, cmat, dmat, x,
+             lift, cmat, dmat, x,
              act_p, act_s, stack0, sens_p, noise, mon_p, sub_rows, dist, refs,
              n_bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params, cstate,
              outputs,
              log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags, mon_flags):
     """Simulate ``n_steps`` controller samples; returns -1, or the sample that diverged.
 
-    Between samples only the outputs in ``sub_rows`` (what band-limited sensors and
-    monitors read) are computed; all of them after the last sub-step, for the log."""
-    nx = phi.shape[0]
-    nu = gam.shape[1]
+    ``lift`` is :meth:`Plant.lifted` for ``m`` and ``sub_rows`` (the outputs band-limited
+    sensors and monitors read between samples)."""
+    nx = x.shape[0]
+    nu = dmat.shape[1]
     ny = cmat.shape[0]
     n_act = act_p.shape[0]
     n_sens = sens_p.shape[0]
@@ -111,7 +111,6 @@ def run_loop(n_steps, m, h, delay, max_lags,
     big_t = m * h
 
     u = np.zeros(nu)
-    xn = np.zeros(nx)
     y = np.zeros(ny)
     bus = np.zeros(n_bus)
     lp = np.zeros(n_sens)
@@ -120,8 +119,12 @@ def run_loop(n_steps, m, h, delay, max_lags,
     stack = np.zeros(n_act)
     amp_v = np.zeros(n_act)
     fl_ctrl = np.zeros(kinds.shape[0], dtype=np.int64)
-    all_x = np.arange(nx)
-    all_y = np.arange(ny)
+    z = np.zeros(nx + m * nu)
+    out = np.zeros(lift.shape[0])
+    n_sub = sub_rows.shape[0]
+    sub_pos = np.full(ny, -1, dtype=np.int64)   # output -> its place in a sub-step block
+    for r in range(n_sub):
+        sub_pos[sub_rows[r]] = r
 
     # plant inputs at rest: the chains' initial outputs, the first disturbance sample
     for a in range(n_act):
@@ -130,7 +133,13 @@ def run_loop(n_steps, m, h, delay, max_lags,
         amp_v[a] = act_s[a, 0] if act_p[a, 3] > 0.0 else 0.0
     for d in range(n_dist):
         u[n_act + d] = dist[0, d]
-    _affine(cmat, x, dmat, u, y, all_y)
+    for i in range(ny):
+        acc = 0.0
+        for j in range(nx):
+            acc += cmat[i, j] * x[j]
+        for j in range(nu):
+            acc += dmat[i, j] * u[j]
+        y[i] = acc
     for s in range(n_sens):
         lp[s] = y[int(sens_p[s, 0])]
 
@@ -172,30 +181,37 @@ def run_loop(n_steps, m, h, delay, max_lags,
         for a in range(n_act):
             log_amp[k, a] = amp_v[a]
             log_stack[k, a] = stack[a]
-        # 4. plant sub-steps
+        # 4. plant sub-steps: the chains, then the lifted update
         for j in range(m):
+            base = nx + j * nu
             for a in range(n_act):
                 v, fl = _actuator(act_p, act_s, a, dac[a], h, max_lags)
                 act_flags[k, a] |= fl
-                stack[a] = v
-                amp_v[a] = act_s[a, 0] if act_p[a, 3] > 0.0 else dac[a]
-                u[a] = v
-            row = k * m + j
+                z[base + a] = v
             for d in range(n_dist):
-                u[n_act + d] = dist[row, d]
-            _affine(phi, x, gam, u, xn, all_x)
-            for i in range(nx):
-                x[i] = xn[i]
-            if j == m - 1:
-                _affine(cmat, x, dmat, u, y, all_y)
-            else:
-                _affine(cmat, x, dmat, u, y, sub_rows)
+                z[base + n_act + d] = dist[k * m + j, d]
+        last = nx + (m - 1) * nu
+        for a in range(n_act):
+            stack[a] = z[last + a]
+            amp_v[a] = act_s[a, 0] if act_p[a, 3] > 0.0 else dac[a]
+        for i in range(nx):
+            z[i] = x[i]
+        _matvec(lift, z, out)
+        for i in range(nx):
+            x[i] = out[i]
+        for i in range(ny):
+            y[i] = out[nx + i]
+        for j in range(m):
+            sub = nx + ny + j * n_sub   # outputs after sub-step j (the last: y)
             for s in range(n_sens):
                 if sens_p[s, 3] > 0.0:
                     a_lp = sens_p[s, 4]
-                    lp[s] = a_lp * lp[s] + (1.0 - a_lp) * y[int(sens_p[s, 0])]
+                    r = int(sens_p[s, 0])
+                    val = y[r] if j == m - 1 else out[sub + sub_pos[r]]
+                    lp[s] = a_lp * lp[s] + (1.0 - a_lp) * val
             for mo in range(n_mon):
-                val = y[int(mon_p[mo, 0])]
+                r = int(mon_p[mo, 0])
+                val = y[r] if j == m - 1 else out[sub + sub_pos[r]]
                 if val < mon_p[mo, 1] or val > mon_p[mo, 2]:
                     mon_flags[k, mo] = 1
         # 5. divergence

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -141,6 +142,29 @@ class Monitor:
             raise InputError(f"monitor {self.name!r} needs lo < hi, got [{self.lo}, {self.hi}]")
 
 
+@lru_cache(maxsize=32)
+def _zoh_cached(a_bytes, b_bytes, shape_a, shape_b, h):
+    from scipy.linalg import expm
+
+    a = np.frombuffer(a_bytes).reshape(shape_a)
+    b = np.frombuffer(b_bytes).reshape(shape_b)
+    n, m = b.shape
+    big = np.zeros((n + m, n + m))
+    big[:n, :n] = a * h
+    big[:n, n:] = b * h
+    e = expm(big)
+    return np.ascontiguousarray(e[:n, :n]), np.ascontiguousarray(e[:n, n:])
+
+
+def _zoh(a, b, h):
+    """(Phi, Gamma) of (A, B) over ``h``, remembered: a campaign builds the same plant for
+    every run, and the matrix exponential is the costliest part of setting one up."""
+    a = np.ascontiguousarray(a, dtype=float)
+    b = np.ascontiguousarray(b, dtype=float)
+    phi, gam = _zoh_cached(a.tobytes(), b.tobytes(), a.shape, b.shape, float(h))
+    return phi.copy(), gam.copy()
+
+
 @dataclass
 class Plant:
     """Continuous linear system plus actuator chains, sensors and monitored limits.
@@ -184,15 +208,31 @@ class Plant:
 
     def discretise(self, h: float):
         """Exact zero-order-hold matrices (Phi, Gamma) for sub-step ``h``."""
-        from scipy.linalg import expm
+        return _zoh(self.system.A, self.system.B, h)
 
-        a, b = self.system.A, self.system.B
-        n, m = b.shape
-        big = np.zeros((n + m, n + m))
-        big[:n, :n] = a * h
-        big[:n, n:] = b * h
-        e = expm(big)
-        return np.ascontiguousarray(e[:n, :n]), np.ascontiguousarray(e[:n, n:])
+    def lifted(self, h: float, substeps: int, rows) -> np.ndarray:
+        """One controller sample of ``substeps`` ZOH sub-steps as a single linear map.
+
+        With ``z = [x, u_0, .., u_{m-1}]`` (the state at the sample and each sub-step's
+        input), ``lifted @ z`` stacks: the state after the m sub-steps, all outputs
+        after the last one, and the outputs ``rows`` after each of sub-steps 0 .. m-2.
+        Built from powers of Phi, so it is the sub-step recursion itself, rounding
+        aside."""
+        phi, gam = self.discretise(h)
+        c, d = self.system.C, self.system.D
+        m = int(substeps)
+        nx, nu = gam.shape
+        xj = np.hstack([np.eye(nx), np.zeros((nx, m * nu))])   # x after j sub-steps
+        blocks_y = []
+        for j in range(m):
+            xj = phi @ xj
+            xj[:, nx + j * nu:nx + (j + 1) * nu] += gam
+            yj = c @ xj
+            yj[:, nx + j * nu:nx + (j + 1) * nu] += d
+            blocks_y.append(yj)
+        rows = np.asarray(rows, dtype=np.int64)
+        return np.ascontiguousarray(np.vstack([xj, blocks_y[-1]]
+                                              + [b[rows] for b in blocks_y[:-1]]))
 
     # --- flat arrays for the kernel ------------------------------------------------------
     #: after the creep lags: the Bouc-Wen lag coefficients (a, b) and the amplifier's
