@@ -39,11 +39,17 @@ def test_discrete_pid_law_matches_the_compiled_block():
 def test_tuning_meets_its_design_targets(camp):
     tu = camp.tuning
     assert min(tu.tracking_phase_margin_deg.values()) > 75.0
-    assert max(tu.rejection_peak_sensitivity.values()) <= 2.0 * 1.01
-    # back-calculation as the thesis sets it
+    rj = camp.spec.controller.rejection
+    assert max(tu.rejection_peak_sensitivity.values()) <= rj.max_sensitivity * 1.01
+    # back-calculation as the thesis sets it, and an integrator acting in the band
     assert tu.rejection.tracking_time == pytest.approx(np.sqrt(tu.rejection.ti * tu.rejection.td))
+    assert 1 / (2 * np.pi * tu.rejection.ti) >= rj.band_hz[0] * 0.999
     c = containment_curve(camp.awh, tu, np.geomspace(100, 1000, 10))
-    assert np.all(c > 20.0)                 # contains everywhere in the band
+    # the floor holds over the band on the low-pass model, and the integrator lifts the
+    # low end above it, as Figure 46b's curve falls from 58 % to 28 %
+    assert tu.rejection_min_containment >= rj.min_containment - 1e-3
+    assert np.all(c >= 100 * rj.min_containment - 0.5)
+    assert c[0] > c[-1] + 15.0
     c_lin = containment_curve(camp.awh, tu, [1000.0], hysteresis=False)
     assert c_lin[0] > c[-1]                 # the hysteresis lag costs containment at 1 kHz
 
@@ -106,7 +112,9 @@ def test_whole_campaign_against_tables_3_and_4():
     assert to_markdown(rows) in doc.read_text(), "regenerate docs/awh-tables.md"
     assert len(rows) == 56
     assert sum(r.ol_ok for r in rows) >= 50
-    # away from 100 Hz the containment follows the thesis within 8 points (the 100 Hz rows
-    # are the documented mismatch: a sampled PID cannot hold 56 % there and 25 % at 1 kHz)
-    above = [r for r in rows if r.freq_hz >= 500]
-    assert sum(r.pct_ok for r in above) >= 0.9 * len(above)
+    # every containment within 8 points, the 100 Hz rows included (the integrator lifts
+    # them to the thesis's ~56 % while 1 kHz stays near 25-30 %)
+    assert all(r.pct_ok for r in rows)
+    low = [r.mechacell[2] for r in rows if r.freq_hz == 100 and r.mechacell[2] is not None]
+    high = [r.mechacell[2] for r in rows if r.freq_hz == 1000 and r.mechacell[2] is not None]
+    assert min(low) > max(high) + 20

@@ -139,7 +139,9 @@ def bode_cmd(device: str = _DEVICE,
            "tracking": {**tu.tracking.__dict__,
                         "phase_margin_deg": tu.tracking_phase_margin_deg},
            "rejection": {**tu.rejection.__dict__,
-                         "peak_sensitivity": tu.rejection_peak_sensitivity},
+                         "peak_sensitivity": tu.rejection_peak_sensitivity,
+                         "min_containment_pct": 100 * tu.rejection_min_containment,
+                         "low_end_containment_pct": 100 * tu.rejection_low_end_containment},
            "hysteresis_lowpass": {"gain": tu.lowpass.gain, "cutoff_hz": tu.lowpass.cutoff_hz},
            "containment_curve": {"freq_hz": fc, **curves}}
     from ..report import awh_figures as figs

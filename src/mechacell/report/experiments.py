@@ -193,11 +193,17 @@ def awh(profile: str, out: Path) -> ExperimentResult:
     t5 = camp.run_test(5, keep_series=True)
     _fig(res, af.plot_test(t5, camp.spec.protocol.analysis_window_s), out / "awh_test5.png",
          "Test 5 (1 kHz, tilt pattern): DOFs and actuators, OL and CL (cf. Figure 50)")
+    rj = camp.spec.controller.rejection
+    res.notes.append(
+        f"The rejection PID's containment floor ({100 * rj.min_containment:.0f} %) and "
+        f"peak-sensitivity bound (Ms {rj.max_sensitivity:g}) are calibrated to Figure 46b's "
+        "low-pass curve (58 % at 100 Hz, 28 % at 1 kHz), so that curve is a calibration; "
+        "the curve without hysteresis and Tables 3-4 are predictions.")
     res.mismatches.append(
-        "100 Hz containment is 26 % against the thesis's 54-56.5 %: with the platform's "
-        "~2.5 kHz tilt mode a PID sampled at 10 kHz cannot reach the thesis's Figure 46b "
-        "curve, which is that of a continuous PID (unstable when sampled). Table 3's "
-        "700 Hz row of test 10 contradicts the thesis's own Table 4 through T^-1.")
+        "Table 3's 700 Hz rows of test 10 contradict the thesis's own Table 4 through T^-1 "
+        "(the open loop is computed from the corrected Table 2 pattern). The z mode is "
+        "contained ~31 % at 1 kHz against the thesis's 24.5-25 %: the floor binds on the "
+        "tilt mode (~1.9 kHz), which leaves the z loop more margin than the thesis's.")
     return res
 
 

@@ -25,6 +25,7 @@ class _Tracking(StrictModel):
 class _Rejection(StrictModel):
     band_hz: tuple[float, float]
     max_sensitivity: float = Field(gt=1)
+    min_containment: float = Field(ge=0, lt=1)
     derivative_filter_n: tuple[float, float]
     b: float = 1.0
     c: float = 0.0

@@ -11,10 +11,14 @@ all of them.
   Kp G0`` the closed loop from set point to output is ``1 / (tau s + 1)`` with
   ``tau = Ti (1 + kappa) / kappa``. The file sets the bandwidth ``1 / (2 pi tau)`` and
   ``kappa``; the phase margin of every modal loop is checked against the file's floor.
-* **Rejection set**: a PID maximising the worst containment ``1 - |S|`` over the band
-  and the modes (so it holds everywhere in 100..1000 Hz), subject to a peak sensitivity
-  ``Ms`` and closed-loop stability, on the plant with the hysteresis replaced by a
-  fitted low-pass (the thesis's approach).
+* **Rejection set**: a PID with an integrator ("an integrator is employed to maintain
+  the set point", §4.3.2), its corner ``1 / (2 pi Ti)`` at or above the band's low end,
+  that maximises the containment ``1 - |S|`` at the low end of the band (a milling
+  force's fundamental) while holding at least the file's floor everywhere in the band on
+  every mode, subject to a peak sensitivity ``Ms`` and closed-loop stability, on the
+  plant with the hysteresis replaced by a fitted low-pass (the thesis's approach). Where
+  the floor cannot be held the search maximises the worst containment instead, and the
+  tuning reports what it reached.
 
 All loops are evaluated in discrete time at the controller rate, with the law the
 compiled PID runs (:meth:`~mechacell.control.blocks.PIDParams.frequency_response`).
@@ -89,6 +93,10 @@ class Tuning:
     tracking_phase_margin_deg: dict
     rejection_peak_sensitivity: dict
     fs: float
+    #: the rejection set's containment on the low-pass model: worst over the band and
+    #: the modes, and at the band's low end (worst mode)
+    rejection_min_containment: float = math.nan
+    rejection_low_end_containment: float = math.nan
 
 
 class _Loop:
@@ -140,7 +148,7 @@ def _tracking(awh, spec: CampaignSpec, plants, h) -> tuple[PIDParams, dict]:
     return pid, pm
 
 
-def _rejection(spec: CampaignSpec, plants, h, g0) -> tuple[PIDParams, dict]:
+def _rejection(spec: CampaignSpec, plants, h, g0) -> tuple[PIDParams, dict, np.ndarray]:
     rj = spec.controller.rejection
     lo, hi = spec.controller.command_limits_v
     nyq = 0.5 / h
@@ -153,18 +161,26 @@ def _rejection(spec: CampaignSpec, plants, h, g0) -> tuple[PIDParams, dict]:
         return PIDParams(kp=math.exp(x[0]) / g0, ti=math.exp(x[1]), td=math.exp(x[2]),
                          n=math.exp(x[3]), b=rj.b, c=rj.c, u_min=lo, u_max=hi)
 
+    def containment(pid):       # (modes, band)
+        return np.array([1 - np.abs(lp.sensitivity(pid)) for lp in loops_band])
+
     def cost(x):
         pid = make(x)
         if not all(lp.stable(pid) for lp in loops_full):
             return 10.0
         ms = max(float(np.max(np.abs(lp.sensitivity(pid)))) for lp in loops_full)
-        worst = min(float(np.min(1 - np.abs(lp.sensitivity(pid)))) for lp in loops_band)
-        return -worst + 10.0 * max(0.0, ms - rj.max_sensitivity)
+        cont = containment(pid)
+        short = max(0.0, rj.min_containment - float(cont.min()))
+        return (-float(cont[:, 0].min()) + 10.0 * short
+                + 10.0 * max(0.0, ms - rj.max_sensitivity))
 
-    # loop gain kp G0, Ti and Td over the band's time scales and beyond, N in the file's range
-    bounds = [(math.log(1e-3), math.log(10.0)), (math.log(1e-5), math.log(1e-2)),
+    # loop gain kp G0 and Td over the band's time scales and beyond, N in the file's
+    # range; Ti up to the band's low end, so the integrator acts in the band (without
+    # that bound the search can settle on a near-proportional law, a poorer optimum)
+    ti_max = 1.0 / (2 * math.pi * rj.band_hz[0])
+    bounds = [(math.log(1e-3), math.log(10.0)), (math.log(1e-5), math.log(ti_max)),
               (math.log(1e-7), math.log(1e-3)), tuple(math.log(x) for x in rj.derivative_filter_n)]
-    res = differential_evolution(cost, bounds, seed=0, maxiter=150, tol=1e-6, polish=False)
+    res = differential_evolution(cost, bounds, seed=0, maxiter=200, tol=1e-8, polish=False)
     pid = make(res.x)
     if not all(lp.stable(pid) for lp in loops_full):
         raise InputError("no stable rejection PID found within the campaign's bounds")
@@ -173,7 +189,7 @@ def _rejection(spec: CampaignSpec, plants, h, g0) -> tuple[PIDParams, dict]:
     if max(ms.values()) > rj.max_sensitivity * 1.01:
         raise InputError(f"the rejection PID cannot meet Ms <= {rj.max_sensitivity}: "
                          f"best {max(ms.values()):.2f}")
-    return pid, ms
+    return pid, ms, containment(pid)
 
 
 def _distinct_modes(awh: AWH) -> list[str]:
@@ -192,8 +208,9 @@ def tune(awh: AWH, spec: CampaignSpec) -> Tuning:
     plants = {dof: modal_plant(awh, dof, lp) for dof in _distinct_modes(awh)}
     tracking, pm = _tracking(awh, spec, plants, h)
     g0 = float(np.real(np.squeeze(plants["z"].dcgain())))
-    rejection, ms = _rejection(spec, plants, h, g0)
-    return Tuning(tracking, rejection, lp, pm, ms, spec.fs_hz)
+    rejection, ms, cont = _rejection(spec, plants, h, g0)
+    return Tuning(tracking, rejection, lp, pm, ms, spec.fs_hz, float(cont.min()),
+                  float(cont[:, 0].min()))
 
 
 def containment_curve(awh: AWH, tuning: Tuning, freqs_hz, *, dof: str = "z",
