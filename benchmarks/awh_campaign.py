@@ -4,7 +4,7 @@
    and a 5 s open loop (linear: the stacks are held), plus the three step tests; full
    nonlinear model (three Bouc-Wen stacks with creep, slew-limited amplifiers, 16-bit
    DACs, eddy sensors), PIDs at 10 kHz, 4 plant sub-steps per sample; one thread.
-   Prints the multiple of real time (goal >= 100x).
+   Prints the multiple of real time (goal >= 100x), best of three runs and the slowest.
 2. The positioning loop (tracking PIDs), linear (no hysteresis, no creep, no DAC), one
    plant sub-step, against python-control: the ZOH-discretised plant and the three PIDs joined with
    ``interconnect`` and run by ``input_output_response`` for 0.2 s; both outputs compared.
@@ -23,6 +23,9 @@ from mechacell.scenarios.awh.campaign import Campaign
 from mechacell.sim.engine import simulate
 
 PEER_S = 0.2
+#: the campaign is timed this many times; the best is the code's speed, the spread is
+#: the machine's (a shared VM's timings drift by tens of percent)
+REPEATS = 3
 
 
 def campaign_time():
@@ -31,12 +34,14 @@ def campaign_time():
     _ = camp.tuning
     t_tune = time.perf_counter() - t0
     camp.run_step("z")  # compile the kernels
-    t0 = time.perf_counter()
-    tests = camp.run_all()
-    steps = [camp.run_step(ax) for ax in ("z", "theta_x", "theta_y")]
-    wall = time.perf_counter() - t0
+    walls = []
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        tests = camp.run_all()
+        steps = [camp.run_step(ax) for ax in ("z", "theta_x", "theta_y")]
+        walls.append(time.perf_counter() - t0)
     sim = 2 * sum(camp.spec.protocol.duration_s for _ in tests) + 3 * camp.spec.steps.duration_s
-    return t_tune, wall, sim, len(tests), len(steps)
+    return t_tune, sorted(walls), sim, len(tests), len(steps)
 
 
 def peer_comparison():
@@ -98,12 +103,15 @@ def peer_comparison():
 
 
 def main():
-    t_tune, wall, sim, n_tests, n_steps = campaign_time()
+    t_tune, walls, sim, n_tests, n_steps = campaign_time()
     print(f"AWH campaign: {n_tests} disturbance tests (CL + OL) and {n_steps} steps, "
           f"{sim:g} s simulated, full nonlinear model, 10 kHz")
     print(f"  tuning (both PID sets): {t_tune:.2f} s")
-    print(f"  simulations: {wall:.2f} s wall, {sim / wall:.0f}x real time "
-          f"(goal >= 100x: {'met' if sim / wall >= 100 else 'NOT met'})")
+    best = walls[0]
+    print(f"  simulations: {best:.2f} s wall (best of {len(walls)}; all: "
+          f"{', '.join(f'{w:.2f}' for w in walls)} s), {sim / best:.0f}x real time "
+          f"(goal >= 100x: {'met' if sim / best >= 100 else 'NOT met'}; slowest run "
+          f"{sim / walls[-1]:.0f}x)")
     w_m, w_p, diff = peer_comparison()
     print(f"Linear closed loop, {PEER_S:g} s at 10 kHz, three PIDs")
     print(f"  mechacell simulate:                        {w_m * 1e3:8.2f} ms")

@@ -65,18 +65,20 @@ def amp_advance(gain, offset, v_min, v_max, i_peak, r, v_out, v_in, dt, c_load, 
     sgn = 1.0 if err >= 0.0 else -1.0
     slew = i_peak / c_load
     band = r * i_peak  # beyond this error the current is saturated
-    t_slew = (abs(err) - band) / slew
-    if t_slew >= dt:
+    over = abs(err) - band
+    # the slew lasts over / slew; compared by a product so that no division sits on the
+    # output's dependency chain
+    if over >= slew * dt:
         v_new = v_out + sgn * slew * dt
         flags |= FLAG_CURRENT
     else:
-        if t_slew > 0.0:
+        if over > 0.0:
             if r > 0.0:
                 # with R0 = 0 any step slews at the limit; it only counts when the
                 # slew cannot finish within the sample (the branch above)
                 flags |= FLAG_CURRENT
             err_lin = sgn * band
-            t_lin = dt - t_slew
+            t_lin = dt - over / slew
         else:
             err_lin = err
             t_lin = dt

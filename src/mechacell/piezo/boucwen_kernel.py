@@ -32,6 +32,9 @@ N_PARAMS = 7
 N_STATE = 3
 _MAX_SUBSTEPS = 256
 _RK4_REACH = 0.5  # largest |du| * dslope/dh per RK4 step: well inside RK4's stable region
+# a multiplication, not a division, on the state's dependency chain (a loop stepping three
+# stacks per sub-step waits on it)
+_SIXTH = 1.0 / 6.0
 
 
 @njit(cache=True)
@@ -47,21 +50,21 @@ def bw_slope(h, u, s, alpha, beta, gamma, n, delta):
     return alpha + delta * u - beta * s * hn1h - gamma * hn
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _slope_n1(h, u, s, alpha, beta, gamma, delta):
     # n = 1 kept apart from the general power: with both in one function the compiler
     # evaluates the power on every path, which costs a factor of five in throughput
     return alpha + delta * u - beta * s * h - gamma * abs(h)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rk4_n1(h, u0, du, s, alpha, beta, gamma, delta):
     um = u0 + 0.5 * du
     c1 = _slope_n1(h, u0, s, alpha, beta, gamma, delta)
     c2 = _slope_n1(h + 0.5 * du * c1, um, s, alpha, beta, gamma, delta)
     c3 = _slope_n1(h + 0.5 * du * c2, um, s, alpha, beta, gamma, delta)
     c4 = _slope_n1(h + du * c3, u0 + du, s, alpha, beta, gamma, delta)
-    return h + du * (c1 + 2.0 * c2 + 2.0 * c3 + c4) / 6.0
+    return h + du * _SIXTH * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
 
 
 @njit(cache=True)
@@ -71,7 +74,7 @@ def _rk4_gen(h, u0, du, s, alpha, beta, gamma, n, delta):
     c2 = bw_slope(h + 0.5 * du * c1, um, s, alpha, beta, gamma, n, delta)
     c3 = bw_slope(h + 0.5 * du * c2, um, s, alpha, beta, gamma, n, delta)
     c4 = bw_slope(h + du * c3, u0 + du, s, alpha, beta, gamma, n, delta)
-    return h + du * (c1 + 2.0 * c2 + 2.0 * c3 + c4) / 6.0
+    return h + du * _SIXTH * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
 
 
 @njit(cache=True)
@@ -94,18 +97,40 @@ def _substeps(h, u0, du, alpha, beta, gamma, n, delta):
 @njit(cache=True)
 def h_step(h, u0, u1, alpha, beta, gamma, n, delta):
     """h after the input moves in a straight line from ``u0`` to ``u1``."""
+    if n == 1.0:
+        return _h_step_n1(h, u0, u1, alpha, beta, gamma, delta)
     du = u1 - u0
     if du == 0.0:
         return h
     s = 1.0 if du > 0.0 else -1.0
     m = _substeps(h, u0, du, alpha, beta, gamma, n, delta)
+    if m == 1:
+        return _rk4_gen(h, u0, du, s, alpha, beta, gamma, n, delta)
     d = du / m
     ui = u0
     for _ in range(m):
-        if n == 1.0:
-            h = _rk4_n1(h, ui, d, s, alpha, beta, gamma, delta)
-        else:
-            h = _rk4_gen(h, ui, d, s, alpha, beta, gamma, n, delta)
+        h = _rk4_gen(h, ui, d, s, alpha, beta, gamma, n, delta)
+        ui += d
+    return h
+
+
+@njit(cache=True, inline="always")
+def _h_step_n1(h, u0, u1, alpha, beta, gamma, delta):
+    """:func:`h_step` for n = 1 (the usual exponent), inlined into the caller: a loop
+    stepping three stacks per sub-step waits on this chain, so one RK4 step (the usual
+    case at a loop's rate) runs without a division or a call on it."""
+    du = u1 - u0
+    if du == 0.0:
+        return h
+    s = 1.0 if du > 0.0 else -1.0
+    reach = abs(du) * (abs(beta) + abs(gamma)) / _RK4_REACH   # _substeps for n = 1
+    if reach <= 1.0:
+        return _rk4_n1(h, u0, du, s, alpha, beta, gamma, delta)
+    m = min(int(math.ceil(reach)), _MAX_SUBSTEPS)
+    d = du / m
+    ui = u0
+    for _ in range(m):
+        h = _rk4_n1(h, ui, d, s, alpha, beta, gamma, delta)
         ui += d
     return h
 
@@ -119,7 +144,7 @@ def lag_coeffs(tau, dt):
     return a, tau * (1.0 - a) / dt
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lag_step(u, v0, v1, a, b):
     return a * u + (1.0 - b) * v1 - (a - b) * v0
 
@@ -139,7 +164,10 @@ def bw_advance(k1, alpha, beta, gamma, n, delta, v0, h, u, v1, a, b):
     """The step on scalars: previous input ``v0``, state ``h``, ``u``; returns
     ``(y, h_new, u_new)`` (what compiled loops call, with no array views per step)."""
     u1 = lag_step(u, v0, v1, a, b)
-    h1 = h_step(h, u, u1, alpha, beta, gamma, n, delta)
+    if n == 1.0:
+        h1 = _h_step_n1(h, u, u1, alpha, beta, gamma, delta)
+    else:
+        h1 = h_step(h, u, u1, alpha, beta, gamma, n, delta)
     return k1 * u1 + h1, h1, u1
 
 
