@@ -3,7 +3,7 @@ shaped like mechacell's metrics so that they stand in the adjacent column."""
 
 from __future__ import annotations
 
-from ..piezo.catalog import thesis_data
+from ..io.thesis import thesis_data
 
 __all__ = ["scheme_name", "thesis_results", "side_by_side"]
 

@@ -25,7 +25,7 @@ from .hysteresis import BoucWen
 from .linear import LinearStack
 
 __all__ = ["Actuator", "load_actuator", "load_amplifier", "list_catalog", "load_spec",
-           "thesis_data", "ACTUATOR_ALIASES"]
+           "ACTUATOR_ALIASES"]
 
 ACTUATOR_ALIASES = {"pst150": "pst150-10-40-vs15", "pst1000-25": "pst1000-25-40-vs35",
                     "pst1000-16": "pst1000-16-40-vs25", "svr150": "svr150-3",
@@ -167,13 +167,6 @@ def load_spec(kind: str, ref: str | Path, schema: type[BaseModel]):
         return schema.model_validate(raw), source
     except ValidationError as e:
         raise InputError(_format_validation(kind, source, e)) from None
-
-
-def thesis_data(name: str) -> dict:
-    """The thesis's published numbers kept in ``data/thesis/<name>.toml`` (read only to
-    compare and, where a file says so, to calibrate)."""
-    text = (resources.files("mechacell") / "data" / "thesis" / f"{name}.toml").read_text()
-    return tomllib.loads(text)
 
 
 def load_actuator(ref: str | Path) -> Actuator:

@@ -201,7 +201,10 @@ def awh(profile: str, out: Path) -> ExperimentResult:
         "the curve without hysteresis and Tables 3-4 are predictions.")
     res.mismatches.append(
         "Table 3's 700 Hz rows of test 10 contradict the thesis's own Table 4 through T^-1 "
-        "(the open loop is computed from the corrected Table 2 pattern). The z mode is "
+        "(z 3.24 µm is Table 4's B value; the pattern 0 / -1.5 / +3 kN gives z ~1.2 µm). "
+        "Table 4's 700 Hz A and B open loops are 21 % low and 16 % high: the tilt mode "
+        "calibrated to the 1 kHz rows amplifies this mixed pattern by 7-12 % where the "
+        "thesis's rows sit within -3..+2 % of the static values. The z mode is "
         "contained ~31 % at 1 kHz against the thesis's 24.5-25 %: the floor binds on the "
         "tilt mode (~1.9 kHz), which leaves the z loop more margin than the thesis's.")
     return res
@@ -243,7 +246,7 @@ def _awh_device_numbers(res: ExperimentResult, camp, out: Path) -> None:
 
 # --- robots -----------------------------------------------------------------------------
 def robots(profile: str, out: Path) -> ExperimentResult:
-    from ..piezo.catalog import thesis_data
+    from ..io.thesis import thesis_data
     from ..robotics import load_robot
     from ..robotics.identify import identify_dh, synthetic_jog
     from ..robotics.trajectories import validation_trajectories
@@ -285,11 +288,13 @@ def ik(profile: str, out: Path) -> ExperimentResult:
     from ..ik.training import TrainConfig
     from ..robotics import load_robot
 
-    # quick: the default small layers, no search (a GA budget small enough for minutes
-    # still picks wide networks whose final training takes ~10 min each); full: the
-    # thesis's data set, a GA search of 30 trials per network, 1000 iterations
+    # quick: the default small layers, no search; full: the thesis's data set and
+    # training length with a GA search of 10 trials per network (100 iterations each,
+    # median pruning, the default layers as the first trial), about an hour on 2 cores.
+    # The thesis gives no GA population or generation count, only its ~70 h; a bigger
+    # search is `mechacell ik train --search ga --trials N`.
     n, epochs, trials, search_epochs = ((2000, 200, 0, 0) if profile == "quick"
-                                        else (10_000, 1000, 30, 150))
+                                        else (10_000, 1000, 10, 100))
     res = ExperimentResult("ik", "Learned inverse kinematics: sequential networks "
                                  "(Section II Ch. 4-5)")
     for ref in ("irb140", "lrmate200ic"):

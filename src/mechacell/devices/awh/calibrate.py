@@ -20,7 +20,7 @@ from dataclasses import replace
 import numpy as np
 from scipy.optimize import least_squares
 
-from ...piezo.catalog import thesis_data
+from ...io.thesis import thesis_data
 from .geometry import ACTUATORS
 from .model import AWH
 

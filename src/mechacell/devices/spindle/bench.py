@@ -22,7 +22,8 @@ import numpy as np
 from pydantic import Field
 
 from ...errors import InputError
-from ...piezo.catalog import load_spec, thesis_data
+from ...io.thesis import thesis_data
+from ...piezo.catalog import load_spec
 from ...schema import StrictModel
 from ...sim.plant import ADC_12BIT, Sensor
 from .model import OUTPUTS, SpindleAxis

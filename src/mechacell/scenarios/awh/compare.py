@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ...piezo.catalog import thesis_data
+from ...io.thesis import thesis_data
 from .campaign import TestResult
 
 __all__ = ["Comparison", "thesis_tables", "compare", "to_markdown", "OL_TOL_PCT", "PCT_TOL_PP"]

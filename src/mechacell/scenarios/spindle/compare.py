@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...piezo.catalog import thesis_data
+from ...io.thesis import thesis_data
 from .campaign import SpindleCampaign, SpindleResult
 
 __all__ = ["Row", "Conclusion", "thesis_rows", "compare", "conclusions", "to_markdown"]
