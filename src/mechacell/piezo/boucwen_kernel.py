@@ -79,15 +79,13 @@ def _rk4_gen(h, u0, du, s, alpha, beta, gamma, n, delta):
 
 @njit(cache=True)
 def _substeps(h, u0, du, alpha, beta, gamma, n, delta):
-    """How many RK4 steps the segment needs: |du| * |d slope / dh| <= _RK4_REACH each."""
+    """How many RK4 steps the segment needs: |du| * |d slope / dh| <= _RK4_REACH each
+    (n != 1; for n = 1 the slope's Lipschitz bound is |beta| + |gamma|, in _h_step_n1)."""
     bg = abs(beta) + abs(gamma)
-    if n == 1.0:
-        lip = bg
-    else:
-        # |h| can grow by at most |du| * |A| over the segment
-        reach = abs(h) + abs(du) * (abs(alpha) + abs(delta) * (abs(u0) + abs(du)))
-        lip = n * bg * max(reach, 1e-12) ** (n - 1.0) if n > 1.0 else n * bg * max(
-            abs(h), 1e-3) ** (n - 1.0)
+    # |h| can grow by at most |du| * |A| over the segment
+    reach = abs(h) + abs(du) * (abs(alpha) + abs(delta) * (abs(u0) + abs(du)))
+    lip = n * bg * max(reach, 1e-12) ** (n - 1.0) if n > 1.0 else n * bg * max(
+        abs(h), 1e-3) ** (n - 1.0)
     m = abs(du) * lip / _RK4_REACH
     if m <= 1.0:
         return 1
