@@ -290,7 +290,7 @@ def ik(profile: str, out: Path) -> ExperimentResult:
 
     # quick: the default small layers, no search; full: the thesis's data set and
     # training length with a GA search of 10 trials per network (100 iterations each,
-    # median pruning, the default layers as the first trial), about an hour on 2 cores.
+    # median pruning, the default layers as the first trial): 83 min on 2 cores, shared.
     # The thesis gives no GA population or generation count, only its ~70 h; a bigger
     # search is `mechacell ik train --search ga --trials N`.
     n, epochs, trials, search_epochs = ((2000, 200, 0, 0) if profile == "quick"
