@@ -77,6 +77,17 @@ def test_json_contract_and_bad_input(camp):
     assert bad.exit_code == 2 and "controller must be" in bad.output
 
 
+def test_bode_writes_the_pole_map(tmp_path):
+    runner = CliRunner()
+    fig = tmp_path / "fig25.png"
+    res = runner.invoke(app, ["spindle", "bode", "--poles-plot", str(fig), "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["poles_plot"] == str(fig) and fig.stat().st_size > 1000
+    # eq. 51 is stable: every pole in the left half-plane
+    assert out["eq51_poles_hz"] and all(p["real"] < 0 for p in out["eq51_poles_hz"])
+
+
 @pytest.mark.slow
 def test_docs_table_is_current(doc_is_current):
     doc_is_current(["spindle", "table"], "spindle-tables.md")

@@ -93,6 +93,8 @@ def force_curve_cmd(plot: Path = typer.Option(None, help="write Figures 4 and 13
 @friendly_errors
 def bode_cmd(controller: str = typer.Option("pd", help="the active loop: pd, p or cascade"),
              plot: Path = typer.Option(None, help="write Figure 35 here"),
+             poles_plot: Path = typer.Option(None, help="write eq. 51's pole map (Figure 25) "
+                                                        "here"),
              json_out: bool = _JSON):
     """External force to primary displacement: primary, passive, active; eq. 51's poles."""
     import control
@@ -113,6 +115,7 @@ def bode_cmd(controller: str = typer.Option("pd", help="the active loop: pd, p o
     from ..report import spindle_figures as figs
 
     save_plot(out, "plot", plot, lambda: figs.plot_bode(freqs, curves))
+    save_plot(out, "poles_plot", poles_plot, lambda: figs.plot_poles(poles))
     if json_out:
         print_json(out)
         return
