@@ -95,8 +95,8 @@ class Tuning:
     fs: float
     #: the rejection set's containment on the low-pass model: worst over the band and
     #: the modes, and at the band's low end (worst mode)
-    rejection_min_containment: float = math.nan
-    rejection_low_end_containment: float = math.nan
+    rejection_min_containment: float
+    rejection_low_end_containment: float
 
 
 class _Loop:
