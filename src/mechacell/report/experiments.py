@@ -171,8 +171,8 @@ def awh(profile: str, out: Path) -> ExperimentResult:
 
     res = ExperimentResult("awh", "Active workpiece holder: steps and tests 1-10 (§4.3)")
     camp = Campaign()
-    results = camp.run_all()
-    for c in compare(results):
+    rows = compare(camp.run_all())
+    for c in rows:
         grp = f"Table {c.table} test {c.test}"
         lab = f"{c.freq_hz:g} Hz {c.quantity}"
         res.numbers.append(Number(grp, lab + " OL", c.thesis[0], c.mechacell[0], "",
@@ -199,14 +199,24 @@ def awh(profile: str, out: Path) -> ExperimentResult:
         f"peak-sensitivity bound (Ms {rj.max_sensitivity:g}) are calibrated to Figure 46b's "
         "low-pass curve (58 % at 100 Hz, 28 % at 1 kHz), so that curve is a calibration; "
         "the curve without hysteresis and Tables 3-4 are predictions.")
+    row = {(c.table, c.test, c.freq_hz, c.quantity): c for c in rows}
+    z700, a700, b700 = (row[3, 10, 700.0, "z_um"], row[4, 10, 700.0, "A_um"],
+                        row[4, 10, 700.0, "B_um"])
+    z1k = [c for c in rows if c.table == 3 and c.freq_hz == 1000.0 and c.quantity == "z_um"]
+
+    def span(vals, fmt):
+        lo, hi = format(min(vals), fmt), format(max(vals), fmt)
+        return lo if lo == hi else f"{lo}-{hi}"
     res.mismatches.append(
         "Table 3's 700 Hz rows of test 10 contradict the thesis's own Table 4 through T^-1 "
-        "(z 3.24 µm is Table 4's B value; the pattern 0 / -1.5 / +3 kN gives z ~1.2 µm). "
-        "Table 4's 700 Hz A and B open loops are 21 % low and 16 % high: the tilt mode "
-        "calibrated to the 1 kHz rows amplifies this mixed pattern by 7-12 % where the "
-        "thesis's rows sit within -3..+2 % of the static values. The z mode is "
-        "contained ~31 % at 1 kHz against the thesis's 24.5-25 %: the floor binds on the "
-        "tilt mode (~1.9 kHz), which leaves the z loop more margin than the thesis's.")
+        f"(z {z700.thesis[0]:.2f} µm is Table 4's B value; the pattern 0 / -1.5 / +3 kN "
+        f"gives z {z700.mechacell[0]:.2f} µm). Table 4's 700 Hz A and B open loops differ by "
+        f"{a700.ol_error_pct:+.0f} % and {b700.ol_error_pct:+.0f} %: the tilt mode "
+        "calibrated to the 1 kHz rows amplifies this mixed pattern above its static value, "
+        "where the thesis's rows sit near it. The z mode is contained "
+        f"{span([c.mechacell[2] for c in z1k], '.0f')} % at 1 kHz against the thesis's "
+        f"{span([c.thesis[2] for c in z1k], 'g')} %: the floor binds on the tilt mode, which "
+        "leaves the z loop more margin than the thesis's.")
     return res
 
 
