@@ -86,6 +86,9 @@ def test_bode_writes_the_pole_map(tmp_path):
     assert out["poles_plot"] == str(fig) and fig.stat().st_size > 1000
     # eq. 51 is stable: every pole in the left half-plane
     assert out["eq51_poles_hz"] and all(p["real"] < 0 for p in out["eq51_poles_hz"])
+    bad = runner.invoke(app, ["spindle", "bode", "--poles-plot", str(tmp_path / "f.txt")])
+    assert bad.exit_code == 2 and "cannot write a figure" in bad.output
+    assert not (tmp_path / "f.txt").exists()
 
 
 @pytest.mark.slow

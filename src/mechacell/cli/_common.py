@@ -60,7 +60,8 @@ def save_plot(out: dict, key: str, path, make_figure) -> None:
     """Draw ``make_figure()`` into ``path`` (when given) and record it under ``out[key]``."""
     if path is None:
         return
-    from ..report.figures import save
+    from ..report.figures import figure_path, save
 
+    path = figure_path(path)       # before drawing: a bad name costs no computation
     save(make_figure(), path)
     out[key] = str(path)
