@@ -62,6 +62,32 @@ def test_static_limits(axis):
         assert np.all(np.real(control.poles(axis.statespace(cfg))) < 0)
 
 
+def test_two_mode_primary_is_a_sum_of_modes(axis):
+    """Modes at the mounting point add their compliances; a second mode far stiffer than
+    the first changes nothing, and the device's mass lowers both modes."""
+    m1, k1 = axis.primary_mass, axis.primary_stiffness
+    two = axis.with_primary(m1, k1, 0.02, extra_modes=((2.0, 3e6, 0.02),))
+    for cfg in ("primary", "passive", "active"):
+        sys = two.statespace(cfg)
+        assert np.all(np.real(control.poles(sys)) < 0)
+        assert sys.dcgain()[0, 1] == pytest.approx(1 / k1 + 1 / 3e6, rel=1e-9)
+    # the primary's resonances are the two modes' own
+    fn = sorted(abs(p.imag) / (2 * np.pi) for p in control.poles(two.statespace("primary")))
+    expect = sorted([math.sqrt(k1 / m1) / (2 * np.pi), math.sqrt(3e6 / 2.0) / (2 * np.pi)])
+    np.testing.assert_allclose(fn[::2], expect, rtol=1e-3)
+    # mounted, each structural mode carries part of the moving mass: both go down
+    mounted = sorted(abs(p.imag) / (2 * np.pi) for p in control.poles(two.statespace("passive"))
+                     if abs(p.imag) / (2 * np.pi) < 1000)[::2]
+    assert mounted[0] < expect[0] and mounted[1] < expect[1]
+    rigid = axis.with_primary(m1, k1, extra_modes=((1.0, 1e15, 0.02),))
+    f = [50.0, 80.0, 300.0, 1400.0]
+    for cfg in ("primary", "passive"):
+        np.testing.assert_allclose(rigid.force_response(f, cfg), axis.force_response(f, cfg),
+                                   rtol=1e-6)
+    with pytest.raises(InputError, match="extra mode mass"):
+        axis.with_primary(m1, k1, extra_modes=((0.0, 1e6, 0.02),))
+
+
 def test_primary_calibration_reproduces_its_points(axis):
     for f, prim, pas in CALIBRATION_POINTS:
         assert passive_ratio(axis, [f])[0] == pytest.approx(pas / prim, rel=2e-3)

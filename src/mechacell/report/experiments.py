@@ -142,7 +142,8 @@ def spindle_benches(profile: str, out: Path) -> ExperimentResult:
 
     res = ExperimentResult("spindle-benches",
                            "Spindle platform benches: digital twins (Chapter 5)")
-    for r in all_rows():
+    rows = all_rows()
+    for r in rows:
         tol = max(0.2 * r.thesis_cl_um, 0.3)
         res.numbers.append(Number(f"{r.bench} {r.axis} test {r.test}",
                                   f"{r.controller} {r.freq_hz:g} Hz {r.volts:g} V CL",
@@ -152,15 +153,29 @@ def spindle_benches(profile: str, out: Path) -> ExperimentResult:
                                   f"({'calibrated' if r.ol_calibrated else 'predicted'})",
                                   r.thesis_ol_um, r.twin_ol_um, "µm",
                                   max(0.2 * r.thesis_ol_um, 0.3)))
-    res.mismatches.append(
-        "High bench: one structural mode misses the open-loop readings by up to 60 % (the "
-        "bench has more modes), and the closed loops follow the saturation trend but "
-        "contain less than measured; the P controller's side peaks do not appear.")
+    res.mismatches.append(_high_bench_mismatch([r for r in rows if r.bench == "high"]))
     res.mismatches.append(
         "Low bench, X coupling tests 1-2: measured 11.7 and 6.3 µm, the twin contains them "
         "to below 0.5 µm: its coupling is one force per volt, not the thesis's 'force "
         "limitation ... and the mechanical scheme of the structure'.")
     return res
+
+
+def _high_bench_mismatch(rows) -> str:
+    """The high bench's differences, in numbers computed from its rows."""
+    th_ol = np.array([r.thesis_ol_um for r in rows])
+    tw_ol = np.array([r.twin_ol_um for r in rows])
+    worst = np.max(np.abs(tw_ol - th_ol) / np.maximum(th_ol, 0.3))
+    # containment where the reading is above one sensor step
+    both = [(1 - r.thesis_cl_um / r.thesis_ol_um, 1 - r.twin_cl_um / r.twin_ol_um)
+            for r in rows if r.thesis_ol_um >= 0.3 and r.twin_ol_um >= 0.3]
+    th, tw = (100 * np.array(x) for x in zip(*both, strict=True))
+    return (f"High bench: two structural modes per axis (calibrated) leave the open-loop "
+            f"readings off by up to {100 * worst:.0f} % (Tables 10-11 repeat one reading "
+            f"up to 2x apart); the closed loops follow the saturation trend but contain "
+            f"less than measured in {int(np.sum(tw < th))} of {len(th)} rows (mean "
+            f"{np.mean(tw):.0f} % against the thesis's {np.mean(th):.0f} %); the P "
+            f"controller's side peaks do not appear.")
 
 
 # --- workpiece holder -------------------------------------------------------------------

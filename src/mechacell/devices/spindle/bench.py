@@ -45,6 +45,15 @@ class _Sensor(StrictModel):
     bandwidth_hz: float = Field(gt=0)
 
 
+class _Mode(StrictModel):
+    """A further mode of a bench's structure at the mounting point: its own resonance
+    (without the device) and its modal stiffness as a multiple of the first mode's."""
+
+    resonance_hz: float = Field(gt=0)
+    stiffness_ratio: float = Field(gt=0)
+    damping_ratio: float = Field(gt=0, lt=1)
+
+
 class _Axis(StrictModel):
     stiffness_n_per_um: float = Field(gt=0)
     resonance_hz: float = Field(gt=0)
@@ -54,6 +63,7 @@ class _Axis(StrictModel):
     p_kp: float = Field(gt=0)
     pd_kp: float | None = Field(None, gt=0)
     pd_kd: float | None = Field(None, ge=0)
+    second_mode: _Mode | None = None
 
 
 class _Bench(StrictModel):
@@ -114,10 +124,15 @@ class BenchAxis:
             raise InputError(f"bench {bench}.{axis_name}: stiffness {a.stiffness_n_per_um} "
                              f"N/um is too low for a {a.resonance_hz} Hz resonance with the "
                              f"device's {dev.absorber_mass} kg")
+        extra = ()
+        if a.second_mode is not None:
+            m = a.second_mode
+            k2 = m.stiffness_ratio * k1
+            extra = ((k2 / (2 * math.pi * m.resonance_hz) ** 2, k2, m.damping_ratio),)
         gains = {"p": (a.p_kp, 0.0)}
         if a.pd_kp is not None:
             gains["pd"] = (a.pd_kp, a.pd_kd or 0.0)
-        return cls(bench, axis_name, dev.with_primary(m1, k1, a.damping_ratio),
+        return cls(bench, axis_name, dev.with_primary(m1, k1, a.damping_ratio, extra),
                    spec.sensor.gain_v_per_um * 1e6, spec.sensor.resolution_um * 1e-6,
                    spec.sensor.bandwidth_hz, a.disturbance_n_per_v, gains,
                    a.coupling_n_per_v)

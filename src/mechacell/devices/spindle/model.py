@@ -8,6 +8,10 @@ Coordinates: the primary displacement ``x1`` and the stack elongation ``e = xa -
     Ma x1'' + Ma e'' + ca e' + (kf + k_s) e  = Tem/Cp q + f_c      (eq. 26 with eq. 29)
     R0 Cp q' + q - Tem e = Cp v                                     (eq. 23, linear)
 
+A primary with more than one mode (a test bench's structure) is a sum of modes at the
+mounting point, ``x1 = q1 + q2 + ...``, each ``mi qi'' + ci qi' + ki qi`` driven by the
+whole force there; with one mode ``q1 = x1`` and the equations above are unchanged.
+
 ``f_c`` is the coupling force the other axis puts on the moving mass (the thesis feeds it
 as an extra input, §4.2.1). At frequencies well below the R0-Cp corner the charge follows
 the voltage and the stack pushes with ``Tem v - kp e`` (eq. 25), so the absorber
@@ -84,6 +88,8 @@ class SpindleAxis:
     accel_bandwidth_hz: float = 10_000.0
     accel_noise: float = 0.0
     name: str = "spindle"
+    #: further modes of the primary at the mounting point, (mass, stiffness, damping ratio)
+    extra_modes: tuple[tuple[float, float, float], ...] = ()
 
     def __post_init__(self):
         for f in ("absorber_mass", "flexure_stiffness", "primary_mass", "primary_stiffness",
@@ -92,6 +98,10 @@ class SpindleAxis:
         for f in ("absorber_damping_ratio", "primary_damping_ratio", "coupling_ratio",
                   "accel_noise"):
             require_positive(f, getattr(self, f), allow_zero=True)
+        for m, k, z in self.extra_modes:
+            require_positive("extra mode mass", m)
+            require_positive("extra mode stiffness", k)
+            require_positive("extra mode damping ratio", z, allow_zero=True)
         if not self.voltage_min < self.voltage_max:
             raise InputError(f"voltage range needs min < max, got [{self.voltage_min}, "
                              f"{self.voltage_max}]")
@@ -116,12 +126,15 @@ class SpindleAxis:
                    accel_bandwidth_hz=spec.sensors.accelerometer_bandwidth_hz,
                    accel_noise=spec.sensors.accelerometer_noise_m_s2, name=spec.name)
 
-    def with_primary(self, mass: float, stiffness: float, damping_ratio: float | None = None
+    def with_primary(self, mass: float, stiffness: float, damping_ratio: float | None = None,
+                     extra_modes: tuple[tuple[float, float, float], ...] | None = None
                      ) -> SpindleAxis:
         """The same device on another primary structure (benches, calibration)."""
         return replace(self, primary_mass=mass, primary_stiffness=stiffness,
                        primary_damping_ratio=self.primary_damping_ratio
-                       if damping_ratio is None else damping_ratio)
+                       if damping_ratio is None else damping_ratio,
+                       extra_modes=self.extra_modes if extra_modes is None
+                       else tuple(tuple(map(float, m)) for m in extra_modes))
 
     # --- derived parameters ------------------------------------------------------------
     @property
@@ -168,6 +181,15 @@ class SpindleAxis:
         return 2 * self.primary_damping_ratio * math.sqrt(self.primary_stiffness
                                                           * self.primary_mass)
 
+    def _primary_modes(self):
+        """(masses, dampings, stiffnesses) of the primary's modes, the first one first."""
+        modes = [(self.primary_mass, self.primary_stiffness, self.primary_damping_ratio),
+                 *self.extra_modes]
+        m = np.array([x[0] for x in modes])
+        k = np.array([x[1] for x in modes])
+        c = np.array([2 * x[2] * math.sqrt(x[0] * x[1]) for x in modes])
+        return m, c, k
+
     @property
     def absorber_resonance_hz(self) -> float:
         return math.sqrt(self.ka / self.absorber_mass) / (2 * math.pi)
@@ -205,55 +227,68 @@ class SpindleAxis:
         if configuration not in CONFIGURATIONS:
             raise InputError(f"configuration must be one of {', '.join(CONFIGURATIONS)}, "
                              f"got {configuration!r}")
+        pm, pc, pk = self._primary_modes()
+        nm = len(pm)
+        modes = [f"q{i + 1}" for i in range(nm)] if nm > 1 else ["x1"]
         if configuration == "primary":
-            m1, c1, k1 = self.primary_mass, self.c1, self.primary_stiffness
-            a = np.array([[0.0, 1.0], [-k1 / m1, -c1 / m1]])
-            b = np.array([[0.0, 0.0, 0.0], [0.0, 1 / m1, 0.0]])
-            c = np.zeros((len(OUTPUTS), 2))
-            c[0, 0] = 1.0
-            c[3] = a[1]
+            a = np.zeros((2 * nm, 2 * nm))
+            a[:nm, nm:] = np.eye(nm)
+            a[nm:, :nm] = -np.diag(pk / pm)
+            a[nm:, nm:] = -np.diag(pc / pm)
+            b = np.zeros((2 * nm, 3))
+            b[nm:, 1] = 1 / pm
+            c = np.zeros((len(OUTPUTS), 2 * nm))
+            c[0, :nm] = 1.0
+            c[3] = a[nm:].sum(axis=0)
             d = np.zeros((len(OUTPUTS), 3))
-            d[3] = b[1]
+            d[3] = b[nm:].sum(axis=0)
             d[6, 0] = d[7, 0] = 1.0
             return control.ss(a, b, c, d, inputs=list(INPUTS), outputs=list(OUTPUTS),
-                              states=["x1", "x1_dot"])
+                              states=modes + [f"{q}_dot" for q in modes])
         with_q = electrical and self.r0 > 0
         tem, cp = self.tem, self.cp
         ks = self.kp + (tem**2 / cp if with_q else 0.0)
-        ma, m1 = self.absorber_mass, self.primary_mass
-        mass = np.array([[m1 + ma, ma], [ma, ma]])
-        stiff = np.diag([self.primary_stiffness, self.flexure_stiffness + ks])
-        damp = np.diag([self.c1, self.ca])
+        ma = self.absorber_mass
+        # coordinates: the primary's modes, then e; the moving mass is at sum(q) + e
+        ones = np.ones(nm + 1)
+        mass = np.diag(np.append(pm, 0.0)) + ma * np.outer(ones, ones)
+        stiff = np.diag(np.append(pk, self.flexure_stiffness + ks))
+        damp = np.diag(np.append(pc, self.ca))
         minv = np.linalg.inv(mass)
+        on_primary = np.append(np.ones(nm), 0.0)
+        on_stack = np.append(np.zeros(nm), 1.0)
         nq = 1 if with_q else 0
-        n = nq + 4
+        ny = nm + 1
+        n = nq + 2 * ny
+        ie = nq + nm                  # the elongation's coordinate
         a = np.zeros((n, n))
         b = np.zeros((n, 3))
-        iy, iv = slice(nq, nq + 2), slice(nq + 2, n)
-        a[iy, iv] = np.eye(2)
+        iy, iv = slice(nq, nq + ny), slice(nq + ny, n)
+        a[iy, iv] = np.eye(ny)
         a[iv, iy] = -minv @ stiff
         a[iv, iv] = -minv @ damp
-        b[iv, 1] = minv @ [1.0, 0.0]
-        b[iv, 2] = minv @ [1.0, 1.0]
+        b[iv, 1] = minv @ on_primary
+        b[iv, 2] = minv @ ones
         if with_q:
             tau = self.r0 * cp
             a[0, 0] = -1 / tau
-            a[0, nq + 1] = tem / tau
+            a[0, ie] = tem / tau
             b[0, 0] = 1 / self.r0
-            a[iv, 0] = minv @ [0.0, tem / cp]
+            a[iv, 0] = minv @ on_stack * (tem / cp)
         else:
-            b[iv, 0] = minv @ [0.0, tem]
+            b[iv, 0] = minv @ on_stack * tem
+        acc = slice(nq + ny, nq + ny + nm)    # the modes' accelerations
         c = np.zeros((len(OUTPUTS), n))
         d = np.zeros((len(OUTPUTS), 3))
-        c[0, nq] = 1.0
-        c[1, nq + 1] = 1.0
-        c[2, nq:nq + 2] = 1.0
-        c[3], d[3] = a[nq + 2], b[nq + 2]
-        c[4], d[4] = a[nq + 2] + a[nq + 3], b[nq + 2] + b[nq + 3]
-        c[5, nq + 1] = -ks
+        c[0, nq:ie] = 1.0
+        c[1, ie] = 1.0
+        c[2, iy] = 1.0
+        c[3], d[3] = a[acc].sum(axis=0), b[acc].sum(axis=0)
+        c[4], d[4] = c[3] + a[nq + ny + nm], d[3] + b[nq + ny + nm]
+        c[5, ie] = -ks
         if with_q:
             c[5, 0] = tem / cp
-            c[7, 0], c[7, nq + 1] = 1 / cp, -tem / cp    # (q - Tem e) / Cp
+            c[7, 0], c[7, ie] = 1 / cp, -tem / cp    # (q - Tem e) / Cp
         else:
             d[5, 0] = tem
             d[7, 0] = 1.0
@@ -271,7 +306,8 @@ class SpindleAxis:
                 d[row] = d[row] + g * d[row, 0] * d[4]
             c[6] = g * c[4]
             d[6] = np.array([1.0, 0.0, 0.0]) + g * d[4]
-        states = (["q"] if with_q else []) + ["x1", "e", "x1_dot", "e_dot"]
+        coords = modes + ["e"]
+        states = (["q"] if with_q else []) + coords + [f"{x}_dot" for x in coords]
         return control.ss(a, b, c, d, inputs=list(INPUTS), outputs=list(OUTPUTS),
                           states=states)
 

@@ -330,7 +330,15 @@ def _fit_amplifier(spec):
     return math.exp(res.x)
 
 
-def _fit_open_loop(spec, bench, axis, free_resonance: bool):
+def _moving_mass(spec) -> float:
+    from ...devices.spindle import SpindleAxis
+
+    return SpindleAxis.from_file(spec.device).absorber_mass
+
+
+def _fit_open_loop(spec, bench, axis, free_resonance: bool, second_mode: bool = False):
+    """Damping and force per volt (and the resonance, and a second mode's resonance,
+    stiffness ratio and damping) to every open-loop reading of the axis's table."""
     from scipy.optimize import least_squares
 
     # every open-loop reading of the table (the open loop is linear, so the components of
@@ -340,11 +348,16 @@ def _fit_open_loop(spec, bench, axis, free_resonance: bool):
     v = np.array([c[1] for c in comps])
     ol = np.array([c[2] for c in comps]) * 1e-6
     base = getattr(getattr(spec, bench), axis)
+    n_res = 1 if free_resonance else 0
 
     def twin_for(z):
+        extra = {"resonance_hz": math.exp(z[2])} if free_resonance else {}
+        if second_mode:
+            extra["second_mode"] = {"resonance_hz": math.exp(z[2 + n_res]),
+                                    "stiffness_ratio": math.exp(z[3 + n_res]),
+                                    "damping_ratio": math.exp(z[4 + n_res])}
         a = replace_axis(spec, bench, axis, damping_ratio=math.exp(z[0]),
-                         disturbance_n_per_v=math.exp(z[1]),
-                         **({"resonance_hz": math.exp(z[2])} if free_resonance else {}))
+                         disturbance_n_per_v=math.exp(z[1]), **extra)
         return BenchAxis.build(bench, axis, a)
 
     def resid(z):
@@ -354,9 +367,24 @@ def _fit_open_loop(spec, bench, axis, free_resonance: bool):
     z0 = [math.log(base.damping_ratio), math.log(base.disturbance_n_per_v)] + (
         [math.log(base.resonance_hz)] if free_resonance else [])
     # a damping ratio below 0.2 % is not a steel structure's (the fit would take it)
-    lo = [math.log(0.002), -math.inf] + ([-math.inf] if free_resonance else [])
-    hi = [math.log(0.2), math.inf] + ([math.inf] if free_resonance else [])
-    sol = least_squares(resid, np.clip(z0, lo, hi), bounds=(lo, hi))
+    # and the resonance stays within an octave of the file's (beyond, the stiffness
+    # cannot carry the device's mass)
+    f1 = base.resonance_hz
+    f_max = 0.95 * math.sqrt(base.stiffness_n_per_um * 1e6 / _moving_mass(spec)) / (
+        2 * math.pi)
+    lo = [math.log(0.002), -math.inf] + ([math.log(f1 / 2)] if free_resonance else [])
+    hi = [math.log(0.2), math.inf] + ([math.log(min(2 * f1, f_max))] if free_resonance
+                                      else [])
+    starts = [z0]
+    if second_mode:
+        # the second mode anywhere from 0.7 to 1.4 times the first: start from several
+        # places (the first resonance also 20 % lower), keep the best
+        lo += [math.log(0.5 * f1), math.log(0.01), math.log(0.002)]
+        hi += [math.log(2.0 * f1), math.log(100.0), math.log(0.2)]
+        starts = [[z0[0], z0[1], z0[2] + math.log(q), math.log(r * q * f1), 0.0,
+                   math.log(0.01)] for q in (0.8, 1.0) for r in (0.7, 0.85, 1.2, 1.4)]
+    sols = [least_squares(resid, np.clip(z, lo, hi), bounds=(lo, hi)) for z in starts]
+    sol = min(sols, key=lambda s_: s_.cost)
     return sol.x, resid(sol.x)
 
 
@@ -369,7 +397,8 @@ def _fit_stiffness(spec, axis):
     rows = [(t[0][0], t[0][1], t[0][3]) for t in bench_tests("high", axis).values()
             if len(t) == 1]
     base = getattr(spec.high, axis)
-    k_min = 1.2 * spec.high.model_dump()[axis]["resonance_hz"] ** 2 * 4 * math.pi**2 * 1.109e-6
+    k_min = (1.2 * spec.high.model_dump()[axis]["resonance_hz"] ** 2 * 4 * math.pi**2
+             * _moving_mass(spec) * 1e-6)
 
     def trial(logs):
         sc = math.exp(logs)
@@ -392,10 +421,12 @@ def _fit_stiffness(spec, axis):
 
 
 def replace_axis(spec, bench, axis, **changes):
+    """``spec`` with one bench axis's entries changed, validated (a nested entry may be
+    given as a dict)."""
     s = spec.model_copy(deep=True)
-    a = getattr(getattr(s, bench), axis)
-    for k, val in changes.items():
-        setattr(a, k, val)
+    b = getattr(s, bench)
+    a = getattr(b, axis)
+    setattr(b, axis, type(a).model_validate({**a.model_dump(), **changes}))
     return s
 
 
@@ -422,28 +453,41 @@ def _fit_coupling(spec, axis):
     return g, (g * unit - ol) / np.maximum(ol, 0.3e-6)
 
 
+def _apply_open_loop_fit(spec, bench, axis):
+    """``spec`` with the axis's open-loop fit in it, the fitted values and residuals."""
+    high = bench == "high"
+    z, res = _fit_open_loop(spec, bench, axis, free_resonance=high, second_mode=high)
+    vals = dict(damping_ratio=math.exp(z[0]), disturbance_n_per_v=math.exp(z[1]))
+    if high:
+        vals["resonance_hz"] = math.exp(z[2])
+        vals["second_mode"] = {"resonance_hz": math.exp(z[3]),
+                               "stiffness_ratio": math.exp(z[4]),
+                               "damping_ratio": math.exp(z[5])}
+    return replace_axis(spec, bench, axis, **vals), vals, res
+
+
 def main():  # pragma: no cover - a maintenance script
     spec = load_benches()
     r0 = _fit_amplifier(spec)
     print(f"amplifier output resistance {r0:.1f} Ohm")
     spec.amplifier.output_resistance_ohm = r0
     for bench, axis in (("low", "x"), ("low", "y"), ("high", "x"), ("high", "y")):
-        z, res = _fit_open_loop(spec, bench, axis, free_resonance=bench == "high")
-        vals = dict(damping_ratio=math.exp(z[0]), disturbance_n_per_v=math.exp(z[1]))
+        spec, vals, res = _apply_open_loop_fit(spec, bench, axis)
         if bench == "high":
-            vals["resonance_hz"] = math.exp(z[2])
-        spec = replace_axis(spec, bench, axis, **vals)
-        if bench == "high":
-            spec = _fit_stiffness(spec, axis)
-            a = getattr(spec.high, axis)
-            vals.update(stiffness_n_per_um=a.stiffness_n_per_um,
-                        disturbance_n_per_v=a.disturbance_n_per_v)
+            # the device's mass does not scale with the stiffness, so the two fits move
+            # each other: alternate them, the open loop last
+            for _ in range(2):
+                spec = _fit_stiffness(spec, axis)
+                spec, vals, res = _apply_open_loop_fit(spec, bench, axis)
+            vals["stiffness_n_per_um"] = getattr(spec.high, axis).stiffness_n_per_um
         if bench == "low":
             g, res_c = _fit_coupling(spec, axis)
             spec = replace_axis(spec, bench, axis, coupling_n_per_v=g)
             vals["coupling_n_per_v"] = g
             print("  coupling open-loop relative residuals", np.round(res_c, 2))
-        print(bench, axis, {k: round(x, 6) for k, x in vals.items()},
+        print(bench, axis, {k: round(x, 6) if isinstance(x, float)
+                            else {kk: round(xx, 6) for kk, xx in x.items()}
+                            for k, x in vals.items()},
               "open-loop relative residuals", np.round(res, 2))
     print(spec.model_dump_json(indent=1))
 
