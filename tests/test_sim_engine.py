@@ -223,3 +223,35 @@ def test_lifted_update_is_the_substep_recursion():
     np.testing.assert_allclose(got[3:5], ys[-1], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(got[5:], [ys[0][1], ys[1][1]], rtol=1e-12, atol=1e-12)
     assert lift.shape == (3 + 2 + (m - 1) * len(rows), 3 + m * 2)
+
+
+def test_sensor_band_limit_is_exact_at_any_substep():
+    """The first-order band limit is a state of the plant, discretised with it: the
+    measured sine has the filter's analytic gain and phase whatever the sub-step, and a
+    step response between samples is not lost."""
+    freq, bw = 300.0, 1000.0
+    # the actuator force held over each sample (a DAC), so every sub-step sees one input
+    g = ControllerGraph(1, 1, H)
+    u = g.add(LTIBlock(control.ss([], [], [], [[1.0]])), g.reference(0))
+    g.set_outputs([u])
+    n = int(0.3 * FS)
+    force = 1e3 * np.sin(2 * np.pi * freq * np.arange(n) / FS)
+    meas = []
+    for sub in (1, 4, 16):
+        res = simulate(simple_plant(bandwidth_hz=bw), g, 0.3, references=force[:, None],
+                       substeps=sub)
+        meas.append(res.measurements[:, 0])
+        x = res.output("x")
+    np.testing.assert_allclose(meas[0], meas[2], rtol=0, atol=1e-12 * np.max(np.abs(meas[2])))
+    np.testing.assert_allclose(meas[1], meas[2], rtol=0, atol=1e-12 * np.max(np.abs(meas[2])))
+    t = res.t
+    win = t > 0.15
+    lp = 1 / (1 + 1j * freq / bw)
+    ax_, ay_ = (np.linalg.lstsq(np.column_stack([np.sin(2 * np.pi * freq * t[win]),
+                                                 np.cos(2 * np.pi * freq * t[win])]),
+                                s[win], rcond=None)[0] for s in (x, meas[2]))
+    ratio = complex(ay_[0], ay_[1]) / complex(ax_[0], ax_[1])
+    # a sin + b cos has the phasor b - j a = (a + j b) / j: ratios of a + j b are phasor ratios
+    assert abs(ratio) == pytest.approx(abs(lp), rel=1e-4)
+    assert np.angle(ratio) == pytest.approx(np.angle(lp), abs=1e-4)
+    assert res.output_names == ["x"] and res.outputs.shape == (n, 1)

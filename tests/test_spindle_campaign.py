@@ -56,6 +56,22 @@ def test_feedback_contains_in_the_band_and_less_at_high_frequency(camp, controll
     assert low.active[0] < low.passive[0]
 
 
+@pytest.mark.parametrize("controller", ["cascade", "pd", "p"])
+def test_linear_runs_match_their_designs(camp, controller):
+    """Without hysteresis and creep the simulated loop is the designed one: the design's
+    linear containment at 80 and 300 Hz within a point, and at 80 Hz no limit reached
+    (at 300 Hz the cascade's inner loop runs into the voltage range, as the thesis's
+    did). Before the sensors' band limits were exact states of the plant, a filter
+    stepped on the sub-step samples made these loops unstable in simulation."""
+    d = camp.design(controller)
+    for test, f in ((1, 80.0), (2, 300.0)):
+        r = camp.run(controller, test, hysteresis=False, creep=False)
+        assert r.containment()[0] == pytest.approx(100 * d.linear_containment[f], abs=1.0)
+        if test == 1:     # (the bias's start-up step before the disturbance aside)
+            t0 = camp.spec.protocol.disturbance_start_s
+            assert not [e for e in r.events if e.last_time_s > t0]
+
+
 def test_hysteresis_costs_stroke_at_high_frequency(camp):
     lin = camp.run("pd", 2, hysteresis=False)
     hyst = camp.run("pd", 2)

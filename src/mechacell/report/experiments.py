@@ -85,15 +85,17 @@ def _identification(res: ExperimentResult, out: Path, profile: str) -> None:
 
 # --- spindle ----------------------------------------------------------------------------
 _SPINDLE_CAUSES = {
-    "ara": "At 1300 Hz the distributed delay spans 3.85 samples and the zero-order hold "
-           "plus the amplifier's 5 kHz corner add ~38° to it, which detunes the resonator; "
-           "the thesis's Simulink delay was continuous.",
-    "cascade": "Both feedbacks act as a virtual mass on the primary; the mode they pull "
-               "down into the integrator corner caps the gain under the Ms <= 2 design "
-               "rule, so 80-160 Hz containment stays at 25-65 % against the thesis's "
-               "48-84 %. The thesis's primary structure and filters are not published.",
-    "pd": "As for the cascade: relaxing Ms to 3-4 lifts the linear P/PD only from 61 % to "
-          "67 % at 80 Hz, so the thesis's 88-92 % is out of reach of this model.",
+    "ara": "At 1300 Hz the distributed delay spans 3.85 samples; the zero-order hold, the "
+           "amplifier's 5 kHz corner and the accelerometer's band add their lag to it, "
+           "which detunes the resonator; the thesis's Simulink delay was continuous.",
+    "cascade": "The cascade's outer loop is a virtual mass on the primary: under the "
+               "design's sensitivity bound it contains most at 80 Hz and falls off above "
+               "150 Hz, where hysteresis and the voltage range take a further share. The "
+               "thesis's primary structure and filters are not published.",
+    "pd": "The P/PD's band-pass has its first-order low-pass edge below the band, so the "
+          "loop feeds back the displacement's integral, a virtual damper; under the "
+          "calibrated sensitivity bound it does not reach the thesis's 80 Hz and 160 Hz "
+          "rows, and hysteresis takes a few points from the linear design.",
 }
 
 

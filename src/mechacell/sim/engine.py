@@ -84,6 +84,8 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     dist = _series("disturbances", disturbances, t_sub, plant.n_disturbances)
     refs = _series("references", references, t, graph.n_ref)
 
+    ny_plant, y_labels = plant.system.noutputs, list(plant.system.output_labels)
+    plant = plant.with_sensor_states()
     sys = plant.system
     cmat = np.ascontiguousarray(sys.C, dtype=float)
     dmat = np.ascontiguousarray(sys.D, dtype=float)
@@ -138,8 +140,8 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
                                 {FLAG_SATURATED: "controller_saturation"})
     events += events_from_flags(t, mon_flags, [m.name for m in plant.monitors],
                                 {1: "limit_exceeded"})
-    return SimResult(t, log_y, list(sys.output_labels), log_meas, log_dac, log_amp, log_stack,
-                     refs, events, big_t)
+    return SimResult(t, log_y[:, :ny_plant], y_labels, log_meas, log_dac, log_amp,
+                     log_stack, refs, events, big_t)
 
 
 def _series(name, source, grid, width):

@@ -16,7 +16,7 @@ Inputs of the continuous system are the actuator channels first, then the distur
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
@@ -205,6 +205,36 @@ class Plant:
     @property
     def n_disturbances(self) -> int:
         return self.system.ninputs - len(self.actuators)
+
+    def with_sensor_states(self) -> Plant:
+        """This plant with each band-limited sensor's first-order filter as a continuous
+        state, read by that sensor, so that the zero-order-hold sub-steps discretise the
+        filter exactly with the structure. A filter stepped on the sub-step samples
+        misses what happens between them: the stack force's fast response to each DAC
+        step, which a sampled accelerometer aliases to low frequency."""
+        import control
+
+        idx = [i for i, sn in enumerate(self.sensors) if sn.bandwidth_hz is not None]
+        if not idx:
+            return self
+        sys = self.system
+        nx, ny, nf = sys.nstates, sys.noutputs, len(idx)
+        rows = [self.sensors[i].output for i in idx]
+        wb = 2 * math.pi * np.array([self.sensors[i].bandwidth_hz for i in idx])
+        a = np.block([[sys.A, np.zeros((nx, nf))], [wb[:, None] * sys.C[rows], -np.diag(wb)]])
+        b = np.vstack([sys.B, wb[:, None] * sys.D[rows]])
+        c = np.block([[sys.C, np.zeros((ny, nf))], [np.zeros((nf, nx)), np.eye(nf)]])
+        d = np.vstack([sys.D, np.zeros((nf, sys.ninputs))])
+        names = [self.sensors[i].name or f"sensor{i}" for i in idx]
+        aug = control.ss(a, b, c, d, inputs=list(sys.input_labels),
+                         outputs=list(sys.output_labels) + [f"{n}_filtered" for n in names],
+                         states=list(sys.state_labels) + [f"{n}_filter" for n in names])
+        sensors = list(self.sensors)
+        for k, i in enumerate(idx):
+            sensors[i] = replace(sensors[i], output=ny + k, bandwidth_hz=None)
+        # a filter starts settled on its input (the structure's part of it)
+        x0 = np.concatenate([self.x0, sys.C[rows] @ self.x0])
+        return Plant(aug, list(self.actuators), sensors, list(self.monitors), x0)
 
     def discretise(self, h: float):
         """Exact zero-order-hold matrices (Phi, Gamma) for sub-step ``h``."""

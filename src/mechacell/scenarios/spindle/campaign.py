@@ -9,7 +9,7 @@ device (``design.py``) and serve every test.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
@@ -93,10 +93,19 @@ class SpindleCampaign:
         self.axis = axis or SpindleAxis.from_file(self.spec.device)
         self.dt = 1.0 / self.spec.fs_hz
 
+    def axis_for(self, controller: str) -> SpindleAxis:
+        """The axis as ``controller`` reads it: the feedback loops (cascade, P/PD) through
+        the campaign's anti-alias filter, the active resonator (which needs the
+        acceleration's phase up to 1.3 kHz) through the accelerometers' own band."""
+        aa = self.spec.antialias_hz
+        if controller == "ara" or aa is None or aa >= self.axis.accel_bandwidth_hz:
+            return self.axis
+        return replace(self.axis, accel_bandwidth_hz=aa)
+
     def design(self, controller: str) -> CascadeDesign | PDDesign:
         if controller not in ("cascade", "pd", "p"):
             raise InputError(f"no design for controller {controller!r}")
-        return _designs(self.axis, self.spec.model_dump_json())[controller]
+        return _designs(self.axis_for(controller), self.spec.model_dump_json())[controller]
 
     def _disturbance(self, comps):
         p = self.spec.protocol
@@ -116,7 +125,7 @@ class SpindleCampaign:
         if controller not in CONTROLLERS:
             raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got "
                              f"{controller!r}")
-        ax, p = self.axis, self.spec.protocol
+        ax, p = self.axis_for(controller), self.spec.protocol
         analog = 0.0
         if controller == "ara":
             t = self.spec.get_ara_test(test_id)
@@ -160,7 +169,7 @@ class SpindleCampaign:
 
         from .design import closed_loop
 
-        ax = self.axis
+        ax = self.axis_for(controller)
         d = self.design(controller)
         if controller == "cascade":
             from .design import cascade_controller

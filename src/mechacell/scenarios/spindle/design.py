@@ -7,14 +7,21 @@ frequency is ``1 - |x1 active| / |x1 primary|`` under the same force.
 
 - Cascade inner PI (§4.2.3): Ti cancels the single real pole that approximates eq. 51
   over the band, Kp sets the gain margin, Tt = 0.9 Ti. Outer P: the gain that maximises
-  the worst containment over the band with peak sensitivity ``Ms <= max_sensitivity``.
-- P/PD (§4.2.4): Kp (and Td) maximising the worst containment with the same bound.
+  the design objective over the band with peak sensitivity ``Ms <= max_sensitivity``.
+- P/PD (§4.2.4): Kp (and Td) and the band-pass edges maximising the objective with the
+  same bound.
 
 Why displacement feedback with a positive sign: stretching the stack with the primary's
 displacement makes the moving mass follow the primary more than the spring alone would,
 so the platform acts as a larger mass on the primary (above the primary mode a larger
-mass moves less under the same force). The derivative of the PD acts against the
-velocity and damps the primary mode that this virtual mass pulls down.
+mass moves less under the same force). A virtual mass pulls the primary mode down onto
+the sensitivity bound. The inertial actuator's force grows as ``w² v``, so feeding back
+the displacement's integral (a first-order low-pass edge below the band) is a force in
+phase with the primary's velocity: a virtual damper, which the P/PD search prefers.
+
+The accelerometers the loops read are band-limited (the campaign's anti-alias filter):
+a sampled acceleration otherwise aliases the DAC's staircase images, which the stack's
+direct force puts on the primary, to low frequency (see ``data/scenarios/spindle.toml``).
 """
 
 from __future__ import annotations
@@ -300,15 +307,17 @@ class PDDesign:
     integrator_corner_hz: float
     sensitivity_peak: float
     linear_containment: dict
+    lowpass_order: int = 2
 
     def estimator(self):
-        """Primary accelerometer to the displacement estimate: a band-pass of second-order
-        Butterworth edges, then the filtered double integration; kept as a series of
-        second-order sections (one polynomial of the whole chain is ill-conditioned)."""
+        """Primary accelerometer to the displacement estimate: a band-pass (a second-order
+        Butterworth high-pass edge, a low-pass edge of ``lowpass_order``), then the
+        filtered double integration; kept as a series of sections (one polynomial of the
+        whole chain is ill-conditioned)."""
         import control
 
         lo, hi = self.bandpass_hz
-        return (control.ss(highpass(lo, 2)) * control.ss(lowpass(hi, 2))
+        return (control.ss(highpass(lo, 2)) * control.ss(lowpass(hi, self.lowpass_order))
                 * control.ss(filtered_double_integrator(self.integrator_corner_hz)))
 
     def law(self):
@@ -339,7 +348,7 @@ def tune_pd(axis: SpindleAxis, spec: SpindleCampaignSpec, *, derivative: bool = 
         td = z[1] * 1e-3 if derivative else 0.0
         return PDDesign(math.exp(z[0]), td, ps.derivative_filter_n,
                         (math.exp(z[2]), math.exp(z[3])), ps.integrator_corner_hz, math.nan,
-                        {})
+                        {}, ps.bandpass_high_order)
 
     def cost(z):
         d = build(z)
@@ -367,7 +376,7 @@ def tune_pd(axis: SpindleAxis, spec: SpindleCampaignSpec, *, derivative: bool = 
     freqs = [80.0, 150.0, 200.0, 300.0]
     curve = containment_curve(axis, d.controller(), dt, freqs, ("a1",))
     return PDDesign(d.kp, d.td, d.n, d.bandpass_hz, d.integrator_corner_hz, ms,
-                    dict(zip(freqs, map(float, curve), strict=True)))
+                    dict(zip(freqs, map(float, curve), strict=True)), d.lowpass_order)
 
 
 # --- storage ----------------------------------------------------------------------------

@@ -55,6 +55,7 @@ class _Cascade(StrictModel):
 class _PD(StrictModel):
     bandpass_low_hz: tuple[float, float]
     bandpass_high_hz: tuple[float, float]
+    bandpass_high_order: Literal[1, 2] = 2
     integrator_corner_hz: float = Field(gt=0)
     max_sensitivity: float = Field(gt=1)
     derivative_filter_n: float = Field(gt=0)
@@ -88,6 +89,9 @@ class SpindleCampaignSpec(StrictModel):
     fs_hz: float = Field(gt=0)
     band_hz: tuple[float, float]
     objective: Literal["mean", "worst"] = "mean"
+    #: first-order anti-alias corner of the accelerometer chains the feedback controllers
+    #: (cascade, P/PD) read; None keeps the accelerometers' own band
+    antialias_hz: float | None = Field(None, gt=0)
     protocol: _Protocol
     ara: _Ara
     cascade: _Cascade
