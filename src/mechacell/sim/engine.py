@@ -100,14 +100,13 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
             x = -np.linalg.solve(sys.A, sys.B @ u0) if np.any(u0) else x
         except np.linalg.LinAlgError:
             pass
-    sens_p = plant.sensor_arrays(big_t, h)
-    if np.any(sens_p[:, 5] > 0):
-        noise = np.random.default_rng(seed).standard_normal((n, n_sens)) * sens_p[:, 5]
+    sens_p = plant.sensor_arrays()
+    if np.any(sens_p[:, 3] > 0):
+        noise = np.random.default_rng(seed).standard_normal((n, n_sens)) * sens_p[:, 3]
     else:
         noise = np.zeros((n, n_sens))
     mon_p = plant.monitor_arrays()
-    sub_rows = np.unique(np.concatenate([sens_p[sens_p[:, 3] > 0.0, 0], mon_p[:, 0]])
-                         ).astype(np.int64)
+    sub_rows = np.unique(mon_p[:, 0]).astype(np.int64)
     lift = plant.lifted(h, substeps, sub_rows)
 
     ny = sys.noutputs

@@ -2,14 +2,15 @@
 
 One call simulates a whole run. Per controller sample k (period T = m h):
 
-1. sensors read the plant outputs (band limit state, noise, resolution, ADC);
+1. sensors read the plant outputs (noise, resolution, ADC; a band limit is a state of
+   the plant, :meth:`Plant.with_sensor_states`);
 2. references and measurements go on the controller bus; the graph is evaluated;
 3. the DAC commands are clipped and quantised, and held (optionally one sample late);
 4. m plant sub-steps: amplifier, Bouc-Wen and creep per actuator first (the chains do
    not read the plant), then one *lifted* update: with ``z = [x, u_0 .. u_{m-1}]`` a single
    dense product ``Lift z`` (:meth:`Plant.lifted`) gives the state after the m exact ZOH
    sub-steps ``x = Phi x + Gamma u_j``, the outputs after the last one, and the outputs
-   that sensor band limits and monitors read after every other one. One long product
+   that monitors read after every other one. One long product
    vectorises where m short ones did not (30 % of a campaign's time).
 
 Logged at the sample instants (before the update): outputs, measurements, DAC, amplifier
@@ -98,8 +99,8 @@ def run_loop(n_steps, m, h, delay, max_lags,
              log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags, mon_flags):
     """Simulate ``n_steps`` controller samples; returns -1, or the sample that diverged.
 
-    ``lift`` is :meth:`Plant.lifted` for ``m`` and ``sub_rows`` (the outputs band-limited
-    sensors and monitors read between samples)."""
+    ``lift`` is :meth:`Plant.lifted` for ``m`` and ``sub_rows`` (the outputs monitors read
+    between samples)."""
     nx = x.shape[0]
     nu = dmat.shape[1]
     ny = cmat.shape[0]
@@ -113,7 +114,6 @@ def run_loop(n_steps, m, h, delay, max_lags,
     u = np.zeros(nu)
     y = np.zeros(ny)
     bus = np.zeros(n_bus)
-    lp = np.zeros(n_sens)
     dac_prev = np.zeros(n_act)
     dac = np.zeros(n_act)
     stack = np.zeros(n_act)
@@ -140,21 +140,19 @@ def run_loop(n_steps, m, h, delay, max_lags,
         for j in range(nu):
             acc += dmat[i, j] * u[j]
         y[i] = acc
-    for s in range(n_sens):
-        lp[s] = y[int(sens_p[s, 0])]
 
     for k in range(n_steps):
         t = k * big_t
         # 1. sensors
         for s in range(n_sens):
-            val = lp[s] if sens_p[s, 3] > 0.0 else y[int(sens_p[s, 0])]
+            val = y[int(sens_p[s, 0])]
             val += noise[k, s]
             res = sens_p[s, 2]
             if res > 0.0:
                 val = res * math.floor(val / res + 0.5)
             g = sens_p[s, 1]
-            if sens_p[s, 6] > 0.0 or not math.isinf(sens_p[s, 7]):
-                val = _quantise(val * g, sens_p[s, 6], sens_p[s, 7], sens_p[s, 8]) / g
+            if sens_p[s, 4] > 0.0 or not math.isinf(sens_p[s, 5]):
+                val = _quantise(val * g, sens_p[s, 4], sens_p[s, 5], sens_p[s, 6]) / g
             bus[s] = val
             log_meas[k, s] = val
         for r in range(n_ref):
@@ -203,12 +201,6 @@ def run_loop(n_steps, m, h, delay, max_lags,
             y[i] = out[nx + i]
         for j in range(m):
             sub = nx + ny + j * n_sub   # outputs after sub-step j (the last: y)
-            for s in range(n_sens):
-                if sens_p[s, 3] > 0.0:
-                    a_lp = sens_p[s, 4]
-                    r = int(sens_p[s, 0])
-                    val = y[r] if j == m - 1 else out[sub + sub_pos[r]]
-                    lp[s] = a_lp * lp[s] + (1.0 - a_lp) * val
             for mo in range(n_mon):
                 r = int(mon_p[mo, 0])
                 val = y[r] if j == m - 1 else out[sub + sub_pos[r]]

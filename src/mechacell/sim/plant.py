@@ -303,15 +303,18 @@ class Plant:
                 p[i, 20] = 1.0
         return p, s
 
-    def sensor_arrays(self, h_ctrl: float, h_sub: float):
-        p = np.zeros((len(self.sensors), 9))
+    def sensor_arrays(self) -> np.ndarray:
+        """Per sensor ``(output, gain, resolution, noise, ADC step, lo, hi)``; a band limit
+        must first become a plant state (:meth:`with_sensor_states`)."""
+        p = np.zeros((len(self.sensors), 7))
         for i, sn in enumerate(self.sensors):
-            a = 0.0 if sn.bandwidth_hz is None else math.exp(-2 * math.pi * sn.bandwidth_hz
-                                                             * h_sub)
+            if sn.bandwidth_hz is not None:
+                raise InputError(f"sensor {sn.name!r}: simulate its band limit as a plant "
+                                 "state (Plant.with_sensor_states)")
             adc = sn.adc
-            p[i] = (sn.output, sn.gain, sn.resolution, 0.0 if sn.bandwidth_hz is None else 1.0,
-                    a, sn.noise_std, adc.step if adc else 0.0,
-                    adc.lo if adc else -math.inf, adc.hi if adc else math.inf)
+            p[i] = (sn.output, sn.gain, sn.resolution, sn.noise_std,
+                    adc.step if adc else 0.0, adc.lo if adc else -math.inf,
+                    adc.hi if adc else math.inf)
         return p
 
     def monitor_arrays(self):
