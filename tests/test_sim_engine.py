@@ -3,6 +3,8 @@ import math
 import control
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mechacell.control import PID, ControllerGraph, LTIBlock, PIDParams
 from mechacell.errors import InputError
@@ -255,3 +257,20 @@ def test_sensor_band_limit_is_exact_at_any_substep():
     assert abs(ratio) == pytest.approx(abs(lp), rel=1e-4)
     assert np.angle(ratio) == pytest.approx(np.angle(lp), abs=1e-4)
     assert res.output_names == ["x"] and res.outputs.shape == (n, 1)
+
+
+@settings(max_examples=30, deadline=None)
+@given(k=st.floats(1e2, 1e8), c=st.floats(0.1, 1e3), bw=st.floats(10.0, 2e4),
+       f=st.floats(1.0, 4e3))
+def test_sensor_state_is_the_first_order_filter(k, c, bw, f):
+    """A band-limited sensor as a plant state reads the output through exactly
+    ``1 / (1 + j f / bw)`` at every frequency, and the structure's outputs are untouched."""
+    sys = control.ss([[0, 1], [-k, -c]], [[0, 0], [1, 1]], [[1, 0]], [[0, 0]])
+    plant = Plant(sys, [ActuatorChannel(dac=None)], [Sensor(0, bandwidth_hz=bw, name="s")])
+    aug = plant.with_sensor_states()
+    assert aug.sensors[0].bandwidth_hz is None and aug.sensors[0].output == 1
+    w = 2 * np.pi * f
+    h = control.frequency_response(aug.system, [w], squeeze=False).complex[:, 0, 0]
+    h0 = control.frequency_response(sys, [w], squeeze=False).complex[0, 0, 0]
+    assert h[0] == pytest.approx(h0, rel=1e-9)
+    assert h[1] == pytest.approx(h0 / (1 + 1j * f / bw), rel=1e-9)
