@@ -62,6 +62,17 @@ def test_high_bench_two_modes_follow_the_open_loop_readings(axis):
     assert np.sqrt(np.mean(rel**2)) < 0.25 and np.max(np.abs(rel)) < 0.5
 
 
+def test_multi_frequency_tests_make_intermodulation_side_peaks():
+    """Three lines mix in the loop's limits (the amplifier's current, the voltage range;
+    the line stays with hysteresis off): X test 8 (110, 120, 130 Hz) gets a line at
+    2 x 110 - 120 = 100 Hz; a single line makes only harmonics."""
+    x = BenchAxis.build("high", "x")
+    f, a = run_thesis_test(x, "p", 8, keep_series=True).side_peak()
+    assert f == pytest.approx(100.0, abs=0.5) and a > 0.1e-6
+    f1, a1 = run_thesis_test(x, "p", 5, keep_series=True).side_peak()
+    assert a1 < 0.05e-6 and f1 == pytest.approx(360.0, abs=0.5)     # the third harmonic
+
+
 def test_bad_bench_input(low_x):
     with pytest.raises(InputError, match="bench must be"):
         BenchAxis.build("mid", "x")

@@ -172,12 +172,26 @@ def _high_bench_mismatch(rows) -> str:
     both = [(1 - r.thesis_cl_um / r.thesis_ol_um, 1 - r.twin_cl_um / r.twin_ol_um)
             for r in rows if r.thesis_ol_um >= 0.3 and r.twin_ol_um >= 0.3]
     th, tw = (100 * np.array(x) for x in zip(*both, strict=True))
+    # side peaks, one per test and controller: multi-frequency tests against single ones
+    tests = {}
+    for r in rows:
+        tests.setdefault((r.axis, r.test, r.controller), []).append(r)
+    multi = max((v for v in tests.values() if len(v) > 1), key=lambda v: v[0].side_peak_um)
+    top = multi[0]
+    other = tests.get((top.axis, top.test, "pd" if top.controller == "p" else "p"))
+    single = max(v[0].side_peak_um for v in tests.values() if len(v) == 1)
     return (f"High bench: two structural modes per axis (calibrated) leave the open-loop "
             f"readings off by up to {100 * worst:.0f} % (Tables 10-11 repeat one reading "
             f"up to 2x apart); the closed loops follow the saturation trend but contain "
             f"less than measured in {int(np.sum(tw < th))} of {len(th)} rows (mean "
-            f"{np.mean(tw):.0f} % against the thesis's {np.mean(th):.0f} %); the P "
-            f"controller's side peaks do not appear.")
+            f"{np.mean(tw):.0f} % against the thesis's {np.mean(th):.0f} %). Side peaks: "
+            f"the twin's multi-frequency tests make intermodulation lines (largest "
+            f"{top.side_peak_um:.2f} µm at {top.side_peak_hz:.0f} Hz, {top.axis.upper()} "
+            f"test {top.test} with {top.controller.upper()}"
+            + (f"; {other[0].side_peak_um:.2f} µm with {other[0].controller.upper()}"
+               if other else "")
+            + f"), but its single-frequency tests stay below {single:.2f} µm, where the "
+            f"thesis's P made a new peak in X test 5.")
 
 
 # --- workpiece holder -------------------------------------------------------------------

@@ -230,6 +230,9 @@ class BenchRow:
     thesis_cl_um: float
     twin_cl_um: float
     ol_calibrated: bool = True      # the twin's OL was fitted to this row's table
+    #: the twin's largest closed-loop line away from the disturbance's, in this test
+    side_peak_hz: float | None = None
+    side_peak_um: float | None = None
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -243,11 +246,13 @@ def bench_rows(bench: str, axis: str, twin: BenchAxis | None = None) -> list[Ben
         for ctrl, col in (("p", 3), ("pd", 4)):
             if comps[0][col] is None or ctrl not in twin.gains:
                 continue
-            r = run_thesis_test(twin, ctrl, test)
+            r = run_thesis_test(twin, ctrl, test, keep_series=True)
+            side_f, side_a = r.side_peak()
             for k, c in enumerate(comps):
                 rows.append(BenchRow(bench, axis, test, ctrl, c[0], c[1], c[2],
                                      float(r.open_loop[k] * 1e6), c[col],
-                                     float(r.closed_loop[k] * 1e6)))
+                                     float(r.closed_loop[k] * 1e6), side_peak_hz=side_f,
+                                     side_peak_um=side_a * 1e6))
     return rows
 
 
