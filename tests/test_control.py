@@ -3,6 +3,8 @@ import math
 import control
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mechacell.control import PI, PID, ControllerGraph, Linear, LTIBlock, PIDParams
 from mechacell.control.ara import ActiveResonator
@@ -109,6 +111,20 @@ def test_ara_fir_approximates_the_distributed_delay():
     exact = ara.transfer_function(1j * om) / (1j * om) ** 2
     assert abs(fir - exact) < 0.01 * abs(exact)
     assert w.sum() == pytest.approx(ara.g - ara.h)
+
+
+@settings(max_examples=40, deadline=None)
+@given(freq=st.floats(100.0, 2000.0), dt=st.sampled_from([1e-4, 5e-5, 2e-5]))
+def test_ara_window_before_a_hold_has_the_continuous_delay(freq, dt):
+    """FIR then zero-order hold (half a sample late) equals eqs. 47-50's continuous
+    distributed delay at the tuned frequency, in gain and phase."""
+    ara = ActiveResonator(1.109, 300.0, 85.72e6, freq)
+    w = ara.weights(dt, with_mass_term=False, hold=True)
+    om = ara.omega
+    fir = np.sum(w * np.exp(-1j * om * dt * np.arange(w.size))) * np.exp(-0.5j * om * dt)
+    exact = ara.g * (1 - np.exp(-1j * om * ara.tau)) / (1j * om * ara.tau)
+    assert abs(fir - exact) < 1e-9 * abs(exact)
+    assert w.size < ara.weights(dt, with_mass_term=False).size + 1    # a shorter window
 
 
 def test_lti_block_matches_python_control():

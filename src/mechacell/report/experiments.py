@@ -85,9 +85,9 @@ def _identification(res: ExperimentResult, out: Path, profile: str) -> None:
 
 # --- spindle ----------------------------------------------------------------------------
 _SPINDLE_CAUSES = {
-    "ara": "At 1300 Hz the distributed delay spans 3.85 samples; the zero-order hold, the "
-           "amplifier's 5 kHz corner and the accelerometer's band add their lag to it, "
-           "which detunes the resonator; the thesis's Simulink delay was continuous.",
+    "ara": "Detuned by 10 % the resonator amplifies more than the thesis's, with the "
+           "linear stack driven beyond its voltage range (the thesis broke a PEA in this "
+           "test).",
     "cascade": "The cascade's outer loop is a virtual mass on the primary: under the "
                "design's sensitivity bound it contains most at 80 Hz and falls off above "
                "150 Hz, where hysteresis and the voltage range take a further share. The "

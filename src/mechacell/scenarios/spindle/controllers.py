@@ -60,12 +60,16 @@ def ara_controller(axis: SpindleAxis, tuned_hz: float, dt: float):
     The resonator cancels all of the absorber's damping: the mechanical ``ca`` and the
     ``R0 Tem²`` the amplifier's output resistance adds (eq. 51); with ``ca`` alone
     (eq. 50 as printed) the 500 Hz test contains 40 % instead of 53 %.
+
+    The delay's window allows for the DAC's hold (half a sample), so the sampled loop has
+    the thesis's continuous delay at the tuned frequency: without that the 1300 Hz test
+    (the window only 3.85 samples long) amplifies instead of containing.
     """
     ara = ActiveResonator(axis.absorber_mass, axis.ca + axis.ca_electrical, axis.ka,
                           tuned_hz)
     k, bias, lo, hi = _dac(axis)
     g = ControllerGraph(N_MEASUREMENTS, dt=dt)
-    force = g.add(FIR(ara.weights(dt, with_mass_term=False)), g.measurement(0))
+    force = g.add(FIR(ara.weights(dt, with_mass_term=False, hold=True)), g.measurement(0))
     u = g.add(Linear(np.array([[1.0 / (axis.tem * k)]]), bias=[bias]), force)
     g.set_outputs([u])
     return g, -ara.h / axis.tem
