@@ -341,19 +341,27 @@ def _moving_mass(spec) -> float:
     return SpindleAxis.from_file(spec.device).absorber_mass
 
 
+def _open_loop_rows(bench, axis):
+    """Every open-loop reading of the axis's table as (freq, volts, metres); the open
+    loop is linear, so the components of a multi-frequency test count alone."""
+    comps = [c for t in bench_tests(bench, axis).values() for c in t if c[2] > 0]
+    return (np.array([c[0] for c in comps]), np.array([c[1] for c in comps]),
+            np.array([c[2] for c in comps]) * 1e-6)
+
+
 def _fit_open_loop(spec, bench, axis, free_resonance: bool, second_mode: bool = False):
     """Damping and force per volt (and the resonance, and a second mode's resonance,
-    stiffness ratio and damping) to every open-loop reading of the axis's table."""
+    stiffness ratio and damping) to every open-loop reading of the axis's table.
+
+    With the resonance free the starts do not read the file's values (a rerun must give
+    the same fit): the first mode from the reading with the most motion per volt, the
+    force per volt in closed form for each start."""
     from scipy.optimize import least_squares
 
-    # every open-loop reading of the table (the open loop is linear, so the components of
-    # a multi-frequency test count alone)
-    comps = [c for t in bench_tests(bench, axis).values() for c in t if c[2] > 0]
-    f = np.array([c[0] for c in comps])
-    v = np.array([c[1] for c in comps])
-    ol = np.array([c[2] for c in comps]) * 1e-6
+    f, v, ol = _open_loop_rows(bench, axis)
     base = getattr(getattr(spec, bench), axis)
     n_res = 1 if free_resonance else 0
+    weight = 1.0 / np.maximum(ol, 0.3e-6)   # the sensor reads in 0.3 um steps
 
     def twin_for(z):
         extra = {"resonance_hz": math.exp(z[2])} if free_resonance else {}
@@ -366,61 +374,62 @@ def _fit_open_loop(spec, bench, axis, free_resonance: bool, second_mode: bool = 
         return BenchAxis.build(bench, axis, a)
 
     def resid(z):
-        # the sensor reads in 0.3 um steps: weigh each row by its reading's resolution
-        return (twin_for(z).open_loop(f, v) - ol) / np.maximum(ol, 0.3e-6)
+        return (twin_for(z).open_loop(f, v) - ol) * weight
 
-    z0 = [math.log(base.damping_ratio), math.log(base.disturbance_n_per_v)] + (
-        [math.log(base.resonance_hz)] if free_resonance else [])
+    def with_best_gain(z):
+        unit = twin_for(z).open_loop(f, v) / math.exp(z[1])
+        g = np.sum(weight**2 * unit * ol) / np.sum(weight**2 * unit**2)
+        return [z[0], math.log(g), *z[2:]]
+
     # a damping ratio below 0.2 % is not a steel structure's (the fit would take it)
-    # and the resonance stays within an octave of the file's (beyond, the stiffness
-    # cannot carry the device's mass)
-    f1 = base.resonance_hz
-    f_max = 0.95 * math.sqrt(base.stiffness_n_per_um * 1e6 / _moving_mass(spec)) / (
-        2 * math.pi)
-    lo = [math.log(0.002), -math.inf] + ([math.log(f1 / 2)] if free_resonance else [])
-    hi = [math.log(0.2), math.inf] + ([math.log(min(2 * f1, f_max))] if free_resonance
-                                      else [])
-    starts = [z0]
+    lo, hi = [math.log(0.002), -math.inf], [math.log(0.2), math.inf]
+    starts = [[math.log(base.damping_ratio), math.log(base.disturbance_n_per_v)]]
+    if free_resonance:
+        # within an octave of the liveliest reading, and below what the stiffness can
+        # carry with the device's mass on it
+        f1 = float(f[np.argmax(ol / v)])
+        f_max = 0.95 * math.sqrt(base.stiffness_n_per_um * 1e6 / _moving_mass(spec)) / (
+            2 * math.pi)
+        lo.append(math.log(f1 / 2))
+        hi.append(math.log(min(2 * f1, f_max)))
+        starts = [[math.log(0.01), 0.0, math.log(min(q * f1, 0.99 * f_max))]
+                  for q in (0.9, 1.0, 1.1)]
     if second_mode:
-        # the second mode anywhere from 0.7 to 1.4 times the first: start from several
-        # places (the first resonance also 20 % lower), keep the best
+        # the second mode from half to twice the first: start from several places
         lo += [math.log(0.5 * f1), math.log(0.01), math.log(0.002)]
         hi += [math.log(2.0 * f1), math.log(100.0), math.log(0.2)]
-        starts = [[z0[0], z0[1], z0[2] + math.log(q), math.log(r * q * f1), 0.0,
-                   math.log(0.01)] for q in (0.8, 1.0) for r in (0.7, 0.85, 1.2, 1.4)]
+        starts = [z + [math.log(r * f1), 0.0, math.log(0.01)] for z in starts
+                  for r in (0.7, 0.85, 1.2, 1.4)]
+    if free_resonance:
+        starts = [with_best_gain(np.clip(z, lo, hi)) for z in starts]
     sols = [least_squares(resid, np.clip(z, lo, hi), bounds=(lo, hi)) for z in starts]
     sol = min(sols, key=lambda s_: s_.cost)
     return sol.x, resid(sol.x)
 
 
 def _fit_stiffness(spec, axis):
-    """Scale the high bench's stiffness (and the force per volt with it, so the open
-    loop stays fitted) to the P controller's closed-loop rows; the PD rows are then
-    predictions."""
+    """The high bench's stiffness, with the open loop refitted at each trial (the
+    device's mass does not scale with the structure, so the open-loop fit depends on
+    it), to the P controller's single-frequency closed-loop rows; the PD rows are then
+    predictions. Returns the spec with both fits in it."""
     from scipy.optimize import minimize_scalar
 
     rows = [(t[0][0], t[0][1], t[0][3]) for t in bench_tests("high", axis).values()
             if len(t) == 1]
-    base = getattr(spec.high, axis)
-    k_min = (1.2 * spec.high.model_dump()[axis]["resonance_hz"] ** 2 * 4 * math.pi**2
-             * _moving_mass(spec) * 1e-6)
 
-    def trial(logs):
-        sc = math.exp(logs)
-        return replace_axis(spec, "high", axis,
-                            stiffness_n_per_um=base.stiffness_n_per_um * sc,
-                            disturbance_n_per_v=base.disturbance_n_per_v * sc)
+    def trial(logk):
+        s_k = replace_axis(spec, "high", axis, stiffness_n_per_um=math.exp(logk))
+        return _apply_open_loop_fit(s_k, "high", axis)[0]
 
-    def cost(logs):
-        twin = BenchAxis.build("high", axis, trial(logs))
+    def cost(logk):
+        twin = BenchAxis.build("high", axis, trial(logk))
         err = 0.0
         for f, v, cl in rows:
             ours = run_bench(twin, "p", [(f, v)]).closed_loop[0] * 1e6
             err += math.log(max(ours, 0.3) / max(cl, 0.3)) ** 2
         return err
 
-    lo = math.log(k_min / base.stiffness_n_per_um)
-    res = minimize_scalar(cost, bounds=(lo, math.log(50.0)), method="bounded",
+    res = minimize_scalar(cost, bounds=(math.log(0.1), math.log(20.0)), method="bounded",
                           options={"xatol": 1e-2})
     return trial(res.x)
 
@@ -477,13 +486,10 @@ def main():  # pragma: no cover - a maintenance script
     print(f"amplifier output resistance {r0:.1f} Ohm")
     spec.amplifier.output_resistance_ohm = r0
     for bench, axis in (("low", "x"), ("low", "y"), ("high", "x"), ("high", "y")):
+        if bench == "high":
+            spec = _fit_stiffness(spec, axis)
         spec, vals, res = _apply_open_loop_fit(spec, bench, axis)
         if bench == "high":
-            # the device's mass does not scale with the stiffness, so the two fits move
-            # each other: alternate them, the open loop last
-            for _ in range(2):
-                spec = _fit_stiffness(spec, axis)
-                spec, vals, res = _apply_open_loop_fit(spec, bench, axis)
             vals["stiffness_n_per_um"] = getattr(spec.high, axis).stiffness_n_per_um
         if bench == "low":
             g, res_c = _fit_coupling(spec, axis)
