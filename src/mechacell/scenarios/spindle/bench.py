@@ -411,7 +411,7 @@ def _fit_stiffness(spec, axis):
     """The high bench's stiffness, with the open loop refitted at each trial (the
     device's mass does not scale with the structure, so the open-loop fit depends on
     it), to the P controller's single-frequency closed-loop rows; the PD rows are then
-    predictions. Returns the spec with both fits in it."""
+    predictions. Returns what :func:`_apply_open_loop_fit` returns at that stiffness."""
     from scipy.optimize import minimize_scalar
 
     rows = [(t[0][0], t[0][1], t[0][3]) for t in bench_tests("high", axis).values()
@@ -419,10 +419,10 @@ def _fit_stiffness(spec, axis):
 
     def trial(logk):
         s_k = replace_axis(spec, "high", axis, stiffness_n_per_um=math.exp(logk))
-        return _apply_open_loop_fit(s_k, "high", axis)[0]
+        return _apply_open_loop_fit(s_k, "high", axis)
 
     def cost(logk):
-        twin = BenchAxis.build("high", axis, trial(logk))
+        twin = BenchAxis.build("high", axis, trial(logk)[0])
         err = 0.0
         for f, v, cl in rows:
             ours = run_bench(twin, "p", [(f, v)]).closed_loop[0] * 1e6
@@ -487,10 +487,10 @@ def main():  # pragma: no cover - a maintenance script
     spec.amplifier.output_resistance_ohm = r0
     for bench, axis in (("low", "x"), ("low", "y"), ("high", "x"), ("high", "y")):
         if bench == "high":
-            spec = _fit_stiffness(spec, axis)
-        spec, vals, res = _apply_open_loop_fit(spec, bench, axis)
-        if bench == "high":
+            spec, vals, res = _fit_stiffness(spec, axis)
             vals["stiffness_n_per_um"] = getattr(spec.high, axis).stiffness_n_per_um
+        else:
+            spec, vals, res = _apply_open_loop_fit(spec, bench, axis)
         if bench == "low":
             g, res_c = _fit_coupling(spec, axis)
             spec = replace_axis(spec, bench, axis, coupling_n_per_v=g)
