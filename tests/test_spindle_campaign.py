@@ -125,3 +125,56 @@ def test_designs_round_trip_through_the_cache(camp, tmp_path, monkeypatch):
     again = cached_json("t", ["a", 1], lambda: calls.append(1) or {"x": 2.0})
     other = cached_json("t", ["a", 2], lambda: calls.append(1) or {"x": 3.0})
     assert first == again == {"x": 1.5} and other == {"x": 3.0} and len(calls) == 2
+
+
+def test_inner_pi_meets_both_thesis_margins(camp):
+    """Kp sets the gain margin; the command filter's corner, solved for, the phase margin.
+    Checked on the loop rebuilt here, the filter stepped by Tustin as the graph steps it."""
+    import math
+
+    import control
+
+    from mechacell.control.filters import lowpass
+    from mechacell.scenarios.spindle.design import tune_inner_pi
+
+    axis, dt = camp.axis, camp.dt
+    inner = camp.design("cascade").inner
+    plant = control.sample_system(axis.eq51(k_amp=axis.amplifier.gain), dt, "zoh")
+    pi = control.tf([inner.kp * inner.ti, inner.kp], [inner.ti, 0.0]) * lowpass(
+        inner.filter_hz, 1)
+    gm, pm, *_ = control.stability_margins(control.sample_system(pi, dt, "tustin") * plant,
+                                           method="frd")
+    assert 20 * math.log10(gm) == pytest.approx(12.6, abs=0.05)
+    assert pm == pytest.approx(58.7, abs=0.1)
+    assert 0 < inner.filter_hz < 0.5 / dt
+    # without the filter the same gain margin leaves an almost pure integrator's 90 deg
+    plain = tune_inner_pi(axis, dt, camp.spec.band_hz, 12.6, 0.9)
+    assert plain.filter_hz is None and plain.phase_margin_deg > 80
+    assert plain.kp < inner.kp          # the filter lets the gain margin allow more gain
+    with pytest.raises(InputError, match="no command filter"):
+        tune_inner_pi(axis, dt, camp.spec.band_hz, 12.6, 0.9, phase_margin_deg=89.9)
+
+
+def test_detuned_ara_amplification_is_the_continuous_loops(camp):
+    """Tuned to 500 Hz and driven at 550 Hz, the resonator on the continuous, unsampled
+    loop (eqs. 47-50 with the exact delay) amplifies as the sampled simulation does: the
+    miss against the thesis's 2.4 um is the device model's, not the sampling's."""
+    from mechacell.control.ara import ActiveResonator
+    from mechacell.devices.spindle import INPUTS, OUTPUTS
+
+    ax = camp.axis_for("ara")
+    ara = ActiveResonator(ax.absorber_mass, ax.ca + ax.ca_electrical, ax.ka, 500.0)
+    sys = ax.statespace("active")
+    s = 2j * np.pi * 550.0
+
+    def g(out, inp):
+        o, i = OUTPUTS.index(out), INPUTS.index(inp)
+        x = np.linalg.solve(s * np.eye(sys.nstates) - sys.A, sys.B[:, i])
+        return sys.C[o] @ x + sys.D[o, i]
+
+    k = complex(ara.transfer_function(s)) / s**2 / ax.tem        # volts per m/s^2 of aa
+    loop = g("x1", "f_ext") + g("x1", "v") * k * g("aa", "f_ext") / (1 - g("aa", "v") * k)
+    ratio = abs(loop / ax.force_response([550.0], "passive")[0])
+    sim = camp.run("ara", 3)
+    assert ratio > 1.5
+    assert sim.active[0] / sim.passive[0] == pytest.approx(ratio, rel=0.05)

@@ -87,11 +87,14 @@ def _identification(res: ExperimentResult, out: Path, profile: str) -> None:
 _SPINDLE_CAUSES = {
     "ara": "Detuned by 10 % the resonator amplifies more than the thesis's, with the "
            "linear stack driven beyond its voltage range (the thesis broke a PEA in this "
-           "test).",
-    "cascade": "The cascade's outer loop is a virtual mass on the primary: under the "
-               "design's sensitivity bound it contains most at 80 Hz and falls off above "
-               "150 Hz, where hysteresis and the voltage range take a further share. The "
-               "thesis's primary structure and filters are not published.",
+           "test). The continuous, unsampled loop amplifies as much: the amplification "
+           "is set by the primary structure at 550 Hz, which the thesis does not give.",
+    "cascade": "The cascade's outer loop is a virtual mass on the primary; its inner PI "
+               "meets the thesis's two margins through a command filter whose corner is "
+               "solved for. It contains less than the thesis at 160 Hz (test 5, where the "
+               "thesis's row is above its own 150 Hz one), and at 300 Hz hysteresis takes "
+               "8 points from the linear design. The thesis's primary structure and "
+               "filters are not published.",
     "pd": "The P/PD's band-pass has its first-order low-pass edge below the band, so the "
           "loop feeds back the displacement's integral, a virtual damper; under the "
           "calibrated sensitivity bound it does not reach the thesis's 80 Hz and 160 Hz "

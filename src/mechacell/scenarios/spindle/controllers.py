@@ -87,8 +87,9 @@ def pd_graph(axis: SpindleAxis, design: PDDesign, dt: float) -> ControllerGraph:
 
 
 def cascade_graph(axis: SpindleAxis, design: CascadeDesign, dt: float) -> ControllerGraph:
-    """Outer P on the double-integrated ``a1``; inner PI on the observed elongation; the
-    observer is told the voltage commanded one sample earlier."""
+    """Outer P on the double-integrated ``a1``; inner PI on the observed elongation,
+    through its command filter; the observer is told the voltage commanded one sample
+    earlier."""
     from ...control.filters import filtered_double_integrator
 
     k, bias, lo, hi = _dac(axis)
@@ -105,6 +106,9 @@ def cascade_graph(axis: SpindleAxis, design: CascadeDesign, dt: float) -> Contro
     inner = design.inner
     u = g.add(PID(PIDParams(kp=inner.kp, ti=inner.ti, tt=inner.tt, u_min=lo, u_max=hi)),
               e_ref, e_hat)
+    if inner.filter_hz:
+        # a unit-gain first-order low-pass keeps a limited command within its limits
+        u = g.add(LTIBlock(inner.command_filter()), u)
     g.close(prev, u)
     g.set_outputs([u])
     return g

@@ -135,6 +135,13 @@ class InnerPI:
     pole_hz: float     # the real pole Ti cancels
     gain_margin_db: float
     phase_margin_deg: float
+    filter_hz: float | None = None   # first-order low-pass on the PI's command
+
+    def command_filter(self):
+        """The PI's output filter as a continuous system (a unit gain without one)."""
+        import control
+
+        return control.ss(lowpass(self.filter_hz, 1)) if self.filter_hz else control.ss(1.0)
 
 
 def first_order_pole(system, band_hz) -> float:
@@ -156,24 +163,49 @@ def first_order_pole(system, band_hz) -> float:
 
 
 def tune_inner_pi(axis: SpindleAxis, dt: float, band_hz, gain_margin_db: float,
-                  tt_over_ti: float) -> InnerPI:
-    """The thesis's inner PI on eq. 51 (DAC volts in), sampled at ``dt``."""
+                  tt_over_ti: float, phase_margin_deg: float | None = None) -> InnerPI:
+    """The thesis's inner PI on eq. 51 (DAC volts in), sampled at ``dt``.
+
+    Ti cancels the real pole, Kp sets the gain margin. With ``phase_margin_deg`` the PI
+    drives the DAC through a first-order low-pass (the thesis's filter "to avoid any
+    high-frequency unreal activation", its corner not given) whose corner is the one at
+    which the PI meets both margins: one gain cannot set two margins, a gain and a
+    corner can. The filter takes the absorber resonance's peak out of the loop, so the
+    gain margin allows a larger gain.
+    """
     import control
+    from scipy.optimize import brentq
 
     plant = axis.eq51(k_amp=axis.amplifier.gain)
     p = first_order_pole(plant, band_hz)
     ti = 1.0 / p
     gd = control.sample_system(plant, dt, "zoh")
 
-    def margins(kp):
-        cd = control.sample_system(control.tf([kp * ti, kp], [ti, 0.0]), dt, "tustin")
+    def margins(kp, fc):
+        pi = control.tf([kp * ti, kp], [ti, 0.0])
+        if fc:
+            pi = pi * lowpass(fc, 1)
+        cd = control.sample_system(pi, dt, "tustin")
         gm, pm, *_ = control.stability_margins(cd * gd, method="frd")
         return 20 * math.log10(gm), pm
 
-    gm1, _ = margins(1.0)
-    kp = 10 ** ((gm1 - gain_margin_db) / 20)
-    gm, pm = margins(kp)
-    return InnerPI(kp, ti, tt_over_ti * ti, p / (2 * math.pi), gm, float(pm))
+    def design(fc):
+        gm1, _ = margins(1.0, fc)
+        kp = 10 ** ((gm1 - gain_margin_db) / 20)
+        return kp, *margins(kp, fc)
+
+    fc = None
+    if phase_margin_deg is not None:
+        nyquist = 0.5 / dt
+        lo, hi = 0.01 * nyquist, 0.99 * nyquist
+        pm_lo, pm_hi = design(lo)[2], design(hi)[2]
+        if not pm_lo < phase_margin_deg < pm_hi:
+            raise InputError(f"no command filter gives the inner PI both a "
+                             f"{gain_margin_db} dB gain margin and a {phase_margin_deg} deg "
+                             f"phase margin (phase margins {pm_lo:.1f}-{pm_hi:.1f} deg)")
+        fc = brentq(lambda f: design(f)[2] - phase_margin_deg, lo, hi, xtol=1e-6)
+    kp, gm, pm = design(fc)
+    return InnerPI(kp, ti, tt_over_ti * ti, p / (2 * math.pi), gm, float(pm), fc)
 
 
 def observer_system(axis: SpindleAxis, pole_hz: float):
@@ -219,8 +251,8 @@ def cascade_controller(axis: SpindleAxis, inner: InnerPI, outer_kp: float,
     linear system ``[aa, a1] -> v`` (limits left out).
 
     States: the observer's two and the double integrator's two (Tustin, as the graph's
-    LTI blocks), the PI's integral (forward difference, as the PID kernel) and the
-    command of the previous sample, which the observer is told.
+    LTI blocks), the PI's integral (forward difference, as the PID kernel), the command
+    filter's (Tustin) and the command of the previous sample, which the observer is told.
     """
     import control
 
@@ -228,19 +260,27 @@ def cascade_controller(axis: SpindleAxis, inner: InnerPI, outer_kp: float,
     obs = control.sample_system(observer_system(axis, observer_pole_hz), dt, "tustin")
     di = control.sample_system(control.ss(filtered_double_integrator(integrator_corner_hz)),
                                dt, "tustin")
-    no, nd = obs.nstates, di.nstates
-    n = no + nd + 2
-    io, idi, ii, iv = slice(0, no), slice(no, no + nd), no + nd, no + nd + 1
+    filt = inner.command_filter()
+    if filt.nstates:
+        filt = control.sample_system(filt, dt, "tustin")
+    no, nd, nf = obs.nstates, di.nstates, filt.nstates
+    n = no + nd + nf + 2
+    io, idi = slice(0, no), slice(no, no + nd)
+    ii, jf, iv = no + nd, slice(no + nd + 1, no + nd + 1 + nf), n - 1
     # error = outer_kp x1_hat - e_hat, in states X and inputs y = [aa, a1]
     ex = np.zeros(n)
     ex[io] = -obs.C[0]
     ex[iv] = -obs.D[0, 0]
     ex[idi] = outer_kp * di.C[0]
     ey = np.array([-obs.D[0, 2], -obs.D[0, 1] + outer_kp * di.D[0, 0]])
-    # v = k_amp (kp error + I)
-    cx = k_amp * inner.kp * ex
-    cx[ii] += k_amp
-    cy = k_amp * inner.kp * ey
+    # the PI's command u = kp error + I; the DAC's w = filter(u); v = k_amp w
+    ux = inner.kp * ex
+    ux[ii] += 1.0
+    uy = inner.kp * ey
+    wx = float(filt.D[0, 0]) * ux
+    wx[jf] += filt.C[0]
+    wy = float(filt.D[0, 0]) * uy
+    cx, cy = k_amp * wx, k_amp * wy
     a = np.zeros((n, n))
     b = np.zeros((n, 2))
     a[io, io] = obs.A
@@ -253,6 +293,10 @@ def cascade_controller(axis: SpindleAxis, inner: InnerPI, outer_kp: float,
     a[ii] = gain * ex
     a[ii, ii] += 1.0
     b[ii] = gain * ey
+    if nf:
+        a[jf] = np.outer(filt.B[:, 0], ux)
+        a[jf, jf] += filt.A
+        b[jf] = np.outer(filt.B[:, 0], uy)
     a[iv] = cx
     b[iv] = cy
     return control.ss(a, b, cx[None, :], cy[None, :], dt)
@@ -266,7 +310,8 @@ def tune_cascade(axis: SpindleAxis, spec: SpindleCampaignSpec) -> CascadeDesign:
 
     cs = spec.cascade
     dt = 1.0 / spec.fs_hz
-    inner = tune_inner_pi(axis, dt, spec.band_hz, cs.inner_gain_margin_db, cs.tt_over_ti)
+    inner = tune_inner_pi(axis, dt, spec.band_hz, cs.inner_gain_margin_db, cs.tt_over_ti,
+                          cs.inner_phase_margin_deg)
     band = np.geomspace(spec.band_hz[0], spec.band_hz[1], 8)
 
     def build(z):

@@ -42,6 +42,7 @@ class _Ara(StrictModel):
 
 class _Cascade(StrictModel):
     inner_gain_margin_db: float = Field(gt=0)
+    inner_phase_margin_deg: float | None = Field(default=None, gt=0, lt=90)
     tt_over_ti: float = Field(gt=0)
     observer_pole_hz: float = Field(gt=0)
     integrator_corner_hz: tuple[float, float]
