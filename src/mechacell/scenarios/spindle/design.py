@@ -44,24 +44,20 @@ __all__ = ["to_dict", "from_dict", "InnerPI", "CascadeDesign", "PDDesign", "obse
 # --- loop analysis ----------------------------------------------------------------------
 def _sampled_plant(axis: SpindleAxis, dt: float, measured):
     """``[v, f_ext] -> [x1, *measured]`` through the accelerometers' first-order band
-    limit, zero-order-hold sampled at ``dt`` (the DAC holds each command)."""
+    limit, zero-order-hold sampled at ``dt`` (the DAC holds each command): the linear
+    part of the plant the simulator runs, its band limits as states
+    (:meth:`~mechacell.sim.plant.Plant.with_sensor_states`)."""
     import control
 
-    plant = axis.statespace("active")
-    nm = len(measured)
-    wb = 2 * math.pi * axis.accel_bandwidth_hz
-    rows = [OUTPUTS.index(m) for m in measured]
-    sens = control.ss(-wb * np.eye(nm), wb * np.eye(nm), np.eye(nm), np.zeros((nm, nm)))
+    from ...sim.plant import Sensor
+
+    sensors = [Sensor(OUTPUTS.index(m), bandwidth_hz=axis.accel_bandwidth_hz, name=m)
+               for m in measured]
+    plant = axis.plant("active", hysteresis=False, creep=False,
+                       sensors=sensors).with_sensor_states()
+    rows = [OUTPUTS.index("x1")] + [sn.output for sn in plant.sensors]
     cols = [INPUTS.index("v"), INPUTS.index("f_ext")]
-    meas = sens * plant[rows, cols]
-    x1 = plant[[OUTPUTS.index("x1")], cols]
-    both = control.ss(np.block([[x1.A, np.zeros((x1.nstates, meas.nstates))],
-                                [np.zeros((meas.nstates, x1.nstates)), meas.A]]),
-                      np.vstack([x1.B, meas.B]),
-                      np.block([[x1.C, np.zeros((1, meas.nstates))],
-                                [np.zeros((nm, x1.nstates)), meas.C]]),
-                      np.vstack([x1.D, meas.D]))
-    return control.sample_system(both, dt, "zoh")
+    return control.sample_system(plant.system[rows, cols], dt, "zoh")
 
 
 def _discrete(controller, dt: float):
