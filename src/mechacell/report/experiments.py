@@ -93,12 +93,14 @@ _SPINDLE_CAUSES = {
                "meets the thesis's two margins through a command filter whose corner is "
                "solved for. It contains less than the thesis at 160 Hz (test 5, where the "
                "thesis's row is above its own 150 Hz one), and at 300 Hz hysteresis takes "
-               "8 points from the linear design. The thesis's primary structure and "
+               "a share of the linear design's containment. The thesis's primary structure and "
                "filters are not published.",
     "pd": "The P/PD's band-pass has its first-order low-pass edge below the band, so the "
-          "loop feeds back the displacement's integral, a virtual damper; under the "
-          "calibrated sensitivity bound it does not reach the thesis's 80 Hz and 160 Hz "
-          "rows, and hysteresis takes a few points from the linear design.",
+          "loop feeds back the displacement's integral, a virtual damper. Under the "
+          "calibrated sensitivity bound it contains less at 80 Hz than the thesis's "
+          "88-92 %, and a looser bound trades the 300 Hz rows for it (docs/spindle.md). At "
+          "160 Hz (test 5) the thesis's row is above its own 150 Hz one; the twin's is "
+          "below, as its linear design is.",
 }
 
 

@@ -178,8 +178,7 @@ class SpindleAxis:
 
     @property
     def c1(self) -> float:
-        return 2 * self.primary_damping_ratio * math.sqrt(self.primary_stiffness
-                                                          * self.primary_mass)
+        return float(self._primary_modes()[1][0])
 
     def _primary_modes(self):
         """(masses, dampings, stiffnesses) of the primary's modes, the first one first."""

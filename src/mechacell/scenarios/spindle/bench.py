@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cache
 
 import numpy as np
 
@@ -335,10 +336,11 @@ def _fit_amplifier(spec):
     return math.exp(res.x)
 
 
-def _moving_mass(spec) -> float:
+@cache
+def _moving_mass(device: str) -> float:
     from ...devices.spindle import SpindleAxis
 
-    return SpindleAxis.from_file(spec.device).absorber_mass
+    return SpindleAxis.from_file(device).absorber_mass
 
 
 def _open_loop_rows(bench, axis):
@@ -388,7 +390,7 @@ def _fit_open_loop(spec, bench, axis, free_resonance: bool, second_mode: bool = 
         # within an octave of the liveliest reading, and below what the stiffness can
         # carry with the device's mass on it
         f1 = float(f[np.argmax(ol / v)])
-        f_max = 0.95 * math.sqrt(base.stiffness_n_per_um * 1e6 / _moving_mass(spec)) / (
+        f_max = 0.95 * math.sqrt(base.stiffness_n_per_um * 1e6 / _moving_mass(spec.device)) / (
             2 * math.pi)
         lo.append(math.log(f1 / 2))
         hi.append(math.log(min(2 * f1, f_max)))
