@@ -178,3 +178,14 @@ def test_detuned_ara_amplification_is_the_continuous_loops(camp):
     sim = camp.run("ara", 3)
     assert ratio > 1.5
     assert sim.active[0] / sim.passive[0] == pytest.approx(ratio, rel=0.05)
+
+
+@pytest.mark.parametrize("controller", ["cascade", "pd"])
+def test_stroke_is_not_what_binds_at_300_hz(camp, controller):
+    """At 300 Hz (test 2) the feedback designs swing the stack well inside its range: the
+    loop's sensitivity bound, not the stroke, limits containment there."""
+    r = camp.run(controller, 2, keep_series=True)
+    ax = camp.axis_for(controller)
+    swing = r.series["active"].amplitudes("v_stack", r.freqs_hz, t_start=0.5, t_end=1.0)[0]
+    assert swing < 0.5 * (ax.voltage_max - ax.voltage_min) / 2
+    assert 0 < r.containment()[0] < 50
