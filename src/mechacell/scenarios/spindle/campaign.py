@@ -71,9 +71,10 @@ def _designs(axis: SpindleAxis, spec_json: str):
     spec = SpindleCampaignSpec.model_validate_json(spec_json)
 
     def compute():
+        p = tune_pd(axis, spec, derivative=False)
         return {"cascade": design.to_dict(tune_cascade(axis, spec)),
-                "pd": design.to_dict(tune_pd(axis, spec)),
-                "p": design.to_dict(tune_pd(axis, spec, derivative=False))}
+                "pd": design.to_dict(tune_pd(axis, spec, p_design=p)),
+                "p": design.to_dict(p)}
 
     root = resources.files("mechacell")
     code = [(root / p).read_bytes() for p in ("scenarios/spindle/design.py",

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -42,11 +43,13 @@ __all__ = ["to_dict", "from_dict", "InnerPI", "CascadeDesign", "PDDesign", "obse
 
 
 # --- loop analysis ----------------------------------------------------------------------
+@lru_cache(maxsize=8)
 def _sampled_plant(axis: SpindleAxis, dt: float, measured):
     """``[v, f_ext] -> [x1, *measured]`` through the accelerometers' first-order band
     limit, zero-order-hold sampled at ``dt`` (the DAC holds each command): the linear
     part of the plant the simulator runs, its band limits as states
-    (:meth:`~mechacell.sim.plant.Plant.with_sensor_states`)."""
+    (:meth:`~mechacell.sim.plant.Plant.with_sensor_states`). Cached: every trial of a
+    design search reads the same one; ``measured`` is a tuple."""
     import control
 
     from ...sim.plant import Sensor
@@ -377,8 +380,10 @@ class PDDesign:
         return control.ss(self.law()) * self.estimator()
 
 
-def tune_pd(axis: SpindleAxis, spec: SpindleCampaignSpec, *, derivative: bool = True
-            ) -> PDDesign:
+def tune_pd(axis: SpindleAxis, spec: SpindleCampaignSpec, *, derivative: bool = True,
+            p_design: PDDesign | None = None) -> PDDesign:
+    """The P (``derivative=False``) or PD design; the PD search starts from the P design
+    (``p_design`` if already made, so that it is not searched twice)."""
     from scipy.optimize import differential_evolution
 
     ps = spec.pd
@@ -406,7 +411,7 @@ def tune_pd(axis: SpindleAxis, spec: SpindleCampaignSpec, *, derivative: bool = 
     # P is PD with Td = 0: start the PD search from the P design so it can only improve
     x0 = None
     if derivative:
-        p = tune_pd(axis, spec, derivative=False)
+        p = p_design or tune_pd(axis, spec, derivative=False)
         x0 = [math.log(p.kp), 0.0, math.log(p.bandpass_hz[0]), math.log(p.bandpass_hz[1])]
     res = differential_evolution(cost, bounds, seed=1, tol=1e-3, maxiter=25, popsize=8,
                                  polish=False, x0=x0)
