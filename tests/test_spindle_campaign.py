@@ -189,3 +189,16 @@ def test_stroke_is_not_what_binds_at_300_hz(camp, controller):
     swing = r.series["active"].amplitudes("v_stack", r.freqs_hz, t_start=0.5, t_end=1.0)[0]
     assert swing < 0.5 * (ax.voltage_max - ax.voltage_min) / 2
     assert 0 < r.containment()[0] < 50
+
+
+def test_campaign_file_refuses_an_impossible_phase_margin(tmp_path):
+    from importlib import resources
+
+    from mechacell.scenarios.spindle.spec import load_spindle_campaign
+
+    text = (resources.files("mechacell") / "data/scenarios/spindle.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("inner_phase_margin_deg = 58.7",
+                                "inner_phase_margin_deg = 120"))
+    with pytest.raises(InputError, match="inner_phase_margin_deg.*less than 90"):
+        load_spindle_campaign(bad)
