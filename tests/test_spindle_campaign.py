@@ -160,7 +160,7 @@ def test_detuned_ara_amplification_is_the_continuous_loops(camp):
     loop (eqs. 47-50 with the exact delay) amplifies as the sampled simulation does: the
     miss against the thesis's 2.4 um is the device model's, not the sampling's."""
     from mechacell.control.ara import ActiveResonator
-    from mechacell.devices.spindle import INPUTS, OUTPUTS
+    from mechacell.devices.spindle.model import response
 
     ax = camp.axis_for("ara")
     ara = ActiveResonator(ax.absorber_mass, ax.ca + ax.ca_electrical, ax.ka, 500.0)
@@ -168,9 +168,7 @@ def test_detuned_ara_amplification_is_the_continuous_loops(camp):
     s = 2j * np.pi * 550.0
 
     def g(out, inp):
-        o, i = OUTPUTS.index(out), INPUTS.index(inp)
-        x = np.linalg.solve(s * np.eye(sys.nstates) - sys.A, sys.B[:, i])
-        return sys.C[o] @ x + sys.D[o, i]
+        return response(sys, [550.0], out, inp)[0]
 
     k = complex(ara.transfer_function(s)) / s**2 / ax.tem        # volts per m/s^2 of aa
     loop = g("x1", "f_ext") + g("x1", "v") * k * g("aa", "f_ext") / (1 - g("aa", "v") * k)

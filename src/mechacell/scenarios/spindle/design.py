@@ -140,7 +140,15 @@ class InnerPI:
         """The PI's output filter as a continuous system (a unit gain without one)."""
         import control
 
-        return control.ss(lowpass(self.filter_hz, 1)) if self.filter_hz else control.ss(1.0)
+        return control.ss(_command_filter(self.filter_hz))
+
+
+def _command_filter(filter_hz: float | None):
+    """The inner PI's command filter as a transfer function: the one definition that the
+    margin tuning, the design model and the controller graph share."""
+    import control
+
+    return lowpass(filter_hz, 1) if filter_hz else control.tf([1.0], [1.0])
 
 
 def first_order_pole(system, band_hz) -> float:
@@ -181,9 +189,7 @@ def tune_inner_pi(axis: SpindleAxis, dt: float, band_hz, gain_margin_db: float,
     gd = control.sample_system(plant, dt, "zoh")
 
     def margins(kp, fc):
-        pi = control.tf([kp * ti, kp], [ti, 0.0])
-        if fc:
-            pi = pi * lowpass(fc, 1)
+        pi = control.tf([kp * ti, kp], [ti, 0.0]) * _command_filter(fc)
         cd = control.sample_system(pi, dt, "tustin")
         gm, pm, *_ = control.stability_margins(cd * gd, method="frd")
         return 20 * math.log10(gm), pm
