@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 from mechacell.cli.main import app
 from mechacell.control.blocks import Linear
 from mechacell.control.graph import ControllerGraph
-from mechacell.errors import InputError
+from mechacell.errors import DesignError, InputError
 from mechacell.scenarios.spindle.campaign import SpindleCampaign
 
 
@@ -151,7 +151,7 @@ def test_inner_pi_meets_both_thesis_margins(camp):
     plain = tune_inner_pi(axis, dt, camp.spec.band_hz, 12.6, 0.9)
     assert plain.filter_hz is None and plain.phase_margin_deg > 80
     assert plain.kp < inner.kp          # the filter lets the gain margin allow more gain
-    with pytest.raises(InputError, match="no command filter"):
+    with pytest.raises(DesignError, match="no command filter"):
         tune_inner_pi(axis, dt, camp.spec.band_hz, 12.6, 0.9, phase_margin_deg=89.9)
 
 

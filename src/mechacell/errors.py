@@ -1,22 +1,87 @@
-"""Errors that carry a message meant for the user.
+"""Errors that carry a message meant for the user, one class per kind of failure.
 
-Library code raises :class:`InputError` for anything the caller can fix (a malformed
-file, a NaN, an out-of-range value); the CLI turns it into one line and exit code 2.
+Library code raises the class that says what happened; the CLI prints the message on one
+line and exits with the class's code (``exit_code``), never with a traceback:
+
+=====================  ====  =========================================================
+class                  exit  what happened
+=====================  ====  =========================================================
+InputError             2     bad input the caller can fix: a malformed file, a NaN, an
+                             out-of-range value, an output that already exists
+DesignError            3     valid input, but no design meets its targets (a margin, a
+                             sensitivity bound) within the allowed search
+ConvergenceError       4     a numerical inverse or iteration did not converge (the
+                             Bouc-Wen inverse)
+SimulationDiverged     5     a simulated loop went unstable (a state stopped being
+                             finite)
+SearchWorkerError      6     a worker of the hyperparameter search crashed or its
+                             storage failed
+(Ctrl-C)               130   interrupted by the user; finished files are kept, partial
+                             ones removed
+=====================  ====  =========================================================
+
+``docs/errors.md`` and ``mechacell --help`` list the same table.
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["MechacellError", "InputError", "require_finite", "require_positive"]
+__all__ = ["MechacellError", "InputError", "DesignError", "ConvergenceError",
+           "SimulationDiverged", "SearchWorkerError", "ERROR_CLASSES", "EXIT_CODES",
+           "EXIT_INTERRUPTED", "require_finite", "require_positive", "require_int"]
 
 
 class MechacellError(Exception):
     """Base class of the errors mechacell raises on purpose."""
 
+    exit_code = 1
+    summary = "an error"
+
 
 class InputError(MechacellError, ValueError):
     """Bad input: the message names the field and the offending value."""
+
+    exit_code = 2
+    summary = "bad input (a file, a value, an output that exists)"
+
+
+class DesignError(MechacellError):
+    """No design meets its targets: the message names the target and how close it got."""
+
+    exit_code = 3
+    summary = "no design meets its targets"
+
+
+class ConvergenceError(MechacellError, ArithmeticError):
+    """A numerical inverse or iteration did not converge."""
+
+    exit_code = 4
+    summary = "a numerical inverse did not converge"
+
+
+class SimulationDiverged(MechacellError):
+    """A simulated loop went unstable: a state stopped being finite."""
+
+    exit_code = 5
+    summary = "a simulation diverged"
+
+
+class SearchWorkerError(MechacellError):
+    """A search worker crashed, or the search's storage could not be used."""
+
+    exit_code = 6
+    summary = "a search worker or its storage failed"
+
+
+#: exit code of an interrupted command (the shell's convention for SIGINT)
+EXIT_INTERRUPTED = 130
+
+#: the error classes in the order of the table above
+ERROR_CLASSES = (InputError, DesignError, ConvergenceError, SimulationDiverged,
+                 SearchWorkerError)
+#: every class's name and its exit code
+EXIT_CODES = {cls.__name__: cls.exit_code for cls in ERROR_CLASSES}
 
 
 def require_finite(name: str, value: float) -> float:
@@ -37,3 +102,18 @@ def require_positive(name: str, value: float, *, allow_zero: bool = False) -> fl
         bound = ">= 0" if allow_zero else "> 0"
         raise InputError(f"{name} must be {bound}, got {value!r}")
     return x
+
+
+def require_int(name: str, value: int, *, low: int | None = None,
+                high: int | None = None) -> int:
+    """Return ``value`` as int within ``[low, high]`` (either open), else raise
+    :class:`InputError` naming ``name`` and the range."""
+    if isinstance(value, bool) or int(value) != value:
+        raise InputError(f"{name} must be a whole number, got {value!r}")
+    v = int(value)
+    if (low is not None and v < low) or (high is not None and v > high):
+        lo = "" if low is None else f">= {low}"
+        hi = "" if high is None else f"<= {high}"
+        raise InputError(f"{name} must be {' and '.join(s for s in (lo, hi) if s)}, "
+                         f"got {value!r}")
+    return v

@@ -11,7 +11,7 @@ import typer
 from rich.console import Console
 from rich.text import Text
 
-from ..errors import MechacellError
+from ..errors import ERROR_CLASSES, EXIT_INTERRUPTED, MechacellError
 
 # markup off: unit labels such as "[mm]" or "[Hz]" would otherwise be read as style tags
 # and vanish from tables and messages; styled words go through ``styled``
@@ -25,6 +25,10 @@ def styled(word: str, style: str, rest: str = "") -> Text:
 
 EXIT_BAD_INPUT = 2
 
+#: the exit codes, for ``--help``'s epilogue (the table of :mod:`mechacell.errors`)
+EXIT_EPILOG = ("Exit codes: 0 done; 1 an experiment of reproduce failed; "
+               + "; ".join(f"{c.exit_code} {c.summary}" for c in ERROR_CLASSES)
+               + f"; {EXIT_INTERRUPTED} interrupted (Ctrl-C). See docs/errors.md.")
 
 def _default(o):
     if isinstance(o, np.ndarray):
@@ -38,30 +42,64 @@ def print_json(obj) -> None:
     sys.stdout.write(json.dumps(obj, default=_default, indent=2) + "\n")
 
 
+def _fail(message: str, code: int):
+    err_console.print(styled("error:", "bold red", f" {message}"), highlight=False)
+    raise typer.Exit(code) from None
+
+
 def friendly_errors(fn):
-    """Turn library errors into one line on stderr and exit code 2, no traceback."""
+    """Turn library errors into one line on stderr and the error class's exit code (see
+    :mod:`mechacell.errors`), file-system errors into exit 2, Ctrl-C into exit 130; never
+    a traceback."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         try:
             return fn(*args, **kwargs)
         except MechacellError as e:
-            err_console.print(styled("error:", "bold red", f" {e}"), highlight=False)
-            raise typer.Exit(EXIT_BAD_INPUT) from None
-        except (FileNotFoundError, IsADirectoryError, PermissionError) as e:
-            err_console.print(styled("error:", "bold red", f" {e.strerror}: {e.filename}"),
-                              highlight=False)
-            raise typer.Exit(EXIT_BAD_INPUT) from None
+            _fail(str(e), e.exit_code)
+        except OSError as e:
+            if e.filename is None:
+                _fail(f"{e.strerror or e}", EXIT_BAD_INPUT)
+            _fail(f"{e.strerror}: {e.filename}", EXIT_BAD_INPUT)
+        except MemoryError:
+            _fail("out of memory: ask for less (a smaller --n, fewer samples)", EXIT_BAD_INPUT)
+        except KeyboardInterrupt:
+            _fail("interrupted; finished files are kept, partial ones removed",
+                  EXIT_INTERRUPTED)
 
     return wrapper
 
+#: ``--force`` of every command that writes files
+FORCE = typer.Option(False, "--force", help="replace output files that already exist")
 
-def save_plot(out: dict, key: str, path, make_figure) -> None:
+
+def check_outputs(force: bool, *, plots=(), files=()) -> None:
+    """Check every output path before the work (format, folder, not existing unless
+    ``force``), so a bad or taken name costs no computation. ``None`` entries are skipped."""
+    from ..io.files import check_new
+    from ..report.figures import figure_path
+
+    for p in plots:
+        if p is not None:
+            figure_path(p, overwrite=force)
+    for p in files:
+        if p is not None:
+            check_new(p, overwrite=force)
+
+
+def save_plot(out: dict, key: str, path, make_figure, force: bool = False) -> None:
     """Draw ``make_figure()`` into ``path`` (when given) and record it under ``out[key]``."""
     if path is None:
         return
-    from ..report.figures import figure_path, save
+    from ..report.figures import save
 
-    path = figure_path(path)       # before drawing: a bad name costs no computation
-    save(make_figure(), path)
-    out[key] = str(path)
+    out[key] = str(save(make_figure(), path, overwrite=force))
+
+
+def write_markdown(path, text: str, force: bool = False) -> None:
+    """Write a ``--markdown`` file (atomically; an existing one only with ``force``)."""
+    if path is not None:
+        from ..io.files import write_text_new
+
+        write_text_new(path, text, overwrite=force)

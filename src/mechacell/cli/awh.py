@@ -8,7 +8,14 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from ._common import console, friendly_errors, print_json
+from ._common import (
+    FORCE,
+    check_outputs,
+    console,
+    friendly_errors,
+    print_json,
+    write_markdown,
+)
 from ._common import save_plot as _save_plot
 
 app = typer.Typer(help="Active workpiece holder: 3-actuator piezo platform and its PID.",
@@ -38,15 +45,16 @@ def _events_note(events):
 def run_cmd(test: int = typer.Option(..., help="disturbance test 1..10 (Table 2)"),
             device: str = _DEVICE, no_hysteresis: bool = _NO_HYST,
             plot: Path = typer.Option(None, help="write the DOF and actuator time plots here"),
-            json_out: bool = _JSON):
+            force: bool = FORCE, json_out: bool = _JSON):
     """Run one disturbance test: open and closed loop, amplitudes and containment."""
+    check_outputs(force, plots=[plot])
     camp = _campaign(device, no_hysteresis)
     res = camp.run_test(test, keep_series=plot is not None)
     out = res.as_dict()
     from ..report import awh_figures as figs
 
     _save_plot(out, "plot", plot,
-               lambda: figs.plot_test(res, camp.spec.protocol.analysis_window_s))
+               lambda: figs.plot_test(res, camp.spec.protocol.analysis_window_s), force)
     if json_out:
         print_json(out)
         return
@@ -66,14 +74,15 @@ def run_cmd(test: int = typer.Option(..., help="disturbance test 1..10 (Table 2)
 def step_cmd(axis: str = typer.Option(..., help="z | theta_x | theta_y"),
              device: str = _DEVICE, no_hysteresis: bool = _NO_HYST,
              plot: Path = typer.Option(None, help="write the step's time plot here"),
-             json_out: bool = _JSON):
+             force: bool = FORCE, json_out: bool = _JSON):
     """Step test of the tracking PID (thesis Figures 47–49)."""
+    check_outputs(force, plots=[plot])
     camp = _campaign(device, no_hysteresis)
     res = camp.run_step(axis, keep_series=plot is not None)
     out = res.as_dict()
     from ..report import awh_figures as figs
 
-    _save_plot(out, "plot", plot, lambda: figs.plot_step(res))
+    _save_plot(out, "plot", plot, lambda: figs.plot_step(res), force)
     if json_out:
         print_json(out)
         return
@@ -119,9 +128,10 @@ def workspace_cmd(device: str = _DEVICE,
 def bode_cmd(device: str = _DEVICE,
              plot: Path = typer.Option(None, help="write the coupling Bode (Figure 43) here"),
              containment_plot: Path = typer.Option(None, help="write Figure 46b here"),
-             json_out: bool = _JSON):
+             force: bool = FORCE, json_out: bool = _JSON):
     """Coupling Bode, modes, the simplified-vs-full scheme gap and the rejection loop's
     containment curve."""
+    check_outputs(force, plots=[plot, containment_plot])
     from ..scenarios.awh.tuning import containment_curve
 
     camp = _campaign(device)
@@ -146,9 +156,9 @@ def bode_cmd(device: str = _DEVICE,
            "containment_curve": {"freq_hz": fc, **curves}}
     from ..report import awh_figures as figs
 
-    _save_plot(out, "plot", plot, lambda: figs.plot_coupling(freqs, mag, ph))
+    _save_plot(out, "plot", plot, lambda: figs.plot_coupling(freqs, mag, ph), force)
     _save_plot(out, "containment_plot", containment_plot,
-               lambda: figs.plot_containment(fc, curves))
+               lambda: figs.plot_containment(fc, curves), force)
     if json_out:
         print_json(out)
         return
@@ -165,17 +175,16 @@ def bode_cmd(device: str = _DEVICE,
 @app.command("table")
 @friendly_errors
 def table_cmd(device: str = _DEVICE, json_out: bool = _JSON,
-              markdown: Path = typer.Option(None, help="also write the tables as Markdown")):
+              markdown: Path = typer.Option(None, help="also write the tables as Markdown"),
+              force: bool = FORCE):
     """Run tests 1–10 and print the thesis's Tables 3–4 beside mechacell's values."""
+    check_outputs(force, files=[markdown])
     from ..scenarios.awh.compare import compare, to_markdown
 
     camp = _campaign(device)
     rows = compare(camp.run_all())
     md = to_markdown(rows)
-    if markdown is not None:
-        from ..io.files import new_file
-
-        new_file(markdown, ".md").write_text(md + "\n")
+    write_markdown(markdown, md + "\n", force)
     if json_out:
         print_json({"rows": [r.as_dict() for r in rows]})
         return

@@ -4,6 +4,7 @@ solving poses and ONNX export of learned IK models."""
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 
 import numpy as np
@@ -209,10 +210,12 @@ def _poses_from(pose: str | None, poses: Path | None) -> np.ndarray:
         rows = [pose.split(",")]
         source = "--pose"
     else:
-        if not poses.is_file():
-            raise InputError(f"poses file not found: {poses}")
-        with poses.open(newline="") as fh:
-            reader = list(csv.reader(fh))
+        from ..io.files import read_text
+
+        reader = [r for r in csv.reader(io.StringIO(read_text(poses, "poses file"),
+                                                    newline="")) if r]
+        if not reader:
+            raise InputError(f"{poses}: the file is empty")
         header = [h.strip().lower() for h in reader[0]]
         need = ["x", "y", "z", "qw", "qx", "qy", "qz"]
         missing = [c for c in need if c not in header]

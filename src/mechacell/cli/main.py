@@ -6,10 +6,11 @@ import typer
 
 from .. import __version__
 from . import awh, ik, piezo, reproduce, robot, spindle
+from ._common import EXIT_EPILOG
 
 app = typer.Typer(help="mechacell: piezo active vibration control and learned robot inverse "
                        "kinematics for the robotic milling cell.",
-                  no_args_is_help=True, pretty_exceptions_enable=False)
+                  no_args_is_help=True, pretty_exceptions_enable=False, epilog=EXIT_EPILOG)
 app.add_typer(piezo.app, name="piezo")
 app.add_typer(awh.app, name="awh")
 app.add_typer(spindle.app, name="spindle")

@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 from rich.table import Table
 
-from ._common import console, friendly_errors, print_json
+from ._common import FORCE, check_outputs, console, friendly_errors, print_json
 
 app = typer.Typer(help="Piezo stack actuators: hysteresis, creep, amplifiers.",
                   no_args_is_help=True)
@@ -26,9 +26,11 @@ def fit_hysteresis_cmd(
     v_signal: str = typer.Option("v", help="name of the voltage vector or dSPACE signal"),
     x_signal: str = typer.Option("x", help="name of the displacement vector or dSPACE signal"),
     plot: Path = typer.Option(None, help="write the measured and fitted loop to this PNG"),
+    force: bool = FORCE,
     json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
 ):
     """Fit a Bouc-Wen hysteresis model to a measured voltage/displacement record."""
+    check_outputs(force, plots=[plot])
     from ..io.measurements import read_loop
     from ..piezo.identify import PARAM_UNITS, fit_hysteresis
 
@@ -46,7 +48,7 @@ def fit_hysteresis_cmd(
         r = rec.resampled()
         figs.save(figs.plot_fit(r.v, r.x, fit.predict(r.v, r.dt),
                                 f"{fit.variant} Bouc-Wen fit, RMSE {result['rmse_um']:.3g} µm"),
-                  plot)
+                  plot, overwrite=force)
         result["plot"] = str(plot)
     if json_out:
         print_json(result)
@@ -70,16 +72,19 @@ def loop_cmd(
     freq: list[float] = typer.Option(..., help="frequency [Hz]; repeat for several loops"),
     offset: float = typer.Option(None, help="mean voltage [V]; default: the amplitude"),
     out: Path = typer.Option(..., help="PNG file to write"),
+    force: bool = FORCE,
     json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
 ):
     """Draw an actuator's steady hysteresis loops at several frequencies."""
+    check_outputs(force, plots=[out])
     from ..piezo.catalog import load_actuator
     from ..piezo.loops import loop_metrics, steady_loop
     from ..report import piezo_figures as figs
 
     act = load_actuator(actuator)
     loops = [steady_loop(act, amplitude, f, offset=offset) for f in freq]
-    figs.save(figs.plot_loops(loops, f"{act.name}, {amplitude:g} V amplitude"), out)
+    figs.save(figs.plot_loops(loops, f"{act.name}, {amplitude:g} V amplitude"), out,
+              overwrite=force)
     rows = [{"freq_hz": lp["freq_hz"]} | loop_metrics(lp) for lp in loops]
     if json_out:
         print_json({"actuator": act.name, "loops": rows, "plot": str(out)})
@@ -97,12 +102,13 @@ def loop_cmd(
 @friendly_errors
 def demo_cmd(
     out: Path = typer.Option(Path("mechacell-demo"), help="folder for the PNG figures"),
+    force: bool = FORCE,
     json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
 ):
     """Loops, creep and amplifier limit of the thesis's actuators, as PNGs and a summary."""
     from ..report.piezo_demo import run_piezo_demo
 
-    summary = run_piezo_demo(out)
+    summary = run_piezo_demo(out, overwrite=force)
     if json_out:
         print_json(summary)
         return

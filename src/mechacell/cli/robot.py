@@ -8,9 +8,9 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from ..errors import InputError
-from ..io.files import new_file
-from ._common import console, friendly_errors, print_json, styled
+from ..errors import InputError, require_positive
+from ..io.files import check_new, write_text_new
+from ._common import FORCE, check_outputs, console, friendly_errors, print_json, styled
 
 app = typer.Typer(help="Serial robots: FK, DH identification, validation trajectories.",
                   no_args_is_help=True)
@@ -26,10 +26,6 @@ def _parse_floats(text: str, what: str) -> np.ndarray:
     if not np.all(np.isfinite(vals)):
         raise InputError(f"{what} must be finite, got {text!r}")
     return vals
-
-
-def _write_new(path: Path, text: str, force: bool) -> None:
-    new_file(path, overwrite=force).write_text(text)
 
 
 @app.command("fk")
@@ -79,6 +75,8 @@ def identify_cmd(jog: Path = typer.Argument(..., help="jog CSV: joint, q1..qn [r
     from ..robotics import robot_to_toml
     from ..robotics.identify import identify_dh, read_jog
 
+    if out is not None:
+        check_new(out, overwrite=force)
     ident = identify_dh(read_jog(jog), name=f"identified from {jog.name}",
                         min_samples=min_samples, min_sweep=min_sweep)
     rb = ident.robot
@@ -89,9 +87,9 @@ def identify_cmd(jog: Path = typer.Argument(..., help="jog CSV: joint, q1..qn [r
               "warnings": ident.warnings, "jog_rms_mm_geometric": ident.rms_before * 1e3,
               "jog_rms_mm_calibrated": ident.rms_after * 1e3}
     if out is not None:
-        _write_new(out, robot_to_toml(rb, f"Identified by mechacell from {jog.name}.\n"
-                                          "Limits are placeholders: set the robot's own."),
-                   force)
+        write_text_new(out, robot_to_toml(rb, f"Identified by mechacell from {jog.name}.\n"
+                                              "Limits are placeholders: set the robot's own."),
+                       overwrite=force)
         result["out"] = str(out)
     if json_out:
         print_json(result)
@@ -121,14 +119,15 @@ def validate_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
     from ..robotics.identify import read_jog
     from ..robotics.validation import validation_workflow
 
+    require_positive("--threshold", threshold)
+    if out is not None:
+        check_new(out, overwrite=force)
     ref = load_robot(robot)
-    if threshold <= 0:
-        raise InputError(f"--threshold must be > 0, got {threshold}")
     report = validation_workflow(ref, read_jog(jog) if jog else None, threshold_mm=threshold)
     model = report.pop("identified_robot", None)
     if out is not None:
         chosen = model if report["model"] == "identified" else ref
-        _write_new(out, robot_to_toml(chosen, report["decision"]), force)
+        write_text_new(out, robot_to_toml(chosen, report["decision"]), overwrite=force)
         report["out"] = str(out)
     if json_out:
         print_json(report)
@@ -150,9 +149,11 @@ def validate_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
 @friendly_errors
 def trajectories_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
                      plot: Path = typer.Option(..., help="PNG of the workspace and paths"),
+                     force: bool = FORCE,
                      json_out: bool = typer.Option(False, "--json",
                                                    help="print one JSON object")):
     """The four validation trajectories, placed and solved, drawn over the workspace."""
+    check_outputs(force, plots=[plot])
     from ..report.figures import save
     from ..report.robot_figures import plot_workspace_and_trajectories
     from ..robotics import load_robot
@@ -160,7 +161,7 @@ def trajectories_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
 
     rb = load_robot(robot)
     trs = validation_trajectories(rb)
-    save(plot_workspace_and_trajectories(rb, trs), plot)
+    save(plot_workspace_and_trajectories(rb, trs), plot, overwrite=force)
     rows = [{"name": t.name, "level": t.level, "points": int(t.points.shape[0]),
              "center_mm": (t.points.mean(axis=0) * 1e3).tolist(),
              "extent_mm": (np.ptp(t.points, axis=0) * 1e3).tolist()} for t in trs]

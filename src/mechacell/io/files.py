@@ -1,20 +1,145 @@
-"""Writing result files without losing what is already saved."""
+"""Reading users' text files with a clear error, and writing result files without losing
+what is already saved.
+
+Every command that writes a file checks its paths before the work (:func:`check_new`,
+:func:`check_folder`), so a bad name costs no computation, and writes through
+:func:`atomic_path`: the file appears whole or not at all (Ctrl-C or kill -9 leaves no
+half-written file), and an existing file is never replaced unless the caller asked to.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import os
 from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["new_file"]
+__all__ = ["new_file", "check_new", "check_folder", "atomic_path", "write_text_new",
+           "read_text"]
 
 
-def new_file(path: str | Path, suffix: str | None = None, *, overwrite: bool = False) -> Path:
-    """``path`` (with ``suffix`` forced), its folder created; refuses an existing file."""
+def check_folder(path: str | Path, what: str = "output folder") -> Path:
+    """``path`` if it is a folder, or can be made one, that this process may write in.
+
+    Parameters
+    ----------
+    path : the folder (it need not exist yet).
+    what : what the folder is, for the message.
+
+    Returns
+    -------
+    Path : ``path``.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{what} {path} is a file, not a folder")
+    probe = path
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        raise InputError(f"cannot make {what} {path}: {probe} is a file")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise InputError(f"cannot write in {probe} (permission denied)")
+    return path
+
+
+def check_new(path: str | Path, suffix: str | None = None, *, overwrite: bool = False,
+              what: str = "output file") -> Path:
+    """``path`` (with ``suffix`` forced) if it can be written: not a folder, its folder
+    writable, and not an existing file unless ``overwrite``. Creates nothing.
+
+    Parameters
+    ----------
+    path : the file to write.
+    suffix : the suffix it must have (replaces another one), or ``None``.
+    overwrite : accept an existing file (the CLI's ``--force``).
+    what : what the file is, for the message.
+
+    Returns
+    -------
+    Path : the checked path.
+    """
     path = Path(path)
     if suffix is not None and path.suffix != suffix:
         path = path.with_suffix(suffix)
+    if path.is_dir():
+        raise InputError(f"{what} {path} is a folder; give a file name")
     if path.exists() and not overwrite:
-        raise InputError(f"{path} exists; remove it or choose another name")
+        raise InputError(f"{path} exists; remove it, choose another name or pass --force")
+    check_folder(path.parent, f"the folder of {path}")
+    return path
+
+
+def new_file(path: str | Path, suffix: str | None = None, *, overwrite: bool = False) -> Path:
+    """:func:`check_new`, then the file's folder created."""
+    path = check_new(path, suffix, overwrite=overwrite)
     path.parent.mkdir(parents=True, exist_ok=True)
     return path
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path, *, overwrite: bool = False):
+    """A temporary path beside ``path`` to write into; on leaving the block it becomes
+    ``path`` in one step (refused if ``path`` appeared meanwhile and not ``overwrite``),
+    and on an error or Ctrl-C it is removed.
+
+    Parameters
+    ----------
+    path : the final file.
+    overwrite : replace an existing file.
+
+    Yields
+    ------
+    Path : the temporary file (same folder and suffix, so writers that go by the suffix
+    write the right format).
+    """
+    path = new_file(path, overwrite=overwrite)
+    tmp = path.with_name(f".{path.stem}.part{os.getpid()}{path.suffix}")
+    try:
+        yield tmp
+        if overwrite:
+            os.replace(tmp, path)
+        else:
+            try:
+                os.link(tmp, path)     # fails where path exists: never a silent overwrite
+            except FileExistsError:
+                raise InputError(f"{path} appeared while it was being written; "
+                                 "nothing was replaced") from None
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+def write_text_new(path: str | Path, text: str, *, overwrite: bool = False) -> Path:
+    """Write ``text`` to ``path`` atomically (:func:`atomic_path`); returns the path."""
+    with atomic_path(path, overwrite=overwrite) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(path)
+
+
+def read_text(path: str | Path, what: str = "file") -> str:
+    """The text of a UTF-8 file (a BOM is dropped), or :class:`InputError` naming the
+    line and byte that are not UTF-8 (a Latin-1 comment, a binary file given by mistake).
+
+    Parameters
+    ----------
+    path : the file.
+    what : what the file is, for the message ("jog file", "robot file").
+
+    Returns
+    -------
+    str : the file's text.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{what} not found: {path}")
+    data = path.read_bytes()
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data[: e.start].count(b"\n") + 1
+        raise InputError(f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} on line "
+                         f"{line}); save the {what} as UTF-8") from None

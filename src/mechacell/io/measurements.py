@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .files import read_text
 
 __all__ = ["LoopData", "read_loop", "loop_from_arrays"]
 
@@ -108,13 +109,13 @@ def read_loop(path: str | Path, *, signals: dict[str, str] | None = None,
 
 
 def _read_csv(path: Path, names: dict[str, str]) -> dict[str, np.ndarray]:
-    with path.open(newline="") as fh:
-        reader = csv.reader(row for row in fh if row.strip() and not row.startswith("#"))
-        try:
-            header = [h.strip().lower() for h in next(reader)]
-        except StopIteration:
-            raise InputError(f"{path}: the file is empty") from None
-        rows = list(reader)
+    lines = read_text(path, "data file").splitlines()
+    reader = csv.reader(row for row in lines if row.strip() and not row.startswith("#"))
+    try:
+        header = [h.strip().lower() for h in next(reader)]
+    except StopIteration:
+        raise InputError(f"{path}: the file is empty") from None
+    rows = list(reader)
     out = {}
     for key, col in names.items():
         col_l = col.lower()
@@ -137,7 +138,7 @@ def _read_csv(path: Path, names: dict[str, str]) -> dict[str, np.ndarray]:
 def _read_mat(path: Path, names: dict[str, str]) -> dict[str, np.ndarray]:
     content = _load_mat(path)
     if all(n in content for n in names.values()):
-        return {k: np.asarray(content[n], dtype=float) for k, n in names.items()}
+        return {k: _numeric(path, n, content[n]) for k, n in names.items()}
     rec = _find_dspace(content)
     if rec is None:
         missing = [n for n in names.values() if n not in content]
@@ -145,6 +146,15 @@ def _read_mat(path: Path, names: dict[str, str]) -> dict[str, np.ndarray]:
         raise InputError(f"{path}: no variable named {', '.join(map(repr, missing))} and no "
                          f"dSPACE recording (variables: {have})")
     return _dspace_signals(path, rec, names)
+
+
+def _numeric(path: Path, name: str, value) -> np.ndarray:
+    """A variable of the file as floats, or a clear error (a string, a struct, a cell)."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{path}: variable {name!r} is not numeric (it holds "
+                         f"{type(value).__name__} {str(value)[:40]!r})") from None
 
 
 def _load_mat(path: Path) -> dict:
@@ -209,7 +219,7 @@ def _dspace_signals(path: Path, rec: dict, names: dict[str, str]) -> dict[str, n
         for item in _as_list(rec[group]):
             if isinstance(item, dict) and "Data" in item:
                 label = f"{item.get('Name', '')} {item.get('Path', '')}".strip()
-                signals.append((group, label, np.asarray(item["Data"], dtype=float).ravel()))
+                signals.append((group, label, _numeric(path, label, item["Data"]).ravel()))
     out = {}
     for key, wanted in names.items():
         if key == "t" and wanted == "t":  # default: the recording's time axis

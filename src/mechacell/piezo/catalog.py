@@ -18,6 +18,7 @@ from pathlib import Path
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from ..errors import InputError
+from ..io.files import read_text
 from ..schema import StrictModel
 from .amplifier import Amplifier
 from .creep import CreepLags, LogCreep
@@ -141,7 +142,7 @@ def _resolve(kind: str, ref: str | Path) -> tuple[dict, str]:
     if path.suffix == ".toml" or path.exists():
         if not path.is_file():
             raise InputError(f"{kind} file not found: {path}")
-        text, source = path.read_text(), str(path)
+        text, source = read_text(path, f"{kind} file"), str(path)
     else:
         folder = resources.files("mechacell") / "data" / f"{kind}s"
         names = sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))

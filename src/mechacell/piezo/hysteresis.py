@@ -50,7 +50,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from ..errors import InputError, require_finite, require_positive
+from ..errors import ConvergenceError, InputError, require_finite, require_positive
 from .boucwen_kernel import N_STATE, bw_inverse_run, bw_run
 
 __all__ = ["HysteresisModel", "BoucWen", "VARIANTS", "as_samples"]
@@ -182,7 +182,8 @@ class BoucWen(HysteresisModel):
 
         The model must be invertible on the path: ``k1 + dh/dv_in > 0``, true for the
         physical parameter ranges (``k1 > 0`` and the bound of :meth:`h_bound`).
-        Raises :class:`InputError` when some sample has no solution.
+        Raises :class:`~mechacell.errors.ConvergenceError` when some sample has no
+        solution.
         """
         y = as_samples("target output", y)
         dt = require_positive("dt", dt)
@@ -197,7 +198,7 @@ class BoucWen(HysteresisModel):
         scale = max(float(np.max(np.abs(y))), 1e-300)
         failures = bw_inverse_run(self.param_vector(), state, y, dt, v, tol * scale, 60)
         if failures:
-            raise InputError(f"bouc-wen inverse did not converge on {failures} of {y.size} "
+            raise ConvergenceError(f"bouc-wen inverse did not converge on {failures} of {y.size} "
                              "samples: the model is not invertible there (k1 + dh/dv <= 0)")
         return v, state
 

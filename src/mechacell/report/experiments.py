@@ -19,7 +19,7 @@ __all__ = ["EXPERIMENTS"]
 
 
 def _fig(res: ExperimentResult, fig, path: Path, caption: str) -> None:
-    save(fig, path)
+    save(fig, path, overwrite=True)   # the run owns its figures folder: a rerun replaces them
     res.figures.append((str(path), caption))
 
 
@@ -28,7 +28,7 @@ def piezo(profile: str, out: Path) -> ExperimentResult:
     from .piezo_demo import run_piezo_demo
 
     res = ExperimentResult("piezo", "Piezo models: hysteresis loops, creep, amplifier limit")
-    s = run_piezo_demo(out)
+    s = run_piezo_demo(out, overwrite=True)
     captions = ["PST 150/10/40 hysteresis at 1-200 Hz (cf. Figure 20)",
                 "PST 1000/25/40 loop at 200 Hz (cf. Figure 44)",
                 "Creep after a full-stroke step (cf. Figure 21)",

@@ -9,8 +9,13 @@ import numpy as np
 from ..piezo.catalog import load_actuator, load_amplifier
 from ..piezo.loops import loop_metrics, steady_loop
 from . import piezo_figures as fig
+from .figures import figure_path
 
-__all__ = ["run_piezo_demo"]
+__all__ = ["run_piezo_demo", "DEMO_FIGURES"]
+
+#: the files the demo writes into its folder
+DEMO_FIGURES = ("loops_pst150.png", "loop_pst1000-25.png", "creep_pst150.png",
+                "amplifier_svr150.png")
 
 
 def _fundamental(t, y, freq):
@@ -41,25 +46,33 @@ def amplifier_sine_test(amp_ref="svr150-3", c_load=14.4e-6, freq=100.0, amplitud
     }
 
 
-def run_piezo_demo(out_dir: str | Path) -> dict:
-    """Write the demo figures to ``out_dir`` and return the summary numbers."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+def run_piezo_demo(out_dir: str | Path, *, overwrite: bool = False) -> dict:
+    """Write the demo figures (:data:`DEMO_FIGURES`) to ``out_dir`` and return the summary
+    numbers. Figures already in the folder are refused unless ``overwrite``, before any
+    work."""
+    from ..io.files import check_folder
+
+    out = check_folder(out_dir, "demo folder")
+    for name in DEMO_FIGURES:
+        figure_path(out / name, overwrite=overwrite)
     summary: dict = {"figures": []}
+
+    def save(figure, name):
+        summary["figures"].append(str(fig.save(figure, out / name, overwrite=overwrite)))
 
     pst150 = load_actuator("pst150")
     loops = [steady_loop(pst150, 75.0, f) for f in (1.0, 50.0, 100.0, 200.0)]
     summary["pst150_loops"] = [{"freq_hz": lp["freq_hz"]} | loop_metrics(lp) for lp in loops]
-    summary["figures"].append(str(fig.save(
+    save(
         fig.plot_loops(loops, f"{pst150.name}, 0-150 V (cf. thesis Figure 20)"),
-        out / "loops_pst150.png")))
+        "loops_pst150.png")
 
     pst1000 = load_actuator("pst1000-25")
     lp = steady_loop(pst1000, 500.0, 200.0)
     summary["pst1000_loop_200hz"] = loop_metrics(lp)
-    summary["figures"].append(str(fig.save(
+    save(
         fig.plot_loops([lp], f"{pst1000.name}, 500 V at 200 Hz (cf. thesis Figure 44)"),
-        out / "loop_pst1000-25.png")))
+        "loop_pst1000-25.png")
 
     t = np.linspace(0.0, 16.0, 1601)
     y0 = steady_loop(pst150, 75.0, 1.0)["x"].max()  # full-stroke step of the stack
@@ -70,10 +83,10 @@ def run_piezo_demo(out_dir: str | Path) -> dict:
                         "drift_16s_um_log_law": pst150.creep.drift(16.0, y0) * 1e6,
                         "drift_16s_um_lags": float(lag_curve[-1] - y0) * 1e6,
                         "lag_time_constants_s": list(lags.taus)}
-    summary["figures"].append(str(fig.save(
+    save(
         fig.plot_creep(t, {"log law (eq. 8)": log_curve, "sum of lags (fitted)": lag_curve},
                        f"{pst150.name} creep after a {y0 * 1e6:.1f} µm step"),
-        out / "creep_pst150.png")))
+        "creep_pst150.png")
 
     amp = load_amplifier("svr150-3")
     freq = np.geomspace(1.0, 2000.0, 200)
@@ -83,8 +96,8 @@ def run_piezo_demo(out_dir: str | Path) -> dict:
     test = amplifier_sine_test(c_load=2 * cp)
     trace = test.pop("trace")
     summary["amplifier"] = test
-    summary["figures"].append(str(fig.save(
+    save(
         fig.plot_amplifier_limit(freq, curves, trace,
                                  f"{amp.name} into {pst150.name} (cf. thesis Figure 65)"),
-        out / "amplifier_svr150.png")))
+        "amplifier_svr150.png")
     return summary

@@ -41,6 +41,12 @@ class Number:
             return None
         return bool(abs(self.mechacell - self.thesis) <= self.tolerance)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> Number:
+        """The number back from :meth:`as_dict` (an earlier ``results.json``)."""
+        return cls(d["group"], d["label"], d["thesis"], d["mechacell"], d.get("unit", ""),
+                   d.get("tolerance"), d.get("mode", "within"))
+
     def as_dict(self) -> dict:
         diff = None if self.thesis is None else self.mechacell - self.thesis
         return {"group": self.group, "label": self.label, "unit": self.unit,
@@ -59,6 +65,7 @@ class ExperimentResult:
     mismatches: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     seconds: float = 0.0
+    profile: str = ""
 
     def counts(self) -> tuple[int, int]:
         judged = [n.ok for n in self.numbers if n.ok is not None]
@@ -67,7 +74,17 @@ class ExperimentResult:
     def as_dict(self) -> dict:
         ok, n = self.counts()
         return {"name": self.name, "title": self.title, "status": self.status,
+                "profile": self.profile,
                 "error": self.error, "seconds": self.seconds, "passed": ok, "judged": n,
                 "numbers": [x.as_dict() for x in self.numbers],
                 "figures": [{"path": p, "caption": c} for p, c in self.figures],
                 "mismatches": self.mismatches, "notes": self.notes}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ExperimentResult:
+        """The result back from :meth:`as_dict` (an earlier ``results.json``)."""
+        return cls(d["name"], d["title"], d.get("status", "ok"), d.get("error"),
+                   [Number.from_dict(x) for x in d.get("numbers", [])],
+                   [(f["path"], f["caption"]) for f in d.get("figures", [])],
+                   list(d.get("mismatches", [])), list(d.get("notes", [])),
+                   float(d.get("seconds", 0.0)), d.get("profile", ""))

@@ -17,6 +17,7 @@ Jog file (CSV): ``joint`` (1-based joint that moves in the row), ``q1..qn`` [rad
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..io.files import read_text
 from .robot import Robot
 
 __all__ = ["JogData", "read_jog", "write_jog", "synthetic_jog", "AxisFit", "PairCondition",
@@ -47,8 +49,9 @@ def read_jog(path: str | Path, prismatic=None) -> JogData:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"jog file not found: {path}")
-    with path.open(newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
+    text = read_text(path, "jog file")
+    rows = [r for r in csv.reader(io.StringIO(text, newline=""))
+            if r and not r[0].startswith("#")]
     if len(rows) < 2:
         raise InputError(f"{path}: the jog file has no data rows")
     header = [h.strip().lower() for h in rows[0]]

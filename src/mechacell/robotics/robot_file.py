@@ -17,6 +17,7 @@ import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
 from ..errors import InputError
+from ..io.files import read_text
 from ..schema import StrictModel
 from .robot import Robot
 
@@ -119,7 +120,7 @@ def read_robot_text(ref: str | Path) -> tuple[str, str]:
         entry = resources.files("mechacell") / "data" / "robots" / f"{str(ref).lower()}.toml"
         return entry.read_text(), f"catalog:{str(ref).lower()}"
     if path.is_file():
-        return path.read_text(), str(path)
+        return read_text(path, "robot file"), str(path)
     raise InputError(f"robot {str(ref)!r} is neither a catalog name ({', '.join(CATALOG)}) "
                      "nor a file")
 

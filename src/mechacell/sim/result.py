@@ -6,13 +6,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import MechacellError
+from ..errors import SimulationDiverged
 
 __all__ = ["LimitEvent", "SimResult", "SimulationDiverged", "events_from_flags"]
-
-
-class SimulationDiverged(MechacellError):
-    """The loop blew up; the message says when and in which state."""
 
 
 @dataclass(frozen=True)

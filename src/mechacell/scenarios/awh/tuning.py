@@ -35,7 +35,7 @@ from scipy.optimize import differential_evolution
 from ...control.blocks import PIDParams
 from ...devices.awh import AWH
 from ...devices.awh.geometry import DOFS
-from ...errors import InputError
+from ...errors import DesignError, InputError
 from ...piezo.amplifier import LowPass, fit_lowpass
 from .spec import CampaignSpec
 
@@ -143,8 +143,8 @@ def _tracking(awh, spec: CampaignSpec, plants, h) -> tuple[PIDParams, dict]:
         loop = pid.transfer_function(h) * control.sample_system(plant, h, method="zoh")
         pm[dof] = margins(loop)["phase_margin_deg"]
         if not pm[dof] >= tr.min_phase_margin_deg:
-            raise InputError(f"tracking PID leaves the {dof} loop a phase margin of "
-                             f"{pm[dof]:.1f} deg, below the {tr.min_phase_margin_deg} asked")
+            raise DesignError(f"tracking PID leaves the {dof} loop a phase margin of "
+                              f"{pm[dof]:.1f} deg, below the {tr.min_phase_margin_deg} asked")
     return pid, pm
 
 
@@ -183,11 +183,11 @@ def _rejection(spec: CampaignSpec, plants, h, g0) -> tuple[PIDParams, dict, np.n
     res = differential_evolution(cost, bounds, seed=0, maxiter=200, tol=1e-8, polish=False)
     pid = make(res.x)
     if not all(lp.stable(pid) for lp in loops_full):
-        raise InputError("no stable rejection PID found within the campaign's bounds")
+        raise DesignError("no stable rejection PID found within the campaign's bounds")
     ms = {dof: float(np.max(np.abs(lp.sensitivity(pid))))
           for dof, lp in zip(plants, loops_full, strict=True)}
     if max(ms.values()) > rj.max_sensitivity * 1.01:
-        raise InputError(f"the rejection PID cannot meet Ms <= {rj.max_sensitivity}: "
+        raise DesignError(f"the rejection PID cannot meet Ms <= {rj.max_sensitivity}: "
                          f"best {max(ms.values()):.2f}")
     return pid, ms, containment(pid)
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from ...control.filters import filtered_double_integrator, highpass, lowpass
 from ...devices.spindle import INPUTS, OUTPUTS, SpindleAxis
-from ...errors import InputError
+from ...errors import DesignError
 from .spec import SpindleCampaignSpec
 
 __all__ = ["to_dict", "from_dict", "InnerPI", "CascadeDesign", "PDDesign", "observer_system",
@@ -205,9 +205,9 @@ def tune_inner_pi(axis: SpindleAxis, dt: float, band_hz, gain_margin_db: float,
         lo, hi = 0.01 * nyquist, 0.99 * nyquist
         pm_lo, pm_hi = design(lo)[2], design(hi)[2]
         if not pm_lo < phase_margin_deg < pm_hi:
-            raise InputError(f"no command filter gives the inner PI both a "
-                             f"{gain_margin_db} dB gain margin and a {phase_margin_deg} deg "
-                             f"phase margin (phase margins {pm_lo:.1f}-{pm_hi:.1f} deg)")
+            raise DesignError(f"no command filter gives the inner PI both a "
+                               f"{gain_margin_db} dB gain margin and a {phase_margin_deg} deg "
+                              f"phase margin (phase margins {pm_lo:.1f}-{pm_hi:.1f} deg)")
         fc = brentq(lambda f: design(f)[2] - phase_margin_deg, lo, hi, xtol=1e-6)
     kp, gm, pm = design(fc)
     return InnerPI(kp, ti, tt_over_ti * ti, p / (2 * math.pi), gm, float(pm), fc)
@@ -339,7 +339,7 @@ def tune_cascade(axis: SpindleAxis, spec: SpindleCampaignSpec) -> CascadeDesign:
     ctrl = build(res.x)
     ok, ms = _stable_and_ms(axis, ctrl, dt, ("aa", "a1"), _MS_GRID)
     if not ok or ms > cs.max_sensitivity * 1.01:
-        raise InputError(f"the cascade design cannot meet Ms <= {cs.max_sensitivity} "
+        raise DesignError(f"the cascade design cannot meet Ms <= {cs.max_sensitivity} "
                          f"(best {ms:.2f})")
     freqs = [80.0, 150.0, 200.0, 300.0]
     curve = containment_curve(axis, ctrl, dt, freqs)
@@ -424,7 +424,7 @@ def tune_pd(axis: SpindleAxis, spec: SpindleCampaignSpec, *, derivative: bool = 
     d = build(res.x)
     ok, ms = _stable_and_ms(axis, d.controller(), dt, ("a1",), _MS_GRID)
     if not ok or ms > ps.max_sensitivity * 1.01:
-        raise InputError(f"the P/PD design cannot meet Ms <= {ps.max_sensitivity}")
+        raise DesignError(f"the P/PD design cannot meet Ms <= {ps.max_sensitivity}")
     freqs = [80.0, 150.0, 200.0, 300.0]
     curve = containment_curve(axis, d.controller(), dt, freqs, ("a1",))
     return PDDesign(d.kp, d.td, d.n, d.bandpass_hz, d.integrator_corner_hz, ms,
