@@ -27,18 +27,17 @@ def test_search_runs_resumes_and_refuses_to_clobber(tmp_path):
     rb = load_robot("irb140")
     ds = make_dataset(rb, 500, 0)
     url = f"journal:{tmp_path / 'g.log'}"
-    first = run_search(rb, ds, scheme="global", trials=3, workers=2, storage=url, epochs=5,
-                       progress=False)
-    assert first["scheme"] == "global" and first["trials"] + first["pruned"] == 3
-    layers = [int(v) for v in first["layers"].split(",")]
+    first = run_search(rb, ds, scheme="global", trials=3, workers=2, storage=url, epochs=5)
+    assert first.scheme == "global" and first.trials + first.pruned == 3
+    layers = [int(v) for v in first.layers.split(",")]
     assert 3 <= len(layers) <= 7 and all(10 <= n <= 80 and n % 5 == 0 for n in layers)
     from mechacell.errors import InputError
 
     with pytest.raises(InputError, match="--resume"):
-        run_search(rb, ds, scheme="global", trials=3, storage=url, epochs=5, progress=False)
+        run_search(rb, ds, scheme="global", trials=3, storage=url, epochs=5)
     more = run_search(rb, ds, scheme="global", trials=5, workers=1, storage=url, epochs=5,
-                      progress=False, resume=True)
-    assert more["trials"] == 5
+                      resume=True)
+    assert more.trials == 5
 
 
 def test_a_new_search_starts_from_the_baseline_in_both_directions(tmp_path):
@@ -48,18 +47,18 @@ def test_a_new_search_starts_from_the_baseline_in_both_directions(tmp_path):
     ds = make_dataset(rb, 400, 0)
     url = f"journal:{tmp_path / 's.log'}"
     rep = run_search(rb, ds, scheme="sequential-base", trials=2, workers=1, storage=url,
-                     epochs=3, progress=False, baseline=[10, 10, 10])
+                     epochs=3, baseline=[10, 10, 10])
     for j in (1, 2, 3):
         trials = optuna.load_study(study_name=f"{rb.source_hash[:10]}-0-seq-J{j}",
                                    storage=make_storage(url)).get_trials()
         first = [t.params for t in trials[:2]]
         assert [p["direction"] for p in first] == ["base", "tcp"]
         assert all(p["n_layers"] == 3 and p["n1"] == p["n2"] == p["n3"] == 10 for p in first)
-    assert sum(rep["trials"].values()) == 6
+    assert sum(rep.trials.values()) == 6
     from mechacell.errors import InputError
 
     with pytest.raises(InputError, match="outside the search space"):
-        run_search(rb, ds, scheme="global", trials=1, storage=url, epochs=3, progress=False,
+        run_search(rb, ds, scheme="global", trials=1, storage=url, epochs=3,
                    baseline=[12, 10, 10])
 
 
@@ -90,7 +89,8 @@ def test_kill_9_then_resume_loses_no_finished_trial(tmp_path):
     log = tmp_path / "m.search.log"
     cmd = [sys.executable, "-m", "mechacell.cli.main", "ik", "train", "irb140", "--n", "500",
            "--scheme", "global", "--search", "ga", "--trials", "6", "--workers", "1",
-           "--search-epochs", "30", "--epochs", "5", "--out", str(out), "--json"]
+           "--search-epochs", "30", "--epochs", "5", "--grace-period", "2", "--out", str(out),
+           "--json"]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     rb = load_robot("irb140")
@@ -116,6 +116,126 @@ def test_two_workers_share_a_postgresql_study():
     ds = make_dataset(rb, 500, 0)
     prefix = f"ci-{os.getpid()}-{int(time.time())}"
     rep = run_search(rb, ds, scheme="global", trials=4, workers=2, storage=url, epochs=5,
-                     progress=False, study_prefix=prefix)
-    assert rep["trials"] == 4
+                     study_prefix=prefix)
+    assert rep.trials == 4
     assert _complete(url, f"{prefix}-global") == 4
+
+
+def _storages():
+    urls = [pytest.param("journal", id="journal")]
+    urls.append(pytest.param("postgresql", id="postgresql", marks=pytest.mark.skipif(
+        not os.environ.get("MECHACELL_TEST_PG_URL"),
+        reason="set MECHACELL_TEST_PG_URL to a PostgreSQL URL (.ci/run does)")))
+    return urls
+
+
+def _trials(url, name):
+    import optuna
+
+    try:
+        return optuna.load_study(study_name=name, storage=make_storage(url)).get_trials()
+    except KeyError:
+        return []
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # a zombie has ended; only its parent's wait would clear it
+    with open(f"/proc/{pid}/stat") as fh:
+        return fh.read().split(")")[-1].split()[0] != "Z"
+
+
+@pytest.mark.parametrize("kind", _storages())
+def test_kill_9_of_one_search_process_spares_the_others_trials(tmp_path, kind):
+    """Two search processes on one study; the first is killed with kill -9 mid-trial (its
+    main process alone: its worker must die with it). The second's trials all finish,
+    the killed trial becomes FAIL only after the grace period, its budget is run again,
+    and the study ends with exactly the requested number of finished trials."""
+    import optuna
+
+    url = (os.environ["MECHACELL_TEST_PG_URL"] if kind == "postgresql"
+           else f"journal:{tmp_path / 'shared.log'}")
+    prefix = f"kill9-{os.getpid()}-{int(time.time() * 1000)}"
+    name = f"{prefix}-global"
+    grace = 4
+
+    def cmd(out, *extra):
+        return [sys.executable, "-m", "mechacell.cli.main", "ik", "train", "irb140", "--n",
+                "400", "--scheme", "global", "--search", "ga", "--trials", "4", "--workers",
+                "1", "--search-epochs", "25", "--no-prune", "--epochs", "3", "--storage",
+                url, "--study-prefix", prefix, "--grace-period", str(grace), "--out",
+                str(tmp_path / out), "--json", *extra]
+
+    first = subprocess.Popen(cmd("a.npz"), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline and not any(
+            t.state == optuna.trial.TrialState.RUNNING for t in _trials(url, name)):
+        time.sleep(0.2)
+    second = subprocess.Popen(cmd("b.npz", "--resume"), stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE)
+    victim = None
+    while time.time() < deadline and victim is None:
+        running = [t for t in _trials(url, name) if t.state == optuna.trial.TrialState.RUNNING]
+        owners = {t.user_attrs.get("worker", "").rsplit(":", 1)[-1] for t in running}
+        mine = [t for t in running if t.user_attrs.get("worker", "").endswith(
+            f":{_worker_pid(first.pid)}")]
+        if mine and len(owners) == 2:      # both processes are mid-trial
+            victim = mine[0]
+        time.sleep(0.1)
+    assert victim is not None, "the two processes never ran trials side by side"
+    worker = _worker_pid(first.pid)
+    killed_at = time.time()
+    os.kill(first.pid, signal.SIGKILL)     # the main process only
+    first.wait()
+    while time.time() < killed_at + 10 and _alive(worker):
+        time.sleep(0.1)
+    assert not _alive(worker), "the killed search left its worker running"
+    out, err = second.communicate(timeout=300)
+    assert second.returncode == 0, err.decode()
+    trials = {t.number: t for t in _trials(url, name)}
+    assert trials[victim.number].state == optuna.trial.TrialState.FAIL
+    failed_after = trials[victim.number].datetime_complete.timestamp() - killed_at
+    assert failed_after >= grace - 1.5      # not before the grace period (clock rounding)
+    finished = [t for t in trials.values() if t.state in (optuna.trial.TrialState.COMPLETE,
+                                                          optuna.trial.TrialState.PRUNED)]
+    assert len(finished) == 4
+    others = [t for t in trials.values() if t.number != victim.number
+              and not t.user_attrs.get("worker", "").endswith(f":{worker}")]
+    assert all(t.state == optuna.trial.TrialState.COMPLETE or t.user_attrs.get("surplus")
+               for t in others)
+    assert any(t.number > victim.number for t in finished)   # its budget was run again
+
+
+def _worker_pid(parent: int) -> int | None:
+    """The search worker of process ``parent`` (its child that is not a resource tracker)."""
+    try:
+        with open(f"/proc/{parent}/task/{parent}/children") as fh:
+            kids = [int(p) for p in fh.read().split()]
+    except OSError:
+        return None
+    for pid in kids:
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as fh:
+                if b"resource_tracker" not in fh.read():
+                    return pid
+        except OSError:
+            continue
+    return None
+
+
+def test_bad_storage_urls_are_refused_before_any_work(tmp_path):
+    from mechacell.errors import InputError
+
+    for url, message in [("foo://bar", "unknown search storage"),
+                         (f"sqlite:///{tmp_path}/missing/x.db", "does not exist"),
+                         ("postgresql+psycopg2://u:secret@127.0.0.1:1/db", "cannot open"),
+                         (f"journal:{tmp_path / 'f' / 'x.log'}", None)]:
+        if message is None:
+            (tmp_path / "f").write_text("a file where a folder should be")
+            message = "is a file"
+        with pytest.raises(InputError, match=message) as e:
+            make_storage(url)
+        assert "secret" not in str(e.value)

@@ -144,9 +144,12 @@ units = "mm"
 [[joint]]
 d = 100.0
 a = 200.0
+alpha = 0.0
 limits = [-1.0, 1.0]
 [[joint]]
+d = 0.0
 a = 150.0
+alpha = 0.0
 limits = [-1.0, 1.0]
 [learn]
 joints = [1]
@@ -158,6 +161,8 @@ hold = [0.5]
     (("limits = [-1.0, 1.0]\n[[joint]]", "limits = [1.0, -1.0]\n[[joint]]"), "joint[1]: limits"),
     (("d = 100.0", "d = nan"), "joint[1].d"),
     (("d = 100.0", "d = 100.0\ncolour = 1"), "colour"),
+    (("d = 100.0\n", ""), "joint[1].d: Field required"),        # never silently 0
+    (("d = 100.0", "d = 1e308"), "mm is beyond 100 m: check the value"),
     (("hold = [0.5]", "hold = [5.0]"), "outside its limits"),
     (("joints = [1]", "joints = [3]"), "learn"),
     (("hold = [0.5]", "hold = []"), "learn.hold"),

@@ -3,6 +3,7 @@ solving poses and ONNX export of learned IK models."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 from pathlib import Path
@@ -11,7 +12,8 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from ..errors import InputError
+from ..errors import InputError, require_int
+from ..io.files import probe_writable
 from ._common import console, friendly_errors, print_json
 
 app = typer.Typer(help="Learned inverse kinematics.", no_args_is_help=True)
@@ -26,8 +28,10 @@ def dataset_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOM
                 json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """Unique random joint samples of the learned joints, their FK poses, a 70/15/15 split."""
     from ..ik.dataset import make_dataset
+    from ..io.files import check_new
     from ..robotics import load_robot
 
+    check_new(out, ".npz")    # before the work: a taken name costs nothing
     ds = make_dataset(load_robot(robot), n=n, seed=seed)
     path = ds.save(out)
     summary = {"out": str(path), "n": n, "train": int(ds.train.size), "val": int(ds.val.size),
@@ -62,6 +66,13 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
                                             "layers (enqueued as its first trials)"),
               prune: bool = typer.Option(True, help="stop trials whose validation error "
                                          "trails the median (Optuna's median pruner)"),
+              grace_period: int = typer.Option(30, help="seconds without a heartbeat before "
+                                               "a search trial's worker is taken as dead "
+                                               "and its budget run again"),
+              study_prefix: str = typer.Option(None, help="name of the search's studies "
+                                               "(default: the robot file's hash and the "
+                                               "seed); the same name on another machine "
+                                               "with --resume joins the search"),
               out: Path = typer.Option(..., help="model file to write (.npz, not overwritten)"),
               json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """Train a learned IK model; with --search ga, tune its layers with a genetic search."""
@@ -73,22 +84,27 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     from ..robotics import load_robot
     from ..robotics.robot_file import read_robot_text
 
+    require_int("--epochs", epochs, low=1)
+    require_int("--seed", seed, low=0)
+    if search is not None and search != "ga":
+        raise InputError(f"--search takes 'ga', got {search!r}")
     rb = load_robot(robot)
     out = new_file(out, ".npz")   # its folder also holds the search journal
+    probe_writable(out)           # before the work: a place it cannot write fails now
     ds = make_dataset(rb, n=n, seed=seed)
     search_report = None
     if search is not None:
-        if search != "ga":
-            raise InputError(f"--search takes 'ga', got {search!r}")
         from ..ik.search import run_search
 
-        search_report = run_search(
-            rb, ds, scheme=scheme, trials=trials, workers=workers,
-            storage=storage or f"journal:{out.with_suffix('.search.log')}",
-            resume=resume, epochs=search_epochs, seed=seed, progress=not json_out,
-            baseline=baseline_layers(scheme) if baseline else None, prune=prune)
-        layers = search_report["layers"]
-        scheme = search_report["scheme"]
+        with _search_progress(quiet=json_out) as on_progress:
+            search_report = run_search(
+                rb, ds, scheme=scheme, trials=trials, workers=workers,
+                storage=storage or f"journal:{out.with_suffix('.search.log')}",
+                resume=resume, epochs=search_epochs, seed=seed, on_progress=on_progress,
+                baseline=baseline_layers(scheme) if baseline else None, prune=prune,
+                grace_s=grace_period, study_prefix=study_prefix)
+        layers = search_report.layers
+        scheme = search_report.scheme
     model = build_model(scheme, len(rb.learn), layers, TrainConfig(epochs=epochs, seed=seed),
                         teacher=teacher)
     _fit(model, ds, epochs, quiet=json_out)
@@ -98,13 +114,32 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     summary = {"out": str(out), "scheme": scheme, "layers": model.layers,
                "test": {k: metrics["test"][k] for k in ("mse_rad2", "rmse_rad", "maxe_rad")},
                "trajectories": trajectory_summary(metrics["trajectories"]),
-               "search": search_report}
+               "search": None if search_report is None else search_report.as_dict()}
     if json_out:
         print_json(summary)
         return
     console.print(f"wrote {out}: test RMSE {summary['test']['rmse_rad']:.3g} rad, trajectory "
                   f"MAE {summary['trajectories']['mae_mm_min']:.4f}-"
                   f"{summary['trajectories']['mae_mm_max']:.4f} mm")
+
+
+@contextlib.contextmanager
+def _search_progress(quiet: bool):
+    """A progress bar per study, fed by the search's ``on_progress`` callback."""
+    if quiet:
+        yield None
+        return
+    from rich.progress import Progress
+
+    with Progress(transient=True, console=console) as bar:
+        tasks = {}
+
+        def on_progress(name, done, total):
+            if name not in tasks:
+                tasks[name] = bar.add_task(f"GA {name}", total=total)
+            bar.update(tasks[name], completed=done)
+
+        yield on_progress
 
 
 def _fit(model, ds, epochs: int, quiet: bool):

@@ -134,6 +134,11 @@ def validate_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
         return
     console.print(f"{ref.name}: IK(FK) round trip on the trajectories within "
                   f"{report['round_trip_max_error_mm']:.2e} mm")
+    if "tool_point" in report:
+        tp = report["tool_point"]
+        console.print(f"tool point {np.round(tp['offset_mm'], 3).tolist()} mm in the last "
+                      f"frame ({tp['source']}; the reference at that point is "
+                      f"{tp['jog_rms_mm']:.4f} mm rms from the jog)")
     if "mee" in report:
         table = Table(title="FK model error (cf. thesis Table 14)")
         for col in ("path", "MEE [mm]", "low", "high"):

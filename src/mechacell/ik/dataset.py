@@ -8,13 +8,14 @@ Inputs are the pose features of :func:`~mechacell.robotics.robot.pose_features`
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
-from ..errors import InputError
+from ..errors import InputError, require_int
 from ..io.files import new_file
 from ..robotics.robot import Robot, pose_features
 
@@ -46,11 +47,44 @@ class IKDataset:
         return path
 
 
+#: redraw rounds for duplicated samples before the ranges are judged too narrow for n
+_MAX_REDRAWS = 50
+
+
+def _bytes_per_sample(robot: Robot) -> int:
+    """Peak memory of one sample while the set is made: the joints, the features and the
+    FK's 4x4 transforms per joint (with the temporaries, about twice that)."""
+    return 2 * 8 * (robot.n_joints + len(robot.learn) + 9 + 16 * (robot.n_joints + 2))
+
+
+def _memory_bytes() -> int | None:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
 def make_dataset(robot: Robot, n: int = 10_000, seed: int = 0, split=SPLIT) -> IKDataset:
-    """``n`` unique joint samples drawn uniformly in the learned ranges, held joints fixed."""
-    if int(n) != n or n < 10:
-        raise InputError(f"n must be a whole number >= 10, got {n!r}")
-    n = int(n)
+    """``n`` unique joint samples drawn uniformly in the learned ranges, held joints fixed.
+
+    Parameters
+    ----------
+    robot : the robot; its ``learn`` joints are sampled, the others held.
+    n : number of samples (>= 10, and no more than half this machine's memory holds).
+    seed : seed of the draw and the split (>= 0).
+    split : train, validation and test shares.
+
+    Returns
+    -------
+    IKDataset
+    """
+    n = require_int("n", n, low=10)
+    seed = require_int("seed", seed, low=0)
+    memory = _memory_bytes()
+    if memory is not None and n * _bytes_per_sample(robot) > memory // 2:
+        raise InputError(f"n = {n} samples need about "
+                         f"{n * _bytes_per_sample(robot) / 2**30:.1f} GiB, more than half "
+                         f"this machine's {memory / 2**30:.0f} GiB; ask for fewer")
     if len(split) != 3 or abs(sum(split) - 1) > 1e-9 or min(split) <= 0:
         raise InputError(f"split must be three positive shares adding to 1, got {split}")
     rng = np.random.default_rng(seed)
@@ -58,12 +92,16 @@ def make_dataset(robot: Robot, n: int = 10_000, seed: int = 0, split=SPLIT) -> I
     q = rng.uniform(lo, hi, (n, len(robot.learn)))
     # sampling without repetition: redraw any duplicated row (rare with floats, but the
     # contract is that every row is unique)
-    while True:
+    for _ in range(_MAX_REDRAWS):
         _, first = np.unique(q, axis=0, return_index=True)
         dup = np.setdiff1d(np.arange(n), first)
         if dup.size == 0:
             break
         q[dup] = rng.uniform(lo, hi, (dup.size, len(robot.learn)))
+    else:
+        raise InputError(f"the learned ranges {robot.learn_ranges.tolist()} hold fewer "
+                         f"distinct joint vectors than n = {n} (still {dup.size} duplicates "
+                         f"after {_MAX_REDRAWS} redraws); widen the ranges or ask for fewer")
     x = pose_features(robot.fk(robot.full_joints(q)))
     perm = rng.permutation(n)
     n_tr = int(round(split[0] * n))

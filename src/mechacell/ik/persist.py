@@ -36,6 +36,46 @@ def _unpack(prefix, n, z):
     return MLPWeights([(z[f"{prefix}_w{i}"], z[f"{prefix}_b{i}"]) for i in range(n)])
 
 
+#: pose features every network reads (position and the 6D orientation)
+_N_FEATURES = 9
+
+
+def _check_net(path, name: str, net: MLPWeights, n_in: int, n_out: int) -> None:
+    """Refuse a network whose arrays do not chain ``n_in -> ... -> n_out`` or are not
+    finite: a damaged or hand-edited file must fail here, not deep inside a solve."""
+    width = n_in
+    for i, (w, b) in enumerate(net.layers):
+        last = i == len(net.layers) - 1
+        if w.ndim != 2 or w.shape[1] != width or b.shape != (w.shape[0],) or (
+                last and w.shape[0] != n_out):
+            want = f"({n_out if last else 'k'}, {width})"
+            raise InputError(f"{path}: network {name} layer {i + 1} has weights "
+                             f"{tuple(w.shape)} and bias {tuple(b.shape)}, expected {want}: "
+                             "the model file is damaged")
+        if not (np.all(np.isfinite(w)) and np.all(np.isfinite(b))):
+            raise InputError(f"{path}: network {name} layer {i + 1} has non-finite weights "
+                             "(a diverged training or a damaged file)")
+        width = w.shape[0]
+
+
+def _check_model(path, model) -> None:
+    n = model.n_joints_
+    for what, sc, size in (("pose", model.x_scaler_, _N_FEATURES),
+                           ("joint", model.q_scaler_, n)):
+        if sc.lo.shape != (size,) or sc.hi.shape != (size,) or not (
+                np.all(np.isfinite(sc.lo)) and np.all(np.isfinite(sc.hi))):
+            raise InputError(f"{path}: the {what} scaler is damaged (needs {size} finite "
+                             "bounds)")
+    if model.scheme == "sequential":
+        if sorted(model.chain_) != list(range(n)) or sorted(model.nets_) != list(range(n)):
+            raise InputError(f"{path}: the joint chain {model.chain_} does not cover the "
+                             f"{n} joints")
+        for step, j in enumerate(model.chain_):
+            _check_net(path, f"J{j + 1}", model.nets_[j], _N_FEATURES + step, 1)
+    else:
+        _check_net(path, "global", model.net_, _N_FEATURES, n)
+
+
 def save_model(model, path: str | Path, *, robot_toml: str, robot_sha256: str,
                dataset_meta: dict, metrics: dict | None = None, overwrite: bool = False) -> Path:
     """Write the model file; refuses to replace an existing file unless ``overwrite``."""
@@ -82,6 +122,7 @@ def load_model(path: str | Path, *, robot_sha256: str | None = None):
         model.n_joints_ = meta["n_joints"]
         model.x_scaler_ = Scaler(z["x_lo"], z["x_hi"])
         model.q_scaler_ = Scaler(z["q_lo"], z["q_hi"])
+        _check_model(path, model)
     except InputError:
         raise
     except Exception as e:  # a damaged zip, missing arrays, bad JSON

@@ -15,8 +15,8 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["new_file", "check_new", "check_folder", "atomic_path", "write_text_new",
-           "read_text"]
+__all__ = ["new_file", "check_new", "check_folder", "probe_writable", "atomic_path",
+           "write_text_new", "read_text"]
 
 
 def check_folder(path: str | Path, what: str = "output folder") -> Path:
@@ -78,6 +78,20 @@ def new_file(path: str | Path, suffix: str | None = None, *, overwrite: bool = F
     path = check_new(path, suffix, overwrite=overwrite)
     path.parent.mkdir(parents=True, exist_ok=True)
     return path
+
+
+def probe_writable(path: str | Path) -> None:
+    """Create and remove a scratch file beside ``path``: permission bits do not tell every
+    place that refuses files (read-only mounts, /proc, a full disk), a real write does."""
+    path = Path(path)
+    probe = path.with_name(f".{path.name}.probe{os.getpid()}")
+    try:
+        probe.write_bytes(b"")
+    except OSError as e:
+        raise InputError(f"cannot write {path}: {e.strerror or e}") from None
+    finally:
+        with contextlib.suppress(OSError):
+            probe.unlink()
 
 
 @contextlib.contextmanager

@@ -27,6 +27,11 @@ __all__ = ["LoopData", "read_loop", "loop_from_arrays"]
 
 _UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "nm": 1e-9}
 
+#: bounds that no piezo record reaches (the longest stacks stroke a few hundred µm, the
+#: highest-voltage amplifiers give a few kV): a record beyond them has a unit slip
+MAX_DISPLACEMENT_M = 0.01
+MAX_VOLTAGE_V = 1e5
+
 
 @dataclass(frozen=True)
 class LoopData:
@@ -77,7 +82,15 @@ def loop_from_arrays(t, v, x, *, source: str = "", x_scale: float = 1.0) -> Loop
         i = int(np.argmax(d <= 0))
         raise InputError(f"{source}: time 't' must increase strictly; it does not at row "
                          f"{i + 2} ({arrays['t'][i]} then {arrays['t'][i + 1]})")
-    return LoopData(arrays["t"], arrays["v"], arrays["x"] * x_scale, source)
+    x = arrays["x"] * x_scale
+    if np.max(np.abs(x)) > MAX_DISPLACEMENT_M:
+        raise InputError(f"{source}: displacement reaches {np.max(np.abs(x)):.3g} m, beyond "
+                         f"any piezo stack's stroke ({MAX_DISPLACEMENT_M:g} m); check the "
+                         "unit of x (--x-unit)")
+    if np.max(np.abs(arrays["v"])) > MAX_VOLTAGE_V:
+        raise InputError(f"{source}: voltage reaches {np.max(np.abs(arrays['v'])):.3g} V, "
+                         f"beyond any piezo amplifier ({MAX_VOLTAGE_V:g} V); check column v")
+    return LoopData(arrays["t"], arrays["v"], x, source)
 
 
 def read_loop(path: str | Path, *, signals: dict[str, str] | None = None,

@@ -7,7 +7,11 @@ import numpy as np
 from ..errors import InputError, require_positive
 from .catalog import Actuator
 
-__all__ = ["steady_loop", "loop_metrics"]
+__all__ = ["steady_loop", "loop_metrics", "MIN_STROKE_SHARE"]
+
+#: a loop whose stroke is below this share of the quasi-static stroke is refused: it is
+#: then the rate term's lag ellipse, not hysteresis, and its gap over stroke means nothing
+MIN_STROKE_SHARE = 0.25
 
 
 def steady_loop(actuator: Actuator, amplitude: float, freq: float, *, offset: float | None = None,
@@ -31,6 +35,13 @@ def steady_loop(actuator: Actuator, amplitude: float, freq: float, *, offset: fl
     v = offset + amplitude * np.sin(2 * np.pi * freq * t - np.pi / 2)
     x = actuator.free_displacement(v, dt)
     last = slice(n - samples_per_cycle - 1, n)
+    stroke, linear = float(np.ptp(x[last])), actuator.linear.d33 * 2 * amplitude
+    if not stroke >= MIN_STROKE_SHARE * linear:
+        raise InputError(f"at {freq:g} Hz {actuator.name}'s model strokes "
+                         f"{stroke * 1e6:.3g} µm, under {100 * MIN_STROKE_SHARE:g} % of its "
+                         f"quasi-static {linear * 1e6:.3g} µm: the model's rate term has "
+                         "filtered the drive out and a hysteresis figure would mean nothing; "
+                         "use a lower frequency")
     return {"freq_hz": freq, "v": v[last], "x": x[last],
             "x_linear": actuator.linear.d33 * v[last]}
 

@@ -346,28 +346,28 @@ def ik(profile: str, out: Path) -> ExperimentResult:
     for ref in ("irb140", "lrmate200ic"):
         rb = load_robot(ref)
         ds = make_dataset(rb, n=n, seed=0)
-        search = {"scheme": "sequential-base", "layers": None}
+        scheme, layers = "sequential-base", None
         if trials:
             journal = out / f"ik_{ref}_{profile}_search.log"
             journal.unlink(missing_ok=True)
             search = run_search(rb, ds, scheme="sequential-base", trials=trials, workers=2,
                                 storage=f"journal:{journal}", epochs=search_epochs, seed=0,
-                                progress=False, baseline=baseline_layers("sequential-base"))
-        model = build_model(search["scheme"], len(rb.learn), search["layers"],
+                                baseline=baseline_layers("sequential-base"))
+            scheme, layers = search.scheme, search.layers
+        model = build_model(scheme, len(rb.learn), layers,
                             TrainConfig(epochs=epochs, seed=0))
         model.fit(ds)
         m = evaluate_model(model, rb, ds)
-        scheme = scheme_name(model)
-        tables = side_by_side(m, thesis_results(ref, scheme))
+        tables = side_by_side(m, thesis_results(ref, scheme_name(model)))
         test = next(r for r in tables["parts"] if r["part"] == "test")
-        res.numbers.append(Number(rb.name, f"test MSE ({scheme})", test["thesis_mse_rad2"],
+        res.numbers.append(Number(rb.name, f"test MSE ({scheme_name(model)})",
+                                  test["thesis_mse_rad2"],
                                   test["mse_rad2"], "rad²", 0.0, mode="at_most"))
         for r in tables["trajectories"]:
             res.numbers.append(Number(rb.name, f"{r['name']} trajectory MAE", r["thesis_mae_mm"],
                                       r["mae_mm"], "mm", 0.0, mode="at_most"))
         how = "GA search" if trials else "no search"
-        res.notes.append(f"{rb.name}: {search['scheme']} with layers "
-                         f"{search['layers'] or 'default'} ({how}).")
+        res.notes.append(f"{rb.name}: {scheme} with layers {layers or 'default'} ({how}).")
     budget = (f"GA search of {trials} trials per network ({search_epochs} iterations each, "
               "2 workers)" if trials else "no layer search")
     res.notes.append(f"{profile} profile: {n} samples, {budget}, final training {epochs} "

@@ -27,11 +27,17 @@ CATALOG = ("irb140", "lrmate200ic")
 _SCALE = {"mm": 1e-3, "m": 1.0}
 
 
+#: the largest link length a robot file may give [m]: a larger one is a unit slip, and
+#: lengths near the float limit would give an infinite position
+MAX_LENGTH_M = 100.0
+
+
 class _Joint(StrictModel):
+    # d, a and alpha are required: a forgotten one silently taken as 0 is another robot
     theta_offset: float = 0.0
-    d: float = 0.0
-    a: float = 0.0
-    alpha: float = 0.0
+    d: float
+    a: float
+    alpha: float
     type: Literal["revolute", "prismatic"] = "revolute"
     limits: tuple[float, float]
 
@@ -65,6 +71,20 @@ class _RobotFile(StrictModel):
     base: list[list[float]] | None = None
     tool: _Tool | None = None
     trajectories: _Trajectories | None = None
+
+    @model_validator(mode="after")
+    def _lengths(self):
+        scale = _SCALE[self.units]
+        for k, j in enumerate(self.joint):
+            for name in ("d", "a"):
+                if abs(getattr(j, name)) * scale > MAX_LENGTH_M:
+                    raise ValueError(f"joint[{k + 1}].{name} = {getattr(j, name)} {self.units} "
+                                     f"is beyond {MAX_LENGTH_M:g} m: check the value and "
+                                     "units")
+        if self.tool is not None and max(map(abs, self.tool.offset)) * scale > MAX_LENGTH_M:
+            raise ValueError(f"tool.offset {list(self.tool.offset)} {self.units} is beyond "
+                             f"{MAX_LENGTH_M:g} m")
+        return self
 
     @model_validator(mode="after")
     def _consistent(self):

@@ -5,6 +5,12 @@ trajectory, at nominal size and at -20 % / +20 % (reported, like Table 14, as th
 and its change at the perturbed sizes). With a jog file the DH model is identified
 first; if its MEE exceeds the threshold the workflow says so and falls back to the
 reference DH table (the "repeat with more points, or give the DH table" branch).
+
+A jog tracks a tool point, so the identified model's FK is that point, not the flange.
+The reference is compared with it at the same point: the robot file's ``[tool]`` offset
+where it gives one, else the offset in the last frame that best maps the reference's FK
+onto the jog's measurements (linear least squares), reported with its residual (a large
+one says the jog is not of this robot, or not in its base frame).
 """
 
 from __future__ import annotations
@@ -18,7 +24,21 @@ from .ik_numeric import solve_ik
 from .robot import Robot
 from .trajectories import validation_trajectories
 
-__all__ = ["fk_validation", "validation_workflow"]
+__all__ = ["fk_validation", "validation_workflow", "jog_tool_point"]
+
+
+def jog_tool_point(reference: Robot, jog: JogData) -> tuple[np.ndarray, float]:
+    """The tool point (last frame, m) that best maps ``reference``'s FK onto the jog's
+    tracked positions, and the rms residual [m] of that fit.
+
+    With flange transforms ``(R_k, p_k)`` and measurements ``m_k``, ``m_k = p_k + R_k t``
+    is linear in ``t``: one least-squares solve over every sample.
+    """
+    flange = replace(reference, tool=np.zeros(3)).fk(jog.q)
+    r, p = flange[:, :3, :3], flange[:, :3, 3]
+    t, *_ = np.linalg.lstsq(r.reshape(-1, 3), (jog.p - p).reshape(-1), rcond=None)
+    residual = jog.p - p - np.einsum("nij,j->ni", r, t)
+    return t, float(np.sqrt(np.mean(np.sum(residual**2, axis=1))))
 
 
 def fk_validation(reference: Robot, model: Robot, trajectories=None) -> list[dict]:
@@ -63,15 +83,26 @@ def validation_workflow(reference: Robot, jog: JogData | None = None, *,
         report["model"] = "reference"
         return report
     ident = identify_dh(jog, name=f"{reference.name} (identified)", **identify_kw)
+    tool, tool_rms = jog_tool_point(reference, jog)
+    if np.any(reference.tool):
+        tool_source = "robot file"
+        tool = reference.tool
+        tool_rms = float(np.sqrt(np.mean(np.sum(
+            (jog.p - reference.position(jog.q))**2, axis=1))))
+    else:
+        tool_source = "fitted to the jog"
+    at_tool = replace(reference, tool=np.asarray(tool, dtype=float))
     model = replace(ident.robot, learn=reference.learn, learn_ranges=reference.learn_ranges,
                     hold=reference.hold, trajectory_tilt=reference.trajectory_tilt)
-    rows = fk_validation(reference, model, trajectories)
+    rows = fk_validation(at_tool, model, trajectories)
     worst_mee = max(r["mee_mm"] for r in rows)
     report.update({
         "identification": {
             "pairs": [p.__dict__ for p in ident.pairs], "warnings": ident.warnings,
             "jog_rms_mm_geometric": ident.rms_before * 1e3,
             "jog_rms_mm_calibrated": ident.rms_after * 1e3},
+        "tool_point": {"offset_mm": (np.asarray(tool) * 1e3).tolist(),
+                       "source": tool_source, "jog_rms_mm": tool_rms * 1e3},
         "mee": rows, "threshold_mm": threshold_mm, "max_mee_mm": worst_mee})
     if worst_mee <= threshold_mm:
         report["decision"] = (f"identified model accepted: MEE {worst_mee:.4f} mm <= "
