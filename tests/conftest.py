@@ -31,6 +31,21 @@ def rich_input(dt=1e-4, duration=0.6):
     return t, v
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _private_cache(tmp_path_factory):
+    """Every test run has its own design cache (inherited by the commands it starts), so
+    a test never reads a design that an older checkout stored in the user's cache."""
+    import os
+
+    old = os.environ.get("MECHACELL_CACHE_DIR")
+    os.environ["MECHACELL_CACHE_DIR"] = str(tmp_path_factory.mktemp("mechacell-cache"))
+    yield
+    if old is None:
+        os.environ.pop("MECHACELL_CACHE_DIR", None)
+    else:
+        os.environ["MECHACELL_CACHE_DIR"] = old
+
+
 @pytest.fixture
 def synthetic_record():
     def make(variant, noise=1e-3, seed=0):

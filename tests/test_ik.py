@@ -134,33 +134,56 @@ def test_thesis_results_follow_the_scheme():
     assert thesis_results("my_arm.toml", "sequential-base") == {}
 
 
-def test_cli_train_eval_solve_export(tmp_path):
-    model = tmp_path / "m.npz"
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """One small model trained through the command, shared by the command tests."""
+    model = tmp_path_factory.mktemp("cli") / "m.npz"
     res = runner.invoke(app, ["ik", "train", "irb140", "--layers", "8,8", "--n", "800",
                               "--epochs", "30", "--out", str(model), "--json"])
+    return model, res
+
+
+def test_cli_train(trained):
+    model, res = trained
     assert res.exit_code == 0, res.output
-    assert json.loads(res.stdout)["test"]["rmse_rad"] < 0.1
+    out = json.loads(res.stdout)
+    assert out["out"] == str(model) and model.exists()
+    assert out["test"]["rmse_rad"] < 0.1 and out["search"] is None
+
+
+def test_cli_eval_sets_the_thesis_beside_the_model(trained):
+    from mechacell.ik.thesis import thesis_results
+
+    model, _ = trained
     res = runner.invoke(app, ["ik", "eval", str(model), "--json"])
     assert res.exit_code == 0, res.output
     ev = json.loads(res.stdout)
     assert {"mse_rad2", "rmse_rad", "maxe_rad"} <= ev["test"].keys()
     assert {"name", "mae_mm", "mse_mm2", "rmse_mm", "maxe_mm"} <= ev["trajectories"][0].keys()
     # Tables 16-17 of the thesis stand beside ours, for the model's own scheme
+    thesis = thesis_results("irb140", ev["scheme"])
     rows = {r["name"]: r for r in ev["tables"]["trajectories"]}
     assert rows.keys() == {"circle", "spiral", "rectangle", "s-shape"}
-    assert rows["circle"]["thesis_mae_mm"] == 0.424
+    assert rows["circle"]["thesis_mae_mm"] == thesis["trajectories"]["circle"]["mae_mm"]
     assert rows["circle"]["mae_mm"] == next(r["mae_mm"] for r in ev["trajectories"]
                                             if r["name"] == "circle" and r["level"] == "nominal")
     test_row = ev["tables"]["parts"][2]
-    assert test_row["part"] == "test" and test_row["thesis_mse_rad2"] == 1.73e-6
+    assert test_row["part"] == "test"
+    assert test_row["thesis_mse_rad2"] == thesis["parts"]["test"]["mse_rad2"]
     assert test_row["mse_rad2"] == ev["test"]["mse_rad2"]
     res = runner.invoke(app, ["ik", "eval", str(model)])
-    assert res.exit_code == 0 and "(0.424)" in res.output and "(1.73e-06)" in res.output
+    assert res.exit_code == 0
+    assert f"({thesis['trajectories']['circle']['mae_mm']:.3g})" in res.output
+    assert f"({thesis['parts']['test']['mse_rad2']:.3g})" in res.output
     assert "MAE [mm]" in res.output
-    rb = load_robot("irb140")
-    t = rb.fk(rb.full_joints([[0.2, 0.7, -0.3]]))[0]
+
+
+def test_cli_solve_refines_and_flags_the_unreachable(trained):
     from mechacell.robotics import rotation_to_quaternion
 
+    model, _ = trained
+    rb = load_robot("irb140")
+    t = rb.fk(rb.full_joints([[0.2, 0.7, -0.3]]))[0]
     qt = rotation_to_quaternion(t[None, :3, :3])[0]
     pose = ",".join(f"{v:.9f}" for v in [*(t[:3, 3] * 1e3), *qt])
     res = runner.invoke(app, ["ik", "solve", str(model), "--pose", pose, "--refine", "--json"])
@@ -171,14 +194,19 @@ def test_cli_train_eval_solve_export(tmp_path):
     res = runner.invoke(app, ["ik", "solve", str(model), "--pose", "5000,0,0,1,0,0,0",
                               "--json"])
     assert res.exit_code == 0 and not json.loads(res.stdout)["solutions"][0]["ok"]
-    pytest.importorskip("onnx")
+
+
+def test_cli_export_is_checked_by_onnxruntime(trained, tmp_path):
+    model, _ = trained
     onnx_path = tmp_path / "m.onnx"
     res = runner.invoke(app, ["ik", "export", str(model), "--onnx", str(onnx_path), "--json"])
     assert res.exit_code == 0, res.output
     rep = json.loads(res.stdout)
-    assert Path(rep["onnx"]).exists()
-    if rep["checked"]:
-        assert rep["max_abs_diff_rad"] < 1e-4
+    assert Path(rep["onnx"]) == onnx_path and onnx_path.exists()
+    assert rep["checked"] is True               # onnxruntime is a dependency
+    assert rep["max_abs_diff_rad"] < 1e-4
+    again = runner.invoke(app, ["ik", "export", str(model), "--onnx", str(onnx_path)])
+    assert again.exit_code == 2 and "exists" in again.output
 
 
 @pytest.mark.parametrize("args, message", [

@@ -127,6 +127,42 @@ def test_designs_round_trip_through_the_cache(camp, tmp_path, monkeypatch):
     assert first == again == {"x": 1.5} and other == {"x": 3.0} and len(calls) == 2
 
 
+def test_a_changed_model_file_gives_a_new_design_not_the_cached_one(camp, tmp_path,
+                                                                    monkeypatch):
+    """The cache key covers every source and data file: edit one and the design is
+    computed again; `mechacell cache clear` empties the folder."""
+    import shutil
+
+    from mechacell.io import cache
+    from mechacell.scenarios.spindle import campaign as cm
+
+    real = {k: camp.design(k) for k in ("cascade", "pd", "p")}
+    root = tmp_path / "pkg"
+    shutil.copytree(cache.package_root(), root, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(cache, "package_root", lambda: root)
+    monkeypatch.setenv("MECHACELL_CACHE_DIR", str(tmp_path / "cache"))
+    calls = []
+    monkeypatch.setattr(cm, "tune_cascade",
+                        lambda axis, spec: calls.append("cascade") or real["cascade"])
+    monkeypatch.setattr(cm, "tune_pd", lambda axis, spec, derivative=True, p_design=None:
+                        calls.append("pd") or real["pd" if derivative else "p"])
+
+    def design():
+        cm._designs.cache_clear()           # the in-process copy; the disk is what we test
+        return SpindleCampaign().design("pd")
+
+    assert design() == real["pd"] and len(calls) == 3
+    assert design() == real["pd"] and len(calls) == 3        # served from the disk
+    model = root / "devices" / "spindle" / "model.py"
+    model.write_text(model.read_text() + "\n# a changed model\n")
+    cache.source_fingerprint.cache_clear()
+    assert design() == real["pd"] and len(calls) == 6        # a new key: computed again
+    res = CliRunner().invoke(app, ["cache", "clear", "--json"])
+    assert res.exit_code == 0 and json.loads(res.stdout)["removed"] == 2
+    assert cache.cache_entries() == []
+    cm._designs.cache_clear()
+
+
 def test_inner_pi_meets_both_thesis_margins(camp):
     """Kp sets the gain margin; the command filter's corner, solved for, the phase margin.
     Checked on the loop rebuilt here, the filter stepped by Tustin as the graph steps it."""

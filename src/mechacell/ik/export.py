@@ -6,9 +6,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.files import new_file
+from ..errors import InputError
+from ..io.files import atomic_path, new_file
 
-__all__ = ["to_torch", "export_onnx"]
+__all__ = ["to_torch", "export_onnx", "ONNX_TOLERANCE_RAD"]
+
+#: the largest joint difference [rad] an export may show against the model: float32
+#: inference of a tanh network in [-1, 1] agrees to about 1e-6
+ONNX_TOLERANCE_RAD = 1e-4
 
 
 def to_torch(model, dtype="float32"):
@@ -57,20 +62,30 @@ def export_onnx(model, path: str | Path, *, check: bool = True, overwrite: bool 
     mod = to_torch(model)
     example = torch.as_tensor(0.5 * (model.x_scaler_.lo + model.x_scaler_.hi)[None],
                               dtype=torch.float32)
-    torch.onnx.export(mod, (example,), str(path), input_names=["pose_features"],
-                      output_names=["joints"], dynamic_axes={"pose_features": {0: "n"},
-                                                             "joints": {0: "n"}},
-                      dynamo=False)
-    report = {"onnx": str(path), "checked": False}
-    if check:
-        try:
-            import onnxruntime as ort
-        except ImportError:
-            return report | {"note": "onnxruntime not installed: not checked"}
-        rng = np.random.default_rng(0)
-        x = rng.uniform(model.x_scaler_.lo, model.x_scaler_.hi, (256, 9))
-        sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-        y = sess.run(None, {"pose_features": x.astype(np.float32)})[0]
-        diff = float(np.max(np.abs(y - model.predict(x))))
-        report |= {"checked": True, "max_abs_diff_rad": diff}
+    with atomic_path(path, overwrite=overwrite) as tmp:
+        torch.onnx.export(mod, (example,), str(tmp), input_names=["pose_features"],
+                          output_names=["joints"], dynamic_axes={"pose_features": {0: "n"},
+                                                                 "joints": {0: "n"}},
+                          dynamo=False)
+        report = {"onnx": str(path), "checked": False}
+        if check:
+            report |= _check_onnx(model, tmp)
     return report
+
+
+def _check_onnx(model, path) -> dict:
+    """The ONNX file's joints against the numpy model's on random poses of its range; a
+    file that does not agree (or gives NaN) is refused, so none is left behind."""
+    try:
+        import onnxruntime as ort
+    except ImportError:
+        return {"note": "onnxruntime not installed: not checked"}
+    rng = np.random.default_rng(0)
+    x = rng.uniform(model.x_scaler_.lo, model.x_scaler_.hi, (256, 9))
+    sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    y = sess.run(None, {"pose_features": x.astype(np.float32)})[0]
+    diff = float(np.max(np.abs(y - model.predict(x))))
+    if not diff <= ONNX_TOLERANCE_RAD:
+        raise InputError(f"the exported network disagrees with the model by {diff:.3g} rad "
+                         f"(more than {ONNX_TOLERANCE_RAD:g}): not written")
+    return {"checked": True, "max_abs_diff_rad": diff}

@@ -60,11 +60,8 @@ class SpindleResult:
 
 @lru_cache(maxsize=4)
 def _designs(axis: SpindleAxis, spec_json: str):
-    """The three feedback designs; stored on disk, keyed by the device, the campaign file
-    and the design code, since they take tens of seconds."""
-    from importlib import resources
-
-    from ... import __version__
+    """The three feedback designs; stored on disk (keyed by the device, the campaign file
+    and the package's fingerprint, :mod:`mechacell.io.cache`), since they take seconds."""
     from ...io.cache import cached_json
     from . import design
 
@@ -76,12 +73,7 @@ def _designs(axis: SpindleAxis, spec_json: str):
                 "pd": design.to_dict(tune_pd(axis, spec, p_design=p)),
                 "p": design.to_dict(p)}
 
-    root = resources.files("mechacell")
-    code = [(root / p).read_bytes() for p in ("scenarios/spindle/design.py",
-                                              "devices/spindle/model.py",
-                                              "control/filters.py")]
-    raw = cached_json("spindle-designs", [__version__, repr(axis), spec_json, *code],
-                      compute)
+    raw = cached_json("spindle-designs", [repr(axis), spec_json], compute)
     return {k: design.from_dict(v) for k, v in raw.items()}
 
 

@@ -1,0 +1,40 @@
+"""``mechacell cache``: where the design cache lives, and emptying it."""
+
+from __future__ import annotations
+
+import typer
+
+from ._common import console, friendly_errors, print_json
+
+app = typer.Typer(help="The on-disk cache of slow results (controller designs).",
+                  no_args_is_help=True)
+
+
+@app.command("info")
+@friendly_errors
+def info_cmd(json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """The cache folder, its entries and their size."""
+    from ..io.cache import cache_dir, cache_entries
+
+    entries = cache_entries()
+    out = {"dir": str(cache_dir()), "entries": len(entries),
+           "bytes": sum(p.stat().st_size for p in entries)}
+    if json_out:
+        print_json(out)
+        return
+    console.print(f"{out['dir']}: {out['entries']} entries, {out['bytes'] / 1024:.1f} KiB "
+                  "(set MECHACELL_CACHE_DIR to move it)")
+
+
+@app.command("clear")
+@friendly_errors
+def clear_cmd(json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """Remove every cached result (they are recomputed when next needed)."""
+    from ..io.cache import cache_dir, clear_cache
+
+    files, size = clear_cache()
+    out = {"dir": str(cache_dir()), "removed": files, "bytes": size}
+    if json_out:
+        print_json(out)
+        return
+    console.print(f"removed {files} entries ({size / 1024:.1f} KiB) from {out['dir']}")
