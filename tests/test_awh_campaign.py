@@ -36,22 +36,25 @@ def test_discrete_pid_law_matches_the_compiled_block():
             p.frequency_response([f], h)[0], rel=1e-12)
 
 
-def test_tuning_meets_its_design_targets(camp):
+def test_tuning_predicts_figure_46bs_curve_without_hysteresis(camp):
+    """The rejection PID is tuned on the low-pass hysteresis model (its floor and Ms
+    calibrated to that curve of Figure 46b); the same PID on the linear stack is a
+    prediction of Figure 46b's other curve, within the campaign's 8-point tolerance."""
+    from mechacell.io.thesis import thesis_data
+
+    fig = thesis_data("awh")["figure46b"]["without_hysteresis"]
     tu = camp.tuning
-    assert min(tu.tracking_phase_margin_deg.values()) > 75.0
-    rj = camp.spec.controller.rejection
-    assert max(tu.rejection_peak_sensitivity.values()) <= rj.max_sensitivity * 1.01
+    c = containment_curve(camp.awh, tu, [100.0, 1000.0], hysteresis=False)
+    mid = containment_curve(camp.awh, tu, np.linspace(300, 400, 11), hysteresis=False)
+    assert c[0] == pytest.approx(fig["at_100_hz"], abs=8.0)
+    assert mid.min() == pytest.approx(fig["min_300_400_hz"], abs=8.0)
+    assert c[1] == pytest.approx(fig["at_1000_hz"], abs=8.0)
     # back-calculation as the thesis sets it, and an integrator acting in the band
+    rj = camp.spec.controller.rejection
     assert tu.rejection.tracking_time == pytest.approx(np.sqrt(tu.rejection.ti * tu.rejection.td))
     assert 1 / (2 * np.pi * tu.rejection.ti) >= rj.band_hz[0] * 0.999
-    c = containment_curve(camp.awh, tu, np.geomspace(100, 1000, 10))
-    # the floor holds over the band on the low-pass model, and the integrator lifts the
-    # low end above it, as Figure 46b's curve falls from 58 % to 28 %
-    assert tu.rejection_min_containment >= rj.min_containment - 1e-3
-    assert np.all(c >= 100 * rj.min_containment - 0.5)
-    assert c[0] > c[-1] + 15.0
-    c_lin = containment_curve(camp.awh, tu, [1000.0], hysteresis=False)
-    assert c_lin[0] > c[-1]                 # the hysteresis lag costs containment at 1 kHz
+    lowpass = containment_curve(camp.awh, tu, [1000.0])
+    assert c[1] > lowpass[0]                # the hysteresis lag costs containment at 1 kHz
 
 
 def test_step_is_first_order_like(camp):

@@ -107,11 +107,18 @@ def test_full_scheme_statics_and_the_thesis_bound(awh):
     assert awh.scheme_difference_db(np.geomspace(10, 10_000, 200)) < 4.93
 
 
-def test_open_loop_calibration_reproduces_table4(awh):
-    from mechacell.devices.awh.calibrate import _residuals, open_loop_targets
+def test_open_loop_predicts_the_rows_the_calibration_did_not_fit(awh):
+    """The inertia is fitted to Table 4's tilt rows only: its z rows (a net force) and
+    test 10's 500 Hz mixed pattern are predictions, each within the campaign's 5 % OL
+    tolerance. (Test 10's 700 Hz rows are the report's stated miss: Tables 3 and 4
+    contradict each other there through T^-1; A is 21 % low, B 16 % high.)"""
+    from mechacell.scenarios.awh.calibrate import open_loop_targets, residuals
 
-    res = _residuals(awh, open_loop_targets())
-    assert np.max(np.abs(res)) < 0.05       # every OL row within 5 %
+    z_rows = [t for t in open_loop_targets() if np.sum(t[1]) != 0]
+    mixed = [t for t in open_loop_targets(mixed=True) if t[0] == 500.0]
+    assert len(z_rows) >= 6 and len(mixed) == 3
+    assert np.max(np.abs(residuals(awh, z_rows))) < 0.05
+    assert np.max(np.abs(residuals(awh, mixed))) < 0.05
 
 
 def test_device_file_errors_name_the_field(tmp_path):

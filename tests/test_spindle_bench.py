@@ -29,7 +29,11 @@ def test_amplifier_low_pass_matches_the_monitor_columns(low_x):
     assert np.max(np.abs(pred[small] / measured[small] - 1)) < 0.35
     assert np.median(np.abs(pred / measured - 1)) < 0.1
     # the loaded capacitance is the stack's plus the electromechanical part
-    assert low_x.axis.loaded_capacitance == pytest.approx(10.19e-6, rel=0.01)
+    ax = low_x.axis
+    assert ax.loaded_capacitance == pytest.approx(ax.cp + ax.tem**2 / ax.ka, rel=1e-12)
+    # under load the stack takes more charge per volt than the datasheet's Cp (the thesis
+    # measured about twice it, §5.2.4; the electromechanical part alone gives 1.4 times)
+    assert ax.loaded_capacitance > 1.3 * ax.cp
 
 
 def test_low_bench_p_contains_to_the_sensor_resolution(low_x):

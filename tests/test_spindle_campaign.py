@@ -41,10 +41,19 @@ def test_ara_damps_when_tuned_and_amplifies_when_detuned(camp):
     assert detuned.active[0] > detuned.passive[0]
 
 
-def test_passive_device_is_the_calibrated_mass_effect(camp):
-    r = camp.run("pd", 1)
-    assert r.primary[0] == pytest.approx(3.8e-6, rel=2e-3)
-    assert r.passive[0] == pytest.approx(1.8e-6, rel=0.02)
+def test_passive_device_predicts_the_rows_the_calibration_did_not_use(camp):
+    """Test 5 (80 and 160 Hz) is not a calibration point: the simulated passive device
+    gives the thesis's figures within its 0.1 um reading step, and the primary its
+    defining amplitude."""
+    from mechacell.devices.spindle.calibrate import CALIBRATION_TESTS, passive_rows
+
+    rows = {f: (prim, pas) for test, f, prim, pas in passive_rows() if test == 5}
+    assert 5 not in CALIBRATION_TESTS and len(rows) == 2
+    r = camp.run("pd", 5)
+    for f, prim_m, pas_m in zip(r.freqs_hz, r.primary, r.passive, strict=True):
+        prim, pas = rows[f]
+        assert prim_m * 1e6 == pytest.approx(prim, rel=5e-3)
+        assert pas_m * 1e6 == pytest.approx(pas, abs=0.1)
 
 
 @pytest.mark.parametrize("controller", ["cascade", "pd", "p"])
@@ -73,9 +82,18 @@ def test_linear_runs_match_their_designs(camp, controller):
 
 
 def test_hysteresis_costs_stroke_at_high_frequency(camp):
-    lin = camp.run("pd", 2, hysteresis=False)
-    hyst = camp.run("pd", 2)
-    assert hyst.active[0] >= lin.active[0] * 0.98
+    """At 300 Hz (test 2) the Bouc-Wen stack elongates less for the same loop than the
+    linear one (the thesis's "10 % contraction" of the force), and the primary, less
+    opposed, moves more: containment falls."""
+    lin = camp.run("pd", 2, hysteresis=False, keep_series=True)
+    hyst = camp.run("pd", 2, keep_series=True)
+
+    def stroke(r):
+        return r.series["active"].amplitudes("e", r.freqs_hz, t_start=0.5, t_end=1.0)[0]
+
+    assert stroke(hyst) < 0.95 * stroke(lin)
+    assert hyst.active[0] > lin.active[0]
+    assert hyst.containment()[0] < lin.containment()[0]
 
 
 def test_json_contract_and_bad_input(camp):

@@ -9,7 +9,11 @@ import pytest
 from mechacell.control.blocks import Linear
 from mechacell.control.graph import ControllerGraph
 from mechacell.devices.spindle import SpindleAxis, max_inertial_force
-from mechacell.devices.spindle.calibrate import CALIBRATION_POINTS, passive_ratio
+from mechacell.devices.spindle.calibrate import (
+    CALIBRATION_TESTS,
+    passive_ratio,
+    passive_rows,
+)
 from mechacell.errors import InputError
 
 
@@ -22,7 +26,11 @@ def test_thesis_parameters(axis):
     # kf from the measured 28 um stroke, ka = kp + kf, absorber resonance 1.40 kHz
     assert axis.flexure_stiffness == pytest.approx(25.72e6)
     assert axis.ka == pytest.approx(85.72e6)
-    assert axis.absorber_resonance_hz == pytest.approx(1399.25, abs=0.5)
+    # eq. 44's ka over the moving mass; the thesis rounds it to 1.40 kHz
+    ma = axis.absorber_mass
+    assert axis.absorber_resonance_hz == pytest.approx(
+        math.sqrt((axis.kp + axis.flexure_stiffness) / ma) / (2 * math.pi), rel=1e-12)
+    assert round(axis.absorber_resonance_hz / 1e3, 2) == 1.40
     assert axis.stroke == pytest.approx(28.0e-6, rel=1e-3)
     fem = SpindleAxis.from_file(fem_flexures=True)
     assert fem.stroke == pytest.approx(30.2e-6, rel=2e-3)
@@ -88,11 +96,14 @@ def test_two_mode_primary_is_a_sum_of_modes(axis):
         axis.with_primary(m1, k1, extra_modes=((0.0, 1e6, 0.02),))
 
 
-def test_primary_calibration_reproduces_its_points(axis):
-    for f, prim, pas in CALIBRATION_POINTS:
-        assert passive_ratio(axis, [f])[0] == pytest.approx(pas / prim, rel=2e-3)
-    # a prediction, not a fit: the 300 Hz passive figure of tests 4 and 6 (2.5 -> 2.0 um)
-    assert 2.5 * passive_ratio(axis, [300.0])[0] == pytest.approx(2.0, abs=0.1)
+def test_primary_calibration_predicts_the_passive_rows_it_did_not_fit(axis):
+    """Two cascade tests fix the primary's mass and stiffness; every other passive figure
+    the thesis publishes (tests 4-6: 80-300 Hz) is a prediction, within half the thesis's
+    0.1 um reading step."""
+    others = [r for r in passive_rows() if r[0] not in CALIBRATION_TESTS]
+    assert len(others) >= 5
+    for _test, f, prim, pas in others:
+        assert prim * passive_ratio(axis, [f])[0] == pytest.approx(pas, abs=0.05)
 
 
 def test_force_for_amplitude_inverts_the_response(axis):

@@ -19,10 +19,28 @@ from scipy.optimize import least_squares
 
 from .model import SpindleAxis
 
-__all__ = ["CALIBRATION_POINTS", "passive_ratio", "calibrate_primary"]
+__all__ = ["CALIBRATION_TESTS", "calibration_points", "passive_rows", "passive_ratio",
+           "calibrate_primary"]
 
-#: (frequency [Hz], primary [um], passive [um]) from cascade tests 1 and 3 (§4.2.3)
-CALIBRATION_POINTS = ((80.0, 3.8, 1.8), (200.0, 7.3, 5.8))
+#: the cascade tests (§4.2.3) whose primary and passive figures the fit uses
+CALIBRATION_TESTS = (1, 3)
+
+
+def passive_rows() -> list[tuple[int, float, float, float]]:
+    """Every (cascade test, frequency [Hz], primary [um], passive [um]) the thesis
+    publishes (``data/thesis/spindle.toml``), hysteresis on."""
+    from ...io.thesis import thesis_data
+
+    return [(r["test"], c["freq_hz"], c["primary_um"], c["passive_um"])
+            for r in thesis_data("spindle")["row"]
+            if r["controller"] == "cascade" and r.get("hysteresis", True)
+            for c in r["components"] if "primary_um" in c and "passive_um" in c]
+
+
+def calibration_points() -> tuple[tuple[float, float, float], ...]:
+    """(frequency [Hz], primary [um], passive [um]) of :data:`CALIBRATION_TESTS`."""
+    return tuple((f, prim, pas) for test, f, prim, pas in passive_rows()
+                 if test in CALIBRATION_TESTS)
 
 
 def passive_ratio(axis: SpindleAxis, freq_hz) -> np.ndarray:
@@ -31,8 +49,10 @@ def passive_ratio(axis: SpindleAxis, freq_hz) -> np.ndarray:
         axis.force_response(freq_hz, "primary"))
 
 
-def calibrate_primary(axis: SpindleAxis, points=CALIBRATION_POINTS):
-    """Fit (mass [kg], stiffness [N/m]) of the primary; returns them and the residuals."""
+def calibrate_primary(axis: SpindleAxis, points=None):
+    """Fit (mass [kg], stiffness [N/m]) of the primary to ``points`` (default
+    :func:`calibration_points`); returns them and the residuals."""
+    points = calibration_points() if points is None else points
     freqs = np.array([p[0] for p in points])
     target = np.array([p[2] / p[1] for p in points])
 

@@ -4,13 +4,14 @@ The thesis's M and C came from FEM and hammer tests that it does not print. What
 print is the open-loop (OL) column of Table 4: the line elongations under 3 kN line
 forces at 100, 500 and 1000 Hz. The tilt patterns grow by 18 % at 1 kHz: a tilt mode
 near 2.5 kHz, which fixes ``Ix = Iy``. This module fits that inertia by least squares on
-the relative errors of the tilt rows; ``python -m mechacell.devices.awh.calibrate``
-prints the fit, which ``data/devices/awh.toml`` records.
+the relative errors of the tilt rows; ``python -m mechacell.scenarios.awh.calibrate``
+prints the fit, which ``data/devices/awh.toml`` records. (It lives with the campaign,
+not the device, because the tests' force patterns are the campaign's.)
 
 The z rows *shrink* by 2 % from 100 Hz to 1 kHz, which no lightly damped mode does
 (a free fit runs to an overdamped z mode, zeta ~ 1.9, and a 0.1 kg platform). So the
 mass and the damping ratios are chosen, not fitted (see the device file), and the z
-rows are reported as a prediction.
+rows are reported as a prediction, as are the mixed-pattern rows of test 10.
 """
 
 from __future__ import annotations
@@ -20,24 +21,24 @@ from dataclasses import replace
 import numpy as np
 from scipy.optimize import least_squares
 
+from ...devices.awh.geometry import ACTUATORS
+from ...devices.awh.model import AWH
 from ...io.thesis import thesis_data
-from .geometry import ACTUATORS
-from .model import AWH
+from .spec import load_campaign
 
-__all__ = ["open_loop_targets", "calibrate_open_loop"]
+__all__ = ["open_loop_targets", "calibrate_open_loop", "residuals"]
 
 
-def open_loop_targets(campaign=None):
-    """``(freq_hz, forces_N, actuator_index, ol_m)`` from Table 4 for single-pattern tests."""
-    from ...scenarios.awh.spec import load_campaign
-
+def open_loop_targets(campaign=None, *, mixed: bool = False):
+    """``(freq_hz, forces_N, actuator_index, ol_m)`` from Table 4: the single-pattern
+    tests (the fit's data), or with ``mixed`` the mixed-pattern ones (test 10: checks)."""
     campaign = campaign or load_campaign()
     thesis = thesis_data("awh")
     out = []
     for row in thesis["table4"]:
         test = campaign.get_test(row["test"])
-        if len({tuple(c.forces_kn) for c in test.components}) != 1:
-            continue  # mixed patterns (test 10) are checks, not fit data
+        if (len({tuple(c.forces_kn) for c in test.components}) != 1) != mixed:
+            continue
         comp = next(c for c in test.components if c.freq_hz == row["freq_hz"])
         for i, name in enumerate(ACTUATORS):
             if f"{name}_um" in row:
@@ -51,7 +52,8 @@ def _with(awh: AWH, x) -> AWH:
     return replace(awh, inertia_x=inertia, inertia_y=inertia)
 
 
-def _residuals(awh: AWH, targets) -> np.ndarray:
+def residuals(awh: AWH, targets) -> np.ndarray:
+    """Relative open-loop errors (model / thesis - 1) of ``awh`` on ``targets``."""
     return np.array([abs(awh.force_response([f], forces)[0, i]) / ol - 1.0
                      for f, forces, i, ol in targets])
 
@@ -65,10 +67,10 @@ def calibrate_open_loop(awh: AWH | None = None):
     targets = open_loop_targets()
     tilt = [t for t in targets if np.sum(t[1]) == 0]   # zero net force: a pure tilt
     z_rows = [t for t in targets if np.sum(t[1]) != 0]
-    sol = least_squares(lambda x: _residuals(_with(awh, x), tilt), np.log([awh.inertia_x]),
+    sol = least_squares(lambda x: residuals(_with(awh, x), tilt), np.log([awh.inertia_x]),
                         bounds=(np.log([1e-5]), np.log([1.0])))
     dev = _with(awh, sol.x)
-    return dev, _residuals(dev, tilt), _residuals(dev, z_rows)
+    return dev, residuals(dev, tilt), residuals(dev, z_rows)
 
 
 def main() -> None:  # pragma: no cover - a maintenance script
