@@ -19,7 +19,7 @@ import time
 import control
 import numpy as np
 
-from mechacell.scenarios.awh.campaign import Campaign
+from mechacell.scenarios.awh.campaign import AWHCampaign
 from mechacell.sim.engine import simulate
 
 PEER_S = 0.2
@@ -29,7 +29,7 @@ REPEATS = 3
 
 
 def campaign_time():
-    camp = Campaign()
+    camp = AWHCampaign()
     t0 = time.perf_counter()
     _ = camp.tuning
     t_tune = time.perf_counter() - t0
@@ -45,7 +45,7 @@ def campaign_time():
 
 
 def peer_comparison():
-    camp = Campaign(hysteresis=False, creep=False)
+    camp = AWHCampaign(hysteresis=False, creep=False)
     from dataclasses import replace
 
     plant = camp.awh.plant(hysteresis=False, creep=False)

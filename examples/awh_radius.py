@@ -10,7 +10,7 @@ runs disturbance test 5 (1 kHz tilt pattern) against the 54 mm prototype.
 import argparse
 
 from mechacell.devices.awh import AWH
-from mechacell.scenarios.awh.campaign import Campaign
+from mechacell.scenarios.awh.campaign import AWHCampaign
 
 
 def main():
@@ -22,7 +22,7 @@ def main():
     small = proto.scaled(radius=args.radius_mm * 1e-3)
     for name, dev in (("prototype", proto), (f"R = {args.radius_mm:g} mm", small)):
         ws = dev.workspace
-        camp = Campaign(dev)
+        camp = AWHCampaign(dev)
         res = camp.run_test(args.test).as_dict()
         comp = res["components"][0]["dof"]["theta_x_urad"]
         print(f"{name}: modes {', '.join(f'{f:.0f}' for f in dev.natural_frequencies_hz())} "

@@ -9,13 +9,13 @@ from typer.testing import CliRunner
 from mechacell.cli.main import app
 from mechacell.control.blocks import PID, PIDParams
 from mechacell.errors import InputError
-from mechacell.scenarios.awh.campaign import Campaign
+from mechacell.scenarios.awh.campaign import AWHCampaign
 from mechacell.scenarios.awh.tuning import containment_curve
 
 
 @pytest.fixture(scope="module")
 def camp():
-    return Campaign()
+    return AWHCampaign()
 
 
 def test_discrete_pid_law_matches_the_compiled_block():
@@ -110,7 +110,7 @@ def test_whole_campaign_against_tables_3_and_4():
 
     from mechacell.scenarios.awh.compare import compare, to_markdown
 
-    rows = compare(Campaign().run_all())
+    rows = compare(AWHCampaign().run_all())
     doc = Path(__file__).parents[1] / "docs" / "awh-tables.md"
     assert to_markdown(rows) in doc.read_text(), "regenerate docs/awh-tables.md"
     assert len(rows) == 56

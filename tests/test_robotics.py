@@ -181,3 +181,14 @@ def test_good_file_and_unknown_robot(tmp_path):
     assert rb.learn == (0,) and rb.hold.tolist() == [0.5]
     with pytest.raises(InputError, match="neither a catalog name"):
         load_robot("kuka")
+
+
+def test_robots_compare_and_hash_by_value():
+    a, b = load_robot("irb140"), load_robot("irb140")
+    assert a == b and hash(a) == hash(b) and len({a, b}) == 1
+    other = load_robot("lrmate200ic")
+    assert a != other and a != "irb140"
+    from dataclasses import replace
+
+    moved = replace(a, d=a.d + np.r_[1e-9, np.zeros(a.n_joints - 1)])
+    assert moved != a

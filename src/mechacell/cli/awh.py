@@ -28,9 +28,9 @@ _NO_HYST = typer.Option(False, "--no-hysteresis", help="linear stacks (no Bouc-W
 
 def _campaign(device: str, no_hysteresis: bool = False):
     from ..devices.awh import AWH
-    from ..scenarios.awh.campaign import Campaign
+    from ..scenarios.awh.campaign import AWHCampaign
 
-    return Campaign(AWH.from_file(device), hysteresis=not no_hysteresis,
+    return AWHCampaign(AWH.from_file(device), hysteresis=not no_hysteresis,
                     creep=not no_hysteresis)
 
 

@@ -201,12 +201,12 @@ def _high_bench_mismatch(rows) -> str:
 
 # --- workpiece holder -------------------------------------------------------------------
 def awh(profile: str, out: Path) -> ExperimentResult:
-    from ..scenarios.awh.campaign import Campaign
+    from ..scenarios.awh.campaign import AWHCampaign
     from ..scenarios.awh.compare import OL_TOL_PCT, PCT_TOL_PP, compare, thesis_tables
     from . import awh_figures as af
 
     res = ExperimentResult("awh", "Active workpiece holder: steps and tests 1-10 (§4.3)")
-    camp = Campaign()
+    camp = AWHCampaign()
     rows = compare(camp.run_all())
     for c in rows:
         grp = f"Table {c.table} test {c.test}"

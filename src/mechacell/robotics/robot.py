@@ -12,7 +12,7 @@ have nearby encodings: a network's input is continuous in the pose.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -21,9 +21,12 @@ from ..errors import InputError
 __all__ = ["Robot", "pose_features", "rotation_to_quaternion", "quaternion_to_rotation"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Robot:
-    """A serial robot: DH table, joint types and limits, learned/held joint split."""
+    """A serial robot: DH table, joint types and limits, learned/held joint split.
+
+    Robots compare equal when every field is (arrays element by element), and hash
+    consistently, so they can be dictionary keys and cache keys."""
 
     name: str
     theta_offset: np.ndarray
@@ -50,6 +53,21 @@ class Robot:
             object.__setattr__(self, "learn_ranges", self.limits[list(self.learn)].copy())
         if self.hold is None:
             object.__setattr__(self, "hold", np.zeros(n - len(self.learn)))
+
+    def _key(self) -> tuple:
+        def norm(v):
+            if isinstance(v, np.ndarray):
+                return (v.shape, str(v.dtype), v.tobytes())
+            return v
+        return tuple(norm(getattr(self, f.name)) for f in fields(self))
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Robot):
+            return NotImplemented
+        return self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
 
     @property
     def n_joints(self) -> int:

@@ -24,7 +24,7 @@ from scipy.optimize import least_squares
 from ...devices.awh.geometry import ACTUATORS
 from ...devices.awh.model import AWH
 from ...io.thesis import thesis_data
-from .spec import load_campaign
+from .spec import load_awh_campaign
 
 __all__ = ["open_loop_targets", "calibrate_open_loop", "residuals"]
 
@@ -32,7 +32,7 @@ __all__ = ["open_loop_targets", "calibrate_open_loop", "residuals"]
 def open_loop_targets(campaign=None, *, mixed: bool = False):
     """``(freq_hz, forces_N, actuator_index, ol_m)`` from Table 4: the single-pattern
     tests (the fit's data), or with ``mixed`` the mixed-pattern ones (test 10: checks)."""
-    campaign = campaign or load_campaign()
+    campaign = campaign or load_awh_campaign()
     thesis = thesis_data("awh")
     out = []
     for row in thesis["table4"]:

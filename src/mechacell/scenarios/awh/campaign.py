@@ -25,10 +25,10 @@ from ...sim.analysis import containment_pct, overshoot, settling_time
 from ...sim.disturbances import Mix, RampIn, Sines
 from ...sim.engine import DEFAULT_SUBSTEPS, simulate
 from ...sim.result import LimitEvent, SimResult
-from .spec import CampaignSpec, TestSpec, load_campaign
+from .spec import CampaignSpec, TestSpec, load_awh_campaign
 from .tuning import Tuning, tune
 
-__all__ = ["Campaign", "TestResult", "StepResult", "STEP_TARGETS"]
+__all__ = ["AWHCampaign", "TestResult", "StepResult", "STEP_TARGETS"]
 
 #: the thesis's step set-points (§4.3.2), [z m, theta_x rad, theta_y rad]
 STEP_TARGETS = {"z": (20e-6, 0.0, 0.0), "theta_x": (20e-6, 185.2e-6, 0.0),
@@ -92,12 +92,12 @@ def _tuned(awh: AWH, spec_json: str) -> Tuning:
     return tune(awh, CampaignSpec.model_validate_json(spec_json))
 
 
-class Campaign:
+class AWHCampaign:
     """The thesis campaign on a device (the prototype by default)."""
 
     def __init__(self, awh: AWH | None = None, spec: CampaignSpec | None = None, *,
                  hysteresis: bool = True, creep: bool = True):
-        self.spec = spec or load_campaign()
+        self.spec = spec or load_awh_campaign()
         self.awh = awh or AWH.from_file(self.spec.device)
         self.hysteresis = hysteresis
         self.creep = creep

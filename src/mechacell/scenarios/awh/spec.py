@@ -10,7 +10,7 @@ from ...piezo.catalog import load_spec
 from ...schema import StrictModel
 from ..tests import pick_test
 
-__all__ = ["CampaignSpec", "TestSpec", "Component", "load_campaign"]
+__all__ = ["CampaignSpec", "TestSpec", "Component", "load_awh_campaign"]
 
 
 
@@ -86,7 +86,7 @@ class CampaignSpec(StrictModel):
         return pick_test(self.test, test_id)
 
 
-def load_campaign(ref: str | Path = "awh") -> CampaignSpec:
+def load_awh_campaign(ref: str | Path = "awh") -> CampaignSpec:
     """The campaign file by id (``awh``) or path."""
     spec, _ = load_spec("scenario", ref, CampaignSpec)
     return spec
