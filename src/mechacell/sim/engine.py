@@ -11,8 +11,9 @@ import numpy as np
 from ..control.graph import CompiledGraph, ControllerGraph
 from ..control.kernels import FLAG_SATURATED
 from ..errors import InputError, require_positive
+from . import layout as L
 from .kernel import ACT_FLAG_CURRENT, ACT_FLAG_DAC, ACT_FLAG_RANGE, run_loop
-from .plant import MAX_LAGS, Plant
+from .plant import Plant
 from .result import SimResult, SimulationDiverged, events_from_flags
 
 __all__ = ["simulate", "simulate_batch", "DEFAULT_SUBSTEPS", "DEFAULT_FS"]
@@ -28,7 +29,7 @@ def _chain_output(plant: Plant, act_s):
     """Each actuator chain's output at rest (what the plant input starts at)."""
     out = np.zeros(len(plant.actuators))
     for i, ch in enumerate(plant.actuators):
-        v = act_s[i, 0] if ch.amplifier is not None else 0.0
+        v = act_s[i, L.S_AMP_V] if ch.amplifier is not None else 0.0
         if ch.hysteresis is not None:
             v = ch.hysteresis.k1 * v
         if ch.creep is not None:
@@ -101,12 +102,13 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
         except np.linalg.LinAlgError:
             pass
     sens_p = plant.sensor_arrays()
-    if np.any(sens_p[:, 3] > 0):
-        noise = np.random.default_rng(seed).standard_normal((n, n_sens)) * sens_p[:, 3]
+    if np.any(sens_p[:, L.SENS_NOISE] > 0):
+        noise = (np.random.default_rng(seed).standard_normal((n, n_sens))
+                 * sens_p[:, L.SENS_NOISE])
     else:
         noise = np.zeros((n, n_sens))
     mon_p = plant.monitor_arrays()
-    sub_rows = np.unique(mon_p[:, 0]).astype(np.int64)
+    sub_rows = np.unique(mon_p[:, L.MON_OUTPUT]).astype(np.int64)
     lift = plant.lifted(h, substeps, sub_rows)
 
     ny = sys.noutputs
@@ -119,12 +121,14 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     ctrl_flags = np.zeros((n, graph.kinds.size), dtype=np.int64)
     mon_flags = np.zeros((n, len(plant.monitors)), dtype=np.int64)
     cstate = graph.state0.copy()
-    k_fail = run_loop(n, substeps, h, delay, MAX_LAGS, lift, cmat, dmat, x,
-                      act_p, act_s, stack0, sens_p, np.ascontiguousarray(noise), mon_p,
-                      sub_rows, dist,
-                      refs, graph.n_bus, *graph.arrays, cstate, graph.outputs,
-                      log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
-                      mon_flags)
+    k_fail = run_loop(
+        n, substeps, h, delay, L.PlantArrays(lift, cmat, dmat, x),
+        L.ChainArrays(act_p, act_s, stack0),
+        L.SensorArrays(sens_p, np.ascontiguousarray(noise)), L.MonitorArrays(mon_p, sub_rows),
+        L.DriveArrays(dist, refs),
+        L.GraphArrays(graph.n_bus, *graph.arrays, cstate, graph.outputs),
+        L.LogArrays(log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
+                    mon_flags))
     if k_fail >= 0:
         names = list(sys.state_labels)
         bad = int(np.argmax(~(np.abs(x) < 1e30)))

@@ -28,6 +28,37 @@ from numba import njit
 from ..control.kernels import graph_step
 from ..piezo.amplifier_kernel import FLAG_CURRENT, FLAG_RANGE, amp_advance
 from ..piezo.boucwen_kernel import bw_advance
+from .layout import (
+    AMP_C_LOAD,
+    AMP_ON,
+    AMP_P,
+    AMP_SETTLE,
+    BW_LAG_A,
+    BW_LAG_B,
+    BW_ON,
+    BW_P,
+    CREEP_DECAY,
+    CREEP_GAIN,
+    CREEP_K0,
+    CREEP_N,
+    DAC_HI,
+    DAC_LO,
+    DAC_STEP,
+    MON_HI,
+    MON_LO,
+    MON_OUTPUT,
+    S_AMP_V,
+    S_BW_H,
+    S_BW_U,
+    S_BW_VIN,
+    S_CREEP,
+    SENS_ADC_HI,
+    SENS_ADC_LO,
+    SENS_ADC_STEP,
+    SENS_GAIN,
+    SENS_OUTPUT,
+    SENS_RES,
+)
 
 __all__ = ["run_loop", "ACT_FLAG_DAC", "ACT_FLAG_RANGE", "ACT_FLAG_CURRENT", "DIVERGE_LIMIT"]
 
@@ -35,7 +66,6 @@ ACT_FLAG_RANGE = FLAG_RANGE
 ACT_FLAG_CURRENT = FLAG_CURRENT
 ACT_FLAG_DAC = 4
 DIVERGE_LIMIT = 1e30
-_MAX_LAGS_OFF = 21  # creep gains start here in an actuator row (see Plant.actuator_arrays)
 
 
 @njit(cache=True, nogil=True)
@@ -61,46 +91,53 @@ def _matvec(mat, z, out):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _actuator(p, s, a, cmd, h, max_lags):
-    """One sub-step of actuator chain ``a`` (rows of ``p``, ``s``); returns (voltage into
-    the plant, flags). Scalars only: array views per sub-step cost more than the maths."""
+def _actuator(p, s, a, cmd, h):
+    """One sub-step of actuator chain ``a`` (rows of ``p``, ``s``; :mod:`.layout`); returns
+    (voltage into the plant, flags). Scalars only: array views per sub-step cost more
+    than the maths."""
     flags = 0
     v = cmd
-    consts = _MAX_LAGS_OFF + 2 * max_lags   # Plant.ACT_STEP_CONSTS
-    if p[a, 3] > 0.0:
-        v, _, fl = amp_advance(p[a, 4], p[a, 5], p[a, 6], p[a, 7], p[a, 8], p[a, 9], s[a, 0],
-                               cmd, h, p[a, 10], p[a, consts + 2])
-        s[a, 0] = v
+    if p[a, AMP_ON] > 0.0:
+        v, _, fl = amp_advance(p[a, AMP_P], p[a, AMP_P + 1], p[a, AMP_P + 2], p[a, AMP_P + 3],
+                               p[a, AMP_P + 4], p[a, AMP_P + 5], s[a, S_AMP_V], cmd, h,
+                               p[a, AMP_C_LOAD], p[a, AMP_SETTLE])
+        s[a, S_AMP_V] = v
         flags |= fl
-    if p[a, 11] > 0.0:
-        y, hh, u = bw_advance(p[a, 12], p[a, 13], p[a, 14], p[a, 15], p[a, 16], p[a, 17],
-                              s[a, 1], s[a, 2], s[a, 3], v, p[a, consts], p[a, consts + 1])
-        s[a, 1] = v
-        s[a, 2] = hh
-        s[a, 3] = u
+    if p[a, BW_ON] > 0.0:
+        y, hh, u = bw_advance(p[a, BW_P], p[a, BW_P + 1], p[a, BW_P + 2], p[a, BW_P + 3],
+                              p[a, BW_P + 4], p[a, BW_P + 5], s[a, S_BW_VIN], s[a, S_BW_H],
+                              s[a, S_BW_U], v, p[a, BW_LAG_A], p[a, BW_LAG_B])
+        s[a, S_BW_VIN] = v
+        s[a, S_BW_H] = hh
+        s[a, S_BW_U] = u
         v = y
-    nl = int(p[a, 19])
+    nl = int(p[a, CREEP_N])
     if nl > 0:
-        out = p[a, 20] * v
+        out = p[a, CREEP_K0] * v
         for i in range(nl):
-            c = p[a, _MAX_LAGS_OFF + max_lags + i]
-            s[a, 4 + i] = c * s[a, 4 + i] + (1.0 - c) * v
-            out += p[a, _MAX_LAGS_OFF + i] * s[a, 4 + i]
+            c = p[a, CREEP_DECAY + i]
+            s[a, S_CREEP + i] = c * s[a, S_CREEP + i] + (1.0 - c) * v
+            out += p[a, CREEP_GAIN + i] * s[a, S_CREEP + i]
         v = out
     return v, flags
 
 
 @njit(cache=True, nogil=True)
-def run_loop(n_steps, m, h, delay, max_lags,
-             lift, cmat, dmat, x,
-             act_p, act_s, stack0, sens_p, noise, mon_p, sub_rows, dist, refs,
-             n_bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params, cstate,
-             outputs,
-             log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags, mon_flags):
+def run_loop(n_steps, m, h, delay, plant, chains, sensors, monitors, drive, graph, logs):
     """Simulate ``n_steps`` controller samples; returns -1, or the sample that diverged.
 
-    ``lift`` is :meth:`Plant.lifted` for ``m`` and ``sub_rows`` (the outputs monitors read
-    between samples)."""
+    The records are :mod:`.layout`'s: ``plant.lift`` is :meth:`Plant.lifted` for ``m``
+    and ``monitors.sub_rows`` (the outputs monitors read between samples); ``plant.x``,
+    ``chains.state``, ``graph.state`` and ``logs`` are updated in place."""
+    lift, cmat, dmat, x = plant
+    act_p, act_s, stack0 = chains
+    sens_p, noise = sensors
+    mon_p, sub_rows = monitors
+    dist, refs = drive
+    (n_bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params, cstate,
+     outputs) = graph
+    (log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
+     mon_flags) = logs
     nx = x.shape[0]
     nu = dmat.shape[1]
     ny = cmat.shape[0]
@@ -130,7 +167,7 @@ def run_loop(n_steps, m, h, delay, max_lags,
     for a in range(n_act):
         stack[a] = stack0[a]
         u[a] = stack0[a]
-        amp_v[a] = act_s[a, 0] if act_p[a, 3] > 0.0 else 0.0
+        amp_v[a] = act_s[a, S_AMP_V] if act_p[a, AMP_ON] > 0.0 else 0.0
     for d in range(n_dist):
         u[n_act + d] = dist[0, d]
     for i in range(ny):
@@ -145,14 +182,15 @@ def run_loop(n_steps, m, h, delay, max_lags,
         t = k * big_t
         # 1. sensors
         for s in range(n_sens):
-            val = y[int(sens_p[s, 0])]
+            val = y[int(sens_p[s, SENS_OUTPUT])]
             val += noise[k, s]
-            res = sens_p[s, 2]
+            res = sens_p[s, SENS_RES]
             if res > 0.0:
                 val = res * math.floor(val / res + 0.5)
-            g = sens_p[s, 1]
-            if sens_p[s, 4] > 0.0 or not math.isinf(sens_p[s, 5]):
-                val = _quantise(val * g, sens_p[s, 4], sens_p[s, 5], sens_p[s, 6]) / g
+            g = sens_p[s, SENS_GAIN]
+            if sens_p[s, SENS_ADC_STEP] > 0.0 or not math.isinf(sens_p[s, SENS_ADC_LO]):
+                val = _quantise(val * g, sens_p[s, SENS_ADC_STEP], sens_p[s, SENS_ADC_LO],
+                                sens_p[s, SENS_ADC_HI]) / g
             bus[s] = val
             log_meas[k, s] = val
         for r in range(n_ref):
@@ -165,8 +203,8 @@ def run_loop(n_steps, m, h, delay, max_lags,
         # 3. DAC
         for a in range(n_act):
             raw = bus[outputs[a]]
-            q = _quantise(raw, act_p[a, 0], act_p[a, 1], act_p[a, 2])
-            if raw > act_p[a, 2] or raw < act_p[a, 1]:
+            q = _quantise(raw, act_p[a, DAC_STEP], act_p[a, DAC_LO], act_p[a, DAC_HI])
+            if raw > act_p[a, DAC_HI] or raw < act_p[a, DAC_LO]:
                 act_flags[k, a] |= ACT_FLAG_DAC
             if delay:
                 dac[a] = dac_prev[a]
@@ -183,7 +221,7 @@ def run_loop(n_steps, m, h, delay, max_lags,
         for j in range(m):
             base = nx + j * nu
             for a in range(n_act):
-                v, fl = _actuator(act_p, act_s, a, dac[a], h, max_lags)
+                v, fl = _actuator(act_p, act_s, a, dac[a], h)
                 act_flags[k, a] |= fl
                 z[base + a] = v
             for d in range(n_dist):
@@ -191,7 +229,7 @@ def run_loop(n_steps, m, h, delay, max_lags,
         last = nx + (m - 1) * nu
         for a in range(n_act):
             stack[a] = z[last + a]
-            amp_v[a] = act_s[a, 0] if act_p[a, 3] > 0.0 else dac[a]
+            amp_v[a] = act_s[a, S_AMP_V] if act_p[a, AMP_ON] > 0.0 else dac[a]
         for i in range(nx):
             z[i] = x[i]
         _matvec(lift, z, out)
@@ -202,9 +240,9 @@ def run_loop(n_steps, m, h, delay, max_lags,
         for j in range(m):
             sub = nx + ny + j * n_sub   # outputs after sub-step j (the last: y)
             for mo in range(n_mon):
-                r = int(mon_p[mo, 0])
+                r = int(mon_p[mo, MON_OUTPUT])
                 val = y[r] if j == m - 1 else out[sub + sub_pos[r]]
-                if val < mon_p[mo, 1] or val > mon_p[mo, 2]:
+                if val < mon_p[mo, MON_LO] or val > mon_p[mo, MON_HI]:
                     mon_flags[k, mo] = 1
         # 5. divergence
         for i in range(nx):

@@ -27,11 +27,12 @@ from ..piezo.amplifier_kernel import settle_factor
 from ..piezo.boucwen_kernel import lag_coeffs
 from ..piezo.creep import CreepLags
 from ..piezo.hysteresis import BoucWen
+from . import layout as L
 
 __all__ = ["with_acceleration_outputs", "Quantizer", "ActuatorChannel", "Sensor", "Monitor",
            "Plant", "ADC_12BIT", "DAC_16BIT", "MAX_LAGS"]
 
-MAX_LAGS = 4
+MAX_LAGS = L.MAX_LAGS
 
 
 def with_acceleration_outputs(system, velocity_states, names):
@@ -264,59 +265,62 @@ class Plant:
         return np.ascontiguousarray(np.vstack([xj, blocks_y[-1]]
                                               + [b[rows] for b in blocks_y[:-1]]))
 
-    # --- flat arrays for the kernel ------------------------------------------------------
-    #: after the creep lags: the Bouc-Wen lag coefficients (a, b) and the amplifier's
-    #: settling factor for the sub-step, computed once instead of an exp per sub-step
-    ACT_STEP_CONSTS = 21 + 2 * MAX_LAGS
-    ACT_LEN = ACT_STEP_CONSTS + 3
-    ACT_STATE = 4 + MAX_LAGS
-
+    # --- flat arrays for the kernel (columns named in .layout) --------------------------
     def actuator_arrays(self, h: float):
+        """Per actuator chain a parameter row and a state row (:mod:`.layout`), with the
+        per-sub-step constants for sub-step ``h``."""
         n = len(self.actuators)
-        p = np.zeros((n, self.ACT_LEN))
-        s = np.zeros((n, self.ACT_STATE))
+        p = np.zeros((n, L.ACT_LEN))
+        s = np.zeros((n, L.ACT_STATE))
         for i, ch in enumerate(self.actuators):
             if ch.dac is not None:
-                p[i, 0:3] = (ch.dac.step, ch.dac.lo, ch.dac.hi)
+                p[i, [L.DAC_STEP, L.DAC_LO, L.DAC_HI]] = (ch.dac.step, ch.dac.lo, ch.dac.hi)
             else:
-                p[i, 0:3] = (0.0, -math.inf, math.inf)
+                p[i, [L.DAC_STEP, L.DAC_LO, L.DAC_HI]] = (0.0, -math.inf, math.inf)
             if ch.amplifier is not None:
-                p[i, 3] = 1.0
-                p[i, 4:10] = ch.amplifier.param_vector()
-                p[i, 10] = ch.c_load
-                p[i, self.ACT_STEP_CONSTS + 2] = settle_factor(p[i, 4:10], h, ch.c_load)
-                s[i, 0] = float(np.clip(ch.amplifier.offset, ch.amplifier.v_min,
-                                        ch.amplifier.v_max))
+                amp = slice(L.AMP_P, L.AMP_P + L.AMP_PARAMS)
+                p[i, L.AMP_ON] = 1.0
+                p[i, amp] = ch.amplifier.param_vector()
+                p[i, L.AMP_C_LOAD] = ch.c_load
+                p[i, L.AMP_SETTLE] = settle_factor(p[i, amp], h, ch.c_load)
+                s[i, L.S_AMP_V] = float(np.clip(ch.amplifier.offset, ch.amplifier.v_min,
+                                                ch.amplifier.v_max))
             if ch.hysteresis is not None:
-                p[i, 11] = 1.0
-                p[i, 12:19] = ch.hysteresis.param_vector()
-                p[i, self.ACT_STEP_CONSTS:self.ACT_STEP_CONSTS + 2] = lag_coeffs(p[i, 18], h)
-                s[i, 1:4] = ch.hysteresis.initial_state(s[i, 0])
+                bw = slice(L.BW_P, L.BW_P + L.BW_PARAMS)
+                p[i, L.BW_ON] = 1.0
+                p[i, bw] = ch.hysteresis.param_vector()
+                tau = p[i, L.BW_P + L.BW_PARAMS - 1]
+                p[i, [L.BW_LAG_A, L.BW_LAG_B]] = lag_coeffs(tau, h)
+                s[i, [L.S_BW_VIN, L.S_BW_H, L.S_BW_U]] = ch.hysteresis.initial_state(
+                    s[i, L.S_AMP_V])
             if ch.creep is not None:
                 nl = len(ch.creep.taus)
-                p[i, 19] = nl
-                p[i, 20] = ch.creep.k0
-                p[i, 21:21 + nl] = ch.creep.gains
-                p[i, 21 + MAX_LAGS:21 + MAX_LAGS + nl] = np.exp(-h / np.asarray(ch.creep.taus))
-                s[i, 4:4 + nl] = s[i, 0]  # lags settled at the initial voltage
+                p[i, L.CREEP_N] = nl
+                p[i, L.CREEP_K0] = ch.creep.k0
+                p[i, L.CREEP_GAIN:L.CREEP_GAIN + nl] = ch.creep.gains
+                p[i, L.CREEP_DECAY:L.CREEP_DECAY + nl] = np.exp(-h / np.asarray(ch.creep.taus))
+                s[i, L.S_CREEP:L.S_CREEP + nl] = s[i, L.S_AMP_V]  # settled at the start
             else:
-                p[i, 20] = 1.0
+                p[i, L.CREEP_K0] = 1.0
         return p, s
 
     def sensor_arrays(self) -> np.ndarray:
         """Per sensor ``(output, gain, resolution, noise, ADC step, lo, hi)``; a band limit
         must first become a plant state (:meth:`with_sensor_states`)."""
-        p = np.zeros((len(self.sensors), 7))
+        p = np.zeros((len(self.sensors), L.SENS_LEN))
         for i, sn in enumerate(self.sensors):
             if sn.bandwidth_hz is not None:
                 raise InputError(f"sensor {sn.name!r}: simulate its band limit as a plant "
                                  "state (Plant.with_sensor_states)")
             adc = sn.adc
-            p[i] = (sn.output, sn.gain, sn.resolution, sn.noise_std,
-                    adc.step if adc else 0.0, adc.lo if adc else -math.inf,
-                    adc.hi if adc else math.inf)
+            p[i, [L.SENS_OUTPUT, L.SENS_GAIN, L.SENS_RES, L.SENS_NOISE]] = (
+                sn.output, sn.gain, sn.resolution, sn.noise_std)
+            p[i, [L.SENS_ADC_STEP, L.SENS_ADC_LO, L.SENS_ADC_HI]] = (
+                (adc.step, adc.lo, adc.hi) if adc else (0.0, -math.inf, math.inf))
         return p
 
     def monitor_arrays(self):
-        return np.array([[m.output, m.lo, m.hi] for m in self.monitors],
-                        dtype=float).reshape(-1, 3)
+        p = np.zeros((len(self.monitors), L.MON_LEN))
+        for i, m in enumerate(self.monitors):
+            p[i, [L.MON_OUTPUT, L.MON_LO, L.MON_HI]] = (m.output, m.lo, m.hi)
+        return p

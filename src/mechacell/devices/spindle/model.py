@@ -226,6 +226,8 @@ class SpindleAxis:
         if configuration not in CONFIGURATIONS:
             raise InputError(f"configuration must be one of {', '.join(CONFIGURATIONS)}, "
                              f"got {configuration!r}")
+        y = {name: i for i, name in enumerate(OUTPUTS)}   # rows and columns by name
+        u = {name: i for i, name in enumerate(INPUTS)}
         pm, pc, pk = self._primary_modes()
         nm = len(pm)
         modes = [f"q{i + 1}" for i in range(nm)] if nm > 1 else ["x1"]
@@ -234,14 +236,14 @@ class SpindleAxis:
             a[:nm, nm:] = np.eye(nm)
             a[nm:, :nm] = -np.diag(pk / pm)
             a[nm:, nm:] = -np.diag(pc / pm)
-            b = np.zeros((2 * nm, 3))
-            b[nm:, 1] = 1 / pm
+            b = np.zeros((2 * nm, len(INPUTS)))
+            b[nm:, u["f_ext"]] = 1 / pm
             c = np.zeros((len(OUTPUTS), 2 * nm))
-            c[0, :nm] = 1.0
-            c[3] = a[nm:].sum(axis=0)
-            d = np.zeros((len(OUTPUTS), 3))
-            d[3] = b[nm:].sum(axis=0)
-            d[6, 0] = d[7, 0] = 1.0
+            c[y["x1"], :nm] = 1.0
+            c[y["a1"]] = a[nm:].sum(axis=0)
+            d = np.zeros((len(OUTPUTS), len(INPUTS)))
+            d[y["a1"]] = b[nm:].sum(axis=0)
+            d[y["v_stack"], u["v"]] = d[y["v_pea"], u["v"]] = 1.0
             return control.ss(a, b, c, d, inputs=list(INPUTS), outputs=list(OUTPUTS),
                               states=modes + [f"{q}_dot" for q in modes])
         with_q = electrical and self.r0 > 0
@@ -261,50 +263,52 @@ class SpindleAxis:
         n = nq + 2 * ny
         ie = nq + nm                  # the elongation's coordinate
         a = np.zeros((n, n))
-        b = np.zeros((n, 3))
+        b = np.zeros((n, len(INPUTS)))
         iy, iv = slice(nq, nq + ny), slice(nq + ny, n)
         a[iy, iv] = np.eye(ny)
         a[iv, iy] = -minv @ stiff
         a[iv, iv] = -minv @ damp
-        b[iv, 1] = minv @ on_primary
-        b[iv, 2] = minv @ ones
+        b[iv, u["f_ext"]] = minv @ on_primary
+        b[iv, u["f_c"]] = minv @ ones
         if with_q:
             tau = self.r0 * cp
             a[0, 0] = -1 / tau
             a[0, ie] = tem / tau
-            b[0, 0] = 1 / self.r0
+            b[0, u["v"]] = 1 / self.r0
             a[iv, 0] = minv @ on_stack * (tem / cp)
         else:
-            b[iv, 0] = minv @ on_stack * tem
+            b[iv, u["v"]] = minv @ on_stack * tem
         acc = slice(nq + ny, nq + ny + nm)    # the modes' accelerations
         c = np.zeros((len(OUTPUTS), n))
-        d = np.zeros((len(OUTPUTS), 3))
-        c[0, nq:ie] = 1.0
-        c[1, ie] = 1.0
-        c[2, iy] = 1.0
-        c[3], d[3] = a[acc].sum(axis=0), b[acc].sum(axis=0)
-        c[4], d[4] = c[3] + a[nq + ny + nm], d[3] + b[nq + ny + nm]
-        c[5, ie] = -ks
+        d = np.zeros((len(OUTPUTS), len(INPUTS)))
+        x1, e, xa, a1, aa, f_pea, v_stack, v_pea = (y[k] for k in OUTPUTS)
+        v = u["v"]
+        c[x1, nq:ie] = 1.0
+        c[e, ie] = 1.0
+        c[xa, iy] = 1.0
+        c[a1], d[a1] = a[acc].sum(axis=0), b[acc].sum(axis=0)
+        c[aa], d[aa] = c[a1] + a[nq + ny + nm], d[a1] + b[nq + ny + nm]
+        c[f_pea, ie] = -ks
         if with_q:
-            c[5, 0] = tem / cp
-            c[7, 0], c[7, ie] = 1 / cp, -tem / cp    # (q - Tem e) / Cp
+            c[f_pea, 0] = tem / cp
+            c[v_pea, 0], c[v_pea, ie] = 1 / cp, -tem / cp    # (q - Tem e) / Cp
         else:
-            d[5, 0] = tem
-            d[7, 0] = 1.0
-        d[6, 0] = 1.0
+            d[f_pea, v] = tem
+            d[v_pea, v] = 1.0
+        d[v_stack, v] = 1.0
         g = float(analog_acceleration_gain)
         if g:
-            if d[4, 0] != 0 or not with_q:
+            if d[aa, v] != 0 or not with_q:
                 raise InputError("the analog acceleration path needs the electrical model "
                                  "(R0 > 0): without it the loop is algebraic")
             # v_stack = v + g aa and aa = C_aa x + D_aa u: fold it into the dynamics
-            a = a + g * np.outer(b[:, 0], c[4])
-            b = b + g * np.outer(b[:, 0], d[4])
+            a = a + g * np.outer(b[:, v], c[aa])
+            b = b + g * np.outer(b[:, v], d[aa])
             for row in range(len(OUTPUTS)):
-                c[row] = c[row] + g * d[row, 0] * c[4]
-                d[row] = d[row] + g * d[row, 0] * d[4]
-            c[6] = g * c[4]
-            d[6] = np.array([1.0, 0.0, 0.0]) + g * d[4]
+                c[row] = c[row] + g * d[row, v] * c[aa]
+                d[row] = d[row] + g * d[row, v] * d[aa]
+            c[v_stack] = g * c[aa]
+            d[v_stack] = np.eye(len(INPUTS))[v] + g * d[aa]
         coords = modes + ["e"]
         states = (["q"] if with_q else []) + coords + [f"{x}_dot" for x in coords]
         return control.ss(a, b, c, d, inputs=list(INPUTS), outputs=list(OUTPUTS),
