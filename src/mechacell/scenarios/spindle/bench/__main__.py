@@ -1,0 +1,5 @@
+"""``python -m mechacell.scenarios.spindle.bench``: redo the bench calibrations."""
+
+from .calibrate import main
+
+main()
