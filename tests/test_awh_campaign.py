@@ -60,7 +60,9 @@ def test_tuning_predicts_figure_46bs_curve_without_hysteresis(camp):
 def test_step_is_first_order_like(camp):
     r = camp.run_step("theta_y")
     assert 0.008 < r.settling_time_s < 0.03
-    assert r.overshoot * 1e6 < 0.5          # thesis: < 0.5 on theta_y
+    from mechacell.io.thesis import thesis_data
+
+    assert r.overshoot * 1e6 < thesis_data("awh")["steps"]["theta_y"]["max_overshoot_um"]
     assert r.final == pytest.approx(107e-6, rel=0.01)
 
 

@@ -162,8 +162,12 @@ def bode_cmd(device: str = _DEVICE,
     if json_out:
         print_json(out)
         return
+    from ..io.thesis import thesis_claims
+
+    gap = thesis_claims()["awh_scheme_gap"].value
     console.print(f"modes: {', '.join(f'{f:.0f}' for f in out['modes_hz'])} Hz; full vs simplified"
-                  f" scheme differ by at most {out['scheme_difference_db']:.2f} dB (thesis < 4.93)")
+                  f" scheme differ by at most {out['scheme_difference_db']:.2f} dB (thesis < "
+                  f"{gap:g})")
     console.print("coupling at 1 kHz [µm/kN]:\n" + np.array2string(
         out["coupling_at_1khz_um_per_kn"], precision=3))
     console.print(f"rejection loop containment: {curves['with low-pass hysteresis'][0]:.1f} % at "

@@ -6,12 +6,32 @@ Read only to compare and, where a data file says so, to calibrate; never as a re
 from __future__ import annotations
 
 import tomllib
+from functools import cache
 from importlib import resources
+from typing import Literal
 
-__all__ = ["thesis_data"]
+from ..schema import StrictModel
+
+__all__ = ["thesis_data", "thesis_claims", "Claim"]
+
+
+class Claim(StrictModel):
+    """One published number: value, unit, tolerance, how it is judged, where it is."""
+
+    value: float
+    unit: str
+    tolerance: float
+    mode: Literal["within", "at_most"] = "within"
+    source: str
 
 
 def thesis_data(name: str) -> dict:
     """The tables of ``data/thesis/<name>.toml`` (``awh``, ``spindle``, ``ik``, ...)."""
     text = (resources.files("mechacell") / "data" / "thesis" / f"{name}.toml").read_text()
     return tomllib.loads(text)
+
+
+@cache
+def thesis_claims() -> dict[str, Claim]:
+    """The single published numbers of ``data/thesis/claims.toml``, by name."""
+    return {name: Claim.model_validate(entry) for name, entry in thesis_data("claims").items()}

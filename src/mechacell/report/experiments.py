@@ -18,6 +18,14 @@ from .results import ExperimentResult, Number
 __all__ = ["EXPERIMENTS"]
 
 
+def _claimed(group: str, label: str, claim: str, ours: float) -> Number:
+    """mechacell's ``ours`` beside the published number ``claim`` of claims.toml."""
+    from ..io.thesis import thesis_claims
+
+    c = thesis_claims()[claim]
+    return Number(group, label, c.value, float(ours), c.unit, c.tolerance, mode=c.mode)
+
+
 def _fig(res: ExperimentResult, fig, path: Path, caption: str) -> None:
     save(fig, path, overwrite=True)   # the run owns its figures folder: a rerun replaces them
     res.figures.append((str(path), caption))
@@ -34,13 +42,13 @@ def piezo(profile: str, out: Path) -> ExperimentResult:
                 "Creep after a full-stroke step (cf. Figure 21)",
                 "SVR150/3 current limit into the stack (cf. Figure 65)"]
     res.figures += list(zip(s["figures"], captions, strict=True))
-    res.numbers.append(Number("creep", "drift in 16 s after a full step (log law)", 1.0,
-                              s["creep"]["drift_16s_um_log_law"], "µm", 0.1))
-    res.numbers.append(Number("creep", "drift in 16 s (fitted lags)", 1.0,
-                              s["creep"]["drift_16s_um_lags"], "µm", 0.15))
-    a = s["amplifier"]
-    res.numbers.append(Number("amplifier", "largest undistorted sine at 100 Hz, loaded",
-                              6.6, a["max_undistorted_amplitude_v"], "V", 0.3))
+    res.numbers.append(_claimed("creep", "drift in 16 s after a full step (log law)",
+                                "creep_drift_16s_log_law", s["creep"]["drift_16s_um_log_law"]))
+    res.numbers.append(_claimed("creep", "drift in 16 s (fitted lags)", "creep_drift_16s_lags",
+                                s["creep"]["drift_16s_um_lags"]))
+    res.numbers.append(_claimed("amplifier", "largest undistorted sine at 100 Hz, loaded",
+                                "amplifier_max_sine_100hz_loaded",
+                                s["amplifier"]["max_undistorted_amplitude_v"]))
     _identification(res, out, profile)
     loops = s["pst150_loops"]
     res.notes.append("PST 150 stroke and hysteresis width with frequency (the Bouc-Wen "
@@ -264,14 +272,13 @@ def _awh_device_numbers(res: ExperimentResult, camp, out: Path) -> None:
 
     dev = camp.awh
     z, tx, ty = dev.workspace.half_ranges
-    for label, thesis, ours, unit in (("z range", 20.0, z * 1e6, "±µm"),
-                                      ("theta_x range", 493.8, tx * 1e6, "±µrad"),
-                                      ("theta_y range", 427.7, ty * 1e6, "±µrad")):
-        res.numbers.append(Number("workspace (READING-NOTES labels)", label, thesis, ours,
-                                  unit, 0.1))
+    for label, claim, ours in (("z range", "awh_workspace_z", z * 1e6),
+                               ("theta_x range", "awh_workspace_theta_x", tx * 1e6),
+                               ("theta_y range", "awh_workspace_theta_y", ty * 1e6)):
+        res.numbers.append(_claimed("workspace (READING-NOTES labels)", label, claim, ours))
     freqs = np.geomspace(10, 10_000, 300)
-    res.numbers.append(Number("full vs simplified scheme (Figure 16)", "largest gap", 4.93,
-                              dev.scheme_difference_db(freqs), "dB", 0.0, mode="at_most"))
+    res.numbers.append(_claimed("full vs simplified scheme (Figure 16)", "largest gap",
+                                "awh_scheme_gap", dev.scheme_difference_db(freqs)))
     mag, ph = dev.coupling_bode(freqs)
     _fig(res, af.plot_coupling(freqs, mag, ph), out / "awh_coupling.png",
          "Coupling between the actuator lines (cf. Figure 43)")

@@ -28,11 +28,20 @@ from ...sim.result import LimitEvent, SimResult
 from .spec import CampaignSpec, TestSpec, load_awh_campaign
 from .tuning import Tuning, tune
 
-__all__ = ["AWHCampaign", "TestResult", "StepResult", "STEP_TARGETS"]
+__all__ = ["AWHCampaign", "TestResult", "StepResult", "step_targets"]
 
-#: the thesis's step set-points (§4.3.2), [z m, theta_x rad, theta_y rad]
-STEP_TARGETS = {"z": (20e-6, 0.0, 0.0), "theta_x": (20e-6, 185.2e-6, 0.0),
-                "theta_y": (20e-6, 0.0, 107.0e-6)}
+
+def step_targets() -> dict[str, tuple[float, float, float]]:
+    """The thesis's step set-points (§4.3.2, ``data/thesis/awh.toml``) in SI:
+    [z m, theta_x rad, theta_y rad] per stepped axis."""
+    from ...io.thesis import thesis_data
+
+    # shifting the decimal exponent keeps the published decimal exact (v * 1e-6 rounds
+    # twice and lands an ulp off)
+    return {axis: tuple(float(f"{float(v)!r}e-6") for v in step["target"])
+            for axis, step in thesis_data("awh")["steps"].items()}
+
+
 #: units at the edges: name suffix and scale from SI
 UNITS = {"z": ("z_um", 1e6), "theta_x": ("theta_x_urad", 1e6), "theta_y": ("theta_y_urad", 1e6)}
 
@@ -176,7 +185,7 @@ class AWHCampaign:
     def run_step(self, axis: str, *, target=None, keep_series: bool = False) -> StepResult:
         if axis not in DOFS:
             raise InputError(f"axis must be one of {', '.join(DOFS)}, got {axis!r}")
-        s = np.asarray(STEP_TARGETS[axis] if target is None else target, dtype=float)
+        s = np.asarray(step_targets()[axis] if target is None else target, dtype=float)
         st = self.spec.steps
         t_step = 0.1
         refs = self.references([(t_step, s), (t_step + st.hold_s, np.zeros(3))])
