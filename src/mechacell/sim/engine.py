@@ -126,7 +126,7 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
         L.ChainArrays(act_p, act_s, stack0),
         L.SensorArrays(sens_p, np.ascontiguousarray(noise)), L.MonitorArrays(mon_p, sub_rows),
         L.DriveArrays(dist, refs),
-        L.GraphArrays(graph.n_bus, *graph.arrays, cstate, graph.outputs),
+        L.GraphArrays(graph.n_bus, graph.arrays, cstate, graph.outputs),
         L.LogArrays(log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
                     mon_flags))
     if k_fail >= 0:

@@ -134,8 +134,8 @@ def run_loop(n_steps, m, h, delay, plant, chains, sensors, monitors, drive, grap
     sens_p, noise = sensors
     mon_p, sub_rows = monitors
     dist, refs = drive
-    (n_bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params, cstate,
-     outputs) = graph
+    n_bus, blocks, cstate, outputs = graph
+    kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params = blocks
     (log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
      mon_flags) = logs
     nx = x.shape[0]

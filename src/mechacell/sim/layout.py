@@ -97,17 +97,12 @@ class DriveArrays(NamedTuple):
 
 
 class GraphArrays(NamedTuple):
-    """The compiled controller graph (:meth:`ControllerGraph.arrays`) and its state."""
+    """The compiled controller graph: its bus size, its block arrays
+    (:meth:`CompiledGraph.arrays`, in that order), its state (updated) and the bus slots
+    that drive the actuators."""
 
     n_bus: int
-    kinds: np.ndarray
-    p_off: np.ndarray
-    s_off: np.ndarray
-    in_off: np.ndarray
-    n_in: np.ndarray
-    out_off: np.ndarray
-    in_idx: np.ndarray
-    params: np.ndarray
+    blocks: tuple
     state: np.ndarray
     outputs: np.ndarray
 
