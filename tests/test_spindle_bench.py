@@ -61,8 +61,8 @@ def test_high_bench_two_modes_follow_the_open_loop_readings(axis):
 
     twin = BenchAxis.build("high", axis)
     assert len(twin.axis.extra_modes) == 1
-    comps = [c for t in bench_tests("high", axis).values() for c in t if c[2] > 0]
-    f, v, ol = (np.array([c[i] for c in comps]) for i in range(3))
+    comps = [c for t in bench_tests("high", axis).values() for c in t if c.ol_um > 0]
+    f, v, ol = (np.array([getattr(c, k) for c in comps]) for k in ("freq_hz", "volts", "ol_um"))
     rel = (twin.open_loop(f, v) * 1e6 - ol) / np.maximum(ol, 0.3)
     assert np.sqrt(np.mean(rel**2)) < 0.3 and np.max(np.abs(rel)) < 0.6
 

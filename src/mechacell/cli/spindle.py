@@ -190,19 +190,16 @@ def bench_cmd(bench: str = typer.Option(..., help="low or high (Chapter 5's benc
     halves = ()
     if coupling:
         res = run_coupling_test(twin, test, keep_series=True)
-        measured = [[c[0], c[1], c[3], c[4]] for c in coupling_tests(axis)[test]]
-        col = 3
+        measured = [(c.ol_um, c.cl_um) for c in coupling_tests(axis)[test]]
     elif test in steps:
         # an amplitude-step test: one run, read before and after the step
         halves = run_step_test(twin, test, keep_series=True)
         res = halves[0]
         rec = steps[test]
-        measured = [[rec["freq_hz"], *rec[h]] for h in ("before", "after")]
-        col = 3
+        measured = [(half.ol_um, half.cl_um) for half in (rec.before, rec.after)]
     else:
         res = run_thesis_test(twin, controller, test, keep_series=True)
-        measured = bench_tests(bench, axis)[test]
-        col = 3 if controller == "p" else 4
+        measured = [(c.ol_um, c.cl_um(controller)) for c in bench_tests(bench, axis)[test]]
     out = res.as_dict() | {"test": test}
     if halves:
         out["components"] = [dict(c, phase=h) for h, half in zip(("before", "after"), halves,
@@ -210,8 +207,8 @@ def bench_cmd(bench: str = typer.Option(..., help="low or high (Chapter 5's benc
                              for c in half.as_dict()["components"]]
     side_f, side_a = res.side_peak()
     out["side_peak"] = {"freq_hz": side_f, "amplitude_um": side_a * 1e6}
-    for comp, m in zip(out["components"], measured, strict=True):
-        comp["thesis_ol_um"], comp["thesis_cl_um"] = m[2], m[col]
+    for comp, (ol, cl) in zip(out["components"], measured, strict=True):
+        comp["thesis_ol_um"], comp["thesis_cl_um"] = ol, cl
     if plot is not None:
         from ..report.figures import plt
 

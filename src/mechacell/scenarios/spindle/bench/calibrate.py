@@ -43,9 +43,9 @@ def _moving_mass(device: str) -> float:
 def _open_loop_rows(bench, axis):
     """Every open-loop reading of the axis's table as (freq, volts, metres); the open
     loop is linear, so the components of a multi-frequency test count alone."""
-    comps = [c for t in bench_tests(bench, axis).values() for c in t if c[2] > 0]
-    return (np.array([c[0] for c in comps]), np.array([c[1] for c in comps]),
-            np.array([c[2] for c in comps]) * 1e-6)
+    comps = [c for t in bench_tests(bench, axis).values() for c in t if c.ol_um > 0]
+    return (np.array([c.freq_hz for c in comps]), np.array([c.volts for c in comps]),
+            np.array([c.ol_um for c in comps]) * 1e-6)
 
 
 def _fit_open_loop(spec, bench, axis, free_resonance: bool, second_mode: bool = False):
@@ -152,14 +152,14 @@ def _fit_coupling(spec, axis):
     t = np.arange(n) / (DEFAULT_FS * DEFAULT_SUBSTEPS)
     unit, ol = [], []
     for comps in coupling_tests(axis).values():
-        freqs = [c[0] for c in comps]
-        v = twin.source_voltage(freqs, [c[1] for c in comps], t)
+        freqs = [c.freq_hz for c in comps]
+        v = twin.source_voltage(freqs, [c.expected_v for c in comps], t)
         real = sine_amplitudes(t, v, freqs, t_start=load.analysis_window_s[0])
         per = twin.open_loop(freqs, real, gain=1.0)
         for c, p_ in zip(comps, per, strict=True):
-            if c[3] > 0:
+            if c.ol_um > 0:
                 unit.append(p_)
-                ol.append(c[3] * 1e-6)
+                ol.append(c.ol_um * 1e-6)
     unit, ol = np.array(unit), np.array(ol)
     w = 1.0 / np.maximum(ol, 0.3e-6)
     g = float(np.sum(w**2 * unit * ol) / np.sum(w**2 * unit**2))

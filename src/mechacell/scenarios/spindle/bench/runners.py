@@ -118,7 +118,7 @@ def run_step_test(twin: BenchAxis, test: int, *, hysteresis: bool = True,
     spec = load_benches()
     half = spec.duration_s
     t0, t1 = spec.analysis_window_s
-    f, v0, v1 = float(rec["freq_hz"]), float(rec["before"][0]), float(rec["after"][0])
+    f, v0, v1 = rec.freq_hz, rec.before.volts, rec.after.volts
     t = _substep_grid(2 * half)
     volts = np.where(t < half, v0, v1)
     force = twin.disturbance_gain * volts * np.sin(2 * np.pi * f * t)
@@ -140,7 +140,8 @@ def run_coupling_test(twin: BenchAxis, test: int, **kw) -> BenchResult:
     if test not in tests:
         raise InputError(f"no coupling test {test}; the tables have "
                          f"{', '.join(map(str, tests))}")
-    return run_bench(twin, "p", [(c[0], c[1]) for c in tests[test]], source="coupling",
+    return run_bench(twin, "p", [(c.freq_hz, c.expected_v) for c in tests[test]],
+                     source="coupling",
                      **kw)
 
 
@@ -152,6 +153,6 @@ def run_thesis_test(twin: BenchAxis, controller: str, test: int, **kw) -> BenchR
                 if twin.bench == "low" else "")
         raise InputError(f"no test {test} on the {twin.bench}-frequency bench's "
                          f"{twin.axis_name} axis; it has {', '.join(map(str, tests))}{more}")
-    return run_bench(twin, controller, [(c[0], c[1]) for c in tests[test]], **kw)
+    return run_bench(twin, controller, [(c.freq_hz, c.volts) for c in tests[test]], **kw)
 
 

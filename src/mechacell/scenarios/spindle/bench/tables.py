@@ -37,14 +37,14 @@ def bench_rows(bench: str, axis: str, twin: BenchAxis | None = None) -> list[Ben
     twin = twin or BenchAxis.build(bench, axis)
     rows = []
     for test, comps in bench_tests(bench, axis).items():
-        for ctrl, col in (("p", 3), ("pd", 4)):
-            if comps[0][col] is None or ctrl not in twin.gains:
+        for ctrl in ("p", "pd"):
+            if comps[0].cl_um(ctrl) is None or ctrl not in twin.gains:
                 continue
             r = run_thesis_test(twin, ctrl, test, keep_series=True)
             side_f, side_a = r.side_peak()
             for k, c in enumerate(comps):
-                rows.append(BenchRow(bench, axis, test, ctrl, c[0], c[1], c[2],
-                                     float(r.open_loop[k] * 1e6), c[col],
+                rows.append(BenchRow(bench, axis, test, ctrl, c.freq_hz, c.volts, c.ol_um,
+                                     float(r.open_loop[k] * 1e6), c.cl_um(ctrl),
                                      float(r.closed_loop[k] * 1e6), side_peak_hz=side_f,
                                      side_peak_um=side_a * 1e6))
     return rows
@@ -57,8 +57,8 @@ def step_rows(axis: str, twin: BenchAxis | None = None) -> list[BenchRow]:
     rows = []
     for test, rec in step_tests(axis).items():
         for half, r in zip(("before", "after"), run_step_test(twin, test), strict=True):
-            v, ol, cl = rec[half]
-            rows.append(BenchRow(f"low (step, {half})", axis, test, "p", rec["freq_hz"], v,
+            v, ol, cl = getattr(rec, half)
+            rows.append(BenchRow(f"low (step, {half})", axis, test, "p", rec.freq_hz, v,
                                  ol, float(r.open_loop[0] * 1e6), cl,
                                  float(r.closed_loop[0] * 1e6), ol_calibrated=False))
     return rows
@@ -72,8 +72,8 @@ def coupling_rows(axis: str, twin: BenchAxis | None = None) -> list[BenchRow]:
     for test, comps in coupling_tests(axis).items():
         r = run_coupling_test(twin, test)
         for k, c in enumerate(comps):
-            rows.append(BenchRow("low (coupling)", axis, test, "p", c[0], c[1], c[3],
-                                 float(r.open_loop[k] * 1e6), c[4],
+            rows.append(BenchRow("low (coupling)", axis, test, "p", c.freq_hz, c.expected_v,
+                                 c.ol_um, float(r.open_loop[k] * 1e6), c.cl_um,
                                  float(r.closed_loop[k] * 1e6)))
     return rows
 
