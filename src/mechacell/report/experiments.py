@@ -219,10 +219,11 @@ def awh(profile: str, out: Path) -> ExperimentResult:
     for c in rows:
         grp = f"Table {c.table} test {c.test}"
         lab = f"{c.freq_hz:g} Hz {c.quantity}"
-        res.numbers.append(Number(grp, lab + " OL", c.thesis[0], c.mechacell[0], "",
-                                  abs(c.thesis[0]) * OL_TOL_PCT / 100))
-        if c.mechacell[2] is not None:
-            res.numbers.append(Number(grp, lab + " containment", c.thesis[2], c.mechacell[2],
+        res.numbers.append(Number(grp, lab + " OL", c.thesis.ol, c.mechacell.ol, "",
+                                  abs(c.thesis.ol) * OL_TOL_PCT / 100))
+        if c.mechacell.containment_pct is not None:
+            res.numbers.append(Number(grp, lab + " containment", c.thesis.containment_pct,
+                                      c.mechacell.containment_pct,
                                       "%", PCT_TOL_PP))
     steps = thesis_tables().get("steps", {})
     for axis in ("z", "theta_x", "theta_y"):
@@ -253,14 +254,14 @@ def awh(profile: str, out: Path) -> ExperimentResult:
         return lo if lo == hi else f"{lo}-{hi}"
     res.mismatches.append(
         "Table 3's 700 Hz rows of test 10 contradict the thesis's own Table 4 through T^-1 "
-        f"(z {z700.thesis[0]:.2f} µm is Table 4's B value; the pattern 0 / -1.5 / +3 kN "
-        f"gives z {z700.mechacell[0]:.2f} µm). Table 4's 700 Hz A and B open loops differ by "
+        f"(z {z700.thesis.ol:.2f} µm is Table 4's B value; the pattern 0 / -1.5 / +3 kN "
+        f"gives z {z700.mechacell.ol:.2f} µm). Table 4's 700 Hz A and B open loops differ by "
         f"{a700.ol_error_pct:+.0f} % and {b700.ol_error_pct:+.0f} %: the tilt mode "
         "calibrated to the 1 kHz rows amplifies this mixed pattern above its static value, "
         "where the thesis's rows sit near it. The z mode is contained "
-        f"{span([c.mechacell[2] for c in z1k], '.0f')} % at 1 kHz against the thesis's "
-        f"{span([c.thesis[2] for c in z1k], 'g')} %: the floor binds on the tilt mode, which "
-        "leaves the z loop more margin than the thesis's.")
+        f"{span([c.mechacell.containment_pct for c in z1k], '.0f')} % at 1 kHz against the "
+        f"thesis's {span([c.thesis.containment_pct for c in z1k], 'g')} %: the floor binds "
+        "on the tilt mode, which leaves the z loop more margin than the thesis's.")
     return res
 
 

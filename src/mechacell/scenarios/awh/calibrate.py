@@ -23,7 +23,7 @@ from scipy.optimize import least_squares
 
 from ...devices.awh.geometry import ACTUATORS
 from ...devices.awh.model import AWH
-from ...io.thesis import thesis_data
+from .compare import thesis_rows
 from .spec import load_awh_campaign
 
 __all__ = ["open_loop_targets", "calibrate_open_loop", "residuals"]
@@ -33,17 +33,16 @@ def open_loop_targets(campaign=None, *, mixed: bool = False):
     """``(freq_hz, forces_N, actuator_index, ol_m)`` from Table 4: the single-pattern
     tests (the fit's data), or with ``mixed`` the mixed-pattern ones (test 10: checks)."""
     campaign = campaign or load_awh_campaign()
-    thesis = thesis_data("awh")
     out = []
-    for row in thesis["table4"]:
-        test = campaign.get_test(row["test"])
+    for test_id, freq, readings in thesis_rows(4):
+        test = campaign.get_test(test_id)
         if (len({tuple(c.forces_kn) for c in test.components}) != 1) != mixed:
             continue
-        comp = next(c for c in test.components if c.freq_hz == row["freq_hz"])
+        comp = next(c for c in test.components if c.freq_hz == freq)
         for i, name in enumerate(ACTUATORS):
-            if f"{name}_um" in row:
+            if f"{name}_um" in readings:
                 out.append((comp.freq_hz, np.array(comp.forces_kn) * 1e3, i,
-                            row[f"{name}_um"][0] * 1e-6))
+                            readings[f"{name}_um"].ol * 1e-6))
     return out
 
 

@@ -7,11 +7,58 @@ The thesis values are read from ``data/thesis/awh.toml``; mechacell's from a cam
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
+from pydantic import ValidationError
+
+from ...errors import InputError
 from ...io.thesis import thesis_data
+from ...schema import StrictModel
 from .campaign import TestResult
 
-__all__ = ["Comparison", "thesis_tables", "compare", "to_markdown", "OL_TOL_PCT", "PCT_TOL_PP"]
+__all__ = ["Comparison", "Reading", "thesis_tables", "thesis_rows", "compare", "to_markdown",
+           "OL_TOL_PCT", "PCT_TOL_PP"]
+
+
+class Reading(NamedTuple):
+    """One quantity of one test: open loop, closed loop (µm or µrad) and containment [%]
+    (``None`` where mechacell has none: a quantity at rest in the open loop)."""
+
+    ol: float
+    cl: float
+    containment_pct: float | None
+
+
+class _Table3Row(StrictModel):
+    test: int
+    freq_hz: float
+    z_um: tuple[float, float, float] | None = None
+    theta_x_urad: tuple[float, float, float] | None = None
+    theta_y_urad: tuple[float, float, float] | None = None
+
+
+class _Table4Row(StrictModel):
+    test: int
+    freq_hz: float
+    A_um: tuple[float, float, float] | None = None
+    B_um: tuple[float, float, float] | None = None
+    C_um: tuple[float, float, float] | None = None
+
+
+def thesis_rows(table: int) -> list[tuple[int, float, dict[str, Reading]]]:
+    """Table 3 or 4 as ``(test, freq_hz, {quantity: Reading})`` rows, validated; a
+    quantity the thesis leaves blank is absent."""
+    schema = {3: _Table3Row, 4: _Table4Row}[table]
+    out = []
+    for raw in thesis_data("awh")[f"table{table}"]:
+        try:
+            row = schema.model_validate(raw)
+        except ValidationError as e:
+            raise InputError(f"data/thesis/awh.toml, table{table}: {e}") from None
+        readings = {q: Reading(*v) for q, v in row.model_dump(exclude={"test", "freq_hz"},
+                                                               exclude_none=True).items()}
+        out.append((row.test, row.freq_hz, readings))
+    return out
 
 OL_TOL_PCT = 5.0
 PCT_TOL_PP = 8.0
@@ -27,16 +74,18 @@ class Comparison:
     test: int
     freq_hz: float
     quantity: str
-    thesis: tuple[float, float, float]
-    mechacell: tuple[float, float, float | None]
+    thesis: Reading
+    mechacell: Reading
 
     @property
     def ol_error_pct(self) -> float:
-        return 100.0 * (self.mechacell[0] / self.thesis[0] - 1.0)
+        return 100.0 * (self.mechacell.ol / self.thesis.ol - 1.0)
 
     @property
     def pct_error_pp(self) -> float | None:
-        return None if self.mechacell[2] is None else self.mechacell[2] - self.thesis[2]
+        if self.mechacell.containment_pct is None:
+            return None
+        return self.mechacell.containment_pct - self.thesis.containment_pct
 
     @property
     def ol_ok(self) -> bool:
@@ -49,9 +98,7 @@ class Comparison:
     def as_dict(self) -> dict:
         return {"table": self.table, "test": self.test, "freq_hz": self.freq_hz,
                 "quantity": self.quantity,
-                "thesis": dict(zip(("ol", "cl", "containment_pct"), self.thesis, strict=True)),
-                "mechacell": dict(zip(("ol", "cl", "containment_pct"), self.mechacell,
-                                      strict=True)),
+                "thesis": self.thesis._asdict(), "mechacell": self.mechacell._asdict(),
                 "ol_error_pct": self.ol_error_pct, "containment_error_pp": self.pct_error_pp,
                 "ol_ok": self.ol_ok, "containment_ok": self.pct_ok}
 
@@ -59,20 +106,17 @@ class Comparison:
 def compare(results: list[TestResult]) -> list[Comparison]:
     """One comparison per quantity the thesis prints, in table order."""
     by_test = {r.test: r.as_dict() for r in results}
-    thesis = thesis_tables()
     out = []
-    for table, key, group in ((3, "table3", "dof"), (4, "table4", "actuators")):
-        for row in thesis[key]:
-            res = by_test.get(row["test"])
+    for table, group in ((3, "dof"), (4, "actuators")):
+        for test, freq, readings in thesis_rows(table):
+            res = by_test.get(test)
             if res is None:
                 continue
-            comp = next(c for c in res["components"] if c["freq_hz"] == row["freq_hz"])
-            for q, vals in row.items():
-                if q in ("test", "freq_hz"):
-                    continue
+            comp = next(c for c in res["components"] if c["freq_hz"] == freq)
+            for q, thesis in readings.items():
                 m = comp[group][q]
-                out.append(Comparison(table, row["test"], row["freq_hz"], q, tuple(vals),
-                                      (m["ol"], m["cl"], m["containment_pct"])))
+                out.append(Comparison(table, test, freq, q, thesis,
+                                      Reading(m["ol"], m["cl"], m["containment_pct"])))
     return out
 
 
@@ -92,10 +136,10 @@ def to_markdown(rows: list[Comparison]) -> str:
             if r.table != table:
                 continue
             ok = "yes" if r.ol_ok and r.pct_ok else ("OL" if r.ol_ok else "no")
-            lines.append(f"| {r.test} | {r.freq_hz:g} | {r.quantity} | {_fmt(r.thesis[0])} | "
-                         f"{_fmt(r.mechacell[0])} | {_fmt(r.thesis[1])} | "
-                         f"{_fmt(r.mechacell[1])} | {_fmt(r.thesis[2], 1)} | "
-                         f"{_fmt(r.mechacell[2], 1)} | {ok} |")
+            t, m = r.thesis, r.mechacell
+            lines.append(f"| {r.test} | {r.freq_hz:g} | {r.quantity} | {_fmt(t.ol)} | "
+                         f"{_fmt(m.ol)} | {_fmt(t.cl)} | {_fmt(m.cl)} | "
+                         f"{_fmt(t.containment_pct, 1)} | {_fmt(m.containment_pct, 1)} | {ok} |")
         lines.append("")
     n = len(rows)
     lines.append(f"Open loop within ±{OL_TOL_PCT:g} %: {sum(r.ol_ok for r in rows)}/{n}; "
