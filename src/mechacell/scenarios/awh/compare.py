@@ -1,6 +1,7 @@
 """Tables 3 and 4 of the thesis beside mechacell's campaign, with tolerances.
 
-Tolerances (issue 6): open loop within ±5 %, containment within ±8 percentage points.
+Tolerances (chosen, kept beside the rows in ``data/thesis/awh.toml``): open loop within
+±5 %, containment within ±8 percentage points.
 The thesis values are read from ``data/thesis/awh.toml``; mechacell's from a campaign run.
 """
 
@@ -60,8 +61,10 @@ def thesis_rows(table: int) -> list[tuple[int, float, dict[str, Reading]]]:
         out.append((row.test, row.freq_hz, readings))
     return out
 
-OL_TOL_PCT = 5.0
-PCT_TOL_PP = 8.0
+#: the tables' tolerances, from data/thesis/awh.toml [tolerance]: open loop [%] and
+#: containment [percentage points]
+OL_TOL_PCT = float(thesis_data("awh")["tolerance"]["open_loop_pct"])
+PCT_TOL_PP = float(thesis_data("awh")["tolerance"]["containment_pp"])
 
 
 def thesis_tables() -> dict:

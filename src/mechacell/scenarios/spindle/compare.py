@@ -16,7 +16,10 @@ from .campaign import SpindleCampaign, SpindleResult
 
 __all__ = ["Row", "Conclusion", "thesis_rows", "compare", "conclusions", "to_markdown"]
 
-AMP_REL, AMP_ABS_UM, PCT_PP = 0.20, 0.3, 10.0
+#: the table's tolerances, from data/thesis/spindle.toml [tolerance]
+_TOL = thesis_data("spindle")["tolerance"]
+AMP_REL, AMP_ABS_UM, PCT_PP = (float(_TOL[k]) for k in ("amplitude_rel", "amplitude_abs_um",
+                                                      "containment_pp"))
 
 
 @dataclass(frozen=True)
