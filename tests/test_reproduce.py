@@ -110,3 +110,19 @@ def test_report_renders_in_headless_chromium(fake, tmp_path):
     scroll, width, images = map(int, m.groups())
     assert scroll <= width           # no horizontal scrolling at 1366 px
     assert images == 1               # the figure decoded
+
+
+def test_a_stated_cause_goes_when_its_numbers_do():
+    """The coupling mismatch is stated from the rows: it names the rows the twin contains
+    far better than measured, and is absent when no row does."""
+    from mechacell.report.experiments import coupling_mismatch
+    from mechacell.scenarios.spindle.bench import BenchRow
+
+    def row(test, thesis_cl, twin_cl):
+        return BenchRow("low (coupling)", "x", test, "p", 15.75, 75.0, 17.7, 11.8,
+                        thesis_cl, twin_cl)
+
+    text = coupling_mismatch([row(1, 11.7, 0.45), row(2, 1.2, 1.1)])
+    assert "X test 1 at 75 V: measured 11.7 µm, twin 0.45 µm" in text
+    assert "test 2" not in text                       # within tolerance: not a cause
+    assert coupling_mismatch([row(1, 11.7, 11.0), row(2, 1.2, 1.1)]) is None

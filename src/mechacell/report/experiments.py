@@ -158,8 +158,10 @@ def spindle_benches(profile: str, out: Path) -> ExperimentResult:
     res = ExperimentResult("spindle-benches",
                            "Spindle platform benches: digital twins (Chapter 5)")
     rows = all_rows()
+    from ..scenarios.spindle.compare import AMP_ABS_UM, AMP_REL
+
     for r in rows:
-        tol = max(0.2 * r.thesis_cl_um, 0.3)
+        tol = max(AMP_REL * r.thesis_cl_um, AMP_ABS_UM)
         res.numbers.append(Number(f"{r.bench} {r.axis} test {r.test}",
                                   f"{r.controller} {r.freq_hz:g} Hz {r.volts:g} V CL",
                                   r.thesis_cl_um, r.twin_cl_um, "µm", tol))
@@ -167,13 +169,30 @@ def spindle_benches(profile: str, out: Path) -> ExperimentResult:
                                   f"{r.freq_hz:g} Hz {r.volts:g} V OL "
                                   f"({'calibrated' if r.ol_calibrated else 'predicted'})",
                                   r.thesis_ol_um, r.twin_ol_um, "µm",
-                                  max(0.2 * r.thesis_ol_um, 0.3)))
+                                  max(AMP_REL * r.thesis_ol_um, AMP_ABS_UM)))
     res.mismatches.append(_high_bench_mismatch([r for r in rows if r.bench == "high"]))
-    res.mismatches.append(
-        "Low bench, X coupling tests 1-2: measured 11.7 and 6.3 µm, the twin contains them "
-        "to below 0.5 µm: its coupling is one force per volt, not the thesis's 'force "
-        "limitation ... and the mechanical scheme of the structure'.")
+    coupling = coupling_mismatch(rows)
+    if coupling:
+        res.mismatches.append(coupling)
     return res
+
+
+def coupling_mismatch(rows) -> str | None:
+    """The low bench's coupling rows that the twin contains far better than measured
+    (closed loop under half the thesis's, by more than the tolerance), stated from the
+    rows; ``None`` when there are none, so the statement cannot outlive its cause."""
+    from ..scenarios.spindle.compare import AMP_ABS_UM, AMP_REL
+
+    bad = [r for r in rows if r.bench == "low (coupling)"
+           and r.thesis_cl_um - r.twin_cl_um > max(AMP_REL * r.thesis_cl_um, AMP_ABS_UM)
+           and r.twin_cl_um < 0.5 * r.thesis_cl_um]
+    if not bad:
+        return None
+    where = "; ".join(f"{r.axis.upper()} test {r.test} at {r.volts:g} V: measured "
+                      f"{r.thesis_cl_um:.1f} µm, twin {r.twin_cl_um:.2f} µm" for r in bad)
+    return (f"Low bench, coupling tests the twin contains far better than measured ({where}): "
+            "its coupling is one force per volt, not the thesis's 'force limitation ... "
+            "and the mechanical scheme of the structure'.")
 
 
 def _high_bench_mismatch(rows) -> str:
