@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from pydantic import ValidationError
+from pydantic import ValidationError, create_model
 
 from ...errors import InputError
 from ...io.thesis import thesis_data
@@ -30,26 +30,21 @@ class Reading(NamedTuple):
     containment_pct: float | None
 
 
-class _Table3Row(StrictModel):
-    test: int
-    freq_hz: float
-    z_um: tuple[float, float, float] | None = None
-    theta_x_urad: tuple[float, float, float] | None = None
-    theta_y_urad: tuple[float, float, float] | None = None
+def _row_schema(name: str, quantities: tuple[str, ...]):
+    """A table row: test, frequency and an optional (OL, CL, %) triple per quantity."""
+    triple = (tuple[float, float, float] | None, None)
+    return create_model(name, __base__=StrictModel, test=(int, ...), freq_hz=(float, ...),
+                        **dict.fromkeys(quantities, triple))
 
 
-class _Table4Row(StrictModel):
-    test: int
-    freq_hz: float
-    A_um: tuple[float, float, float] | None = None
-    B_um: tuple[float, float, float] | None = None
-    C_um: tuple[float, float, float] | None = None
+_SCHEMAS = {3: _row_schema("Table3Row", ("z_um", "theta_x_urad", "theta_y_urad")),
+            4: _row_schema("Table4Row", ("A_um", "B_um", "C_um"))}
 
 
 def thesis_rows(table: int) -> list[tuple[int, float, dict[str, Reading]]]:
     """Table 3 or 4 as ``(test, freq_hz, {quantity: Reading})`` rows, validated; a
     quantity the thesis leaves blank is absent."""
-    schema = {3: _Table3Row, 4: _Table4Row}[table]
+    schema = _SCHEMAS[table]
     out = []
     for raw in thesis_data("awh")[f"table{table}"]:
         try:
