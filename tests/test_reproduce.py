@@ -126,3 +126,19 @@ def test_a_stated_cause_goes_when_its_numbers_do():
     assert "X test 1 at 75 V: measured 11.7 µm, twin 0.45 µm" in text
     assert "test 2" not in text                       # within tolerance: not a cause
     assert coupling_mismatch([row(1, 11.7, 11.0), row(2, 1.2, 1.1)]) is None
+
+
+def test_spindle_mismatch_is_stated_from_its_rows():
+    from mechacell.report.experiments import spindle_mismatch
+    from mechacell.scenarios.spindle.compare import Row
+
+    def row(test, f, thesis, ours):
+        return Row("pd", test, True, f, "containment_pct", thesis, ours, 10.0)
+
+    rows = [row(6, 150.0, 52.0, 47.0), row(5, 160.0, 64.0, 43.3), row(1, 80.0, 88.0, 85.0)]
+    text = spindle_mismatch("pd", rows)
+    assert text.startswith("1 of 3 rows off (test 5 160 Hz containment_pct: 43.3 %")
+    assert "more at 160 Hz (test 5, 64 %) than at 150 Hz (test 6, 52 %)" in text
+    assert "43.3 % against 47.0 %" in text
+    rows[1] = row(5, 160.0, 64.0, 60.0)                  # within tolerance now
+    assert spindle_mismatch("pd", rows) is None

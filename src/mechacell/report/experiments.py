@@ -92,24 +92,50 @@ def _identification(res: ExperimentResult, out: Path, profile: str) -> None:
 
 
 # --- spindle ----------------------------------------------------------------------------
-_SPINDLE_CAUSES = {
-    "ara": "Detuned by 10 % the resonator amplifies more than the thesis's, with the "
-           "linear stack driven beyond its voltage range (the thesis broke a PEA in this "
-           "test). The continuous, unsampled loop amplifies as much: the amplification "
-           "is set by the primary structure at 550 Hz, which the thesis does not give.",
+#: what each spindle controller is, for the mismatch statements (no numbers: those come
+#: from the comparison rows, so a statement cannot outlive the numbers it explains)
+_SPINDLE_DESIGNS = {
+    "ara": "The active resonator is tuned from the absorber's mass, damping and stiffness; "
+           "the continuous, unsampled loop amplifies as the simulation does when detuned "
+           "(tests/test_spindle_campaign.py), so the amplification is set by the primary "
+           "structure, which the thesis does not give.",
     "cascade": "The cascade's outer loop is a virtual mass on the primary; its inner PI "
                "meets the thesis's two margins through a command filter whose corner is "
-               "solved for. It contains less than the thesis at 160 Hz (test 5, where the "
-               "thesis's row is above its own 150 Hz one), and at 300 Hz hysteresis takes "
-               "a share of the linear design's containment. The thesis's primary structure and "
-               "filters are not published.",
+               "solved for. The thesis's primary structure and filters are not published.",
     "pd": "The P/PD's band-pass has its first-order low-pass edge below the band, so the "
-          "loop feeds back the displacement's integral, a virtual damper. Under the "
-          "calibrated sensitivity bound it contains less at 80 Hz than the thesis's "
-          "88-92 %, and a looser bound trades the 300 Hz rows for it (docs/spindle.md). At "
-          "160 Hz (test 5) the thesis's row is above its own 150 Hz one; the twin's is "
-          "below, as its linear design is.",
+          "loop feeds back the displacement's integral, a virtual damper, under a "
+          "calibrated sensitivity bound (docs/spindle.md: a looser bound trades the high "
+          "rows for the low ones).",
 }
+
+
+def spindle_mismatch(controller: str, rows) -> str | None:
+    """The rows of ``controller`` outside tolerance, stated from the rows, with what the
+    design is and, where the thesis's own rows invert (a higher frequency contained more),
+    that inversion; ``None`` when every row of the controller is within tolerance."""
+    mine = [r for r in rows if r.controller == controller]
+    bad = [r for r in mine if not r.ok]
+    if not bad:
+        return None
+
+    def what(r):
+        unit = " %" if r.quantity == "containment_pct" else " µm"
+        lin = "" if r.hysteresis else " (no hysteresis)"
+        return (f"test {r.test}{lin} {r.freq_hz:g} Hz {r.quantity.replace('_um', '')}: "
+                f"{r.mechacell:.1f}{unit} against {r.thesis:.1f}{unit}")
+
+    text = f"{len(bad)} of {len(mine)} rows off ({'; '.join(map(what, bad))})."
+    pct = sorted((r for r in mine if r.quantity == "containment_pct" and r.hysteresis),
+                 key=lambda r: r.freq_hz)
+    for lo, hi in zip(pct, pct[1:], strict=False):
+        if hi.freq_hz > lo.freq_hz and hi.thesis > lo.thesis + 1.0 and hi in bad \
+                and hi.mechacell < lo.mechacell:
+            text += (f" The thesis contains more at {hi.freq_hz:g} Hz (test {hi.test}, "
+                     f"{hi.thesis:g} %) than at {lo.freq_hz:g} Hz (test {lo.test}, "
+                     f"{lo.thesis:g} %); the twin contains less at the higher frequency "
+                     f"({hi.mechacell:.1f} % against {lo.mechacell:.1f} %).")
+    design = _SPINDLE_DESIGNS.get(controller)
+    return text + (f" {design}" if design else "")
 
 
 def spindle(profile: str, out: Path) -> ExperimentResult:
@@ -126,8 +152,10 @@ def spindle(profile: str, out: Path) -> ExperimentResult:
         res.numbers.append(Number(f"{name} test {r.test}",
                                   f"{r.freq_hz:g} Hz {r.quantity.replace('_um', '')}",
                                   r.thesis, r.mechacell, unit, r.tolerance))
-    failing = sorted({r.controller for r in rows if not r.ok})
-    res.mismatches += [f"{c}: {_SPINDLE_CAUSES[c]}" for c in failing if c in _SPINDLE_CAUSES]
+    for c in sorted({r.controller for r in rows}):
+        stated = spindle_mismatch(c, rows)
+        if stated:
+            res.mismatches.append(f"{c}: {stated}")
     for c in conclusions(rows):
         (res.notes if c.holds else res.mismatches).append(
             f"Conclusion '{c.claim}': {'holds' if c.holds else 'does not hold'} ({c.detail}).")
