@@ -30,6 +30,7 @@ EXIT_EPILOG = ("Exit codes: 0 done; 1 an experiment of reproduce failed; "
                + "; ".join(f"{c.exit_code} {c.summary}" for c in ERROR_CLASSES)
                + f"; {EXIT_INTERRUPTED} interrupted (Ctrl-C). See docs/errors.md.")
 
+
 def _default(o):
     if isinstance(o, np.ndarray):
         return o.tolist()
@@ -59,9 +60,8 @@ def friendly_errors(fn):
         except MechacellError as e:
             _fail(str(e), e.exit_code)
         except OSError as e:
-            if e.filename is None:
-                _fail(f"{e.strerror or e}", EXIT_BAD_INPUT)
-            _fail(f"{e.strerror}: {e.filename}", EXIT_BAD_INPUT)
+            what = f"{e.strerror or e}" if e.filename is None else f"{e.strerror}: {e.filename}"
+            _fail(what, EXIT_BAD_INPUT)
         except MemoryError:
             _fail("out of memory: ask for less (a smaller --n, fewer samples)", EXIT_BAD_INPUT)
         except KeyboardInterrupt:
@@ -69,6 +69,7 @@ def friendly_errors(fn):
                   EXIT_INTERRUPTED)
 
     return wrapper
+
 
 #: ``--force`` of every command that writes files
 FORCE = typer.Option(False, "--force", help="replace output files that already exist")

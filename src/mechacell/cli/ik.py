@@ -13,7 +13,6 @@ import typer
 from rich.table import Table
 
 from ..errors import InputError, require_int
-from ..io.files import probe_writable
 from ._common import console, friendly_errors, print_json
 
 app = typer.Typer(help="Learned inverse kinematics.", no_args_is_help=True)
@@ -89,8 +88,7 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     if search is not None and search != "ga":
         raise InputError(f"--search takes 'ga', got {search!r}")
     rb = load_robot(robot)
-    out = new_file(out, ".npz")   # its folder also holds the search journal
-    probe_writable(out)           # before the work: a place it cannot write fails now
+    out = new_file(out, ".npz")   # before the work; its folder also holds the journal
     ds = make_dataset(rb, n=n, seed=seed)
     search_report = None
     if search is not None:

@@ -80,10 +80,9 @@ def make_dataset(robot: Robot, n: int = 10_000, seed: int = 0, split=SPLIT) -> I
     """
     n = require_int("n", n, low=10)
     seed = require_int("seed", seed, low=0)
-    memory = _memory_bytes()
-    if memory is not None and n * _bytes_per_sample(robot) > memory // 2:
-        raise InputError(f"n = {n} samples need about "
-                         f"{n * _bytes_per_sample(robot) / 2**30:.1f} GiB, more than half "
+    memory, need = _memory_bytes(), n * _bytes_per_sample(robot)
+    if memory is not None and need > memory // 2:
+        raise InputError(f"n = {n} samples need about {need / 2**30:.1f} GiB, more than half "
                          f"this machine's {memory / 2**30:.0f} GiB; ask for fewer")
     if len(split) != 3 or abs(sum(split) - 1) > 1e-9 or min(split) <= 0:
         raise InputError(f"split must be three positive shares adding to 1, got {split}")

@@ -221,14 +221,11 @@ def _worker(storage_url, study_name, payload, seed, trials, prune, grace_s, pare
         sys.exit(EXIT_INTERRUPTED)
 
 
-def _complete(study, *, or_pruned: bool = False):
-    """Completed trials; with ``or_pruned``, every trial that used its share of the budget."""
+def _complete(study):
+    """The completed trials (the ones a pick may take; pruned ones count in :func:`tally`)."""
     import optuna
 
-    done = {optuna.trial.TrialState.COMPLETE}
-    if or_pruned:
-        done.add(optuna.trial.TrialState.PRUNED)
-    return [t for t in study.get_trials(deepcopy=False) if t.state in done]
+    return study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
 
 
 def _prepare(storage, name, resume, seed, trials, baselines=()):
@@ -322,7 +319,7 @@ def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1
     for name, joint in jobs:
         study = optuna.load_study(study_name=name, storage=store)
         done = _complete(study)
-        pruned[name] = len(_complete(study, or_pruned=True)) - len(done)
+        pruned[name] = tally(study)[0] - len(done)
         if not done:
             raise InputError(f"study {name} has no finished trial")
         studies[name] = (joint, done)

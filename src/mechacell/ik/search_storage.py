@@ -108,22 +108,17 @@ def is_journal(storage) -> bool:
     return isinstance(storage, JournalStorage)
 
 
-def fail_stale(study, storage, grace_s: int) -> list[int]:
-    """Fail the running trials whose worker has been silent for ``grace_s`` seconds;
-    returns their numbers. Live trials, here or on another machine, are left alone."""
+def fail_stale(study, storage, grace_s: int) -> None:
+    """Fail the running trials whose worker has been silent for ``grace_s`` seconds.
+    Live trials, here or on another machine, are left alone."""
     import optuna
 
     if not is_journal(storage):
-        before = {t.number for t in study.get_trials(
-            deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
             optuna.storages.fail_stale_trials(study)
-        after = {t.number for t in study.get_trials(
-            deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))}
-        return sorted(before - after)
+        return
     now = time.time()
-    failed = []
     study_id = storage.get_study_id_from_name(study.study_name)
     for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
         last = t.user_attrs.get(HEARTBEAT_ATTR)
@@ -133,9 +128,7 @@ def fail_stale(study, storage, grace_s: int) -> list[int]:
             continue
         trial_id = storage.get_trial_id_from_study_id_trial_number(study_id, t.number)
         with contextlib.suppress(optuna.exceptions.UpdateFinishedTrialError):
-            if storage.set_trial_state_values(trial_id, optuna.trial.TrialState.FAIL):
-                failed.append(t.number)
-    return failed
+            storage.set_trial_state_values(trial_id, optuna.trial.TrialState.FAIL)
 
 
 @contextlib.contextmanager

@@ -11,16 +11,21 @@ from __future__ import annotations
 
 import contextlib
 import os
+import tempfile
 from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["new_file", "check_new", "check_folder", "probe_writable", "atomic_path",
-           "write_text_new", "read_text"]
+__all__ = ["new_file", "check_new", "check_folder", "atomic_path", "write_text_new",
+           "read_text"]
 
 
 def check_folder(path: str | Path, what: str = "output folder") -> Path:
     """``path`` if it is a folder, or can be made one, that this process may write in.
+
+    Writability is tried with a real scratch file in the nearest existing folder:
+    permission bits do not tell every place that refuses files (a read-only mount,
+    ``/proc``, a full disk), and ``os.access`` says yes to root everywhere.
 
     Parameters
     ----------
@@ -41,8 +46,13 @@ def check_folder(path: str | Path, what: str = "output folder") -> Path:
         probe = probe.parent
     if not probe.is_dir():
         raise InputError(f"cannot make {what} {path}: {probe} is a file")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise InputError(f"cannot write in {probe} (permission denied)")
+    try:
+        fd, scratch = tempfile.mkstemp(prefix=".mechacell-probe-", dir=probe)
+    except OSError as e:
+        raise InputError(f"cannot write in {probe} ({e.strerror or e})") from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(scratch)
     return path
 
 
@@ -78,20 +88,6 @@ def new_file(path: str | Path, suffix: str | None = None, *, overwrite: bool = F
     path = check_new(path, suffix, overwrite=overwrite)
     path.parent.mkdir(parents=True, exist_ok=True)
     return path
-
-
-def probe_writable(path: str | Path) -> None:
-    """Create and remove a scratch file beside ``path``: permission bits do not tell every
-    place that refuses files (read-only mounts, /proc, a full disk), a real write does."""
-    path = Path(path)
-    probe = path.with_name(f".{path.name}.probe{os.getpid()}")
-    try:
-        probe.write_bytes(b"")
-    except OSError as e:
-        raise InputError(f"cannot write {path}: {e.strerror or e}") from None
-    finally:
-        with contextlib.suppress(OSError):
-            probe.unlink()
 
 
 @contextlib.contextmanager

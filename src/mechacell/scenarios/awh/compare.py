@@ -58,8 +58,8 @@ def thesis_rows(table: int) -> list[tuple[int, float, dict[str, Reading]]]:
 
 #: the tables' tolerances, from data/thesis/awh.toml [tolerance]: open loop [%] and
 #: containment [percentage points]
-OL_TOL_PCT = float(thesis_data("awh")["tolerance"]["open_loop_pct"])
-PCT_TOL_PP = float(thesis_data("awh")["tolerance"]["containment_pp"])
+_TOL = thesis_data("awh")["tolerance"]
+OL_TOL_PCT, PCT_TOL_PP = float(_TOL["open_loop_pct"]), float(_TOL["containment_pp"])
 
 
 def thesis_tables() -> dict:
