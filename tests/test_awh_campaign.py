@@ -115,11 +115,16 @@ def test_whole_campaign_against_tables_3_and_4():
     rows = compare(AWHCampaign().run_all())
     doc = Path(__file__).parents[1] / "docs" / "awh-tables.md"
     assert to_markdown(rows) in doc.read_text(), "regenerate docs/awh-tables.md"
-    assert len(rows) == 56
-    assert sum(r.ol_ok for r in rows) >= 50
+    ol = [r for r in rows if r.quantity == "open loop"]
+    pct = [r for r in rows if r.quantity == "containment"]
+    assert len(ol) == len(pct) == 56 and len(rows) == 3 * 56
+    assert sum(r.ok for r in ol) >= 50
+    assert {r.source for r in rows} == {"Table 3", "Table 4"}
     # every containment within 8 points, the 100 Hz rows included (the integrator lifts
     # them to the thesis's ~56 % while 1 kHz stays near 25-30 %)
-    assert all(r.pct_ok for r in rows)
-    low = [r.mechacell[2] for r in rows if r.freq_hz == 100 and r.mechacell[2] is not None]
-    high = [r.mechacell[2] for r in rows if r.freq_hz == 1000 and r.mechacell[2] is not None]
+    assert all(r.ok for r in pct)
+    low = [r.ours for r in pct if r["freq_hz"] == 100]
+    high = [r.ours for r in pct if r["freq_hz"] == 1000]
     assert min(low) > max(high) + 20
+    # a row out of tolerance says why only in the run's own numbers (limits it hit)
+    assert all(r.cause is None or r.cause.startswith("the run hit") for r in rows)

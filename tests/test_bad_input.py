@@ -208,13 +208,15 @@ def test_poses_file_that_is_not_utf8(tiny_model, tmp_path):
 def test_reproduce_merges_runs_and_marks_an_unfinished_one(tmp_path, monkeypatch):
     """A run of one experiment into a folder keeps the others' results; while a run is
     under way the folder says so (the marker is gone once the results are written)."""
+    from mechacell.comparison import Comparison
     from mechacell.report import experiments, reproduce
-    from mechacell.report.results import ExperimentResult, Number
+    from mechacell.report.results import ExperimentResult
 
     def fake(name, value):
         def run(profile, out):
             res = ExperimentResult(name, name)
-            res.numbers.append(Number(name, "x", 1.0, value, tolerance=0.5))
+            res.numbers.append(Comparison({"subject": name}, "x", 1.0, value,
+                                          tolerance=0.5))
             if name == "b":
                 assert (out.parent / reproduce.MARKER).exists()
             return res

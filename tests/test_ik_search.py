@@ -28,7 +28,8 @@ def test_search_runs_resumes_and_refuses_to_clobber(tmp_path):
     ds = make_dataset(rb, 500, 0)
     url = f"journal:{tmp_path / 'g.log'}"
     first = run_search(rb, ds, scheme="global", trials=3, workers=2, storage=url, epochs=5)
-    assert first.scheme == "global" and first.trials + first.pruned == 3
+    assert first.scheme == "global" and first.total_trials + first.total_pruned == 3
+    assert list(first.trials) == list(first.pruned)          # one study, by name
     layers = [int(v) for v in first.layers.split(",")]
     assert 3 <= len(layers) <= 7 and all(10 <= n <= 80 and n % 5 == 0 for n in layers)
     from mechacell.errors import InputError
@@ -37,7 +38,7 @@ def test_search_runs_resumes_and_refuses_to_clobber(tmp_path):
         run_search(rb, ds, scheme="global", trials=3, storage=url, epochs=5)
     more = run_search(rb, ds, scheme="global", trials=5, workers=1, storage=url, epochs=5,
                       resume=True)
-    assert more.trials == 5
+    assert more.total_trials == 5
 
 
 def test_a_new_search_starts_from_the_baseline_in_both_directions(tmp_path):
@@ -54,7 +55,7 @@ def test_a_new_search_starts_from_the_baseline_in_both_directions(tmp_path):
         first = [t.params for t in trials[:2]]
         assert [p["direction"] for p in first] == ["base", "tcp"]
         assert all(p["n_layers"] == 3 and p["n1"] == p["n2"] == p["n3"] == 10 for p in first)
-    assert sum(rep.trials.values()) == 6
+    assert rep.total_trials == 6 and len(rep.trials) == 3
     from mechacell.errors import InputError
 
     with pytest.raises(InputError, match="outside the search space"):
@@ -117,7 +118,7 @@ def test_two_workers_share_a_postgresql_study():
     prefix = f"ci-{os.getpid()}-{int(time.time())}"
     rep = run_search(rb, ds, scheme="global", trials=4, workers=2, storage=url, epochs=5,
                      study_prefix=prefix)
-    assert rep.trials == 4
+    assert rep.total_trials == 4
     assert _complete(url, f"{prefix}-global") == 4
 
 

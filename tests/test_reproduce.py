@@ -10,18 +10,21 @@ import pytest
 from typer.testing import CliRunner
 
 from mechacell.cli.main import app
+from mechacell.comparison import Comparison
 from mechacell.report import experiments
 from mechacell.report.figures import plt
 from mechacell.report.reproduce import reproduce
-from mechacell.report.results import ExperimentResult, Number
+from mechacell.report.results import ExperimentResult
 
 
 def _good(profile, out):
     res = ExperimentResult("good", "A good experiment")
-    res.numbers += [Number("g", "close", 1.0, 1.04, "µm", 0.1),
-                    Number("g", "far", 1.0, 2.0, "µm", 0.1),
-                    Number("g", "an error to beat", 0.5, 0.01, "mm", 0.0, mode="at_most"),
-                    Number("g", "no thesis value", None, 3.0)]
+    g = {"subject": "g"}
+    res.numbers += [Comparison(g, "close", 1.0, 1.04, "µm", 0.1),
+                    Comparison(g, "far", 1.0, 2.0, "µm", 0.1, source="Table 0",
+                               cause="the run hit a limit"),
+                    Comparison(g, "an error to beat", 0.5, 0.01, "mm", 0.0, mode="at_most"),
+                    Comparison(g, "no thesis value", None, 3.0)]
     fig, ax = plt.subplots()
     ax.plot([0, 1], [0, 1])
     path = out / "good.png"
@@ -52,13 +55,16 @@ def test_a_failing_experiment_is_reported_and_the_others_run(fake, tmp_path):
     assert seen == [("good", "start"), ("good", "done"), ("bad", "start"), ("bad", "done")]
     doc = json.loads((tmp_path / "results.json").read_text())
     nums = doc["experiments"][0]["numbers"]
-    assert {"thesis", "mechacell", "difference", "tolerance", "pass"} <= set(nums[0])
+    assert {"case", "quantity", "thesis", "mechacell", "difference", "tolerance", "pass",
+            "source", "cause"} <= set(nums[0])
     assert [n["pass"] for n in nums] == [True, False, True, None]
     assert nums[1]["difference"] == pytest.approx(1.0)
+    assert [Comparison.from_dict(n) for n in nums] == res[0].numbers     # round trip
     assert doc["summary"]["failed"] == ["bad"] and doc["summary"]["judged"] == 3
     page = (tmp_path / "report.html").read_text()
     assert page.count('class="experiment"') == 2
     assert 'src="data:image/png;base64,' in page and "because the model is different" in page
+    assert "the run hit a limit" in page and 'title="Table 0"' in page
 
 
 def test_cli_only_and_exit_code(fake, tmp_path):
@@ -116,28 +122,30 @@ def test_a_stated_cause_goes_when_its_numbers_do():
     """The coupling mismatch is stated from the rows: it names the rows the twin contains
     far better than measured, and is absent when no row does."""
     from mechacell.report.experiments import coupling_mismatch
-    from mechacell.scenarios.spindle.bench import BenchRow
+    from mechacell.scenarios.spindle.bench.tables import reading_pair
 
     def row(test, thesis_cl, twin_cl):
-        return BenchRow("low (coupling)", "x", test, "p", 15.75, 75.0, 17.7, 11.8,
-                        thesis_cl, twin_cl)
+        case = {"bench": "low (coupling)", "axis": "x", "test": test, "controller": "p",
+                "freq_hz": 15.75, "volts": 75.0}
+        return reading_pair(case, 17.7, 11.8, thesis_cl, twin_cl, "Table 7")
 
-    text = coupling_mismatch([row(1, 11.7, 0.45), row(2, 1.2, 1.1)])
+    text = coupling_mismatch(row(1, 11.7, 0.45) + row(2, 1.2, 1.1))
     assert "X test 1 at 75 V: measured 11.7 µm, twin 0.45 µm" in text
     assert "test 2" not in text                       # within tolerance: not a cause
-    assert coupling_mismatch([row(1, 11.7, 11.0), row(2, 1.2, 1.1)]) is None
+    assert coupling_mismatch(row(1, 11.7, 11.0) + row(2, 1.2, 1.1)) is None
 
 
 def test_spindle_mismatch_is_stated_from_its_rows():
+    from mechacell.comparison import Comparison
     from mechacell.report.experiments import spindle_mismatch
-    from mechacell.scenarios.spindle.compare import Row
 
     def row(test, f, thesis, ours):
-        return Row("pd", test, True, f, "containment_pct", thesis, ours, 10.0)
+        case = {"controller": "pd", "test": test, "hysteresis": True, "freq_hz": f}
+        return Comparison(case, "containment", thesis, ours, "%", 10.0)
 
     rows = [row(6, 150.0, 52.0, 47.0), row(5, 160.0, 64.0, 43.3), row(1, 80.0, 88.0, 85.0)]
     text = spindle_mismatch("pd", rows)
-    assert text.startswith("1 of 3 rows off (test 5 160 Hz containment_pct: 43.3 %")
+    assert text.startswith("1 of 3 rows off (test 5 160 Hz containment: 43.3 %")
     assert "more at 160 Hz (test 5, 64 %) than at 150 Hz (test 6, 52 %)" in text
     assert "43.3 % against 47.0 %" in text
     rows[1] = row(5, 160.0, 64.0, 60.0)                  # within tolerance now

@@ -1,6 +1,7 @@
 """The spindle campaign: each controller on small cases; the whole comparison is slow."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -39,6 +40,25 @@ def test_ara_damps_when_tuned_and_amplifies_when_detuned(camp):
     assert tuned.containment()[0] > 25
     detuned = camp.run("ara", 3)                                     # tuned 500, hit at 550
     assert detuned.active[0] > detuned.passive[0]
+
+
+def test_a_missed_row_states_the_limits_its_own_run_hit(camp):
+    """The detuned ARA's rows miss; their cause is the share of samples its run spent on
+    each limit, so it changes (or goes) when the run does."""
+    from mechacell.comparison import limits_cause
+    from mechacell.scenarios.spindle.compare import compare
+
+    run = camp.run("ara", 3)
+    rows = [r for r in compare(camp, {("ara", 3, True): run}) if r["test"] == 3
+            and r["controller"] == "ara"]
+    missed = [r for r in rows if not r.ok]
+    assert missed and all(r.cause == limits_cause(run.events) for r in missed)
+    worst = max(run.events, key=lambda e: e.fraction)
+    assert f"{worst.channel} in {100 * worst.fraction:.0f} %" in missed[0].cause
+    assert all(r.cause is None for r in rows if r.ok)
+    calm = [r for r in compare(camp, {("ara", 3, True): replace(run, events=[])})
+            if r["test"] == 3 and r["controller"] == "ara" and not r.ok]
+    assert calm and all(r.cause is None for r in calm)
 
 
 def test_passive_device_predicts_the_rows_the_calibration_did_not_use(camp):

@@ -53,18 +53,29 @@ SPACE = {"layers": (3, 7), "neurons": (10, 80, 5)}
 class SearchResult:
     """What a search chose and what it cost.
 
-    ``trials`` and ``pruned`` count finished trials: one number for the global scheme, one
-    per study (joint) for the sequential one. ``costs_by_direction``: the sequential
-    scheme's summed best eq. 58 cost per direction (``None`` for the global scheme).
+    ``trials`` counts the completed trials and ``pruned`` the pruned ones, per study (one
+    study for the global scheme, one per joint for the sequential one), keyed by the
+    study's name;
+    ``costs_by_direction``: the sequential scheme's summed best eq. 58 cost per direction
+    (``None`` for the global scheme).
     """
 
     scheme: str
     layers: str
     best_cost: float
-    trials: int | dict[str, int]
-    pruned: int | dict[str, int]
+    trials: dict[str, int]
+    pruned: dict[str, int]
     wall_s: float
     costs_by_direction: dict[str, float] | None = None
+
+    @property
+    def total_trials(self) -> int:
+        """Completed trials over all studies."""
+        return sum(self.trials.values())
+
+    @property
+    def total_pruned(self) -> int:
+        return sum(self.pruned.values())
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -326,8 +337,9 @@ def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1
     if not sequential:
         best = min(studies[jobs[0][0]][1], key=lambda t: t.value)
         layers = [best.params[f"n{i + 1}"] for i in range(best.params["n_layers"])]
+        name = jobs[0][0]
         return SearchResult("global", ",".join(map(str, layers)), best.value,
-                            len(studies[jobs[0][0]][1]), pruned[jobs[0][0]],
+                            {name: len(studies[name][1])}, {name: pruned[name]},
                             time.perf_counter() - t0)
     totals = {}
     for d in ("base", "tcp"):

@@ -17,15 +17,18 @@ def scheme_name(model) -> str:
 
 
 def thesis_results(robot_ref: str, scheme: str) -> dict:
-    """``{"trajectories": {path: {mae_mm, ...}}, "parts": {train|val|test: {mse_rad2, ...}}}``
-    for a catalog robot and scheme; empty for a robot the thesis did not study."""
+    """``{"trajectories": {path: {mae_mm, ...}}, "parts": {train|val|test: {mse_rad2, ...}},
+    "sources": {"trajectories": table, "parts": table}}`` for a catalog robot and scheme;
+    empty for a robot the thesis did not study."""
     data = thesis_data("ik").get(robot_ref.lower())
-    if data is None:
+    if not isinstance(data, dict) or "trajectories" not in data:
         return {}
     traj = data["trajectories"].get(scheme, {})
     parts = data.get("parts", {}).get(scheme, {})
     return {"trajectories": {p: dict(zip(_TRAJ_KEYS, v, strict=True)) for p, v in traj.items()},
-            "parts": {p: dict(zip(_PART_KEYS, v, strict=True)) for p, v in parts.items()}}
+            "parts": {p: dict(zip(_PART_KEYS, v, strict=True)) for p, v in parts.items()},
+            "sources": {"trajectories": data.get("source_trajectories", ""),
+                        "parts": data.get("source_parts", "")}}
 
 
 def side_by_side(metrics: dict, thesis: dict) -> dict:

@@ -1,7 +1,7 @@
 """The thesis's experiments as ``mechacell reproduce`` runs them.
 
 Each experiment is a function ``(profile, out_dir) -> ExperimentResult`` that calls the
-library, puts every published number beside mechacell's (``Number``), draws the figures
+library, puts every published number beside mechacell's (``Comparison``), draws the figures
 the thesis shows and states each mismatch with its cause. ``quick`` trims only what
 costs time and does not change the model (data set sizes, training iterations).
 """
@@ -12,18 +12,20 @@ from pathlib import Path
 
 import numpy as np
 
+from ..comparison import Comparison, find
 from .figures import save
-from .results import ExperimentResult, Number
+from .results import ExperimentResult
 
 __all__ = ["EXPERIMENTS"]
 
 
-def _claimed(group: str, label: str, claim: str, ours: float) -> Number:
+def _claimed(subject: str, quantity: str, claim: str, ours: float) -> Comparison:
     """mechacell's ``ours`` beside the published number ``claim`` of claims.toml."""
     from ..io.thesis import thesis_claims
 
     c = thesis_claims()[claim]
-    return Number(group, label, c.value, float(ours), c.unit, c.tolerance, mode=c.mode)
+    return Comparison({"subject": subject}, quantity, c.value, float(ours), c.unit,
+                      c.tolerance, c.mode, c.source)
 
 
 def _fig(res: ExperimentResult, fig, path: Path, caption: str) -> None:
@@ -77,10 +79,11 @@ def _identification(res: ExperimentResult, out: Path, profile: str) -> None:
     fit = fit_hysteresis((t, v, x), "asymmetric", n_starts=2 if profile == "quick" else 8,
                          seed=0)
     err = float(np.sqrt(np.mean((fit.predict(v, dt) - x_true) ** 2)))
-    res.numbers.append(Number("identification", "Bouc-Wen fit RMSE on a noisy record",
-                              None, fit.rmse * 1e6, "µm"))
-    res.numbers.append(Number("identification", "fitted model against the true loop", None,
-                              err * 1e6, "µm"))
+    case = {"subject": "identification"}
+    res.numbers.append(Comparison(case, "Bouc-Wen fit RMSE on a noisy record", None,
+                                  fit.rmse * 1e6, "µm"))
+    res.numbers.append(Comparison(case, "fitted model against the true loop", None,
+                                  err * 1e6, "µm"))
     res.notes.append(f"Identification round trip: a 0-150 V, 1 Hz record of the catalog "
                      f"PST 150 with {noise * 1e6:.2f} µm sensor noise is fitted to "
                      f"{fit.rmse * 1e6:.3f} µm RMSE; the fitted model is within "
@@ -113,27 +116,27 @@ def spindle_mismatch(controller: str, rows) -> str | None:
     """The rows of ``controller`` outside tolerance, stated from the rows, with what the
     design is and, where the thesis's own rows invert (a higher frequency contained more),
     that inversion; ``None`` when every row of the controller is within tolerance."""
-    mine = [r for r in rows if r.controller == controller]
+    mine = [r for r in rows if r["controller"] == controller]
     bad = [r for r in mine if not r.ok]
     if not bad:
         return None
 
     def what(r):
-        unit = " %" if r.quantity == "containment_pct" else " µm"
-        lin = "" if r.hysteresis else " (no hysteresis)"
-        return (f"test {r.test}{lin} {r.freq_hz:g} Hz {r.quantity.replace('_um', '')}: "
-                f"{r.mechacell:.1f}{unit} against {r.thesis:.1f}{unit}")
+        lin = "" if r["hysteresis"] else " (no hysteresis)"
+        return (f"test {r['test']}{lin} {r['freq_hz']:g} Hz {r.quantity}: "
+                f"{r.ours:.1f} {r.unit} against {r.thesis:.1f} {r.unit}"
+                + (f" ({r.cause})" if r.cause else ""))
 
     text = f"{len(bad)} of {len(mine)} rows off ({'; '.join(map(what, bad))})."
-    pct = sorted((r for r in mine if r.quantity == "containment_pct" and r.hysteresis),
-                 key=lambda r: r.freq_hz)
+    pct = sorted((r for r in mine if r.quantity == "containment" and r["hysteresis"]),
+                 key=lambda r: r["freq_hz"])
     for lo, hi in zip(pct, pct[1:], strict=False):
-        if hi.freq_hz > lo.freq_hz and hi.thesis > lo.thesis + 1.0 and hi in bad \
-                and hi.mechacell < lo.mechacell:
-            text += (f" The thesis contains more at {hi.freq_hz:g} Hz (test {hi.test}, "
-                     f"{hi.thesis:g} %) than at {lo.freq_hz:g} Hz (test {lo.test}, "
+        if hi["freq_hz"] > lo["freq_hz"] and hi.thesis > lo.thesis + 1.0 and hi in bad \
+                and hi.ours < lo.ours:
+            text += (f" The thesis contains more at {hi['freq_hz']:g} Hz (test {hi['test']}, "
+                     f"{hi.thesis:g} %) than at {lo['freq_hz']:g} Hz (test {lo['test']}, "
                      f"{lo.thesis:g} %); the twin contains less at the higher frequency "
-                     f"({hi.mechacell:.1f} % against {lo.mechacell:.1f} %).")
+                     f"({hi.ours:.1f} % against {lo.ours:.1f} %).")
     design = _SPINDLE_DESIGNS.get(controller)
     return text + (f" {design}" if design else "")
 
@@ -146,13 +149,8 @@ def spindle(profile: str, out: Path) -> ExperimentResult:
     res = ExperimentResult("spindle", "Spindle platform: ARA, cascade and P/PD (§4.2)")
     camp = SpindleCampaign()
     rows = compare(camp)
-    for r in rows:
-        name = r.controller + ("" if r.hysteresis else ", no hysteresis")
-        unit = "%" if r.quantity == "containment_pct" else "µm"
-        res.numbers.append(Number(f"{name} test {r.test}",
-                                  f"{r.freq_hz:g} Hz {r.quantity.replace('_um', '')}",
-                                  r.thesis, r.mechacell, unit, r.tolerance))
-    for c in sorted({r.controller for r in rows}):
+    res.numbers += rows
+    for c in sorted({r["controller"] for r in rows}):
         stated = spindle_mismatch(c, rows)
         if stated:
             res.mismatches.append(f"{c}: {stated}")
@@ -186,19 +184,8 @@ def spindle_benches(profile: str, out: Path) -> ExperimentResult:
     res = ExperimentResult("spindle-benches",
                            "Spindle platform benches: digital twins (Chapter 5)")
     rows = all_rows()
-    from ..scenarios.spindle.compare import AMP_ABS_UM, AMP_REL
-
-    for r in rows:
-        tol = max(AMP_REL * r.thesis_cl_um, AMP_ABS_UM)
-        res.numbers.append(Number(f"{r.bench} {r.axis} test {r.test}",
-                                  f"{r.controller} {r.freq_hz:g} Hz {r.volts:g} V CL",
-                                  r.thesis_cl_um, r.twin_cl_um, "µm", tol))
-        res.numbers.append(Number(f"{r.bench} {r.axis} test {r.test}",
-                                  f"{r.freq_hz:g} Hz {r.volts:g} V OL "
-                                  f"({'calibrated' if r.ol_calibrated else 'predicted'})",
-                                  r.thesis_ol_um, r.twin_ol_um, "µm",
-                                  max(AMP_REL * r.thesis_ol_um, AMP_ABS_UM)))
-    res.mismatches.append(_high_bench_mismatch([r for r in rows if r.bench == "high"]))
+    res.numbers += rows
+    res.mismatches.append(_high_bench_mismatch([r for r in rows if r["bench"] == "high"]))
     coupling = coupling_mismatch(rows)
     if coupling:
         res.mismatches.append(coupling)
@@ -209,15 +196,12 @@ def coupling_mismatch(rows) -> str | None:
     """The low bench's coupling rows that the twin contains far better than measured
     (closed loop under half the thesis's, by more than the tolerance), stated from the
     rows; ``None`` when there are none, so the statement cannot outlive its cause."""
-    from ..scenarios.spindle.compare import AMP_ABS_UM, AMP_REL
-
-    bad = [r for r in rows if r.bench == "low (coupling)"
-           and r.thesis_cl_um - r.twin_cl_um > max(AMP_REL * r.thesis_cl_um, AMP_ABS_UM)
-           and r.twin_cl_um < 0.5 * r.thesis_cl_um]
+    bad = [r for r in rows if r.quantity == "closed loop" and r["bench"] == "low (coupling)"
+           and r.thesis - r.ours > r.tolerance and r.ours < 0.5 * r.thesis]
     if not bad:
         return None
-    where = "; ".join(f"{r.axis.upper()} test {r.test} at {r.volts:g} V: measured "
-                      f"{r.thesis_cl_um:.1f} µm, twin {r.twin_cl_um:.2f} µm" for r in bad)
+    where = "; ".join(f"{r['axis'].upper()} test {r['test']} at {r['volts']:g} V: measured "
+                      f"{r.thesis:.1f} µm, twin {r.ours:.2f} µm" for r in bad)
     return (f"Low bench, coupling tests the twin contains far better than measured ({where}): "
             "its coupling is one force per volt, not the thesis's 'force limitation ... "
             "and the mechanical scheme of the structure'.")
@@ -225,31 +209,39 @@ def coupling_mismatch(rows) -> str | None:
 
 def _high_bench_mismatch(rows) -> str:
     """The high bench's differences, in numbers computed from its rows."""
-    th_ol = np.array([r.thesis_ol_um for r in rows])
-    tw_ol = np.array([r.twin_ol_um for r in rows])
+    from ..scenarios.spindle.bench import readings
+
+    pairs = readings(rows)
+    th_ol = np.array([ol.thesis for _, ol, _ in pairs])
+    tw_ol = np.array([ol.ours for _, ol, _ in pairs])
     worst = np.max(np.abs(tw_ol - th_ol) / np.maximum(th_ol, 0.3))
     # containment where the reading is above one sensor step
-    both = [(1 - r.thesis_cl_um / r.thesis_ol_um, 1 - r.twin_cl_um / r.twin_ol_um)
-            for r in rows if r.thesis_ol_um >= 0.3 and r.twin_ol_um >= 0.3]
+    both = [(1 - cl.thesis / ol.thesis, 1 - cl.ours / ol.ours) for _, ol, cl in pairs
+            if ol.thesis >= 0.3 and ol.ours >= 0.3]
     th, tw = (100 * np.array(x) for x in zip(*both, strict=True))
     # side peaks, one per test and controller: multi-frequency tests against single ones
-    tests = {}
-    for r in rows:
-        tests.setdefault((r.axis, r.test, r.controller), []).append(r)
-    multi = max((v for v in tests.values() if len(v) > 1), key=lambda v: v[0].side_peak_um)
-    top = multi[0]
-    other = tests.get((top.axis, top.test, "pd" if top.controller == "p" else "p"))
-    single = max(v[0].side_peak_um for v in tests.values() if len(v) == 1)
+    lines = {}
+    for c, _, _ in pairs:
+        key = (c["axis"], c["test"], c["controller"])
+        lines[key] = lines.get(key, 0) + 1
+    peak = {(r["axis"], r["test"], r["controller"]): r for r in rows
+            if r.quantity == "side peak"}
+    peak_hz = {(r["axis"], r["test"], r["controller"]): r.ours for r in rows
+               if r.quantity == "side peak frequency"}
+    top_key = max((k for k in peak if lines[k] > 1), key=lambda k: peak[k].ours)
+    axis, test, ctrl = top_key
+    other = peak.get((axis, test, "pd" if ctrl == "p" else "p"))
+    single = max(peak[k].ours for k in peak if lines[k] == 1)
+    top_um, top_hz = peak[top_key].ours, peak_hz[top_key]
     return (f"High bench: two structural modes per axis (calibrated) leave the open-loop "
             f"readings off by up to {100 * worst:.0f} % (Tables 10-11 repeat one reading "
             f"up to 2x apart); the closed loops follow the saturation trend but contain "
             f"less than measured in {int(np.sum(tw < th))} of {len(th)} rows (mean "
             f"{np.mean(tw):.0f} % against the thesis's {np.mean(th):.0f} %). Side peaks: "
             f"the twin's multi-frequency tests make intermodulation lines (largest "
-            f"{top.side_peak_um:.2f} µm at {top.side_peak_hz:.0f} Hz, {top.axis.upper()} "
-            f"test {top.test} with {top.controller.upper()}"
-            + (f"; {other[0].side_peak_um:.2f} µm with {other[0].controller.upper()}"
-               if other else "")
+            f"{top_um:.2f} µm at {top_hz:.0f} Hz, {axis.upper()} test {test} with "
+            f"{ctrl.upper()}"
+            + (f"; {other.ours:.2f} µm with {other['controller'].upper()}" if other else "")
             + f"), but its single-frequency tests stay below {single:.2f} µm, where the "
             f"thesis's P made a new peak in X test 5.")
 
@@ -257,27 +249,22 @@ def _high_bench_mismatch(rows) -> str:
 # --- workpiece holder -------------------------------------------------------------------
 def awh(profile: str, out: Path) -> ExperimentResult:
     from ..scenarios.awh.campaign import AWHCampaign
-    from ..scenarios.awh.compare import OL_TOL_PCT, PCT_TOL_PP, compare, thesis_tables
+    from ..scenarios.awh.compare import compare, thesis_tables
     from . import awh_figures as af
 
     res = ExperimentResult("awh", "Active workpiece holder: steps and tests 1-10 (§4.3)")
     camp = AWHCampaign()
     rows = compare(camp.run_all())
-    for c in rows:
-        grp = f"Table {c.table} test {c.test}"
-        lab = f"{c.freq_hz:g} Hz {c.quantity}"
-        res.numbers.append(Number(grp, lab + " OL", c.thesis.ol, c.mechacell.ol, "",
-                                  abs(c.thesis.ol) * OL_TOL_PCT / 100))
-        if c.mechacell.containment_pct is not None:
-            res.numbers.append(Number(grp, lab + " containment", c.thesis.containment_pct,
-                                      c.mechacell.containment_pct,
-                                      "%", PCT_TOL_PP))
-    steps = thesis_tables().get("steps", {})
+    res.numbers += rows
+    data = thesis_tables()
+    steps = data.get("steps", {})
     for axis in ("z", "theta_x", "theta_y"):
         st = camp.run_step(axis, keep_series=axis == "theta_y")
         target = steps.get(axis, {}).get("settling_time_s")
-        res.numbers.append(Number("steps", f"{axis} 2 % settling", target,
-                                  st.settling_time_s, "s", 0.004 if target else None))
+        res.numbers.append(Comparison({"subject": "steps", "axis": axis}, "2 % settling",
+                                      target, st.settling_time_s, "s",
+                                      data["tolerance"]["settling_s"] if target else None,
+                                      source=data["source"]["steps"]))
         if st.result is not None:
             _fig(res, af.plot_step(st), out / f"awh_step_{axis}.png",
                  f"Step on {axis} (cf. Figures 47-49)")
@@ -291,23 +278,26 @@ def awh(profile: str, out: Path) -> ExperimentResult:
         f"peak-sensitivity bound (Ms {rj.max_sensitivity:g}) are calibrated to Figure 46b's "
         "low-pass curve (58 % at 100 Hz, 28 % at 1 kHz), so that curve is a calibration; "
         "the curve without hysteresis and Tables 3-4 are predictions.")
-    row = {(c.table, c.test, c.freq_hz, c.quantity): c for c in rows}
-    z700, a700, b700 = (row[3, 10, 700.0, "z_um"], row[4, 10, 700.0, "A_um"],
-                        row[4, 10, 700.0, "B_um"])
-    z1k = [c for c in rows if c.table == 3 and c.freq_hz == 1000.0 and c.quantity == "z_um"]
+    def ol(table, signal):
+        return find(rows, "open loop", table=table, test=10, freq_hz=700.0, signal=signal)
+
+    z700, a700, b700 = ol(3, "z"), ol(4, "A"), ol(4, "B")
+    z1k = [c for c in rows if c.quantity == "containment" and c["table"] == 3
+           and c["freq_hz"] == 1000.0 and c["signal"] == "z"]
 
     def span(vals, fmt):
         lo, hi = format(min(vals), fmt), format(max(vals), fmt)
         return lo if lo == hi else f"{lo}-{hi}"
     res.mismatches.append(
         "Table 3's 700 Hz rows of test 10 contradict the thesis's own Table 4 through T^-1 "
-        f"(z {z700.thesis.ol:.2f} µm is Table 4's B value; the pattern 0 / -1.5 / +3 kN "
-        f"gives z {z700.mechacell.ol:.2f} µm). Table 4's 700 Hz A and B open loops differ by "
-        f"{a700.ol_error_pct:+.0f} % and {b700.ol_error_pct:+.0f} %: the tilt mode "
+        f"(z {z700.thesis:.2f} µm is Table 4's B value; the pattern 0 / -1.5 / +3 kN "
+        f"gives z {z700.ours:.2f} µm). Table 4's 700 Hz A and B open loops differ by "
+        f"{100 * a700.relative_difference:+.0f} % and {100 * b700.relative_difference:+.0f} "
+        "%: the tilt mode "
         "calibrated to the 1 kHz rows amplifies this mixed pattern above its static value, "
         "where the thesis's rows sit near it. The z mode is contained "
-        f"{span([c.mechacell.containment_pct for c in z1k], '.0f')} % at 1 kHz against the "
-        f"thesis's {span([c.thesis.containment_pct for c in z1k], 'g')} %: the floor binds "
+        f"{span([c.ours for c in z1k], '.0f')} % at 1 kHz against the "
+        f"thesis's {span([c.thesis for c in z1k], 'g')} %: the floor binds "
         "on the tilt mode, which leaves the z loop more margin than the thesis's.")
     return res
 
@@ -333,14 +323,17 @@ def _awh_device_numbers(res: ExperimentResult, camp, out: Path) -> None:
     fc = np.geomspace(100, 1000, 31)
     curves = {"without hysteresis": containment_curve(dev, camp.tuning, fc, hysteresis=False),
               "with low-pass hysteresis": containment_curve(dev, camp.tuning, fc)}
-    f46 = thesis_tables()["figure46b"]
+    data = thesis_tables()
+    f46 = data["figure46b"]
     pick = {"at_100_hz": lambda c: c[0], "at_1000_hz": lambda c: c[-1],
             "min_300_400_hz": lambda c: float(np.min(c[(fc >= 300) & (fc <= 400)]))}
     for key, curve in (("without_hysteresis", "without hysteresis"),
                        ("with_lowpass_hysteresis", "with low-pass hysteresis")):
         for point, thesis in f46[key].items():
-            res.numbers.append(Number("Figure 46b", f"{curve}, {point.replace('_', ' ')}",
-                                      thesis, float(pick[point](curves[curve])), "%", 8.0))
+            res.numbers.append(Comparison(
+                {"subject": "Figure 46b", "curve": curve}, point.replace("_", " "), thesis,
+                float(pick[point](curves[curve])), "%", data["tolerance"]["containment_pp"],
+                source=data["source"]["figure46b"]))
     _fig(res, af.plot_containment(fc, curves), out / "awh_containment.png",
          "Linear containment of the rejection loop (cf. Figure 46b)")
 
@@ -368,11 +361,14 @@ def robots(profile: str, out: Path) -> ExperimentResult:
         model = replace(ident.robot, learn=rb.learn, learn_ranges=rb.learn_ranges,
                         hold=rb.hold, trajectory_tilt=rb.trajectory_tilt)
         trs = validation_trajectories(rb)
-        table14 = thesis_data("robots").get(ref, {}).get("fk_mee_um", {})
+        data = thesis_data("robots")
+        table14, tol = data.get(ref, {}), data["tolerance"]
         for row in fk_validation(truth, model, trs):
-            thesis = table14.get(row["name"])
-            res.numbers.append(Number(f"{rb.name} FK model", f"{row['name']} MEE", thesis,
-                                      row["mee_mm"] * 1e3, "µm", 0.0, mode="at_most"))
+            thesis = table14.get("fk_mee_um", {}).get(row["name"])
+            res.numbers.append(Comparison({"robot": rb.name, "model": "identified FK",
+                                           "trajectory": row["name"]}, "MEE", thesis,
+                                          row["mee_mm"] * 1e3, "µm", tol["fk_mee_um"],
+                                          tol["mode"], table14.get("source", "")))
         _fig(res, plot_workspace_and_trajectories(rb, trs), out / f"robot_{ref}.png",
              f"{rb.name}: workspace and the four validation trajectories (cf. Figure 101)")
     res.notes.append("The identified models reproduce the catalog DH tables (Tables 13 and "
@@ -387,6 +383,7 @@ def ik(profile: str, out: Path) -> ExperimentResult:
     from ..ik.search import run_search
     from ..ik.thesis import scheme_name, side_by_side, thesis_results
     from ..ik.training import TrainConfig
+    from ..io.thesis import thesis_data
     from ..robotics import load_robot
 
     # quick: the default small layers, no search; full: the thesis's data set and
@@ -398,6 +395,7 @@ def ik(profile: str, out: Path) -> ExperimentResult:
                                         else (10_000, 1000, 10, 100))
     res = ExperimentResult("ik", "Learned inverse kinematics: sequential networks "
                                  "(Section II Ch. 4-5)")
+    tol = thesis_data("ik")["tolerance"]
     for ref in ("irb140", "lrmate200ic"):
         rb = load_robot(ref)
         ds = make_dataset(rb, n=n, seed=0)
@@ -413,14 +411,18 @@ def ik(profile: str, out: Path) -> ExperimentResult:
                             TrainConfig(epochs=epochs, seed=0))
         model.fit(ds)
         m = evaluate_model(model, rb, ds)
-        tables = side_by_side(m, thesis_results(ref, scheme_name(model)))
+        published = thesis_results(ref, scheme_name(model))
+        tables = side_by_side(m, published)
         test = next(r for r in tables["parts"] if r["part"] == "test")
-        res.numbers.append(Number(rb.name, f"test MSE ({scheme_name(model)})",
-                                  test["thesis_mse_rad2"],
-                                  test["mse_rad2"], "rad²", 0.0, mode="at_most"))
+        case = {"robot": rb.name, "scheme": scheme_name(model)}
+        res.numbers.append(Comparison(case | {"part": "test"}, "MSE", test["thesis_mse_rad2"],
+                                      test["mse_rad2"], "rad²", tol["mse_rad2"], tol["mode"],
+                                      published["sources"]["parts"]))
         for r in tables["trajectories"]:
-            res.numbers.append(Number(rb.name, f"{r['name']} trajectory MAE", r["thesis_mae_mm"],
-                                      r["mae_mm"], "mm", 0.0, mode="at_most"))
+            res.numbers.append(Comparison(case | {"trajectory": r["name"]}, "MAE",
+                                          r["thesis_mae_mm"], r["mae_mm"], "mm",
+                                          tol["mae_mm"], tol["mode"],
+                                          published["sources"]["trajectories"]))
         how = "GA search" if trials else "no search"
         res.notes.append(f"{rb.name}: {scheme} with layers {layers or 'default'} ({how}).")
     budget = (f"GA search of {trials} trials per network ({search_epochs} iterations each, "

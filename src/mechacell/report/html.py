@@ -27,6 +27,7 @@ figure{margin:.8rem 0} figure img{max-width:100%;height:auto;border:1px solid #e
 figcaption{font-size:.85rem;color:#555}
 .failed{color:#b3261e;font-weight:600} .ok{color:#137333;font-weight:600}
 nav a{margin-right:.8rem}
+.cause{font-size:.75rem;color:#7a4f01;white-space:normal;max-width:28rem}
 """
 
 
@@ -53,14 +54,16 @@ def _section(r: ExperimentResult) -> str:
     if r.numbers:
         rows = []
         for x in r.numbers:
-            d = x.as_dict()
-            cls = "" if d["pass"] is None else ("pass" if d["pass"] else "fail")
-            flag = {None: "", True: "✓", False: "✗"}[d["pass"]]
+            cls = "" if x.ok is None else ("pass" if x.ok else "fail")
+            flag = {None: "", True: "✓", False: "✗"}[x.ok]
             tol = ("≤ thesis" if x.mode == "at_most" else
                    ("±" + _fmt(x.tolerance) if x.tolerance is not None else "–"))
-            rows.append(f'<tr class="{cls}"><td class="l">{html.escape(x.group)}</td>'
-                        f'<td class="l">{html.escape(x.label)}</td><td>{_fmt(x.thesis)}</td>'
-                        f"<td>{_fmt(x.mechacell)}</td><td>{_fmt(d['difference'])}</td>"
+            cause = (f'<div class="cause">{html.escape(x.cause)}</div>' if x.cause else "")
+            rows.append(f'<tr class="{cls}"><td class="l" title="{html.escape(x.source)}">'
+                        f'{html.escape(x.label())}</td>'
+                        f'<td class="l">{html.escape(x.quantity)}{cause}</td>'
+                        f"<td>{_fmt(x.thesis)}</td><td>{_fmt(x.ours)}</td>"
+                        f"<td>{_fmt(x.difference)}</td>"
                         f"<td>{tol}</td><td class=\"l\">{html.escape(x.unit)}</td>"
                         f'<td class="flag">{flag}</td></tr>')
         parts.append('<div class="scroll"><table class="numbers"><thead><tr>'

@@ -29,12 +29,11 @@ CALIBRATION_TESTS = (1, 3)
 def passive_rows() -> list[tuple[int, float, float, float]]:
     """Every (cascade test, frequency [Hz], primary [um], passive [um]) the thesis
     publishes (``data/thesis/spindle.toml``), hysteresis on."""
-    from ...io.thesis import thesis_data
+    from ...io.thesis import spindle_rows
 
-    return [(r["test"], c["freq_hz"], c["primary_um"], c["passive_um"])
-            for r in thesis_data("spindle")["row"]
-            if r["controller"] == "cascade" and r.get("hysteresis", True)
-            for c in r["components"] if "primary_um" in c and "passive_um" in c]
+    return [(r.test, c.freq_hz, c.primary_um, c.passive_um) for r in spindle_rows()
+            if r.controller == "cascade" and r.hysteresis
+            for c in r.components if c.primary_um is not None and c.passive_um is not None]
 
 
 def calibration_points() -> tuple[tuple[float, float, float], ...]:

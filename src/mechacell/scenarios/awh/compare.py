@@ -1,23 +1,22 @@
 """Tables 3 and 4 of the thesis beside mechacell's campaign, with tolerances.
 
-Tolerances (chosen, kept beside the rows in ``data/thesis/awh.toml``): open loop within
-±5 %, containment within ±8 percentage points.
+Tolerances (chosen, kept beside the rows in ``data/thesis/awh.toml [tolerance]``).
 The thesis values are read from ``data/thesis/awh.toml``; mechacell's from a campaign run.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import NamedTuple
 
 from pydantic import ValidationError, create_model
 
+from ...comparison import Comparison, limits_cause
 from ...errors import InputError
 from ...io.thesis import thesis_data
 from ...schema import StrictModel
 from .campaign import TestResult
 
-__all__ = ["Comparison", "Reading", "thesis_tables", "thesis_rows", "compare", "to_markdown",
+__all__ = ["Reading", "thesis_tables", "thesis_rows", "compare", "to_markdown",
            "OL_TOL_PCT", "PCT_TOL_PP"]
 
 
@@ -66,55 +65,43 @@ def thesis_tables() -> dict:
     return thesis_data("awh")
 
 
-@dataclass(frozen=True)
-class Comparison:
-    table: int
-    test: int
-    freq_hz: float
-    quantity: str
-    thesis: Reading
-    mechacell: Reading
+#: a table quantity's key in awh.toml: the signal and its unit
+_SIGNAL_UNITS = {"um": "µm", "urad": "µrad"}
 
-    @property
-    def ol_error_pct(self) -> float:
-        return 100.0 * (self.mechacell.ol / self.thesis.ol - 1.0)
 
-    @property
-    def pct_error_pp(self) -> float | None:
-        if self.mechacell.containment_pct is None:
-            return None
-        return self.mechacell.containment_pct - self.thesis.containment_pct
-
-    @property
-    def ol_ok(self) -> bool:
-        return abs(self.ol_error_pct) <= OL_TOL_PCT
-
-    @property
-    def pct_ok(self) -> bool:
-        return self.pct_error_pp is not None and abs(self.pct_error_pp) <= PCT_TOL_PP
-
-    def as_dict(self) -> dict:
-        return {"table": self.table, "test": self.test, "freq_hz": self.freq_hz,
-                "quantity": self.quantity,
-                "thesis": self.thesis._asdict(), "mechacell": self.mechacell._asdict(),
-                "ol_error_pct": self.ol_error_pct, "containment_error_pp": self.pct_error_pp,
-                "ol_ok": self.ol_ok, "containment_ok": self.pct_ok}
+def _signal(key: str) -> tuple[str, str]:
+    """``"theta_x_urad"`` as ``("theta_x", "µrad")``."""
+    name, _, unit = key.rpartition("_")
+    return name, _SIGNAL_UNITS[unit]
 
 
 def compare(results: list[TestResult]) -> list[Comparison]:
-    """One comparison per quantity the thesis prints, in table order."""
-    by_test = {r.test: r.as_dict() for r in results}
+    """Three rows per quantity the thesis prints, in table order: the open loop (judged
+    within ±OL_TOL_PCT %), the closed loop (shown, not judged: the containment judges it)
+    and the containment (±PCT_TOL_PP points; mechacell has none for a signal the pattern
+    leaves still). Each row's case is ``table, test, freq_hz, signal``; a row out of
+    tolerance carries the limits its run hit as its cause."""
+    by_test = {r.test: r for r in results}
     out = []
     for table, group in ((3, "dof"), (4, "actuators")):
         for test, freq, readings in thesis_rows(table):
             res = by_test.get(test)
             if res is None:
                 continue
-            comp = next(c for c in res["components"] if c["freq_hz"] == freq)
+            cause = limits_cause(res.events)
+            comp = next(c for c in res.as_dict()["components"] if c["freq_hz"] == freq)
             for q, thesis in readings.items():
                 m = comp[group][q]
-                out.append(Comparison(table, test, freq, q, thesis,
-                                      Reading(m["ol"], m["cl"], m["containment_pct"])))
+                name, unit = _signal(q)
+                case = {"table": table, "test": test, "freq_hz": freq, "signal": name}
+                source = f"Table {table}"
+                found = [Comparison(case, "open loop", thesis.ol, m["ol"], unit,
+                                    abs(thesis.ol) * OL_TOL_PCT / 100, source=source),
+                         Comparison(case, "closed loop", thesis.cl, m["cl"], unit,
+                                    source=source),
+                         Comparison(case, "containment", thesis.containment_pct,
+                                    m["containment_pct"], "%", PCT_TOL_PP, source=source)]
+                out += [r if r.ok is not False else r.with_cause(cause) for r in found]
     return out
 
 
@@ -123,23 +110,33 @@ def _fmt(x, nd=2):
 
 
 def to_markdown(rows: list[Comparison]) -> str:
+    """Tables 3 and 4, one line per signal and test (its open loop, closed loop and
+    containment rows side by side)."""
     lines = []
+    by_case: dict = {}
+    for r in rows:
+        by_case.setdefault(tuple(r.case.items()), {})[r.quantity] = r
     for table, title in ((3, "Table 3: axes of motion (z µm, θ µrad)"),
                          (4, "Table 4: actuators (µm)")):
         lines += [f"**{title}**", "",
                   "| test | Hz | quantity | OL thesis | OL mechacell | CL thesis | "
                   "CL mechacell | % thesis | % mechacell | ok |",
                   "|---|---|---|---|---|---|---|---|---|---|"]
-        for r in rows:
-            if r.table != table:
+        for case, q in by_case.items():
+            c = dict(case)
+            if c["table"] != table:
                 continue
-            ok = "yes" if r.ol_ok and r.pct_ok else ("OL" if r.ol_ok else "no")
-            t, m = r.thesis, r.mechacell
-            lines.append(f"| {r.test} | {r.freq_hz:g} | {r.quantity} | {_fmt(t.ol)} | "
-                         f"{_fmt(m.ol)} | {_fmt(t.cl)} | {_fmt(m.cl)} | "
-                         f"{_fmt(t.containment_pct, 1)} | {_fmt(m.containment_pct, 1)} | {ok} |")
+            ol, cl, pct = q["open loop"], q["closed loop"], q["containment"]
+            ok = "yes" if ol.ok and pct.ok else ("OL" if ol.ok else "no")
+            unit = "um" if ol.unit == "µm" else "urad"
+            lines.append(f"| {c['test']} | {c['freq_hz']:g} | {c['signal']}_{unit} | "
+                         f"{_fmt(ol.thesis)} | {_fmt(ol.ours)} | {_fmt(cl.thesis)} | "
+                         f"{_fmt(cl.ours)} | {_fmt(pct.thesis, 1)} | {_fmt(pct.ours, 1)} | "
+                         f"{ok} |")
         lines.append("")
-    n = len(rows)
-    lines.append(f"Open loop within ±{OL_TOL_PCT:g} %: {sum(r.ol_ok for r in rows)}/{n}; "
-                 f"containment within ±{PCT_TOL_PP:g} points: {sum(r.pct_ok for r in rows)}/{n}.")
+    n = len(by_case)
+    n_ol = sum(bool(r.ok) for r in rows if r.quantity == "open loop")
+    n_pct = sum(bool(r.ok) for r in rows if r.quantity == "containment")
+    lines.append(f"Open loop within ±{OL_TOL_PCT:g} %: {n_ol}/{n}; "
+                 f"containment within ±{PCT_TOL_PP:g} points: {n_pct}/{n}.")
     return "\n".join(lines)

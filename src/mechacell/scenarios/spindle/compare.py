@@ -11,76 +11,75 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...io.thesis import thesis_data
+from ...comparison import Comparison, limits_cause
+from ...io.thesis import SpindleRow, spindle_rows, thesis_data
 from .campaign import SpindleCampaign, SpindleResult
 
-__all__ = ["Row", "Conclusion", "thesis_rows", "compare", "conclusions", "to_markdown"]
+__all__ = ["Conclusion", "thesis_rows", "compare", "conclusions", "to_markdown",
+           "amplitude_tolerance"]
 
 #: the table's tolerances, from data/thesis/spindle.toml [tolerance]
 _TOL = thesis_data("spindle")["tolerance"]
 AMP_REL, AMP_ABS_UM, PCT_PP = (float(_TOL[k]) for k in ("amplitude_rel", "amplitude_abs_um",
                                                       "containment_pp"))
+#: where each controller's results are printed, from data/thesis/spindle.toml [source]
+SOURCES: dict[str, str] = thesis_data("spindle")["source"]
+#: the table's quantities: the thesis's column beside the campaign's amplitude
+QUANTITIES = ("primary", "passive", "active")
 
 
-@dataclass(frozen=True)
-class Row:
-    controller: str
-    test: int
-    hysteresis: bool
-    freq_hz: float
-    quantity: str          # primary_um | passive_um | active_um | containment_pct
-    thesis: float
-    mechacell: float
-    tolerance: float
-
-    @property
-    def ok(self) -> bool:
-        return bool(abs(self.mechacell - self.thesis) <= self.tolerance)
-
-    def as_dict(self) -> dict:
-        return {"controller": self.controller, "test": self.test,
-                "hysteresis": self.hysteresis, "freq_hz": self.freq_hz,
-                "quantity": self.quantity, "thesis": self.thesis,
-                "mechacell": self.mechacell, "difference": self.mechacell - self.thesis,
-                "tolerance": self.tolerance, "pass": self.ok}
+def amplitude_tolerance(thesis_um: float) -> float:
+    """The absolute tolerance [µm] of a published amplitude."""
+    return max(AMP_REL * thesis_um, AMP_ABS_UM)
 
 
-def thesis_rows() -> list[dict]:
-    return thesis_data("spindle")["row"]
+def thesis_rows() -> tuple[SpindleRow, ...]:
+    return spindle_rows()
 
 
 def _pct(ref, act):
     return 100.0 * (1.0 - act / ref)
 
 
-def compare(campaign: SpindleCampaign | None = None, results=None) -> list[Row]:
-    """Every published number beside mechacell's; runs the tests it needs."""
+def compare(campaign: SpindleCampaign | None = None, results=None) -> list[Comparison]:
+    """Every published number beside mechacell's; runs the tests it needs.
+
+    Each row's case is ``controller, test, hysteresis, freq_hz``; its quantity one of
+    ``primary``, ``passive``, ``active`` [µm] or ``containment`` [%]. A row out of
+    tolerance carries the limits its run hit as its cause.
+    """
     campaign = campaign or SpindleCampaign()
     cache: dict = {} if results is None else dict(results)
     rows = []
     for entry in thesis_rows():
-        ctrl, test = entry["controller"], entry["test"]
-        hyst = entry.get("hysteresis", True)
+        ctrl, test, hyst = entry.controller, entry.test, entry.hysteresis
         key = (ctrl, test, hyst)
         if key not in cache:
             cache[key] = campaign.run(ctrl, test, hysteresis=hyst)
         res: SpindleResult = cache[key]
-        ref = "passive_um" if ctrl == "ara" else "primary_um"
-        for comp in entry["components"]:
-            k = res.freqs_hz.index(comp["freq_hz"])
-            ours = {"primary_um": res.primary[k] * 1e6, "passive_um": res.passive[k] * 1e6,
-                    "active_um": res.active[k] * 1e6}
-            for q in ("primary_um", "passive_um", "active_um"):
-                if q in comp:
-                    rows.append(Row(ctrl, test, hyst, comp["freq_hz"], q, comp[q], ours[q],
-                                    max(AMP_REL * comp[q], AMP_ABS_UM)))
-            base = comp.get(ref)
-            if base is None and ref == "primary_um":
-                base = float(ours["primary_um"])   # the test's definition
-            if base is not None and "active_um" in comp:
-                rows.append(Row(ctrl, test, hyst, comp["freq_hz"], "containment_pct",
-                                _pct(base, comp["active_um"]),
-                                _pct(ours[ref], ours["active_um"]), PCT_PP))
+        cause = limits_cause(res.events)
+        ref = "passive" if ctrl == "ara" else "primary"
+        for comp in entry.components:
+            k = res.freqs_hz.index(comp.freq_hz)
+            case = {"controller": ctrl, "test": test, "hysteresis": hyst,
+                    "freq_hz": comp.freq_hz}
+            ours = {"primary": res.primary[k] * 1e6, "passive": res.passive[k] * 1e6,
+                    "active": res.active[k] * 1e6}
+            found = []
+            for q in QUANTITIES:
+                thesis = getattr(comp, f"{q}_um")
+                if thesis is not None:
+                    found.append(Comparison(case, q, thesis, float(ours[q]), "µm",
+                                            amplitude_tolerance(thesis),
+                                            source=SOURCES[ctrl]))
+            base = getattr(comp, f"{ref}_um")
+            if base is None and ref == "primary":
+                base = float(ours["primary"])   # the test's definition
+            if base is not None and comp.active_um is not None:
+                found.append(Comparison(case, "containment", _pct(base, comp.active_um),
+                                        float(_pct(ours[ref], ours["active"])), "%", PCT_PP,
+                                        source=SOURCES[ctrl]))
+            rows += [r if r.ok else r.with_cause(cause) for r in found]
     return rows
 
 
@@ -91,12 +90,12 @@ class Conclusion:
     detail: str
 
 
-def conclusions(rows: list[Row]) -> list[Conclusion]:
+def conclusions(rows: list[Comparison]) -> list[Conclusion]:
     """The thesis's qualitative conclusions, checked on mechacell's numbers."""
-    act = {(r.controller, r.test, r.freq_hz): r.mechacell for r in rows
-           if r.quantity == "active_um" and r.hysteresis}
-    pct = {(r.controller, r.test, r.freq_hz): r.mechacell for r in rows
-           if r.quantity == "containment_pct" and r.hysteresis}
+    act = {(r["controller"], r["test"], r["freq_hz"]): r.ours for r in rows
+           if r.quantity == "active" and r["hysteresis"]}
+    pct = {(r["controller"], r["test"], r["freq_hz"]): r.ours for r in rows
+           if r.quantity == "containment" and r["hysteresis"]}
     pairs = [(k, act[k], act[("cascade",) + k[1:]]) for k in act
              if k[0] == "pd" and ("cascade",) + k[1:] in act]
     ahead = [v <= c for _, v, c in pairs]
@@ -115,13 +114,15 @@ def conclusions(rows: list[Row]) -> list[Conclusion]:
     ]
 
 
-def to_markdown(rows: list[Row], concl: list[Conclusion] | None = None) -> str:
+def to_markdown(rows: list[Comparison], concl: list[Conclusion] | None = None) -> str:
     lines = ["| controller | test | Hz | quantity | thesis | mechacell | tolerance | ok |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        name = r.controller + ("" if r.hysteresis else " (no hysteresis)")
-        lines.append(f"| {name} | {r.test} | {r.freq_hz:g} | {r.quantity} | {r.thesis:.2f} | "
-                     f"{r.mechacell:.2f} | ±{r.tolerance:.2f} | {'yes' if r.ok else 'no'} |")
+        name = r["controller"] + ("" if r["hysteresis"] else " (no hysteresis)")
+        quantity = f"{r.quantity}_{'pct' if r.unit == '%' else 'um'}"
+        lines.append(f"| {name} | {r['test']} | {r['freq_hz']:g} | {quantity} | "
+                     f"{r.thesis:.2f} | {r.ours:.2f} | ±{r.tolerance:.2f} | "
+                     f"{'yes' if r.ok else 'no'} |")
     n_ok = sum(r.ok for r in rows)
     lines.append("")
     lines.append(f"{n_ok} of {len(rows)} numbers within tolerance.")

@@ -8,17 +8,17 @@
 from .graphs import PD_FILTER_N, bench_graph
 from .runners import BenchResult, run_bench, run_coupling_test, run_step_test, run_thesis_test
 from .tables import (
-    BenchRow,
     all_rows,
     amplifier_monitor_ratio,
     bench_markdown,
     bench_rows,
     coupling_rows,
+    readings,
     step_rows,
 )
 from .thesis import bench_tests, coupling_tests, step_tests
 
-__all__ = ["BenchResult", "BenchRow", "bench_graph", "run_bench", "run_thesis_test",
+__all__ = ["BenchResult", "readings", "bench_graph", "run_bench", "run_thesis_test",
            "step_tests", "run_step_test", "step_rows", "all_rows",
            "run_coupling_test", "bench_rows", "coupling_rows", "bench_tests",
            "coupling_tests", "bench_markdown", "amplifier_monitor_ratio", "PD_FILTER_N"]

@@ -16,7 +16,7 @@ from ....errors import InputError
 from ....schema import StrictModel
 
 __all__ = ["BenchComponent", "CouplingComponent", "StepHalf", "StepTest", "bench_tests",
-           "coupling_tests", "step_tests"]
+           "coupling_tests", "step_tests", "table_number"]
 
 
 class BenchComponent(NamedTuple):
@@ -90,6 +90,20 @@ def _records(key: str, schema):
         return [schema.model_validate(r) for r in thesis_bench_data()[key]]
     except (KeyError, ValidationError) as e:
         raise InputError(f"data/thesis/spindle_benches.toml, [[{key}]]: {e}") from None
+
+
+_KINDS = {"external": ("test", _Test), "step": ("step_test", _Step),
+          "coupling": ("coupling_test", _Coupling)}
+
+
+def table_number(kind: str, axis: str, bench: str = "low") -> int:
+    """The thesis table that prints a bench axis's ``external``, ``step`` or ``coupling``
+    tests (Tables 6-11)."""
+    key, schema = _KINDS[kind]
+    for r in _records(key, schema):
+        if r.axis == axis and getattr(r, "bench", "low") == bench:
+            return r.table
+    raise InputError(f"no {kind} tests for bench {bench!r}, axis {axis!r}")
 
 
 def step_tests(axis: str) -> dict[int, StepTest]:
