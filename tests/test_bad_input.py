@@ -57,6 +57,10 @@ def _damaged(src: Path, dst: Path, how: str) -> None:
     np.savez(dst, **z)
 
 
+_MODE = '[[mode]]\ndirection = "x"\nfreq_hz = 922.0\ndamping = 0.011\nmass_kg = 0.03993\n'
+_CUT = ["--teeth", "2", "--kt", "6e8", "--kn", "2e8", "--immersion", "0.05",
+        "--rpm", "5000:6000:500"]
+
 # each row: (id, files to make {name: bytes|str}, args, exit code, words of the message)
 CASES = [
     # --- nothing overwritten -------------------------------------------------------
@@ -148,6 +152,40 @@ CASES = [
     # --- an output that cannot be written fails before the work ---------------------
     ("train-out-unwritable", {}, ["ik", "train", "irb140", "--n", "100", "--out",
                                   "/proc/m.npz"], 2, "cannot write"),
+    # --- chatter (issue 18) -----------------------------------------------------------
+    *[(f"chatter-{name}", {"s.toml": _MODE, **files}, ["chatter", "lobes", "--structure", "s.toml",
+       *_CUT, *extra], 2, message) for name, files, extra, message in (
+        ("immersion-zero", {}, ["--immersion", "0"], "immersion ae/D must be in (0, 1]"),
+        ("immersion-above-one", {}, ["--immersion", "1.5"], "must be in (0, 1]"),
+        ("teeth-zero", {}, ["--teeth", "0"], "whole number of teeth >= 1"),
+        ("teeth-negative", {}, ["--teeth", "-2"], "whole number of teeth >= 1"),
+        ("kt-negative", {}, ["--kt", "-6e8"], "Kt must be a positive number"),
+        ("kn-nan", {}, ["--kn", "nan"], "Kr must be zero or positive"),
+        ("rpm-reversed", {}, ["--rpm", "9000:5000:100"], "range is reversed"),
+        ("rpm-empty", {}, ["--rpm", "5000:9000:0"], "positive start and step"),
+        ("rpm-garbage", {}, ["--rpm", "fast"], "START:STOP:STEP"),
+        ("method-unknown", {}, ["--method", "fem"], "sdm or zoa"),
+        ("frf-repeated", {"s.toml": '[frf]\nx = "x.csv"\n',
+                          "x.csv": "freq_hz,re,im\n100,1e-7,0\n200,1e-7,0\n200,1e-7,0\n"},
+         ["--method", "zoa"], "must increase strictly"),
+        ("frf-decreasing", {"s.toml": '[frf]\nx = "x.csv"\n',
+                            "x.csv": "freq_hz,re,im\n300,1e-7,0\n200,1e-7,0\n100,1e-7,0\n"},
+         ["--method", "zoa"], "must increase strictly"),
+        ("frf-with-sdm", {"s.toml": '[frf]\nx = "x.csv"\n',
+                          "x.csv": "freq_hz,re,im\n100,1e-7,0\n200,1e-7,0\n300,1e-7,0\n"},
+         [], "has no state space"),
+        ("structure-without-modes", {"s.toml": 'name = "empty"\n'}, [],
+         "give [[mode]] tables or an [frf] table"),
+        ("structure-bad-direction", {"s.toml": _MODE.replace('"x"', '"z"')}, [],
+         "direction"),
+        ("structure-not-utf8", {"s.toml": b"name = '\xff'\n"}, [], "not UTF-8 text"),
+    )],
+    ("chatter-simulate-negative-depth", {"s.toml": _MODE},
+     ["chatter", "simulate", "--structure", "s.toml", *_CUT, "--rpm", "12000", "--depth-mm",
+      "-1"], 2, "depth of cut must be zero or positive"),
+    ("chatter-plot-exists", {"s.toml": _MODE, "l.png": KEEP},
+     ["chatter", "lobes", "--structure", "s.toml", *_CUT, "--plot", "l.png"], 2,
+     "l.png exists"),
 ]
 
 

@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import InputError
 from .files import read_text
 
-__all__ = ["LoopData", "read_loop", "loop_from_arrays"]
+__all__ = ["LoopData", "read_loop", "loop_from_arrays", "read_csv_columns"]
 
 _UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "nm": 1e-9}
 
@@ -112,7 +112,7 @@ def read_loop(path: str | Path, *, signals: dict[str, str] | None = None,
     names = {"t": "t", "v": "v", "x": "x"} | (signals or {})
     suffix = path.suffix.lower()
     if suffix == ".csv":
-        cols = _read_csv(path, names)
+        cols = read_csv_columns(path, names)
     elif suffix == ".mat":
         cols = _read_mat(path, names)
     else:
@@ -121,7 +121,10 @@ def read_loop(path: str | Path, *, signals: dict[str, str] | None = None,
                             x_scale=_UNITS[x_unit])
 
 
-def _read_csv(path: Path, names: dict[str, str]) -> dict[str, np.ndarray]:
+def read_csv_columns(path: Path, names: dict[str, str]) -> dict[str, np.ndarray]:
+    """The named columns of a CSV file with a header row (``#`` lines skipped), as
+    ``{key: values}`` for ``names = {key: column}``; a clear error for a missing column or
+    a cell that is not a number."""
     lines = read_text(path, "data file").splitlines()
     reader = csv.reader(row for row in lines if row.strip() and not row.startswith("#"))
     try:

@@ -1,0 +1,149 @@
+"""``mechacell chatter``: stability lobes and time-domain milling."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import typer
+from rich.table import Table
+
+from ..errors import InputError
+from ._common import FORCE, check_outputs, console, friendly_errors, print_json
+from ._common import save_plot as _save_plot
+
+app = typer.Typer(help="Milling chatter: stability lobes, time-domain cuts.",
+                  no_args_is_help=True)
+
+_STRUCTURE = typer.Option(..., "--structure", help="structure file (TOML: [[mode]] or [frf])")
+_PROCESS = typer.Option(None, "--process", help="process file (TOML); or the options below")
+_TEETH = typer.Option(None, "--teeth", help="number of teeth")
+_KT = typer.Option(None, "--kt", help="tangential cutting coefficient [N/m²]")
+_KN = typer.Option(None, "--kn", "--kr", help="radial (normal) cutting coefficient [N/m²]")
+_KTE = typer.Option(0.0, "--kte", help="tangential edge coefficient [N/m]")
+_KRE = typer.Option(0.0, "--kre", help="radial edge coefficient [N/m]")
+_MATERIAL = typer.Option(None, "--material", help="coefficients by name "
+                         "(data/machining/materials.toml), instead of --kt/--kn")
+_IMMERSION = typer.Option(None, "--immersion", help="radial immersion ae/D in (0, 1]")
+_MILLING = typer.Option("down", "--milling", help="down or up")
+_DIAMETER = typer.Option(20.0, "--diameter-mm", help="tool diameter [mm]")
+_FEED = typer.Option(0.1, "--feed-mm", help="feed per tooth [mm]")
+_JSON = typer.Option(False, "--json", help="print one JSON object")
+
+
+def _process(process_file, teeth, kt, kn, kte, kre, material, immersion, milling,
+             diameter_mm, feed_mm):
+    from ..machining import Cutting, Process, Tool
+    from ..machining.files import load_process
+    from ..machining.files import material as named
+
+    if process_file is not None:
+        given = [n for n, v in (("--teeth", teeth), ("--kt", kt), ("--kn", kn),
+                                ("--material", material), ("--immersion", immersion))
+                 if v is not None]
+        if given:
+            raise InputError(f"--process holds the cut; drop {', '.join(given)}")
+        return load_process(process_file)
+    missing = [n for n, v in (("--teeth", teeth), ("--immersion", immersion)) if v is None]
+    if material is None and (kt is None or kn is None):
+        missing.append("--kt and --kn (or --material)")
+    if missing:
+        raise InputError(f"give --process FILE or {', '.join(missing)}")
+    if material is not None and (kt is not None or kn is not None):
+        raise InputError("give --material or --kt/--kn, not both")
+    cutting = named(material) if material else Cutting(kt, kn, kte, kre)
+    return Process(Tool(teeth, diameter_mm * 1e-3), cutting, immersion, milling,
+                   feed_mm * 1e-3)
+
+
+@app.command("lobes")
+@friendly_errors
+def lobes_cmd(structure: Path = _STRUCTURE, process_file: Path = _PROCESS,
+              teeth: int = _TEETH, kt: float = _KT, kn: float = _KN, kte: float = _KTE,
+              kre: float = _KRE, material: str = _MATERIAL, immersion: float = _IMMERSION,
+              milling: str = _MILLING, diameter_mm: float = _DIAMETER,
+              feed_mm: float = _FEED,
+              rpm: str = typer.Option("5000:25000:200", "--rpm",
+                                      help="speeds START:STOP:STEP [rpm]"),
+              method: str = typer.Option("sdm", "--method", help="sdm (full discretization, "
+                                         "Floquet) or zoa (zeroth order, from FRFs)"),
+              max_depth_mm: float = typer.Option(50.0, "--max-depth-mm",
+                                                 help="search depths up to this"),
+              plot: Path = typer.Option(None, "--plot", help="write the lobe diagram here"),
+              force: bool = FORCE, json_out: bool = _JSON):
+    """Stability lobes: the critical axial depth of cut per spindle speed."""
+    from ..machining import lobes, rpm_grid
+    from ..machining.files import load_structure
+
+    check_outputs(force, plots=[plot])
+    if method not in ("sdm", "zoa"):
+        raise InputError(f"--method must be sdm or zoa, got {method!r}")
+    if not (math.isfinite(max_depth_mm) and max_depth_mm > 0):
+        raise InputError(f"--max-depth-mm must be positive, got {max_depth_mm!r}")
+    speeds = rpm_grid(rpm)
+    cut = _process(process_file, teeth, kt, kn, kte, kre, material, immersion, milling,
+                   diameter_mm, feed_mm)
+    struct = load_structure(structure)
+    kw = {"max_depth_m": max_depth_mm * 1e-3} if method == "sdm" else {}
+    res = lobes(struct, cut, speeds, method, **kw)
+    out = res.as_dict()
+    from ..report.chatter_figures import plot_lobes
+
+    _save_plot(out, "plot", plot, lambda: plot_lobes({f"{struct.name} ({method})": res}),
+               force)
+    if json_out:
+        print_json(out)
+        return
+    rpm_best, depth_best = res.best_pocket
+    tab = Table(title=f"{struct.name}: {res.method}, {len(speeds)} speeds")
+    for col in ("quantity", "value"):
+        tab.add_column(col)
+    low = res.min_critical_depth_m
+    tab.add_row("lowest critical depth", "stable to the cap" if math.isinf(low)
+                else f"{low * 1e3:.3f} mm")
+    tab.add_row("best pocket", f"{depth_best * 1e3:.3f} mm at {rpm_best:.0f} rpm")
+    kinds = {k: res.kind.count(k) for k in sorted(set(res.kind))}
+    tab.add_row("border kinds", ", ".join(f"{k} {n}" for k, n in kinds.items()))
+    console.print(tab)
+    if "plot" in out:
+        console.print(f"plot: {out['plot']}")
+
+
+@app.command("simulate")
+@friendly_errors
+def simulate_cmd(structure: Path = _STRUCTURE, process_file: Path = _PROCESS,
+                 teeth: int = _TEETH, kt: float = _KT, kn: float = _KN, kte: float = _KTE,
+                 kre: float = _KRE, material: str = _MATERIAL,
+                 immersion: float = _IMMERSION, milling: str = _MILLING,
+                 diameter_mm: float = _DIAMETER, feed_mm: float = _FEED,
+                 rpm: float = typer.Option(..., "--rpm", help="spindle speed [rpm]"),
+                 depth_mm: float = typer.Option(..., "--depth-mm",
+                                                help="axial depth of cut [mm]"),
+                 periods: int = typer.Option(300, "--periods",
+                                             help="tooth periods to simulate"),
+                 plot: Path = typer.Option(None, "--plot",
+                                           help="write time, spectrum, per-tooth samples"),
+                 force: bool = FORCE, json_out: bool = _JSON):
+    """Simulate one cut in the time domain (teeth leave the cut) and say if it chatters."""
+    from ..machining.files import load_structure
+    from ..machining.timedomain import simulate_milling
+
+    check_outputs(force, plots=[plot])
+    cut = _process(process_file, teeth, kt, kn, kte, kre, material, immersion, milling,
+                   diameter_mm, feed_mm)
+    struct = load_structure(structure)
+    run = simulate_milling(struct, cut, rpm, depth_mm * 1e-3, periods=periods)
+    out = run.as_dict() | {"rpm": rpm, "depth_mm": depth_mm}
+    from ..report.chatter_figures import plot_milling
+
+    _save_plot(out, "plot", plot, lambda: plot_milling(run), force)
+    if json_out:
+        print_json(out)
+        return
+    verdict = "CHATTER" if run.chatter else "stable"
+    console.print(f"{verdict} at {rpm:g} rpm, {depth_mm:g} mm: growth "
+                  f"{run.growth_per_period:.4f} per tooth period"
+                  + (f", chatter at {', '.join(f'{f:.0f}' for f in run.chatter_hz)} Hz"
+                     if run.chatter_hz else ""))
+    if "plot" in out:
+        console.print(f"plot: {out['plot']}")

@@ -1,0 +1,89 @@
+"""The compiled core of the full-discretization method: the monodromy matrix of the
+milling delay system over one principal period, and its spectral radius.
+
+The system (see :mod:`mechacell.machining.stability`) is
+``ṡ = A s + Σ_j a B̃_j(t) (C s(t) - r(t - τ_j))`` with ``r = C s`` and ``B̃_j = -B H_j``.
+One period is S steps (of possibly different lengths: a stretch where no tooth cuts is
+one exact step); each delay τ_j is d_j steps. The forcing ``q = Σ_j a B̃_j (C s - r_{-d_j})``
+is interpolated over each step through its two nodes and the one before (second-order
+full discretization, Ding, Zhu, Zhang & Ding 2010), or through the two nodes alone on
+the first step after a tooth enters or leaves:
+
+``s_{i+1} = Φ s_i + W+ q_{i+1} + W0 q_i + W- q_{i-1}``,
+
+with ``Φ = e^{AΔt}`` and ``W`` the integrals of ``e^{A(Δt-σ)}`` against the Lagrange
+basis (:func:`mechacell.machining.stability._step_weights`); ``q_{i+1}`` holds
+``s_{i+1}``, so each step solves ``(I - a W+ B̃_{i+1} C) s_{i+1} = ...``.
+Only the displacement history (2 per step) is kept, not the whole state: the discrete map
+has ``n + 2 d_max`` states instead of ``n (d_max + 1)`` (a 20-state device with 40 steps:
+100 instead of 820).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["monodromy", "spectral_radius"]
+
+
+@njit(cache=True)
+def monodromy(phi, wp, w0, wm, bp, bl, br, c, delays, a):
+    """The discrete map over one period.
+
+    Parameters
+    ----------
+    phi : (S, n, n) each step's ``Φ`` (steps may differ in length).
+    wp, w0, wm : (S, n, n) each step's weights of the forcing at its right node, its left
+        node and the node before (zero for a step that interpolates linearly).
+    bp, bl, br : (terms, S, n, 2) ``B̃_j`` at the node before, the left and the right node
+        of each step, one-sided (a tooth entering or leaving at a node is exact).
+    c : (2, n) displacement output.
+    delays : (terms,) int, each ≥ 2 steps.
+    a : axial depth of cut [m].
+
+    Returns
+    -------
+    (n + 2 (d_max + 1),) square: the monodromy matrix on ``[s, r_{-1}, .., r_{-d_max-1}]``.
+    """
+    n = c.shape[1]
+    terms, steps = bl.shape[0], bl.shape[1]
+    dmax = 0
+    for j in range(terms):
+        dmax = max(dmax, delays[j])
+    hist = dmax + 1
+    size = n + 2 * hist
+    psi = np.eye(size)
+    eye = np.eye(n)
+    for i in range(steps):
+        b_m = np.zeros((n, 2))
+        b_0 = np.zeros((n, 2))
+        b_p = np.zeros((n, 2))
+        for j in range(terms):
+            b_m += bp[j, i]
+            b_0 += bl[j, i]
+            b_p += br[j, i]
+        lhs = eye - a * (wp[i] @ b_p @ c)
+        top = (phi[i] + a * (w0[i] @ b_0 @ c)) @ psi[:n]
+        top += a * (wm[i] @ b_m) @ psi[n:n + 2]                 # C s_{i-1} = r_{i-1}
+        for j in range(terms):
+            d = delays[j]
+            nxt = n + 2 * (d - 2)          # rows of r_{i+1-d}
+            cur = n + 2 * (d - 1)          # rows of r_{i-d}
+            prv = n + 2 * d                # rows of r_{i-1-d}
+            top -= a * (wp[i] @ br[j, i]) @ psi[nxt:nxt + 2]
+            top -= a * (w0[i] @ bl[j, i]) @ psi[cur:cur + 2]
+            top -= a * (wm[i] @ bp[j, i]) @ psi[prv:prv + 2]
+        r_now = c @ psi[:n]
+        for k in range(hist - 1, 0, -1):   # r_{i-k} becomes r_{(i+1)-(k+1)}
+            psi[n + 2 * k:n + 2 * k + 2] = psi[n + 2 * (k - 1):n + 2 * k]
+        psi[n:n + 2] = r_now
+        psi[:n] = np.linalg.solve(lhs, top)
+    return psi
+
+
+def spectral_radius(phi, wp, w0, wm, bp, bl, br, c, delays, a):
+    """The largest |Floquet multiplier| at depth ``a`` (LAPACK's real eigensolver, which
+    the compiled code cannot call without going complex)."""
+    mu = np.linalg.eigvals(monodromy(phi, wp, w0, wm, bp, bl, br, c, delays, a))
+    return float(np.max(np.abs(mu)))

@@ -1,0 +1,166 @@
+"""The milling process: tool, cutting coefficients, immersion and the cutting force.
+
+The standard 2-D model (Altintas & Budak 1995; Insperger & Stépán 2004): x is the feed,
+y the normal, tooth angles φ are measured clockwise from y. Tooth j's chip thickness is
+``h_j = fz sin φ_j + n_jᵀ (r(t) - r(t - τ))`` with ``n_j = (sin φ_j, cos φ_j)`` and r the
+tool's displacement relative to the workpiece, and the forces on the tool are
+``F_t = Kt a h + Kte a``, ``F_r = Kr a h + Kre a``,
+``Fx = -F_t cos φ - F_r sin φ``, ``Fy = F_t sin φ - F_r cos φ``, for a tooth in the cut
+(``g(φ_j) = 1`` between the entry and exit angles, and ``h_j > 0`` in the nonlinear model).
+
+Everything is SI: coefficients in N/m² (Kt, Kr) and N/m (Kte, Kre), lengths in m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["Tool", "Cutting", "Process", "directional_matrix", "mean_directional_matrix"]
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value <= 0:
+        raise InputError(f"{name} must be a positive number, got {value!r}")
+    return value
+
+
+def _non_negative(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value < 0:
+        raise InputError(f"{name} must be zero or positive, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class Tool:
+    """An end mill: number of teeth, diameter [m] and, optionally, unequal pitch.
+
+    ``pitch_deg`` are the angles between successive teeth [deg], summing to 360; equal
+    pitch when omitted.
+    """
+
+    teeth: int
+    diameter_m: float = 0.02
+    pitch_deg: tuple[float, ...] | None = None
+
+    def __post_init__(self):
+        if isinstance(self.teeth, bool) or int(self.teeth) != self.teeth or self.teeth < 1:
+            raise InputError(f"the tool needs a whole number of teeth >= 1, got "
+                             f"{self.teeth!r}")
+        _positive("the tool diameter", self.diameter_m)
+        if self.pitch_deg is not None:
+            p = np.asarray(self.pitch_deg, dtype=float)
+            if p.size != self.teeth or not np.all(np.isfinite(p)) or np.any(p <= 0) \
+                    or abs(p.sum() - 360.0) > 1e-6:
+                raise InputError(f"pitch_deg needs {self.teeth} positive angles summing "
+                                 f"to 360, got {list(p)}")
+
+    def tooth_angles(self) -> np.ndarray:
+        """Each tooth's angle behind tooth 0 [rad] at one instant."""
+        if self.pitch_deg is None:
+            return 2 * np.pi * np.arange(self.teeth) / self.teeth
+        return np.radians(np.concatenate([[0.0], np.cumsum(self.pitch_deg)[:-1]]))
+
+    @property
+    def equal_pitch(self) -> bool:
+        return self.pitch_deg is None or bool(np.allclose(self.pitch_deg,
+                                                          360.0 / self.teeth))
+
+
+@dataclass(frozen=True)
+class Cutting:
+    """Cutting coefficients: tangential and radial (N/m²) and edge (N/m)."""
+
+    kt: float
+    kr: float
+    kte: float = 0.0
+    kre: float = 0.0
+    source: str = ""
+
+    def __post_init__(self):
+        _positive("Kt", self.kt)
+        _non_negative("Kr", self.kr)
+        _non_negative("Kte", self.kte)
+        _non_negative("Kre", self.kre)
+
+
+@dataclass(frozen=True)
+class Process:
+    """A cut: the tool, the coefficients, the radial immersion ae/D and the direction.
+
+    Down-milling cuts from ``φ_st = arccos(2 ae/D - 1)`` to ``φ_ex = π``; up-milling from 0
+    to ``arccos(1 - 2 ae/D)``. ``feed_per_tooth_m`` only sets the static force.
+    """
+
+    tool: Tool
+    cutting: Cutting
+    immersion: float
+    milling: Literal["down", "up"] = "down"
+    feed_per_tooth_m: float = 1e-4
+    name: str = field(default="", compare=False)
+
+    def __post_init__(self):
+        imm = float(self.immersion)
+        if not math.isfinite(imm) or not 0.0 < imm <= 1.0:
+            raise InputError(f"the radial immersion ae/D must be in (0, 1], got "
+                             f"{self.immersion!r}")
+        if self.milling not in ("down", "up"):
+            raise InputError(f"milling must be 'down' or 'up', got {self.milling!r}")
+        _non_negative("the feed per tooth", self.feed_per_tooth_m)
+
+    @property
+    def angles(self) -> tuple[float, float]:
+        """(entry, exit) angle [rad]."""
+        if self.milling == "down":
+            return math.acos(2 * self.immersion - 1.0), math.pi
+        return 0.0, math.acos(1.0 - 2 * self.immersion)
+
+    def tooth_period_s(self, rpm: float) -> float:
+        """The regenerative delay τ = 60 / (N n) of equal pitch [s]."""
+        return 60.0 / (self.tool.teeth * rpm)
+
+    def in_cut(self, phi) -> np.ndarray:
+        """g(φ): 1 where the tooth angle (any real) lies between entry and exit."""
+        st, ex = self.angles
+        p = np.mod(phi, 2 * np.pi)
+        return ((p >= st) & (p <= ex)).astype(float)
+
+
+def _h(phi, kt, kr):
+    """Σ of one tooth's force gradient (Kt t + Kr n) nᵀ, shape (..., 2, 2)."""
+    s, c = np.sin(phi), np.cos(phi)
+    return np.stack([np.stack([kt * s * c + kr * s * s, kt * c * c + kr * s * c], -1),
+                     np.stack([-kt * s * s + kr * s * c, -kt * s * c + kr * c * c], -1)],
+                    -2)
+
+
+def directional_matrix(process: Process, phase) -> np.ndarray:
+    """H(t) at spindle angles ``phase`` [rad] (tooth 0's angle): the dynamic force is
+    ``F = -a H (r(t) - r(t - τ))`` [N/m² · m]. Shape ``phase.shape + (2, 2)``."""
+    phase = np.asarray(phase, dtype=float)
+    out = np.zeros(phase.shape + (2, 2))
+    for off in process.tool.tooth_angles():
+        phi = phase + off
+        g = process.in_cut(phi)[..., None, None]
+        out += g * _h(phi, process.cutting.kt, process.cutting.kr)
+    return out
+
+
+def mean_directional_matrix(process: Process) -> np.ndarray:
+    """H averaged over a revolution, in closed form (the zeroth-order method's H0)."""
+    st, ex = process.angles
+    kt, kr = process.cutting.kt, process.cutting.kr
+
+    def prim(p):      # antiderivatives of s c, c², s², over one tooth
+        sc, cc, ss = -np.cos(2 * p) / 4, p / 2 + np.sin(2 * p) / 4, p / 2 - np.sin(2 * p) / 4
+        return np.array([[kt * sc + kr * ss, kt * cc + kr * sc],
+                         [-kt * ss + kr * sc, -kt * sc + kr * cc]])
+
+    return process.tool.teeth / (2 * np.pi) * (prim(ex) - prim(st))

@@ -1,0 +1,424 @@
+"""Stability lobes: the critical axial depth of cut against spindle speed.
+
+Two methods on one force model (:mod:`mechacell.machining.process`):
+
+- ``zoa``, the zeroth-order approximation (Altintas & Budak 1995): the directional matrix
+  replaced by its mean H0, so ``det(I + a (1 - e^{-iωτ}) G(iω) H0) = 0``. For an
+  eigenvalue λ(ω) of ``G H0`` with Re λ < 0 the border is ``a = -1 / (2 Re λ)`` at
+  ``ωτ = 2 arg λ - π + 2πk`` (lobe k); from any FRF, measured ones included.
+- ``sdm``, the full-discretization method (Ding, Ding, Ding & Zhu 2010; first order), a
+  semi-discretization of the time-periodic delay system: the Floquet multipliers of one
+  principal period (a tooth period, or a revolution for unequal pitch) from a state-space
+  structure. Per speed the critical depth is a root of ``ρ(a) = 1`` (spectral radius),
+  bracketed on a geometric grid from a quarter of the ZOA's lowest border and refined by
+  Brent's method; the crossing multiplier tells the kind (``hopf`` for a complex pair,
+  ``flip`` (period doubling) for a real one below -1) and, with its eigenvector, the
+  chatter frequency.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.optimize import brentq
+
+from ..errors import InputError
+from .fdm_kernel import monodromy, spectral_radius
+from .process import Process, _h, mean_directional_matrix
+
+__all__ = ["Lobes", "lobes", "zoa_lobes", "sdm_lobes", "rpm_grid", "spectral_radius_at",
+           "zoa_floor"]
+
+#: the discretization's least steps over the cutting part of a period, and its steps per
+#: chatter cycle (tests/test_machining_stability.py measures the convergence)
+DEFAULT_STEPS = 20
+DEFAULT_STEPS_PER_CYCLE = 20.0
+
+
+@dataclass
+class Lobes:
+    """A stability lobe diagram: per speed, the critical depth, its kind and the chatter
+    frequency (``nan`` / ``"none"`` where the cut is stable up to ``max_depth_m``)."""
+
+    rpm: np.ndarray
+    critical_depth_m: np.ndarray
+    kind: list[str]
+    chatter_hz: np.ndarray
+    method: str
+    structure: str = ""
+    max_depth_m: float = math.inf
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def min_critical_depth_m(self) -> float:
+        finite = self.critical_depth_m[np.isfinite(self.critical_depth_m)]
+        return float(finite.min()) if finite.size else math.inf
+
+    @property
+    def best_pocket(self) -> tuple[float, float]:
+        """(rpm, depth [m]) of the deepest stable point on the grid."""
+        d = np.where(np.isfinite(self.critical_depth_m), self.critical_depth_m,
+                     self.max_depth_m)
+        k = int(np.argmax(d))
+        return float(self.rpm[k]), float(d[k])
+
+    def as_dict(self) -> dict:
+        def mm(x):
+            return [None if not math.isfinite(v) else float(v * 1e3) for v in x]
+
+        def hz(x):
+            return [None if not math.isfinite(v) else float(v) for v in x]
+
+        m = self.min_critical_depth_m
+        return {"rpm": [float(r) for r in self.rpm], "critical_depth_mm": mm(self.critical_depth_m),
+                "kind": list(self.kind), "chatter_hz": hz(self.chatter_hz),
+                "method": self.method,
+                "min_critical_depth_mm": None if not math.isfinite(m) else m * 1e3,
+                "structure": self.structure, "notes": self.notes}
+
+
+def rpm_grid(spec: str) -> np.ndarray:
+    """``"5000:25000:200"`` (start:stop:step, stop included) as speeds [rpm]."""
+    try:
+        parts = [float(p) for p in spec.split(":")]
+    except ValueError:
+        raise InputError(f"--rpm must be START:STOP:STEP in rpm, got {spec!r}") from None
+    if len(parts) == 1:
+        parts = [parts[0], parts[0], 1.0]
+    if len(parts) != 3 or not all(math.isfinite(p) for p in parts):
+        raise InputError(f"--rpm must be START:STOP:STEP in rpm, got {spec!r}")
+    lo, hi, step = parts
+    if lo <= 0 or step <= 0:
+        raise InputError(f"--rpm needs a positive start and step, got {spec!r}")
+    if hi < lo:
+        raise InputError(f"--rpm's range is reversed ({lo:g} > {hi:g})")
+    n = int(math.floor((hi - lo) / step + 1e-9)) + 1
+    if n > 100_000:
+        raise InputError(f"--rpm asks for {n} speeds; at most 100000")
+    return lo + step * np.arange(n)
+
+
+# --- zeroth order -----------------------------------------------------------------------
+def _freq_grid(structure, n: int = 4000) -> np.ndarray:
+    """A measured FRF's own grid; for a model, a linear grid over its modes plus a dense
+    cluster across each resonance (within ±20 half-bandwidths), where the border's depth
+    runs from infinity down to its lowest in a fraction of a hertz."""
+    if hasattr(structure, "gxx"):
+        return np.asarray(structure.freq_hz, dtype=float)
+    lam = np.linalg.eigvals(structure.statespace()[0])
+    lam = lam[lam.imag > 0]
+    if lam.size == 0:
+        raise InputError("the structure has no oscillatory mode to chatter on")
+    fn = np.abs(lam) / (2 * np.pi)
+    zeta = np.clip(-lam.real / np.abs(lam), 1e-4, 0.5)
+    parts = [np.linspace(0.3 * fn.min(), 2.5 * fn.max(), n)]
+    x = np.sinh(np.linspace(-np.arcsinh(20.0), np.arcsinh(20.0), 1201))
+    for f0, z in zip(fn, zeta, strict=True):
+        parts.append(f0 * (1.0 + z * x))
+    f = np.unique(np.concatenate(parts))
+    return f[f > 0]
+
+
+def _zoa_branches(structure, process: Process):
+    f = _freq_grid(structure)
+    lam = np.linalg.eigvals(structure.frf(f) @ mean_directional_matrix(process))
+    return f, lam
+
+
+def zoa_floor(structure, process: Process) -> tuple[float, float]:
+    """The ZOA's lowest border over all speeds, ``min -1 / (2 Re λ)`` [m], and the
+    frequency [Hz] it chatters at there."""
+    f, lam = _zoa_branches(structure, process)
+    re = np.where(lam.real < 0, lam.real, 0.0)
+    if not np.any(re < 0):
+        return math.inf, float(structure.natural_freqs_hz.max())
+    i, _ = np.unravel_index(np.argmin(re), re.shape)
+    return float(-1.0 / (2.0 * re.min())), float(f[i])
+
+
+def zoa_lobes(structure, process: Process, rpm) -> Lobes:
+    """The zeroth-order lobes at the speeds ``rpm``.
+
+    Per speed, the border is where ``a(ω) = -1 / (λ(ω) (1 - e^{-iωτ}))`` is real and
+    positive (λ an eigenvalue of ``G H0``); the lowest such a over the frequency grid,
+    its crossing interpolated between grid points. Solving per speed, rather than
+    tracing lobe curves, keeps the cusps where two lobes meet.
+
+    Parameters
+    ----------
+    structure
+        Anything with ``frf(freq_hz)`` (modal, state-space, measured).
+    process
+        The cut.
+    rpm
+        Spindle speeds.
+
+    Returns
+    -------
+    Lobes
+        Kind ``hopf`` everywhere (the method cannot see period doubling).
+    """
+    rpm = np.asarray(rpm, dtype=float)
+    f, lam = _zoa_branches(structure, process)
+    w = 2 * np.pi * f
+    best = np.full(rpm.shape, np.inf)
+    best_hz = np.full(rpm.shape, np.nan)
+    usable = np.abs(lam) > 0
+    for i, r in enumerate(rpm):
+        z = 1.0 - np.exp(-1j * w * process.tooth_period_s(float(r)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = np.where(usable, -1.0 / (lam * z[:, None]), np.nan)
+        im, re = a.imag, a.real
+        cross = (np.sign(im[:-1]) != np.sign(im[1:])) & (re[:-1] > 0) & (re[1:] > 0)
+        # a sign change through infinity (z or λ passing zero) is not a border
+        cross &= np.isfinite(re[:-1]) & np.isfinite(re[1:]) \
+            & (np.abs(a[:-1]) < 1.0) & (np.abs(a[1:]) < 1.0)
+        k, b = np.nonzero(cross)
+        if k.size == 0:
+            continue
+        t = im[k, b] / (im[k, b] - im[k + 1, b])
+        depth = re[k, b] + t * (re[k + 1, b] - re[k, b])
+        j = int(np.argmin(depth))
+        best[i] = depth[j]
+        best_hz[i] = f[k[j]] + t[j] * (f[k[j] + 1] - f[k[j]])
+    kind = ["hopf" if math.isfinite(d) else "none" for d in best]
+    return Lobes(rpm, best, kind, best_hz, "zoa", getattr(structure, "name", ""))
+
+
+# --- full discretization ----------------------------------------------------------------
+def _cut_steps(process: Process, rpm: float, steps: int, per_cycle: float,
+               chatter_hz: float) -> int:
+    """Steps over the cutting part of a period: at least ``steps``, and ``per_cycle`` per
+    cycle of the chatter frequency (the interpolated forcing must follow it)."""
+    st, ex = process.angles
+    pitch = 2 * np.pi / process.tool.teeth
+    cut_time = min(ex - st, pitch) / (2 * np.pi * rpm / 60.0)
+    return max(int(steps), int(math.ceil(per_cycle * chatter_hz * cut_time)))
+
+
+def _step_weights(a_mat: np.ndarray, dt: float):
+    """Φ and the forcing weights (W+, W0, W-) of one step, linear and quadratic, from one
+    exponential of a block matrix: its top row holds Φ and the moments
+    ``M_k = ∫_0^Δt e^{A(Δt-σ)} (σ/Δt)^k dσ``, k = 0, 1, 2."""
+    n = a_mat.shape[0]
+    big = np.zeros((4 * n, 4 * n))
+    eye = np.eye(n)
+    big[:n, :n] = a_mat * dt
+    big[:n, n:2 * n] = eye * dt
+    big[n:2 * n, 2 * n:3 * n] = eye
+    big[2 * n:3 * n, 3 * n:] = 2 * eye
+    e = expm(big)
+    phi, m0, m1, m2 = e[:n, :n], e[:n, n:2 * n], e[:n, 2 * n:3 * n], e[:n, 3 * n:]
+    linear = (m1, m0 - m1, np.zeros((n, n)))
+    quadratic = ((m2 + m1) / 2, m0 - m2, (m2 - m1) / 2)
+    return phi, linear, quadratic
+
+
+def _segments(process: Process, steps: int):
+    """The principal period of an equal-pitch cutter split where a tooth enters or leaves:
+    ``[(start_phase, length, n_steps, cutting)]`` in spindle angle [rad] from tooth 0's
+    entry. Every tooth enters and leaves at the same phases modulo the pitch, so there
+    are at most two stretches; the cutting ones share ``steps``, a free one is one step."""
+    pitch = 2 * np.pi / process.tool.teeth
+    st, ex = process.angles
+    first = math.fmod(ex - st, pitch)
+    if first <= 1e-12 * pitch or ex - st >= pitch * (1 - 1e-12) and first < 1e-9:
+        lengths = [pitch]
+    else:
+        lengths = [first, pitch - first]
+    eps = 1e-9 * pitch
+    cutting = [bool(process.in_cut(st + sum(lengths[:k]) + eps
+                                   + np.array(process.tool.tooth_angles())).any())
+               for k in range(len(lengths))]
+    cut_len = sum(ln for ln, c in zip(lengths, cutting, strict=True) if c)
+    out, at = [], st
+    for ln, c in zip(lengths, cutting, strict=True):
+        k = max(1, round(steps * ln / cut_len)) if c else 1
+        out.append((at, ln, k, c))
+        at += ln
+    return out
+
+
+def _step_set(a_mat, lengths_s, quadratic):
+    """Φ and the weights of every step (one exponential per distinct length)."""
+    cache = {}
+    out = ([], [], [], [])
+    for dt, quad in zip(lengths_s, quadratic, strict=True):
+        key = round(dt, 15)
+        if key not in cache:
+            cache[key] = _step_weights(a_mat, dt)
+        phi, lin, qua = cache[key]
+        for lst, m in zip(out, (phi, *(qua if quad else lin)), strict=True):
+            lst.append(m)
+    return tuple(np.ascontiguousarray(np.stack(x)) for x in out)
+
+
+def _h_total(process: Process, phase):
+    kt, kr = process.cutting.kt, process.cutting.kr
+    return sum(process.in_cut(phase + o)[..., None, None] * _h(phase + o, kt, kr)
+               for o in process.tool.tooth_angles())
+
+
+def _period(structure, process: Process, rpm: float, steps: int):
+    """The discretized period at one speed: Φ and the weights per step, B̃ at each step's
+    previous, left and right node, the delays, the period [s] and the mean step [s]."""
+    a_mat, b_mat, c_mat = structure.statespace()
+    omega = 2 * np.pi * rpm / 60.0
+    tool = process.tool
+    kt, kr = process.cutting.kt, process.cutting.kr
+    zero = np.zeros((2, 2))
+    if tool.equal_pitch:
+        period = 60.0 / (tool.teeth * rpm)
+        segs = _segments(process, steps)
+        one = len(segs) == 1      # always cutting: the forcing is smooth across periods
+        dts, quad, prev, left, right = [], [], [], [], []
+        for at, ln, k, cutting in segs:
+            h_step = ln / k
+            eps = 1e-9 * ln
+            for i in range(k):
+                dts.append(h_step / omega)
+                quad.append(cutting and (i > 0 or one))
+                if cutting:
+                    nodes = at + np.array([(i - 1) * h_step, i * h_step, (i + 1) * h_step])
+                    nodes += np.array([eps if i > 1 or one else 2 * eps, eps, -eps])
+                    hp, hl, hr = _h_total(process, nodes)
+                else:
+                    hp = hl = hr = zero
+                prev.append(hp)
+                left.append(hl)
+                right.append(hr)
+        hp_, hl_, hr_ = [np.stack(prev)], [np.stack(left)], [np.stack(right)]
+        delays = [len(dts)]
+    else:
+        period, m = 60.0 / rpm, steps * tool.teeth
+        dts, quad = [period / m] * m, [False] * m
+        phase = omega * (period / m) * np.arange(m + 1)
+        hs = [process.in_cut(phase + o)[:, None, None] * _h(phase + o, kt, kr)
+              for o in tool.tooth_angles()]
+        hp_ = [np.zeros_like(h[:-1]) for h in hs]
+        hl_, hr_ = [h[:-1] for h in hs], [h[1:] for h in hs]
+        delays = [max(2, round(p / 360.0 * m)) for p in tool.pitch_deg]
+
+    def tilde(hs):
+        return np.ascontiguousarray(np.stack([-(b_mat @ h) for h in hs]))
+
+    phi, wp, w0, wm = _step_set(a_mat, dts, quad)
+    return (phi, wp, w0, wm, tilde(hp_), tilde(hl_), tilde(hr_),
+            np.ascontiguousarray(c_mat, dtype=float), np.asarray(delays, dtype=np.int64),
+            period, period / len(dts))
+
+
+def spectral_radius_at(structure, process: Process, rpm: float, depth_m: float,
+                       steps: int = DEFAULT_STEPS,
+                       steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE) -> float:
+    """The largest |Floquet multiplier| of the cut at one speed and depth (< 1: stable)."""
+    f_ref = zoa_floor(structure, process)[1]
+    mats = _period(structure, process, rpm,
+                   _cut_steps(process, rpm, steps, steps_per_cycle, f_ref))
+    return spectral_radius(*mats[:-2], float(depth_m))
+
+
+def _classify(structure, psi: np.ndarray, period: float) -> tuple[str, float]:
+    """Kind and chatter frequency [Hz] of the critical multiplier μ. The vibration holds
+    the frequencies ``(arg μ / 2π + j) / T`` (j integer); the one the structure answers
+    most (largest |G|) dominates, the convention of the multiple-chatter-frequency
+    analyses (Insperger, Mann, Stépán & Bayly 2003)."""
+    mu = np.linalg.eigvals(psi)
+    m_k = mu[int(np.argmax(np.abs(mu)))]
+    if abs(m_k.imag) <= 1e-9 * abs(m_k):
+        kind = "flip" if m_k.real < 0 else "fold"
+    else:
+        kind = "hopf"
+    base = abs(np.angle(m_k)) / (2 * np.pi)
+    top = 3.0 * float(structure.natural_freqs_hz.max())
+    j = np.arange(0, int(top * period) + 2)
+    cand = np.concatenate([(j + base) / period, (j + 1 - base) / period])
+    cand = cand[cand > 0]
+    gain = np.linalg.norm(structure.frf(cand), ord=2, axis=(1, 2))
+    return kind, float(cand[int(np.argmax(gain))])
+
+
+def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
+              max_depth_m: float = 0.05, rtol: float = 1e-3,
+              steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE) -> Lobes:
+    """The full-discretization lobes at the speeds ``rpm``.
+
+    Parameters
+    ----------
+    structure
+        A structure with ``statespace()`` (modal or state-space).
+    process
+        The cut.
+    rpm
+        Spindle speeds.
+    steps
+        The least discretization steps over the cutting part of a period.
+    steps_per_cycle
+        And at least this many per cycle of the chatter frequency at the ZOA's floor
+        (low speeds hold many vibration cycles per tooth period).
+    max_depth_m
+        Depths above this are not searched (reported as stable, ``nan``).
+    rtol
+        Relative tolerance of the critical depth's root search.
+
+    Returns
+    -------
+    Lobes
+    """
+    if int(steps) != steps or steps < 4:
+        raise InputError(f"the discretization needs at least 4 steps per period, got "
+                         f"{steps!r}")
+    rpm = np.asarray(rpm, dtype=float)
+    floor, f_ref = zoa_floor(structure, process)
+    start = 0.25 * floor if math.isfinite(floor) else 1e-6
+    depth = np.full(rpm.shape, np.nan)
+    kinds, hz = [], np.full(rpm.shape, np.nan)
+    for i, r in enumerate(rpm):
+        mats = _period(structure, process, float(r),
+                       _cut_steps(process, float(r), steps, steps_per_cycle, f_ref))
+        period = mats[-2]
+
+        def excess(a, mats=mats):
+            return spectral_radius(*mats[:-2], a) - 1.0
+
+        lo, hi = _bracket(excess, start, max_depth_m)
+        if hi is None:
+            kinds.append("none")
+            continue
+        a_crit = brentq(excess, lo, hi, rtol=rtol) if lo < hi else hi
+        depth[i] = a_crit
+        kind, freq = _classify(structure, monodromy(*mats[:-2], a_crit * (1 + 2 * rtol)),
+                               period)
+        kinds.append(kind)
+        hz[i] = freq
+    return Lobes(rpm, depth, kinds, hz, "sdm", getattr(structure, "name", ""), max_depth_m)
+
+
+def _bracket(excess, start: float, cap: float, growth: float = 1.3):
+    """(stable depth, unstable depth) around the lowest crossing, or (.., None)."""
+    a = min(start, cap)
+    if excess(a) >= 0:          # unstable already: walk down to a stable depth
+        while True:
+            hi, a = a, a / 4.0
+            if a < 1e-12:       # a damped structure is stable at zero depth
+                raise InputError("the structure is unstable without cutting")
+            if excess(a) < 0:
+                return a, hi
+    while a < cap:
+        nxt = min(a * growth, cap)
+        if excess(nxt) >= 0:
+            return a, nxt
+        a = nxt
+    return a, None
+
+
+def lobes(structure, process: Process, rpm, method: str = "sdm", **kw) -> Lobes:
+    """Lobes by ``method`` (``sdm`` or ``zoa``); a measured FRF allows ``zoa`` only."""
+    if method == "zoa":
+        return zoa_lobes(structure, process, rpm)
+    if method == "sdm":
+        return sdm_lobes(structure, process, rpm, **kw)
+    raise InputError(f"unknown method {method!r} (sdm or zoa)")

@@ -1,0 +1,219 @@
+"""The structure at the tool point: force (Fx, Fy) [N] in, displacement (x, y) [m] out.
+
+Three sources, one interface (:meth:`frf` for the frequency-domain method,
+:meth:`statespace` for the time-domain ones):
+
+- :class:`ModalStructure`, modes along a direction (the modal file ``[[mode]]``);
+- :class:`StateSpaceStructure`, any linear model (a ``control.StateSpace`` or matrices),
+  the devices with their controllers included;
+- :class:`MeasuredFRF`, FRFs per direction (CSV ``freq_hz,re,im`` in m/N or UFF type 58),
+  for the zeroth-order method only: it has no state space.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["Mode", "ModalStructure", "StateSpaceStructure", "MeasuredFRF"]
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One mode: unit direction (x, y), natural frequency [Hz], damping ratio and modal
+    mass [kg] (so the modal stiffness is ``mass (2π f)²``)."""
+
+    direction: tuple[float, float]
+    freq_hz: float
+    damping: float
+    mass_kg: float
+
+    def __post_init__(self):
+        d = np.asarray(self.direction, dtype=float)
+        if d.shape != (2,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
+            raise InputError(f"a mode's direction must be 'x', 'y' or a nonzero 2-vector, "
+                             f"got {self.direction!r}")
+        for name, v, lo in (("freq_hz", self.freq_hz, 0.0), ("mass_kg", self.mass_kg, 0.0)):
+            if not math.isfinite(v) or v <= lo:
+                raise InputError(f"a mode's {name} must be positive, got {v!r}")
+        if not math.isfinite(self.damping) or not 0.0 <= self.damping < 1.0:
+            raise InputError(f"a mode's damping ratio must be in [0, 1), got "
+                             f"{self.damping!r}")
+
+    @property
+    def unit(self) -> np.ndarray:
+        d = np.asarray(self.direction, dtype=float)
+        return d / np.linalg.norm(d)
+
+    @property
+    def stiffness(self) -> float:
+        return self.mass_kg * (2 * np.pi * self.freq_hz) ** 2
+
+
+class _Structure:
+    name: str = ""
+
+    def statespace(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def frf(self, freq_hz) -> np.ndarray:
+        """G(i 2π f) [m/N], shape ``(n_freq, 2, 2)`` (row: displacement, column: force)."""
+        a, b, c = self.statespace()
+        s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
+        eye = np.eye(a.shape[0])
+        return np.stack([c @ np.linalg.solve(si * eye - a, b) for si in s])
+
+    @property
+    def natural_freqs_hz(self) -> np.ndarray:
+        """The undamped-looking frequencies |λ|/2π of the oscillatory poles, ascending."""
+        lam = np.linalg.eigvals(self.statespace()[0])
+        return np.sort(np.abs(lam[lam.imag > 0])) / (2 * np.pi)
+
+
+@dataclass(frozen=True)
+class ModalStructure(_Structure):
+    """Uncoupled modes, each a mass-spring-damper along its direction."""
+
+    modes: tuple[Mode, ...]
+    name: str = ""
+
+    def __post_init__(self):
+        if not self.modes:
+            raise InputError("a structure needs at least one mode")
+
+    def statespace(self):
+        n = len(self.modes)
+        a, b, c = np.zeros((2 * n, 2 * n)), np.zeros((2 * n, 2)), np.zeros((2, 2 * n))
+        for i, m in enumerate(self.modes):
+            w = 2 * np.pi * m.freq_hz
+            a[2 * i, 2 * i + 1] = 1.0
+            a[2 * i + 1, 2 * i] = -w * w
+            a[2 * i + 1, 2 * i + 1] = -2 * m.damping * w
+            b[2 * i + 1] = m.unit / m.mass_kg
+            c[:, 2 * i] = m.unit
+        return a, b, c
+
+    def frf(self, freq_hz):
+        w = 2 * np.pi * np.asarray(freq_hz, dtype=float)
+        out = np.zeros(w.shape + (2, 2), dtype=complex)
+        for m in self.modes:
+            wn = 2 * np.pi * m.freq_hz
+            h = 1.0 / (m.mass_kg * (wn * wn - w * w + 2j * m.damping * wn * w))
+            out += h[:, None, None] * np.outer(m.unit, m.unit)
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class StateSpaceStructure(_Structure):
+    """A linear structure ``ẋ = A x + B F``, ``r = C x`` (F: 2 forces, r: 2 displacements).
+
+    Build from matrices or from a ``control.StateSpace`` with :meth:`from_lti`. It must be
+    strictly proper (no direct force-to-displacement term) and stable.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    name: str = ""
+
+    def __post_init__(self):
+        a, b, c = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (self.a, self.b, self.c))
+        n = a.shape[0]
+        if a.shape != (n, n) or b.shape != (n, 2) or c.shape != (2, n):
+            raise InputError(f"a structure needs A (n x n), B (n x 2: Fx, Fy) and C (2 x n: "
+                             f"x, y); got {a.shape}, {b.shape}, {c.shape}")
+        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b)) and np.all(np.isfinite(c))):
+            raise InputError("the structure's matrices hold NaN or inf")
+        if np.max(np.linalg.eigvals(a).real) >= 0:
+            raise InputError("the structure is not stable on its own (a pole at or right "
+                             "of the imaginary axis)")
+        object.__setattr__(self, "a", a)
+        object.__setattr__(self, "b", b)
+        object.__setattr__(self, "c", c)
+
+    @classmethod
+    def from_lti(cls, sys, name: str = "") -> StateSpaceStructure:
+        """From a ``control.StateSpace`` (or transfer function) with inputs (Fx, Fy) and
+        outputs (x, y)."""
+        import control
+
+        ss = control.ss(sys)
+        if ss.ninputs != 2 or ss.noutputs != 2:
+            raise InputError(f"the structure must map 2 forces to 2 displacements (x, y), "
+                             f"got {ss.ninputs} inputs and {ss.noutputs} outputs")
+        if ss.dt not in (0, None):
+            raise InputError("the structure must be continuous-time")
+        if np.any(np.asarray(ss.D) != 0):
+            raise InputError("the structure has a direct force-to-displacement term (D != "
+                             "0); a mechanical structure's receptance is strictly proper")
+        return cls(np.asarray(ss.A), np.asarray(ss.B), np.asarray(ss.C), name)
+
+    def statespace(self):
+        return self.a, self.b, self.c
+
+
+@dataclass(frozen=True, eq=False)
+class MeasuredFRF(_Structure):
+    """Direct FRFs per direction on one frequency grid [Hz] (cross terms zero)."""
+
+    freq_hz: np.ndarray
+    gxx: np.ndarray | None
+    gyy: np.ndarray | None
+    name: str = ""
+
+    def __post_init__(self):
+        f = np.asarray(self.freq_hz, dtype=float)
+        if f.ndim != 1 or f.size < 3 or not np.all(np.isfinite(f)):
+            raise InputError("an FRF needs at least 3 finite frequencies")
+        if np.any(np.diff(f) <= 0):
+            k = int(np.flatnonzero(np.diff(f) <= 0)[0])
+            raise InputError(f"the FRF's frequencies must increase strictly: {f[k]:g} Hz "
+                             f"is followed by {f[k + 1]:g} Hz")
+        if self.gxx is None and self.gyy is None:
+            raise InputError("the structure has neither an x nor a y FRF")
+        for g in (self.gxx, self.gyy):
+            if g is not None and (np.shape(g) != f.shape or not np.all(np.isfinite(g))):
+                raise InputError("an FRF must hold one finite complex value per frequency")
+
+    def statespace(self):
+        raise InputError("a measured FRF has no state space: use --method zoa, or fit a "
+                         "modal model to it")
+
+    def frf(self, freq_hz=None):
+        f = np.asarray(self.freq_hz if freq_hz is None else freq_hz, dtype=float)
+        out = np.zeros(f.shape + (2, 2), dtype=complex)
+        for k, g in ((0, self.gxx), (1, self.gyy)):
+            if g is not None:
+                out[:, k, k] = (np.interp(f, self.freq_hz, np.real(g))
+                                + 1j * np.interp(f, self.freq_hz, np.imag(g)))
+        return out
+
+    @property
+    def natural_freqs_hz(self) -> np.ndarray:
+        peaks = [self.freq_hz[int(np.argmax(np.abs(g)))] for g in (self.gxx, self.gyy)
+                 if g is not None]
+        return np.sort(np.asarray(peaks))
+
+    @classmethod
+    def from_files(cls, x: Path | None, y: Path | None, name: str = "") -> MeasuredFRF:
+        """From CSV (``freq_hz,re,im``, m/N) or UFF type-58 files, one per direction, on
+        the first file's grid (the other is interpolated onto it)."""
+        from .frf_files import read_frf
+
+        read = {k: read_frf(p) for k, p in (("x", x), ("y", y)) if p is not None}
+        if not read:
+            raise InputError("the structure has neither an x nor a y FRF")
+        grid = next(iter(read.values()))[0]
+        inside = {}
+        for k, (f, g) in read.items():
+            if f[0] > grid[0] or f[-1] < grid[-1]:
+                grid = grid[(grid >= f[0]) & (grid <= f[-1])]
+            inside[k] = (f, g)
+        vals = {k: np.interp(grid, f, g.real) + 1j * np.interp(grid, f, g.imag)
+                for k, (f, g) in inside.items()}
+        return cls(grid, vals.get("x"), vals.get("y"), name)
