@@ -147,3 +147,58 @@ def simulate_cmd(structure: Path = _STRUCTURE, process_file: Path = _PROCESS,
                      if run.chatter_hz else ""))
     if "plot" in out:
         console.print(f"plot: {out['plot']}")
+
+
+@app.command("compare")
+@friendly_errors
+def compare_cmd(device: str = typer.Option("spindle", "--device",
+                                           help="spindle (the platform at the tool)"),
+                controller: str = typer.Option("pd", "--controller",
+                                               help="pd, p or cascade"),
+                process_file: Path = typer.Option(None, "--process", help="process file "
+                                                  "(TOML; default: the packaged "
+                                                  "spindle-demo process)"),
+                rpm: str = typer.Option("1500:6000:150", "--rpm",
+                                        help="speeds START:STOP:STEP [rpm]"),
+                method: str = typer.Option("sdm", "--method", help="sdm or zoa"),
+                plot: Path = typer.Option(None, "--plot", help="write the overlaid lobes"),
+                force: bool = FORCE, json_out: bool = _JSON):
+    """Lobes with the device absent, passive and active: what the device buys in depth."""
+    from ..machining import rpm_grid
+    from ..machining.devices import device_gain, spindle_structures
+    from ..machining.files import default_process, load_process
+
+    check_outputs(force, plots=[plot])
+    if device != "spindle":
+        raise InputError(f"--device must be spindle, got {device!r} (the workpiece holder "
+                         "as the workpiece side is not modelled for chatter yet)")
+    if method not in ("sdm", "zoa"):
+        raise InputError(f"--method must be sdm or zoa, got {method!r}")
+    speeds = rpm_grid(rpm)
+    cut = load_process(process_file) if process_file else default_process("spindle-demo")
+    structures = spindle_structures((controller,))
+    res = device_gain(structures, cut, speeds, method)
+    out = res.as_dict()
+    out["configurations"] = {k.split(" (")[0]: v for k, v in out["configurations"].items()}
+    out["controller"] = controller
+    from ..report.chatter_figures import plot_lobes
+
+    _save_plot(out, "plot", plot, lambda: plot_lobes(
+        res.lobes, f"Spindle platform: lobes absent / passive / active ({controller}), "
+        f"{method}"), force)
+    if json_out:
+        print_json(out)
+        return
+    tab = Table(title=f"spindle platform, {controller}, {method}: lowest critical depth")
+    for col in ("configuration", "lowest depth", "best pocket"):
+        tab.add_column(col)
+    for name, lob in res.lobes.items():
+        r, dep = lob.best_pocket
+        low = lob.min_critical_depth_m
+        tab.add_row(name, "stable to the cap" if math.isinf(low) else f"{low * 1e3:.3f} mm",
+                    f"{dep * 1e3:.3f} mm at {r:.0f} rpm")
+    console.print(tab)
+    console.print(f"gain (active / passive): {out['gain']:.2f}; over the bare structure: "
+                  f"{out['gain_over_absent']:.2f}")
+    for n in res.notes:
+        console.print(n)

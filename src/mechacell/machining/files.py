@@ -39,7 +39,7 @@ from ..schema import StrictModel
 from .process import Cutting, Process, Tool
 from .structure import MeasuredFRF, ModalStructure, Mode
 
-__all__ = ["load_structure", "load_process", "materials", "material"]
+__all__ = ["load_structure", "load_process", "materials", "material", "default_process"]
 
 
 class _Mode(StrictModel):
@@ -153,3 +153,12 @@ def load_process(path: str | Path) -> Process:
                 tuple(p.pitch_deg) if p.pitch_deg is not None else None)
     return Process(tool, cutting, p.immersion, p.milling, p.feed_per_tooth_mm * 1e-3,
                    name=path.stem)
+
+
+def default_process(name: str) -> Process:
+    """A packaged process file, ``data/machining/processes/<name>.toml``."""
+    path = resources.files("mechacell") / "data" / "machining" / "processes" / f"{name}.toml"
+    if not path.is_file():
+        raise InputError(f"no packaged process {name!r}")
+    with resources.as_file(path) as p:
+        return load_process(p)

@@ -108,7 +108,8 @@ def _freq_grid(structure, n: int = 4000) -> np.ndarray:
     runs from infinity down to its lowest in a fraction of a hertz."""
     if hasattr(structure, "gxx"):
         return np.asarray(structure.freq_hz, dtype=float)
-    lam = np.linalg.eigvals(structure.statespace()[0])
+    lam = (structure.poles() if hasattr(structure, "poles")
+           else np.linalg.eigvals(structure.statespace()[0]))
     lam = lam[lam.imag > 0]
     if lam.size == 0:
         raise InputError("the structure has no oscillatory mode to chatter on")
@@ -311,13 +312,51 @@ def _period(structure, process: Process, rpm: float, steps: int):
             period, period / len(dts))
 
 
+def _period_sampled(structure, process: Process, rpm: float, steps: int, per_cycle: float,
+                    chatter_hz: float):
+    """The discretized period of a sampled loop: uniform sub-steps of the controller
+    period (the controller updated on the first of each), forcing linear over each."""
+    if not process.tool.equal_pitch:
+        raise InputError("unequal pitch on a sampled loop is not supported")
+    tau = process.tooth_period_s(rpm)
+    m = int(round(tau / structure.dt))
+    st, ex = process.angles
+    share = min(ex - st, 2 * np.pi / process.tool.teeth) / (2 * np.pi / process.tool.teeth)
+    need = max(steps / share, per_cycle * chatter_hz * tau)
+    k = max(1, min(16, int(math.ceil(need / m))))
+    phis, m0, m1, _ = structure.step_pattern(k)
+    total = m * k
+    omega = 2 * np.pi * rpm / 60.0
+    h = tau / total
+    eps = 1e-9 * h * omega
+    t = np.arange(total)
+    hl = _h_total(process, omega * h * t + eps)
+    hr = _h_total(process, omega * h * (t + 1) - eps)
+    b = structure.b_full
+
+    def tilde(hs):
+        return np.ascontiguousarray((-(b @ hs))[None])
+
+    phi = np.ascontiguousarray(np.stack([phis[i % k] for i in range(total)]))
+    wp = np.ascontiguousarray(np.broadcast_to(m1, (total, *m1.shape)))
+    w0 = np.ascontiguousarray(np.broadcast_to(m0 - m1, (total, *m0.shape)))
+    wm = np.zeros_like(wp)
+    return (phi, wp, w0, wm, tilde(np.zeros_like(hl)), tilde(hl), tilde(hr),
+            np.ascontiguousarray(structure.c_full), np.asarray([total], dtype=np.int64),
+            tau, h)
+
+
 def spectral_radius_at(structure, process: Process, rpm: float, depth_m: float,
                        steps: int = DEFAULT_STEPS,
                        steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE) -> float:
     """The largest |Floquet multiplier| of the cut at one speed and depth (< 1: stable)."""
     f_ref = zoa_floor(structure, process)[1]
-    mats = _period(structure, process, rpm,
-                   _cut_steps(process, rpm, steps, steps_per_cycle, f_ref))
+    if hasattr(structure, "step_pattern"):
+        mats = _period_sampled(structure, process, structure.snap_rpm(rpm, process.tool.teeth),
+                               steps, steps_per_cycle, f_ref)
+    else:
+        mats = _period(structure, process, rpm,
+                       _cut_steps(process, rpm, steps, steps_per_cycle, f_ref))
     return spectral_radius(*mats[:-2], float(depth_m))
 
 
@@ -372,13 +411,25 @@ def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
         raise InputError(f"the discretization needs at least 4 steps per period, got "
                          f"{steps!r}")
     rpm = np.asarray(rpm, dtype=float)
+    sampled = hasattr(structure, "step_pattern")
+    notes = []
+    if sampled:       # a tooth period of whole controller samples
+        snapped = np.unique([structure.snap_rpm(float(r), process.tool.teeth) for r in rpm])
+        if snapped.size < rpm.size:
+            notes.append(f"speeds moved to whole controller samples per tooth period: "
+                         f"{snapped.size} distinct of {rpm.size}")
+        rpm = snapped
     floor, f_ref = zoa_floor(structure, process)
     start = 0.25 * floor if math.isfinite(floor) else 1e-6
     depth = np.full(rpm.shape, np.nan)
     kinds, hz = [], np.full(rpm.shape, np.nan)
     for i, r in enumerate(rpm):
-        mats = _period(structure, process, float(r),
-                       _cut_steps(process, float(r), steps, steps_per_cycle, f_ref))
+        if sampled:
+            mats = _period_sampled(structure, process, float(r), steps, steps_per_cycle,
+                                   f_ref)
+        else:
+            mats = _period(structure, process, float(r),
+                           _cut_steps(process, float(r), steps, steps_per_cycle, f_ref))
         period = mats[-2]
 
         def excess(a, mats=mats):
@@ -394,7 +445,8 @@ def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
                                period)
         kinds.append(kind)
         hz[i] = freq
-    return Lobes(rpm, depth, kinds, hz, "sdm", getattr(structure, "name", ""), max_depth_m)
+    return Lobes(rpm, depth, kinds, hz, "sdm", getattr(structure, "name", ""), max_depth_m,
+                 notes)
 
 
 def _bracket(excess, start: float, cap: float, growth: float = 1.3):

@@ -57,7 +57,7 @@ def _forces(r, k, travel, a_now, surface, update, offsets, bins, kt, kr, kte, kr
         else:
             h = reach - surface[b]
         if h <= 0.0:
-            if h < -0.01 * fz:
+            if s > 0.25:      # out of a chip of at least a quarter feed: not an edge case
                 out += 1
             continue
         if update:
@@ -70,7 +70,7 @@ def _forces(r, k, travel, a_now, surface, update, offsets, bins, kt, kr, kte, kr
 
 
 @njit(cache=True)
-def _mill(phi, gam, g0, g1, c, offsets, steps_per_tooth, n_steps, depth, ramp_steps, kt,
+def _mill(phis, gam, g0, g1, c, offsets, steps_per_tooth, n_steps, depth, ramp_steps, kt,
           kr, kte, kre, st, ex, fz, omega_dt, x0):
     """Predictor-corrector: the force ramps linearly over each step, its end value from a
     zero-order-hold prediction (second order in the step, where the hold alone lags half
@@ -94,6 +94,7 @@ def _mill(phi, gam, g0, g1, c, offsets, steps_per_tooth, n_steps, depth, ramp_st
         f[1] = fy
         force[k] = f
         jumps[k] = thrown
+        phi = phis[k % phis.shape[0]]      # a sampled loop repeats a pattern of steps
         x_pred = phi @ x + gam @ f
         a_next = depth * min(1.0, (k + 2.0) / ramp_steps)
         px, py, _ = _forces(c @ x_pred, k + 1, feed_per_step * (k + 1), a_next, surface,
@@ -162,30 +163,47 @@ def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
         raise InputError(f"the depth of cut must be zero or positive, got {depth_m!r}")
     if int(periods) != periods or periods < 20:
         raise InputError(f"simulate at least 20 tooth periods, got {periods!r}")
-    a_mat, b_mat, c_mat = structure.statespace()
-    tau = process.tooth_period_s(rpm)
     teeth = process.tool.teeth
+    sampled = hasattr(structure, "step_pattern")
+    if sampled:
+        rpm = structure.snap_rpm(rpm, teeth)
+    tau = process.tooth_period_s(rpm)
     st, ex = process.angles
-    if steps_per_tooth is None:
+    if sampled:
+        m = int(round(tau / structure.dt))
+        window = min(ex - st, 2 * np.pi / teeth) / (2 * np.pi / teeth)
+        k = max(1, min(16, int(math.ceil(60 / window / m))))
+        if not process.tool.equal_pitch:
+            raise InputError("unequal pitch on a sampled loop is not supported")
+        steps_per_tooth = m * k
+        phis, m0, m1, _ = structure.step_pattern(k)
+        b_mat, c_mat = structure.b_full, structure.c_full
+        phis = np.ascontiguousarray(np.stack(phis))
+        gam = np.ascontiguousarray(m0 @ b_mat)
+        g0, g1 = np.ascontiguousarray((m0 - m1) @ b_mat), np.ascontiguousarray(m1 @ b_mat)
+    elif steps_per_tooth is None:
         f_top = float(structure.natural_freqs_hz.max())
         window = min(ex - st, 2 * np.pi / teeth) / (2 * np.pi / teeth)
         steps_per_tooth = max(int(math.ceil(60 / window)), int(math.ceil(30 * f_top * tau)))
-    if not process.tool.equal_pitch:     # every pitch a whole number of steps
-        steps_per_tooth = max(steps_per_tooth, 360)
-    dt = tau / steps_per_tooth
-    from .stability import _step_weights
+    if not sampled:
+        if not process.tool.equal_pitch:     # every pitch a whole number of steps
+            steps_per_tooth = max(steps_per_tooth, 360)
+        a_mat, b_mat, c_mat = structure.statespace()
+        from .stability import _step_weights
 
-    phi, lin, _ = _step_weights(a_mat, dt)
-    gam = np.ascontiguousarray((lin[0] + lin[1]) @ b_mat)       # M0 B: the hold
-    g0, g1 = np.ascontiguousarray(lin[1] @ b_mat), np.ascontiguousarray(lin[0] @ b_mat)
-    n = a_mat.shape[0]
+        phi, lin, _ = _step_weights(a_mat, tau / steps_per_tooth)
+        phis = np.ascontiguousarray(phi[None])
+        gam = np.ascontiguousarray((lin[0] + lin[1]) @ b_mat)       # M0 B: the hold
+        g0, g1 = np.ascontiguousarray(lin[1] @ b_mat), np.ascontiguousarray(lin[0] @ b_mat)
+    dt = tau / steps_per_tooth
+    n = phis.shape[1]
     per_rev = steps_per_tooth * teeth
     offsets = np.round(process.tool.tooth_angles() / (2 * np.pi) * per_rev).astype(np.int64)
     rng = np.random.default_rng(seed)
     x0 = 1e-9 * rng.standard_normal(n) / max(1.0, float(np.abs(c_mat).max()))
     cut = process.cutting
     n_steps = int(periods) * steps_per_tooth
-    out, force, jumps, fail = _mill(np.ascontiguousarray(phi), gam, g0, g1,
+    out, force, jumps, fail = _mill(phis, gam, g0, g1,
                                     np.ascontiguousarray(c_mat, dtype=float), offsets,
                                     steps_per_tooth, n_steps, float(depth_m),
                                     max(1, n_steps // 5), cut.kt, cut.kr, cut.kte, cut.kre,

@@ -1,0 +1,116 @@
+"""Stability lobes: mechacell's full discretization against a plain NumPy one.
+
+The 1-DOF benchmark of the semi-discretization papers (N = 2, Kt = 6e8, Kn = 2e8 N/m²,
+922 Hz, ζ = 0.011, 0.03993 kg; flexible in x) at a/D = 0.05 down-milling, 200 speeds in
+5000-25000 rpm. Both compute the critical depth per speed by the same root search
+(geometric bracket from a quarter of the ZOA floor, then Brent) on the spectral radius
+of a full-discretization monodromy matrix:
+
+* mechacell: ``sdm_lobes`` (second order, exact free flight, nodes at tooth entry and
+  exit, displacement-only history, compiled kernel);
+* plain: the textbook first-order full discretization (Ding et al. 2010) written here
+  in NumPy, as the papers' scripts do it: uniform steps over the tooth period, the whole
+  state in the history, the monodromy as a product of dense step matrices; with the
+  steps it needs to reach 0.5 % (found by doubling, at most 80). It is timed on every
+  tenth speed and its time scaled to the whole grid (it would take many minutes).
+
+Accuracy is against mechacell at a fine discretization. One core (BLAS threads pinned to
+1). Prints wall times, worst depth errors and the ratio. Run:
+``python benchmarks/lobes.py [--speeds 200] [--immersion 0.05]``.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.linalg import expm  # noqa: E402
+from scipy.optimize import brentq  # noqa: E402
+
+from mechacell.machining import Cutting, ModalStructure, Mode, Process, Tool  # noqa: E402
+from mechacell.machining.process import directional_matrix  # noqa: E402
+from mechacell.machining.stability import sdm_lobes, zoa_floor  # noqa: E402
+
+STRUCTURE = ModalStructure((Mode((1.0, 0.0), 922.0, 0.011, 0.03993),), "1 DOF benchmark")
+
+
+def plain_lobes(structure, process, rpm, m, max_depth=0.05, rtol=1e-3):
+    """First-order FDM, uniform grid, full-state history, NumPy only."""
+    a_mat, b_mat, c_mat = structure.statespace()
+    n = a_mat.shape[0]
+    start = 0.25 * zoa_floor(structure, process)[0]
+    out = np.full(len(rpm), np.nan)
+    for i, r in enumerate(rpm):
+        tau = 60.0 / (process.tool.teeth * r)
+        dt = tau / m
+        big = np.zeros((3 * n, 3 * n))
+        big[:n, :n] = a_mat * dt
+        big[:n, n:2 * n] = np.eye(n) * dt
+        big[n:2 * n, 2 * n:] = np.eye(n)
+        e = expm(big)
+        phi, g_all, g1 = e[:n, :n], e[:n, n:2 * n], e[:n, 2 * n:]
+        g0 = g_all - g1
+        phase = 2 * np.pi * r / 60.0 * dt * np.arange(m + 1)
+        kk = [-(b_mat @ h @ c_mat) for h in directional_matrix(process, phase)]
+
+        def rho(a, kk=kk, phi=phi, g0=g0, g1=g1):
+            size = n * (m + 1)
+            psi = np.eye(size)
+            for j in range(m):
+                step = np.zeros((size, size))
+                lhs = np.linalg.inv(np.eye(n) - a * g1 @ kk[j + 1])
+                step[:n, :n] = lhs @ (phi + a * g0 @ kk[j])
+                step[:n, n * (m - 1):n * m] = -lhs @ (a * g1 @ kk[j + 1])
+                step[:n, n * m:] = -lhs @ (a * g0 @ kk[j])
+                step[n:, :n * m] = np.eye(n * m)
+                psi = step @ psi
+            return np.max(np.abs(np.linalg.eigvals(psi))) - 1.0
+
+        a = start
+        while a < max_depth and rho(a * 1.3) < 0:
+            a *= 1.3
+        if a < max_depth:
+            out[i] = brentq(rho, a, a * 1.3, rtol=rtol)
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--speeds", type=int, default=200)
+    ap.add_argument("--immersion", type=float, default=0.05)
+    args = ap.parse_args()
+    process = Process(Tool(2), Cutting(6e8, 2e8), args.immersion, "down")
+    rpm = np.linspace(5000, 25000, args.speeds)
+    sdm_lobes(STRUCTURE, process, rpm[:2])                  # compile outside the timing
+    ref = sdm_lobes(STRUCTURE, process, rpm, steps=80, steps_per_cycle=60).critical_depth_m
+    t0 = time.perf_counter()
+    ours = sdm_lobes(STRUCTURE, process, rpm).critical_depth_m
+    t_ours = time.perf_counter() - t0
+    err_ours = np.nanmax(np.abs(ours / ref - 1))
+    probe = rpm[:: max(1, len(rpm) // 10)]
+    probe_ref = ref[:: max(1, len(rpm) // 10)]
+    m = 20
+    while True:                       # the plain method's steps for 0.5 %
+        t0 = time.perf_counter()
+        plain = plain_lobes(STRUCTURE, process, probe, m)
+        t_probe = time.perf_counter() - t0
+        err_plain = np.nanmax(np.abs(plain / probe_ref - 1))
+        if err_plain <= 5e-3 or m >= 80:
+            break
+        m *= 2
+    t_plain = t_probe * len(rpm) / len(probe)
+    print(f"1-DOF benchmark, a/D = {args.immersion}, down, {len(rpm)} speeds, one core")
+    print(f"  mechacell sdm_lobes     {t_ours:8.2f} s   worst depth error {err_ours:.2%}")
+    print(f"  plain NumPy FDM (m={m:3d}) {t_plain:8.2f} s   worst depth error {err_plain:.2%}"
+          f"   (timed on {len(probe)} speeds, scaled)")
+    print(f"  ratio plain / mechacell {t_plain / t_ours:8.1f}x")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,139 @@
+"""mechacell's devices as the structure at the tool point, and what they buy in depth.
+
+The spindle platform carries the tool: each of its two axes (x, y; the prototype's axes
+share one design) is the primary structure with the inertial device absent (the primary
+alone), passive (the absorber mass on its flexures, the stack short-circuited), or
+active under a designed controller (P, P/PD, cascade). An active axis is a
+:class:`~.structure.SampledStructure`: the continuous electromechanical plant with its
+accelerometer band limits, the controller sampled at the campaign's rate, its command
+held. The limits (stroke, voltage, current) are left out here: the lobes are the linear
+border; where a limit binds, the time domain on the simulator says so (not yet wired).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import block_diag
+
+from ..errors import InputError
+from .process import Process
+from .stability import Lobes, lobes
+from .structure import SampledStructure, StateSpaceStructure
+
+__all__ = ["spindle_structures", "DeviceGain", "device_gain", "SPINDLE_CONTROLLERS"]
+
+SPINDLE_CONTROLLERS = ("pd", "p", "cascade")
+
+
+def _two_axes(a, b, c) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The same axis in x and in y, uncoupled."""
+    return block_diag(a, a), block_diag(b, b), block_diag(c, c)
+
+
+def _passive(axis, configuration: str, name: str) -> StateSpaceStructure:
+    from ..devices.spindle.model import INPUTS, OUTPUTS
+
+    ss = axis.statespace(configuration)
+    a = np.asarray(ss.A)
+    b = np.asarray(ss.B)[:, [INPUTS.index("f_ext")]]
+    c = np.asarray(ss.C)[[OUTPUTS.index("x1")]]
+    return StateSpaceStructure(*_two_axes(a, b, c), name=name)
+
+
+def _active(camp, controller: str) -> SampledStructure:
+    import control
+
+    from ..devices.spindle.model import INPUTS, OUTPUTS
+    from ..scenarios.spindle.design import _discrete, cascade_controller
+    from ..sim.plant import Sensor
+
+    ax = camp.axis_for(controller)
+    d = camp.design(controller)
+    if controller == "cascade":
+        measured = ("aa", "a1")
+        ctrl = cascade_controller(ax, d.inner, d.outer_kp, d.observer_pole_hz,
+                                  d.integrator_corner_hz, camp.dt)
+    else:
+        measured = ("a1",)
+        ctrl = d.controller()
+    k = _discrete(ctrl, camp.dt)
+    sensors = [Sensor(OUTPUTS.index(m), bandwidth_hz=ax.accel_bandwidth_hz, name=m)
+               for m in measured]
+    plant = ax.plant("active", hysteresis=False, creep=False,
+                     sensors=sensors).with_sensor_states()
+    sys = control.ss(plant.system)
+    a = np.asarray(sys.A)
+    b_u = np.asarray(sys.B)[:, [INPUTS.index("v")]]
+    b_f = np.asarray(sys.B)[:, [INPUTS.index("f_ext")]]
+    c_r = np.asarray(sys.C)[[OUTPUTS.index("x1")]]
+    c_y = np.asarray(sys.C)[[sn.output for sn in plant.sensors]]
+    if np.any(np.asarray(sys.D)[[sn.output for sn in plant.sensors]][:, [INPUTS.index("v")]]):
+        raise InputError("the measurement reads the command directly; not a sampled loop")
+    ak, bk, ck, dk = (np.asarray(x) for x in (k.A, k.B, k.C, k.D))
+    a2, bf2, cr2 = _two_axes(a, b_f, c_r)
+    bu2 = block_diag(b_u, b_u)
+    cy2 = block_diag(c_y, c_y)
+    ctrl2 = (block_diag(ak, ak), block_diag(bk, bk), block_diag(ck, ck), block_diag(dk, dk))
+    return SampledStructure(a2, bf2, bu2, cr2, cy2, ctrl2, camp.dt,
+                            name=f"spindle platform, active ({controller})")
+
+
+def spindle_structures(controllers=("pd",), campaign=None) -> dict:
+    """``{"absent": ..., "passive": ..., "active (pd)": ...}``: the spindle platform's
+    primary structure at the tool point in each configuration."""
+    from ..scenarios.spindle.campaign import SpindleCampaign
+
+    camp = campaign or SpindleCampaign()
+    out = {"absent": _passive(camp.axis, "primary", "spindle primary, device absent"),
+           "passive": _passive(camp.axis, "passive", "spindle platform, passive")}
+    for c in controllers:
+        if c not in SPINDLE_CONTROLLERS:
+            raise InputError(f"--controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
+                             f", got {c!r} (the active resonator has no linear design "
+                             "to set in the loop yet)")
+        out[f"active ({c})"] = _active(camp, c)
+    return out
+
+
+@dataclass
+class DeviceGain:
+    """Lobes per configuration and the lowest critical depth's ratios."""
+
+    lobes: dict[str, Lobes]
+    process: Process
+    method: str
+    notes: list[str] = field(default_factory=list)
+
+    def min_depth_m(self, name: str) -> float:
+        return self.lobes[name].min_critical_depth_m
+
+    def gain(self, name: str, over: str = "passive") -> float:
+        return self.min_depth_m(name) / self.min_depth_m(over)
+
+    def as_dict(self) -> dict:
+        """``{"configurations": {name: {"min_critical_depth_mm", "best_pocket",
+        "lobes"}}, "gain": active over passive, "gain_over_absent", ...}`` (with several
+        active configurations, ``gain`` maps each to its ratio)."""
+        conf = {k: {"min_critical_depth_mm": lob.as_dict()["min_critical_depth_mm"],
+                    "best_pocket": {"rpm": lob.best_pocket[0],
+                                    "depth_mm": lob.best_pocket[1] * 1e3},
+                    "lobes": lob.as_dict()} for k, lob in self.lobes.items()}
+        active = [k for k in self.lobes if k.startswith("active")]
+        gain = {k: self.gain(k) for k in active}
+        over_absent = {k: self.gain(k, "absent") for k in active}
+        one = len(active) == 1
+        return {"method": self.method, "configurations": conf,
+                "gain": gain[active[0]] if one else gain,
+                "gain_over_absent": over_absent[active[0]] if one else over_absent,
+                "notes": self.notes}
+
+
+def device_gain(structures: dict, process: Process, rpm, method: str = "sdm",
+                **kw) -> DeviceGain:
+    """The lobes of every configuration on one speed grid and the gains of the active
+    ones over the passive device and over the bare structure."""
+    out = {name: lobes(s, process, rpm, method, **kw) for name, s in structures.items()}
+    notes = [f"{k}: {n}" for k, lob in out.items() for n in lob.notes]
+    return DeviceGain(out, process, method, notes)

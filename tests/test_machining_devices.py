@@ -1,0 +1,70 @@
+"""The devices as the structure at the tool: their models, their lobes, checked in time."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from mechacell.cli.main import app
+from mechacell.machining import sdm_lobes
+from mechacell.machining.devices import device_gain, spindle_structures
+from mechacell.machining.files import default_process
+from mechacell.machining.timedomain import simulate_milling
+
+
+@pytest.fixture(scope="module")
+def spindle():
+    from mechacell.scenarios.spindle.campaign import SpindleCampaign
+
+    camp = SpindleCampaign()
+    return camp, spindle_structures(("pd",), camp)
+
+
+def test_the_structures_are_the_campaigns_models(spindle):
+    """Absent and passive are the axis's own force responses; the active one's sampled
+    response is the closed loop the P/PD was designed on (campaign.bode)."""
+    camp, s = spindle
+    f = np.array([40.0, 66.0, 73.0, 90.0, 150.0, 400.0])
+    bode = camp.bode(f, "pd")
+    for name, key in (("absent", "primary"), ("passive", "passive"), ("active (pd)", "active")):
+        g = s[name].frf(f)
+        assert np.allclose(np.abs(g[:, 0, 0]), np.asarray(bode[key]).ravel(), rtol=1e-9)
+        assert np.allclose(g[:, 0, 0], g[:, 1, 1]) and np.all(g[:, 0, 1] == 0)
+
+
+def test_active_lobes_agree_with_the_time_domain(spindle):
+    """Ten points 10 % either side of the active device's border: the sampled loop in
+    both, its command held between samples."""
+    _, s = spindle
+    pr = default_process("spindle-demo")
+    lob = sdm_lobes(s["active (pd)"], pr, [1800.0, 2600.0, 3300.0, 4200.0, 5500.0])
+    verdicts = [simulate_milling(s["active (pd)"], pr, r, f * a).chatter == (f > 1)
+                for r, a in zip(lob.rpm, lob.critical_depth_m, strict=True)
+                for f in (0.9, 1.1)]
+    assert np.mean(verdicts) >= 0.95
+
+
+def test_gain_is_the_ratio_of_lowest_depths(spindle):
+    _, s = spindle
+    res = device_gain(s, default_process("spindle-demo"), np.arange(1500.0, 6001.0, 500.0))
+    out = res.as_dict()
+    low = {k: v["min_critical_depth_mm"] for k, v in out["configurations"].items()}
+    assert out["gain"] == pytest.approx(low["active (pd)"] / low["passive"])
+    assert out["gain_over_absent"] == pytest.approx(low["active (pd)"] / low["absent"])
+    assert out["gain"] > 1.2           # the P/PD raises the lowest border (measured: 1.7)
+
+
+def test_cli_compare_json(tmp_path):
+    res = CliRunner().invoke(app, ["chatter", "compare", "--device", "spindle",
+                                   "--controller", "pd", "--rpm", "2000:5000:1500",
+                                   "--method", "zoa", "--plot", str(tmp_path / "g.png"),
+                                   "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output)
+    assert set(out["configurations"]) == {"absent", "passive", "active"}
+    for conf in out["configurations"].values():
+        assert {"min_critical_depth_mm", "lobes"} <= set(conf)
+    assert isinstance(out["gain"], float) and (tmp_path / "g.png").exists()
+    bad = CliRunner().invoke(app, ["chatter", "compare", "--controller", "ara"])
+    assert bad.exit_code == 2 and "linear design" in bad.output
