@@ -68,3 +68,15 @@ def test_cli_compare_json(tmp_path):
     assert isinstance(out["gain"], float) and (tmp_path / "g.png").exists()
     bad = CliRunner().invoke(app, ["chatter", "compare", "--controller", "ara"])
     assert bad.exit_code == 2 and "linear design" in bad.output
+
+
+@pytest.mark.slow
+def test_reproduce_has_a_chatter_section_outside_the_tally(tmp_path):
+    from mechacell.report.experiments import chatter
+
+    res = chatter("quick", tmp_path)
+    assert res.counts() == (0, 0)                      # not counted in the thesis tally
+    by = {(n.case.get("configuration"), n.quantity): n.ours for n in res.numbers}
+    assert by[("active (pd)", "gain in lowest depth over passive")] > 1.2
+    assert by[(None, "time-domain checks agreeing with the border")] >= 95.0
+    assert (tmp_path / "chatter_spindle_lobes.png").exists()

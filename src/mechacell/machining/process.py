@@ -19,23 +19,9 @@ from typing import Literal
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, require_int, require_positive
 
 __all__ = ["Tool", "Cutting", "Process", "directional_matrix", "mean_directional_matrix"]
-
-
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0:
-        raise InputError(f"{name} must be a positive number, got {value!r}")
-    return value
-
-
-def _non_negative(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value < 0:
-        raise InputError(f"{name} must be zero or positive, got {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -51,10 +37,8 @@ class Tool:
     pitch_deg: tuple[float, ...] | None = None
 
     def __post_init__(self):
-        if isinstance(self.teeth, bool) or int(self.teeth) != self.teeth or self.teeth < 1:
-            raise InputError(f"the tool needs a whole number of teeth >= 1, got "
-                             f"{self.teeth!r}")
-        _positive("the tool diameter", self.diameter_m)
+        require_int("the number of teeth", self.teeth, low=1)
+        require_positive("the tool diameter", self.diameter_m)
         if self.pitch_deg is not None:
             p = np.asarray(self.pitch_deg, dtype=float)
             if p.size != self.teeth or not np.all(np.isfinite(p)) or np.any(p <= 0) \
@@ -85,10 +69,9 @@ class Cutting:
     source: str = ""
 
     def __post_init__(self):
-        _positive("Kt", self.kt)
-        _non_negative("Kr", self.kr)
-        _non_negative("Kte", self.kte)
-        _non_negative("Kre", self.kre)
+        require_positive("Kt", self.kt)
+        for name in ("kr", "kte", "kre"):
+            require_positive(name.capitalize(), getattr(self, name), allow_zero=True)
 
 
 @dataclass(frozen=True)
@@ -113,7 +96,7 @@ class Process:
                              f"{self.immersion!r}")
         if self.milling not in ("down", "up"):
             raise InputError(f"milling must be 'down' or 'up', got {self.milling!r}")
-        _non_negative("the feed per tooth", self.feed_per_tooth_m)
+        require_positive("the feed per tooth", self.feed_per_tooth_m, allow_zero=True)
 
     @property
     def angles(self) -> tuple[float, float]:

@@ -33,7 +33,10 @@ from numba import njit
 from ..errors import InputError
 from .process import Process
 
-__all__ = ["MillingRun", "simulate_milling"]
+__all__ = ["MillingRun", "simulate_milling", "MAX_STEPS"]
+
+#: the longest run (its time series hold 40 bytes a step)
+MAX_STEPS = 20_000_000
 
 
 @njit(cache=True)
@@ -203,6 +206,10 @@ def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
     x0 = 1e-9 * rng.standard_normal(n) / max(1.0, float(np.abs(c_mat).max()))
     cut = process.cutting
     n_steps = int(periods) * steps_per_tooth
+    if n_steps > MAX_STEPS:
+        raise InputError(f"{periods} tooth periods of {steps_per_tooth} steps are "
+                         f"{n_steps:.3g} steps; at most {MAX_STEPS:.0e}: ask for fewer "
+                         "periods")
     out, force, jumps, fail = _mill(phis, gam, g0, g1,
                                     np.ascontiguousarray(c_mat, dtype=float), offsets,
                                     steps_per_tooth, n_steps, float(depth_m),

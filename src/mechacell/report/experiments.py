@@ -433,5 +433,58 @@ def ik(profile: str, out: Path) -> ExperimentResult:
     return res
 
 
+# --- beyond the thesis: chatter --------------------------------------------------------
+def chatter(profile: str, out: Path) -> ExperimentResult:
+    """The spindle platform's lobes with the device absent, passive and active: what it
+    buys in depth of cut (numbers of mechacell's only, not counted in the thesis tally)."""
+    from ..machining import rpm_grid
+    from ..machining.devices import device_gain, spindle_structures
+    from ..machining.files import default_process
+    from ..machining.timedomain import simulate_milling
+    from . import chatter_figures as cf
+
+    res = ExperimentResult("chatter", "Beyond the thesis: chatter on the spindle platform")
+    process = default_process("spindle-demo")
+    rpm = rpm_grid("1500:6000:150" if profile == "quick" else "1000:8000:50")
+    structures = spindle_structures(("pd", "cascade"))
+    gains = device_gain(structures, process, rpm, "sdm")
+    for name, lob in gains.lobes.items():
+        case = {"subject": "spindle platform", "configuration": name}
+        res.numbers.append(Comparison(case, "lowest critical depth", None,
+                                      lob.min_critical_depth_m * 1e3, "mm"))
+        speed, depth = lob.best_pocket
+        res.numbers.append(Comparison(case, f"best pocket (at {speed:.0f} rpm)", None,
+                                      depth * 1e3, "mm"))
+        if name.startswith("active"):
+            res.numbers.append(Comparison(case, "gain in lowest depth over passive", None,
+                                          gains.gain(name), "×"))
+    # the border checked in time, 10 % either side, at the active designs' lowest points
+    agree, tried = 0, 0
+    for name, lob in gains.lobes.items():
+        if not name.startswith("active"):
+            continue
+        for k in np.argsort(lob.critical_depth_m)[:2]:
+            for f in (0.9, 1.1):
+                run = simulate_milling(structures[name], process, float(lob.rpm[k]),
+                                       f * float(lob.critical_depth_m[k]))
+                agree += run.chatter == (f > 1)
+                tried += 1
+    res.numbers.append(Comparison({"subject": "spindle platform"},
+                                  "time-domain checks agreeing with the border", None,
+                                  100.0 * agree / tried, "%"))
+    _fig(res, cf.plot_lobes(gains.lobes, "Spindle platform: stable below each curve"),
+         out / "chatter_spindle_lobes.png", "Lobes with the device absent, passive and "
+         "active (P/PD, cascade), full discretization")
+    res.notes.append(
+        f"Process: {process.tool.teeth} teeth, {process.tool.diameter_m * 1e3:g} mm, "
+        f"ae/D = {process.immersion:g}, {process.milling}-milling, "
+        f"{process.cutting.source.split(':')[0]} (data/machining/processes/"
+        "spindle-demo.toml, chosen: the thesis names no cut); speeds "
+        f"{rpm[0]:.0f}-{rpm[-1]:.0f} rpm. The lobes are the linear border: the stack's "
+        "stroke, voltage and current limits are not in them. See docs/chatter.md.")
+    res.notes += gains.notes
+    return res
+
+
 EXPERIMENTS = {"piezo": piezo, "spindle": spindle, "spindle-benches": spindle_benches,
-               "awh": awh, "robots": robots, "ik": ik}
+               "awh": awh, "robots": robots, "ik": ik, "chatter": chatter}

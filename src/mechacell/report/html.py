@@ -48,7 +48,8 @@ def _section(r: ExperimentResult) -> str:
     ok, n = r.counts()
     state = (f'<span class="failed">failed: {html.escape(r.error or "")}</span>'
              if r.status == "failed" else
-             f'<span class="ok">{ok} of {n} published numbers within tolerance</span>')
+             (f'<span class="ok">{ok} of {n} published numbers within tolerance</span>'
+              if n else "beyond the thesis: mechacell's numbers only"))
     parts = [f'<section id="{r.name}" class="experiment"><h2>{html.escape(r.title)}</h2>',
              f"<p>{state} · {r.seconds:.1f} s</p>"]
     if r.numbers:
