@@ -8,7 +8,9 @@ asymmetric) for a 100 Hz, 0-150 V sine sampled at 10 kHz:
 * plain Python: the very same kernel source run with ``NUMBA_DISABLE_JIT=1`` in a child
   process (so the two cannot drift apart).
 
-Prints samples/s, the ratios and the largest output difference. Run:
+Then the Prandtl-Ishlinskii kernel (20 play operators) and its exact inverse on the same
+sine, beside Bouc-Wen's rate. Prints samples/s, the ratios and the largest output
+difference. Run:
 ``python benchmarks/hysteresis.py [--seconds 10]``.
 """
 
@@ -82,6 +84,24 @@ def run_python(n):
     return np.array(res["y"]), res["wall"]
 
 
+def run_pi(n, operators=20):
+    """The classical PI kernel (20 play operators) and its exact inverse on the same sine."""
+    from mechacell.piezo.prandtl_ishlinskii import PrandtlIshlinskii
+
+    _, v = _signal(n)
+    r = np.arange(operators) * 150.0 / (2 * operators)
+    pi = PrandtlIshlinskii(r, np.r_[0.2e-6, np.full(operators - 1, 0.01e-6)])
+    pi.run(v[:100])
+    pi.inverse(pi.run(v[:100]))        # compile outside the timing
+    t0 = time.perf_counter()
+    x = pi.run(v)
+    w_run = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    back = pi.inverse(x)
+    w_inv = time.perf_counter() - t0
+    return n / w_run, n / w_inv, float(np.max(np.abs(back - v)))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=200.0, help="simulated seconds (kernel)")
@@ -101,6 +121,10 @@ def main():
     print(f"  plain Python     : {rate_p:12.4g} samples/s  ratio {rate_k / rate_p:8.0f}x  "
           f"max diff {np.max(np.abs(y_p - y_k[:n_peer])) / scale:.1e} of range")
     print(f"  goal >= 1e7 samples/s on one core: {'met' if rate_k >= 1e7 else 'NOT met'}")
+    pi_run, pi_inv, err = run_pi(n_kernel)
+    print("Prandtl-Ishlinskii (20 play operators), same sine")
+    print(f"  mechacell kernel : {pi_run:12.4g} samples/s  ({pi_run / rate_k:.2f}x Bouc-Wen)")
+    print(f"  exact inverse    : {pi_inv:12.4g} samples/s  round trip {err:.1e} V")
 
 
 if __name__ == "__main__":

@@ -16,7 +16,8 @@ of a full-discretization monodromy matrix:
 
 Accuracy is against mechacell at a fine discretization. One core (BLAS threads pinned to
 1). Prints wall times, worst depth errors and the ratio. Run:
-``python benchmarks/lobes.py [--speeds 200] [--immersion 0.05]``.
+``python benchmarks/lobes.py [--speeds 200] [--immersion 0.05] [--device]`` (``--device``
+also times the spindle platform's active P/PD structure, 26 states with its controller).
 """
 
 from __future__ import annotations
@@ -84,6 +85,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--speeds", type=int, default=200)
     ap.add_argument("--immersion", type=float, default=0.05)
+    ap.add_argument("--device", action="store_true",
+                    help="also time the spindle platform's active structure")
     args = ap.parse_args()
     process = Process(Tool(2), Cutting(6e8, 2e8), args.immersion, "down")
     rpm = np.linspace(5000, 25000, args.speeds)
@@ -110,6 +113,17 @@ def main():
     print(f"  plain NumPy FDM (m={m:3d}) {t_plain:8.2f} s   worst depth error {err_plain:.2%}"
           f"   (timed on {len(probe)} speeds, scaled)")
     print(f"  ratio plain / mechacell {t_plain / t_ours:8.1f}x")
+    if args.device:
+        from mechacell.machining.devices import spindle_structures
+        from mechacell.machining.files import default_process
+
+        active = spindle_structures(("pd",))["active (pd)"]
+        n = sum(active.sizes)
+        grid = np.linspace(1500, 12000, args.speeds)
+        t0 = time.perf_counter()
+        lob = sdm_lobes(active, default_process("spindle-demo"), grid)
+        print(f"spindle platform, active P/PD ({n} states, sampled at 10 kHz), "
+              f"{lob.rpm.size} speeds in 1500-12000 rpm: {time.perf_counter() - t0:.1f} s")
 
 
 if __name__ == "__main__":

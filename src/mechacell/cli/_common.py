@@ -43,30 +43,36 @@ def print_json(obj) -> None:
     sys.stdout.write(json.dumps(obj, default=_default, indent=2) + "\n")
 
 
-def _fail(message: str, code: int):
+def _fail(message: str, code: int, as_json: bool = False, kind: str = ""):
+    """One line on stderr; with ``--json`` also ``{"error": {...}}`` on stdout, so a
+    script reading the JSON learns what went wrong."""
     err_console.print(styled("error:", "bold red", f" {message}"), highlight=False)
+    if as_json:
+        print_json({"error": {"message": message, "exit_code": code, "kind": kind}})
     raise typer.Exit(code) from None
 
 
 def friendly_errors(fn):
     """Turn library errors into one line on stderr and the error class's exit code (see
     :mod:`mechacell.errors`), file-system errors into exit 2, Ctrl-C into exit 130; never
-    a traceback."""
+    a traceback. A command run with ``--json`` also prints the error as JSON on stdout."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
+        as_json = bool(kwargs.get("json_out"))
         try:
             return fn(*args, **kwargs)
         except MechacellError as e:
-            _fail(str(e), e.exit_code)
+            _fail(str(e), e.exit_code, as_json, type(e).__name__)
         except OSError as e:
             what = f"{e.strerror or e}" if e.filename is None else f"{e.strerror}: {e.filename}"
-            _fail(what, EXIT_BAD_INPUT)
+            _fail(what, EXIT_BAD_INPUT, as_json, "OSError")
         except MemoryError:
-            _fail("out of memory: ask for less (a smaller --n, fewer samples)", EXIT_BAD_INPUT)
+            _fail("out of memory: ask for less (a smaller --n, fewer samples)", EXIT_BAD_INPUT,
+                  as_json, "MemoryError")
         except KeyboardInterrupt:
             _fail("interrupted; finished files are kept, partial ones removed",
-                  EXIT_INTERRUPTED)
+                  EXIT_INTERRUPTED, as_json, "KeyboardInterrupt")
 
     return wrapper
 

@@ -7,7 +7,8 @@ from pathlib import Path
 import typer
 from rich.table import Table
 
-from ._common import FORCE, check_outputs, console, friendly_errors, print_json
+from ..errors import InputError
+from ._common import FORCE, check_outputs, console, friendly_errors, print_json, styled
 
 app = typer.Typer(help="Piezo stack actuators: hysteresis, creep, amplifiers.",
                   no_args_is_help=True)
@@ -17,51 +18,86 @@ app = typer.Typer(help="Piezo stack actuators: hysteresis, creep, amplifiers.",
 @friendly_errors
 def fit_hysteresis_cmd(
     data: Path = typer.Argument(..., help="CSV with columns t,v,x (s, V, µm) or a .mat file"),
-    model: str = typer.Option("asymmetric", help="generalized | asymmetric | rate-dependent"),
-    starts: int = typer.Option(8, help="number of seeded least-squares starts"),
+    model: str = typer.Option("auto", help="auto (every model, the best on held-out data) "
+                              "| pi | pi-asymmetric | pi-rate | generalized | asymmetric | "
+                              "rate-dependent"),
+    validate: Path = typer.Option(None, help="validate on this record instead of the "
+                                  "last part of DATA"),
+    split: float = typer.Option(0.7, help="share of DATA fitted when there is no "
+                                "--validate record (the rest is held out)"),
+    warmup: float = typer.Option(None, help="seconds left out of every error at the start "
+                                 "(default: half a period of the input)"),
+    starts: int = typer.Option(4, help="number of seeded least-squares starts (Bouc-Wen)"),
     seed: int = typer.Option(0, help="seed of the random starts"),
-    fix_n: float = typer.Option(None, help="hold the exponent n at this value (thesis: 1)"),
+    fix_n: float = typer.Option(None, help="hold the Bouc-Wen exponent n (thesis: 1)"),
     x_unit: str = typer.Option("um", help="unit of x in the file: um, mm, m, nm"),
     t_signal: str = typer.Option("t", help="name of the time vector or dSPACE signal"),
     v_signal: str = typer.Option("v", help="name of the voltage vector or dSPACE signal"),
     x_signal: str = typer.Option("x", help="name of the displacement vector or dSPACE signal"),
     plot: Path = typer.Option(None, help="write the measured and fitted loop to this PNG"),
     force: bool = FORCE,
-    json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
+    json_out: bool = typer.Option(False, "--json", help="print one JSON object (errors "
+                                  "too)"),
 ):
-    """Fit a Bouc-Wen hysteresis model to a measured voltage/displacement record."""
+    """Fit hysteresis models to a measured record and judge them on data they did not see."""
     check_outputs(force, plots=[plot])
     from ..io.measurements import read_loop
-    from ..piezo.identify import PARAM_UNITS, fit_hysteresis
+    from ..piezo.identify import PARAM_UNITS
+    from ..piezo.model_choice import MODELS, choose_model, fit_model, warmup_s
 
-    rec = read_loop(data, signals={"t": t_signal, "v": v_signal, "x": x_signal}, x_unit=x_unit)
-    fit = fit_hysteresis(rec, model, n_starts=starts, seed=seed,
-                         fixed=None if fix_n is None else {"n": fix_n})
-    params = fit.params_um()
-    result = {"model": fit.variant, "params": params,
-              "units": {k: PARAM_UNITS[k] for k in params},
-              "rmse_um": fit.rmse * 1e6, "rmse_pct_of_range": fit.rmse_pct_of_range,
-              "n_samples": int(rec.t.size), "resampled": fit.resampled}
+    if model != "auto" and model not in MODELS:
+        raise InputError(f"unknown model {model!r}; choose from auto, {', '.join(MODELS)}")
+    signals = {"t": t_signal, "v": v_signal, "x": x_signal}
+    rec = read_loop(data, signals=signals, x_unit=x_unit)
+    other = read_loop(validate, signals=signals, x_unit=x_unit) if validate else None
+    kw = {"validate": other, "split": split, "warmup": warmup, "n_starts": starts,
+          "seed": seed, "fixed": None if fix_n is None else {"n": fix_n}}
+    if model == "auto":
+        chosen, fits = choose_model(rec, **kw)
+    else:
+        chosen = fit_model(model, rec, **kw)
+        fits = [chosen]
+    params = chosen.params
+    units = {k: PARAM_UNITS[k] for k in params if k in PARAM_UNITS}
+    result = {"model": chosen.model, "params": params, "units": units,
+              "rmse_um": chosen.fit_rmse * 1e6, "rmse_pct_of_range": chosen.fit_pct,
+              "validation": chosen.as_dict()["validation"],
+              "validated_on": str(validate) if validate else f"the last {1 - split:.0%} of "
+                              f"{data.name}",
+              "warmup_s": warmup_s(rec.resampled()) if warmup is None else warmup,
+              "warnings": chosen.warnings, "models": [f.as_dict() for f in fits],
+              "n_samples": int(rec.t.size), "resampled": not rec.is_uniform()}
     if plot is not None:
         from ..report import piezo_figures as figs
 
         r = rec.resampled()
-        figs.save(figs.plot_fit(r.v, r.x, fit.predict(r.v, r.dt),
-                                f"{fit.variant} Bouc-Wen fit, RMSE {result['rmse_um']:.3g} µm"),
+        figs.save(figs.plot_fit(r.v, r.x, chosen.predictor(r.v, r.dt),
+                                f"{chosen.model} fit, validation RMSE "
+                                f"{chosen.val_rmse * 1e6:.3g} µm"),
                   plot, overwrite=force)
         result["plot"] = str(plot)
     if json_out:
         print_json(result)
         return
-    table = Table(title=f"{fit.variant} Bouc-Wen fit of {data.name}")
-    table.add_column("parameter")
-    table.add_column("value", justify="right")
-    table.add_column("unit")
-    for k, v in params.items():
-        table.add_row(k, f"{v:.6g}", PARAM_UNITS[k])
+    table = Table(title=f"hysteresis models for {data.name}, judged on "
+                        f"{result['validated_on']}")
+    for col in ("model", "parameters", "fit % of range", "validation % of range",
+                "warnings", "s"):
+        table.add_column(col, justify="right" if col != "model" else "left")
+    for f in sorted(fits, key=lambda f: f.val_rmse):
+        mark = " (chosen)" if f is chosen else ""
+        table.add_row(f.model + mark, str(f.n_params), f"{f.fit_pct:.3f}",
+                      f"{f.val_pct:.3f}", str(len(f.warnings)), f"{f.seconds:.1f}")
     console.print(table)
+    scalars = {k: v for k, v in params.items() if not isinstance(v, list)}
+    console.print("parameters: " + ", ".join(
+        f"{k} = {v:.6g}" + (f" {units[k]}" if k in units else "") for k, v in scalars.items()))
     console.print(f"RMSE {result['rmse_um']:.4g} µm = {result['rmse_pct_of_range']:.3g} % of "
-                  f"the displacement range ({rec.t.size} samples)")
+                  f"the displacement range on the fitted data; "
+                  f"{chosen.val_rmse * 1e6:.4g} µm = {chosen.val_pct:.3g} % held out "
+                  f"({rec.t.size} samples)")
+    for w in chosen.warnings:
+        console.print(styled("warning:", "bold yellow", f" {w}"))
 
 
 @app.command("loop")

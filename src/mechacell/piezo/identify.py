@@ -42,6 +42,8 @@ class HysteresisFit:
     rmse_pct_of_range: float
     n_starts: int
     resampled: bool
+    #: why not to trust the fit: a parameter on its search bound, a negative gain
+    warnings: tuple[str, ...] = ()
 
     def predict(self, v, dt: float) -> np.ndarray:
         """Displacement [m] the fitted model gives for voltage samples ``v``."""
@@ -74,7 +76,7 @@ def _sim(theta: dict, v, dt, params_buf, state_buf, out_h, out_u):
 
 def fit_hysteresis(data: LoopData | tuple, variant: str = "asymmetric", *, n_starts: int = 8,
                    seed: int = 0, fixed: dict[str, float] | None = None,
-                   max_nfev: int = 400) -> HysteresisFit:
+                   max_nfev: int = 400, warmup_s: float = 0.0) -> HysteresisFit:
     """Fit a Bouc-Wen variant to a record.
 
     Parameters
@@ -84,6 +86,8 @@ def fit_hysteresis(data: LoopData | tuple, variant: str = "asymmetric", *, n_sta
     n_starts : number of seeded least-squares starts; the best is kept
     seed : seed of the random starts
     fixed : parameters held at a given value, e.g. ``{"n": 1.0}`` (the thesis's choice)
+    warmup_s : seconds at the start left out of the residual (the model starts from an
+        assumed state)
 
     Returns
     -------
@@ -112,6 +116,9 @@ def fit_hysteresis(data: LoopData | tuple, variant: str = "asymmetric", *, n_sta
         raise InputError("the record has no voltage or no displacement variation to fit")
     vn = np.ascontiguousarray(data.v / v_scale)
     xn = (data.x - x_mean) / x_scale
+    use = data.t >= data.t[0] + warmup_s
+    if np.count_nonzero(use) < 10:
+        raise InputError(f"the warm-up ({warmup_s:g} s) leaves too few samples to fit")
     duration = data.t[-1] - data.t[0]
 
     free = [k for k in _NONLINEAR if (k in VARIANTS[variant] and k not in fixed)]
@@ -139,16 +146,16 @@ def fit_hysteresis(data: LoopData | tuple, variant: str = "asymmetric", *, n_sta
     def solve_linear(theta):
         if not _sim(theta, vn, dt, pbuf, sbuf, h, u):
             return None
-        a = np.column_stack([ones, u])
-        coef, *_ = np.linalg.lstsq(a, xn - h, rcond=None)
+        a = np.column_stack([ones, u])[use]
+        coef, *_ = np.linalg.lstsq(a, (xn - h)[use], rcond=None)
         return coef
 
     def resid(p):
         theta = theta_of(p)
         coef = solve_linear(theta)
         if coef is None:
-            return np.full_like(xn, 10.0)
-        return coef[0] + coef[1] * u + h - xn
+            return np.full(np.count_nonzero(use), 10.0)
+        return (coef[0] + coef[1] * u + h - xn)[use]
 
     rng = np.random.default_rng(seed)
     starts = []
@@ -183,7 +190,16 @@ def fit_hysteresis(data: LoopData | tuple, variant: str = "asymmetric", *, n_sta
     model = norm.rescaled_input(v_scale).rescaled_output(x_scale)
     offset = x_mean + x_scale * float(coef[0])
     fit = HysteresisFit(variant, model, offset, 0.0, 0.0, len(starts), resampled)
-    err = fit.predict(data.v, dt) - data.x
+    err = (fit.predict(data.v, dt) - data.x)[use]
     rmse = float(np.sqrt(np.mean(err**2)))
+    warns = [f"{k} ended at its search bound ({edge:g} in units of the normalised "
+             "record): the best fit lies beyond the range searched, so the error depends "
+             "on that limit and the parameters mean nothing physically"
+             for k, val in zip(free, best.x, strict=True)
+             for edge in bounds[k] if abs(val - edge) <= 0.01 * (bounds[k][1] - bounds[k][0])
+             and not (k == "tau" and edge == 0.0 and variant != "rate-dependent")]
+    if coef[1] < 0:
+        warns.append(f"the linear gain k1 is negative ({model.k1 * 1e6:.3g} µm/V): the "
+                     "hysteresis term carries the whole stroke, an unphysical split")
     return HysteresisFit(variant, model, offset, rmse, 100.0 * rmse / x_scale, len(starts),
-                         resampled)
+                         resampled, tuple(warns))

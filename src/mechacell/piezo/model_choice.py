@@ -1,0 +1,271 @@
+"""Which hysteresis model fits a measured record best, judged on data the fit did not see.
+
+Every model is fitted on the identification data and scored on held-out data: the later
+part of the record (``split``, default 70 % / 30 %) or another record (``validate``). The
+first half period of the input (the warm-up: every model starts from an assumed state)
+is left out of both errors. ``auto`` fits every model and keeps the one with the lowest
+validation error, a tie (within ``TIE``) going to the one with fewer parameters.
+
+Each fit says when not to trust it (``warnings``): a Bouc-Wen parameter on the edge of
+its search range (the best fit lies beyond it, the parameters mean nothing physically), a
+negative linear gain, a residual that drifts or follows the input's rate (a lag or creep
+the model does not have).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from ..errors import InputError
+from ..io.measurements import LoopData
+from .prandtl_ishlinskii import PIModel, PrandtlIshlinskii, lag_input, play_matrix
+
+__all__ = ["ModelFit", "MODELS", "fit_model", "choose_model", "fit_pi", "warmup_s", "TIE"]
+
+#: the models, simplest first (parameters: PI's weights and offset; Bouc-Wen's in
+#: ``hysteresis.VARIANTS`` plus x0 and k1)
+MODELS = ("generalized", "asymmetric", "rate-dependent", "pi", "pi-asymmetric", "pi-rate")
+PI_MODELS = ("pi", "pi-asymmetric", "pi-rate")
+#: validation errors within this share of each other are a tie
+TIE = 0.02
+#: play operators of the PI fit
+PI_OPERATORS = 20
+
+
+@dataclass
+class ModelFit:
+    """One model fitted and judged: errors in m and % of the displacement range."""
+
+    model: str
+    n_params: int
+    params: dict
+    fit_rmse: float
+    fit_pct: float
+    val_rmse: float
+    val_pct: float
+    seconds: float
+    warnings: list[str] = field(default_factory=list)
+    predictor: object = None
+    #: the validation record's sensor zero re-referenced (another record only) [m]
+    val_offset: float = 0.0
+
+    def as_dict(self) -> dict:
+        return {"model": self.model, "n_params": self.n_params,
+                "rmse_um": self.fit_rmse * 1e6, "rmse_pct_of_range": self.fit_pct,
+                "validation": {"rmse_um": self.val_rmse * 1e6,
+                               "rmse_pct_of_range": self.val_pct,
+                               "offset_removed_um": self.val_offset * 1e6},
+                "seconds": self.seconds, "warnings": list(self.warnings)}
+
+
+def warmup_s(rec: LoopData) -> float:
+    """Half a period of the input's strongest frequency (at most a fifth of the record)."""
+    v = rec.v - rec.v.mean()
+    spec = np.abs(np.fft.rfft(v * np.hanning(v.size)))
+    f = np.fft.rfftfreq(v.size, rec.dt)
+    spec[0] = 0.0
+    f_dom = f[int(np.argmax(spec))] if np.any(spec > 0) else 0.0
+    span = rec.t[-1] - rec.t[0]
+    return float(min(0.5 / f_dom if f_dom > 0 else 0.0, span / 5))
+
+
+def _rmse(err) -> float:
+    return float(np.sqrt(np.mean(err ** 2)))
+
+
+def fit_pi(v: np.ndarray, x: np.ndarray, mask: np.ndarray,
+           n_operators: int = PI_OPERATORS, poly: bool = False):
+    """Classical PI by non-negative least squares on the samples ``mask`` selects: the
+    thresholds spread evenly over half the input range, the linear weight kept above
+    zero and the others at or above it, so the fit is invertible. With ``poly`` the
+    quadratic and cubic input terms of the asymmetric form are fitted too (free sign).
+
+    Returns the :class:`PrandtlIshlinskii` part and ``(c2, c3, vc)``."""
+    if n_operators < 2:
+        raise InputError("a PI model needs at least 2 operators")
+    v = np.ascontiguousarray(v, dtype=float)
+    span = float(np.ptp(v))
+    if span == 0 or np.ptp(x) == 0:
+        raise InputError("the record has no voltage or no displacement variation to fit")
+    r = np.arange(n_operators) * span / (2 * n_operators)
+    z0 = np.full(n_operators, float(v[0]))
+    cols = [play_matrix(r, z0, v), np.ones((v.size, 1))]
+    vc = float(v.min() + span / 2)
+    if poly:
+        d = (v - vc) / span
+        cols.append(np.column_stack([d * d, d * d * d]))
+    a = np.hstack(cols)[mask]
+    n_extra = 2 if poly else 0
+    scale_x = float(np.ptp(x))
+    lo = np.r_[1e-9 * scale_x / span, np.zeros(n_operators - 1), -np.inf,
+               np.full(n_extra, -np.inf)]
+    sol = lsq_linear(a, x[mask], bounds=(lo, np.full(lo.size, np.inf)), method="bvls")
+    w = sol.x[:n_operators]
+    c2, c3 = (sol.x[-2] / span ** 2, sol.x[-1] / span ** 3) if poly else (0.0, 0.0)
+    return PrandtlIshlinskii(r, w, float(sol.x[n_operators]), z0), (c2, c3, vc)
+
+
+def fit_pi_model(kind: str, v, x, mask, dt: float) -> PIModel:
+    """A PI-family model (:data:`PI_MODELS`) fitted on the samples ``mask`` selects; the
+    rate form's lag by a bounded scalar search around the linear fit."""
+    from scipy.optimize import minimize_scalar
+
+    rng = (float(np.min(v)), float(np.max(v)))
+    if kind != "pi-rate":
+        pi, (c2, c3, vc) = fit_pi(v, x, mask, poly=kind == "pi-asymmetric")
+        return PIModel(kind, pi, c2, c3, vc, 0.0, rng)
+
+    def cost(log_tau):
+        u = lag_input(v, float(np.exp(log_tau)), dt)
+        pi, _ = fit_pi(u, x, mask)
+        return float(np.mean((pi.run(u) - x)[mask] ** 2))
+
+    lo, hi = np.log(dt), np.log(max(50 * dt, 0.05 * (dt * v.size)))
+    best = minimize_scalar(cost, bounds=(lo, hi), method="bounded",
+                           options={"xatol": 0.05, "maxiter": 25})
+    tau = float(np.exp(best.x))
+    if cost(lo) <= best.fun:          # no lag helps
+        tau = 0.0
+    pi, _ = fit_pi(lag_input(v, tau, dt), x, mask)
+    return PIModel(kind, pi, 0.0, 0.0, 0.0, tau, rng)
+
+
+def _residual_warnings(err: np.ndarray, t: np.ndarray, v: np.ndarray, rms: float) -> list:
+    out = []
+    if rms == 0 or err.size < 10:
+        return out
+    slope = np.polyfit(t - t[0], err, 1)[0]
+    drift = abs(slope) * (t[-1] - t[0])
+    if drift > rms:
+        out.append(f"the residual drifts by {drift * 1e6:.3g} µm over the record "
+                   f"(more than its RMS, {rms * 1e6:.3g} µm): creep or a slow change the "
+                   "model does not have")
+    dv = np.gradient(v, t)
+    if np.std(dv) > 0:
+        c = float(np.corrcoef(err, dv)[0, 1])
+        if abs(c) > 0.5:
+            out.append(f"the residual follows the input's rate (correlation {c:.2f}): a "
+                       "lag or rate effect the model does not have")
+    return out
+
+
+def fit_model(model: str, rec: LoopData, *, validate: LoopData | None = None,
+              split: float = 0.7, warmup: float | None = None, n_starts: int = 4,
+              seed: int = 0, fixed: dict | None = None) -> ModelFit:
+    """Fit ``model`` (one of :data:`MODELS`) and judge it on held-out data.
+
+    Parameters
+    ----------
+    model
+        ``pi`` or a Bouc-Wen variant.
+    rec
+        The identification record (uniformly sampled).
+    validate
+        A second record to validate on; else the last ``1 - split`` of ``rec``.
+    split
+        Share of ``rec`` fitted when there is no ``validate`` record.
+    warmup
+        Seconds left out at the start of every error (default :func:`warmup_s`).
+    n_starts, seed, fixed
+        The Bouc-Wen fit's starts and held parameters (:func:`fit_hysteresis`).
+
+    Returns
+    -------
+    ModelFit
+    """
+    if model not in MODELS:
+        raise InputError(f"unknown model {model!r}; choose from {', '.join(MODELS)} or auto")
+    if not 0.2 <= split <= 0.95:
+        raise InputError(f"split must be in [0.2, 0.95], got {split!r}")
+    rec = rec.resampled()
+    w_s = warmup_s(rec) if warmup is None else float(warmup)
+    if not (math.isfinite(w_s) and w_s >= 0):
+        raise InputError(f"--warmup must be zero or positive, got {warmup!r}")
+    t, v, x = rec.t, rec.v, rec.x
+    ident = np.ones(t.size, bool) if validate is not None else \
+        t <= t[0] + split * (t[-1] - t[0])
+    if validate is None and np.count_nonzero(~ident) < 20:
+        raise InputError("the record is too short to hold out a validation part")
+    keep = t >= t[0] + w_s
+    if np.count_nonzero(ident & keep) < 20:
+        raise InputError(f"the warm-up ({w_s:g} s) leaves too few samples to fit")
+    scale = float(np.ptp(x))
+    t0 = time.perf_counter()
+    if model in PI_MODELS and fixed:
+        raise InputError(f"{model} has no {', '.join(fixed)} to hold (a Bouc-Wen option)")
+    if model in PI_MODELS:
+        pim = fit_pi_model(model, v, x, ident & keep, rec.dt)
+
+        def predict(vv, dt):
+            return pim.run(vv, dt)
+
+        pi = pim.pi
+        params = {"thresholds_V": pi.thresholds.tolist(),
+                  "weights_um_per_V": (pi.weights * 1e6).tolist(), "x0_um": pi.offset * 1e6}
+        n_params = pi.weights.size + 1
+        warns = []
+        if model == "pi-asymmetric":
+            params |= {"c2_um_per_V2": pim.c2 * 1e6, "c3_um_per_V3": pim.c3 * 1e6,
+                       "vc_V": pim.vc}
+            n_params += 2
+            d = np.linspace(*pim.v_range, 200) - pim.vc
+            slope = pi.weights[0] + 2 * pim.c2 * d + 3 * pim.c3 * d * d
+            if np.any(slope <= 0):
+                warns.append("the polynomial term makes the model fall with the input "
+                              "somewhere in the range: its inverse is not unique there")
+        if model == "pi-rate":
+            params["tau_s"] = pim.tau
+            n_params += 1
+            if pim.tau == 0:
+                warns.append("no input lag improves the fit: the rate form is the "
+                             "classical PI here")
+    else:
+        from .identify import fit_hysteresis
+
+        part = LoopData(t[ident], v[ident], x[ident], rec.source)
+        bw = fit_hysteresis(part, model, n_starts=n_starts, seed=seed, warmup_s=w_s,
+                            fixed=fixed)
+
+        def predict(vv, dt):
+            return bw.predict(vv, dt)
+
+        params = bw.params_um()
+        n_params = len(params)
+        warns = list(bw.warnings)
+    seconds = time.perf_counter() - t0
+    y = predict(v, rec.dt)
+    fit_err = (y - x)[ident & keep]
+    fit_rmse = _rmse(fit_err)
+    val_offset = 0.0
+    if validate is None:
+        val_err = (y - x)[~ident]
+        val_t, val_v = t[~ident], v[~ident]
+    else:
+        other = validate.resampled()
+        keep_o = other.t >= other.t[0] + (warmup_s(other) if warmup is None else w_s)
+        val_err = (predict(other.v, other.dt) - other.x)[keep_o]
+        # another record's sensor zero is its own: the constant offset is not hysteresis
+        val_offset = float(np.mean(val_err))
+        val_err = val_err - val_offset
+        val_t, val_v = other.t[keep_o], other.v[keep_o]
+        scale = max(scale, float(np.ptp(other.x)))
+    val_rmse = _rmse(val_err)
+    warns += _residual_warnings(val_err, val_t, val_v, val_rmse)
+    return ModelFit(model, n_params, params, fit_rmse, 100 * fit_rmse / np.ptp(x),
+                    val_rmse, 100 * val_rmse / scale, seconds, warns, predict,
+                    val_offset if validate is not None else 0.0)
+
+
+def choose_model(rec: LoopData, models=MODELS, **kw) -> tuple[ModelFit, list[ModelFit]]:
+    """Fit every model; the chosen one has the lowest validation error, ties to fewer
+    parameters. A held parameter (``fixed``) applies to the Bouc-Wen models only."""
+    fixed = kw.pop("fixed", None)
+    fits = [fit_model(m, rec, fixed=None if m in PI_MODELS else fixed, **kw) for m in models]
+    best = min(f.val_rmse for f in fits)
+    tied = [f for f in fits if f.val_rmse <= best * (1 + TIE)]
+    return min(tied, key=lambda f: (f.n_params, f.val_rmse)), fits

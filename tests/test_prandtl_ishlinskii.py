@@ -1,0 +1,151 @@
+"""Prandtl-Ishlinskii models, their exact inverses, and models judged on held-out data."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from mechacell.cli.main import app
+from mechacell.io.measurements import loop_from_arrays, read_loop
+from mechacell.piezo.model_choice import MODELS, PI_MODELS, choose_model, fit_model
+from mechacell.piezo.prandtl_ishlinskii import PIModel, PrandtlIshlinskii, lag_input
+
+DATA = Path(__file__).parent.parent / "examples" / "data" / "hysteresis"
+DT = 1e-3
+
+
+def _truth(n=12, seed=0, span=100.0):
+    rng = np.random.default_rng(seed)
+    r = np.arange(n) * span / (2 * n)
+    w = np.r_[0.2e-6, rng.uniform(0, 0.1e-6, n - 1)]
+    return PrandtlIshlinskii(r, w, 1e-6)
+
+
+def _input(seed=0, n=6000):
+    """A sine whose amplitude wanders: minor loops inside major ones."""
+    t = np.arange(n) * DT
+    env = 0.6 + 0.4 * np.sin(2 * np.pi * 0.13 * t + seed)
+    return t, 50 + 50 * env * np.sin(2 * np.pi * 1.0 * t)
+
+
+@given(seed=st.integers(0, 10_000))
+@settings(max_examples=25, deadline=None)
+def test_inverse_is_exact(seed):
+    pi = _truth(seed=seed)
+    rng = np.random.default_rng(seed)
+    v = np.cumsum(rng.normal(0, 2.0, 3000))          # any history, reversals everywhere
+    x = pi.run(v)
+    assert np.allclose(pi.inverse(x, v0=v[0]), v, atol=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["pi-asymmetric", "pi-rate"])
+def test_family_inverses_are_exact(kind):
+    t, v = _input()
+    pi = _truth()
+    m = PIModel(kind, pi, c2=2e-10 if kind == "pi-asymmetric" else 0.0,
+                c3=-1e-13 if kind == "pi-asymmetric" else 0.0, vc=50.0,
+                tau=0.01 if kind == "pi-rate" else 0.0, v_range=(0.0, 100.0))
+    x = m.run(v, DT)
+    back = m.inverse(x, DT)
+    assert np.max(np.abs(back - v)[10:]) < 1e-6 * np.ptp(v)
+
+
+def test_loops_close_and_rise_with_the_input():
+    pi = _truth()
+    t = np.arange(4000) * DT
+    v = 50 + 50 * np.sin(2 * np.pi * t)
+    x = pi.run(v)
+    period = 1000
+    assert np.allclose(x[period:2 * period], x[2 * period:3 * period], atol=1e-15)
+    rising = np.diff(v[1000:1250]) > 0
+    assert np.all(np.diff(x[1000:1250])[rising] > 0)
+    assert np.ptp(x[1000:2000]) > 0.0
+    # the loop has area: the same input gives two outputs
+    up = x[1000 + 125]
+    down = x[1000 + 375]
+    assert v[1000 + 125] == pytest.approx(v[1000 + 375]) and up < down
+
+
+@pytest.mark.parametrize("model", ["pi", "asymmetric"])
+def test_synthetic_truth_is_recovered_to_the_noise_floor(model):
+    """Each family's own model recovers it on held-out data, minor loops included."""
+    t, v = _input(seed=1)
+    if model == "pi":       # on the fit's own thresholds: the family can hold it exactly
+        x = _truth(n=20, seed=3, span=float(np.ptp(v))).run(v)
+    else:
+        from mechacell.piezo import load_actuator
+
+        x = load_actuator("pst150").free_displacement(v, DT)
+    noise = 0.005 * np.ptp(x) / 100          # 0.005 % of the range
+    rec = loop_from_arrays(t, v, x + np.random.default_rng(0).normal(0, noise, x.size))
+    fit = fit_model(model, rec, n_starts=2)
+    assert fit.val_rmse <= 1.5 * noise
+    assert fit.fit_rmse <= 1.5 * noise
+
+
+def test_a_fit_on_its_bound_says_so():
+    """A record with no hysteresis at all: the Bouc-Wen's loop terms end on their bound
+    (β at 0), and the fit must say so."""
+    t, v = _input(seed=2)
+    x = 0.2e-6 * v + np.random.default_rng(1).normal(0, 1e-9, v.size)
+    fit = fit_model("generalized", loop_from_arrays(t, v, x), n_starts=2)
+    assert any("bound" in w for w in fit.warnings), fit.warnings
+
+
+def test_the_warm_up_is_left_out():
+    """A record that starts mid-loop: the model's assumed initial state is wrong there,
+    so leaving the first half period out lowers the error."""
+    t, v = _input(seed=4)
+    x = _truth(seed=5).run(v)
+    cut = slice(300, None)                    # start mid-cycle
+    rec = loop_from_arrays(t[cut] - t[300], v[cut], x[cut])
+    with_warmup = fit_model("pi", rec)
+    without = fit_model("pi", rec, warmup=0.0)
+    assert with_warmup.fit_rmse < without.fit_rmse
+
+
+def test_on_the_measured_picma_records_a_pi_model_beats_every_bouc_wen():
+    """The shipped real records (PICMA P-885, identification and validation): the chosen
+    model is a PI one and its validation error is below every Bouc-Wen variant's."""
+    rec = read_loop(DATA / "picma_p885_model.csv")
+    other = read_loop(DATA / "picma_p885_test.csv")
+    chosen, fits = choose_model(rec, validate=other, n_starts=2)
+    assert chosen.model in PI_MODELS
+    bw = [f for f in fits if f.model not in PI_MODELS]
+    assert len(bw) == 3 and all(chosen.val_rmse < f.val_rmse for f in bw)
+    assert chosen.val_pct < 0.8                 # measured: 0.68 % (pi-rate)
+    assert chosen.seconds < 5
+
+
+def test_cli_json_contract_and_json_errors(tmp_path):
+    args = ["piezo", "fit-hysteresis", str(DATA / "picma_p885_model.csv"), "--validate",
+            str(DATA / "picma_p885_test.csv"), "--model", "pi-rate", "--json"]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["model"] == "pi-rate"
+    assert {"rmse_um", "rmse_pct_of_range"} <= set(out["validation"])
+    assert isinstance(out["warnings"], list) and "rmse_pct_of_range" in out
+    bad = CliRunner().invoke(app, ["piezo", "fit-hysteresis", str(tmp_path / "none.csv"),
+                                   "--json"])
+    assert bad.exit_code == 2
+    err = json.loads(bad.stdout)["error"]
+    assert err["exit_code"] == 2 and "not found" in err["message"]
+
+
+def test_every_model_name_is_accepted_and_a_bad_one_refused():
+    assert set(MODELS) == {"generalized", "asymmetric", "rate-dependent", "pi",
+                           "pi-asymmetric", "pi-rate"}
+    res = CliRunner().invoke(app, ["piezo", "fit-hysteresis",
+                                   str(DATA / "picma_p885_model.csv"), "--model", "preisach"])
+    assert res.exit_code == 2 and "unknown model" in res.output
+
+
+def test_lag_is_the_first_order_filter():
+    v = np.r_[np.zeros(5), np.ones(2000)]
+    u = lag_input(v, 0.1, DT)
+    assert u[5 + 100] == pytest.approx(1 - np.exp(-101 * DT / 0.1), rel=1e-3)
