@@ -149,3 +149,21 @@ def test_lag_is_the_first_order_filter():
     v = np.r_[np.zeros(5), np.ones(2000)]
     u = lag_input(v, 0.1, DT)
     assert u[5 + 100] == pytest.approx(1 - np.exp(-101 * DT / 0.1), rel=1e-3)
+
+
+def test_compensation_beats_the_linear_inverse_on_the_validation_record():
+    res = CliRunner().invoke(app, ["piezo", "compensate", str(DATA / "picma_p885_model.csv"),
+                                   "--validate", str(DATA / "picma_p885_test.csv"),
+                                   "--model", "pi", "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["model_inverse_rmse_um"] < 0.5 * out["linear_inverse_rmse_um"]  # measured 3.0x
+
+
+def test_compensation_with_an_uninvertible_fit_says_why():
+    """The rate-dependent Bouc-Wen fit of the real record has a negative linear gain (its
+    fit warns of it); its inverse is refused, not run into nonsense."""
+    res = CliRunner().invoke(app, ["piezo", "compensate", str(DATA / "picma_p885_model.csv"),
+                                   "--validate", str(DATA / "picma_p885_test.csv"),
+                                   "--model", "rate-dependent", "--starts", "2"])
+    assert res.exit_code in (2, 4) and "invert" in res.output

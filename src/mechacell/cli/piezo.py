@@ -100,6 +100,39 @@ def fit_hysteresis_cmd(
         console.print(styled("warning:", "bold yellow", f" {w}"))
 
 
+@app.command("compensate")
+@friendly_errors
+def compensate_cmd(
+    data: Path = typer.Argument(..., help="identification record (CSV t,v,x or .mat)"),
+    validate: Path = typer.Option(..., help="the record to track (its measured x)"),
+    model: str = typer.Option("auto", help="auto or one model of fit-hysteresis"),
+    warmup: float = typer.Option(None, help="seconds left out at the start"),
+    starts: int = typer.Option(4, help="Bouc-Wen starts"),
+    x_unit: str = typer.Option("um", help="unit of x in the files: um, mm, m, nm"),
+    json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
+):
+    """Feedforward check: the tracking error with the model's inverse against the linear
+    inverse, on a record the model did not fit."""
+    from ..io.measurements import read_loop
+    from ..piezo.model_choice import MODELS, choose_model, compensation_check, fit_model
+
+    if model != "auto" and model not in MODELS:
+        raise InputError(f"unknown model {model!r}; choose from auto, {', '.join(MODELS)}")
+    rec = read_loop(data, x_unit=x_unit)
+    other = read_loop(validate, x_unit=x_unit)
+    kw = {"validate": other, "warmup": warmup, "n_starts": starts}
+    fit = choose_model(rec, **kw)[0] if model == "auto" else fit_model(model, rec, **kw)
+    out = compensation_check(fit, rec, other, warmup).as_dict()
+    if json_out:
+        print_json(out)
+        return
+    console.print(f"{out['model']}: tracking error {out['model_inverse_rmse_um']:.3g} µm RMS "
+                  f"with its inverse as feedforward, {out['linear_inverse_rmse_um']:.3g} µm "
+                  f"with the linear inverse ({out['improvement']:.2f}x); offline: the "
+                  f"feedforward voltage against the measured one, times the "
+                  f"{out['gain_um_per_v']:.3g} µm/V gain")
+
+
 @app.command("loop")
 @friendly_errors
 def loop_cmd(

@@ -25,7 +25,8 @@ from ..errors import InputError
 from ..io.measurements import LoopData
 from .prandtl_ishlinskii import PIModel, PrandtlIshlinskii, lag_input, play_matrix
 
-__all__ = ["ModelFit", "MODELS", "fit_model", "choose_model", "fit_pi", "warmup_s", "TIE"]
+__all__ = ["ModelFit", "MODELS", "fit_model", "choose_model", "fit_pi", "warmup_s", "TIE",
+           "Compensation", "compensation_check"]
 
 #: the models, simplest first (parameters: PI's weights and offset; Bouc-Wen's in
 #: ``hysteresis.VARIANTS`` plus x0 and k1)
@@ -53,6 +54,8 @@ class ModelFit:
     predictor: object = None
     #: the validation record's sensor zero re-referenced (another record only) [m]
     val_offset: float = 0.0
+    #: ``inverter(x, dt) -> v``: the model's exact inverse, for feedforward
+    inverter: object = None
 
     def as_dict(self) -> dict:
         return {"model": self.model, "n_params": self.n_params,
@@ -204,6 +207,9 @@ def fit_model(model: str, rec: LoopData, *, validate: LoopData | None = None,
         def predict(vv, dt):
             return pim.run(vv, dt)
 
+        def invert(xx, dt):
+            return pim.inverse(xx, dt)
+
         pi = pim.pi
         params = {"thresholds_V": pi.thresholds.tolist(),
                   "weights_um_per_V": (pi.weights * 1e6).tolist(), "x0_um": pi.offset * 1e6}
@@ -234,6 +240,9 @@ def fit_model(model: str, rec: LoopData, *, validate: LoopData | None = None,
         def predict(vv, dt):
             return bw.predict(vv, dt)
 
+        def invert(xx, dt):
+            return bw.model.inverse(np.asarray(xx) - bw.offset, dt)[0]
+
         params = bw.params_um()
         n_params = len(params)
         warns = list(bw.warnings)
@@ -258,7 +267,7 @@ def fit_model(model: str, rec: LoopData, *, validate: LoopData | None = None,
     warns += _residual_warnings(val_err, val_t, val_v, val_rmse)
     return ModelFit(model, n_params, params, fit_rmse, 100 * fit_rmse / np.ptp(x),
                     val_rmse, 100 * val_rmse / scale, seconds, warns, predict,
-                    val_offset if validate is not None else 0.0)
+                    val_offset if validate is not None else 0.0, invert)
 
 
 def choose_model(rec: LoopData, models=MODELS, **kw) -> tuple[ModelFit, list[ModelFit]]:
@@ -269,3 +278,54 @@ def choose_model(rec: LoopData, models=MODELS, **kw) -> tuple[ModelFit, list[Mod
     best = min(f.val_rmse for f in fits)
     tied = [f for f in fits if f.val_rmse <= best * (1 + TIE)]
     return min(tied, key=lambda f: (f.n_params, f.val_rmse)), fits
+
+
+@dataclass(frozen=True)
+class Compensation:
+    """Feedforward on a record: the displacement-equivalent tracking error [m] with the
+    linear inverse and with the model's inverse."""
+
+    model: str
+    linear_rmse: float
+    model_rmse: float
+    gain_m_per_v: float
+
+    def as_dict(self) -> dict:
+        return {"model": self.model, "linear_inverse_rmse_um": self.linear_rmse * 1e6,
+                "model_inverse_rmse_um": self.model_rmse * 1e6,
+                "improvement": self.linear_rmse / self.model_rmse
+                if self.model_rmse > 0 else math.inf,
+                "gain_um_per_v": self.gain_m_per_v * 1e6}
+
+
+def compensation_check(fit: ModelFit, ident: LoopData, target: LoopData,
+                       warmup: float | None = None) -> Compensation:
+    """How well the model's inverse would drive the actuator along ``target``'s measured
+    displacement, offline.
+
+    The actuator itself is not here, so the measure is the one a record allows: the
+    feedforward voltage for the record's displacement (low-passed well above the input's
+    frequency, so the sensor noise is not a reference to follow), against the voltage
+    that made it,
+    turned into displacement by the actuator's linear gain (a least-squares line on the
+    identification record). The baseline is the same measure for the linear inverse
+    ``(x - x0) / k`` (no compensation).
+    """
+    ident, target = ident.resampled(), target.resampled()
+    k, b = np.polyfit(ident.v, ident.x, 1)
+    if k <= 0:
+        raise InputError("the record's displacement does not rise with the voltage")
+    keep = target.t >= target.t[0] + (warmup_s(target) if warmup is None else warmup)
+    # the trajectory to follow is the record's displacement without its sensor noise (a
+    # zero-phase low-pass well above the input's frequency): an inverse with a lag in it
+    # differentiates, and would amplify the noise a real reference does not have
+    from scipy.signal import butter, sosfiltfilt
+
+    f_dom = 0.5 / max(warmup_s(target), target.dt)
+    cut = min(0.4 / target.dt, 20.0 * f_dom)
+    x = sosfiltfilt(butter(4, cut, fs=1.0 / target.dt, output="sos"), target.x)
+    x = x - (fit.val_offset if fit.val_offset else 0.0)
+    v_ff = fit.inverter(x, target.dt)
+    v_lin = (target.x - b) / k
+    return Compensation(fit.model, k * _rmse((v_lin - target.v)[keep]),
+                        k * _rmse((v_ff - target.v)[keep]), float(k))
