@@ -274,3 +274,24 @@ def test_sensor_state_is_the_first_order_filter(k, c, bw, f):
     h0 = control.frequency_response(sys, [w], squeeze=False).complex[0, 0, 0]
     assert h[0] == pytest.approx(h0, rel=1e-9)
     assert h[1] == pytest.approx(h0 / (1 + 1j * f / bw), rel=1e-9)
+
+
+def test_pi_hysteresis_in_the_chain_is_the_offline_model():
+    """A Prandtl-Ishlinskii voltage modifier in the compiled chain gives, sub-step by
+    sub-step, what the model gives offline on the held DAC commands."""
+    from mechacell.control.blocks import Linear
+    from mechacell.piezo.prandtl_ishlinskii import PIHysteresis
+
+    pi = PIHysteresis([0.0, 5.0, 10.0, 20.0], [0.6, 0.2, 0.1, 0.1], c2=1e-4, vc=50.0,
+                      tau=2e-4)
+    plant = Plant(mass_spring(), [ActuatorChannel(dac=None, hysteresis=pi, name="act")],
+                  [Sensor(0)])
+    g = ControllerGraph(1, 1, H)
+    g.set_outputs([g.add(Linear([[1.0]]), g.reference(0))])
+    res = simulate(plant, g, 0.1,
+                   references=lambda t: (50 + 40 * np.sin(2 * np.pi * 30 * t))[:, None])
+    m = DEFAULT_SUBSTEPS
+    held = np.repeat(res.dac[:, 0], m)
+    y, _ = pi.run(held, H / m, state=pi.initial_state(0.0))
+    np.testing.assert_allclose(res.stack[1:, 0], y[m - 1:-1:m], rtol=1e-12, atol=1e-12)
+    assert np.ptp(res.stack[:, 0]) > 50          # it moved: not a trivial pass

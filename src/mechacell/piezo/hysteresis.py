@@ -98,6 +98,10 @@ class HysteresisModel(abc.ABC):
         """Return ``(v_in, state)`` that makes the model output ``y``; optional."""
         raise NotImplementedError(f"{type(self).__name__} has no inverse")
 
+    def rest_output(self, v0: float) -> float:
+        """The output at rest at input ``v0`` (no hysteretic part yet)."""
+        return float(self.param_vector()[0] * v0)
+
 
 #: Which parameters each named variant frees; the others stay at their neutral value.
 VARIANTS: dict[str, tuple[str, ...]] = {

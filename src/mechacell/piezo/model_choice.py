@@ -56,6 +56,8 @@ class ModelFit:
     val_offset: float = 0.0
     #: ``inverter(x, dt) -> v``: the model's exact inverse, for feedforward
     inverter: object = None
+    #: the fitted object: a :class:`PIModel`, or a Bouc-Wen :class:`HysteresisFit`
+    fitted: object = None
 
     def as_dict(self) -> dict:
         return {"model": self.model, "n_params": self.n_params,
@@ -267,7 +269,8 @@ def fit_model(model: str, rec: LoopData, *, validate: LoopData | None = None,
     warns += _residual_warnings(val_err, val_t, val_v, val_rmse)
     return ModelFit(model, n_params, params, fit_rmse, 100 * fit_rmse / np.ptp(x),
                     val_rmse, 100 * val_rmse / scale, seconds, warns, predict,
-                    val_offset if validate is not None else 0.0, invert)
+                    val_offset if validate is not None else 0.0, invert,
+                    pim if model in PI_MODELS else bw)
 
 
 def choose_model(rec: LoopData, models=MODELS, **kw) -> tuple[ModelFit, list[ModelFit]]:

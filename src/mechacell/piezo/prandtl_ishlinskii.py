@@ -19,9 +19,10 @@ import numpy as np
 from numba import njit
 
 from ..errors import InputError
+from .hysteresis import HysteresisModel
 
-__all__ = ["PrandtlIshlinskii", "PIModel", "pi_run", "pi_inverse", "play_matrix",
-           "lag_input", "unlag_input"]
+__all__ = ["PrandtlIshlinskii", "PIModel", "PIHysteresis", "pi_run", "pi_inverse",
+           "play_matrix", "lag_input", "unlag_input", "pi_chain_step", "MAX_PLAYS"]
 
 
 @njit(cache=True)
@@ -259,3 +260,99 @@ class PIModel:
             u, _ = _poly_inverse(self.pi.thresholds, self.pi.weights, z0, x, self.c2,
                                  self.c3, self.vc, lo - span, hi + span)
         return unlag_input(u, self.tau, dt)
+
+
+#: play operators a simulator chain can hold (the chain's parameter row has room for them)
+MAX_PLAYS = 24
+
+
+@njit(cache=True)
+def pi_chain_step(r, w, n, z, u0, v0, v1, lag_a, lag_b, c2, c3, vc):
+    """One step of the voltage modifier: the lagged input (first-order hold, as the
+    Bouc-Wen's), the plays moved to it (``z`` in place), the output. Returns (y, u1)."""
+    u1 = lag_a * u0 + (1.0 - lag_b) * v1 - (lag_a - lag_b) * v0
+    acc = 0.0
+    for i in range(n):
+        lo = u1 - r[i]
+        hi = u1 + r[i]
+        zi = z[i]
+        if zi < lo:
+            zi = lo
+        elif zi > hi:
+            zi = hi
+        z[i] = zi
+        acc += w[i] * zi
+    d = u1 - vc
+    return acc + c2 * d * d + c3 * d * d * d, u1
+
+
+class PIHysteresis(HysteresisModel):
+    """A PI-family model as the actuator chain's hysteresis: a voltage modifier, its
+    output the effective voltage the linear stack sees (a static gain near 1).
+
+    Parameters
+    ----------
+    thresholds, weights
+        Play radii [V] (the first 0) and weights (dimensionless; their sum the static
+        gain of the modifier).
+    c2, c3, vc
+        The asymmetric form's polynomial [1/V, 1/V²] about ``vc`` [V].
+    tau
+        The rate form's input lag [s].
+    """
+
+    def __init__(self, thresholds, weights, c2: float = 0.0, c3: float = 0.0,
+                 vc: float = 0.0, tau: float = 0.0):
+        pi = PrandtlIshlinskii(thresholds, weights)
+        if pi.weights.size > MAX_PLAYS:
+            raise InputError(f"a simulator chain holds at most {MAX_PLAYS} play operators, "
+                             f"got {pi.weights.size}")
+        if not pi.invertible:
+            raise InputError("the PI weights must be > 0 (linear) and >= 0 (plays)")
+        for name, val in (("c2", c2), ("c3", c3), ("vc", vc), ("tau", tau)):
+            if not np.isfinite(val):
+                raise InputError(f"PI {name} must be finite, got {val!r}")
+        if tau < 0:
+            raise InputError(f"PI tau must be >= 0, got {tau!r}")
+        self.r, self.w = pi.thresholds, pi.weights
+        self.c2, self.c3, self.vc, self.tau = float(c2), float(c3), float(vc), float(tau)
+
+    @classmethod
+    def from_fit(cls, model: PIModel, gain_m_per_v: float) -> PIHysteresis:
+        """A fitted displacement model (:class:`PIModel`, metres) as a voltage modifier
+        for a stack of gain ``gain_m_per_v`` (its offset is the sensor's, dropped)."""
+        g = float(gain_m_per_v)
+        if not (np.isfinite(g) and g > 0):
+            raise InputError(f"the stack gain must be > 0, got {gain_m_per_v!r}")
+        return cls(model.pi.thresholds, model.pi.weights / g, model.c2 / g, model.c3 / g,
+                   model.vc, model.tau)
+
+    def param_vector(self) -> np.ndarray:
+        out = np.zeros(5 + 2 * MAX_PLAYS)
+        out[:5] = (self.w.size, self.tau, self.c2, self.c3, self.vc)
+        out[5:5 + self.r.size] = self.r
+        out[5 + MAX_PLAYS:5 + MAX_PLAYS + self.w.size] = self.w
+        return out
+
+    def initial_state(self, v0: float = 0.0) -> np.ndarray:
+        """``[last input, lagged input, play states...]`` at rest at ``v0``."""
+        return np.full(2 + self.w.size, float(v0))
+
+    def rest_output(self, v0: float) -> float:
+        d = v0 - self.vc
+        return float(self.w.sum() * v0 + self.c2 * d * d + self.c3 * d * d * d)
+
+    def run(self, v, dt: float, state: np.ndarray | None = None):
+        from .boucwen_kernel import lag_coeffs
+
+        v = np.ascontiguousarray(v, dtype=float)
+        st = self.initial_state(v[0]) if state is None else np.array(state, dtype=float)
+        a, b = lag_coeffs(self.tau, dt)
+        y = np.empty(v.size)
+        z = st[2:].copy()
+        v0, u0 = st[0], st[1]
+        for k in range(v.size):
+            y[k], u0 = pi_chain_step(self.r, self.w, self.w.size, z, u0, v0, v[k], a, b,
+                                     self.c2, self.c3, self.vc)
+            v0 = v[k]
+        return y, np.concatenate([[v0, u0], z])

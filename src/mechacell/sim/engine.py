@@ -31,7 +31,7 @@ def _chain_output(plant: Plant, act_s):
     for i, ch in enumerate(plant.actuators):
         v = act_s[i, L.S_AMP_V] if ch.amplifier is not None else 0.0
         if ch.hysteresis is not None:
-            v = ch.hysteresis.k1 * v
+            v = ch.hysteresis.rest_output(v)
         if ch.creep is not None:
             v = ch.creep.static_gain * v
         out[i] = v

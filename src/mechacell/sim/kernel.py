@@ -47,11 +47,23 @@ from .layout import (
     MON_HI,
     MON_LO,
     MON_OUTPUT,
+    PI_C2,
+    PI_C3,
+    PI_LAG_A,
+    PI_LAG_B,
+    PI_N,
+    PI_ON,
+    PI_R,
+    PI_VC,
+    PI_W,
     S_AMP_V,
     S_BW_H,
     S_BW_U,
     S_BW_VIN,
     S_CREEP,
+    S_PI_U,
+    S_PI_VIN,
+    S_PI_Z,
     SENS_ADC_HI,
     SENS_ADC_LO,
     SENS_ADC_STEP,
@@ -111,6 +123,26 @@ def _actuator(p, s, a, cmd, h):
         s[a, S_BW_H] = hh
         s[a, S_BW_U] = u
         v = y
+    if p[a, PI_ON] > 0.0:
+        # piezo.prandtl_ishlinskii.pi_chain_step on the row's scalars (no array views per
+        # sub-step); tests/test_sim_engine.py holds the two equal
+        u0 = s[a, S_PI_U]
+        u1 = (p[a, PI_LAG_A] * u0 + (1.0 - p[a, PI_LAG_B]) * v
+              - (p[a, PI_LAG_A] - p[a, PI_LAG_B]) * s[a, S_PI_VIN])
+        s[a, S_PI_VIN] = v
+        s[a, S_PI_U] = u1
+        acc = 0.0
+        for i in range(int(p[a, PI_N])):
+            r = p[a, PI_R + i]
+            z = s[a, S_PI_Z + i]
+            if z < u1 - r:
+                z = u1 - r
+            elif z > u1 + r:
+                z = u1 + r
+            s[a, S_PI_Z + i] = z
+            acc += p[a, PI_W + i] * z
+        d = u1 - p[a, PI_VC]
+        v = acc + p[a, PI_C2] * d * d + p[a, PI_C3] * d * d * d
     nl = int(p[a, CREEP_N])
     if nl > 0:
         out = p[a, CREEP_K0] * v

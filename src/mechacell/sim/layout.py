@@ -15,12 +15,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["MAX_LAGS", "AMP_PARAMS", "BW_PARAMS", "ACT_LEN", "ACT_STATE", "SENS_LEN",
+__all__ = ["MAX_LAGS", "MAX_PLAYS", "AMP_PARAMS", "BW_PARAMS", "ACT_LEN", "ACT_STATE", "SENS_LEN",
            "MON_LEN", "PlantArrays", "ChainArrays", "SensorArrays", "MonitorArrays",
            "DriveArrays", "GraphArrays", "LogArrays"]
 
 #: creep lags an actuator chain may have (the state and parameter rows hold this many)
 MAX_LAGS = 4
+#: play operators of a PI hysteresis (:data:`mechacell.piezo.prandtl_ishlinskii.MAX_PLAYS`)
+MAX_PLAYS = 24
 #: values of :meth:`Amplifier.param_vector` and :meth:`BoucWen.param_vector`
 AMP_PARAMS = 6
 BW_PARAMS = 7
@@ -40,13 +42,23 @@ CREEP_DECAY = CREEP_GAIN + MAX_LAGS           # MAX_LAGS per-sub-step decays exp
 BW_LAG_A = CREEP_DECAY + MAX_LAGS             # the Bouc-Wen rate lag's two coefficients
 BW_LAG_B = BW_LAG_A + 1
 AMP_SETTLE = BW_LAG_B + 1                     # the amplifier's settling factor
-ACT_LEN = AMP_SETTLE + 1
+# Prandtl-Ishlinskii hysteresis (a chain has it or Bouc-Wen, not both)
+PI_ON = AMP_SETTLE + 1                        # 1.0 when the chain has PI hysteresis
+PI_N = PI_ON + 1                              # play operators in use
+PI_LAG_A, PI_LAG_B = PI_N + 1, PI_N + 2       # its input lag's two coefficients
+PI_C2, PI_C3, PI_VC = PI_N + 3, PI_N + 4, PI_N + 5   # the asymmetric polynomial
+PI_R = PI_VC + 1                              # MAX_PLAYS thresholds [V]
+PI_W = PI_R + MAX_PLAYS                       # MAX_PLAYS weights
+ACT_LEN = PI_W + MAX_PLAYS
 
 # --- an actuator chain's state row --------------------------------------------------------
 S_AMP_V = 0                                   # amplifier output voltage [V]
 S_BW_VIN, S_BW_H, S_BW_U = 1, 2, 3            # Bouc-Wen: last input, h, lagged input
 S_CREEP = 4                                   # MAX_LAGS creep lag states
-ACT_STATE = S_CREEP + MAX_LAGS
+S_PI_VIN = S_CREEP + MAX_LAGS                 # PI: last input, lagged input, plays
+S_PI_U = S_PI_VIN + 1
+S_PI_Z = S_PI_U + 1
+ACT_STATE = S_PI_Z + MAX_PLAYS
 
 # --- a sensor's row -----------------------------------------------------------------------
 SENS_OUTPUT, SENS_GAIN, SENS_RES, SENS_NOISE = 0, 1, 2, 3

@@ -26,7 +26,7 @@ from ..piezo.amplifier import Amplifier
 from ..piezo.amplifier_kernel import settle_factor
 from ..piezo.boucwen_kernel import lag_coeffs
 from ..piezo.creep import CreepLags
-from ..piezo.hysteresis import BoucWen
+from ..piezo.hysteresis import BoucWen, HysteresisModel
 from . import layout as L
 
 __all__ = ["with_acceleration_outputs", "Quantizer", "ActuatorChannel", "Sensor", "Monitor",
@@ -88,7 +88,7 @@ class ActuatorChannel:
 
     amplifier: Amplifier | None = None
     c_load: float | None = None
-    hysteresis: BoucWen | None = None
+    hysteresis: HysteresisModel | None = None      # BoucWen or PIHysteresis
     creep: CreepLags | None = None
     dac: Quantizer | None = DAC_16BIT
     name: str = ""
@@ -285,7 +285,24 @@ class Plant:
                 p[i, L.AMP_SETTLE] = settle_factor(p[i, amp], h, ch.c_load)
                 s[i, L.S_AMP_V] = float(np.clip(ch.amplifier.offset, ch.amplifier.v_min,
                                                 ch.amplifier.v_max))
-            if ch.hysteresis is not None:
+            if ch.hysteresis is not None and not isinstance(ch.hysteresis, BoucWen):
+                from ..piezo.prandtl_ishlinskii import MAX_PLAYS, PIHysteresis
+
+                if not isinstance(ch.hysteresis, PIHysteresis) or MAX_PLAYS != L.MAX_PLAYS:
+                    raise InputError(f"actuator {ch.name!r}: the simulator runs Bouc-Wen or "
+                                     f"PI hysteresis, not {type(ch.hysteresis).__name__}")
+                pi = ch.hysteresis
+                n_pi = pi.w.size
+                p[i, L.PI_ON] = 1.0
+                p[i, L.PI_N] = n_pi
+                p[i, [L.PI_LAG_A, L.PI_LAG_B]] = lag_coeffs(pi.tau, h)
+                p[i, [L.PI_C2, L.PI_C3, L.PI_VC]] = (pi.c2, pi.c3, pi.vc)
+                p[i, L.PI_R:L.PI_R + n_pi] = pi.r
+                p[i, L.PI_W:L.PI_W + n_pi] = pi.w
+                v0 = s[i, L.S_AMP_V]
+                s[i, L.S_PI_VIN] = s[i, L.S_PI_U] = v0
+                s[i, L.S_PI_Z:L.S_PI_Z + n_pi] = v0
+            elif ch.hysteresis is not None:
                 bw = slice(L.BW_P, L.BW_P + L.BW_PARAMS)
                 p[i, L.BW_ON] = 1.0
                 p[i, bw] = ch.hysteresis.param_vector()
