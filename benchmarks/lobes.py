@@ -114,8 +114,8 @@ def main():
           f"   (timed on {len(probe)} speeds, scaled)")
     print(f"  ratio plain / mechacell {t_plain / t_ours:8.1f}x")
     if args.device:
-        from mechacell.machining.devices import spindle_structures
         from mechacell.machining.files import default_process
+        from mechacell.scenarios.spindle.chatter import spindle_structures
 
         active = spindle_structures(("pd",))["active (pd)"]
         n = sum(active.sizes)

@@ -8,9 +8,10 @@ from typer.testing import CliRunner
 
 from mechacell.cli.main import app
 from mechacell.machining import sdm_lobes
-from mechacell.machining.devices import device_gain, spindle_structures
 from mechacell.machining.files import default_process
+from mechacell.machining.gain import device_gain
 from mechacell.machining.timedomain import simulate_milling
+from mechacell.scenarios.spindle.chatter import spindle_structures
 
 
 @pytest.fixture(scope="module")

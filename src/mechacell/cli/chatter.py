@@ -165,8 +165,9 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
                 force: bool = FORCE, json_out: bool = _JSON):
     """Lobes with the device absent, passive and active: what the device buys in depth."""
     from ..machining import rpm_grid
-    from ..machining.devices import device_gain, spindle_structures
     from ..machining.files import default_process, load_process
+    from ..machining.gain import device_gain
+    from ..scenarios.spindle.chatter import spindle_structures
 
     check_outputs(force, plots=[plot])
     if device != "spindle":

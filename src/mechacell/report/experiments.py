@@ -438,9 +438,10 @@ def chatter(profile: str, out: Path) -> ExperimentResult:
     """The spindle platform's lobes with the device absent, passive and active: what it
     buys in depth of cut (numbers of mechacell's only, not counted in the thesis tally)."""
     from ..machining import rpm_grid
-    from ..machining.devices import device_gain, spindle_structures
     from ..machining.files import default_process
+    from ..machining.gain import device_gain
     from ..machining.timedomain import simulate_milling
+    from ..scenarios.spindle.chatter import spindle_structures
     from . import chatter_figures as cf
 
     res = ExperimentResult("chatter", "Beyond the thesis: chatter on the spindle platform")

@@ -1,4 +1,4 @@
-"""mechacell's devices as the structure at the tool point, and what they buy in depth.
+"""The spindle platform as the structure at the tool point, for the chatter methods.
 
 The spindle platform carries the tool: each of its two axes (x, y; the prototype's axes
 share one design) is the primary structure with the inertial device absent (the primary
@@ -12,17 +12,13 @@ border; where a limit binds, the time domain on the simulator says so (not yet w
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 from scipy.linalg import block_diag
 
-from ..errors import InputError
-from .process import Process
-from .stability import Lobes, lobes
-from .structure import SampledStructure, StateSpaceStructure
+from ...errors import InputError
+from ...machining.structure import SampledStructure, StateSpaceStructure
 
-__all__ = ["spindle_structures", "DeviceGain", "device_gain", "SPINDLE_CONTROLLERS"]
+__all__ = ["spindle_structures", "SPINDLE_CONTROLLERS"]
 
 SPINDLE_CONTROLLERS = ("pd", "p", "cascade")
 
@@ -33,7 +29,7 @@ def _two_axes(a, b, c) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _passive(axis, configuration: str, name: str) -> StateSpaceStructure:
-    from ..devices.spindle.model import INPUTS, OUTPUTS
+    from ...devices.spindle.model import INPUTS, OUTPUTS
 
     ss = axis.statespace(configuration)
     a = np.asarray(ss.A)
@@ -45,9 +41,9 @@ def _passive(axis, configuration: str, name: str) -> StateSpaceStructure:
 def _active(camp, controller: str) -> SampledStructure:
     import control
 
-    from ..devices.spindle.model import INPUTS, OUTPUTS
-    from ..scenarios.spindle.design import _discrete, cascade_controller
-    from ..sim.plant import Sensor
+    from ...devices.spindle.model import INPUTS, OUTPUTS
+    from ...sim.plant import Sensor
+    from .design import _discrete, cascade_controller
 
     ax = camp.axis_for(controller)
     d = camp.design(controller)
@@ -83,7 +79,7 @@ def _active(camp, controller: str) -> SampledStructure:
 def spindle_structures(controllers=("pd",), campaign=None) -> dict:
     """``{"absent": ..., "passive": ..., "active (pd)": ...}``: the spindle platform's
     primary structure at the tool point in each configuration."""
-    from ..scenarios.spindle.campaign import SpindleCampaign
+    from .campaign import SpindleCampaign
 
     camp = campaign or SpindleCampaign()
     out = {"absent": _passive(camp.axis, "primary", "spindle primary, device absent"),
@@ -97,43 +93,3 @@ def spindle_structures(controllers=("pd",), campaign=None) -> dict:
     return out
 
 
-@dataclass
-class DeviceGain:
-    """Lobes per configuration and the lowest critical depth's ratios."""
-
-    lobes: dict[str, Lobes]
-    process: Process
-    method: str
-    notes: list[str] = field(default_factory=list)
-
-    def min_depth_m(self, name: str) -> float:
-        return self.lobes[name].min_critical_depth_m
-
-    def gain(self, name: str, over: str = "passive") -> float:
-        return self.min_depth_m(name) / self.min_depth_m(over)
-
-    def as_dict(self) -> dict:
-        """``{"configurations": {name: {"min_critical_depth_mm", "best_pocket",
-        "lobes"}}, "gain": active over passive, "gain_over_absent", ...}`` (with several
-        active configurations, ``gain`` maps each to its ratio)."""
-        conf = {k: {"min_critical_depth_mm": lob.as_dict()["min_critical_depth_mm"],
-                    "best_pocket": {"rpm": lob.best_pocket[0],
-                                    "depth_mm": lob.best_pocket[1] * 1e3},
-                    "lobes": lob.as_dict()} for k, lob in self.lobes.items()}
-        active = [k for k in self.lobes if k.startswith("active")]
-        gain = {k: self.gain(k) for k in active}
-        over_absent = {k: self.gain(k, "absent") for k in active}
-        one = len(active) == 1
-        return {"method": self.method, "configurations": conf,
-                "gain": gain[active[0]] if one else gain,
-                "gain_over_absent": over_absent[active[0]] if one else over_absent,
-                "notes": self.notes}
-
-
-def device_gain(structures: dict, process: Process, rpm, method: str = "sdm",
-                **kw) -> DeviceGain:
-    """The lobes of every configuration on one speed grid and the gains of the active
-    ones over the passive device and over the bare structure."""
-    out = {name: lobes(s, process, rpm, method, **kw) for name, s in structures.items()}
-    notes = [f"{k}: {n}" for k, lob in out.items() for n in lob.notes]
-    return DeviceGain(out, process, method, notes)

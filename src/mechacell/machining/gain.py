@@ -1,0 +1,54 @@
+"""What a device buys in depth of cut: lobes per configuration of one structure family
+and the ratios of their lowest critical depths (the devices' structures come from
+``scenarios``, e.g. :mod:`mechacell.scenarios.spindle.chatter`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .process import Process
+from .stability import Lobes, lobes
+
+__all__ = ["DeviceGain", "device_gain"]
+
+
+@dataclass
+class DeviceGain:
+    """Lobes per configuration and the lowest critical depth's ratios."""
+
+    lobes: dict[str, Lobes]
+    process: Process
+    method: str
+    notes: list[str] = field(default_factory=list)
+
+    def min_depth_m(self, name: str) -> float:
+        return self.lobes[name].min_critical_depth_m
+
+    def gain(self, name: str, over: str = "passive") -> float:
+        return self.min_depth_m(name) / self.min_depth_m(over)
+
+    def as_dict(self) -> dict:
+        """``{"configurations": {name: {"min_critical_depth_mm", "best_pocket",
+        "lobes"}}, "gain": active over passive, "gain_over_absent", ...}`` (with several
+        active configurations, ``gain`` maps each to its ratio)."""
+        conf = {k: {"min_critical_depth_mm": lob.as_dict()["min_critical_depth_mm"],
+                    "best_pocket": {"rpm": lob.best_pocket[0],
+                                    "depth_mm": lob.best_pocket[1] * 1e3},
+                    "lobes": lob.as_dict()} for k, lob in self.lobes.items()}
+        active = [k for k in self.lobes if k.startswith("active")]
+        gain = {k: self.gain(k) for k in active}
+        over_absent = {k: self.gain(k, "absent") for k in active}
+        one = len(active) == 1
+        return {"method": self.method, "configurations": conf,
+                "gain": gain[active[0]] if one else gain,
+                "gain_over_absent": over_absent[active[0]] if one else over_absent,
+                "notes": self.notes}
+
+
+def device_gain(structures: dict, process: Process, rpm, method: str = "sdm",
+                **kw) -> DeviceGain:
+    """The lobes of every configuration on one speed grid and the gains of the active
+    ones over the passive device and over the bare structure."""
+    out = {name: lobes(s, process, rpm, method, **kw) for name, s in structures.items()}
+    notes = [f"{k}: {n}" for k, lob in out.items() for n in lob.notes]
+    return DeviceGain(out, process, method, notes)
