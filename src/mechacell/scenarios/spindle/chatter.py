@@ -4,10 +4,11 @@ The spindle platform carries the tool: each of its two axes (x, y; the prototype
 share one design) is the primary structure with the inertial device absent (the primary
 alone), passive (the absorber mass on its flexures, the stack short-circuited), or
 active under a designed controller (P, P/PD, cascade). An active axis is a
-:class:`~.structure.SampledStructure`: the continuous electromechanical plant with its
-accelerometer band limits, the controller sampled at the campaign's rate, its command
-held. The limits (stroke, voltage, current) are left out here: the lobes are the linear
-border; where a limit binds, the time domain on the simulator says so (not yet wired).
+:class:`~mechacell.machining.structure.SampledStructure`: the continuous
+electromechanical plant with its accelerometer band limits, the controller sampled at
+the campaign's rate, its command held. The limits (stroke, voltage, current) are left
+out here: the lobes are the linear border (the device's nonlinear chain in the time
+domain is not wired yet).
 """
 
 from __future__ import annotations
