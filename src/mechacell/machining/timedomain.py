@@ -17,8 +17,9 @@ Chatter is told from the once-per-tooth samples: in a stable cut their differenc
 decay geometrically (at the spectral radius of the linear map), in chatter they grow
 until the teeth leave the cut; ``growth_per_period`` is that rate, the largest root of a
 linear recurrence fitted to them after the entry. Chatter that has already grown to the
-nonlinearity grows no more, but throws teeth out of the chip inside their cutting
-window, which a stable cut never does: either sign says chatter. The spectrum names the
+nonlinearity grows no more: it throws teeth out of the chip inside their cutting window,
+which a stable cut never does, and its once-per-period differences stay large instead of
+dying out; any of these says chatter. The spectrum names the
 lines away from the tooth-passing harmonics.
 """
 
@@ -227,7 +228,7 @@ def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
     # repeats itself each pass); chatter that has grown to the nonlinearity throws them out
     late = jumps[-len(jumps) // 4:]
     thrown = float(np.count_nonzero(late)) / max(len(late), 1)
-    chatter = bool(growth > 1.0 or thrown > 0.005)
+    chatter = bool(growth > 1.0 or thrown > 0.005 or _saturated(per_tooth, growth, out))
     return MillingRun(t, out, force, tau, steps_per_tooth, chatter, growth,
                       _chatter_lines(t, out, 1.0 / tau) if chatter else [], per_tooth,
                       thrown)
@@ -235,10 +236,12 @@ def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
 
 def _growth(per_tooth: np.ndarray) -> float:
     """The growth per tooth period of the once-per-tooth differences after the entry (the
-    depth ramps up over the first fifth): the largest root of a 4th-order linear
-    recurrence fitted to them (Prony), which follows a slowly turning multiplier (a
-    chatter frequency near a tooth-passing harmonic beats in the samples) where an
-    envelope ratio would not. A series that has died out to rounding has decayed."""
+    depth ramps up over the first fifth): the larger of the largest root of a 4th-order
+    linear recurrence fitted to them (Prony: it follows a slowly turning multiplier, a
+    chatter frequency near a tooth-passing harmonic that beats in the samples, where an
+    envelope ratio would not) and the net rate between the first and last quarter (growth
+    that met the nonlinearity midway fits no recurrence). A series that has died out to
+    rounding has decayed."""
     d = np.diff(per_tooth, axis=0)[len(per_tooth) // 5 + 5:]
     k = int(np.argmax(np.sqrt(np.mean(d ** 2, axis=0))))
     y = d[:, k]
@@ -251,7 +254,24 @@ def _growth(per_tooth: np.ndarray) -> float:
     order = 4
     rows = np.column_stack([y[order - i - 1:y.size - i - 1] for i in range(order)])
     coef, *_ = np.linalg.lstsq(rows, y[order:], rcond=None)
-    return float(np.max(np.abs(np.roots(np.concatenate([[1.0], -coef])))))
+    prony = float(np.max(np.abs(np.roots(np.concatenate([[1.0], -coef])))))
+    # growth that has already met the nonlinearity fits no recurrence: the net change
+    # between the first and the last quarter says it grew
+    n = np.linalg.norm(d, axis=1)
+    q = max(n.size // 4, 1)
+    early, late = np.sqrt(np.mean(n[:q] ** 2)), np.sqrt(np.mean(n[-q:] ** 2))
+    net = (late / early) ** (1.0 / max(n.size - q, 1)) if early > 0 else 0.0
+    return max(prony, float(net))
+
+
+def _saturated(per_tooth: np.ndarray, growth: float, out: np.ndarray) -> bool:
+    """Chatter that has grown to its limit cycle: the once-per-period differences no
+    longer decay (growth within 0.5 % of 1) and stay above a thousandth of the
+    displacement, where a stable cut's die out towards rounding."""
+    q = max(len(per_tooth) // 4, 2)
+    d = np.linalg.norm(np.diff(per_tooth[-q:], axis=0), axis=1)
+    scale = float(np.max(np.abs(out[-len(out) // 4:])))
+    return bool(growth > 0.995 and scale > 0 and np.sqrt(np.mean(d ** 2)) > 1e-3 * scale)
 
 
 def _chatter_lines(t, y, tooth_hz: float, keep: float = 0.1) -> list[float]:
