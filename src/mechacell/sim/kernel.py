@@ -102,6 +102,30 @@ def _matvec(mat, z, out):
         out[i] = acc
 
 
+@njit(cache=True, nogil=True)
+def _pi_chain(p, s, a, v):
+    """The chain's Prandtl-Ishlinskii step: piezo.prandtl_ishlinskii.pi_chain_step on the
+    row's scalars (tests/test_sim_engine.py holds the two equal). Not inlined: a chain
+    without it then pays one branch, not the code size, in the hot loop."""
+    u0 = s[a, S_PI_U]
+    u1 = (p[a, PI_LAG_A] * u0 + (1.0 - p[a, PI_LAG_B]) * v
+          - (p[a, PI_LAG_A] - p[a, PI_LAG_B]) * s[a, S_PI_VIN])
+    s[a, S_PI_VIN] = v
+    s[a, S_PI_U] = u1
+    acc = 0.0
+    for i in range(int(p[a, PI_N])):
+        r = p[a, PI_R + i]
+        z = s[a, S_PI_Z + i]
+        if z < u1 - r:
+            z = u1 - r
+        elif z > u1 + r:
+            z = u1 + r
+        s[a, S_PI_Z + i] = z
+        acc += p[a, PI_W + i] * z
+    d = u1 - p[a, PI_VC]
+    return acc + p[a, PI_C2] * d * d + p[a, PI_C3] * d * d * d
+
+
 @njit(cache=True, nogil=True, inline="always")
 def _actuator(p, s, a, cmd, h):
     """One sub-step of actuator chain ``a`` (rows of ``p``, ``s``; :mod:`.layout`); returns
@@ -124,25 +148,7 @@ def _actuator(p, s, a, cmd, h):
         s[a, S_BW_U] = u
         v = y
     if p[a, PI_ON] > 0.0:
-        # piezo.prandtl_ishlinskii.pi_chain_step on the row's scalars (no array views per
-        # sub-step); tests/test_sim_engine.py holds the two equal
-        u0 = s[a, S_PI_U]
-        u1 = (p[a, PI_LAG_A] * u0 + (1.0 - p[a, PI_LAG_B]) * v
-              - (p[a, PI_LAG_A] - p[a, PI_LAG_B]) * s[a, S_PI_VIN])
-        s[a, S_PI_VIN] = v
-        s[a, S_PI_U] = u1
-        acc = 0.0
-        for i in range(int(p[a, PI_N])):
-            r = p[a, PI_R + i]
-            z = s[a, S_PI_Z + i]
-            if z < u1 - r:
-                z = u1 - r
-            elif z > u1 + r:
-                z = u1 + r
-            s[a, S_PI_Z + i] = z
-            acc += p[a, PI_W + i] * z
-        d = u1 - p[a, PI_VC]
-        v = acc + p[a, PI_C2] * d * d + p[a, PI_C3] * d * d * d
+        v = _pi_chain(p, s, a, v)
     nl = int(p[a, CREEP_N])
     if nl > 0:
         out = p[a, CREEP_K0] * v
