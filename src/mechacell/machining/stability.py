@@ -27,7 +27,7 @@ from scipy.optimize import brentq
 
 from ..errors import InputError
 from .fdm_kernel import monodromy, spectral_radius
-from .process import Process, _h, mean_directional_matrix
+from .process import Process, _h, directional_matrix, mean_directional_matrix
 
 __all__ = ["Lobes", "lobes", "zoa_lobes", "sdm_lobes", "rpm_grid", "spectral_radius_at",
            "zoa_floor"]
@@ -257,12 +257,6 @@ def _step_set(a_mat, lengths_s, quadratic):
     return tuple(np.ascontiguousarray(np.stack(x)) for x in out)
 
 
-def _h_total(process: Process, phase):
-    kt, kr = process.cutting.kt, process.cutting.kr
-    return sum(process.in_cut(phase + o)[..., None, None] * _h(phase + o, kt, kr)
-               for o in process.tool.tooth_angles())
-
-
 def _period(structure, process: Process, rpm: float, steps: int):
     """The discretized period at one speed: Φ and the weights per step, B̃ at each step's
     previous, left and right node, the delays, the period [s] and the mean step [s]."""
@@ -285,7 +279,7 @@ def _period(structure, process: Process, rpm: float, steps: int):
                 if cutting:
                     nodes = at + np.array([(i - 1) * h_step, i * h_step, (i + 1) * h_step])
                     nodes += np.array([eps if i > 1 or one else 2 * eps, eps, -eps])
-                    hp, hl, hr = _h_total(process, nodes)
+                    hp, hl, hr = directional_matrix(process, nodes)
                 else:
                     hp = hl = hr = zero
                 prev.append(hp)
@@ -330,8 +324,8 @@ def _period_sampled(structure, process: Process, rpm: float, steps: int, per_cyc
     h = tau / total
     eps = 1e-9 * h * omega
     t = np.arange(total)
-    hl = _h_total(process, omega * h * t + eps)
-    hr = _h_total(process, omega * h * (t + 1) - eps)
+    hl = directional_matrix(process, omega * h * t + eps)
+    hr = directional_matrix(process, omega * h * (t + 1) - eps)
     b = structure.b_full
 
     def tilde(hs):
