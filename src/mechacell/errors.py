@@ -16,6 +16,7 @@ SimulationDiverged     5     a simulated loop went unstable (a state stopped bei
                              finite)
 SearchWorkerError      6     a worker of the hyperparameter search crashed or its
                              storage failed
+ToolchainError         7     no C compiler was found, or exported code did not compile
 (Ctrl-C)               130   interrupted by the user; finished files are kept, partial
                              ones removed
 =====================  ====  =========================================================
@@ -28,7 +29,8 @@ from __future__ import annotations
 import math
 
 __all__ = ["MechacellError", "InputError", "DesignError", "ConvergenceError",
-           "SimulationDiverged", "SearchWorkerError", "ERROR_CLASSES", "EXIT_CODES",
+           "SimulationDiverged", "SearchWorkerError", "ToolchainError", "ERROR_CLASSES",
+           "EXIT_CODES",
            "EXIT_INTERRUPTED", "require_finite", "require_positive", "require_int"]
 
 
@@ -74,12 +76,19 @@ class SearchWorkerError(MechacellError):
     summary = "a search worker or its storage failed"
 
 
+class ToolchainError(MechacellError):
+    """No C compiler was found, or exported C code did not compile or run."""
+
+    exit_code = 7
+    summary = "no C compiler, or exported code did not compile"
+
+
 #: exit code of an interrupted command (the shell's convention for SIGINT)
 EXIT_INTERRUPTED = 130
 
 #: the error classes in the order of the table above
 ERROR_CLASSES = (InputError, DesignError, ConvergenceError, SimulationDiverged,
-                 SearchWorkerError)
+                 SearchWorkerError, ToolchainError)
 #: every class's name and its exit code
 EXIT_CODES = {cls.__name__: cls.exit_code for cls in ERROR_CLASSES}
 

@@ -8,6 +8,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
+from . import _export_c as _export
 from ._common import (
     FORCE,
     check_outputs,
@@ -193,3 +194,20 @@ def table_cmd(device: str = _DEVICE, json_out: bool = _JSON,
         print_json({"rows": [r.as_dict() for r in rows]})
         return
     console.print(md, markup=False, highlight=False)
+
+
+@app.command("export-c")
+@friendly_errors
+def export_c_cmd(out: Path = _export.OUT, device: str = _DEVICE,
+                 float_: bool = _export.FLOAT, prefix: str = _export.PREFIX,
+                 samples: int = _export.SAMPLES, check: bool = _export.CHECK,
+                 force: bool = FORCE, json_out: bool = _JSON):
+    """Export the 3-axis PID set with its bumpless switching as C99, with test vectors
+    and a check harness (docs/deploy.md)."""
+    from ..scenarios.awh.deploy import export_graph
+
+    name, prefix = "awh_pid", prefix or "awh"
+    _export.prepare(out, name, force, check)
+    graph, vectors, ports = export_graph(_campaign(device), samples)
+    _export.run(graph, vectors, ports, out, name, prefix, "float" if float_ else "double",
+                force, check, json_out)

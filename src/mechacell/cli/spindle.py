@@ -8,6 +8,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
+from . import _export_c as _export
 from ._common import (
     FORCE,
     check_outputs,
@@ -253,3 +254,30 @@ def bench_table_cmd(markdown: Path = typer.Option(None, help="write the tables a
         print_json({"rows": [r.as_dict() for r in rows]})
         return
     console.print(text)
+
+
+@app.command("export-c")
+@friendly_errors
+def export_c_cmd(controller: str = typer.Option(..., help="pd, cascade, ara or p"),
+                 axis: str = typer.Option("x", help="x or y (the campaign's device builds "
+                                          "both alike)"),
+                 out: Path = _export.OUT, float_: bool = _export.FLOAT,
+                 prefix: str = _export.PREFIX, samples: int = _export.SAMPLES,
+                 check: bool = _export.CHECK, force: bool = FORCE, json_out: bool = _JSON):
+    """Export one spindle controller as C99, with test vectors and a check harness
+    (docs/deploy.md)."""
+    from ..errors import InputError
+    from ..scenarios.spindle.campaign import CONTROLLERS
+    from ..scenarios.spindle.deploy import AXES, export_graph
+
+    if controller not in CONTROLLERS:
+        raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got "
+                         f"{controller!r}")
+    if axis not in AXES:
+        raise InputError(f"axis must be x or y, got {axis!r}")
+    name = f"spindle_{controller}_{axis}"
+    prefix = prefix or name
+    _export.prepare(out, name, force, check)
+    graph, vectors, ports = export_graph(_campaign(), controller, axis, samples)
+    _export.run(graph, vectors, ports, out, name, prefix, "float" if float_ else "double",
+                force, check, json_out)

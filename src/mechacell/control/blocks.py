@@ -185,6 +185,7 @@ class PID(Controller):
         if times and alternate is None:
             raise InputError("switch times need an alternate parameter set")
         self.switch_times = tuple(times)
+        self.switchable = alternate is not None
 
     def params(self, h):
         return self.params_a.vector(h) + self.params_b.vector(h) + [

@@ -41,6 +41,7 @@ class ControllerGraph:
         self.dt = require_positive("controller period", dt)
         self._n_bus = n_measurements + n_references
         self._blocks: list[tuple[Controller, list[int], int]] = []
+        self._names: list[str] = []
         self._outputs: list[int] | None = None
         self._open: set[int] = set()
         self._closures: list[tuple[int, int]] = []
@@ -55,8 +56,15 @@ class ControllerGraph:
             raise InputError(f"reference {i} does not exist (graph has {self.n_ref})")
         return Signal(self.n_meas + i)
 
-    def add(self, block: Controller, *inputs: Signal):
-        """Wire ``block`` to ``inputs``; returns its output signal (a list if several)."""
+    def add(self, block: Controller, *inputs: Signal, name: str | None = None):
+        """Wire ``block`` to ``inputs``; returns its output signal (a list if several).
+
+        ``name`` labels the block in limit events and in exported C code (default: its
+        class and position, ``PID0``); names must be unique within the graph.
+        """
+        name = f"{type(block).__name__}{len(self._blocks)}" if name is None else str(name)
+        if not name or name in self._names:
+            raise InputError(f"block name {name!r} is empty or already used in this graph")
         if len(inputs) != block.n_inputs:
             raise InputError(f"{type(block).__name__} takes {block.n_inputs} inputs, got "
                              f"{len(inputs)}")
@@ -66,6 +74,7 @@ class ControllerGraph:
         out0 = self._n_bus
         self._n_bus += block.n_outputs
         self._blocks.append((block, [s.slot for s in inputs], out0))
+        self._names.append(name)
         outs = [Signal(out0 + i) for i in range(block.n_outputs)]
         return outs[0] if block.n_outputs == 1 else outs
 
@@ -122,7 +131,8 @@ class ControllerGraph:
             in_idx=np.array(in_idx, dtype=np.int64), params=cat(p_parts).astype(np.float64),
             state0=cat(s_parts).astype(np.float64),
             outputs=np.array(self._outputs, dtype=np.int64),
-            names=[type(b).__name__ for b, _, _ in self._blocks + copies])
+            names=self._names + [f"previous{i}" for i in range(len(copies))],
+            blocks=tuple(b for b, _, _ in self._blocks + copies))
 
 
 @dataclass(frozen=True)
@@ -144,6 +154,13 @@ class CompiledGraph:
     state0: np.ndarray
     outputs: np.ndarray
     names: list
+    #: the block objects in evaluation order (the placeholders' copies last), for
+    #: exporters that need a block's settings, not only its flat parameters
+    blocks: tuple = ()
+
+    def initial_state(self) -> np.ndarray:
+        """A fresh copy of the state at rest (what one run starts from)."""
+        return self.state0.copy()
 
     @property
     def arrays(self):

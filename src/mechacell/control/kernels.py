@@ -22,9 +22,11 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
-__all__ = ["LTI", "PID", "FIR", "LIN", "PID_SET", "PID_NSTATE", "pid_step", "graph_step"]
+__all__ = ["LTI", "PID", "FIR", "LIN", "PID_SET", "PID_NSTATE", "pid_step", "graph_step",
+           "controller_step"]
 
 LTI, PID, FIR, LIN = 0, 1, 2, 3
 
@@ -172,6 +174,45 @@ def graph_step(t, h, bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx, pa
         else:
             _lin_step(p, bus, inp, out_off[b])
     return 0
+
+
+def controller_step(blocks, state, k, t, h, bus, flags):
+    """One controller sample inside compiled code, for either kind of controller:
+
+    - ``blocks`` the arrays of a :class:`~mechacell.control.graph.CompiledGraph`: the
+      graph is stepped by :func:`graph_step`;
+    - ``blocks = (step, switch, switch_k, switch_set)`` of exported C code
+      (:class:`mechacell.control.codegen.CController`): ``step(state, bus)`` reads the
+      inputs at the start of ``bus`` and writes the outputs after them, and ``switch(state,
+      set)`` is called at the samples ``switch_k``; the last word of ``state`` counts the
+      switches done. Its blocks report no flags.
+
+    The choice is made when the caller is compiled (by the type of ``blocks``), so the
+    Python graph's loop pays nothing for the other kind.
+    """
+    raise NotImplementedError("controller_step runs inside compiled code only")
+
+
+@overload(controller_step)
+def _controller_step(blocks, state, k, t, h, bus, flags):
+    if isinstance(blocks, types.BaseTuple) and isinstance(blocks.types[0],
+                                                          types.ExternalFunctionPointer):
+        def external(blocks, state, k, t, h, bus, flags):
+            step, switch, switch_k, switch_set = blocks
+            last = state.shape[0] - 1
+            done = int(state[last])
+            while done < switch_k.shape[0] and k >= switch_k[done]:
+                switch(state.ctypes, switch_set[done])
+                done += 1
+            state[last] = done
+            step(state.ctypes, bus.ctypes)
+        return external
+
+    def python_graph(blocks, state, k, t, h, bus, flags):
+        kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params = blocks
+        graph_step(t, h, bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params,
+                   state, flags)
+    return python_graph
 
 
 @njit(cache=True, nogil=True)

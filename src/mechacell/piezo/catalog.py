@@ -139,7 +139,8 @@ def _squash(name: str) -> str:
 
 def _resolve(kind: str, ref: str | Path) -> tuple[dict, str]:
     path = Path(ref)
-    if path.suffix == ".toml" or path.exists():
+    # a folder of the same name as a catalog entry (an output folder "awh") is not a file
+    if path.suffix == ".toml" or path.is_file():
         if not path.is_file():
             raise InputError(f"{kind} file not found: {path}")
         text, source = read_text(path, f"{kind} file"), str(path)

@@ -120,7 +120,7 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     act_flags = np.zeros((n, n_act), dtype=np.int64)
     ctrl_flags = np.zeros((n, graph.kinds.size), dtype=np.int64)
     mon_flags = np.zeros((n, len(plant.monitors)), dtype=np.int64)
-    cstate = graph.state0.copy()
+    cstate = graph.initial_state()
     k_fail = run_loop(
         n, substeps, h, delay, L.PlantArrays(lift, cmat, dmat, x),
         L.ChainArrays(act_p, act_s, stack0),
@@ -139,7 +139,7 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     events = events_from_flags(t, act_flags, act_names, {
         ACT_FLAG_RANGE: "amplifier_output_range", ACT_FLAG_CURRENT: "amplifier_current_limit",
         ACT_FLAG_DAC: "dac_saturation"})
-    events += events_from_flags(t, ctrl_flags, [f"{nm}{i}" for i, nm in enumerate(graph.names)],
+    events += events_from_flags(t, ctrl_flags, list(graph.names),
                                 {FLAG_SATURATED: "controller_saturation"})
     events += events_from_flags(t, mon_flags, [m.name for m in plant.monitors],
                                 {1: "limit_exceeded"})

@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..control.kernels import graph_step
+from ..control.kernels import controller_step
 from ..piezo.amplifier_kernel import FLAG_CURRENT, FLAG_RANGE, amp_advance
 from ..piezo.boucwen_kernel import bw_advance
 from .layout import (
@@ -173,7 +173,6 @@ def run_loop(n_steps, m, h, delay, plant, chains, sensors, monitors, drive, grap
     mon_p, sub_rows = monitors
     dist, refs = drive
     n_bus, blocks, cstate, outputs = graph
-    kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params = blocks
     (log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
      mon_flags) = logs
     nx = x.shape[0]
@@ -193,7 +192,7 @@ def run_loop(n_steps, m, h, delay, plant, chains, sensors, monitors, drive, grap
     dac = np.zeros(n_act)
     stack = np.zeros(n_act)
     amp_v = np.zeros(n_act)
-    fl_ctrl = np.zeros(kinds.shape[0], dtype=np.int64)
+    fl_ctrl = np.zeros(ctrl_flags.shape[1], dtype=np.int64)
     z = np.zeros(nx + m * nu)
     out = np.zeros(lift.shape[0])
     n_sub = sub_rows.shape[0]
@@ -234,9 +233,8 @@ def run_loop(n_steps, m, h, delay, plant, chains, sensors, monitors, drive, grap
         for r in range(n_ref):
             bus[n_sens + r] = refs[k, r]
         # 2. controller
-        graph_step(t, big_t, bus, kinds, p_off, s_off, in_off, n_in, out_off, in_idx, params,
-                   cstate, fl_ctrl)
-        for b in range(kinds.shape[0]):
+        controller_step(blocks, cstate, k, t, big_t, bus, fl_ctrl)
+        for b in range(fl_ctrl.shape[0]):
             ctrl_flags[k, b] = fl_ctrl[b]
         # 3. DAC
         for a in range(n_act):

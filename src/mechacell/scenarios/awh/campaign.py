@@ -120,7 +120,7 @@ class AWHCampaign:
         tu = self.tuning
         g = ControllerGraph(n_measurements=3, n_references=3, dt=1.0 / self.spec.fs_hz)
         outs = [g.add(PID(tu.tracking, tu.rejection, switch_times), g.reference(i),
-                      g.measurement(i)) for i in range(3)]
+                      g.measurement(i), name=f"pid_{ACTUATORS[i]}") for i in range(3)]
         g.set_outputs(outs)
         return g
 
@@ -143,9 +143,12 @@ class AWHCampaign:
             return out
         return ref
 
-    def disturbance(self, test: TestSpec) -> Mix:
+    def disturbance(self, test: TestSpec, envelope: RampIn | None = None) -> Mix:
+        """The cutting forces of ``test`` on the three actuators, under the protocol's
+        envelope (the tool entering and leaving the cut) or ``envelope``."""
         p = self.spec.protocol
-        env = RampIn(p.disturbance_start_s, p.disturbance_rise_s, p.disturbance_stop_s)
+        env = envelope or RampIn(p.disturbance_start_s, p.disturbance_rise_s,
+                                 p.disturbance_stop_s)
         lines = []
         for i in range(3):
             comps = [(c.freq_hz, c.forces_kn[i] * 1e3) for c in test.components
@@ -155,7 +158,11 @@ class AWHCampaign:
         return Mix(tuple(lines))
 
     # --- experiments -----------------------------------------------------------------------
-    def run_test(self, test_id: int, *, keep_series: bool = False) -> TestResult:
+    def run_test(self, test_id: int, *, keep_series: bool = False,
+                 c_code: bool = False) -> TestResult:
+        """One disturbance test, open and closed loop. ``c_code`` runs the controller's
+        exported C (:class:`~mechacell.control.codegen.CController`, needs a C compiler)
+        in place of the Python graph."""
         test = self.spec.get_test(test_id)
         p = self.spec.protocol
         mid = np.array([p.mid_stroke_um * 1e-6, 0.0, 0.0])
@@ -165,7 +172,12 @@ class AWHCampaign:
         # one evaluation on the plant's sub-step grid serves both runs
         n_sub = int(round(p.duration_s * self.spec.fs_hz)) * DEFAULT_SUBSTEPS
         dist = self.disturbance(test)(np.arange(n_sub) / (self.spec.fs_hz * DEFAULT_SUBSTEPS))
-        cl = simulate(plant, self.controller(p.switch_times_s), p.duration_s,
+        graph = self.controller(p.switch_times_s)
+        if c_code:
+            from ...control.codegen import CController
+
+            graph = CController(graph)
+        cl = simulate(plant, graph, p.duration_s,
                       disturbances=dist, references=refs, fs=self.spec.fs_hz)
         t0, t1 = p.analysis_window_s
         steady = (cl.t >= t0) & (cl.t <= t1)

@@ -24,7 +24,7 @@ from .controllers import ara_controller, cascade_graph, held_graph, pd_graph
 from .design import CascadeDesign, PDDesign, tune_cascade, tune_pd
 from .spec import SpindleCampaignSpec, load_spindle_campaign
 
-__all__ = ["SpindleCampaign", "SpindleResult", "CONTROLLERS"]
+__all__ = ["SpindleCampaign", "SpindleResult", "ActiveSetup", "CONTROLLERS"]
 
 CONTROLLERS = ("ara", "cascade", "pd", "p")
 
@@ -56,6 +56,22 @@ class SpindleResult:
         return {"test": self.test, "controller": self.controller,
                 "hysteresis": self.hysteresis, "containment_reference": self.reference,
                 "components": comps, "limit_events": [e.as_dict() for e in self.events]}
+
+
+@dataclass(frozen=True)
+class ActiveSetup:
+    """The active configuration of one test (:meth:`SpindleCampaign.active_setup`)."""
+
+    axis: SpindleAxis
+    graph: object
+    plant: object
+    freqs: list[float]
+    components: list[tuple[float, float]]
+    reference: str
+    hysteresis: bool
+    #: the plant's analog acceleration path into the amplifier input [V per m/s²] (the
+    #: active resonator's mass term; 0 for the feedback loops)
+    analog_gain: float = 0.0
 
 
 @lru_cache(maxsize=4)
@@ -100,7 +116,9 @@ class SpindleCampaign:
             raise InputError(f"no design for controller {controller!r}")
         return _designs(self.axis_for(controller), self.spec.model_dump_json())[controller]
 
-    def _disturbance(self, comps):
+    def disturbance(self, comps):
+        """The disturbance inputs of a test's ``(freq_hz, force_n)`` components on the
+        plant's sub-step grid over the protocol's duration."""
         p = self.spec.protocol
         env = RampIn(p.disturbance_start_s, p.disturbance_rise_s, p.duration_s + 1.0)
         sines = Sines(tuple(f for f, _ in comps), tuple(a for _, a in comps)) * env
@@ -112,13 +130,14 @@ class SpindleCampaign:
         t0, t1 = self.spec.protocol.analysis_window_s
         return res.amplitudes("x1", freqs, t_start=t0, t_end=t1)
 
-    def run(self, controller: str, test_id: int, *, hysteresis: bool = True,
-            creep: bool = True, keep_series: bool = False, seed: int = 0) -> SpindleResult:
-        """One test; ``controller`` in :data:`CONTROLLERS` (``ara`` runs the ARA tests)."""
+    def active_setup(self, controller: str, test_id: int, *, hysteresis: bool = True,
+                     creep: bool = True) -> ActiveSetup:
+        """The active configuration of one test: the controller graph, its plant, the
+        disturbance components, and what containment is measured against."""
         if controller not in CONTROLLERS:
             raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got "
                              f"{controller!r}")
-        ax, p = self.axis_for(controller), self.spec.protocol
+        ax = self.axis_for(controller)
         analog = 0.0
         if controller == "ara":
             t = self.spec.get_ara_test(test_id)
@@ -139,21 +158,37 @@ class SpindleCampaign:
             graph = cascade_graph(ax, d, self.dt) if controller == "cascade" else \
                 pd_graph(ax, d, self.dt)
             reference = "primary"
-        dist = self._disturbance(comps)
+        plant = ax.plant("active", hysteresis=hysteresis, creep=creep,
+                         analog_acceleration_gain=analog)
+        return ActiveSetup(ax, graph, plant, freqs, comps, reference, hysteresis, analog)
+
+    def run(self, controller: str, test_id: int, *, hysteresis: bool = True,
+            creep: bool = True, keep_series: bool = False, seed: int = 0,
+            c_code: bool = False) -> SpindleResult:
+        """One test; ``controller`` in :data:`CONTROLLERS` (``ara`` runs the ARA tests).
+        ``c_code`` runs the controller's exported C (:class:`~mechacell.control.codegen.
+        CController`, needs a C compiler) in place of the Python graph."""
+        setup = self.active_setup(controller, test_id, hysteresis=hysteresis, creep=creep)
+        ax, p = setup.axis, self.spec.protocol
+        dist = self.disturbance(setup.components)
         runs = {}
         held = held_graph(ax, self.dt)
         runs["primary"] = simulate(ax.plant("primary", hysteresis=False, creep=False), held,
                                    p.duration_s, disturbances=dist, fs=self.spec.fs_hz)
         runs["passive"] = simulate(ax.plant("passive", hysteresis=False, creep=False), held,
                                    p.duration_s, disturbances=dist, fs=self.spec.fs_hz)
-        runs["active"] = simulate(ax.plant("active", hysteresis=hysteresis, creep=creep,
-                                           analog_acceleration_gain=analog),
-                                  graph, p.duration_s, disturbances=dist, fs=self.spec.fs_hz,
-                                  seed=seed)
-        amps = {k: self._amplitudes(r, freqs) for k, r in runs.items()}
-        return SpindleResult(test_id, controller, hysteresis, freqs, amps["primary"],
-                             amps["passive"], amps["active"], reference,
-                             runs["active"].events, runs if keep_series else None)
+        graph = setup.graph
+        if c_code:
+            from ...control.codegen import CController
+
+            graph = CController(graph)
+        runs["active"] = simulate(setup.plant, graph, p.duration_s, disturbances=dist,
+                                  fs=self.spec.fs_hz, seed=seed)
+        amps = {k: self._amplitudes(r, setup.freqs) for k, r in runs.items()}
+        return SpindleResult(test_id, controller, setup.hysteresis, setup.freqs,
+                             amps["primary"], amps["passive"], amps["active"],
+                             setup.reference, runs["active"].events,
+                             runs if keep_series else None)
 
     def bode(self, freqs_hz, controller: str = "pd") -> dict[str, np.ndarray]:
         """|x1 / F_ext| [m/N] of the primary, passive and active configurations, the

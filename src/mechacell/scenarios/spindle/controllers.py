@@ -34,12 +34,13 @@ def _dac(axis: SpindleAxis):
     return k, axis.mid_voltage / k, axis.voltage_min / k, axis.voltage_max / k
 
 
-def biased_feedback(g: ControllerGraph, measured, params: PIDParams, bias: float):
+def biased_feedback(g: ControllerGraph, measured, params: PIDParams, bias: float,
+                    name: str = "feedback"):
     """``bias + PID(0 - measured)``: a feedback about an operating point (mid-stroke),
     its limits (``params.u_min/u_max``, relative to the bias) flagged when hit."""
-    zero = g.add(Linear(np.zeros((1, 1))), measured)
-    dev = g.add(PID(params), zero, measured)
-    return g.add(Linear(np.eye(1), bias=[bias]), dev)
+    zero = g.add(Linear(np.zeros((1, 1))), measured, name=f"{name}_setpoint")
+    dev = g.add(PID(params), zero, measured, name=name)
+    return g.add(Linear(np.eye(1), bias=[bias]), dev, name=f"{name}_bias")
 
 
 def held_graph(axis: SpindleAxis, dt: float, command: float | None = None
@@ -48,7 +49,7 @@ def held_graph(axis: SpindleAxis, dt: float, command: float | None = None
     _, bias, _, _ = _dac(axis)
     g = ControllerGraph(N_MEASUREMENTS, dt=dt)
     u = g.add(Linear(np.zeros((1, 1)), bias=[bias if command is None else command]),
-              g.measurement(0))
+              g.measurement(0), name="hold")
     g.set_outputs([u])
     return g
 
@@ -69,8 +70,10 @@ def ara_controller(axis: SpindleAxis, tuned_hz: float, dt: float):
                           tuned_hz)
     k, bias, lo, hi = _dac(axis)
     g = ControllerGraph(N_MEASUREMENTS, dt=dt)
-    force = g.add(FIR(ara.weights(dt, with_mass_term=False, hold=True)), g.measurement(0))
-    u = g.add(Linear(np.array([[1.0 / (axis.tem * k)]]), bias=[bias]), force)
+    force = g.add(FIR(ara.weights(dt, with_mass_term=False, hold=True)), g.measurement(0),
+                  name="distributed_delay")
+    u = g.add(Linear(np.array([[1.0 / (axis.tem * k)]]), bias=[bias]), force,
+              name="force_to_dac")
     g.set_outputs([u])
     return g, -ara.h / axis.tem
 
@@ -79,10 +82,11 @@ def pd_graph(axis: SpindleAxis, design: PDDesign, dt: float) -> ControllerGraph:
     """Band-passed double integration of ``a1``, then the P/PD law, limited."""
     k, bias, lo, hi = _dac(axis)
     g = ControllerGraph(N_MEASUREMENTS, dt=dt)
-    x1 = g.add(LTIBlock(design.controller() * (1.0 / k)), g.measurement(1))
+    x1 = g.add(LTIBlock(design.controller() * (1.0 / k)), g.measurement(1),
+               name="pd_law")
     # a unit P block for the limits and saturation flags: u = bias - (0 - x1)
     g.set_outputs([biased_feedback(g, x1, PIDParams(kp=-1.0, u_min=lo - bias,
-                                                    u_max=hi - bias), bias)])
+                                                    u_max=hi - bias), bias, "limit")])
     return g
 
 
@@ -96,19 +100,19 @@ def cascade_graph(axis: SpindleAxis, design: CascadeDesign, dt: float) -> Contro
     e_mid = axis.stroke / 2
     g = ControllerGraph(N_MEASUREMENTS, dt=dt)
     prev = g.previous()
-    v_prev = g.add(Linear(np.array([[k]])), prev)
+    v_prev = g.add(Linear(np.array([[k]])), prev, name="stack_voltage")
     e_hat = g.add(LTIBlock(observer_system(axis, design.observer_pole_hz)), v_prev,
-                  g.measurement(1), g.measurement(0))
+                  g.measurement(1), g.measurement(0), name="observer")
     x1 = g.add(LTIBlock(filtered_double_integrator(design.integrator_corner_hz)),
-               g.measurement(1))
+               g.measurement(1), name="double_integrator")
     e_ref = biased_feedback(g, x1, PIDParams(kp=-design.outer_kp, u_min=-e_mid,
-                                             u_max=e_mid), e_mid)
+                                             u_max=e_mid), e_mid, "outer_p")
     inner = design.inner
     u = g.add(PID(PIDParams(kp=inner.kp, ti=inner.ti, tt=inner.tt, u_min=lo, u_max=hi)),
-              e_ref, e_hat)
+              e_ref, e_hat, name="inner_pi")
     if inner.filter_hz:
         # a unit-gain first-order low-pass keeps a limited command within its limits
-        u = g.add(LTIBlock(inner.command_filter()), u)
+        u = g.add(LTIBlock(inner.command_filter()), u, name="command_filter")
     g.close(prev, u)
     g.set_outputs([u])
     return g

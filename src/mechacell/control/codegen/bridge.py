@@ -1,0 +1,155 @@
+"""The exported C controller in the simulator, through :mod:`ctypes`.
+
+:class:`CController` compiles the exported source with a small shim into a shared
+library and offers what :func:`mechacell.sim.simulate` reads of a compiled graph (the
+period, the signal counts, a fresh state, the step's arrays), so a whole campaign can
+run with the C code in the loop. The compiled loop calls the C step directly
+(:func:`mechacell.control.kernels.controller_step`), with no Python per sample.
+
+The Python graph's switch times become calls of ``switch`` at the same samples. Limit
+flags of the controller's blocks are not reported from C (the plant's are).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError
+from ..graph import CompiledGraph, ControllerGraph
+from .cblocks import substitute
+from .emit import CSource, emit_c
+from .toolchain import compile_c
+
+__all__ = ["CController", "switch_samples"]
+
+_SHIM = """\
+#include <stddef.h>
+#include "NAME.h"
+
+/* the simulator's view: the state as bytes, the bus as doubles (inputs, then outputs) */
+size_t P_bridge_state_size(void) { return sizeof(P_state); }
+void P_bridge_init(void *s) { P_init((P_state *)s); }
+void P_bridge_step(void *s, double *bus)
+{
+    P_real meas[U_N_MEAS + 1], ref[U_N_REF + 1], out[U_N_OUT + 1];
+    int i;
+    for (i = 0; i < U_N_MEAS; i++)
+        meas[i] = (P_real)bus[i];
+    for (i = 0; i < U_N_REF; i++)
+        ref[i] = (P_real)bus[U_N_MEAS + i];
+    P_step((P_state *)s, meas, ref, out);
+    for (i = 0; i < U_N_OUT; i++)
+        bus[U_N_MEAS + U_N_REF + i] = (double)out[i];
+}
+void P_bridge_switch(void *s, long set)
+{
+    SWITCH
+}
+"""
+
+
+def switch_samples(switch_times, dt: float) -> np.ndarray:
+    """The first sample ``k`` with ``k dt >= t - 1e-12 dt`` for each switch time ``t``
+    (where the Python PID toggles its set)."""
+    out = []
+    for ts in switch_times:
+        k = max(0, math.ceil(ts / dt) - 1)
+        while k * dt < ts - 1e-12 * dt:
+            k += 1
+        out.append(k)
+    return np.array(out, dtype=np.int64)
+
+
+class CController:
+    """Exported C code of a controller graph, built and loaded for the simulator.
+
+    Parameters
+    ----------
+    graph : the controller graph; its C is emitted and compiled.
+    real : ``"double"`` or ``"float"`` (the exported code's real type).
+    prefix : the exported identifiers' prefix.
+
+    Examples
+    --------
+    >>> ctrl = CController(graph)                     # doctest: +SKIP
+    >>> res = simulate(plant, ctrl, 0.5, fs=1 / ctrl.dt)  # doctest: +SKIP
+    """
+
+    def __init__(self, graph: ControllerGraph | CompiledGraph, *, real: str = "double",
+                 prefix: str = "mc"):
+        cg = graph.compile() if isinstance(graph, ControllerGraph) else graph
+        src = emit_c(cg, name="controller", prefix=prefix, real=real)
+        self.source: CSource = src
+        self.dt = src.dt
+        self.n_meas, self.n_ref = src.n_meas, src.n_ref
+        self.n_bus = src.n_meas + src.n_ref + src.n_out
+        self.outputs = np.arange(src.n_meas + src.n_ref, self.n_bus, dtype=np.int64)
+        self.kinds = np.zeros(0, dtype=np.int64)
+        self.names: list[str] = []
+        self._switch_k = switch_samples(src.switch_times, src.dt)
+        self._switch_set = (np.arange(1, self._switch_k.size + 1) % 2).astype(np.int64)
+        self._dir = tempfile.TemporaryDirectory(prefix="mechacell-cctrl-")
+        folder = Path(self._dir.name)
+        (folder / "controller.h").write_text(src.header, encoding="utf-8")
+        (folder / "controller.c").write_text(src.source, encoding="utf-8")
+        upper = prefix.upper()
+        switch = f"{prefix}_switch(({prefix}_state *)s, (int)set);" if src.switchable else \
+            "(void)s;\n    (void)set;"
+        shim = (_SHIM.replace("SWITCH", switch).replace("U_N_", f"{upper}_N_")
+                .replace("NAME", "controller"))
+        shim = substitute(shim, prefix, real)
+        (folder / "bridge.c").write_text(shim, encoding="utf-8")
+        lib = compile_c([folder / "controller.c", folder / "bridge.c"],
+                        folder / "libcontroller.so", shared=True)
+        self._lib = ctypes.CDLL(str(lib))
+        size = getattr(self._lib, f"{prefix}_bridge_state_size")
+        size.restype = ctypes.c_size_t
+        size.argtypes = []
+        self._words = -(-int(size()) // 8)
+        self._init = getattr(self._lib, f"{prefix}_bridge_init")
+        self._init.argtypes, self._init.restype = [ctypes.c_void_p], None
+        self._step = getattr(self._lib, f"{prefix}_bridge_step")
+        self._step.argtypes, self._step.restype = [ctypes.c_void_p, ctypes.c_void_p], None
+        self._switch = getattr(self._lib, f"{prefix}_bridge_switch")
+        self._switch.argtypes, self._switch.restype = [ctypes.c_void_p, ctypes.c_long], None
+
+    @property
+    def arrays(self):
+        """What the compiled loop steps (see :func:`~..kernels.controller_step`)."""
+        return (self._step, self._switch, self._switch_k, self._switch_set)
+
+    def initial_state(self) -> np.ndarray:
+        """A fresh C state after ``init`` (8-byte words), plus the switch counter."""
+        state = np.zeros(self._words + 1)
+        self._init(state.ctypes.data_as(ctypes.c_void_p))
+        return state
+
+    def run(self, measurements, references=None) -> np.ndarray:
+        """Step the C controller on recorded inputs from rest (open loop); the outputs."""
+        m = np.atleast_2d(np.asarray(measurements, dtype=np.float64))
+        n = m.shape[0]
+        if m.shape[1] != self.n_meas:
+            raise InputError(f"{m.shape[1]} measurement columns for a controller of "
+                             f"{self.n_meas}")
+        r = np.zeros((n, self.n_ref)) if references is None else np.asarray(
+            references, dtype=np.float64).reshape(n, self.n_ref)
+        state = self.initial_state()
+        bus = np.zeros(self.n_bus)
+        out = np.empty((n, self.n_bus - self.n_meas - self.n_ref))
+        done = 0
+        ptr_s = state.ctypes.data_as(ctypes.c_void_p)
+        ptr_b = bus.ctypes.data_as(ctypes.c_void_p)
+        for k in range(n):
+            while done < self._switch_k.size and k >= self._switch_k[done]:
+                self._switch(ptr_s, int(self._switch_set[done]))
+                done += 1
+            bus[:self.n_meas] = m[k]
+            bus[self.n_meas:self.n_meas + self.n_ref] = r[k]
+            self._step(ptr_s, ptr_b)
+            out[k] = bus[self.n_meas + self.n_ref:]
+        return out
