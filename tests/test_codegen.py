@@ -299,3 +299,17 @@ def test_export_c_commands(tmp_path):
     doc = json.loads(res.output)
     assert res.exit_code == 0 and doc["real"] == "float" and doc["passed"] is None
     assert doc["check"]["relative_to_range"] < 1e-4 and "analog path" in doc["notes"][0]
+
+
+def test_block_names_that_are_c_keywords_or_clash_still_compile():
+    g = ControllerGraph(n_measurements=1, dt=1e-4)
+    prev = g.previous()
+    a = g.add(Linear([[2.0, 0.5]]), g.measurement(0), prev, name="int")
+    b = g.add(FIR([0.5, 0.5]), a, name="Int")
+    c = g.add(Linear([[1.0]]), b, name="bus")
+    d = g.add(Linear([[1.0]]), c, name="previous0")
+    g.close(prev, d)
+    g.set_outputs([d])
+    meas = np.linspace(0, 1, 50)[:, None]
+    got = CController(g).run(meas)
+    np.testing.assert_array_equal(got, vectors_from_inputs(g, meas).out)

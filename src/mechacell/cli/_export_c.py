@@ -18,10 +18,13 @@ CHECK = typer.Option(False, "--check", help="compile with the system C compiler 
                      "replay the vectors and report the largest difference")
 
 
-def prepare(out: Path, name: str, force: bool, check: bool) -> None:
-    """Refuse a taken folder, and a --check without compiler, before any work."""
+def prepare(out: Path, name: str, prefix: str, force: bool, check: bool) -> None:
+    """Refuse a taken folder, a bad prefix and a --check without compiler, before any
+    work."""
     from ..control.codegen import check_export_folder, find_compiler
+    from ..control.codegen.emit import check_prefix
 
+    check_prefix(prefix)
     check_export_folder(out, name, force)
     if check:
         find_compiler()

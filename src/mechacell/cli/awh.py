@@ -207,7 +207,7 @@ def export_c_cmd(out: Path = _export.OUT, device: str = _DEVICE,
     from ..scenarios.awh.deploy import export_graph
 
     name, prefix = "awh_pid", prefix or "awh"
-    _export.prepare(out, name, force, check)
+    _export.prepare(out, name, prefix, force, check)
     graph, vectors, ports = export_graph(_campaign(device), samples)
     _export.run(graph, vectors, ports, out, name, prefix, "float" if float_ else "double",
                 force, check, json_out)

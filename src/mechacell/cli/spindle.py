@@ -277,7 +277,7 @@ def export_c_cmd(controller: str = typer.Option(..., help="pd, cascade, ara or p
         raise InputError(f"axis must be x or y, got {axis!r}")
     name = f"spindle_{controller}_{axis}"
     prefix = prefix or name
-    _export.prepare(out, name, force, check)
+    _export.prepare(out, name, prefix, force, check)
     graph, vectors, ports = export_graph(_campaign(), controller, axis, samples)
     _export.run(graph, vectors, ports, out, name, prefix, "float" if float_ else "double",
                 force, check, json_out)

@@ -11,7 +11,15 @@ from ..errors import InputError, require_positive
 from . import kernels as K
 from .blocks import Controller, Linear
 
-__all__ = ["Signal", "ControllerGraph", "CompiledGraph"]
+__all__ = ["Signal", "ControllerGraph", "CompiledGraph", "PlaceholderCopy"]
+
+
+class PlaceholderCopy(Linear):
+    """The copy that fills a :meth:`ControllerGraph.previous` placeholder after every
+    block (so the placeholder reads its signal one sample late)."""
+
+    def __init__(self):
+        super().__init__(np.eye(1))
 
 
 @dataclass(frozen=True)
@@ -109,7 +117,13 @@ class ControllerGraph:
         if self._open:
             raise InputError(f"placeholder slots {sorted(self._open)} were never closed")
         # the copies run after every block, so each placeholder reads one sample late
-        copies = [(Linear(np.eye(1)), [src], dst) for dst, src in self._closures]
+        copies = [(PlaceholderCopy(), [src], dst) for dst, src in self._closures]
+        copy_names = []
+        for i in range(len(copies)):
+            nm = f"previous{i}"
+            while nm in self._names:
+                nm += "_"
+            copy_names.append(nm)
         kinds, p_parts, s_parts, in_idx, n_in, in_off, out_off = [], [], [], [], [], [], []
         for block, slots, out0 in self._blocks + copies:
             kind, p, s = block.layout(self.dt)
@@ -131,7 +145,7 @@ class ControllerGraph:
             in_idx=np.array(in_idx, dtype=np.int64), params=cat(p_parts).astype(np.float64),
             state0=cat(s_parts).astype(np.float64),
             outputs=np.array(self._outputs, dtype=np.int64),
-            names=self._names + [f"previous{i}" for i in range(len(copies))],
+            names=self._names + copy_names,
             blocks=tuple(b for b, _, _ in self._blocks + copies))
 
 

@@ -17,7 +17,8 @@ import numpy as np
 
 from ...errors import InputError
 from .. import kernels as K
-from ..blocks import PID, Linear, LTIBlock
+from ..blocks import PID, LTIBlock
+from ..graph import PlaceholderCopy
 
 __all__ = ["BlockCode", "block_code", "helpers", "c_number", "substitute", "is_switchable",
            "KIND_NAMES", "PID_TYPES"]
@@ -244,7 +245,7 @@ def block_code(block, ident: str, kind: int, params: np.ndarray, inputs: list[st
         w = params[2:2 + ny * nu]
         rest = params[2 + ny * nu:]
         bias, lo, hi = rest[:ny], rest[ny:2 * ny], rest[2 * ny:3 * ny]
-        if isinstance(block, Linear) and ident.startswith("previous"):
+        if isinstance(block, PlaceholderCopy):
             comment = "one-sample placeholder: holds its signal for the next sample"
         else:
             comment = f"{ny} x {nu} map, limits [{', '.join(_g(v) for v in lo)}] .. " \

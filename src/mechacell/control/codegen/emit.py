@@ -30,6 +30,11 @@ __all__ = ["Port", "CSource", "emit_c", "REAL_TYPES", "check_prefix"]
 
 REAL_TYPES = ("double", "float")
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: C99's keywords, which a block's name must not become
+_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto "
+    "if inline int long register restrict return short signed sizeof static struct switch "
+    "typedef union unsigned void volatile while _Bool _Complex _Imaginary".split())
 
 
 @dataclass(frozen=True)
@@ -66,7 +71,8 @@ class CSource:
 
 def check_prefix(prefix: str) -> str:
     """``prefix`` if it can start C identifiers (letters, digits, ``_``)."""
-    if not isinstance(prefix, str) or not _IDENT.match(prefix) or len(prefix) > 40:
+    if not isinstance(prefix, str) or not _IDENT.match(prefix) or len(prefix) > 40 or \
+            prefix in _KEYWORDS:
         raise InputError(f"prefix {prefix!r} is not a C identifier (letters, digits and _, "
                          "not starting with a digit, at most 40 characters)")
     return prefix
@@ -78,7 +84,7 @@ def _idents(names) -> list[str]:
         ident = re.sub(r"[^0-9A-Za-z_]", "_", str(nm)).lower() or f"block{i}"
         if ident[0].isdigit():
             ident = "b" + ident
-        while ident in seen or ident in ("bus", "set"):
+        while ident in seen or ident in ("bus", "set") or ident in _KEYWORDS:
             ident = f"{ident}_{i}"
         seen.add(ident)
         out.append(ident)

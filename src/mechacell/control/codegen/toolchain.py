@@ -65,7 +65,9 @@ def compile_c(sources, output: Path, *, shared: bool = False, extra=()) -> Path:
         raise ToolchainError(f"cannot run the C compiler {cmd[0]}: {e}") from None
     if done.returncode != 0:
         lines = (done.stderr or done.stdout).strip().splitlines()
-        raise ToolchainError("the exported C did not compile: " + " | ".join(lines[:6]))
+        said = " | ".join(lines[:6]) or "no message"
+        raise ToolchainError(f"the exported C did not compile ({cmd[0]} exited "
+                             f"{done.returncode}): {said}")
     return Path(output)
 
 
