@@ -228,3 +228,30 @@ def test_cli_bad_pose(tmp_path, seq_model, data):
                       ("1,2,nan,1,0,0,0", "finite")):
         res = runner.invoke(app, ["ik", "solve", str(model), "--pose", pose])
         assert res.exit_code == 2 and msg in res.output, res.output
+
+
+def test_a_pose_whose_orientation_the_held_wrist_cannot_reach_is_never_ok(seq_model, robot,
+                                                                         data):
+    """Issue 20's case: a valid pose turned about the tool z axis. The position converges
+    (the wrist is held, the turn moves no point of the tool), so only the orientation
+    check can tell; the answer must say it missed by the turn."""
+    from scipy.spatial.transform import Rotation
+
+    _, q = data.part("test")
+    poses = robot.fk(robot.full_joints(q[:40]))
+    ref = solve_poses(seq_model, robot, poses, refine=True)
+    assert ref.ok.mean() > 0.9 and np.rad2deg(ref.orientation_error[ref.ok]).max() <= 0.01
+    for turn_deg in (5.0, 10.0, 60.0):
+        turned = poses.copy()
+        turned[:, :3, :3] = poses[:, :3, :3] @ Rotation.from_euler(
+            "z", turn_deg, degrees=True).as_matrix()
+        out = solve_poses(seq_model, robot, turned, refine=True)
+        assert not out.ok.any()
+        # most turned poses leave the learned workspace (its features include the
+        # orientation); those inside converge in position and miss by the turn
+        conv = np.array(["orientation not reached" in r for r in out.reason])
+        assert conv.any() or turn_deg > 30
+        np.testing.assert_allclose(np.rad2deg(out.orientation_error[conv]), turn_deg,
+                                   atol=0.05)
+        raw = solve_poses(seq_model, robot, turned, refine=False)
+        assert not raw.ok.any()

@@ -276,24 +276,40 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
               pose: str = typer.Option(None, help="x,y,z,qw,qx,qy,qz (mm, unit quaternion)"),
               poses: Path = typer.Option(None, help="CSV with columns x,y,z,qw,qx,qy,qz"),
               refine: bool = typer.Option(False, help="refine on the FK (Gauss-Newton)"),
+              tol_mm: float = typer.Option(None, "--tol-mm", help="position tolerance of "
+                                           "ok [mm] (default 1e-3 refined, 1 unrefined)"),
+              tol_deg: float = typer.Option(None, "--tol-deg", help="orientation tolerance "
+                                            "of ok [deg] (default 0.01 refined, 1 unrefined)"),
               json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
-    """Joint solutions for poses; poses outside the learned workspace are flagged."""
+    """Joint solutions for poses. ok means the returned joints reach the position within
+    --tol-mm and the orientation within --tol-deg; any other pose is flagged with why."""
+    from ..errors import require_positive
     from ..ik.refine import solve_poses
 
+    tols = {}
+    if tol_mm is not None:
+        mm = require_positive("--tol-mm", tol_mm)
+        tols["tol" if refine else "unrefined_tol"] = mm * 1e-3
+    if tol_deg is not None:
+        deg = require_positive("--tol-deg", tol_deg)
+        tols["tol_rad" if refine else "unrefined_tol_rad"] = np.deg2rad(deg)
     model, _, rb = _load(model_path)
-    sol = solve_poses(model, rb, _poses_from(pose, poses), refine=refine)
+    sol = solve_poses(model, rb, _poses_from(pose, poses), refine=refine, **tols)
     out = {"solutions": [{"joints_rad": rb.full_joints(q[None])[0].tolist(),
-                          "position_error_mm": float(e * 1e3), "ok": bool(ok),
+                          "position_error_mm": float(e * 1e3),
+                          "orientation_error_deg": float(np.rad2deg(o)), "ok": bool(ok),
                           **({"reason": why} if why else {})}
-                         for q, e, ok, why in zip(sol.q, sol.position_error, sol.ok, sol.reason,
-                                                  strict=True)]}
+                         for q, e, o, ok, why in zip(sol.q, sol.position_error,
+                                                     sol.orientation_error, sol.ok,
+                                                     sol.reason, strict=True)]}
     if json_out:
         print_json(out)
         return
     for i, s in enumerate(out["solutions"]):
         flag = "ok" if s["ok"] else f"NOT OK ({s.get('reason')})"
         console.print(f"pose {i}: joints {np.round(s['joints_rad'], 6).tolist()} rad, error "
-                      f"{s['position_error_mm']:.2e} mm, {flag}")
+                      f"{s['position_error_mm']:.2e} mm, {s['orientation_error_deg']:.3g} deg, "
+                      f"{flag}")
 
 
 @app.command("export")

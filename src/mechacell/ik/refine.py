@@ -1,8 +1,17 @@
 """Learned guess, then a few damped Gauss-Newton steps on the FK, with a residual check.
 
-A pose outside the learned workspace (its features outside the training range), or one
-whose refined position error stays above the tolerance, or whose joints leave the
-learned ranges, is flagged ``ok = False`` — never returned as if it were right.
+``ok`` means the returned joints reach the whole pose: the position within its
+tolerance *and* the orientation within its own, both measured through the robot's FK.
+A pose outside the learned workspace (its features outside the training range), one
+whose joints leave the learned ranges, one whose position or orientation error stays
+above its tolerance, is flagged ``ok = False`` with the reason — never returned as if it
+were right. In particular a model that learns some joints with the others held (the
+thesis's J1-J3, wrist fixed) reaches only the orientations the held wrist allows; any
+other orientation is flagged, however well the position converges.
+
+The refinement solves the full pose (position and orientation) when the model covers
+every joint, and the position only when some joints are held (three joints cannot set
+six pose coordinates; fitting both would miss the position to gain nothing).
 """
 
 from __future__ import annotations
@@ -13,7 +22,12 @@ import numpy as np
 
 from ..robotics.robot import Robot, pose_features
 
-__all__ = ["Solutions", "solve_poses"]
+__all__ = ["Solutions", "solve_poses", "orientation_errors", "ORIENTATION_LENGTH_M"]
+
+
+#: the length that turns a rotation [rad] into a pose error [m] in the full-pose
+#: refinement: 0.1 m, about a wrist-to-tool distance, weighs 0.01 deg like 17 um
+ORIENTATION_LENGTH_M = 0.1
 
 
 @dataclass(frozen=True)
@@ -22,15 +36,47 @@ class Solutions:
     position_error: np.ndarray    # (N,) [m], through the robot's FK
     ok: np.ndarray                # (N,) bool
     reason: list                  # why a pose is not ok ("" when ok)
+    #: (N,) [rad], the angle between the asked and the reached tool orientation
+    orientation_error: np.ndarray | None = None
+
+
+def orientation_errors(target, reached) -> np.ndarray:
+    """Angle [rad] of ``target^T reached`` per pose (N, 3, 3), exact for small angles."""
+    from scipy.spatial.transform import Rotation
+
+    rel = np.einsum("nji,njk->nik", np.asarray(target)[:, :3, :3],
+                    np.asarray(reached)[:, :3, :3])
+    return Rotation.from_matrix(rel).magnitude()
+
+
+def _rotation_residual(target, reached) -> np.ndarray:
+    """Rotation vector (N, 3) [rad] that turns ``reached`` into ``target`` (base frame)."""
+    from scipy.spatial.transform import Rotation
+
+    rel = np.einsum("nij,nkj->nik", target[:, :3, :3], reached[:, :3, :3])
+    return Rotation.from_matrix(rel).as_rotvec()
 
 
 def solve_poses(model, robot: Robot, poses, *, refine: bool = False, steps: int = 5,
                 tol: float = 1e-6, damping: float = 1e-9, workspace_margin: float = 0.02,
-                unrefined_tol: float = 1e-3) -> Solutions:
+                unrefined_tol: float = 1e-3, tol_rad: float = np.deg2rad(0.01),
+                unrefined_tol_rad: float = np.deg2rad(1.0)) -> Solutions:
     """IK for poses (N, 4, 4): the model's guess, optionally refined.
 
-    ``tol`` [m] is the success threshold after refinement; without refinement a pose is
-    ok when the guess lands within ``unrefined_tol`` [m].
+    Parameters
+    ----------
+    model : a trained IK model.
+    robot : its robot.
+    poses : the asked tool poses (N, 4, 4), base frame, m.
+    refine : Gauss-Newton on the FK from the guess.
+    steps, damping : the refinement's iterations and Levenberg damping.
+    tol, tol_rad : position [m] and orientation [rad] tolerances of ``ok`` after
+        refinement; ``unrefined_tol``, ``unrefined_tol_rad`` without it.
+    workspace_margin : share of each feature's training span a pose may lie outside.
+
+    Returns
+    -------
+    Solutions
     """
     poses = np.asarray(poses, dtype=float)
     x = pose_features(poses)
@@ -41,31 +87,50 @@ def solve_poses(model, robot: Robot, poses, *, refine: bool = False, steps: int 
     q = model.predict(x)
     learn = list(robot.learn)
     target = poses[:, :3, 3]
+    full_pose = not robot.held
     if refine and (~outside).any():
         # a pose outside the learned workspace keeps its (flagged) guess
         inside = ~outside
         qi = q[inside]
+        goal = poses[inside]
         for _ in range(steps):
             full = robot.full_joints(qi)
-            e = target[inside] - robot.position(full)
-            jac = robot.jacobian(full)[:, :3, learn]
+            e = goal[:, :3, 3] - robot.position(full)
+            jac = robot.jacobian(full)
+            if full_pose:
+                t = robot.fk(full)
+                e = np.concatenate([e, ORIENTATION_LENGTH_M * _rotation_residual(goal, t)],
+                                   axis=1)
+                jac = np.concatenate([jac[:, :3, learn],
+                                      ORIENTATION_LENGTH_M * jac[:, 3:, learn]], axis=1)
+            else:
+                jac = jac[:, :3, learn]
             jtj = np.einsum("nki,nkj->nij", jac, jac) + damping * np.eye(len(learn))
             qi = qi + np.linalg.solve(jtj, np.einsum("nki,nk->ni", jac, e)[:, :, None])[:, :, 0]
         q[inside] = qi
-    err = np.linalg.norm(target - robot.position(robot.full_joints(q)), axis=1)
+    finite = np.all(np.isfinite(q), axis=1)
+    reached = robot.fk(robot.full_joints(np.where(finite[:, None], q, 0.0)))
+    err = np.where(finite, np.linalg.norm(target - reached[:, :3, 3], axis=1), np.inf)
+    ori = np.where(finite, orientation_errors(poses, reached), np.inf)
     rl, rh = robot.learn_ranges[:, 0], robot.learn_ranges[:, 1]
     rspan = rh - rl
     out_of_range = np.any((q < rl - 1e-3 * rspan) | (q > rh + 1e-3 * rspan), axis=1)
-    limit = tol if refine else unrefined_tol
-    ok = ~outside & ~out_of_range & (err <= limit) & np.all(np.isfinite(q), axis=1)
+    limit, limit_rad = (tol, tol_rad) if refine else (unrefined_tol, unrefined_tol_rad)
+    ok = ~outside & ~out_of_range & (err <= limit) & (ori <= limit_rad) & finite
+    held = ", ".join(f"J{j + 1}" for j in robot.held)
     reason = []
     for i in range(q.shape[0]):
         if ok[i]:
             reason.append("")
         elif outside[i]:
             reason.append("pose outside the learned workspace")
-        elif out_of_range[i]:
+        elif not finite[i] or out_of_range[i]:
             reason.append("joints outside the learned ranges")
-        else:
+        elif err[i] > limit:
             reason.append(f"did not converge ({err[i] * 1e3:.3g} mm)")
-    return Solutions(q, err, ok, reason)
+        elif held:
+            reason.append(f"orientation not reached ({np.rad2deg(ori[i]):.3g} deg): the "
+                          f"model holds {held}, so only their fixed orientation is reachable")
+        else:
+            reason.append(f"orientation not reached ({np.rad2deg(ori[i]):.3g} deg)")
+    return Solutions(q, err, ok, reason, ori)
