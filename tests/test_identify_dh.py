@@ -78,8 +78,8 @@ def test_bad_jogs():
     on_axis = synthetic_jog(rb, tool=(0.0, 0.0, 0.0), noise=0.0)
     with pytest.raises(InputError, match="tool point on the axis"):
         identify_dh(on_axis)
-    with pytest.raises(InputError, match="at least 400"):
-        identify_dh(synthetic_jog(rb, tool=TOOL, samples=100))
+    with pytest.raises(InputError, match="at least 10"):
+        identify_dh(synthetic_jog(rb, tool=TOOL, samples=6))
     q2 = jog.q.copy()
     q2[jog.joint == 1, 0] += np.linspace(0, 0.1, (jog.joint == 1).sum())
     with pytest.raises(InputError, match="joint 1 moves during the jog of joint 2"):
@@ -97,3 +97,58 @@ def test_bad_jog_files(tmp_path):
     p.write_text("joint,q1,q2,x,y,z\n7,0,0,1,2,3\n")
     with pytest.raises(InputError, match="joint numbers 1..2"):
         read_jog(p)
+
+
+@pytest.mark.parametrize("samples", [15, 30])
+def test_a_jog_a_person_records_is_accepted_and_its_expected_error_is_honest(samples):
+    """15-30 samples per joint identify the robot with a warning, and the warning's
+    expected error (the parameter covariance propagated through the FK) is the true
+    error of the identified model within a factor of 2, inside the jogged ranges and
+    over the joint limits (3 noise draws, 0.02 mm per coordinate)."""
+    rb = load_robot("irb140")
+    truth = replace(rb, tool=TOOL)
+    rng = np.random.default_rng(7)
+    for seed in range(3):
+        jog = synthetic_jog(rb, tool=TOOL, samples=samples, noise=2e-5, seed=seed)
+        ident = identify_dh(jog, limits=rb.limits)
+        assert any("few jog samples" in w and "expect the model to err" in w
+                   for w in ident.warnings)
+        jogged = np.column_stack([jog.q.min(axis=0), jog.q.max(axis=0)])
+        for key, ranges in (("jogged", jogged), ("limits", rb.limits)):
+            q = rng.uniform(ranges[:, 0], ranges[:, 1], (2000, 6))
+            err = np.linalg.norm(ident.robot.position(q) - truth.position(q), axis=1)
+            actual = float(np.sqrt(np.mean(err**2)))
+            assert 0.5 < ident.expected_error[key] / actual < 2.0, (key, seed)
+    # more samples: no warning, and a smaller expected error
+    many = identify_dh(synthetic_jog(rb, tool=TOOL, samples=400, noise=2e-5),
+                       limits=rb.limits)
+    assert not any("few jog samples" in w for w in many.warnings)
+    assert many.expected_error["limits"] < ident.expected_error["limits"]
+
+
+def test_identify_and_validate_commands_take_a_short_jog(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from mechacell.cli.main import app
+
+    rb = load_robot("irb140")
+    path = tmp_path / "jog.csv"
+    write_jog(path, synthetic_jog(rb, tool=TOOL, samples=20, noise=2e-5))
+    runner = CliRunner()
+    res = runner.invoke(app, ["robot", "identify-dh", str(path), "--json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.output)
+    assert any("few jog samples" in w for w in doc["warnings"])
+    assert 0 < doc["expected_error_mm"]["jogged"] < doc["expected_error_mm"]["limits"] < 1.0
+    res = runner.invoke(app, ["robot", "validate", "irb140", "--jog", str(path), "--json"])
+    assert res.exit_code == 0, res.output
+    ident = json.loads(res.output)["identification"]
+    assert ident["expected_error_mm"]["limits"] > 0
+    res = runner.invoke(app, ["robot", "validate", "irb140", "--jog", str(path),
+                              "--min-samples", "25"])
+    assert res.exit_code == 2 and "need at least 25" in res.output
+    res = runner.invoke(app, ["robot", "validate", "irb140", "--jog", str(path),
+                              "--min-samples", "2"])
+    assert res.exit_code == 2 and "--min-samples" in res.output

@@ -8,7 +8,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from ..errors import InputError, require_positive
+from ..errors import InputError, require_int, require_positive
 from ..io.files import check_new, write_text_new
 from ._common import FORCE, check_outputs, console, friendly_errors, print_json, styled
 
@@ -68,7 +68,9 @@ def _dh_table(rb, title):
 def identify_cmd(jog: Path = typer.Argument(..., help="jog CSV: joint, q1..qn [rad], x,y,z [mm]"),
                  out: Path = typer.Option(None, help="write the identified robot TOML here"),
                  force: bool = typer.Option(False, help="replace --out if it exists"),
-                 min_samples: int = typer.Option(400, help="least samples per joint jog"),
+                 min_samples: int = typer.Option(10, help="least samples per joint jog "
+                                                 "(fewer than 100 get a warning with the "
+                                                 "expected accuracy)"),
                  min_sweep: float = typer.Option(0.5, help="least swept angle per joint [rad]"),
                  json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """Identify a DH model from joint-by-joint jog measurements."""
@@ -85,7 +87,8 @@ def identify_cmd(jog: Path = typer.Argument(..., help="jog CSV: joint, q1..qn [r
                      for k in range(rb.n_joints)],
               "base": rb.base.tolist(), "pairs": [p.__dict__ for p in ident.pairs],
               "warnings": ident.warnings, "jog_rms_mm_geometric": ident.rms_before * 1e3,
-              "jog_rms_mm_calibrated": ident.rms_after * 1e3}
+              "jog_rms_mm_calibrated": ident.rms_after * 1e3,
+              "expected_error_mm": {k: v * 1e3 for k, v in ident.expected_error.items()}}
     if out is not None:
         write_text_new(out, robot_to_toml(rb, f"Identified by mechacell from {jog.name}.\n"
                                               "Limits are placeholders: set the robot's own."),
@@ -102,6 +105,11 @@ def identify_cmd(jog: Path = typer.Argument(..., help="jog CSV: joint, q1..qn [r
         console.print(styled("warning:", "yellow", f" {w}"))
     console.print(f"jog residual: {result['jog_rms_mm_geometric']:.4f} mm geometric, "
                   f"{result['jog_rms_mm_calibrated']:.4f} mm calibrated")
+    exp = result["expected_error_mm"]
+    if exp:
+        console.print(f"expected model error (rms, from the jog's noise and coverage): "
+                      f"{exp['jogged']:.4f} mm within the jogged ranges, {exp['limits']:.4f} mm "
+                      "over +-180 deg")
     if out is not None:
         console.print(f"wrote {out}")
 
@@ -111,6 +119,7 @@ def identify_cmd(jog: Path = typer.Argument(..., help="jog CSV: joint, q1..qn [r
 def validate_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
                  jog: Path = typer.Option(None, help="jog CSV to identify and validate"),
                  threshold: float = typer.Option(0.06, help="largest acceptable MEE [mm]"),
+                 min_samples: int = typer.Option(10, help="least samples per joint jog"),
                  out: Path = typer.Option(None, help="write the chosen model's TOML here"),
                  force: bool = typer.Option(False, help="replace --out if it exists"),
                  json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
@@ -123,7 +132,9 @@ def validate_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
     if out is not None:
         check_new(out, overwrite=force)
     ref = load_robot(robot)
-    report = validation_workflow(ref, read_jog(jog) if jog else None, threshold_mm=threshold)
+    require_int("--min-samples", min_samples, low=3)
+    report = validation_workflow(ref, read_jog(jog) if jog else None, threshold_mm=threshold,
+                                 min_samples=min_samples)
     model = report.pop("identified_robot", None)
     if out is not None:
         chosen = model if report["model"] == "identified" else ref
@@ -147,6 +158,8 @@ def validate_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
             table.add_row(r["name"], f"{r['mee_mm']:.4f}", f"{r['low_change_pct']:+.1f} %",
                           f"{r['high_change_pct']:+.1f} %")
         console.print(table)
+    for w in report.get("identification", {}).get("warnings", []):
+        console.print(styled("warning:", "yellow", f" {w}"))
     console.print(report["decision"])
 
 

@@ -155,6 +155,10 @@ class DHIdentification:
     warnings: list[str] = field(default_factory=list)
     rms_before: float = float("nan")   # jog-point residual of the geometric model [m]
     rms_after: float = float("nan")    # after calibration [m]
+    #: expected rms tool-point error [m] of the calibrated model from the jog's own noise
+    #: and coverage (parameter covariance propagated through the FK): over the jogged
+    #: ranges and over the joint limits (``expected_error``); empty without calibration
+    expected_error: dict = field(default_factory=dict)
 
 
 def _rotate_about(line_p, line_d, angle, pts):
@@ -210,8 +214,16 @@ def _signed_angle(u, v, axis):
     return math.atan2(float(np.cross(u, v) @ axis), float(u @ v))
 
 
-def identify_dh(jog: JogData, *, name: str = "identified robot", min_samples: int = 400,
-                min_sweep: float = 0.5, parallel_tol: float = 1e-3,
+#: the least samples per joint's jog by default: a circle fit needs three; ten leave it
+#: overdetermined. A person jogging a robot records 15-30.
+DEFAULT_MIN_SAMPLES = 10
+#: fewer samples than this on any joint get a warning with the expected accuracy
+FEW_SAMPLES = 100
+
+
+def identify_dh(jog: JogData, *, name: str = "identified robot",
+                min_samples: int = DEFAULT_MIN_SAMPLES, min_sweep: float = 0.5,
+                limits=None, parallel_tol: float = 1e-3,
                 intersect_tol: float = 1e-5, warn_angle_deg: float = 2.0,
                 moving_tol: float = 1e-6, refine: bool = True) -> DHIdentification:
     """Identify a standard DH model whose FK is the tracked tool point.
@@ -225,7 +237,10 @@ def identify_dh(jog: JogData, *, name: str = "identified robot", min_samples: in
     warn_angle_deg : consecutive axes within this angle of parallel get a conditioning
         warning (the DH offsets of nearly parallel axes are ill-conditioned).
     refine : after the geometric identification, calibrate every parameter on all jog
-        points together (the residuals before and after are reported).
+        points together (the residuals before and after are reported), and estimate the
+        calibrated model's expected error from the jog's noise and coverage.
+    limits : joint limits (n, 2) over which to state the expected error (default: the
+        jogged ranges widened to +-180 deg, the identified table's placeholders).
     """
     n = jog.n_joints
     pris = np.zeros(n, bool) if jog.prismatic is None else jog.prismatic
@@ -282,8 +297,40 @@ def identify_dh(jog: JogData, *, name: str = "identified robot", min_samples: in
     if refine:
         frozen = [k for k, pc in enumerate(ident.pairs) if pc.case in ("parallel",
                                                                           "coincident")]
-        ident.robot, ident.rms_before, ident.rms_after = _refine(ident.robot, jog, frozen)
+        ident.robot, ident.rms_before, ident.rms_after, cov, build = _refine(
+            ident.robot, jog, frozen)
+        ranges = {"jogged": np.column_stack([jog.q.min(axis=0), jog.q.max(axis=0)]),
+                  "limits": ident.robot.limits if limits is None else np.asarray(limits)}
+        ident.expected_error = {k: _expected_error(build, cov, r)
+                                for k, r in ranges.items()}
+        few = [(a.joint + 1, a.samples) for a in axes if a.samples < FEW_SAMPLES]
+        if few:
+            shown = ", ".join(f"joint {j}: {k}" for j, k in few)
+            ident.warnings.append(
+                f"few jog samples ({shown}): from the jog's noise "
+                f"({ident.rms_after * 1e3:.3g} mm rms) and coverage, expect the model to err "
+                f"about {ident.expected_error['jogged'] * 1e3:.3g} mm rms within the jogged "
+                f"ranges and {ident.expected_error['limits'] * 1e3:.3g} mm over the joint "
+                f"limits; jog more samples or wider sweeps for better")
     return ident
+
+
+def _expected_error(build, cov, ranges, n: int = 256, seed: int = 0) -> float:
+    """Rms tool-point error [m] over ``n`` random configurations in ``ranges`` of a model
+    whose parameters err with covariance ``cov``: ``sqrt(mean trace(J cov J^T))`` with
+    ``J`` the point's derivative by the parameters (central differences)."""
+    x0, model = build.x, build(build.x)
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(ranges[:, 0], ranges[:, 1], (n, model.n_joints))
+    jac = np.empty((n * 3, x0.size))
+    for k in range(x0.size):
+        h = 1e-7 * max(1.0, abs(x0[k]))
+        xp, xm = x0.copy(), x0.copy()
+        xp[k] += h
+        xm[k] -= h
+        jac[:, k] = (build(xp).position(q) - build(xm).position(q)).ravel() / (2 * h)
+    var = np.einsum("ij,jk,ik->i", jac, cov, jac)
+    return float(np.sqrt(np.sum(var) / n))
 
 
 def _refine(robot: Robot, jog: JogData, frozen_d):
@@ -329,7 +376,13 @@ def _refine(robot: Robot, jog: JogData, frozen_d):
     sol = least_squares(resid, x0, method="trf", x_scale="jac", xtol=1e-12, ftol=1e-12,
                         max_nfev=200)
     rms = lambda r: float(np.sqrt(np.mean(r.reshape(-1, 3) ** 2) * 3))  # noqa: E731
-    return build(sol.x), rms(r0), rms(sol.fun)
+    # the parameters' covariance from the residual's variance (Gauss-Newton); the
+    # pseudo-inverse leaves out directions the jog cannot see
+    dof = max(sol.fun.size - sol.x.size, 1)
+    sigma2 = float(sol.fun @ sol.fun) / dof
+    cov = sigma2 * np.linalg.pinv(sol.jac.T @ sol.jac, rcond=1e-12)
+    build.x = sol.x
+    return build(sol.x), rms(r0), rms(sol.fun), cov, build
 
 
 def _dh_from_axes(name, axes, tool, home, pris, parallel_tol, intersect_tol, warn_angle_deg):

@@ -82,6 +82,7 @@ def validation_workflow(reference: Robot, jog: JogData | None = None, *,
         report["decision"] = "reference model validated (no jog data given)"
         report["model"] = "reference"
         return report
+    identify_kw.setdefault("limits", reference.limits)
     ident = identify_dh(jog, name=f"{reference.name} (identified)", **identify_kw)
     tool, tool_rms = jog_tool_point(reference, jog)
     if np.any(reference.tool):
@@ -100,7 +101,8 @@ def validation_workflow(reference: Robot, jog: JogData | None = None, *,
         "identification": {
             "pairs": [p.__dict__ for p in ident.pairs], "warnings": ident.warnings,
             "jog_rms_mm_geometric": ident.rms_before * 1e3,
-            "jog_rms_mm_calibrated": ident.rms_after * 1e3},
+            "jog_rms_mm_calibrated": ident.rms_after * 1e3,
+            "expected_error_mm": {k: v * 1e3 for k, v in ident.expected_error.items()}},
         "tool_point": {"offset_mm": (np.asarray(tool) * 1e3).tolist(),
                        "source": tool_source, "jog_rms_mm": tool_rms * 1e3},
         "mee": rows, "threshold_mm": threshold_mm, "max_mee_mm": worst_mee})
