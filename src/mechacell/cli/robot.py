@@ -15,7 +15,7 @@ from ._common import FORCE, check_outputs, console, friendly_errors, print_json,
 app = typer.Typer(help="Serial robots: FK, DH identification, validation trajectories.",
                   no_args_is_help=True)
 
-ROBOT_HELP = "catalog name (irb140, lrmate200ic) or a robot TOML file"
+ROBOT_HELP = "catalog name (irb140, lrmate200ic), a robot TOML file or a URDF (.urdf)"
 
 
 def _parse_floats(text: str, what: str) -> np.ndarray:
@@ -190,3 +190,58 @@ def trajectories_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
         console.print(f"{r['name']:10s} {r['level']:8s} {r['points']:4d} points, extent "
                       f"{np.round(r['extent_mm'], 1).tolist()} mm")
     console.print(f"wrote {plot}")
+
+
+@app.command("import-urdf")
+@friendly_errors
+def import_urdf_cmd(urdf: Path = typer.Argument(..., help="URDF file of a serial robot"),
+                    out: Path = typer.Option(..., help="robot TOML to write"),
+                    tip: str = typer.Option(None, help="the tool link (default: the only "
+                                            "leaf of the tree)"),
+                    name: str = typer.Option(None, help="the robot's name (default: the "
+                                             "URDF's)"),
+                    force: bool = FORCE,
+                    json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """Convert a URDF chain to a DH robot file (base and tool frames kept; the residual
+    against the URDF's own chain is reported). Every robot argument also takes a .urdf."""
+    from ..robotics import robot_to_toml
+    from ..robotics.urdf import read_urdf
+
+    check_new(out, overwrite=force)
+    imp = read_urdf(urdf, tip=tip, name=name)
+    write_text_new(out, robot_to_toml(imp.robot, f"Converted by mechacell from {urdf.name}, "
+                                                 f"{imp.root} -> {imp.tip}.\nDH residual "
+                                                 f"{imp.residual_m * 1e3:.2g} mm over 256 "
+                                                 "random configurations."), overwrite=force)
+    doc = {**imp.as_dict(), "out": str(out)}
+    if json_out:
+        print_json(doc)
+        return
+    console.print(_dh_table(imp.robot, f"{imp.robot.name}: {imp.root} -> {imp.tip}"))
+    console.print(f"joints: {', '.join(imp.joints)}; {'; '.join(imp.pairs)}")
+    console.print(f"DH residual against the URDF's chain: {doc['dh_residual_mm']:.2g} mm, "
+                  f"{doc['dh_residual_deg']:.2g} deg; wrote {out}")
+
+
+@app.command("export-urdf")
+@friendly_errors
+def export_urdf_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
+                    out: Path = typer.Option(..., help="URDF file to write"),
+                    force: bool = FORCE,
+                    json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """Write a robot's kinematic chain as URDF (base_link, link1..n, tool0)."""
+    from ..robotics import load_robot
+    from ..robotics.urdf import read_urdf, robot_to_urdf
+
+    check_new(out, overwrite=force)
+    rb = load_robot(robot)
+    write_text_new(out, robot_to_urdf(rb), overwrite=force)
+    back = read_urdf(out).robot
+    q = np.random.default_rng(0).uniform(rb.limits[:, 0], rb.limits[:, 1], (256, rb.n_joints))
+    diff = float(np.max(np.abs(back.fk(q) - rb.fk(q))))
+    doc = {"out": str(out), "joints": rb.n_joints, "round_trip_max_diff": diff}
+    if json_out:
+        print_json(doc)
+        return
+    console.print(f"wrote {out}: {rb.n_joints} joints; read back, its FK equals the robot's "
+                  f"to {diff:.2g} (m and rotation entries)")

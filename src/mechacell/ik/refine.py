@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..robotics.robot import Robot, pose_features
+from ..robotics.robot import Robot, pose_features, rotation_angles
 
-__all__ = ["Solutions", "solve_poses", "orientation_errors", "ORIENTATION_LENGTH_M"]
+__all__ = ["Solutions", "solve_poses", "ORIENTATION_LENGTH_M"]
 
 
 #: the length that turns a rotation [rad] into a pose error [m] in the full-pose
@@ -38,15 +38,6 @@ class Solutions:
     reason: list                  # why a pose is not ok ("" when ok)
     #: (N,) [rad], the angle between the asked and the reached tool orientation
     orientation_error: np.ndarray | None = None
-
-
-def orientation_errors(target, reached) -> np.ndarray:
-    """Angle [rad] of ``target^T reached`` per pose (N, 3, 3), exact for small angles."""
-    from scipy.spatial.transform import Rotation
-
-    rel = np.einsum("nji,njk->nik", np.asarray(target)[:, :3, :3],
-                    np.asarray(reached)[:, :3, :3])
-    return Rotation.from_matrix(rel).magnitude()
 
 
 def _rotation_residual(target, reached) -> np.ndarray:
@@ -111,7 +102,7 @@ def solve_poses(model, robot: Robot, poses, *, refine: bool = False, steps: int 
     finite = np.all(np.isfinite(q), axis=1)
     reached = robot.fk(robot.full_joints(np.where(finite[:, None], q, 0.0)))
     err = np.where(finite, np.linalg.norm(target - reached[:, :3, 3], axis=1), np.inf)
-    ori = np.where(finite, orientation_errors(poses, reached), np.inf)
+    ori = np.where(finite, rotation_angles(poses, reached), np.inf)
     rl, rh = robot.learn_ranges[:, 0], robot.learn_ranges[:, 1]
     rspan = rh - rl
     out_of_range = np.any((q < rl - 1e-3 * rspan) | (q > rh + 1e-3 * rspan), axis=1)

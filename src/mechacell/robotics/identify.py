@@ -292,7 +292,7 @@ def identify_dh(jog: JogData, *, name: str = "identified robot",
             tool_pts = (tool_pts - delta * axes[j].direction) if pris[j] else _rotate_about(
                 axes[j].point, axes[j].direction, -delta, tool_pts)
     tool = tool_pts[0]
-    ident = _dh_from_axes(name, axes, tool, home, pris, parallel_tol, intersect_tol,
+    ident = dh_from_axes(name, axes, tool, home, pris, parallel_tol, intersect_tol,
                           warn_angle_deg)
     if refine:
         frozen = [k for k, pc in enumerate(ident.pairs) if pc.case in ("parallel",
@@ -385,7 +385,13 @@ def _refine(robot: Robot, jog: JogData, frozen_d):
     return build(sol.x), rms(r0), rms(sol.fun), cov, build
 
 
-def _dh_from_axes(name, axes, tool, home, pris, parallel_tol, intersect_tol, warn_angle_deg):
+def dh_from_axes(name, axes, tool, home, pris, parallel_tol: float = 1e-3,
+                 intersect_tol: float = 1e-5, warn_angle_deg: float = 2.0
+                 ) -> DHIdentification:
+    """The standard DH table whose joint axes are the lines ``axes`` (at the joint values
+    ``home``) and whose last frame's origin is ``tool`` [m], with the base transform that
+    puts axis 1 in place; consecutive axes closer than ``parallel_tol`` [rad] are taken as
+    parallel, closer than ``intersect_tol`` [m] as intersecting."""
     n = len(axes)
     z0 = axes[0].direction
     o0 = axes[0].point - (axes[0].point @ z0) * z0  # foot of the world origin on axis 1

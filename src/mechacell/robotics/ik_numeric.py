@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .robot import Robot
+from .robot import Robot, rotation_angles
 
 __all__ = ["IKResult", "solve_ik", "orientation_error"]
 
@@ -30,10 +30,9 @@ class IKResult:
 
 
 def orientation_error(r, r_target) -> np.ndarray:
-    """Rotation angle [rad] between rotation matrices (N, 3, 3)."""
-    rel = np.einsum("nji,njk->nik", r, r_target)
-    c = np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
-    return np.arccos(c)
+    """Rotation angle [rad] between rotation matrices (N, 3, 3)
+    (:func:`~mechacell.robotics.robot.rotation_angles`)."""
+    return rotation_angles(r, r_target)
 
 
 def _rot_residual(r, rd):

@@ -18,7 +18,8 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Robot", "pose_features", "rotation_to_quaternion", "quaternion_to_rotation"]
+__all__ = ["Robot", "pose_features", "rotation_angles", "rpy_of", "rotation_to_quaternion",
+           "quaternion_to_rotation"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,6 +43,9 @@ class Robot:
     tool: np.ndarray = field(default_factory=lambda: np.zeros(3))   # tool point, last frame
     trajectory_tilt: tuple[float, float] = (0.0, 0.0)                 # deg about X, Y
     source_hash: str = ""
+    #: the tool frame's rotation in the last frame (a URDF's tool link; identity: the
+    #: tool frame is the last DH frame moved to the tool point)
+    tool_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
 
     def __post_init__(self):
         n = len(self.d)
@@ -105,6 +109,9 @@ class Robot:
         if np.any(self.tool):
             t = t.copy()
             t[..., :3, 3] += t[..., :3, :3] @ self.tool
+        if not np.array_equal(self.tool_rotation, np.eye(3)):
+            t = t.copy()
+            t[..., :3, :3] = t[..., :3, :3] @ self.tool_rotation
         return t
 
     def frames(self, q) -> np.ndarray:
@@ -178,10 +185,11 @@ class Robot:
                 torch.stack([zero, zero + sa, zero + ca, dk], -1),
                 torch.stack([zero, zero, zero, one], -1)], -2)
             t = t @ m
-        if np.any(self.tool):
+        if np.any(self.tool) or not np.array_equal(self.tool_rotation, np.eye(3)):
             tool = torch.as_tensor(self.tool, dtype=dt, device=dev)
             pos = t[:, :3, 3] + t[:, :3, :3] @ tool
-            t = torch.cat([torch.cat([t[:, :3, :3], pos[:, :, None]], 2), t[:, 3:]], 1)
+            rot = t[:, :3, :3] @ torch.as_tensor(self.tool_rotation, dtype=dt, device=dev)
+            t = torch.cat([torch.cat([rot, pos[:, :, None]], 2), t[:, 3:]], 1)
         return t
 
 
@@ -189,6 +197,30 @@ def pose_features(t) -> np.ndarray:
     """Position [m] and 6D orientation of transforms (N, 4, 4) -> (N, 9)."""
     t = np.asarray(t)
     return np.concatenate([t[:, :3, 3], t[:, :3, 0], t[:, :3, 1]], axis=1)
+
+
+def rotation_angles(a, b) -> np.ndarray:
+    """Angle [rad] of the rotation between the orientations of transforms (or rotation
+    matrices) ``a`` and ``b`` (N, ...): ``atan2(sin, cos)`` of ``a^T b``, exact near 0
+    and near pi where an arccos of the trace loses half the digits."""
+    rel = np.einsum("nji,njk->nik", np.asarray(a)[:, :3, :3], np.asarray(b)[:, :3, :3])
+    sin = 0.5 * np.sqrt((rel[:, 2, 1] - rel[:, 1, 2]) ** 2 + (rel[:, 0, 2] - rel[:, 2, 0]) ** 2
+                        + (rel[:, 1, 0] - rel[:, 0, 1]) ** 2)
+    cos = 0.5 * (np.trace(rel, axis1=1, axis2=2) - 1.0)
+    return np.arctan2(sin, cos)
+
+
+def rpy_of(r) -> np.ndarray:
+    """Roll, pitch, yaw [rad] about the fixed x, y, z axes (URDF's convention) of one
+    rotation matrix. At pitch +-90 deg the split of roll and yaw is a choice (scipy puts
+    it all in roll); the rotation they make is the same."""
+    import warnings
+
+    from scipy.spatial.transform import Rotation
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)   # the gimbal-lock notice
+        return Rotation.from_matrix(np.asarray(r, dtype=float)).as_euler("xyz")
 
 
 def rotation_to_quaternion(r) -> np.ndarray:

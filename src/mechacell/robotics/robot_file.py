@@ -19,7 +19,7 @@ from pydantic import Field, ValidationError, model_validator
 from ..errors import InputError
 from ..io.files import read_text
 from ..schema import StrictModel
-from .robot import Robot
+from .robot import Robot, rpy_of
 
 __all__ = ["load_robot", "read_robot_text", "robot_from_toml", "robot_to_toml", "CATALOG"]
 
@@ -56,7 +56,10 @@ class _Learn(StrictModel):
 
 
 class _Tool(StrictModel):
-    offset: tuple[float, float, float]
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: the tool frame's orientation in the last frame: roll, pitch, yaw about the fixed
+    #: x, y, z axes [rad] (URDF's convention)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 class _Trajectories(StrictModel):
@@ -134,8 +137,15 @@ def _format(source: str, err: ValidationError) -> str:
 
 
 def read_robot_text(ref: str | Path) -> tuple[str, str]:
-    """The robot file's text and a name for messages, by catalog name or path."""
+    """The robot file's text and a name for messages, by catalog name or path; a URDF
+    (``.urdf``) is converted to the TOML of its DH table (:mod:`.urdf`)."""
     path = Path(ref)
+    if path.suffix.lower() == ".urdf":
+        from .urdf import read_urdf
+
+        imp = read_urdf(path)
+        return robot_to_toml(imp.robot, f"Converted by mechacell from {path.name} (DH "
+                                        f"residual {imp.residual_m * 1e3:.2g} mm)."), str(path)
     if str(ref).lower() in CATALOG:
         entry = resources.files("mechacell") / "data" / "robots" / f"{str(ref).lower()}.toml"
         return entry.read_text(), f"catalog:{str(ref).lower()}"
@@ -180,10 +190,15 @@ def _to_robot(spec: _RobotFile, digest: str) -> Robot:
     base[:3, 3] *= s
     tool = np.zeros(3) if spec.tool is None else np.array(spec.tool.offset) * s
     tilt = (0.0, 0.0) if spec.trajectories is None else tuple(spec.trajectories.tilt_deg)
+    rot = np.eye(3)
+    if spec.tool is not None and any(spec.tool.rpy):
+        from scipy.spatial.transform import Rotation
+
+        rot = Rotation.from_euler("xyz", spec.tool.rpy).as_matrix()
     return Robot(spec.name, np.array([j.theta_offset for j in js]),
                  np.array([j.d for j in js]) * s, np.array([j.a for j in js]) * s,
                  np.array([j.alpha for j in js]), limits, pris, learn, ranges, hold, base,
-                 tool, tilt, digest)
+                 tool, tilt, digest, rot)
 
 
 def robot_to_toml(robot: Robot, comment: str = "") -> str:
@@ -202,9 +217,13 @@ def robot_to_toml(robot: Robot, comment: str = "") -> str:
                   f"alpha = {float(robot.alpha[k])!r}",
                   f'type = "{"prismatic" if robot.prismatic[k] else "revolute"}"',
                   f"limits = [{float(lim[0])!r}, {float(lim[1])!r}]"]
-    if np.any(robot.tool):
+    turned = not np.array_equal(robot.tool_rotation, np.eye(3))
+    if np.any(robot.tool) or turned:
         lines += ["", "[tool]", "offset = [" + ", ".join(repr(float(x) * 1e3)
                                                           for x in robot.tool) + "]"]
+        if turned:
+            rpy = rpy_of(robot.tool_rotation)
+            lines.append("rpy = [" + ", ".join(repr(float(x)) for x in rpy) + "]")
     if any(robot.trajectory_tilt):
         lines += ["", "[trajectories]", f"tilt_deg = {list(map(float, robot.trajectory_tilt))}"]
     lines += ["", "[learn]", f"joints = {[i + 1 for i in robot.learn]}",

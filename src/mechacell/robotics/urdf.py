@@ -1,0 +1,275 @@
+"""Robots from and to URDF: a serial chain of revolute, continuous and prismatic joints.
+
+Reading (``yourdfpy`` parses the XML; the checks are ours): the chain from the root link
+to the tip (the only leaf, or ``tip``), fixed joints folded into their neighbours. Its
+joint axes at the zero configuration are lines in space; the standard DH table whose
+axes are those lines is built as the DH identification builds it from measured axes
+(:func:`mechacell.robotics.identify.dh_from_axes`), with the base transform for the first
+axis and the tool frame (position and rotation in the last DH frame) for the tip link.
+Any serial chain of lines has such a table, so the conversion is exact; its residual
+against the URDF's own chain (evaluated here independently, joint origin by joint
+origin) over random configurations is reported, and a residual above
+:data:`RESIDUAL_TOL_M` is refused rather than returned.
+
+Writing: each DH link as a URDF joint (``origin`` = the previous link's fixed part and
+this joint's offset, ``axis`` z), the tool as a fixed joint to ``tool0``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .robot import Robot, rotation_angles, rpy_of
+
+__all__ = ["read_urdf", "robot_to_urdf", "UrdfImport", "RESIDUAL_TOL_M", "urdf_chain_fk"]
+
+#: the largest FK difference [m] (and rotation [rad]) the DH conversion may leave
+RESIDUAL_TOL_M = 1e-9
+_MOVING = ("revolute", "continuous", "prismatic")
+
+
+@dataclass(frozen=True)
+class _ChainJoint:
+    name: str
+    type: str
+    origin: np.ndarray      # 4x4, parent link -> joint frame
+    axis: np.ndarray        # unit, in the joint frame
+    limits: tuple[float, float]
+
+
+@dataclass
+class UrdfImport:
+    """A robot read from a URDF and what the reading found."""
+
+    robot: Robot
+    joints: list[str]
+    root: str
+    tip: str
+    residual_m: float
+    residual_rad: float
+    pairs: list[str] = field(default_factory=list)   # how consecutive axes relate
+
+    def as_dict(self) -> dict:
+        return {"name": self.robot.name, "joints": self.joints, "root": self.root,
+                "tip": self.tip, "dh_residual_mm": self.residual_m * 1e3,
+                "dh_residual_deg": float(np.rad2deg(self.residual_rad)),
+                "pairs": self.pairs}
+
+
+def _parse(path: Path):
+    import yourdfpy
+
+    if not path.is_file():
+        raise InputError(f"URDF file not found: {path}")
+    import contextlib
+    import io
+    import logging
+
+    quiet = io.StringIO()
+    log = logging.getLogger("yourdfpy")
+    level = log.level
+    log.setLevel(logging.CRITICAL)   # it logs, and prints, its own recovery attempts
+    try:
+        with contextlib.redirect_stdout(quiet), contextlib.redirect_stderr(quiet):
+            return yourdfpy.URDF.load(str(path), build_scene_graph=False,
+                                      build_collision_scene_graph=False, load_meshes=False,
+                                      load_collision_meshes=False).robot
+    except Exception as e:  # noqa: BLE001 - the parser raises lxml's and its own errors
+        raise InputError(f"{path} is not a readable URDF ({type(e).__name__}: "
+                         f"{str(e)[:200]})") from None
+    finally:
+        log.setLevel(level)
+
+
+def _chain(model, tip: str | None, source: str) -> tuple[str, str, list]:
+    links = {lk.name for lk in model.links}
+    parent_of: dict[str, object] = {}
+    children: dict[str, list] = {}
+    for j in model.joints:
+        for end in (j.parent, j.child):
+            if end not in links:
+                raise InputError(f"{source}: joint {j.name!r} names link {end!r}, which the "
+                                 "file does not define")
+        if j.type not in (*_MOVING, "fixed"):
+            raise InputError(f"{source}: joint {j.name!r} is {j.type}; a serial arm has "
+                             "revolute, continuous, prismatic and fixed joints only")
+        if j.mimic is not None:
+            raise InputError(f"{source}: joint {j.name!r} mimics {j.mimic.joint!r}; coupled "
+                             "joints are not a serial chain of independent joints")
+        if j.child in parent_of:
+            raise InputError(f"{source}: link {j.child!r} has two parent joints "
+                             f"({parent_of[j.child].name!r}, {j.name!r}): a closed loop")
+        parent_of[j.child] = j
+        children.setdefault(j.parent, []).append(j)
+    roots = sorted(links - set(parent_of))
+    if len(roots) != 1:
+        raise InputError(f"{source}: {len(roots)} root links ({', '.join(roots[:4])}); a "
+                         "robot has one base link")
+    root = roots[0]
+    leaves = sorted(lk for lk in links if lk not in children)
+    if tip is None:
+        if len(leaves) != 1:
+            raise InputError(f"{source}: the tree branches into {len(leaves)} tips "
+                             f"({', '.join(leaves[:6])}); name the tool link (mechacell "
+                             "robot import-urdf --tip LINK writes a robot file)")
+        tip = leaves[0]
+    elif tip not in links:
+        raise InputError(f"{source}: no link {tip!r} (links: {', '.join(sorted(links)[:8])}"
+                         f"{', ...' if len(links) > 8 else ''})")
+    path, link = [], tip
+    while link != root:
+        j = parent_of[link]
+        path.append(j)
+        link = j.parent
+    return root, tip, path[::-1]
+
+
+def _chain_joints(path, source: str) -> tuple[list[_ChainJoint], np.ndarray]:
+    """The moving joints with the fixed ones folded into the next origin, and the fixed
+    transform from the last moving joint's frame to the tip link."""
+    out, pending = [], np.eye(4)
+    for j in path:
+        origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
+        if j.type == "fixed":
+            pending = pending @ origin
+            continue
+        axis = np.array([1.0, 0, 0]) if j.axis is None else np.asarray(j.axis, dtype=float)
+        if not np.all(np.isfinite(axis)) or np.linalg.norm(axis) < 1e-12:
+            raise InputError(f"{source}: joint {j.name!r} has axis {axis.tolist()}")
+        if j.type == "continuous":
+            lim = (-np.pi, np.pi)
+        elif j.limit is None or j.limit.lower is None or j.limit.upper is None:
+            raise InputError(f"{source}: joint {j.name!r} ({j.type}) has no limits")
+        else:
+            lim = (float(j.limit.lower), float(j.limit.upper))
+            if not lim[0] < lim[1]:
+                raise InputError(f"{source}: joint {j.name!r} limits {list(lim)} need "
+                                 "lower < upper")
+        out.append(_ChainJoint(j.name, j.type, pending @ origin, axis / np.linalg.norm(axis),
+                               lim))
+        pending = np.eye(4)
+    if not out:
+        raise InputError(f"{source}: the chain to the tip has no moving joint")
+    return out, pending
+
+
+def urdf_chain_fk(joints: list[_ChainJoint], tip: np.ndarray, q) -> np.ndarray:
+    """The URDF's own forward kinematics, origin by origin: (N, n) -> (N, 4, 4)."""
+    from scipy.spatial.transform import Rotation
+
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    t = np.tile(np.eye(4), (q.shape[0], 1, 1))
+    for k, j in enumerate(joints):
+        t = t @ j.origin
+        m = np.tile(np.eye(4), (q.shape[0], 1, 1))
+        if j.type == "prismatic":
+            m[:, :3, 3] = q[:, k:k + 1] * j.axis
+        else:
+            m[:, :3, :3] = Rotation.from_rotvec(q[:, k:k + 1] * j.axis).as_matrix()
+        t = t @ m
+    return t @ tip
+
+
+def read_urdf(path, *, tip: str | None = None, name: str | None = None) -> UrdfImport:
+    """Read a serial robot from a URDF file as a DH robot with base and tool frames.
+
+    Parameters
+    ----------
+    path : the URDF file.
+    tip : the tool link (default: the chain's only leaf).
+    name : the robot's name (default: the URDF's).
+
+    Returns
+    -------
+    UrdfImport
+    """
+    from .identify import AxisFit, dh_from_axes
+
+    path = Path(path)
+    model = _parse(path)
+    source = str(path)
+    root, tip, chain = _chain(model, tip, source)
+    joints, tip_fixed = _chain_joints(chain, source)
+    n = len(joints)
+    zero = np.zeros((1, n))
+    axes, world = [], np.eye(4)
+    for k, j in enumerate(joints):
+        world = world @ j.origin
+        axes.append(AxisFit(k, world[:3, 3].copy(), world[:3, :3] @ j.axis, 0.0, 0.0, 0, 0.0))
+    tip0 = urdf_chain_fk(joints, tip_fixed, zero)[0]
+    pris = np.array([j.type == "prismatic" for j in joints])
+    ident = dh_from_axes(name or model.name or path.stem, axes, tip0[:3, 3], np.zeros(n),
+                         pris)
+    limits = np.array([j.limits for j in joints])
+    dh = replace(ident.robot, limits=limits, learn_ranges=limits.copy())
+    # the tool frame: the tip link's rotation in the last DH frame (constant: both are
+    # fixed to the last link)
+    last = dh.fk(zero)[0]
+    dh = replace(dh, tool_rotation=last[:3, :3].T @ tip0[:3, :3])
+    q = np.random.default_rng(0).uniform(limits[:, 0], limits[:, 1], (256, n))
+    want, got = urdf_chain_fk(joints, tip_fixed, q), dh.fk(q)
+    res_m = float(np.max(np.linalg.norm(want[:, :3, 3] - got[:, :3, 3], axis=1)))
+    res_rad = float(np.max(rotation_angles(want, got)))
+    if res_m > RESIDUAL_TOL_M * max(1.0, float(np.max(np.abs(want[:, :3, 3])))) or \
+            res_rad > RESIDUAL_TOL_M:
+        raise InputError(f"{source}: the DH table misses the URDF's chain by "
+                         f"{res_m * 1e3:.3g} mm, {np.rad2deg(res_rad):.3g} deg; this chain "
+                         "is not converted")
+    # the pairs' conditioning warnings are about measured axes; these are exact
+    pairs = [f"axes {p.joints[0]}-{p.joints[1]}: {p.case}" for p in ident.pairs]
+    return UrdfImport(dh, [j.name for j in joints], root, tip, res_m, res_rad, pairs)
+
+
+def _xyz_rpy(t: np.ndarray) -> str:
+    rpy = rpy_of(t[:3, :3])
+    fmt = " ".join
+    return (f'<origin xyz="{fmt(repr(float(v)) for v in t[:3, 3])}" '
+            f'rpy="{fmt(repr(float(v)) for v in rpy)}"/>')
+
+
+def _dh_fixed(robot: Robot, k: int) -> np.ndarray:
+    """The fixed part after joint ``k``'s motion: Tz(d) Tx(a) Rx(alpha)."""
+    ca, sa = np.cos(robot.alpha[k]), np.sin(robot.alpha[k])
+    return np.array([[1.0, 0, 0, robot.a[k]], [0, ca, -sa, 0], [0, sa, ca, robot.d[k]],
+                     [0, 0, 0, 1.0]])
+
+
+def _rot_z(theta: float) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
+
+
+def robot_to_urdf(robot: Robot) -> str:
+    """The robot as URDF text: links ``base_link``, ``link1..n``, ``tool0``."""
+    from xml.sax.saxutils import quoteattr
+
+    n = robot.n_joints
+    lines = ['<?xml version="1.0"?>',
+             f"<!-- written by mechacell from the DH table of {robot.name} -->",
+             f"<robot name={quoteattr(robot.name)}>", '  <link name="base_link"/>']
+    lines += [f'  <link name="link{k + 1}"/>' for k in range(n)] + ['  <link name="tool0"/>']
+    prev = robot.base
+    for k in range(n):
+        origin = prev @ _rot_z(robot.theta_offset[k])
+        kind = "prismatic" if robot.prismatic[k] else "revolute"
+        parent = "base_link" if k == 0 else f"link{k}"
+        lo, hi = robot.limits[k]
+        lines += [f'  <joint name="joint{k + 1}" type="{kind}">',
+                  f'    <parent link="{parent}"/>', f'    <child link="link{k + 1}"/>',
+                  f"    {_xyz_rpy(origin)}", '    <axis xyz="0 0 1"/>',
+                  f'    <limit lower="{float(lo)!r}" upper="{float(hi)!r}" effort="0" '
+                  'velocity="0"/>', "  </joint>"]
+        prev = _dh_fixed(robot, k)
+    tool = prev.copy()
+    tool_t = np.eye(4)
+    tool_t[:3, :3] = robot.tool_rotation
+    tool_t[:3, 3] = robot.tool
+    tool = tool @ tool_t
+    lines += ['  <joint name="tool0_joint" type="fixed">', f'    <parent link="link{n}"/>',
+              '    <child link="tool0"/>', f"    {_xyz_rpy(tool)}", "  </joint>", "</robot>",
+              ""]
+    return "\n".join(lines)
