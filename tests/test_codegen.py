@@ -55,21 +55,26 @@ def _device_export(which: str):
         from mechacell.scenarios.awh.deploy import export_graph
 
         return export_graph(_awh(), SAMPLES)
+    if which.startswith("bench"):
+        from mechacell.scenarios.spindle.deploy import bench_export_graph
+
+        _, bench, controller, axis = which.split("-")
+        return bench_export_graph(bench, controller, axis, SAMPLES)
     from mechacell.scenarios.spindle.deploy import export_graph
 
     return export_graph(_spindle(), which, "x", SAMPLES)
 
 
-DEVICES = ["awh", "pd", "p", "cascade", "ara"]
+DEVICES = ["awh", "pd", "p", "cascade", "ara", "bench-low-p-x", "bench-high-pd-y"]
 
 
 @pytest.mark.parametrize("which", DEVICES)
 def test_the_double_export_of_every_device_controller_equals_the_python_graph(which,
                                                                                tmp_path):
     graph, vectors, ports = _device_export(which)
-    res = export_c(graph, tmp_path, vectors, name=f"c_{which}", prefix=f"c_{which}",
-                   ports=ports)
-    check = check_folder_sources(tmp_path, f"c_{which}", extra=STRICT)
+    name = "c_" + which.replace("-", "_")
+    res = export_c(graph, tmp_path, vectors, name=name, prefix=name, ports=ports)
+    check = check_folder_sources(tmp_path, name, extra=STRICT)
     assert check.samples == SAMPLES
     assert check.relative <= DOUBLE_TOLERANCE
     # the outputs move (a replay of constants would pass trivially)
@@ -293,6 +298,12 @@ def test_export_c_commands(tmp_path):
     res = runner.invoke(app, ["spindle", "export-c", "--controller", "pd", "--axis", "z",
                               "--out", str(tmp_path / "x")])
     assert res.exit_code == 2 and "axis must be x or y" in res.output
+    res = runner.invoke(app, ["spindle", "export-c", "--controller", "pd", "--bench", "low",
+                              "--out", str(tmp_path / "x")])
+    assert res.exit_code == 2 and "has controllers p, not 'pd'" in res.output
+    res = runner.invoke(app, ["spindle", "export-c", "--controller", "ara", "--bench", "low",
+                              "--out", str(tmp_path / "x")])
+    assert res.exit_code == 2 and "on a bench" in res.output
     res = runner.invoke(app, ["spindle", "export-c", "--controller", "ara", "--axis", "y",
                               "--out", str(tmp_path / "ara"), "--samples", "600", "--float",
                               "--check", "--json"])

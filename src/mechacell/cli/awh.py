@@ -24,6 +24,8 @@ app = typer.Typer(help="Active workpiece holder: 3-actuator piezo platform and i
 
 _DEVICE = typer.Option("awh", help="device file: catalog id or TOML path")
 _JSON = typer.Option(False, "--json", help="print one JSON object")
+_C_CODE = typer.Option(False, "--c-code", help="run the controller's exported C (compiled "
+                       "with the system compiler) in place of the Python graph")
 _NO_HYST = typer.Option(False, "--no-hysteresis", help="linear stacks (no Bouc-Wen, no creep)")
 
 
@@ -46,11 +48,11 @@ def _events_note(events):
 def run_cmd(test: int = typer.Option(..., help="disturbance test 1..10 (Table 2)"),
             device: str = _DEVICE, no_hysteresis: bool = _NO_HYST,
             plot: Path = typer.Option(None, help="write the DOF and actuator time plots here"),
-            force: bool = FORCE, json_out: bool = _JSON):
+            c_code: bool = _C_CODE, force: bool = FORCE, json_out: bool = _JSON):
     """Run one disturbance test: open and closed loop, amplitudes and containment."""
     check_outputs(force, plots=[plot])
     camp = _campaign(device, no_hysteresis)
-    res = camp.run_test(test, keep_series=plot is not None)
+    res = camp.run_test(test, keep_series=plot is not None, c_code=c_code)
     out = res.as_dict()
     from ..report import awh_figures as figs
 

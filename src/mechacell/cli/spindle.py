@@ -38,12 +38,15 @@ def run_cmd(controller: str = typer.Option(..., help="ara, cascade, pd or p"),
             no_hysteresis: bool = typer.Option(False, "--no-hysteresis",
                                                help="linear stack (no Bouc-Wen, no creep)"),
             plot: Path = typer.Option(None, help="write the time, FFT and PEA plots here"),
+            c_code: bool = typer.Option(False, "--c-code", help="run the controller's "
+                                        "exported C (compiled with the system compiler) "
+                                        "in place of the Python graph"),
             force: bool = FORCE, json_out: bool = _JSON):
     """One test: the primary alone, the device passive and active."""
     check_outputs(force, plots=[plot])
     camp = _campaign()
     res = camp.run(controller, test, hysteresis=not no_hysteresis, creep=not no_hysteresis,
-                   keep_series=plot is not None)
+                   keep_series=plot is not None, c_code=c_code)
     out = res.as_dict()
     from ..report import spindle_figures as figs
 
@@ -260,7 +263,9 @@ def bench_table_cmd(markdown: Path = typer.Option(None, help="write the tables a
 @friendly_errors
 def export_c_cmd(controller: str = typer.Option(..., help="pd, cascade, ara or p"),
                  axis: str = typer.Option("x", help="x or y (the campaign's device builds "
-                                          "both alike)"),
+                                          "both alike; a bench's axes differ)"),
+                 bench: str = typer.Option(None, help="a bench twin's controller instead "
+                                           "(low or high; p or pd)"),
                  out: Path = _export.OUT, float_: bool = _export.FLOAT,
                  prefix: str = _export.PREFIX, samples: int = _export.SAMPLES,
                  check: bool = _export.CHECK, force: bool = FORCE, json_out: bool = _JSON):
@@ -270,14 +275,22 @@ def export_c_cmd(controller: str = typer.Option(..., help="pd, cascade, ara or p
     from ..scenarios.spindle.campaign import CONTROLLERS
     from ..scenarios.spindle.deploy import AXES, export_graph
 
-    if controller not in CONTROLLERS:
-        raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got "
-                         f"{controller!r}")
+    allowed = ("p", "pd") if bench is not None else CONTROLLERS
+    if controller not in allowed:
+        raise InputError(f"controller must be one of {', '.join(allowed)}"
+                         f"{' on a bench' if bench is not None else ''}, got {controller!r}")
     if axis not in AXES:
         raise InputError(f"axis must be x or y, got {axis!r}")
-    name = f"spindle_{controller}_{axis}"
+    if bench is not None and bench not in ("low", "high"):
+        raise InputError(f"bench must be low or high, got {bench!r}")
+    name = f"spindle_{bench + '_' if bench else ''}{controller}_{axis}"
     prefix = prefix or name
     _export.prepare(out, name, prefix, force, check)
-    graph, vectors, ports = export_graph(_campaign(), controller, axis, samples)
+    if bench is not None:
+        from ..scenarios.spindle.deploy import bench_export_graph
+
+        graph, vectors, ports = bench_export_graph(bench, controller, axis, samples)
+    else:
+        graph, vectors, ports = export_graph(_campaign(), controller, axis, samples)
     _export.run(graph, vectors, ports, out, name, prefix, "float" if float_ else "double",
                 force, check, json_out)

@@ -13,7 +13,7 @@ from ...control.codegen import Port, TestVectors, closed_loop_vectors
 from ...errors import InputError, require_int
 from .campaign import CONTROLLERS, SpindleCampaign
 
-__all__ = ["export_graph", "AXES", "DEFAULT_VECTOR_SAMPLES"]
+__all__ = ["export_graph", "bench_export_graph", "AXES", "DEFAULT_VECTOR_SAMPLES"]
 
 AXES = ("x", "y")
 DEFAULT_VECTOR_SAMPLES = 4000
@@ -54,3 +54,37 @@ def export_graph(camp: SpindleCampaign, controller: str, axis: str = "x",
             "accelerometer summed into the amplifier input (the thesis's continuous "
             "model; sampled, it diverges)"]
     return setup.graph, vectors, ports
+
+
+def bench_export_graph(bench: str, controller: str, axis: str = "x",
+                       samples: int = DEFAULT_VECTOR_SAMPLES) -> tuple[object, TestVectors,
+                                                                       dict]:
+    """``(graph, vectors, ports)`` of a bench twin's P or PD (the thesis's dSPACE loop on
+    the eddy sensor), its axes each with their own gains; the vectors from the bench's
+    first thesis test (the disturbance ramping in from rest)."""
+    from ...devices.spindle.bench import BenchAxis
+    from ...sim.disturbances import Sines
+    from .bench.graphs import bench_graph
+    from .bench.runners import ramped_disturbance, substep_grid
+    from .bench.thesis import bench_tests
+
+    if axis not in AXES:
+        raise InputError(f"axis must be x or y, got {axis!r}")
+    n = require_int("samples", samples, low=100, high=2_000_000)
+    twin = BenchAxis.build(bench, axis)
+    graph = bench_graph(twin, controller)
+    comps = next(iter(bench_tests(bench, axis).values()))
+    duration = n * graph.dt
+    t = substep_grid(duration)
+    force = Sines(tuple(c.freq_hz for c in comps),
+                  tuple(twin.disturbance_gain * c.volts for c in comps))(t)
+    plant = twin.plant()
+    vectors = closed_loop_vectors(plant, graph, n,
+                                  disturbances=ramped_disturbance(force, t, duration))
+    ports = {"measurements": [Port(f"eddy_{axis}", "m, structure displacement (the eddy "
+                                                   f"sensor's {twin.sensor_gain:g} V/m "
+                                                   "divided out)")],
+             "references": [],
+             "outputs": [Port(f"pea_{axis}_dac", f"V, amplifier input (x"
+                                                 f"{twin.axis.amplifier.gain:g} at the stack)")]}
+    return graph, vectors, ports

@@ -70,7 +70,7 @@ def run_bench(twin: BenchAxis, controller: str, components, *, duration: float |
     volts = [float(v) for _, v in components]
     if not freqs:
         raise InputError("a bench test needs at least one disturbance component")
-    t = _substep_grid(duration)
+    t = substep_grid(duration)
     if source == "external":
         force = Sines(tuple(freqs), tuple(twin.disturbance_gain * v for v in volts))(t)
         ol = twin.open_loop(freqs, volts)
@@ -89,17 +89,24 @@ def run_bench(twin: BenchAxis, controller: str, components, *, duration: float |
                        res.events, res if keep_series else None)
 
 
-def _substep_grid(duration):
+def substep_grid(duration):
+    """The plant's sub-step instants over ``duration`` [s]."""
     n = int(round(duration * DEFAULT_FS)) * DEFAULT_SUBSTEPS
     return np.arange(n) / (DEFAULT_FS * DEFAULT_SUBSTEPS)
 
 
-def _closed_loop(twin, controller, force, t, duration, hysteresis, seed) -> SimResult:
-    """The twin under ``force`` on the structure, ramped in as the thesis's tests start."""
+def ramped_disturbance(force, t, duration) -> np.ndarray:
+    """The plant's disturbance inputs: ``force`` on the structure at ``t``, ramped in as
+    the thesis's tests start (from 0.1 s over 0.2 s)."""
     dist = np.zeros((t.size, 2))
     dist[:, 0] = force * RampIn(0.1, 0.2, duration + 1.0)(t)
+    return dist
+
+
+def _closed_loop(twin, controller, force, t, duration, hysteresis, seed) -> SimResult:
+    """The twin under ``force`` on the structure, ramped in."""
     return simulate(twin.plant(hysteresis=hysteresis), bench_graph(twin, controller),
-                    duration, disturbances=dist, seed=seed)
+                    duration, disturbances=ramped_disturbance(force, t, duration), seed=seed)
 
 
 def run_step_test(twin: BenchAxis, test: int, *, hysteresis: bool = True,
@@ -119,7 +126,7 @@ def run_step_test(twin: BenchAxis, test: int, *, hysteresis: bool = True,
     half = spec.duration_s
     t0, t1 = spec.analysis_window_s
     f, v0, v1 = rec.freq_hz, rec.before.volts, rec.after.volts
-    t = _substep_grid(2 * half)
+    t = substep_grid(2 * half)
     volts = np.where(t < half, v0, v1)
     force = twin.disturbance_gain * volts * np.sin(2 * np.pi * f * t)
     res = _closed_loop(twin, "p", force, t, 2 * half, hysteresis, seed)
