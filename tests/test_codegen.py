@@ -324,3 +324,26 @@ def test_block_names_that_are_c_keywords_or_clash_still_compile():
     meas = np.linspace(0, 1, 50)[:, None]
     got = CController(g).run(meas)
     np.testing.assert_array_equal(got, vectors_from_inputs(g, meas).out)
+
+
+def test_the_c_controller_reports_the_limit_events_of_the_python_graph():
+    """A PID driven into its limits by a disturbance: the run with the C code in the loop
+    has the Python run's outputs and its controller-saturation events, sample for sample."""
+    import control
+
+    from mechacell.sim import ActuatorChannel, Plant, Sensor, simulate
+    from mechacell.sim.disturbances import Sines
+
+    m, c, k = 1.0, 60.0, 4e6
+    sys = control.ss([[0, 1], [-k / m, -c / m]], [[0, 0], [1 / m, 1 / m]], [[1, 0]], [[0, 0]],
+                     inputs=["f_act", "f_dist"], outputs=["x"], states=["x", "v"])
+    plant = Plant(sys, [ActuatorChannel(dac=None, name="act")], [Sensor(0)])
+    g = ControllerGraph(1, 1, 1e-4)
+    g.set_outputs([g.add(PID(PIDParams(kp=2e6, ti=5e-3, td=2e-4, u_min=-40.0, u_max=40.0)),
+                         g.reference(0), g.measurement(0), name="tight")])
+    dist = lambda t: np.column_stack([Sines((150.0,), (200.0,))(t)])  # noqa: E731
+    py = simulate(plant, g, 0.2, disturbances=dist)
+    cc = simulate(plant, CController(g), 0.2, disturbances=dist)
+    assert [e.as_dict() for e in py.events] == [e.as_dict() for e in cc.events]
+    assert any(e.kind == "controller_saturation" and e.channel == "tight" for e in py.events)
+    np.testing.assert_array_equal(py.dac, cc.dac)

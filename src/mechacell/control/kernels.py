@@ -181,11 +181,11 @@ def controller_step(blocks, state, k, t, h, bus, flags):
 
     - ``blocks`` the arrays of a :class:`~mechacell.control.graph.CompiledGraph`: the
       graph is stepped by :func:`graph_step`;
-    - ``blocks = (step, switch, switch_k, switch_set)`` of exported C code
+    - ``blocks = (step, switch, read_flags, switch_k, switch_set)`` of exported C code
       (:class:`mechacell.control.codegen.CController`): ``step(state, bus)`` reads the
-      inputs at the start of ``bus`` and writes the outputs after them, and ``switch(state,
-      set)`` is called at the samples ``switch_k``; the last word of ``state`` counts the
-      switches done. Its blocks report no flags.
+      inputs at the start of ``bus`` and writes the outputs after them, ``switch(state,
+      set)`` is called at the samples ``switch_k`` (the last word of ``state`` counts the
+      switches done), and ``read_flags(state, flags)`` gives the blocks' limit flags.
 
     The choice is made when the caller is compiled (by the type of ``blocks``), so the
     Python graph's loop pays nothing for the other kind.
@@ -198,7 +198,7 @@ def _controller_step(blocks, state, k, t, h, bus, flags):
     if isinstance(blocks, types.BaseTuple) and isinstance(blocks.types[0],
                                                           types.ExternalFunctionPointer):
         def external(blocks, state, k, t, h, bus, flags):
-            step, switch, switch_k, switch_set = blocks
+            step, switch, read_flags, switch_k, switch_set = blocks
             last = state.shape[0] - 1
             done = int(state[last])
             while done < switch_k.shape[0] and k >= switch_k[done]:
@@ -206,6 +206,7 @@ def _controller_step(blocks, state, k, t, h, bus, flags):
                 done += 1
             state[last] = done
             step(state.ctypes, bus.ctypes)
+            read_flags(state.ctypes, flags.ctypes)
         return external
 
     def python_graph(blocks, state, k, t, h, bus, flags):

@@ -6,8 +6,9 @@ period, the signal counts, a fresh state, the step's arrays), so a whole campaig
 run with the C code in the loop. The compiled loop calls the C step directly
 (:func:`mechacell.control.kernels.controller_step`), with no Python per sample.
 
-The Python graph's switch times become calls of ``switch`` at the same samples. Limit
-flags of the controller's blocks are not reported from C (the plant's are).
+The Python graph's switch times become calls of ``switch`` at the same samples; the
+PIDs' saturation flags are read back after every step, so a run reports the same limit
+events as with the Python graph.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import InputError
+from .. import kernels as K
 from ..graph import CompiledGraph, ControllerGraph
 from .cblocks import substitute
 from .emit import CSource, emit_c
@@ -49,6 +51,11 @@ void P_bridge_step(void *s, double *bus)
 void P_bridge_switch(void *s, long set)
 {
     SWITCH
+}
+/* each block's limit flag after the last step (the PIDs' saturation), in block order */
+void P_bridge_flags(void *s, long *flags)
+{
+    FLAGS
 }
 """
 
@@ -89,8 +96,8 @@ class CController:
         self.n_meas, self.n_ref = src.n_meas, src.n_ref
         self.n_bus = src.n_meas + src.n_ref + src.n_out
         self.outputs = np.arange(src.n_meas + src.n_ref, self.n_bus, dtype=np.int64)
-        self.kinds = np.zeros(0, dtype=np.int64)
-        self.names: list[str] = []
+        self.kinds = np.array(src.kinds, dtype=np.int64)
+        self.names: list[str] = list(cg.names)
         self._switch_k = switch_samples(src.switch_times, src.dt)
         self._switch_set = (np.arange(1, self._switch_k.size + 1) % 2).astype(np.int64)
         self._dir = tempfile.TemporaryDirectory(prefix="mechacell-cctrl-")
@@ -100,7 +107,13 @@ class CController:
         upper = prefix.upper()
         switch = f"{prefix}_switch(({prefix}_state *)s, (int)set);" if src.switchable else \
             "(void)s;\n    (void)set;"
-        shim = (_SHIM.replace("SWITCH", switch).replace("U_N_", f"{upper}_N_")
+        flags = "\n    ".join(
+            f"flags[{b}] = ((P_state *)s)->{ident}.saturated;" if kind == K.PID else
+            f"flags[{b}] = 0;" for b, (ident, kind) in enumerate(zip(src.blocks, src.kinds,
+                                                                    strict=True))) or \
+            "(void)s;\n    (void)flags;"
+        shim = (_SHIM.replace("SWITCH", switch).replace("FLAGS", flags)
+                .replace("U_N_", f"{upper}_N_")
                 .replace("NAME", "controller"))
         shim = substitute(shim, prefix, real)
         (folder / "bridge.c").write_text(shim, encoding="utf-8")
@@ -117,11 +130,13 @@ class CController:
         self._step.argtypes, self._step.restype = [ctypes.c_void_p, ctypes.c_void_p], None
         self._switch = getattr(self._lib, f"{prefix}_bridge_switch")
         self._switch.argtypes, self._switch.restype = [ctypes.c_void_p, ctypes.c_long], None
+        self._flags = getattr(self._lib, f"{prefix}_bridge_flags")
+        self._flags.argtypes, self._flags.restype = [ctypes.c_void_p, ctypes.c_void_p], None
 
     @property
     def arrays(self):
         """What the compiled loop steps (see :func:`~..kernels.controller_step`)."""
-        return (self._step, self._switch, self._switch_k, self._switch_set)
+        return (self._step, self._switch, self._flags, self._switch_k, self._switch_set)
 
     def initial_state(self) -> np.ndarray:
         """A fresh C state after ``init`` (8-byte words), plus the switch counter."""

@@ -118,6 +118,7 @@ static R P_pid_step(const P_pid_set *sets, P_pid_state *st, int want, R sp, R y)
         st->i += p->relax * (u - v);
     }
     st->u_prev = u;
+    st->saturated = u != v;
     return u;
 }
 """,
@@ -132,10 +133,11 @@ typedef struct {
     R kp, ki, ad, bd, b, c, relax, u_min, u_max, has_i;
 } P_pid_set;
 
-/* state of an ISA PID: integral, derivative, previous (c sp - y), previous output */
+/* state of an ISA PID: integral, derivative, previous (c sp - y), previous output;
+ * saturated: the last step's output was limited (1) or not (0) */
 typedef struct {
     R i, d, e_prev, u_prev;
-    int set, init;
+    int set, init, saturated;
 } P_pid_state;
 """
 
@@ -228,7 +230,8 @@ def block_code(block, ident: str, kind: int, params: np.ndarray, inputs: list[st
             f"{outputs[0]} = {prefix}_pid_step({t}_sets, &s->{ident}, {want}, {inputs[0]}, "
             f"{inputs[1]});",
             f"s->{ident}.i = s->{ident}.d = s->{ident}.e_prev = s->{ident}.u_prev = 0.0;\n"
-            f"    s->{ident}.set = 0;\n    s->{ident}.init = 0;", comment)
+            f"    s->{ident}.set = 0;\n    s->{ident}.init = 0;\n    s->{ident}.saturated = 0;",
+            comment)
     if kind == K.FIR:
         n = int(params[0])
         w = params[1:1 + n]

@@ -67,6 +67,8 @@ class CSource:
     switchable: bool = False
     ports: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    #: the compiled kind of each block (:mod:`..kernels`), in the order of ``blocks``
+    kinds: tuple[int, ...] = ()
 
 
 def check_prefix(prefix: str) -> str:
@@ -171,7 +173,8 @@ def emit_c(graph: ControllerGraph | CompiledGraph, *, name: str = "controller",
     source = _source(name, prefix, upper, real, graph, codes, idents, kinds, switchable,
                      title)
     return CSource(name, prefix, real, header, source, n_meas, n_ref, n_out, graph.dt,
-                   idents, switch_times, switchable, ports, notes)
+                   idents, switch_times, switchable, ports, notes,
+                   tuple(int(k) for k in graph.kinds))
 
 
 def _n_outputs(graph: CompiledGraph, b: int) -> int:
