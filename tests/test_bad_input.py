@@ -289,7 +289,12 @@ def test_ctrl_c_during_a_search_ends_cleanly(tmp_path):
     """SIGINT to the whole process group, as a terminal sends it: exit 130, one line, no
     worker traceback, no model file, and the journal keeps what finished."""
     out = tmp_path / "m.npz"
-    cmd = [sys.executable, "-m", "mechacell.cli.main", "ik", "train", "irb140", "--n", "300",
+    # the child takes Ctrl-C as a terminal's foreground job does, however this test was
+    # started: a shell's background job (``cmd &`` without job control) ignores SIGINT,
+    # and an ignored signal stays ignored through exec
+    start = ("import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler);"
+             " runpy.run_module('mechacell.cli.main', run_name='__main__')")
+    cmd = [sys.executable, "-c", start, "ik", "train", "irb140", "--n", "300",
            "--scheme", "global", "--search", "ga", "--trials", "50", "--workers", "2",
            "--search-epochs", "30", "--epochs", "3", "--out", str(out), "--json"]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE,
