@@ -167,3 +167,43 @@ def test_compensation_with_an_uninvertible_fit_says_why():
                                    "--validate", str(DATA / "picma_p885_test.csv"),
                                    "--model", "rate-dependent", "--starts", "2"])
     assert res.exit_code in (2, 4) and "invert" in res.output
+
+
+def test_a_fitted_pi_model_becomes_an_actuator_the_devices_run(tmp_path):
+    """fit-hysteresis --actuator-section -> an actuator file with a PI [hysteresis] ->
+    the AWH built on it: the stack runs the PI chain in the simulator and the tracking
+    PID still settles its step; a bad section is one clear message."""
+    from mechacell.devices.awh import AWH
+    from mechacell.piezo.catalog import load_actuator
+    from mechacell.piezo.prandtl_ishlinskii import PIHysteresis
+    from mechacell.scenarios.awh.campaign import AWHCampaign
+
+    section = tmp_path / "pi.toml"
+    res = CliRunner().invoke(app, ["piezo", "fit-hysteresis", str(DATA / "picma_p885_model.csv"),
+                                   "--model", "pi", "--actuator-section", str(section),
+                                   "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.output)["actuator_section"] == str(section)
+    root = Path(__file__).parent.parent / "src" / "mechacell" / "data"
+    base = (root / "actuators" / "pst1000-25-40-vs35.toml").read_text()
+    head = base.split("[hysteresis]")[0]
+    tail = base.split("[creep]")[1] if "[creep]" in base else ""
+    text = section.read_text()
+    act = head + text + ("\n[creep]" + tail if tail else "")
+    act_path = tmp_path / "pst_pi.toml"
+    act_path.write_text(act)
+    actuator = load_actuator(act_path)
+    assert isinstance(actuator.hysteresis, PIHysteresis)
+    assert abs(actuator.hysteresis.static_gain - 1.0) < 1e-12
+    device = (root / "devices" / "awh.toml").read_text().replace(
+        'actuator = "pst1000-25-40-vs35"', f'actuator = "{act_path}"')
+    dev_path = tmp_path / "awh_pi.toml"
+    dev_path.write_text(device)
+    awh = AWH.from_file(dev_path)
+    assert isinstance(awh.actuator.hysteresis, PIHysteresis)
+    step = AWHCampaign(awh).run_step("z")
+    assert step.settling_time_s is not None and abs(step.final - step.target[0]) < \
+        0.05 * step.target[0]
+    act_path.write_text(act.replace('model = "pi"', 'model = "preisach"'))
+    with pytest.raises(Exception, match="does not match any of the expected tags"):
+        load_actuator(act_path)

@@ -35,18 +35,26 @@ def fit_hysteresis_cmd(
     v_signal: str = typer.Option("v", help="name of the voltage vector or dSPACE signal"),
     x_signal: str = typer.Option("x", help="name of the displacement vector or dSPACE signal"),
     plot: Path = typer.Option(None, help="write the measured and fitted loop to this PNG"),
+    actuator_section: Path = typer.Option(None, "--actuator-section", help="write the "
+                                          "chosen PI model as an actuator file's "
+                                          "[hysteresis] section (TOML) here"),
     force: bool = FORCE,
     json_out: bool = typer.Option(False, "--json", help="print one JSON object (errors "
                                   "too)"),
 ):
     """Fit hysteresis models to a measured record and judge them on data they did not see."""
-    check_outputs(force, plots=[plot])
+    check_outputs(force, plots=[plot], files=[actuator_section])
     from ..io.measurements import read_loop
     from ..piezo.identify import PARAM_UNITS
     from ..piezo.model_choice import MODELS, choose_model, fit_model, warmup_s
 
     if model != "auto" and model not in MODELS:
         raise InputError(f"unknown model {model!r}; choose from auto, {', '.join(MODELS)}")
+    from ..piezo.model_choice import PI_MODELS
+
+    if actuator_section is not None and model not in ("auto", *PI_MODELS):
+        raise InputError(f"--actuator-section writes PI models ({', '.join(PI_MODELS)}); "
+                         f"{model} is a Bouc-Wen variant")
     signals = {"t": t_signal, "v": v_signal, "x": x_signal}
     rec = read_loop(data, signals=signals, x_unit=x_unit)
     other = read_loop(validate, signals=signals, x_unit=x_unit) if validate else None
@@ -76,6 +84,9 @@ def fit_hysteresis_cmd(
                                 f"{chosen.val_rmse * 1e6:.3g} µm"),
                   plot, overwrite=force)
         result["plot"] = str(plot)
+    if actuator_section is not None:
+        result["actuator_section"] = str(_write_section(chosen, actuator_section, data,
+                                                        force))
     if json_out:
         print_json(result)
         return
@@ -199,3 +210,19 @@ def demo_cmd(
         f"largest undistorted sine {a['max_undistorted_amplitude_v']:.2f} V")
     for f in summary["figures"]:
         console.print(f"wrote {f}")
+
+
+def _write_section(chosen, path: Path, data: Path, force: bool) -> Path:
+    """The chosen PI fit as a voltage modifier of unit static gain (the stack's own
+    datasheet gain then sets the stroke), written as a [hysteresis] section."""
+    from ..io.files import write_text_new
+    from ..piezo.prandtl_ishlinskii import PIHysteresis, PIModel
+
+    if not isinstance(chosen.fitted, PIModel):
+        raise InputError(f"the chosen model is {chosen.model}, not a PI model: pass --model "
+                         "pi, pi-asymmetric or pi-rate with --actuator-section")
+    mod = PIHysteresis.from_fit(chosen.fitted, float(chosen.fitted.pi.weights.sum()))
+    note = (f"Fitted by mechacell piezo fit-hysteresis to {data.name} ({chosen.model}; "
+            f"validation RMSE {chosen.val_pct:.3g} % of range).\nUnit static gain: the "
+            "stack's datasheet stroke sets the displacement.")
+    return write_text_new(path, mod.toml_section(note), overwrite=force)

@@ -14,15 +14,16 @@ import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, Field, ValidationError, model_validator
+from pydantic import BaseModel, Discriminator, Field, Tag, ValidationError, model_validator
 
 from ..errors import InputError
 from ..io.files import read_text
 from ..schema import StrictModel
 from .amplifier import Amplifier
 from .creep import CreepLags, LogCreep
-from .hysteresis import BoucWen
+from .hysteresis import BoucWen, HysteresisModel
 from .linear import LinearStack
 
 __all__ = ["Actuator", "load_actuator", "load_amplifier", "list_catalog", "load_spec",
@@ -34,6 +35,9 @@ ACTUATOR_ALIASES = {"pst150": "pst150-10-40-vs15", "pst1000-25": "pst1000-25-40-
 
 
 class _HysteresisSpec(StrictModel):
+    """Bouc-Wen, the thesis's model (the default when ``model`` is not given)."""
+
+    model: Literal["bouc-wen"] = "bouc-wen"
     k1: float
     alpha: float
     beta: float
@@ -41,6 +45,38 @@ class _HysteresisSpec(StrictModel):
     n: float = Field(1.0, gt=0)
     delta: float = 0.0
     tau_s: float = Field(0.0, ge=0)
+
+
+class _PIHysteresisSpec(StrictModel):
+    """A Prandtl-Ishlinskii voltage modifier (``mechacell piezo fit-hysteresis --model pi*
+    --actuator-section`` prints one fitted to a record): play radii [V], the first 0, and
+    dimensionless weights whose sum is the static gain (about 1); the asymmetric form's
+    polynomial about ``vc_v``; the rate form's input lag."""
+
+    model: Literal["pi"]
+    thresholds_v: list[float] = Field(min_length=1)
+    weights: list[float] = Field(min_length=1)
+    c2_per_v: float = 0.0
+    c3_per_v2: float = 0.0
+    vc_v: float = 0.0
+    tau_s: float = Field(0.0, ge=0)
+
+    @model_validator(mode="after")
+    def _shape(self):
+        if len(self.thresholds_v) != len(self.weights):
+            raise ValueError(f"{len(self.thresholds_v)} thresholds_v for "
+                             f"{len(self.weights)} weights")
+        return self
+
+
+def _hysteresis_model(v) -> str:
+    return (v.get("model", "bouc-wen") if isinstance(v, dict)
+            else getattr(v, "model", "bouc-wen"))
+
+
+_AnyHysteresis = Annotated[
+    Annotated[_HysteresisSpec, Tag("bouc-wen")] | Annotated[_PIHysteresisSpec, Tag("pi")],
+    Discriminator(_hysteresis_model)]
 
 
 class _CreepSpec(StrictModel):
@@ -57,7 +93,7 @@ class _ActuatorSpec(StrictModel):
     voltage_max: float
     datasheet_blocking_force_n: float | None = Field(None, gt=0)
     prestress_n: float | None = Field(None, ge=0)
-    hysteresis: _HysteresisSpec | None = None
+    hysteresis: _AnyHysteresis | None = None
     creep: _CreepSpec | None = None
 
     @model_validator(mode="after")
@@ -89,7 +125,7 @@ class Actuator:
     linear: LinearStack
     voltage_min: float
     voltage_max: float
-    hysteresis: BoucWen | None = None
+    hysteresis: HysteresisModel | None = None   # BoucWen or PIHysteresis
     creep: LogCreep | None = None
     datasheet_blocking_force: float | None = None
     prestress: float | None = None
@@ -178,8 +214,16 @@ def load_actuator(ref: str | Path) -> Actuator:
     linear = LinearStack.from_datasheet(spec.stroke_um * 1e-6, span,
                                         spec.stiffness_n_per_um * 1e6, spec.capacitance_uf * 1e-6)
     hyst = None
-    if spec.hysteresis is not None:
-        h = spec.hysteresis
+    h = spec.hysteresis
+    if isinstance(h, _PIHysteresisSpec):
+        from .prandtl_ishlinskii import PIHysteresis
+
+        try:
+            hyst = PIHysteresis(h.thresholds_v, h.weights, h.c2_per_v, h.c3_per_v2, h.vc_v,
+                                h.tau_s)
+        except InputError as e:
+            raise InputError(f"actuator file {ref}: hysteresis: {e}") from None
+    elif h is not None:
         hyst = BoucWen(h.k1, h.alpha, h.beta, h.gamma, h.n, h.delta, h.tau_s)
     creep = None if spec.creep is None else LogCreep(spec.creep.gamma, spec.creep.t0_s)
     return Actuator(spec.name, linear, spec.voltage_min, spec.voltage_max, hyst, creep,

@@ -327,6 +327,24 @@ class PIHysteresis(HysteresisModel):
         return cls(model.pi.thresholds, model.pi.weights / g, model.c2 / g, model.c3 / g,
                    model.vc, model.tau)
 
+    @property
+    def static_gain(self) -> float:
+        """The modifier's slope at rest (the sum of the weights)."""
+        return float(self.w.sum())
+
+    def toml_section(self, comment: str = "") -> str:
+        """The ``[hysteresis]`` section of an actuator file that loads this modifier."""
+        fmt = ", ".join
+        lines = [f"# {ln}" for ln in comment.splitlines()] if comment else []
+        lines += ["[hysteresis]", 'model = "pi"',
+                  f"thresholds_v = [{fmt(repr(float(v)) for v in self.r)}]",
+                  f"weights = [{fmt(repr(float(v)) for v in self.w)}]"]
+        for key, val in (("c2_per_v", self.c2), ("c3_per_v2", self.c3), ("vc_v", self.vc),
+                         ("tau_s", self.tau)):
+            if val:
+                lines.append(f"{key} = {float(val)!r}")
+        return "\n".join(lines) + "\n"
+
     def param_vector(self) -> np.ndarray:
         out = np.zeros(5 + 2 * MAX_PLAYS)
         out[:5] = (self.w.size, self.tau, self.c2, self.c3, self.vc)
