@@ -160,3 +160,23 @@ def test_urdf_commands(tmp_path):
     assert res.exit_code == 0
     pos = np.array(json.loads(res.output)["position_mm"])
     np.testing.assert_allclose(pos, [817.25, 191.45, -5.491], atol=1e-9)
+
+
+def test_a_urdf_robot_goes_through_the_learned_ik(tmp_path):
+    """A robot given only as URDF: data set, training (all its joints learned), and
+    solve, whose flags judge the full pose."""
+    runner = CliRunner()
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(robot_to_urdf(load_robot("irb140")))
+    model = tmp_path / "m.npz"
+    res = runner.invoke(app, ["ik", "train", str(urdf), "--n", "200", "--epochs", "2",
+                              "--out", str(model)])
+    assert res.exit_code == 0, res.output
+    res = runner.invoke(app, ["ik", "solve", str(model), "--pose",
+                              "515,0,712,0.5,0.5,0.5,0.5", "--refine", "--json"])
+    assert res.exit_code == 0, res.output
+    sol = json.loads(res.output)["solutions"][0]
+    assert len(sol["joints_rad"]) == 6 and "orientation_error_deg" in sol
+    # ok only where both the position and the orientation are within their tolerances
+    assert not sol["ok"] or (sol["position_error_mm"] <= 1e-3
+                             and sol["orientation_error_deg"] <= 0.01)

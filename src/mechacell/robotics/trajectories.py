@@ -121,7 +121,8 @@ def _find_center(robot, local, inner):
     cands = []
     for a in g2:
         for b in g3:
-            ql = np.array([j1, a, b][: len(robot.learn)])
+            # joints past the third (a wrist that is learned too) at mid-range
+            ql = np.r_[[j1, a, b][: len(robot.learn)], robot.learn_ranges[3:].mean(axis=1)]
             cands.append(robot.position(robot.full_joints(ql[None]))[0])
     cands = np.array(cands)
     reach = np.hypot(cands[:, 0], cands[:, 1])
