@@ -14,20 +14,22 @@ events as with the Python graph.
 from __future__ import annotations
 
 import ctypes
-import math
 import tempfile
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from ...errors import InputError
 from .. import kernels as K
 from ..graph import CompiledGraph, ControllerGraph
+from ..kernels import controller_step
 from .cblocks import substitute
 from .emit import CSource, emit_c
 from .toolchain import compile_c
+from .vectors import switch_samples
 
-__all__ = ["CController", "switch_samples"]
+__all__ = ["CController"]
 
 _SHIM = """\
 #include <stddef.h>
@@ -60,16 +62,17 @@ void P_bridge_flags(void *s, long *flags)
 """
 
 
-def switch_samples(switch_times, dt: float) -> np.ndarray:
-    """The first sample ``k`` with ``k dt >= t - 1e-12 dt`` for each switch time ``t``
-    (where the Python PID toggles its set)."""
-    out = []
-    for ts in switch_times:
-        k = max(0, math.ceil(ts / dt) - 1)
-        while k * dt < ts - 1e-12 * dt:
-            k += 1
-        out.append(k)
-    return np.array(out, dtype=np.int64)
+@njit(cache=True)
+def _run_open_loop(blocks, state, meas, refs, flags, out):
+    """Step exported C code on recorded inputs through the simulator's own controller
+    step (switches and all), the bus laid out as :func:`controller_step` reads it."""
+    nm, nr = meas.shape[1], refs.shape[1]
+    bus = np.zeros(nm + nr + out.shape[1])
+    for k in range(meas.shape[0]):
+        bus[:nm] = meas[k]
+        bus[nm:nm + nr] = refs[k]
+        controller_step(blocks, state, k, 0.0, 0.0, bus, flags)
+        out[k] = bus[nm + nr:]
 
 
 class CController:
@@ -153,18 +156,8 @@ class CController:
                              f"{self.n_meas}")
         r = np.zeros((n, self.n_ref)) if references is None else np.asarray(
             references, dtype=np.float64).reshape(n, self.n_ref)
-        state = self.initial_state()
-        bus = np.zeros(self.n_bus)
         out = np.empty((n, self.n_bus - self.n_meas - self.n_ref))
-        done = 0
-        ptr_s = state.ctypes.data_as(ctypes.c_void_p)
-        ptr_b = bus.ctypes.data_as(ctypes.c_void_p)
-        for k in range(n):
-            while done < self._switch_k.size and k >= self._switch_k[done]:
-                self._switch(ptr_s, int(self._switch_set[done]))
-                done += 1
-            bus[:self.n_meas] = m[k]
-            bus[self.n_meas:self.n_meas + self.n_ref] = r[k]
-            self._step(ptr_s, ptr_b)
-            out[k] = bus[self.n_meas + self.n_ref:]
+        flags = np.zeros(max(1, self.kinds.size), dtype=np.int64)   # one per block
+        _run_open_loop(self.arrays, self.initial_state(), np.ascontiguousarray(m),
+                       np.ascontiguousarray(r), flags, out)
         return out

@@ -197,8 +197,7 @@ def _pid_comment(p) -> str:
 
 
 def block_code(block, ident: str, kind: int, params: np.ndarray, inputs: list[str],
-               outputs: list[str], h: float, prefix: str, real: str,
-               switchable: bool) -> BlockCode:
+               outputs: list[str], prefix: str, real: str, switchable: bool) -> BlockCode:
     """The C of one block.
 
     Parameters
@@ -207,13 +206,11 @@ def block_code(block, ident: str, kind: int, params: np.ndarray, inputs: list[st
     ident : its C name (a member of the state struct, a prefix of its tables).
     kind, params : its compiled kind and flat parameters (:mod:`..kernels`).
     inputs, outputs : C expressions of its input and output bus slots.
-    h : sample period [s].
     prefix, real : the export's prefix and real type.
     switchable : whether its parameter set follows ``prefix_switch``.
     """
     t = f"{prefix}_{ident}"
     what = f"block {ident!r}"
-    len(inputs)
     u_list = ", ".join(inputs)
     if kind == K.PID:
         sets = np.asarray(params[:2 * K.PID_SET]).reshape(2, K.PID_SET)

@@ -161,30 +161,19 @@ def emit_c(graph: ControllerGraph | CompiledGraph, *, name: str = "controller",
         kind = int(graph.kinds[b])
         p = graph.params[graph.p_off[b]:graph.p_off[b + 1]]
         ins = [slot(int(graph.in_idx[graph.in_off[b] + j])) for j in range(graph.n_in[b])]
-        n_outs = _n_outputs(graph, b)
-        outs = [slot(int(graph.out_off[b]) + j) for j in range(n_outs)]
-        codes.append(block_code(graph.blocks[b], ident, kind, p, ins, outs, graph.dt, prefix,
-                                real, is_switchable(graph.blocks[b])))
+        block = graph.blocks[b]
+        outs = [slot(int(graph.out_off[b]) + j) for j in range(block.n_outputs)]
+        codes.append(block_code(block, ident, kind, p, ins, outs, prefix, real,
+                                is_switchable(block)))
     kinds = {int(k) for k in graph.kinds}
     notes = tuple(str(n) for n in notes)
     title = _title(name, graph, ports, switch_times, switchable, notes)
-    header = _header(name, prefix, upper, real, graph, ports, codes, idents, kinds,
-                     switchable, title)
+    header = _header(name, prefix, upper, real, graph, codes, kinds, switchable, title)
     source = _source(name, prefix, upper, real, graph, codes, idents, kinds, switchable,
                      title)
     return CSource(name, prefix, real, header, source, n_meas, n_ref, n_out, graph.dt,
                    idents, switch_times, switchable, ports, notes,
                    tuple(int(k) for k in graph.kinds))
-
-
-def _n_outputs(graph: CompiledGraph, b: int) -> int:
-    kind = int(graph.kinds[b])
-    p = graph.params[graph.p_off[b]:graph.p_off[b + 1]]
-    if kind == K.LTI:
-        return int(p[2])
-    if kind == K.LIN:
-        return int(p[0])
-    return 1
 
 
 def _title(name, graph, ports, switch_times, switchable, notes) -> str:
@@ -210,16 +199,13 @@ def _title(name, graph, ports, switch_times, switchable, notes) -> str:
     return "\n".join(" * " + ln if ln else " *" for ln in wrapped)
 
 
-def _header(name, prefix, upper, real, graph, ports, codes, idents, kinds, switchable,
-            title) -> str:
+def _header(name, prefix, upper, real, graph, codes, kinds, switchable, title) -> str:
     guard = re.sub(r"[^0-9A-Za-z_]", "_", name).upper() + "_H"
     members = [f"    {real} bus[{max(graph.n_bus, 1)}];   /* signal bus: inputs, then every "
                "block's outputs */"]
     if switchable:
         members.append("    int set;            /* active parameter set (switch) */")
-    for code, _ident in zip(codes, idents, strict=True):
-        if code.member:
-            members.append(f"    {code.member}")
+    members += [f"    {code.member}" for code in codes if code.member]
     pid_types = substitute(PID_TYPES, prefix, real) if K.PID in kinds else ""
     proto = [f"void {prefix}_init({prefix}_state *s);",
              f"void {prefix}_step({prefix}_state *s, const {real} *meas, const {real} *ref, "

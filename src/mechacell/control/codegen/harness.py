@@ -55,6 +55,17 @@ static int parse_row(char *line, double *v)
     return 1;
 }
 
+/* one row's inputs into meas and ref, switching where its set column changes */
+static void feed(const double *row, R *meas, R *ref, P_state *s, int *set)
+{
+    int i;
+    for (i = 0; i < U_N_MEAS; i++)
+        meas[i] = (R)row[1 + i];
+    for (i = 0; i < U_N_REF; i++)
+        ref[i] = (R)row[1 + U_N_MEAS + i];
+    SWITCH
+}
+
 static double now_s(void)
 {
     struct timespec ts;
@@ -65,11 +76,11 @@ static double now_s(void)
 int main(int argc, char **argv)
 {
     static char line[MAX_LINE];
-    double *rows, v[N_COLS];
+    double *rows;
     R meas[U_N_MEAS + 1], ref[U_N_REF + 1], out[U_N_OUT + 1];
     P_state s;
     long n = 0, cap = 1024, k, repeats = 0, r, worst_k = -1;
-    int i, j, set = 0, worst_j = -1;
+    int j, set = 0, worst_j = -1;
     double diff = 0.0, range = 0.0, rel = 0.0, t0, elapsed;
     double dj[U_N_OUT + 1], lo[U_N_OUT + 1], hi[U_N_OUT + 1];
     FILE *f;
@@ -111,12 +122,8 @@ int main(int argc, char **argv)
     }
     P_init(&s);
     for (k = 0; k < n; k++) {
-        memcpy(v, rows + k * N_COLS, sizeof v);
-        for (i = 0; i < U_N_MEAS; i++)
-            meas[i] = (R)v[1 + i];
-        for (i = 0; i < U_N_REF; i++)
-            ref[i] = (R)v[1 + U_N_MEAS + i];
-        SWITCH_STEP
+        const double *v = rows + k * N_COLS;
+        feed(v, meas, ref, &s, &set);
         P_step(&s, meas, ref, out);
         for (j = 0; j < U_N_OUT; j++) {
             double want = v[1 + U_N_MEAS + U_N_REF + j];
@@ -151,12 +158,7 @@ int main(int argc, char **argv)
             P_init(&s);
             set = 0;
             for (k = 0; k < n; k++) {
-                const double *w = rows + k * N_COLS;
-                for (i = 0; i < U_N_MEAS; i++)
-                    meas[i] = (R)w[1 + i];
-                for (i = 0; i < U_N_REF; i++)
-                    ref[i] = (R)w[1 + U_N_MEAS + i];
-                SWITCH_TIMED
+                feed(rows + k * N_COLS, meas, ref, &s, &set);
                 P_step(&s, meas, ref, out);
                 sink += out[0];
             }
@@ -166,7 +168,6 @@ int main(int argc, char **argv)
         (void)sink;
     }
     printf("\n");
-    (void)set;
     free(rows);
     return 0;
 }
@@ -176,12 +177,10 @@ int main(int argc, char **argv)
 def harness_c(src: CSource) -> str:
     """The text of ``NAME_check.c`` for the exported ``src``."""
     upper = src.prefix.upper()
-    switch = ("if ((int)v[N_COLS - 1] != set) {\n            set = (int)v[N_COLS - 1];\n"
-              "            P_switch(&s, set);\n        }") if src.switchable else ""
-    timed = ("if ((int)w[N_COLS - 1] != set) {\n                    set = (int)w[N_COLS - 1];"
-             "\n                    P_switch(&s, set);\n                }") \
-        if src.switchable else ""
-    text = (_TEMPLATE.replace("SWITCH_STEP", switch).replace("SWITCH_TIMED", timed)
+    switch = ("if ((int)row[N_COLS - 1] != *set) {\n        *set = (int)row[N_COLS - 1];\n"
+              "        P_switch(s, *set);\n    }") if src.switchable else \
+        "(void)s;\n    (void)set;"
+    text = (_TEMPLATE.replace("SWITCH", switch)
             .replace("HAS_SET", "1" if src.switchable else "0")
             .replace("U_N_", f"{upper}_N_").replace("NAME", src.name))
     return substitute(text, src.prefix, src.real)

@@ -12,14 +12,16 @@ set active at that sample), every number written so it reads back exactly.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import InputError
+from ...errors import InputError, require_int
 from ..graph import CompiledGraph, ControllerGraph
 
-__all__ = ["TestVectors", "vectors_from_inputs", "closed_loop_vectors", "active_sets"]
+__all__ = ["TestVectors", "vectors_from_inputs", "closed_loop_vectors", "active_sets",
+           "switch_samples"]
 
 
 @dataclass(frozen=True)
@@ -75,14 +77,23 @@ class TestVectors:
                    data[:, c].astype(np.int64) if has_set else None)
 
 
-def active_sets(switch_times, n: int, dt: float, t0: float = 0.0) -> np.ndarray:
-    """The parameter set active at each of ``n`` samples, as the Python PID sees it: a
-    switch time toggles the set at the first sample ``t0 + k dt >= t - 1e-12 dt``."""
-    t = t0 + np.arange(n) * dt
-    count = np.zeros(n, dtype=np.int64)
+def switch_samples(switch_times, dt: float) -> np.ndarray:
+    """The sample ``k`` at which each switch time ``t`` [s] takes effect: the first with
+    ``k dt >= t - 1e-12 dt``, the test :func:`~mechacell.control.kernels.pid_step` makes."""
+    out = []
     for ts in switch_times:
-        count += t >= ts - 1e-12 * dt
-    return count % 2
+        k = max(0, math.ceil(ts / dt) - 1)
+        while k * dt < ts - 1e-12 * dt:
+            k += 1
+        out.append(k)
+    return np.array(out, dtype=np.int64)
+
+
+def active_sets(switch_times, n: int, dt: float) -> np.ndarray:
+    """The parameter set active at each of ``n`` samples: each switch toggles it from its
+    :func:`switch_samples` sample on."""
+    k = np.arange(n)[:, None]
+    return np.sum(k >= switch_samples(switch_times, dt)[None, :], axis=1) % 2
 
 
 def vectors_from_inputs(graph: ControllerGraph | CompiledGraph, meas, ref=None,
@@ -121,9 +132,7 @@ def closed_loop_vectors(plant, graph: ControllerGraph | CompiledGraph, n_samples
     from ...sim.engine import DEFAULT_SUBSTEPS, simulate
 
     cg = graph.compile() if isinstance(graph, ControllerGraph) else graph
-    if int(n_samples) != n_samples or n_samples < 1:
-        raise InputError(f"the vectors need a whole number of samples >= 1, got {n_samples!r}")
-    n = int(n_samples)
+    n = require_int("samples", n_samples, low=1)
     kw = dict(simulate_kw)
     m = kw.get("substeps", DEFAULT_SUBSTEPS)
     for key, rows in (("disturbances", n * m), ("references", n)):
