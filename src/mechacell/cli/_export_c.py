@@ -14,6 +14,8 @@ FLOAT = typer.Option(False, "--float", help="single precision (float) instead of
 PREFIX = typer.Option(None, "--prefix", help="prefix of the C identifiers (default: from "
                       "the controller), so two controllers link into one program")
 SAMPLES = typer.Option(4000, "--samples", help="test-vector length [controller samples]")
+C_CODE = typer.Option(False, "--c-code", help="run the controller's exported C (compiled "
+                      "with the system compiler) in place of the Python graph")
 CHECK = typer.Option(False, "--check", help="compile with the system C compiler (cc), "
                      "replay the vectors and report the largest difference")
 

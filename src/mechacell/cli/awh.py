@@ -24,8 +24,6 @@ app = typer.Typer(help="Active workpiece holder: 3-actuator piezo platform and i
 
 _DEVICE = typer.Option("awh", help="device file: catalog id or TOML path")
 _JSON = typer.Option(False, "--json", help="print one JSON object")
-_C_CODE = typer.Option(False, "--c-code", help="run the controller's exported C (compiled "
-                       "with the system compiler) in place of the Python graph")
 _NO_HYST = typer.Option(False, "--no-hysteresis", help="linear stacks (no Bouc-Wen, no creep)")
 
 
@@ -48,7 +46,7 @@ def _events_note(events):
 def run_cmd(test: int = typer.Option(..., help="disturbance test 1..10 (Table 2)"),
             device: str = _DEVICE, no_hysteresis: bool = _NO_HYST,
             plot: Path = typer.Option(None, help="write the DOF and actuator time plots here"),
-            c_code: bool = _C_CODE, force: bool = FORCE, json_out: bool = _JSON):
+            c_code: bool = _export.C_CODE, force: bool = FORCE, json_out: bool = _JSON):
     """Run one disturbance test: open and closed loop, amplitudes and containment."""
     check_outputs(force, plots=[plot])
     camp = _campaign(device, no_hysteresis)

@@ -38,9 +38,7 @@ def run_cmd(controller: str = typer.Option(..., help="ara, cascade, pd or p"),
             no_hysteresis: bool = typer.Option(False, "--no-hysteresis",
                                                help="linear stack (no Bouc-Wen, no creep)"),
             plot: Path = typer.Option(None, help="write the time, FFT and PEA plots here"),
-            c_code: bool = typer.Option(False, "--c-code", help="run the controller's "
-                                        "exported C (compiled with the system compiler) "
-                                        "in place of the Python graph"),
+            c_code: bool = _export.C_CODE,
             force: bool = FORCE, json_out: bool = _JSON):
     """One test: the primary alone, the device passive and active."""
     check_outputs(force, plots=[plot])
@@ -273,16 +271,12 @@ def export_c_cmd(controller: str = typer.Option(..., help="pd, cascade, ara or p
     (docs/deploy.md)."""
     from ..errors import InputError
     from ..scenarios.spindle.campaign import CONTROLLERS
-    from ..scenarios.spindle.deploy import AXES, export_graph
+    from ..scenarios.spindle.deploy import export_graph
 
     allowed = ("p", "pd") if bench is not None else CONTROLLERS
     if controller not in allowed:
         raise InputError(f"controller must be one of {', '.join(allowed)}"
                          f"{' on a bench' if bench is not None else ''}, got {controller!r}")
-    if axis not in AXES:
-        raise InputError(f"axis must be x or y, got {axis!r}")
-    if bench is not None and bench not in ("low", "high"):
-        raise InputError(f"bench must be low or high, got {bench!r}")
     name = f"spindle_{bench + '_' if bench else ''}{controller}_{axis}"
     prefix = prefix or name
     _export.prepare(out, name, prefix, force, check)

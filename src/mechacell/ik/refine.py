@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..robotics.ik_numeric import rotation_residual
 from ..robotics.robot import Robot, pose_features, rotation_angles
 
 __all__ = ["Solutions", "solve_poses", "ORIENTATION_LENGTH_M"]
@@ -38,14 +39,6 @@ class Solutions:
     reason: list                  # why a pose is not ok ("" when ok)
     #: (N,) [rad], the angle between the asked and the reached tool orientation
     orientation_error: np.ndarray | None = None
-
-
-def _rotation_residual(target, reached) -> np.ndarray:
-    """Rotation vector (N, 3) [rad] that turns ``reached`` into ``target`` (base frame)."""
-    from scipy.spatial.transform import Rotation
-
-    rel = np.einsum("nij,nkj->nik", target[:, :3, :3], reached[:, :3, :3])
-    return Rotation.from_matrix(rel).as_rotvec()
 
 
 def solve_poses(model, robot: Robot, poses, *, refine: bool = False, steps: int = 5,
@@ -90,8 +83,8 @@ def solve_poses(model, robot: Robot, poses, *, refine: bool = False, steps: int 
             jac = robot.jacobian(full)
             if full_pose:
                 t = robot.fk(full)
-                e = np.concatenate([e, ORIENTATION_LENGTH_M * _rotation_residual(goal, t)],
-                                   axis=1)
+                turn = rotation_residual(t[:, :3, :3], goal[:, :3, :3])
+                e = np.concatenate([e, ORIENTATION_LENGTH_M * turn], axis=1)
                 jac = np.concatenate([jac[:, :3, learn],
                                       ORIENTATION_LENGTH_M * jac[:, 3:, learn]], axis=1)
             else:

@@ -297,12 +297,11 @@ def identify_dh(jog: JogData, *, name: str = "identified robot",
     if refine:
         frozen = [k for k, pc in enumerate(ident.pairs) if pc.case in ("parallel",
                                                                           "coincident")]
-        ident.robot, ident.rms_before, ident.rms_after, cov, build = _refine(
-            ident.robot, jog, frozen)
+        ident.robot, ident.rms_before, ident.rms_after, fit = _refine(ident.robot, jog,
+                                                                      frozen)
         ranges = {"jogged": np.column_stack([jog.q.min(axis=0), jog.q.max(axis=0)]),
                   "limits": ident.robot.limits if limits is None else np.asarray(limits)}
-        ident.expected_error = {k: _expected_error(build, cov, r)
-                                for k, r in ranges.items()}
+        ident.expected_error = {k: fit.expected_error(r) for k, r in ranges.items()}
         few = [(a.joint + 1, a.samples) for a in axes if a.samples < FEW_SAMPLES]
         if few:
             shown = ", ".join(f"joint {j}: {k}" for j, k in few)
@@ -315,11 +314,23 @@ def identify_dh(jog: JogData, *, name: str = "identified robot",
     return ident
 
 
-def _expected_error(build, cov, ranges, n: int = 256, seed: int = 0) -> float:
-    """Rms tool-point error [m] over ``n`` random configurations in ``ranges`` of a model
-    whose parameters err with covariance ``cov``: ``sqrt(mean trace(J cov J^T))`` with
-    ``J`` the point's derivative by the parameters (central differences)."""
-    x0, model = build.x, build(build.x)
+@dataclass(frozen=True)
+class _Calibration:
+    """The calibration's parameters ``x``, the robot they ``build``, their covariance."""
+
+    build: object
+    x: np.ndarray
+    cov: np.ndarray
+
+    def expected_error(self, ranges, n: int = 256, seed: int = 0) -> float:
+        """Rms tool-point error [m] over ``n`` random configurations in ``ranges``:
+        ``sqrt(mean trace(J cov J^T))`` with ``J`` the point's derivative by the
+        parameters (central differences)."""
+        return _expected_error(self.build, self.x, self.cov, ranges, n, seed)
+
+
+def _expected_error(build, x0, cov, ranges, n: int, seed: int) -> float:
+    model = build(x0)
     rng = np.random.default_rng(seed)
     q = rng.uniform(ranges[:, 0], ranges[:, 1], (n, model.n_joints))
     jac = np.empty((n * 3, x0.size))
@@ -381,8 +392,7 @@ def _refine(robot: Robot, jog: JogData, frozen_d):
     dof = max(sol.fun.size - sol.x.size, 1)
     sigma2 = float(sol.fun @ sol.fun) / dof
     cov = sigma2 * np.linalg.pinv(sol.jac.T @ sol.jac, rcond=1e-12)
-    build.x = sol.x
-    return build(sol.x), rms(r0), rms(sol.fun), cov, build
+    return build(sol.x), rms(r0), rms(sol.fun), _Calibration(build, sol.x, cov)
 
 
 def dh_from_axes(name, axes, tool, home, pris, parallel_tol: float = 1e-3,

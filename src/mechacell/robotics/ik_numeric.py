@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import InputError
 from .robot import Robot, rotation_angles
 
-__all__ = ["IKResult", "solve_ik", "orientation_error"]
+__all__ = ["IKResult", "solve_ik", "orientation_error", "rotation_residual"]
 
 
 @dataclass(frozen=True)
@@ -35,8 +35,10 @@ def orientation_error(r, r_target) -> np.ndarray:
     return rotation_angles(r, r_target)
 
 
-def _rot_residual(r, rd):
-    # small-angle rotation vector taking r to rd: 0.5 sum_i r_i x rd_i (exact direction)
+def rotation_residual(r, rd):
+    """The rotation vector (N, 3) that turns rotations ``r`` toward ``rd`` (N, 3, 3), for
+    Gauss-Newton: ``0.5 sum_i r_i x rd_i``, exact in direction, ``sin`` of the angle in
+    length."""
     return 0.5 * (np.cross(r[:, :, 0], rd[:, :, 0]) + np.cross(r[:, :, 1], rd[:, :, 1])
                   + np.cross(r[:, :, 2], rd[:, :, 2]))
 
@@ -132,7 +134,7 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
         t = robot.fk(f)
         e = pos_t[idx] - t[:, :3, 3]
         if use_rot:
-            e = np.concatenate([e, _rot_residual(t[:, :3, :3], rot_t[idx])], axis=1)
+            e = np.concatenate([e, rotation_residual(t[:, :3, :3], rot_t[idx])], axis=1)
         return f, t, e
 
     total_iter = 0
