@@ -31,6 +31,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 from pydantic import ValidationError, model_validator
 
 from ..errors import InputError
@@ -39,7 +40,8 @@ from ..schema import StrictModel
 from .process import Cutting, Process, Tool
 from .structure import MeasuredFRF, ModalStructure, Mode
 
-__all__ = ["load_structure", "load_process", "materials", "material", "default_process"]
+__all__ = ["load_structure", "structure_toml", "load_process", "materials", "material",
+           "default_process"]
 
 
 class _Mode(StrictModel):
@@ -128,6 +130,25 @@ def load_structure(path: str | Path):
         mass = m.mass_kg if m.mass_kg is not None else m.stiffness_n_per_m / w2
         modes.append(Mode(tuple(d), m.freq_hz, m.damping, mass))
     return ModalStructure(tuple(modes), name)
+
+
+def structure_toml(structure: ModalStructure, comments: list[str] | None = None) -> str:
+    """A :class:`ModalStructure` as the text of a structure file (``repr`` precision, so
+    it reads back exactly); ``comments`` go on top."""
+    lines = [f"# {c}" for c in comments or []]
+    lines.append(f"name = {_toml_str(structure.name or 'structure')}")
+    for m in structure.modes:
+        d = m.unit
+        direction = ('"x"' if np.allclose(d, (1, 0)) else '"y"' if np.allclose(d, (0, 1))
+                     else f"[{float(d[0])!r}, {float(d[1])!r}]")
+        lines += ["", "[[mode]]", f"direction = {direction}",
+                  f"freq_hz = {float(m.freq_hz)!r}", f"damping = {float(m.damping)!r}",
+                  f"mass_kg = {float(m.mass_kg)!r}"]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_str(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 @cache

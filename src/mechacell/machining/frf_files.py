@@ -14,11 +14,12 @@ import numpy as np
 from ..errors import InputError
 from ..io.measurements import read_csv_columns
 
-__all__ = ["read_frf"]
+__all__ = ["read_frf", "uff_quantity"]
 
 #: UFF 58 ordinate types (displacement, velocity, acceleration): the power of iω that
 #: turns the FRF into receptance
 _UFF_ORDINATE = {8: 0, 11: 1, 12: 2}
+_UFF_QUANTITY = {8: "displacement", 11: "velocity", 12: "acceleration"}
 
 
 def read_frf(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
@@ -56,7 +57,13 @@ def read_frf(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return f[keep], g[keep]
 
 
-def _read_uff(path: Path) -> tuple[np.ndarray, np.ndarray]:
+def uff_quantity(path: str | Path) -> str:
+    """What the UFF type-58 record's ordinate is: displacement, velocity or
+    acceleration."""
+    return _UFF_QUANTITY[int(_uff_record(Path(path)).get("ordinate_spec_data_type", 8))]
+
+
+def _uff_record(path: Path) -> dict:
     import pyuff
 
     try:
@@ -72,6 +79,12 @@ def _read_uff(path: Path) -> tuple[np.ndarray, np.ndarray]:
     if kind not in _UFF_ORDINATE:
         raise InputError(f"{path}: the FRF's ordinate type {kind} is not displacement (8), "
                          "velocity (11) or acceleration (12)")
+    return rec
+
+
+def _read_uff(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    rec = _uff_record(path)
+    kind = int(rec.get("ordinate_spec_data_type", 8))
     f = np.asarray(rec["x"], dtype=float)
     g = np.asarray(rec["data"], dtype=complex)
     power = _UFF_ORDINATE[kind]

@@ -1,0 +1,191 @@
+"""``mechacell modal``: tap tests to FRFs, FRFs to a modal model (a structure file)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.table import Table
+
+from ..errors import InputError
+from ._common import FORCE, check_outputs, console, friendly_errors, print_json, save_plot
+
+app = typer.Typer(help="Tap tests: FRFs (H1/H2, coherence) and modal identification.",
+                  no_args_is_help=True)
+
+_JSON = typer.Option(False, "--json", help="print one JSON object")
+_CHANNEL = typer.Option(None, "--channel", help="response channel (default: the only one)")
+_ESTIMATOR = typer.Option("H1", "--estimator", help="H1 (noise on the response) or H2 "
+                          "(noise on the force)")
+_RECORD = typer.Option(None, "--record-s", help="frame length per hit [s] (default: up to "
+                       "the next hit)")
+_COHERENCE = typer.Option(0.8, "--min-coherence", help="mark the band where the coherence "
+                          "is below this")
+
+
+def _floats(text: str | None, what: str, n: int | None = None) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        vals = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise InputError(f"{what} must be comma-separated numbers, got {text!r}") from None
+    if not vals or (n is not None and len(vals) != n):
+        raise InputError(f"{what} needs {n or 'some'} numbers, got {text!r}")
+    return vals
+
+
+def is_tap_test(path: Path) -> bool:
+    """A .mat file, or a CSV whose header has a force column: a raw tap test; else an
+    FRF file."""
+    if path.suffix.lower() == ".mat":
+        return True
+    if path.suffix.lower() != ".csv" or not path.is_file():
+        return False
+    with path.open(encoding="utf-8", errors="replace") as fh:
+        for line in fh:
+            if line.strip() and not line.startswith("#"):
+                return "force_" in line.lower()
+    return False
+
+
+def frf_of(path: Path, channel: str | None, estimator: str = "H1",
+           record_s: float | None = None, direction: str | None = None):
+    """An FRF from a tap-test or an FRF file."""
+    from ..modal import ImpactSettings, impact_frf, load_frf, read_tap_test
+
+    if is_tap_test(path):
+        frf = impact_frf(read_tap_test(path), channel,
+                         ImpactSettings(estimator=estimator, record_s=record_s))
+        if direction is not None:
+            from dataclasses import replace
+
+            frf = replace(frf, direction=direction)
+        return frf
+    if channel is not None:
+        raise InputError(f"{path} is an FRF file: --channel is for tap tests")
+    return load_frf(path, direction=direction)
+
+
+def _frf_summary(frf, min_coherence: float) -> dict:
+    band = (frf.freq_hz[0], frf.usable_to_hz or frf.freq_hz[-1])
+    return {"channel": frf.name, "direction": frf.direction, "measured_as": frf.measured_as,
+            "n_averaged": frf.n_averages, "df_hz": frf.df,
+            "usable_to_hz": frf.usable_to_hz, "window_tau_s": frf.window_decay_s,
+            "low_coherence_hz": frf.low_coherence(min_coherence, band),
+            "notes": list(frf.notes)}
+
+
+@app.command("frf")
+@friendly_errors
+def frf_cmd(tap_test: Path = typer.Argument(..., help="tap test: CSV t,force_n,NAME_UNIT.. "
+                                            "or .mat"),
+            channel: str = _CHANNEL, estimator: str = _ESTIMATOR,
+            record_s: float = _RECORD, min_coherence: float = _COHERENCE,
+            out: Path = typer.Option(None, "--out", help="write the FRF here (CSV "
+                                     "freq_hz,re,im,coherence; receptance m/N)"),
+            plot: Path = typer.Option(None, "--plot", help="write the FRF figure here"),
+            force: bool = FORCE, json_out: bool = _JSON):
+    """The FRF (receptance) of a tap test: hits averaged, double hits and clipped hits
+    rejected, coherence and the hammer's usable band reported."""
+    from ..modal import ImpactSettings, impact_frf, read_tap_test
+
+    check_outputs(force, plots=[plot], files=[out])
+    frf = impact_frf(read_tap_test(tap_test), channel,
+                     ImpactSettings(estimator=estimator, record_s=record_s))
+    res = _frf_summary(frf, min_coherence)
+    if out is not None:
+        res["out"] = str(frf.save(out, overwrite=force))
+    from ..report.modal_figures import plot_frf
+
+    save_plot(res, "plot", plot, lambda: plot_frf(frf), force)
+    if json_out:
+        print_json(res)
+        return
+    console.print(f"{frf.name}: {frf.n_averages} hit(s) averaged, df {frf.df:.4g} Hz, "
+                  f"{frf.measured_as} channel, {estimator}")
+    for lo, hi in res["low_coherence_hz"]:
+        console.print(f"warning: coherence below {min_coherence} at {lo:.5g}–{hi:.5g} Hz")
+    for n in frf.notes:
+        console.print(f"note: {n}")
+    for key in ("out", "plot"):
+        if key in res:
+            console.print(f"{key}: {res[key]}")
+
+
+@app.command("identify")
+@friendly_errors
+def identify_cmd(files: list[Path] = typer.Argument(..., help="tap tests or FRF files "
+                                                     "(one per direction, x and y)"),
+                 channel: str = _CHANNEL, estimator: str = _ESTIMATOR,
+                 record_s: float = _RECORD,
+                 direction: str = typer.Option(None, "--direction", help="x or y (one "
+                                               "file; default: from the channel's name)"),
+                 band: str = typer.Option(None, "--band", help="LO,HI fitted [Hz] "
+                                          "(default: the hammer's usable band)"),
+                 modes: str = typer.Option(None, "--modes", help="keep these modes "
+                                           "[Hz], e.g. 73,410 (default: automatic)"),
+                 max_order: int = typer.Option(80, "--max-order", help="highest LSCF "
+                                               "model order"),
+                 cross: bool = typer.Option(False, "--cross", help="a cross FRF (response "
+                                            "away from the hit): residues of both signs"),
+                 name: str = typer.Option(None, "--name", help="structure name"),
+                 out: Path = typer.Option(None, "--out", help="write the structure file "
+                                          "(TOML [[mode]]) here"),
+                 plot: Path = typer.Option(None, "--plot", help="write the stabilisation "
+                                           "diagram and the fit here"),
+                 force: bool = FORCE, json_out: bool = _JSON):
+    """Modal identification: poles and modal masses of the tool point's direct FRFs, the
+    fit's error against them, and the structure file the chatter commands read."""
+    from ..machining.files import structure_toml
+    from ..modal import IdentifySettings, identify, structure_from_fits
+
+    check_outputs(force, plots=[plot], files=[out])
+    if direction not in (None, "x", "y"):
+        raise InputError(f"--direction must be x or y, got {direction!r}")
+    if direction is not None and len(files) > 1:
+        raise InputError("--direction is for one file; name the channels x and y instead")
+    if cross and out is not None:
+        raise InputError("a cross FRF has no modal masses: --out needs the driving-point "
+                         "FRF at the tool (drop --cross)")
+    band_hz = _floats(band, "--band", 2)
+    settings = IdentifySettings(band_hz=band_hz, max_order=max_order,
+                                modes_hz=_floats(modes, "--modes"), driving_point=not cross)
+    fits = [identify(frf_of(f, channel, estimator, record_s, direction), settings)
+            for f in files]
+    res = {"fits": [f.as_dict() for f in fits]}
+    if out is not None:
+        from ..io.files import write_text_new
+
+        structure = structure_from_fits(fits, name or out.stem)
+        comments = ["modal model identified by mechacell modal identify from",
+                    *[f"  {f} ({fit.frf.direction or 'x'}, fit error "
+                      f"{100 * fit.fit_error:.2f} %)" for f, fit in zip(files, fits, strict=False)]]
+        res["out"] = str(write_text_new(out, structure_toml(structure, comments),
+                                        overwrite=force))
+    from ..report.modal_figures import plot_modal_fit
+
+    if plot is not None:
+        if len(fits) != 1:
+            raise InputError("--plot draws one fit: give one file")
+        save_plot(res, "plot", plot, lambda: plot_modal_fit(fits[0]), force)
+    if json_out:
+        print_json(res)
+        return
+    for fit in fits:
+        tab = Table(title=f"{fit.frf.name} ({fit.frf.direction or 'x'}): "
+                    f"{fit.frf.freq_hz[0]:.5g}–{fit.frf.freq_hz[-1]:.5g} Hz, fit error "
+                    f"{100 * fit.fit_error:.2f} %")
+        for col in ("freq [Hz]", "damping [%]", "modal mass [kg]", "stiffness [N/µm]",
+                    "stable in"):
+            tab.add_column(col, justify="right")
+        for m in fit.modes:
+            tab.add_row(f"{m.freq_hz:.5g}", f"{100 * m.damping:.3g}", f"{m.mass_kg:.4g}",
+                        f"{m.mass_kg * (2 * 3.141592653589793 * m.freq_hz) ** 2 / 1e6:.4g}",
+                        f"{100 * m.presence:.0f} %")
+        console.print(tab)
+        for n in fit.notes:
+            console.print(f"note: {n}")
+    for key in ("out", "plot"):
+        if key in res:
+            console.print(f"{key}: {res[key]}")

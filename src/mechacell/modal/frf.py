@@ -1,0 +1,262 @@
+"""One measured FRF: a response channel over the hammer force, as receptance [m/N].
+
+The record every later step reads: the impact test writes it, the modal identification
+fits it, ``FRF.save`` / :func:`load_frf` carry it through a CSV file
+``freq_hz,re,im[,coherence]`` (receptance, m/N) or a UFF type-58 file (receptance,
+mobility or accelerance, SI).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .taptest import QUANTITIES
+
+__all__ = ["FRF", "load_frf", "to_receptance"]
+
+
+def to_receptance(freq_hz, h, quantity: str) -> np.ndarray:
+    """An FRF of displacement, velocity or acceleration per newton as receptance [m/N].
+
+    Parameters
+    ----------
+    freq_hz
+        Frequencies [Hz], all above 0 (receptance from mobility or accelerance is
+        undefined at 0 Hz).
+    h
+        The FRF in SI (m/N, m/s/N or m/s²/N).
+    quantity
+        ``"displacement"``, ``"velocity"`` or ``"acceleration"``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``h / (iω)^p`` with p = 0, 1, 2.
+    """
+    if quantity not in QUANTITIES:
+        raise InputError(f"unknown response quantity {quantity!r} (one of "
+                         f"{', '.join(QUANTITIES)})")
+    f = np.asarray(freq_hz, dtype=float)
+    if QUANTITIES[quantity] and np.any(f <= 0):
+        raise InputError("receptance from mobility or accelerance needs frequencies "
+                         "above 0 Hz")
+    return np.asarray(h, dtype=complex) / (2j * np.pi * f) ** QUANTITIES[quantity]
+
+
+@dataclass(frozen=True)
+class FRF:
+    """A direct FRF as receptance.
+
+    Attributes
+    ----------
+    freq_hz
+        Strictly increasing frequencies above 0 [Hz].
+    h
+        Receptance [m/N], one complex value per frequency.
+    coherence
+        Ordinary coherence per frequency in [0, 1], or None when not measured (a ready
+        FRF, or a single hit: one average has coherence 1 everywhere).
+    name
+        The response channel.
+    direction
+        ``"x"``, ``"y"`` or None.
+    window_decay_s
+        Time constant τ of the exponential window the impact test applied (0: none).
+        The window adds ``1/τ`` to every mode's decay rate; the identification removes it.
+    n_averages
+        Hits averaged.
+    usable_to_hz
+        Highest frequency the hammer excited well (its force spectrum within 20 dB of
+        its low-frequency level), or None.
+    measured_as
+        The quantity the response was measured as (``"displacement"``, ``"velocity"``,
+        ``"acceleration"``): its noise is white in that form, so the fit weighs the FRF
+        in it.
+    notes
+        What was done and what to watch (rejected hits, low coherence).
+    """
+
+    freq_hz: np.ndarray
+    h: np.ndarray
+    coherence: np.ndarray | None = None
+    name: str = ""
+    direction: str | None = None
+    window_decay_s: float = 0.0
+    n_averages: int = 1
+    usable_to_hz: float | None = None
+    notes: list[str] = field(default_factory=list)
+    measured_as: str = "displacement"
+
+    def __post_init__(self):
+        f = np.asarray(self.freq_hz, dtype=float)
+        h = np.asarray(self.h, dtype=complex)
+        where = self.name or "FRF"
+        if f.ndim != 1 or f.size < 3:
+            raise InputError(f"{where}: an FRF needs at least 3 frequencies, got "
+                             f"{f.size if f.ndim == 1 else f.shape}")
+        if h.shape != f.shape:
+            raise InputError(f"{where}: {h.size} FRF values for {f.size} frequencies")
+        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(h))):
+            raise InputError(f"{where}: the FRF holds NaN or inf")
+        if np.any(np.diff(f) <= 0) or f[0] <= 0:
+            raise InputError(f"{where}: the frequencies must be above 0 and increase "
+                             "strictly")
+        if self.coherence is not None:
+            c = np.asarray(self.coherence, dtype=float)
+            if c.shape != f.shape or not np.all((c >= -1e-9) & (c <= 1 + 1e-9)):
+                raise InputError(f"{where}: the coherence must hold one value in [0, 1] "
+                                 "per frequency")
+            object.__setattr__(self, "coherence", np.clip(c, 0.0, 1.0))
+        if self.measured_as not in QUANTITIES:
+            raise InputError(f"{where}: measured_as must be one of {', '.join(QUANTITIES)}, "
+                             f"got {self.measured_as!r}")
+        if self.direction not in (None, "x", "y"):
+            raise InputError(f"{where}: direction must be 'x' or 'y', got "
+                             f"{self.direction!r}")
+        object.__setattr__(self, "freq_hz", f)
+        object.__setattr__(self, "h", h)
+
+    @property
+    def df(self) -> float:
+        return float(np.median(np.diff(self.freq_hz)))
+
+    def is_uniform(self) -> bool:
+        """Evenly spaced on a grid of multiples of df (what the LSCF estimator needs)."""
+        d = np.diff(self.freq_hz)
+        return bool(np.max(np.abs(d - self.df)) <= 1e-6 * self.df)
+
+    def band(self, lo_hz: float, hi_hz: float) -> FRF:
+        """The FRF between two frequencies (inclusive)."""
+        keep = (self.freq_hz >= lo_hz) & (self.freq_hz <= hi_hz)
+        if keep.sum() < 3:
+            raise InputError(f"{self.name or 'FRF'}: fewer than 3 frequencies between "
+                             f"{lo_hz:g} and {hi_hz:g} Hz")
+        coh = None if self.coherence is None else self.coherence[keep]
+        return self.replaced(self.freq_hz[keep], self.h[keep], coh)
+
+    def replaced(self, freq_hz, h, coherence) -> FRF:
+        """The same record on other frequencies."""
+        return FRF(freq_hz, h, coherence, self.name, self.direction, self.window_decay_s,
+                   self.n_averages, self.usable_to_hz, list(self.notes), self.measured_as)
+
+    @property
+    def as_measured(self) -> np.ndarray:
+        """The FRF in the form it was measured (receptance times (iω)^p)."""
+        return self.h * (2j * np.pi * self.freq_hz) ** QUANTITIES[self.measured_as]
+
+    def low_coherence(self, threshold: float = 0.8,
+                      band: tuple[float, float] | None = None) -> list[tuple[float, float]]:
+        """Frequency ranges [Hz] inside ``band`` where the coherence is below
+        ``threshold`` (empty without a coherence)."""
+        if self.coherence is None:
+            return []
+        f = self.freq_hz
+        inside = np.ones(f.size, bool) if band is None else (f >= band[0]) & (f <= band[1])
+        low = inside & (self.coherence < threshold)
+        runs, start = [], None
+        for k, b in enumerate(low):
+            if b and start is None:
+                start = k
+            if not b and start is not None:
+                runs.append((float(f[start]), float(f[k - 1])))
+                start = None
+        if start is not None:
+            runs.append((float(f[start]), float(f[-1])))
+        return runs
+
+    def save(self, path: str | Path, *, overwrite: bool = False) -> Path:
+        """Write ``freq_hz,re,im[,coherence]`` (receptance, m/N) with ``repr`` precision,
+        atomically; an existing file only with ``overwrite``."""
+        from ..io.files import write_text_new
+
+        return write_text_new(path, self.csv_text(), overwrite=overwrite)
+
+    def csv_text(self) -> str:
+        """The CSV text :meth:`save` writes."""
+        cols = ["freq_hz", "re", "im"] + (["coherence"] if self.coherence is not None else [])
+        lines = [f"# receptance [m/N] of {self.name or 'a channel'}"
+                 + (f" along {self.direction}" if self.direction else "")
+                 + f", {self.n_averages} average(s)"
+                 + (f", exponential window tau = {self.window_decay_s!r} s"
+                    if self.window_decay_s else "")
+                 + f", measured as {self.measured_as}", ",".join(cols)]
+        for k, f in enumerate(self.freq_hz):
+            row = [repr(float(f)), repr(float(self.h[k].real)), repr(float(self.h[k].imag))]
+            if self.coherence is not None:
+                row.append(repr(float(self.coherence[k])))
+            lines.append(",".join(row))
+        return "\n".join(lines) + "\n"
+
+
+def load_frf(path: str | Path, *, direction: str | None = None,
+             window_decay_s: float | None = None) -> FRF:
+    """An FRF file (CSV ``freq_hz,re,im[,coherence]`` or UFF type 58) as an :class:`FRF`.
+
+    Parameters
+    ----------
+    path
+        The file.
+    direction
+        ``"x"`` / ``"y"``; default: from the file name's last ``_x`` / ``_y``, else None.
+    window_decay_s
+        The exponential window's τ [s] the FRF was measured with, if any (a file written
+        by :meth:`FRF.save` says it in its first line and is read back with it).
+
+    Returns
+    -------
+    FRF
+    """
+    from ..machining.frf_files import read_frf
+
+    path = Path(path)
+    f, g = read_frf(path)
+    coh, tau, measured = None, 0.0, None
+    if path.suffix.lower() == ".csv":
+        coh, tau, measured = _csv_extras(path)
+    if window_decay_s is not None:
+        tau = window_decay_s
+    if direction is None:
+        stem = path.stem.lower()
+        direction = next((d for d in ("x", "y") if stem == d or stem.endswith("_" + d)),
+                         None)
+    if coh is not None:
+        coh = coh[-f.size:]         # read_frf drops a 0 Hz row
+    return FRF(f, g, coh, path.stem, direction, tau,
+               measured_as=measured or _measured_as(path))
+
+
+def _measured_as(path: Path) -> str:
+    """A UFF file says what its ordinate is; a CSV of receptance is taken as measured as
+    displacement."""
+    if path.suffix.lower() not in (".uff", ".unv"):
+        return "displacement"
+    from ..machining.frf_files import uff_quantity
+
+    return uff_quantity(path)
+
+
+def _csv_extras(path: Path) -> tuple[np.ndarray | None, float, str | None]:
+    """Coherence column, window τ and measured quantity of a CSV that :meth:`FRF.save`
+    wrote (its first line says them); plain CSVs give ``None, 0, None``."""
+    from ..io.measurements import read_csv_columns
+
+    text = path.read_text(encoding="utf-8", errors="replace")
+    first = text.splitlines()[0] if text else ""
+    tau, measured = 0.0, None
+    if first.startswith("#") and "tau = " in first:
+        try:
+            tau = float(first.split("tau = ")[1].split()[0])
+        except ValueError:
+            tau = 0.0
+    if first.startswith("#") and "measured as " in first:
+        word = first.split("measured as ")[1].split()[0].strip(",")
+        measured = word if word in QUANTITIES else None
+    header = next((ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")),
+                  "")
+    if "coherence" not in [h.strip().lower() for h in header.split(",")]:
+        return None, tau, measured
+    return read_csv_columns(path, {"c": "coherence"})["c"], tau, measured

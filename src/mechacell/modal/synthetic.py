@@ -1,0 +1,90 @@
+"""Synthetic tap tests from a known structure, to check the chain that measures one.
+
+The response is the exact band-limited response to the sampled hammer force: the force's
+DFT times the structure's FRF, on a record padded long enough that the last hit has
+decayed before the periodic transform wraps. It is what an ideal anti-aliased
+acquisition of that structure would record, so an identification that recovers the
+structure from it is right for the reasons it claims.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+from .taptest import Channel, TapTest
+
+__all__ = ["synthetic_tap_test", "hammer_pulse"]
+
+
+def hammer_pulse(t: np.ndarray, t0: float, peak_n: float, width_s: float) -> np.ndarray:
+    """A half-sine force pulse [N] starting at ``t0`` (a hammer tip's contact)."""
+    x = (t - t0) / width_s
+    return np.where((x >= 0) & (x <= 1), peak_n * np.sin(np.pi * np.clip(x, 0, 1)), 0.0)
+
+
+def synthetic_tap_test(receptance, *, fs: float = 10240.0, hits: int = 5,
+                       spacing_s: float = 1.0, peak_n: float = 200.0,
+                       width_s: float | None = None, quantity: str = "acceleration",
+                       noise: float = 0.0, force_noise: float = 0.0,
+                       double_hit: int | None = None, double_hit_delay_s: float = 0.004,
+                       decay_s: float = 1.0, name: str = "x",
+                       seed: int = 0) -> TapTest:
+    """A tap test of a structure given by its receptance.
+
+    Parameters
+    ----------
+    receptance
+        Callable ``f_hz -> H(i2πf)`` [m/N] (e.g. a :class:`~mechacell.machining.structure`
+        object's ``frf(f)[:, 0, 0]``).
+    fs, hits, spacing_s
+        Sample rate [Hz], number of hits and their spacing [s].
+    peak_n, width_s
+        Hammer pulse peak [N] and contact time [s] (default 2.5 samples: a hard tip whose
+        force spectrum stays flat to about a third of the sample rate).
+    quantity
+        Response channel: ``"displacement"``, ``"velocity"`` or ``"acceleration"``.
+    noise, force_noise
+        White noise on the response and on the force, as fractions of each signal's
+        peak.
+    double_hit
+        Index of a hit that bounces (a second pulse of 30 % after
+        ``double_hit_delay_s``), or None.
+    decay_s
+        Zero padding after the last hit [s] before the periodic transform wraps.
+    name
+        The response channel's name (``x`` / ``y`` sets the direction).
+    seed
+        Noise seed.
+
+    Returns
+    -------
+    TapTest
+    """
+    if quantity not in ("displacement", "velocity", "acceleration"):
+        raise InputError(f"unknown quantity {quantity!r}")
+    width_s = 2.5 / fs if width_s is None else width_s
+    if width_s * fs < 2:
+        raise InputError(f"a {width_s * 1e3:g} ms pulse is not resolved at {fs:g} Hz: "
+                         "the contact needs two samples at least")
+    n = int(round(hits * spacing_s * fs))
+    pad = int(round(decay_s * fs))
+    t = np.arange(n + pad) / fs
+    force = np.zeros_like(t)
+    for k in range(hits):
+        t0 = 0.01 + k * spacing_s
+        force += hammer_pulse(t, t0, peak_n * (1 + 0.1 * np.sin(k)), width_s)
+        if double_hit == k:
+            force += hammer_pulse(t, t0 + double_hit_delay_s, 0.3 * peak_n, width_s)
+    freq = np.fft.rfftfreq(t.size, 1 / fs)
+    h = np.zeros(freq.size, complex)
+    h[1:] = receptance(freq[1:])
+    power = {"displacement": 0, "velocity": 1, "acceleration": 2}[quantity]
+    h *= (2j * np.pi * freq) ** power
+    x = np.fft.irfft(np.fft.rfft(force) * h, n=t.size)[:n]
+    force = force[:n]
+    rng = np.random.default_rng(seed)
+    x = x + noise * np.max(np.abs(x)) * rng.standard_normal(n)
+    f_meas = force + force_noise * peak_n * rng.standard_normal(n)
+    unit = {"displacement": "m", "velocity": "m_s", "acceleration": "m_s2"}[quantity]
+    return TapTest(t[:n], f_meas, (Channel(name, quantity, x, unit),), "synthetic tap test")
