@@ -21,6 +21,7 @@ from mechacell.modal import (
     identify,
     impact_frf,
     load_frf,
+    random_modal_structure,
     read_tap_test,
     structure_from_fits,
     synthetic_tap_test,
@@ -37,32 +38,13 @@ def _receptance(st):
     return lambda f: st.frf(f)[:, 0, 0]
 
 
-def random_structure(rng) -> ModalStructure:
-    """2-5 modes in 60-1500 Hz, at least 10 % apart, and (from 3 modes) a close pair
-    3-8 % apart whose damping keeps the modal overlap below 2/3 (separable, barely)."""
-    n = int(rng.integers(2, 6))
-    while True:
-        f = np.sort(rng.uniform(60, 1500, n))
-        if np.all(np.diff(f) / f[:-1] > 0.1):
-            break
-    if n >= 3:
-        f[1] = f[0] * rng.uniform(1.03, 1.08)
-        f = np.sort(f)
-    z = rng.uniform(0.005, 0.03, n)
-    if n >= 3:
-        sep = f[1] / f[0] - 1
-        z[:2] = np.minimum(z[:2], sep / 3)
-    m = rng.uniform(0.5, 20, n)
-    return _structure(zip(f, z, m, strict=False))
-
-
 def test_identification_recovers_random_structures_with_noise_and_a_double_hit():
     """The issue's acceptance: 10 random 2-5 mode structures (close modes included),
     0.5 % noise, a double hit: frequency within 0.5 %, damping within 10 %, modal mass
     (the residue) within 5 % on at least 9 of 10."""
     good = 0
     for seed in range(10):
-        st = random_structure(np.random.default_rng(seed))
+        st = random_modal_structure(np.random.default_rng(seed))
         tap = synthetic_tap_test(_receptance(st), fs=5120, hits=5, spacing_s=2.0,
                                  width_s=4e-4, noise=0.005, double_hit=2, seed=seed)
         frf = impact_frf(tap)

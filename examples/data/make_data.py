@@ -8,6 +8,10 @@
   thesis does not publish.
 - ``demo_arm_jog.csv``: joint-by-joint jogs of ``demo_arm.toml`` with a tracked point
   50 mm / 30 mm off the flange and 0.02 mm measurement noise (seed 0).
+- ``tap_spindle.csv``: a "recorded" tap test at a tool point along x (t [s], hammer force
+  [N], acceleration [m/s²]) of ``TAP_MODES`` below, 2048 Hz, three hits 1.5 s apart, the
+  second a double hit, 0.3 % noise on the accelerometer (seed 0). It stands in for a
+  measurement of one's own machine.
 """
 
 from pathlib import Path
@@ -19,6 +23,16 @@ from mechacell.robotics import load_robot
 from mechacell.robotics.identify import synthetic_jog, write_jog
 
 HERE = Path(__file__).parent
+
+#: the tool point of ``tap_spindle.csv``: (frequency [Hz], damping ratio, modal mass [kg])
+TAP_MODES = ((73.0, 0.03, 2.0), (410.0, 0.02, 0.5))
+
+
+def tap_structure():
+    from mechacell.machining.structure import ModalStructure, Mode
+
+    return ModalStructure(tuple(Mode((1.0, 0.0), f, z, m) for f, z, m in TAP_MODES),
+                          "demo tool point")
 
 
 def main():
@@ -32,6 +46,14 @@ def main():
     arm = load_robot(HERE / "demo_arm.toml")
     write_jog(HERE / "demo_arm_jog.csv", synthetic_jog(arm, tool=(0.05, 0.0, 0.03),
                                                          noise=2e-5, seed=0))
+    from mechacell.modal import synthetic_tap_test
+
+    st = tap_structure()
+    tap = synthetic_tap_test(lambda f: st.frf(f)[:, 0, 0], fs=2048.0, hits=3,
+                             spacing_s=1.5, noise=0.003, double_hit=1, seed=0)
+    np.savetxt(HERE / "tap_spindle.csv",
+               np.column_stack([tap.t, tap.force, tap.channels[0].values]), delimiter=",",
+               header="t,force_n,x_m_s2", comments="", fmt=["%.10g", "%.7g", "%.7g"])
 
 
 if __name__ == "__main__":

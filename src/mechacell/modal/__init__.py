@@ -6,12 +6,12 @@ commands read."""
 from .frf import FRF, load_frf, to_receptance
 from .identify import FittedMode, IdentifySettings, ModalFit, Stabilisation, identify
 from .impact import Hit, ImpactSettings, find_hits, impact_frf
-from .synthetic import hammer_pulse, synthetic_tap_test
+from .synthetic import hammer_pulse, random_modal_structure, synthetic_tap_test
 from .taptest import Channel, TapTest, read_tap_test
 
 __all__ = ["FRF", "load_frf", "to_receptance", "FittedMode", "IdentifySettings", "ModalFit",
            "Stabilisation", "identify", "Hit", "ImpactSettings", "find_hits", "impact_frf",
-           "hammer_pulse", "synthetic_tap_test", "Channel", "TapTest", "read_tap_test",
+           "hammer_pulse", "random_modal_structure", "synthetic_tap_test", "Channel", "TapTest", "read_tap_test",
            "structure_from_fits"]
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import InputError
 from .taptest import Channel, TapTest
 
-__all__ = ["synthetic_tap_test", "hammer_pulse"]
+__all__ = ["synthetic_tap_test", "hammer_pulse", "random_modal_structure"]
 
 
 def hammer_pulse(t: np.ndarray, t0: float, peak_n: float, width_s: float) -> np.ndarray:
@@ -88,3 +88,38 @@ def synthetic_tap_test(receptance, *, fs: float = 10240.0, hits: int = 5,
     f_meas = force + force_noise * peak_n * rng.standard_normal(n)
     unit = {"displacement": "m", "velocity": "m_s", "acceleration": "m_s2"}[quantity]
     return TapTest(t[:n], f_meas, (Channel(name, quantity, x, unit),), "synthetic tap test")
+
+
+def random_modal_structure(rng: np.random.Generator, direction=(1.0, 0.0)):
+    """A random test structure: 2-5 modes in 60-1500 Hz at least 10 % apart, damping
+    0.5-3 %, modal masses 0.5-20 kg; from 3 modes on, the lowest two made a close pair
+    3-8 % apart with damping that keeps their modal overlap below 2/3 (separable, but
+    only just: the hard case of an identification).
+
+    Parameters
+    ----------
+    rng
+        The random generator (its seed makes the structure).
+    direction
+        The modes' direction.
+
+    Returns
+    -------
+    ModalStructure
+    """
+    from ..machining.structure import ModalStructure, Mode
+
+    n = int(rng.integers(2, 6))
+    while True:
+        f = np.sort(rng.uniform(60, 1500, n))
+        if np.all(np.diff(f) / f[:-1] > 0.1):
+            break
+    if n >= 3:
+        f[1] = f[0] * rng.uniform(1.03, 1.08)
+        f = np.sort(f)
+    z = rng.uniform(0.005, 0.03, n)
+    if n >= 3:
+        z[:2] = np.minimum(z[:2], (f[1] / f[0] - 1) / 3)
+    m = rng.uniform(0.5, 20, n)
+    return ModalStructure(tuple(Mode(tuple(direction), float(a), float(b), float(c))
+                                for a, b, c in zip(f, z, m, strict=True)))
