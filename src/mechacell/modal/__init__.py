@@ -11,8 +11,8 @@ from .taptest import Channel, TapTest, read_tap_test
 
 __all__ = ["FRF", "load_frf", "to_receptance", "FittedMode", "IdentifySettings", "ModalFit",
            "Stabilisation", "identify", "Hit", "ImpactSettings", "find_hits", "impact_frf",
-           "hammer_pulse", "random_modal_structure", "synthetic_tap_test", "Channel", "TapTest", "read_tap_test",
-           "structure_from_fits"]
+           "hammer_pulse", "random_modal_structure", "synthetic_tap_test", "Channel",
+           "TapTest", "read_tap_test", "structure_from_fits"]
 
 
 def structure_from_fits(fits, name: str = ""):
