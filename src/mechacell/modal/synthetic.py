@@ -115,7 +115,7 @@ def random_modal_structure(rng: np.random.Generator, direction=(1.0, 0.0)):
         if np.all(np.diff(f) / f[:-1] > 0.1):
             break
     if n >= 3:
-        f[1] = f[0] * rng.uniform(1.03, 1.08)
+        f[1] = f[0] * (1 + rng.uniform(0.03, 0.08))
         f = np.sort(f)
     z = rng.uniform(0.005, 0.03, n)
     if n >= 3:
