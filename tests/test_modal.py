@@ -242,3 +242,44 @@ def test_cli_frf_and_identify(tmp_path):
     missing = run(app, ["modal", "identify", str(csv), "--modes", "5000", "--json"])
     assert missing.exit_code == 2
     assert "no stable pole" in json.loads(missing.stdout)["error"]["message"]
+
+
+# --- the device on a measured structure --------------------------------------------------
+@pytest.mark.slow
+def test_the_thesis_primary_through_a_tap_test_gives_the_campaigns_containment(tmp_path):
+    """The issue's check on the thesis's own primary: made into a tap test (0.5 % noise,
+    a double hit), identified, the device put on the identified structure with its
+    controllers redesigned: the cascade's containment of test 3 within 5 points of the
+    prototype's."""
+    from mechacell.devices.spindle import SpindleAxis
+    from mechacell.scenarios.spindle.campaign import SpindleCampaign
+
+    proto = SpindleAxis.from_file()
+    f1 = np.sqrt(proto.primary_stiffness / proto.primary_mass) / (2 * np.pi)
+    st = _structure([(f1, proto.primary_damping_ratio, proto.primary_mass)])
+    tap = synthetic_tap_test(_receptance(st), fs=4096, hits=5, spacing_s=2.0,
+                             noise=0.005, double_hit=1)
+    fit = identify(impact_frf(tap), IdentifySettings(band_hz=(10, 1000)))
+    path = tmp_path / "primary.toml"
+    path.write_text(structure_toml(structure_from_fits([fit], "tapped")))
+    measured = proto.on_structure(load_structure(path))
+    assert measured.primary_mass == pytest.approx(proto.primary_mass, rel=0.02)
+    assert measured.primary_stiffness == pytest.approx(proto.primary_stiffness, rel=0.02)
+    ours = SpindleCampaign(measured).run("cascade", 3).containment()
+    theirs = SpindleCampaign(proto).run("cascade", 3).containment()
+    assert np.all(np.abs(ours - theirs) <= 5.0)
+
+
+def test_a_structure_across_the_axis_is_refused_and_a_slanted_mode_is_heavier():
+    from mechacell.devices.spindle import SpindleAxis
+
+    proto = SpindleAxis.from_file()
+    along_y = ModalStructure((Mode((0.0, 1.0), 100.0, 0.02, 3.0),))
+    with pytest.raises(InputError, match="no mode along x"):
+        proto.on_structure(along_y)
+    slanted = ModalStructure((Mode((1.0, 1.0), 100.0, 0.02, 3.0),
+                              Mode((1.0, 0.0), 400.0, 0.01, 1.0)))
+    ax = proto.on_structure(slanted)
+    assert ax.primary_mass == pytest.approx(6.0)       # m / cos²45°
+    assert ax.extra_modes[0][0] == pytest.approx(1.0)
+    assert ax.primary_stiffness == pytest.approx(6.0 * (2 * np.pi * 100.0) ** 2)

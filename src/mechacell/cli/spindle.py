@@ -25,10 +25,24 @@ app = typer.Typer(help="Spindle inertial platform: piezo inertial actuator, ARA,
 _JSON = typer.Option(False, "--json", help="print one JSON object")
 
 
-def _campaign():
+def _campaign(structure: Path | None = None, direction: str = "x"):
+    """The thesis campaign, on the prototype's primary or, with ``structure``, on a
+    measured one (a modal file), the controllers redesigned for it by the same rules."""
     from ..scenarios.spindle.campaign import SpindleCampaign
 
-    return SpindleCampaign()
+    if structure is None:
+        return SpindleCampaign()
+    from ..devices.spindle import SpindleAxis
+    from ..machining.files import load_structure
+
+    return SpindleCampaign(SpindleAxis.from_file().on_structure(load_structure(structure),
+                                                                direction))
+
+
+_STRUCTURE = typer.Option(None, "--structure", help="a measured primary: a modal file "
+                          "([[mode]], e.g. from mechacell modal identify); the controllers "
+                          "are redesigned for it")
+_DIRECTION = typer.Option("x", "--direction", help="the device's axis in --structure (x or y)")
 
 
 @app.command("run")
@@ -38,11 +52,12 @@ def run_cmd(controller: str = typer.Option(..., help="ara, cascade, pd or p"),
             no_hysteresis: bool = typer.Option(False, "--no-hysteresis",
                                                help="linear stack (no Bouc-Wen, no creep)"),
             plot: Path = typer.Option(None, help="write the time, FFT and PEA plots here"),
-            c_code: bool = _export.C_CODE,
+            c_code: bool = _export.C_CODE, structure: Path = _STRUCTURE,
+            direction: str = _DIRECTION,
             force: bool = FORCE, json_out: bool = _JSON):
     """One test: the primary alone, the device passive and active."""
     check_outputs(force, plots=[plot])
-    camp = _campaign()
+    camp = _campaign(structure, direction)
     res = camp.run(controller, test, hysteresis=not no_hysteresis, creep=not no_hysteresis,
                    keep_series=plot is not None, c_code=c_code)
     out = res.as_dict()
