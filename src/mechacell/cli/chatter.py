@@ -162,6 +162,12 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
                                         help="speeds START:STOP:STEP [rpm]"),
                 method: str = typer.Option("sdm", "--method", help="sdm or zoa"),
                 plot: Path = typer.Option(None, "--plot", help="write the overlaid lobes"),
+                structure: Path = typer.Option(None, "--structure", help="a measured "
+                                               "primary (modal file, e.g. from mechacell "
+                                               "modal identify) instead of the thesis's; "
+                                               "the controllers are redesigned for it"),
+                direction: str = typer.Option("x", "--direction", help="the device's axis "
+                                              "in --structure (x or y)"),
                 force: bool = FORCE, json_out: bool = _JSON):
     """Lobes with the device absent, passive and active: what the device buys in depth."""
     from ..machining import rpm_grid
@@ -177,7 +183,13 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
         raise InputError(f"--method must be sdm or zoa, got {method!r}")
     speeds = rpm_grid(rpm)
     cut = load_process(process_file) if process_file else default_process("spindle-demo")
-    structures = spindle_structures((controller,))
+    campaign = None
+    if structure is not None:
+        from ..machining.files import load_structure
+        from ..scenarios.spindle.campaign import SpindleCampaign
+
+        campaign = SpindleCampaign.on_structure(load_structure(structure), direction)
+    structures = spindle_structures((controller,), campaign)
     res = device_gain(structures, cut, speeds, method)
     out = res.as_dict()
     out["configurations"] = {k.split(" (")[0]: v for k, v in out["configurations"].items()}

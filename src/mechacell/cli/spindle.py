@@ -32,11 +32,9 @@ def _campaign(structure: Path | None = None, direction: str = "x"):
 
     if structure is None:
         return SpindleCampaign()
-    from ..devices.spindle import SpindleAxis
     from ..machining.files import load_structure
 
-    return SpindleCampaign(SpindleAxis.from_file().on_structure(load_structure(structure),
-                                                                direction))
+    return SpindleCampaign.on_structure(load_structure(structure), direction)
 
 
 _STRUCTURE = typer.Option(None, "--structure", help="a measured primary: a modal file "

@@ -102,6 +102,16 @@ class SpindleCampaign:
         self.axis = axis or SpindleAxis.from_file(self.spec.device)
         self.dt = 1.0 / self.spec.fs_hz
 
+    @classmethod
+    def on_structure(cls, structure, direction: str = "x",
+                     spec: SpindleCampaignSpec | None = None) -> SpindleCampaign:
+        """The campaign with the device on a measured primary (a modal structure, see
+        :meth:`SpindleAxis.on_structure`); the controllers are redesigned for it by the
+        campaign's rules."""
+        spec = spec or load_spindle_campaign()
+        return cls(SpindleAxis.from_file(spec.device).on_structure(structure, direction),
+                   spec)
+
     def axis_for(self, controller: str) -> SpindleAxis:
         """The axis as ``controller`` reads it: the feedback loops (cascade, P/PD) through
         the campaign's anti-alias filter, the active resonator (which needs the
