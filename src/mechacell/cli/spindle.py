@@ -78,6 +78,58 @@ def run_cmd(controller: str = typer.Option(..., help="ara, cascade, pd or p"),
         console.print("limit events: " + ", ".join(f"{k} on {c}" for k, c in kinds))
 
 
+@app.command("budget")
+@friendly_errors
+def budget_cmd(rpm: float = typer.Option(..., "--rpm", help="spindle speed [rpm]"),
+               depth_mm: float = typer.Option(..., "--depth-mm",
+                                              help="axial depth of cut [mm]"),
+               process_file: Path = typer.Option(None, "--process", help="process file "
+                                                 "(TOML; default: the packaged "
+                                                 "spindle-demo process)"),
+               containment_pct: float = typer.Option(50.0, "--containment",
+                                                     help="share of the primary's motion "
+                                                     "to take away [%]"),
+               harmonics: int = typer.Option(5, "--harmonics",
+                                             help="tooth-passing harmonics budgeted"),
+               structure: Path = _STRUCTURE, direction: str = _DIRECTION,
+               json_out: bool = _JSON):
+    """Stroke, voltage, current and stack force the device needs against the cutting
+    force's tooth-passing harmonics (a rigid tool's force at this speed and depth)."""
+    from ..errors import InputError
+    from ..machining.files import default_process, load_process
+    from ..machining.process import static_force_harmonics
+    from ..scenarios.spindle.budget import budget
+
+    if not (np.isfinite(depth_mm) and depth_mm > 0):
+        raise InputError(f"--depth-mm must be positive, got {depth_mm!r}")
+    if not (np.isfinite(containment_pct) and 0 < containment_pct <= 100):
+        raise InputError(f"--containment must be in (0, 100] %, got {containment_pct!r}")
+    cut = load_process(process_file) if process_file else default_process("spindle-demo")
+    _, comps = static_force_harmonics(cut, rpm, depth_mm * 1e-3, harmonics)
+    k = 1 if direction == "x" else 2
+    axis = _campaign(structure, direction).axis
+    res = budget(axis, [(c[0], c[k]) for c in comps], containment_pct / 100)
+    out = res.as_dict() | {"rpm": rpm, "depth_mm": depth_mm, "direction": direction}
+    if json_out:
+        print_json(out)
+        return
+    tab = Table(title=f"{axis.name}: budget at {rpm:g} rpm, {depth_mm:g} mm, "
+                f"{containment_pct:g} % contained")
+    for col in ("Hz", "force [N]", "elongation [µm]", "voltage [V]", "current [mA]",
+                "stack force [N]"):
+        tab.add_column(col, justify="right")
+    for x in out["lines"]:
+        tab.add_row(f"{x['freq_hz']:g}", f"{x['force_n']:.3g}", f"{x['elongation_um']:.3g}",
+                    f"{x['voltage_v']:.3g}", f"{x['current_ma']:.3g}",
+                    f"{x['stack_force_n']:.3g}")
+    console.print(tab)
+    for name, u in out["usage_pct"].items():
+        mark = "  <- beyond the limit" if u > 100 else ""
+        console.print(f"{name}: {u:.0f} % of the limit{mark}")
+    for n in out["notes"]:
+        console.print(f"note: {n}")
+
+
 @app.command("force-curve")
 @friendly_errors
 def force_curve_cmd(plot: Path = typer.Option(None, help="write Figures 4 and 13 here"),

@@ -21,7 +21,8 @@ import numpy as np
 
 from ..errors import InputError, require_int, require_positive
 
-__all__ = ["Tool", "Cutting", "Process", "directional_matrix", "mean_directional_matrix"]
+__all__ = ["Tool", "Cutting", "Process", "directional_matrix", "mean_directional_matrix",
+           "static_force_harmonics"]
 
 
 @dataclass(frozen=True)
@@ -147,3 +148,55 @@ def mean_directional_matrix(process: Process) -> np.ndarray:
                          [-kt * ss + kr * sc, -kt * sc + kr * cc]])
 
     return process.tool.teeth / (2 * np.pi) * (prim(ex) - prim(st))
+
+
+def static_force_harmonics(process: Process, rpm: float, depth_m: float,
+                           harmonics: int = 5, samples: int = 4096):
+    """The cutting force of a rigid tool (no vibration) as spindle-order harmonics.
+
+    Each tooth cuts ``h = fz sin φ`` while in the cut (the standard model of the module:
+    ``F_t = Kt a h + Kte a``, ``F_r = Kr a h + Kre a``, ``Fx = −F_t cos φ − F_r sin φ``,
+    ``Fy = F_t sin φ − F_r cos φ``), summed over the teeth at their pitch angles, over one
+    revolution.
+
+    Parameters
+    ----------
+    process
+        The cut (feed per tooth included).
+    rpm
+        Spindle speed [rpm].
+    depth_m
+        Axial depth of cut [m].
+    harmonics
+        Tooth-passing harmonics returned (for unequal pitch, the spindle orders up to
+        ``harmonics`` times the teeth).
+    samples
+        Angle samples per revolution.
+
+    Returns
+    -------
+    mean_n, components
+        The mean force ``(Fx, Fy)`` [N] and a list of ``(freq_hz, |Fx|, |Fy|)`` [Hz, N]
+        amplitudes of the harmonics (tooth-passing multiples for equal pitch).
+    """
+    require_positive("the spindle speed", rpm)
+    require_positive("the depth of cut", depth_m)
+    c = process.cutting
+    phi = 2 * np.pi * np.arange(samples) / samples
+    fx = np.zeros(samples)
+    fy = np.zeros(samples)
+    for a0 in process.tool.tooth_angles():
+        p = phi + a0
+        g = process.in_cut(p)
+        h = process.feed_per_tooth_m * np.sin(p)
+        ft = g * depth_m * (c.kt * h + c.kte)
+        fr = g * depth_m * (c.kr * h + c.kre)
+        fx += -ft * np.cos(p) - fr * np.sin(p)
+        fy += ft * np.sin(p) - fr * np.cos(p)
+    sx, sy = np.fft.rfft(fx) / samples, np.fft.rfft(fy) / samples
+    n = process.tool.teeth
+    orders = range(n, n * harmonics + 1, n) if process.tool.equal_pitch else \
+        range(1, n * harmonics + 1)
+    f_rev = rpm / 60.0
+    comps = [(k * f_rev, 2 * abs(sx[k]), 2 * abs(sy[k])) for k in orders]
+    return (float(sx[0].real), float(sy[0].real)), comps

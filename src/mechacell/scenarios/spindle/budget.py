@@ -1,0 +1,136 @@
+"""What the spindle platform must deliver against a disturbance: stroke, voltage,
+current and stack force, per disturbance harmonic and in total.
+
+The budget is the linear device (``SpindleAxis.statespace("active")``, the amplifier's
+R0 and the stack's charge dynamics included) asked to bring the primary's motion at each
+frequency down to ``1 − containment`` of what the primary alone would do under the same
+force. That fixes the stack voltage at each frequency,
+``v = ((1 − κ) x1_primary − G_x1,F F) / G_x1,v``, and with it the elongation, the stack
+force, the voltage at the terminals and the amplifier current ``(v_stack − v_pea)/R0``.
+Harmonics add in the worst case (their peaks can meet), so the totals are sums of
+amplitudes, each set against its limit:
+
+- stroke: ``2 Σ|e|`` against the elongation the used voltage range gives against the
+  flexures (``SpindleAxis.stroke``);
+- voltage: ``Σ|v|`` against half the used range (a sine about its middle);
+- current: ``Σ|i|`` against the amplifier's peak current;
+- force: ``Σ|f_pea|`` against the stack's blocking force.
+
+A usage above 1 is a limit the device will hit; the simulation's limit events say where.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...devices.spindle import SpindleAxis
+from ...devices.spindle.model import response
+from ...errors import InputError
+
+__all__ = ["Budget", "BudgetLine", "budget"]
+
+LIMITS = ("stroke", "voltage", "current", "force")
+
+
+@dataclass(frozen=True)
+class BudgetLine:
+    """One disturbance harmonic: frequency [Hz], force [N] and the amplitudes the device
+    needs there: elongation [m], stack voltage [V], current [A], stack force [N]."""
+
+    freq_hz: float
+    force_n: float
+    elongation_m: float
+    voltage_v: float
+    current_a: float
+    stack_force_n: float
+
+
+@dataclass
+class Budget:
+    """The lines, the limits they are set against, and the usage of each limit."""
+
+    lines: list[BudgetLine]
+    containment: float
+    limits: dict[str, float]
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def usage(self) -> dict[str, float]:
+        """Fraction of each limit the disturbance takes (worst case: amplitudes add)."""
+        need = {"stroke": 2 * sum(x.elongation_m for x in self.lines),
+                "voltage": sum(x.voltage_v for x in self.lines),
+                "current": sum(x.current_a for x in self.lines),
+                "force": sum(x.stack_force_n for x in self.lines)}
+        return {k: need[k] / self.limits[k] for k in LIMITS}
+
+    @property
+    def exceeded(self) -> list[str]:
+        return [k for k, u in self.usage.items() if u > 1.0]
+
+    def as_dict(self) -> dict:
+        return {"containment_pct": 100 * self.containment,
+                "lines": [{"freq_hz": x.freq_hz, "force_n": x.force_n,
+                           "elongation_um": x.elongation_m * 1e6, "voltage_v": x.voltage_v,
+                           "current_ma": x.current_a * 1e3,
+                           "stack_force_n": x.stack_force_n} for x in self.lines],
+                "limits": {"stroke_um": self.limits["stroke"] * 1e6,
+                           "voltage_v": self.limits["voltage"],
+                           "current_ma": self.limits["current"] * 1e3,
+                           "force_n": self.limits["force"]},
+                "usage_pct": {k: 100 * u for k, u in self.usage.items()},
+                "exceeded": self.exceeded, "notes": list(self.notes)}
+
+
+def budget(axis: SpindleAxis, components, containment: float) -> Budget:
+    """The device's budget against a disturbance.
+
+    Parameters
+    ----------
+    axis
+        The device on its primary.
+    components
+        ``(freq_hz, force_n)`` amplitudes of the disturbance on the primary.
+    containment
+        Fraction κ of the primary's motion the device is to take away, in (0, 1].
+
+    Returns
+    -------
+    Budget
+    """
+    if not (np.isfinite(containment) and 0.0 < containment <= 1.0):
+        raise InputError(f"containment must be in (0, 1], got {containment!r}")
+    comps = [(float(f), float(a)) for f, a in components]
+    if not comps:
+        raise InputError("the disturbance has no component")
+    for f, a in comps:
+        if not (np.isfinite(f) and f > 0 and np.isfinite(a) and a >= 0):
+            raise InputError(f"a disturbance component needs a frequency > 0 and a force "
+                             f">= 0, got ({f!r} Hz, {a!r} N)")
+    freqs = np.array([f for f, _ in comps])
+    force = np.array([a for _, a in comps])
+    active = axis.statespace("active")
+    prim = response(axis.statespace("primary"), freqs, "x1", "f_ext")
+
+    def g(out, inp):
+        return response(active, freqs, out, inp)
+
+    v = ((1 - containment) * prim * force - g("x1", "f_ext") * force) / g("x1", "v")
+    def phasor(out):
+        return g(out, "f_ext") * force + g(out, "v") * v
+
+    # the current through R0 is the source voltage less the terminal voltage, over R0
+    current = (np.abs(phasor("v_stack") - phasor("v_pea")) / axis.r0 if axis.r0 > 0
+               else np.zeros(freqs.size))
+    e, f_pea = np.abs(phasor("e")), np.abs(phasor("f_pea"))
+    lines = [BudgetLine(f, a, float(e[k]), float(abs(v[k])), float(current[k]),
+                        float(f_pea[k])) for k, (f, a) in enumerate(comps)]
+    blocked = axis.actuator.datasheet_blocking_force or axis.tem * (
+        axis.voltage_max - axis.voltage_min)
+    limits = {"stroke": axis.stroke, "voltage": (axis.voltage_max - axis.voltage_min) / 2,
+              "current": axis.amplifier.peak_current, "force": blocked}
+    notes = []
+    if axis.r0 <= 0:
+        notes.append("the amplifier has no output resistance: the current is not budgeted")
+    return Budget(lines, containment, limits, notes)
