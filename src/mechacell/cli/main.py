@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from .. import __version__
-from . import awh, cache, chatter, ik, modal, piezo, reproduce, robot, spindle
+from . import awh, cache, chatter, design, ik, modal, piezo, reproduce, robot, spindle
 from ._common import EXIT_EPILOG
 
 app = typer.Typer(help="mechacell: piezo active vibration control and learned robot inverse "
@@ -18,6 +18,7 @@ app.add_typer(robot.app, name="robot")
 app.add_typer(ik.app, name="ik")
 app.add_typer(chatter.app, name="chatter")
 app.add_typer(modal.app, name="modal")
+app.add_typer(design.app, name="design")
 app.add_typer(cache.app, name="cache")
 app.command("reproduce")(reproduce.reproduce_cmd)
 

@@ -17,7 +17,7 @@ from pathlib import Path
 from ..errors import InputError
 
 __all__ = ["new_file", "check_new", "check_folder", "atomic_path", "write_text_new",
-           "read_text"]
+           "read_text", "check_output_folder"]
 
 
 def check_folder(path: str | Path, what: str = "output folder") -> Path:
@@ -54,6 +54,23 @@ def check_folder(path: str | Path, what: str = "output folder") -> Path:
     with contextlib.suppress(OSError):
         os.unlink(scratch)
     return path
+
+
+def check_output_folder(folder: str | Path, names=(), force: bool = False) -> Path:
+    """``folder`` if a command's files ``names`` may be written there: new, empty, or
+    (with ``force``) holding files, none of ``names`` a folder. Creates nothing: a taken
+    folder costs the user no computation and loses them no file."""
+    folder = check_folder(Path(folder))
+    if folder.is_dir() and not force:
+        others = sorted(p.name for p in folder.iterdir())
+        if others:
+            shown = ", ".join(others[:3]) + (", ..." if len(others) > 3 else "")
+            raise InputError(f"{folder} exists and holds files ({shown}); choose an empty or "
+                             "new folder, or pass --force to replace the command's files")
+    for n in names:
+        if (folder / n).is_dir():
+            raise InputError(f"{folder / n} is a folder; nothing was written")
+    return folder
 
 
 def check_new(path: str | Path, suffix: str | None = None, *, overwrite: bool = False,

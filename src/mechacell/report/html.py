@@ -9,9 +9,9 @@ from pathlib import Path
 
 from .results import ExperimentResult
 
-__all__ = ["render_report"]
+__all__ = ["render_report", "CSS", "data_uri"]
 
-_CSS = """
+CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:0;color:#222;
      background:#fafafa;line-height:1.45}
 main{max-width:1100px;margin:0 auto;padding:1rem 1.2rem 3rem}
@@ -31,7 +31,8 @@ nav a{margin-right:.8rem}
 """
 
 
-def _img(path: str) -> str:
+def data_uri(path: str) -> str:
+    """A PNG file as a data URI, so the page carries its figures."""
     data = base64.b64encode(Path(path).read_bytes()).decode()
     return f"data:image/png;base64,{data}"
 
@@ -79,7 +80,7 @@ def _section(r: ExperimentResult) -> str:
         parts.append("<ul class=\"notes\">" + "".join(f"<li>{html.escape(m)}</li>"
                                                       for m in r.notes) + "</ul>")
     for path, caption in r.figures:
-        parts.append(f'<figure><img alt="{html.escape(caption)}" src="{_img(path)}">'
+        parts.append(f'<figure><img alt="{html.escape(caption)}" src="{data_uri(path)}">'
                      f"<figcaption>{html.escape(caption)}</figcaption></figure>")
     parts.append("</section>")
     return "\n".join(parts)
@@ -91,7 +92,7 @@ def render_report(results: list[ExperimentResult], profile: str, path: Path,
     body = "\n".join(_section(r) for r in results)
     page = (f"<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
-            f"<title>mechacell reproduce ({profile})</title><style>{_CSS}</style></head>"
+            f"<title>mechacell reproduce ({profile})</title><style>{CSS}</style></head>"
             f"<body><main><h1>mechacell {html.escape(version)}: the thesis reproduced "
             f"({html.escape(profile)} profile)</h1><nav>{nav}</nav>{body}</main></body></html>")
     path.write_text(page, encoding="utf-8")

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...errors import InputError
+from ...io.files import check_output_folder
 from .emit import CSource, emit_c
 from .harness import harness_c
 from .toolchain import CheckResult, compile_c, run_harness
@@ -66,23 +67,7 @@ def export_files(name: str) -> list[str]:
 def check_export_folder(folder, name: str, force: bool = False) -> Path:
     """``folder`` if an export of ``name`` may be written there: new, empty, or (with
     ``force``) holding files, none of the export's names a folder. Creates nothing."""
-    return _check_out(Path(folder), export_files(name), force)
-
-
-def _check_out(folder: Path, names, force: bool) -> Path:
-    from ...io.files import check_folder
-
-    folder = check_folder(folder)
-    if folder.is_dir() and not force:
-        others = sorted(p.name for p in folder.iterdir())
-        if others:
-            shown = ", ".join(others[:3]) + (", ..." if len(others) > 3 else "")
-            raise InputError(f"{folder} exists and holds files ({shown}); choose an empty or "
-                             "new folder, or pass --force to replace the export's files")
-    for n in names:
-        if (folder / n).is_dir():
-            raise InputError(f"{folder / n} is a folder; nothing was written")
-    return folder
+    return check_output_folder(folder, export_files(name), force)
 
 
 def export_c(graph, folder, vectors: TestVectors, *, name: str = "controller",
@@ -119,7 +104,7 @@ def export_c(graph, folder, vectors: TestVectors, *, name: str = "controller",
         raise InputError("the graph has parameter sets: its vectors need the set column")
     texts = dict(zip(export_files(name), (src.header, src.source, vectors.csv_text(),
                                           harness_c(src)), strict=True))
-    folder = _check_out(Path(folder), texts, force)
+    folder = check_output_folder(folder, texts, force)
     folder.mkdir(parents=True, exist_ok=True)
     files = [write_text_new(folder / fn, text, overwrite=force) for fn, text in texts.items()]
     result = check_folder_sources(folder, name) if check else None

@@ -52,7 +52,7 @@ class Budget:
     """The lines, the limits they are set against, and the usage of each limit."""
 
     lines: list[BudgetLine]
-    containment: float
+    containment: np.ndarray
     limits: dict[str, float]
     notes: list[str] = field(default_factory=list)
 
@@ -70,7 +70,7 @@ class Budget:
         return [k for k, u in self.usage.items() if u > 1.0]
 
     def as_dict(self) -> dict:
-        return {"containment_pct": 100 * self.containment,
+        return {"containment_pct": (100 * self.containment).tolist(),
                 "lines": [{"freq_hz": x.freq_hz, "force_n": x.force_n,
                            "elongation_um": x.elongation_m * 1e6, "voltage_v": x.voltage_v,
                            "current_ma": x.current_a * 1e3,
@@ -93,17 +93,28 @@ def budget(axis: SpindleAxis, components, containment: float) -> Budget:
     components
         ``(freq_hz, force_n)`` amplitudes of the disturbance on the primary.
     containment
-        Fraction κ of the primary's motion the device is to take away, in (0, 1].
+        Fraction κ of the primary's motion the device is to take away, in (0, 1]: one
+        for every component, or one per component (what a designed loop reaches at
+        each frequency; a value at or below 0 is budgeted as 0, the primary moving as it
+        would without the device).
 
     Returns
     -------
     Budget
     """
-    if not (np.isfinite(containment) and 0.0 < containment <= 1.0):
-        raise InputError(f"containment must be in (0, 1], got {containment!r}")
     comps = [(float(f), float(a)) for f, a in components]
     if not comps:
         raise InputError("the disturbance has no component")
+    kappa = np.broadcast_to(np.asarray(containment, dtype=float), (len(comps),)).copy() \
+        if np.ndim(containment) == 0 or np.size(containment) == len(comps) else None
+    if kappa is None:
+        raise InputError(f"{np.size(containment)} containments for {len(comps)} "
+                         "components")
+    if np.ndim(containment) == 0 and not (np.isfinite(kappa[0]) and 0.0 < kappa[0] <= 1.0):
+        raise InputError(f"containment must be in (0, 1], got {containment!r}")
+    if not np.all(np.isfinite(kappa) & (kappa <= 1.0)):
+        raise InputError(f"containments must be finite and at most 1, got {kappa.tolist()}")
+    kappa = np.clip(kappa, 0.0, 1.0)
     for f, a in comps:
         if not (np.isfinite(f) and f > 0 and np.isfinite(a) and a >= 0):
             raise InputError(f"a disturbance component needs a frequency > 0 and a force "
@@ -116,7 +127,7 @@ def budget(axis: SpindleAxis, components, containment: float) -> Budget:
     def g(out, inp):
         return response(active, freqs, out, inp)
 
-    v = ((1 - containment) * prim * force - g("x1", "f_ext") * force) / g("x1", "v")
+    v = ((1 - kappa) * prim * force - g("x1", "f_ext") * force) / g("x1", "v")
     def phasor(out):
         return g(out, "f_ext") * force + g(out, "v") * v
 
@@ -133,4 +144,4 @@ def budget(axis: SpindleAxis, components, containment: float) -> Budget:
     notes = []
     if axis.r0 <= 0:
         notes.append("the amplifier has no output resistance: the current is not budgeted")
-    return Budget(lines, containment, limits, notes)
+    return Budget(lines, kappa, limits, notes)

@@ -1,0 +1,129 @@
+"""``report.html`` of ``mechacell design``: one self-contained page for one machine's
+tool point and the device on it."""
+
+from __future__ import annotations
+
+import html
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .figures import plt
+from .html import CSS, data_uri
+
+__all__ = ["render_design_report", "plot_containment"]
+
+
+def plot_containment(design):
+    """The loop's linear containment against frequency, the tooth-passing harmonics of
+    the budgeted cut marked."""
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    ax.semilogx(design.freqs_hz, 100 * design.containment, lw=1.2)
+    for line in design.budget.lines:
+        ax.axvline(line.freq_hz, color="C3", ls=":", lw=1)
+    ax.axhline(0, color="0.4", lw=0.8)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("containment [%]")
+    ax.set_ylim(max(-100, ax.get_ylim()[0]), 100)
+    ax.grid(alpha=0.3, which="both")
+    ax.set_title(f"{design.controller}: containment of the primary's motion (dotted: the "
+                 "cut's tooth-passing harmonics)")
+    fig.tight_layout()
+    return fig
+
+
+def _table(head, rows) -> str:
+    th = "".join(f'<th class="{"l" if i == 0 else ""}">{html.escape(h)}</th>'
+                 for i, h in enumerate(head))
+    body = "".join("<tr>" + "".join(f'<td class="{"l" if i == 0 else ""}">{c}</td>'
+                                    for i, c in enumerate(r)) + "</tr>" for r in rows)
+    return f'<div class="scroll"><table><thead><tr>{th}</tr></thead><tbody>{body}' \
+           "</tbody></table></div>"
+
+
+def _figure(fig, caption: str, tmp: Path, name: str) -> str:
+    path = tmp / f"{name}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return (f'<figure><img alt="{html.escape(caption)}" src="{data_uri(str(path))}">'
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+
+def render_design_report(design, version: str) -> str:
+    """The page's HTML (the caller writes it, atomically)."""
+    from .chatter_figures import plot_lobes
+    from .modal_figures import plot_modal_fit
+
+    d = design.as_dict()
+    parts = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        fit_parts = []
+        for i, fit in enumerate(design.fits):
+            rows = [[f"{m.freq_hz:.5g}", f"{100 * m.damping:.3g}", f"{m.mass_kg:.4g}",
+                     f"{m.mass_kg * (2 * np.pi * m.freq_hz) ** 2 / 1e6:.4g}",
+                     f"{100 * m.presence:.0f} %"] for m in fit.modes]
+            fit_parts.append(
+                f"<p>{html.escape(fit.frf.name)} ({fit.frf.direction or 'x'}), "
+                f"{fit.frf.n_averages} hit(s), {fit.frf.freq_hz[0]:.5g}–"
+                f"{fit.frf.freq_hz[-1]:.5g} Hz, fit error {100 * fit.fit_error:.2f} %</p>"
+                + _table(["freq [Hz]", "damping [%]", "modal mass [kg]", "stiffness [N/µm]",
+                          "stable in"], rows)
+                + "".join(f"<p class=\"note\">{html.escape(n)}</p>"
+                          for n in fit.frf.notes + fit.notes)
+                + _figure(plot_modal_fit(fit), "stabilisation diagram and the modal model "
+                          "against the measured FRF", tmp, f"fit{i}"))
+        parts.append("<section><h2>The tool point, measured</h2>" + "".join(fit_parts)
+                     + "</section>")
+        dev = d["device"]
+        parts.append(
+            "<section><h2>The device on it</h2>"
+            + _table(["quantity", "value"], [
+                ["device", html.escape(dev["name"])],
+                ["stack / amplifier", html.escape(f"{dev['actuator']} / {dev['amplifier']}")],
+                ["moving mass", f"{dev['absorber_mass_kg']:.4g} kg"],
+                ["flexures", f"{dev['flexure_stiffness_n_per_um']:.4g} N/µm"],
+                ["absorber resonance", f"{dev['absorber_resonance_hz']:.4g} Hz"],
+                ["primary (from the fit)", f"{dev['primary_mass_kg']:.4g} kg at "
+                 f"{dev['primary_freq_hz']:.4g} Hz"],
+                ["controller", html.escape(design.controller)]])
+            + _figure(plot_containment(design), "linear containment of the designed loop",
+                      tmp, "containment") + "</section>")
+        b = d["budget"]
+        rows = [[f"{x['freq_hz']:g}", f"{x['force_n']:.3g}", f"{c:.0f}",
+                 f"{x['elongation_um']:.3g}", f"{x['voltage_v']:.3g}",
+                 f"{x['current_ma']:.3g}", f"{x['stack_force_n']:.3g}"]
+                for x, c in zip(b["lines"], b["containment_pct"], strict=True)]
+        use = "".join(
+            f'<li class="{"failed" if u > 100 else "ok"}">{html.escape(k)}: {u:.0f} % of '
+            f"the limit{' (beyond it: the device will hit it)' if u > 100 else ''}</li>"
+            for k, u in b["usage_pct"].items())
+        cut = d["cut"]
+        parts.append(
+            f"<section><h2>Budget at {cut['rpm']:g} rpm, {cut['depth_mm']:g} mm "
+            f"({html.escape(cut['process'])}, {cut['teeth']} teeth)</h2>"
+            + _table(["Hz", "force [N]", "contained [%]", "elongation [µm]", "voltage [V]",
+                      "current [mA]", "stack force [N]"], rows)
+            + f"<ul>{use}</ul></section>")
+        lob = d["lobes"]
+        conf = lob["configurations"]
+        rows = [[html.escape(k), f"{v['min_critical_depth_mm']:.4g}",
+                 f"{v['best_pocket']['depth_mm']:.4g} mm at {v['best_pocket']['rpm']:.0f} rpm"]
+                for k, v in conf.items()]
+        gain = lob["gain"]
+        gtxt = gain if isinstance(gain, float) else next(iter(gain.values()))
+        parts.append(
+            f"<section><h2>Stability lobes ({html.escape(lob['method'])})</h2>"
+            + _table(["configuration", "lowest critical depth [mm]", "best pocket"], rows)
+            + f"<p>active over passive: ×{gtxt:.3g}</p>"
+            + _figure(plot_lobes(design.gain.lobes, "lobes: device absent, passive, active"),
+                      "stability lobes (stable below each curve)", tmp, "lobes")
+            + "</section>")
+    parts.append("<section><h2>Notes</h2><ul>" + "".join(
+        f"<li>{html.escape(n)}</li>" for n in d["notes"]) + "</ul></section>")
+    return (f"<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<title>mechacell design: {html.escape(design.structure.name)}</title>"
+            f"<style>{CSS}</style></head><body><main><h1>mechacell {html.escape(version)}: "
+            f"the spindle platform on {html.escape(design.structure.name)}</h1>"
+            + "\n".join(parts) + "</main></body></html>")

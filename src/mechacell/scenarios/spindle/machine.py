@@ -1,0 +1,148 @@
+"""The spindle platform on one's own machine: a measured tool point in, what the device
+does there out.
+
+The chain: the modal fit of the tool point's FRF (``mechacell.modal``) becomes the
+primary the device sits on (:meth:`SpindleAxis.on_structure`); the feedback loop is
+redesigned for it by the campaign's rules; its linear containment is read per
+frequency; the budget sets the cutting force's tooth-passing harmonics against the
+device's stroke, voltage, current and stack force at the containment the loop reaches
+there; and the stability lobes of the tool point with the device absent, passive and
+active say what it buys in depth of cut. The absorber and the stack are the device
+file's: choosing them for the structure is not built yet, and the result says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...errors import InputError
+from .budget import Budget, budget
+from .campaign import SpindleCampaign
+
+__all__ = ["MachineDesign", "design_on_machine", "linear_containment"]
+
+
+def linear_containment(camp: SpindleCampaign, controller: str, freqs_hz) -> np.ndarray:
+    """The designed loop's containment [fraction] of the primary's motion at
+    ``freqs_hz`` (linear, sampled loop, against the primary alone)."""
+    from .design import cascade_controller, containment_curve
+
+    ax = camp.axis_for(controller)
+    d = camp.design(controller)
+    if controller == "cascade":
+        ctrl = cascade_controller(ax, d.inner, d.outer_kp, d.observer_pole_hz,
+                                  d.integrator_corner_hz, camp.dt)
+        return containment_curve(ax, ctrl, camp.dt, freqs_hz, ("aa", "a1"))
+    return containment_curve(ax, d.controller(), camp.dt, freqs_hz, ("a1",))
+
+
+@dataclass
+class MachineDesign:
+    """The device on a measured tool point: its loop, containment, budget and lobes."""
+
+    fits: list
+    structure: object
+    campaign: SpindleCampaign
+    controller: str
+    freqs_hz: np.ndarray
+    containment: np.ndarray
+    budget: Budget
+    gain: object
+    process: object
+    rpm: float
+    depth_m: float
+    notes: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        from .design import to_dict
+
+        ax = self.campaign.axis
+        return {
+            "structure": {"name": self.structure.name,
+                          "modes": [{"direction": m.unit.tolist(), "freq_hz": m.freq_hz,
+                                     "damping": m.damping, "mass_kg": m.mass_kg}
+                                    for m in self.structure.modes]},
+            "fits": [f.as_dict() for f in self.fits],
+            "device": {"name": ax.name, "actuator": ax.actuator.name,
+                       "amplifier": ax.amplifier.name, "absorber_mass_kg": ax.absorber_mass,
+                       "flexure_stiffness_n_per_um": ax.flexure_stiffness / 1e6,
+                       "absorber_resonance_hz": ax.absorber_resonance_hz,
+                       "primary_mass_kg": ax.primary_mass,
+                       "primary_freq_hz": float(np.sqrt(ax.primary_stiffness
+                                                        / ax.primary_mass) / 2 / np.pi)},
+            "controller": self.controller,
+            "design": to_dict(self.campaign.design(self.controller)),
+            "containment": [{"freq_hz": float(f), "containment_pct": float(100 * c)}
+                            for f, c in zip(self.freqs_hz, self.containment, strict=True)],
+            "cut": {"process": self.process.name, "rpm": self.rpm,
+                    "depth_mm": self.depth_m * 1e3, "teeth": self.process.tool.teeth},
+            "budget": self.budget.as_dict(),
+            "lobes": self.gain.as_dict(),
+            "notes": list(self.notes),
+        }
+
+
+def design_on_machine(fits, process, rpm: float, depth_m: float, *,
+                      controller: str = "pd", direction: str = "x", lobe_rpm=None,
+                      method: str = "zoa", harmonics: int = 5, name: str = "") -> MachineDesign:
+    """The spindle platform on the tool point the fits describe.
+
+    Parameters
+    ----------
+    fits
+        :class:`~mechacell.modal.ModalFit` of the tool point's direct FRFs.
+    process
+        The cut (:class:`~mechacell.machining.Process`).
+    rpm, depth_m
+        The spindle speed [rpm] and the axial depth [m] the budget is made for.
+    controller
+        ``pd``, ``p`` or ``cascade``.
+    direction
+        The device's axis in the structure.
+    lobe_rpm
+        Speeds of the lobes (default: 0.5 to 1.5 times ``rpm``, 61 speeds).
+    method
+        ``zoa`` or ``sdm`` for the lobes.
+    harmonics
+        Tooth-passing harmonics budgeted.
+    name
+        The structure's name.
+
+    Returns
+    -------
+    MachineDesign
+    """
+    from ...machining.gain import device_gain
+    from ...machining.process import static_force_harmonics
+    from ...modal import structure_from_fits
+    from .chatter import SPINDLE_CONTROLLERS, spindle_structures
+
+    if controller not in SPINDLE_CONTROLLERS:
+        raise InputError(f"--controller must be one of {', '.join(SPINDLE_CONTROLLERS)}, "
+                         f"got {controller!r}")
+    structure = structure_from_fits(fits, name or "measured tool point")
+    camp = SpindleCampaign.on_structure(structure, direction)
+    _, comps = static_force_harmonics(process, rpm, depth_m, harmonics)
+    k = 1 if direction == "x" else 2
+    harm = [(c[0], c[k]) for c in comps]
+    f_harm = np.array([f for f, _ in harm])
+    kappa = linear_containment(camp, controller, f_harm)
+    b = budget(camp.axis, harm, np.clip(kappa, 0.0, 1.0))
+    freqs = np.geomspace(max(5.0, 0.2 * min(m.freq_hz for m in structure.modes)),
+                         min(5000.0, 3 * f_harm.max()), 200)
+    curve = linear_containment(camp, controller, freqs)
+    speeds = (np.linspace(0.5 * rpm, 1.5 * rpm, 61) if lobe_rpm is None
+              else np.asarray(lobe_rpm, dtype=float))
+    gain = device_gain(spindle_structures((controller,), camp), process, speeds, method)
+    notes = ["the absorber and the stack are the device file's (the thesis prototype's): "
+             "choosing them for this structure is not built yet"]
+    notes += [f"the device must deliver {u:.0f} % of its {k} at {rpm:g} rpm and "
+              f"{depth_m * 1e3:g} mm: it will hit that limit" for k, u in
+              ((k, 100 * u) for k, u in b.usage.items()) if u > 100]
+    low = [f"{f:g} Hz" for f, c in zip(f_harm, kappa, strict=True) if c < 0]
+    if low:
+        notes.append("the loop amplifies the primary's motion at " + ", ".join(low))
+    return MachineDesign(list(fits), structure, camp, controller, freqs, curve, b, gain,
+                         process, float(rpm), float(depth_m), notes)

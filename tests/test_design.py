@@ -1,0 +1,56 @@
+"""``mechacell design spindle``: a measured tool point in, one page and its numbers out."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from mechacell.cli.main import app
+from mechacell.machining.files import load_structure
+
+TAP = Path(__file__).resolve().parent.parent / "examples" / "data" / "tap_spindle.csv"
+
+
+def _run(*args):
+    return CliRunner().invoke(app, ["design", "spindle", *map(str, args)])
+
+
+@pytest.mark.slow
+def test_design_spindle_writes_the_page_the_numbers_and_a_structure_file(tmp_path):
+    out = tmp_path / "d"
+    r = _run("--tap-test", TAP, "--band", "10,800", "--rpm", 6000, "--depth-mm", 1,
+             "--lobe-rpm", "3000:9000:300", "--out", out, "--json")
+    assert r.exit_code == 0, r.output
+    res = json.loads(r.output)
+    assert json.loads((out / "design.json").read_text())["budget"] == res["budget"]
+    modes = [m["freq_hz"] for m in res["structure"]["modes"]]
+    assert modes == pytest.approx([73.0, 410.0], rel=0.005)
+    assert load_structure(out / "structure.toml").modes[0].freq_hz == pytest.approx(modes[0])
+    assert set(res["budget"]["usage_pct"]) == {"stroke", "voltage", "current", "force"}
+    assert "current" in res["budget"]["exceeded"]            # 60 mA at 400 Hz
+    assert any("current" in n and "hit that limit" in n for n in res["notes"])
+    assert set(res["lobes"]["configurations"]) == {"absent", "passive", "active (pd)"}
+    page = (out / "report.html").read_text()
+    assert page.count("data:image/png") == 3 and "Budget at 6000 rpm" in page
+    again = _run("--tap-test", TAP, "--rpm", 6000, "--depth-mm", 1, "--out", out)
+    assert again.exit_code == 2 and "holds files" in again.output
+
+
+def test_design_spindle_refuses_bad_input_before_any_work(tmp_path):
+    r = _run("--rpm", 6000, "--depth-mm", 1, "--out", tmp_path / "a")
+    assert r.exit_code == 2 and "--tap-test FILE or --frf FILE" in r.output
+    r = _run("--tap-test", TAP, "--frf", TAP, "--rpm", 6000, "--depth-mm", 1, "--out",
+             tmp_path / "b")
+    assert r.exit_code == 2
+    r = _run("--tap-test", TAP, "--rpm", "nan", "--depth-mm", 1, "--out", tmp_path / "c")
+    assert r.exit_code == 2 and "--rpm must be positive" in r.output
+    r = _run("--tap-test", TAP, "--rpm", 6000, "--depth-mm", 1, "--method", "x", "--out",
+             tmp_path / "d")
+    assert r.exit_code == 2
+    r = _run("--tap-test", TAP, "--rpm", 6000, "--depth-mm", 1, "--modes", "5000", "--out",
+             tmp_path / "e")
+    assert r.exit_code == 2 and "no stable pole" in r.output
+    assert not (tmp_path / "e").exists()
