@@ -100,7 +100,7 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
     console.print("budget: " + ", ".join(f"{k} {u:.0f} %" for k, u in
                                          b["usage_pct"].items()))
     gain = lob["gain"]
-    console.print(f"lowest critical depth: " + ", ".join(
+    console.print("lowest critical depth: " + ", ".join(
         f"{k} {v['min_critical_depth_mm']:.4g} mm" for k, v in
         lob["configurations"].items()) + f" (active / passive ×{gain:.3g})")
     for n in result["notes"]:
