@@ -1,0 +1,73 @@
+"""The whole ``design spindle`` chain on a 5-mode tool point, stage by stage, from an
+empty design cache (the controller design search is cached on disk after its first run).
+
+A synthetic tap test of a 5-mode structure (73 Hz and its neighbours, with a close pair),
+five hits at 4 kHz with 0.5 % noise; then the FRF, the identification, the device on the
+structure with its loop designed, the containment curve, the budget of a 6000 rpm, 1 mm
+cut and the lobes over 61 speeds (zeroth order), and the report. Prints seconds per stage.
+Run: ``python benchmarks/design.py [--controller pd]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--controller", default="pd")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["MECHACELL_CACHE_DIR"] = cache
+        _run(args.controller)
+
+
+def _run(controller: str) -> None:
+    t = {"start": time.perf_counter()}
+
+    def mark(name):
+        t[name] = time.perf_counter()
+
+    import numpy as np
+
+    from mechacell import __version__
+    from mechacell.machining.files import default_process
+    from mechacell.machining.structure import ModalStructure, Mode
+    from mechacell.modal import IdentifySettings, identify, impact_frf, synthetic_tap_test
+    from mechacell.report.design_report import render_design_report
+    from mechacell.scenarios.spindle import machine
+
+    mark("imports")
+    st = ModalStructure(tuple(Mode((1.0, 0.0), f, z, m) for f, z, m in (
+        (73.0, 0.02, 5.0), (80.0, 0.015, 9.0), (410.0, 0.02, 1.5), (930.0, 0.015, 2.0),
+        (1650.0, 0.02, 3.0))), "five modes")
+    tap = synthetic_tap_test(lambda f: st.frf(f)[:, 0, 0], fs=4096, hits=5, spacing_s=2.0,
+                             noise=0.005, seed=1)
+    frf = impact_frf(tap)
+    mark("tap test and FRF")
+    fit = identify(frf, IdentifySettings(band_hz=(10.0, 1900.0)))
+    mark("identification")
+    found = [round(m.freq_hz, 1) for m in fit.modes]
+    from mechacell.modal import structure_from_fits
+    from mechacell.scenarios.spindle.campaign import SpindleCampaign
+
+    SpindleCampaign.on_structure(structure_from_fits([fit])).design(controller)
+    mark(f"loop design ({controller} search, then cached)")
+    design = machine.design_on_machine([fit], default_process("spindle-demo"), 6000.0,
+                                       1e-3, controller=controller,
+                                       lobe_rpm=np.linspace(3000, 9000, 61))
+    mark("containment, budget, lobes absent/passive/active")
+    render_design_report(design, __version__)
+    mark("report")
+    names = list(t)
+    print(f"modes found: {found} Hz (true 73, 80, 410, 930, 1650)")
+    for a, b in zip(names, names[1:], strict=False):
+        print(f"{b:50s} {t[b] - t[a]:6.1f} s")
+    print(f"{'total':50s} {t[names[-1]] - t['start']:6.1f} s")
+
+
+if __name__ == "__main__":
+    main()
