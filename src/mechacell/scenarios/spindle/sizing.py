@@ -1,0 +1,176 @@
+"""Which stack, amplifier and moving mass the spindle platform needs on a structure.
+
+Where a tuned absorber would start, and why it cannot here: Den Hartog's passive optimum
+for a mass ratio ``μ = ma / m1`` tunes the absorber to ``f1 / (1 + μ)`` with a damping
+ratio ``sqrt(3μ / (8 (1 + μ)³))``, which needs an absorber stiffness ``ma (2π f1/(1+μ))²``.
+The platform's stack stands in parallel with the flexures, so its stiffness is a floor
+on the absorber's: a machine-tool mode of tens of hertz asks for a few tenths of a
+newton per micrometre, a stack gives tens. The device is therefore an inertial actuator
+working above its own resonance, and what sizes it is the budget: the moving mass, the
+stack's stroke and force and the amplifier's voltage and current against the cut's
+tooth-passing harmonics at the containment asked for (:mod:`.budget`).
+
+The sizing lists every candidate (catalogue stack × amplifier × moving mass, the
+flexures the device file's) with its usage of each limit, and picks the lightest
+candidate whose every usage stays below ``max_usage`` (80 % by default: a quarter of
+margin for what the linear budget leaves out, hysteresis and the loop's own overshoot),
+the most margin among equals. The stack's stroke is taken over
+the voltage range both the stack and the amplifier reach (from 0 V up: the platform's
+stacks are driven unipolar, as the thesis's).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from ...devices.spindle import SpindleAxis
+from ...errors import InputError
+from ...piezo.catalog import list_catalog, load_actuator, load_amplifier
+from ...piezo.linear import LinearStack
+from .budget import Budget, budget
+
+__all__ = ["Candidate", "Sizing", "den_hartog", "candidate_axis", "size_spindle",
+           "MASSES_KG"]
+
+#: moving masses tried [kg] (the thesis's 1.109 kg among them, from the device file)
+MASSES_KG = (0.25, 0.5, 1.0, 2.0)
+
+
+def den_hartog(primary_mass: float, primary_hz: float, mass_ratio: float) -> dict:
+    """The passive optimum of a tuned absorber on an undamped primary.
+
+    Den Hartog's damping ratio is the absorber's damping over ``2 ma ω1`` (the critical
+    damping of the absorber mass at the *primary's* frequency):
+    ``c = 2 ma ω1 sqrt(3μ / (8 (1+μ)³))``; over the absorber's own critical damping
+    ``2 sqrt(ka ma)`` it is ``(1 + μ)`` times that.
+
+    Returns
+    -------
+    dict
+        ``absorber_mass_kg``, ``tuned_hz``, ``stiffness_n_per_m``, ``damping_n_s_per_m``,
+        ``damping_ratio`` (the absorber's own), ``peak_amplification`` (the fixed points'
+        height ``sqrt(1 + 2/μ)`` over the static deflection), ``mass_ratio``.
+    """
+    if not (mass_ratio > 0 and math.isfinite(mass_ratio)):
+        raise InputError(f"the mass ratio must be positive, got {mass_ratio!r}")
+    ma = mass_ratio * primary_mass
+    f = primary_hz / (1 + mass_ratio)
+    zeta_dh = math.sqrt(3 * mass_ratio / (8 * (1 + mass_ratio) ** 3))
+    return {"mass_ratio": mass_ratio, "absorber_mass_kg": ma, "tuned_hz": f,
+            "stiffness_n_per_m": ma * (2 * math.pi * f) ** 2,
+            "damping_n_s_per_m": 2 * ma * 2 * math.pi * primary_hz * zeta_dh,
+            "damping_ratio": zeta_dh * (1 + mass_ratio),
+            "peak_amplification": math.sqrt(1 + 2 / mass_ratio)}
+
+
+def candidate_axis(base: SpindleAxis, actuator: str, amplifier: str,
+                   mass_kg: float) -> SpindleAxis:
+    """``base`` with another catalogue stack, amplifier and moving mass (the flexures,
+    damping, sensors and primary kept)."""
+    act, amp = load_actuator(actuator), load_amplifier(amplifier)
+    lo = max(0.0, act.voltage_min, amp.v_min)
+    hi = min(act.voltage_max, amp.v_max)
+    if hi <= lo:
+        raise InputError(f"{amp.name} cannot drive {act.name} (its {amp.v_min:g}..{amp.v_max:g} "
+                         f"V meets none of {act.voltage_min:g}..{act.voltage_max:g} V)")
+    # the stack's own d33 over the range this pair reaches
+    stack = LinearStack(act.linear.stiffness, act.linear.d33, act.linear.capacitance)
+    return replace(base, actuator=act, stack=stack, voltage_min=lo, voltage_max=hi,
+                   amplifier=amp, absorber_mass=float(mass_kg),
+                   name=f"{act.name} + {amp.name}, {mass_kg:g} kg")
+
+
+@dataclass(frozen=True)
+class Candidate:
+    actuator: str
+    amplifier: str
+    mass_kg: float
+    budget: Budget
+
+    @property
+    def worst(self) -> float:
+        return max(self.budget.usage.values())
+
+
+@dataclass
+class Sizing:
+    candidates: list[Candidate]
+    chosen: Candidate | None
+    passive_optimum: dict
+    max_usage: float = 0.8
+    notes: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return {"passive_optimum": self.passive_optimum,
+                "max_usage_pct": 100 * self.max_usage,
+                "candidates": [{"actuator": c.actuator, "amplifier": c.amplifier,
+                                "mass_kg": c.mass_kg,
+                                "usage_pct": {k: 100 * u for k, u in c.budget.usage.items()},
+                                "within_limits": not c.budget.exceeded}
+                               for c in self.candidates],
+                "chosen": None if self.chosen is None else
+                {"actuator": self.chosen.actuator, "amplifier": self.chosen.amplifier,
+                 "mass_kg": self.chosen.mass_kg},
+                "notes": list(self.notes)}
+
+
+def size_spindle(base: SpindleAxis, components, containment: float, *,
+                 actuators=None, amplifiers=None, masses=MASSES_KG,
+                 max_usage: float = 0.8) -> Sizing:
+    """Every candidate's budget against ``components`` at ``containment``, and the pick.
+
+    Parameters
+    ----------
+    base
+        The device on its primary (flexures, sensors, primary kept for every candidate).
+    components
+        ``(freq_hz, force_n)`` of the disturbance.
+    containment
+        Fraction of the primary's motion to take away.
+    actuators, amplifiers
+        Catalogue ids (default: every stack and amplifier of the catalogue that can
+        drive it unipolar up to at most 200 V, the platform's class).
+    masses
+        Moving masses [kg].
+    max_usage
+        The largest usage of any limit a chosen candidate may have.
+
+    Returns
+    -------
+    Sizing
+        The candidates lightest first; ``chosen`` the lightest within every limit (the
+        most margin among equals), or None with a note naming the binding limit.
+    """
+    cat = list_catalog()
+    acts = actuators or [a for a in cat["actuator"] if load_actuator(a).voltage_max <= 200]
+    amps = amplifiers or [a for a in cat["amplifier"] if load_amplifier(a).v_max <= 200]
+    f1 = math.sqrt(base.primary_stiffness / base.primary_mass) / (2 * math.pi)
+    opt = den_hartog(base.primary_mass, f1, base.absorber_mass / base.primary_mass)
+    notes = [f"a passive absorber of {opt['absorber_mass_kg']:.3g} kg tuned to "
+             f"{opt['tuned_hz']:.3g} Hz needs {opt['stiffness_n_per_m'] / 1e6:.3g} N/µm; "
+             "the stacks alone are stiffer by a factor of "
+             f"{min(load_actuator(a).linear.stiffness for a in acts) / opt['stiffness_n_per_m']:.0f}"
+             " or more: the device works as an inertial actuator, sized by its budget"]
+    cands = []
+    for m in sorted(masses):
+        for a in acts:
+            for p in amps:
+                try:
+                    ax = candidate_axis(base, a, p, m)
+                except InputError as e:
+                    notes.append(str(e))
+                    continue
+                cands.append(Candidate(a, p, m, budget(ax, components, containment)))
+    if not (0 < max_usage <= 1):
+        raise InputError(f"max_usage must be in (0, 1], got {max_usage!r}")
+    ok = [c for c in cands if c.worst <= max_usage]
+    chosen = min(ok, key=lambda c: (c.mass_kg, c.worst)) if ok else None
+    if chosen is None and cands:
+        best = min(cands, key=lambda c: c.worst)
+        limit = max(best.budget.usage, key=best.budget.usage.get)
+        notes.append(f"no candidate stays below {100 * max_usage:.0f} % of its limits: the "
+                     f"closest "
+                     f"({best.actuator} + {best.amplifier}, {best.mass_kg:g} kg) needs "
+                     f"{100 * best.budget.usage[limit]:.0f} % of its {limit}")
+    return Sizing(cands, chosen, opt, max_usage, notes)

@@ -1,0 +1,53 @@
+"""Sizing the spindle platform: the passive optimum it starts from, the candidates'
+budgets and the pick."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mechacell.devices.spindle import SpindleAxis
+from mechacell.errors import InputError
+from mechacell.scenarios.spindle.sizing import candidate_axis, den_hartog, size_spindle
+
+
+def test_den_hartog_optimum_gives_the_closed_form_peak():
+    """A 2-DOF primary + absorber at Den Hartog's tuning and damping: the largest
+    |x1| over the static deflection, found on a fine grid, is sqrt(1 + 2/μ), the height
+    of the fixed points (within 1 %: the damping formula levels the two peaks only
+    approximately, so the curve rises a little above them)."""
+    m1, f1 = 5.0, 73.0
+    k1 = m1 * (2 * np.pi * f1) ** 2
+    for mu in (0.05, 0.1, 0.22):
+        opt = den_hartog(m1, f1, mu)
+        ma, ka = opt["absorber_mass_kg"], opt["stiffness_n_per_m"]
+        ca = opt["damping_n_s_per_m"]
+        assert ca == pytest.approx(2 * opt["damping_ratio"] * np.sqrt(ka * ma))
+        w = 2 * np.pi * np.linspace(0.5 * f1, 1.5 * f1, 200001)
+        za = ka + 1j * w * ca
+        x1 = 1.0 / (k1 - m1 * w * w + za - za * za / (za - ma * w * w))
+        assert np.max(np.abs(x1)) * k1 == pytest.approx(opt["peak_amplification"],
+                                                        rel=0.01)
+
+
+def _harmonics(scale=1.0):
+    return [(200.0, 21.3 * scale), (400.0, 15.2 * scale), (600.0, 2.0 * scale)]
+
+
+def test_sizing_picks_the_lightest_candidate_with_margin():
+    base = SpindleAxis.from_file()
+    s = size_spindle(base, _harmonics(), 0.5)
+    assert s.chosen is not None and s.chosen.worst <= 0.8
+    lighter = [c for c in s.candidates if c.mass_kg < s.chosen.mass_kg]
+    assert all(c.worst > 0.8 for c in lighter)
+    assert any("inertial actuator" in n for n in s.notes)
+    ax = candidate_axis(base, s.chosen.actuator, s.chosen.amplifier, s.chosen.mass_kg)
+    assert ax.absorber_mass == s.chosen.mass_kg and ax.primary_mass == base.primary_mass
+
+
+def test_a_disturbance_no_candidate_can_take_is_said():
+    s = size_spindle(SpindleAxis.from_file(), _harmonics(200.0), 0.5)
+    assert s.chosen is None
+    assert any("no candidate stays below 80 %" in n for n in s.notes)
+    with pytest.raises(InputError, match="max_usage"):
+        size_spindle(SpindleAxis.from_file(), _harmonics(), 0.5, max_usage=1.5)
