@@ -147,11 +147,12 @@ def size_spindle(base: SpindleAxis, components, containment: float, *,
     amps = amplifiers or [a for a in cat["amplifier"] if load_amplifier(a).v_max <= 200]
     f1 = math.sqrt(base.primary_stiffness / base.primary_mass) / (2 * math.pi)
     opt = den_hartog(base.primary_mass, f1, base.absorber_mass / base.primary_mass)
+    softest = min(load_actuator(a).linear.stiffness for a in acts)
     notes = [f"a passive absorber of {opt['absorber_mass_kg']:.3g} kg tuned to "
              f"{opt['tuned_hz']:.3g} Hz needs {opt['stiffness_n_per_m'] / 1e6:.3g} N/µm; "
              "the stacks alone are stiffer by a factor of "
-             f"{min(load_actuator(a).linear.stiffness for a in acts) / opt['stiffness_n_per_m']:.0f}"
-             " or more: the device works as an inertial actuator, sized by its budget"]
+             f"{softest / opt['stiffness_n_per_m']:.0f} or more: the device works as an "
+             "inertial actuator, sized by its budget"]
     cands = []
     for m in sorted(masses):
         for a in acts:
