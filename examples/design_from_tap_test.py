@@ -3,10 +3,11 @@
     python examples/design_from_tap_test.py [--out my-machine] [--controller pd]
 
 Reads ``examples/data/tap_spindle.csv`` (a recorded-style impact test along x), fits its
-modes, puts the spindle platform on them with its loop redesigned, budgets a 6000 rpm,
-1 mm cut of the packaged spindle-demo process against the device's limits, draws the
-lobes with the device absent, passive and active, and writes ``report.html``,
-``design.json`` and ``structure.toml`` (the same files as ``mechacell design spindle``).
+modes, sizes the spindle platform for a 6000 rpm cut of the packaged spindle-demo process
+(``--depth-mm``, default 0.1) from the catalogue, designs its loop, budgets the cut
+against its limits, draws the lobes with the device absent, passive and active, and
+writes ``report.html``, ``design.json`` and ``structure.toml`` (as ``mechacell design
+spindle`` does).
 """
 
 import argparse
@@ -31,17 +32,20 @@ def main():
     ap.add_argument("--out", type=Path, default=None, help="folder (default: a temporary "
                     "one, removed at the end)")
     ap.add_argument("--controller", default="cascade", help="pd, p or cascade")
+    ap.add_argument("--depth-mm", type=float, default=0.1)
     args = ap.parse_args()
     fast = os.environ.get("MECHACELL_EXAMPLES_FAST") == "1"
     fit = identify(impact_frf(read_tap_test(HERE / "data" / "tap_spindle.csv")),
                    IdentifySettings(band_hz=(10.0, 800.0)))
     speeds = np.linspace(3000, 9000, 13 if fast else 61)
-    design = design_on_machine([fit], default_process("spindle-demo"), 6000.0, 1e-3,
+    design = design_on_machine([fit], default_process("spindle-demo"), 6000.0,
+                               args.depth_mm * 1e-3,
                                controller=args.controller, lobe_rpm=speeds,
                                name="tap_spindle")
     res = design.as_dict()
     print("modes: " + ", ".join(f"{m['freq_hz']:.2f} Hz / {m['mass_kg']:.3f} kg"
                                 for m in res["structure"]["modes"]))
+    print(f"device: {res['device']['name']}")
     print("containment at the harmonics: " + ", ".join(
         f"{x['freq_hz']:g} Hz {c:.0f} %" for x, c in
         zip(res["budget"]["lines"], res["budget"]["containment_pct"], strict=True)))

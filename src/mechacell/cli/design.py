@@ -16,7 +16,7 @@ app = typer.Typer(help="A device on your machine: tap test or FRF in, the device
                        "containment, budget and lobes out.", no_args_is_help=True)
 
 #: the files ``design spindle`` writes into --out
-FILES = ("structure.toml", "design.json", "report.html")
+FILES = ("structure.toml", "device.toml", "design.json", "report.html")
 
 
 @app.command("spindle")
@@ -44,6 +44,14 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
                 lobe_rpm: str = typer.Option(None, "--lobe-rpm", help="START:STOP:STEP of "
                                              "the lobes (default 0.5-1.5 x --rpm)"),
                 method: str = typer.Option("zoa", "--method", help="lobes by zoa or sdm"),
+                containment_pct: float = typer.Option(50.0, "--containment", help="the "
+                                                      "containment the sizing budgets for "
+                                                      "[%]"),
+                keep_device: bool = typer.Option(False, "--keep-device", help="keep the "
+                                                 "device file's stack, amplifier and mass "
+                                                 "(no sizing)"),
+                device: Path = typer.Option(None, "--device", help="device file (default: "
+                                            "the thesis prototype's)"),
                 out: Path = typer.Option(..., "--out", help="folder for structure.toml, "
                                          "design.json and report.html"),
                 force: bool = FORCE,
@@ -70,6 +78,8 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
     for name, v in (("--rpm", rpm), ("--depth-mm", depth_mm)):
         if not (v == v and 0 < v < float("inf")):
             raise InputError(f"{name} must be positive, got {v!r}")
+    if not (containment_pct == containment_pct and 0 < containment_pct <= 100):
+        raise InputError(f"--containment must be in (0, 100] %, got {containment_pct!r}")
     folder = check_output_folder(out, FILES, force)
     cut = load_process(process_file) if process_file else default_process("spindle-demo")
     settings = IdentifySettings(band_hz=_floats(band, "--band", 2),
@@ -78,7 +88,8 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
     speeds = rpm_grid(lobe_rpm) if lobe_rpm else None
     design = design_on_machine(fits, cut, rpm, depth_mm * 1e-3, controller=controller,
                                direction=direction, lobe_rpm=speeds, method=method,
-                               name=sources[0].stem)
+                               name=sources[0].stem, keep_device=keep_device,
+                               target_containment=containment_pct / 100, device=device)
     result = design.as_dict() | {"seconds": time.perf_counter() - t0,
                                  "files": [str(folder / f) for f in FILES]}
     folder.mkdir(parents=True, exist_ok=True)
@@ -86,6 +97,14 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
                 *[f"  {p}" for p in sources]]
     write_text_new(folder / "structure.toml", structure_toml(design.structure, comments),
                    overwrite=force)
+    from ..devices.spindle.params import device_toml
+
+    write_text_new(folder / "device.toml", device_toml(
+        design.campaign.axis, *design.device_ids,
+        comments=["the spindle platform sized by mechacell design spindle for",
+                  f"  {sources[0]} at {rpm:g} rpm, {depth_mm:g} mm; its primary is the first "
+                  "mode", "  (all modes: structure.toml, with spindle run --structure)"]),
+        overwrite=force)
     write_text_new(folder / "design.json", json.dumps(result, indent=2, default=float),
                    overwrite=force)
     write_text_new(folder / "report.html", render_design_report(design, __version__),
@@ -97,6 +116,11 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
     lob = result["lobes"]
     console.print(f"{design.structure.name}: {len(design.structure.modes)} mode(s); "
                   f"device {result['device']['name']}, {controller}")
+    chosen = (result["sizing"] or {}).get("chosen")
+    if chosen:
+        console.print(f"sized: {chosen['actuator']} + {chosen['amplifier']}, moving mass "
+                      f"{chosen['mass_kg']:g} kg (within 80 % of every limit at "
+                      f"{containment_pct:g} % containment)")
     console.print("budget: " + ", ".join(f"{k} {u:.0f} %" for k, u in
                                          b["usage_pct"].items()))
     gain = lob["gain"]
@@ -105,5 +129,5 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
         lob["configurations"].items()) + f" (active / passive ×{gain:.3g})")
     for n in result["notes"]:
         console.print(f"note: {n}")
-    console.print(f"wrote {folder / 'report.html'}, design.json, structure.toml "
+    console.print(f"wrote {folder / 'report.html'}, design.json, structure.toml, device.toml "
                   f"({result['seconds']:.0f} s)")

@@ -25,22 +25,26 @@ app = typer.Typer(help="Spindle inertial platform: piezo inertial actuator, ARA,
 _JSON = typer.Option(False, "--json", help="print one JSON object")
 
 
-def _campaign(structure: Path | None = None, direction: str = "x"):
-    """The thesis campaign, on the prototype's primary or, with ``structure``, on a
-    measured one (a modal file), the controllers redesigned for it by the same rules."""
+def _campaign(structure: Path | None = None, direction: str = "x", device: Path | None = None):
+    """The thesis campaign, on the prototype (or the device file ``device``) and its
+    primary or, with ``structure``, on a measured one (a modal file), the controllers
+    redesigned for it by the same rules."""
+    from ..devices.spindle import SpindleAxis
     from ..scenarios.spindle.campaign import SpindleCampaign
 
     if structure is None:
-        return SpindleCampaign()
+        return SpindleCampaign(SpindleAxis.from_file(device) if device else None)
     from ..machining.files import load_structure
 
-    return SpindleCampaign.on_structure(load_structure(structure), direction)
+    return SpindleCampaign.on_structure(load_structure(structure), direction, device=device)
 
 
 _STRUCTURE = typer.Option(None, "--structure", help="a measured primary: a modal file "
                           "([[mode]], e.g. from mechacell modal identify); the controllers "
                           "are redesigned for it")
 _DIRECTION = typer.Option("x", "--direction", help="the device's axis in --structure (x or y)")
+_DEVICE = typer.Option(None, "--device", help="device file (default: the thesis prototype; "
+                       "e.g. the device.toml of mechacell design spindle)")
 
 
 @app.command("run")
@@ -51,11 +55,11 @@ def run_cmd(controller: str = typer.Option(..., help="ara, cascade, pd or p"),
                                                help="linear stack (no Bouc-Wen, no creep)"),
             plot: Path = typer.Option(None, help="write the time, FFT and PEA plots here"),
             c_code: bool = _export.C_CODE, structure: Path = _STRUCTURE,
-            direction: str = _DIRECTION,
+            direction: str = _DIRECTION, device: Path = _DEVICE,
             force: bool = FORCE, json_out: bool = _JSON):
     """One test: the primary alone, the device passive and active."""
     check_outputs(force, plots=[plot])
-    camp = _campaign(structure, direction)
+    camp = _campaign(structure, direction, device)
     res = camp.run(controller, test, hysteresis=not no_hysteresis, creep=not no_hysteresis,
                    keep_series=plot is not None, c_code=c_code)
     out = res.as_dict()
@@ -92,7 +96,7 @@ def budget_cmd(rpm: float = typer.Option(..., "--rpm", help="spindle speed [rpm]
                harmonics: int = typer.Option(5, "--harmonics",
                                              help="tooth-passing harmonics budgeted"),
                structure: Path = _STRUCTURE, direction: str = _DIRECTION,
-               json_out: bool = _JSON):
+               device: Path = _DEVICE, json_out: bool = _JSON):
     """Stroke, voltage, current and stack force the device needs against the cutting
     force's tooth-passing harmonics (a rigid tool's force at this speed and depth)."""
     from ..errors import InputError
@@ -107,7 +111,7 @@ def budget_cmd(rpm: float = typer.Option(..., "--rpm", help="spindle speed [rpm]
     cut = load_process(process_file) if process_file else default_process("spindle-demo")
     _, comps = static_force_harmonics(cut, rpm, depth_mm * 1e-3, harmonics)
     k = 1 if direction == "x" else 2
-    axis = _campaign(structure, direction).axis
+    axis = _campaign(structure, direction, device).axis
     res = budget(axis, [(c[0], c[k]) for c in comps], containment_pct / 100)
     out = res.as_dict() | {"rpm": rpm, "depth_mm": depth_mm, "direction": direction}
     if json_out:

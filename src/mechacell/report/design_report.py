@@ -90,6 +90,28 @@ def render_design_report(design, version: str) -> str:
                 ["controller", html.escape(design.controller)]])
             + _figure(plot_containment(design), "linear containment of the designed loop",
                       tmp, "containment") + "</section>")
+        if d["sizing"] is not None:
+            sz = d["sizing"]
+            opt = sz["passive_optimum"]
+            rows = [[html.escape(c["actuator"]), html.escape(c["amplifier"]),
+                     f"{c['mass_kg']:g}"]
+                    + [f"{c['usage_pct'][k]:.0f}" for k in ("stroke", "voltage", "current",
+                                                             "force")]
+                    + ["✓" if max(c["usage_pct"].values()) <= sz["max_usage_pct"] else ""]
+                    for c in sz["candidates"]]
+            pick = sz["chosen"]
+            parts.append(
+                "<section><h2>Sizing</h2>"
+                f"<p>Den Hartog's passive optimum for this primary: "
+                f"{opt['absorber_mass_kg']:.3g} kg tuned to {opt['tuned_hz']:.3g} Hz, "
+                f"{opt['stiffness_n_per_m'] / 1e6:.3g} N/µm, damping ratio "
+                f"{opt['damping_ratio']:.3g}. Every candidate budgeted at the target "
+                f"containment; ✓: every limit below {sz['max_usage_pct']:.0f} %.</p>"
+                + (f"<p class=\"ok\">chosen: {html.escape(pick['actuator'])} + "
+                   f"{html.escape(pick['amplifier'])}, {pick['mass_kg']:g} kg</p>" if pick
+                   else '<p class="failed">no candidate fits</p>')
+                + _table(["stack", "amplifier", "mass [kg]", "stroke [%]", "voltage [%]",
+                          "current [%]", "force [%]", "fits"], rows) + "</section>")
         b = d["budget"]
         rows = [[f"{x['freq_hz']:g}", f"{x['force_n']:.3g}", f"{c:.0f}",
                  f"{x['elongation_um']:.3g}", f"{x['voltage_v']:.3g}",

@@ -9,7 +9,7 @@ from pydantic import Field, model_validator
 from ...piezo.catalog import load_spec
 from ...schema import StrictModel
 
-__all__ = ["SpindleSpec", "load_spindle_spec"]
+__all__ = ["SpindleSpec", "load_spindle_spec", "device_toml"]
 
 
 
@@ -62,3 +62,32 @@ def load_spindle_spec(ref: str | Path = "spindle") -> SpindleSpec:
     """A device file by catalog id (``spindle``) or path, validated."""
     spec, _ = load_spec("device", ref, SpindleSpec)
     return spec
+
+
+def device_toml(axis, actuator: str, amplifier: str, comments=()) -> str:
+    """A device file for ``axis`` (a :class:`SpindleAxis`) that ``SpindleAxis.from_file``
+    reads back to the same axis: ``actuator`` and ``amplifier`` are catalogue ids. The
+    primary written is the axis's first mode; further modes live in the structure file
+    (``--structure``)."""
+    stroke_um = axis.stack.d33 * (axis.voltage_max - axis.voltage_min) * 1e6
+    kf = axis.flexure_stiffness / 1e6
+    lines = [f"# {c}" for c in comments]
+    lines += [f"name = {_q(axis.name)}", f"actuator = {_q(actuator)}",
+              f"amplifier = {_q(amplifier)}", "", "[pea]",
+              f"voltage_used = [{axis.voltage_min!r}, {axis.voltage_max!r}]",
+              f"stroke_um = {stroke_um!r}", "", "[absorber]",
+              f"mass_kg = {axis.absorber_mass!r}",
+              f"flexure_stiffness_n_per_um = {kf!r}",
+              f"flexure_stiffness_fem_n_per_um = {kf!r}",
+              f"damping_ratio = {axis.absorber_damping_ratio!r}", "", "[primary]",
+              f"mass_kg = {axis.primary_mass!r}",
+              f"stiffness_n_per_um = {axis.primary_stiffness / 1e6!r}",
+              f"damping_ratio = {axis.primary_damping_ratio!r}", "", "[coupling]",
+              f"ratio = {axis.coupling_ratio!r}", "", "[sensors]",
+              f"accelerometer_bandwidth_hz = {axis.accel_bandwidth_hz!r}",
+              f"accelerometer_noise_m_s2 = {axis.accel_noise!r}"]
+    return "\n".join(lines) + "\n"
+
+
+def _q(s: str) -> str:
+    return '"' + str(s).replace("\\", "\\\\").replace('"', '\\"') + '"'

@@ -104,13 +104,14 @@ class SpindleCampaign:
 
     @classmethod
     def on_structure(cls, structure, direction: str = "x",
-                     spec: SpindleCampaignSpec | None = None) -> SpindleCampaign:
-        """The campaign with the device on a measured primary (a modal structure, see
-        :meth:`SpindleAxis.on_structure`); the controllers are redesigned for it by the
-        campaign's rules."""
+                     spec: SpindleCampaignSpec | None = None,
+                     device=None) -> SpindleCampaign:
+        """The campaign with the device (the campaign's, or the device file ``device``)
+        on a measured primary (a modal structure, see :meth:`SpindleAxis.on_structure`);
+        the controllers are redesigned for it by the campaign's rules."""
         spec = spec or load_spindle_campaign()
-        return cls(SpindleAxis.from_file(spec.device).on_structure(structure, direction),
-                   spec)
+        axis = SpindleAxis.from_file(device or spec.device)
+        return cls(axis.on_structure(structure, direction), spec)
 
     def axis_for(self, controller: str) -> SpindleAxis:
         """The axis as ``controller`` reads it: the feedback loops (cascade, P/PD) through

@@ -7,8 +7,13 @@ redesigned for it by the campaign's rules; its linear containment is read per
 frequency; the budget sets the cutting force's tooth-passing harmonics against the
 device's stroke, voltage, current and stack force at the containment the loop reaches
 there; and the stability lobes of the tool point with the device absent, passive and
-active say what it buys in depth of cut. The absorber and the stack are the device
-file's: choosing them for the structure is not built yet, and the result says so.
+active say what it buys in depth of cut.
+
+Before the loop is designed, the device is sized (:mod:`.sizing`): every catalogue stack,
+amplifier and moving mass budgeted against the cut at a target containment, the lightest
+within 80 % of every limit taken (``keep_device`` keeps the device file's instead). The
+loop is then designed for the chosen device, and the budget is made again at the
+containment that loop reaches at each harmonic: that is the budget the report shows.
 """
 
 from __future__ import annotations
@@ -53,6 +58,8 @@ class MachineDesign:
     process: object
     rpm: float
     depth_m: float
+    sizing: object = None
+    device_ids: tuple[str, str] = ("", "")
     notes: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict:
@@ -79,6 +86,7 @@ class MachineDesign:
             "cut": {"process": self.process.name, "rpm": self.rpm,
                     "depth_mm": self.depth_m * 1e3, "teeth": self.process.tool.teeth},
             "budget": self.budget.as_dict(),
+            "sizing": None if self.sizing is None else self.sizing.as_dict(),
             "lobes": self.gain.as_dict(),
             "notes": list(self.notes),
         }
@@ -86,7 +94,9 @@ class MachineDesign:
 
 def design_on_machine(fits, process, rpm: float, depth_m: float, *,
                       controller: str = "pd", direction: str = "x", lobe_rpm=None,
-                      method: str = "zoa", harmonics: int = 5, name: str = "") -> MachineDesign:
+                      method: str = "zoa", harmonics: int = 5, name: str = "",
+                      keep_device: bool = False, target_containment: float = 0.5,
+                      device=None) -> MachineDesign:
     """The spindle platform on the tool point the fits describe.
 
     Parameters
@@ -109,6 +119,12 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
         Tooth-passing harmonics budgeted.
     name
         The structure's name.
+    keep_device
+        Keep the device file's stack, amplifier and mass instead of sizing them.
+    target_containment
+        The containment the sizing budgets for.
+    device
+        The device file (default: the campaign's, the thesis prototype).
 
     Returns
     -------
@@ -122,11 +138,30 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     if controller not in SPINDLE_CONTROLLERS:
         raise InputError(f"--controller must be one of {', '.join(SPINDLE_CONTROLLERS)}, "
                          f"got {controller!r}")
+    from ...devices.spindle.params import load_spindle_spec
+    from .sizing import candidate_axis, size_spindle
+
     structure = structure_from_fits(fits, name or "measured tool point")
-    camp = SpindleCampaign.on_structure(structure, direction)
+    camp = SpindleCampaign.on_structure(structure, direction, device=device)
+    spec = load_spindle_spec(device or camp.spec.device)
+    ids = (spec.actuator, spec.amplifier)
     _, comps = static_force_harmonics(process, rpm, depth_m, harmonics)
     k = 1 if direction == "x" else 2
     harm = [(c[0], c[k]) for c in comps]
+    sizing = None
+    notes = []
+    if keep_device:
+        notes.append("the stack, amplifier and moving mass are the device file's (kept)")
+    else:
+        sizing = size_spindle(camp.axis, harm, target_containment)
+        notes += sizing.notes
+        if sizing.chosen is not None:
+            c = sizing.chosen
+            camp = SpindleCampaign(candidate_axis(camp.axis, c.actuator, c.amplifier,
+                                                  c.mass_kg), camp.spec)
+            ids = (c.actuator, c.amplifier)
+        else:
+            notes.append("no catalogue candidate fits: the device file's is kept")
     f_harm = np.array([f for f, _ in harm])
     kappa = linear_containment(camp, controller, f_harm)
     b = budget(camp.axis, harm, np.clip(kappa, 0.0, 1.0))
@@ -136,8 +171,6 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     speeds = (np.linspace(0.5 * rpm, 1.5 * rpm, 61) if lobe_rpm is None
               else np.asarray(lobe_rpm, dtype=float))
     gain = device_gain(spindle_structures((controller,), camp), process, speeds, method)
-    notes = ["the absorber and the stack are the device file's (the thesis prototype's): "
-             "choosing them for this structure is not built yet"]
     notes += [f"the device must deliver {u:.0f} % of its {k} at {rpm:g} rpm and "
               f"{depth_m * 1e3:g} mm: it will hit that limit" for k, u in
               ((k, 100 * u) for k, u in b.usage.items()) if u > 100]
@@ -145,4 +178,4 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     if low:
         notes.append("the loop amplifies the primary's motion at " + ", ".join(low))
     return MachineDesign(list(fits), structure, camp, controller, freqs, curve, b, gain,
-                         process, float(rpm), float(depth_m), notes)
+                         process, float(rpm), float(depth_m), sizing, ids, notes)
