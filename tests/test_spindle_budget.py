@@ -30,6 +30,20 @@ def test_full_cancellation_moves_the_mass_by_force_over_its_inertia():
         assert line.voltage_v == pytest.approx(z * line.elongation_m / ax.tem, rel=0.01)
 
 
+def test_held_command_steps_are_budgeted_against_r0_times_the_current():
+    """A sine of amplitude V held at dt steps by at most 2 V sin(ω dt / 2) from one
+    sample to the next; the amplifier's current limit cuts in beyond R0 × I_peak."""
+    ax = SpindleAxis.from_file()
+    b = budget(ax, [(500.0, 5.0)], 0.5, 1e-4)
+    line = b.lines[0]
+    assert line.step_v == pytest.approx(2 * line.voltage_v * np.sin(np.pi * 500.0 * 1e-4))
+    assert b.limits["current_step"] == pytest.approx(ax.r0 * ax.amplifier.peak_current)
+    noisy = budget(ax, [(500.0, 5.0)], 0.5, 1e-4, noise_step_v=0.1)
+    assert noisy.usage["current_step"] == pytest.approx(
+        (line.step_v + 0.1) / b.limits["current_step"])
+    assert "current_step" not in budget(ax, [(500.0, 5.0)], 0.5).usage
+
+
 def test_usage_adds_harmonics_and_flags_a_force_beyond_the_stack():
     ax = SpindleAxis.from_file()
     one = budget(ax, [(200.0, 5.0)], 0.5)
@@ -88,7 +102,8 @@ def test_cli_budget(tmp_path):
     assert r.exit_code == 0, r.output
     out = json.loads(r.output)
     assert [x["freq_hz"] for x in out["lines"]][:2] == [200.0, 400.0]
-    assert set(out["usage_pct"]) == {"stroke", "voltage", "current", "force"}
+    assert set(out["usage_pct"]) == {"stroke", "voltage", "current", "current_step", "force"}
+    # the SVR150/3 has no continuous rating beside its peak: no current_rms line
     assert "current" in out["exceeded"]        # the SVR150/3's 60 mA at 200 Hz
     bad = CliRunner().invoke(app, ["spindle", "budget", "--rpm", "6000", "--depth-mm", "1",
                                    "--containment", "150"])

@@ -111,8 +111,9 @@ def budget_cmd(rpm: float = typer.Option(..., "--rpm", help="spindle speed [rpm]
     cut = load_process(process_file) if process_file else default_process("spindle-demo")
     _, comps = static_force_harmonics(cut, rpm, depth_mm * 1e-3, harmonics)
     k = 1 if direction == "x" else 2
-    axis = _campaign(structure, direction, device).axis
-    res = budget(axis, [(c[0], c[k]) for c in comps], containment_pct / 100)
+    camp = _campaign(structure, direction, device)
+    axis = camp.axis
+    res = budget(axis, [(c[0], c[k]) for c in comps], containment_pct / 100, camp.dt)
     out = res.as_dict() | {"rpm": rpm, "depth_mm": depth_mm, "direction": direction}
     if json_out:
         print_json(out)
@@ -120,11 +121,11 @@ def budget_cmd(rpm: float = typer.Option(..., "--rpm", help="spindle speed [rpm]
     tab = Table(title=f"{axis.name}: budget at {rpm:g} rpm, {depth_mm:g} mm, "
                 f"{containment_pct:g} % contained")
     for col in ("Hz", "force [N]", "elongation [µm]", "voltage [V]", "current [mA]",
-                "stack force [N]"):
+                "step [V]", "stack force [N]"):
         tab.add_column(col, justify="right")
     for x in out["lines"]:
         tab.add_row(f"{x['freq_hz']:g}", f"{x['force_n']:.3g}", f"{x['elongation_um']:.3g}",
-                    f"{x['voltage_v']:.3g}", f"{x['current_ma']:.3g}",
+                    f"{x['voltage_v']:.3g}", f"{x['current_ma']:.3g}", f"{x['step_v']:.3g}",
                     f"{x['stack_force_n']:.3g}")
     console.print(tab)
     for name, u in out["usage_pct"].items():

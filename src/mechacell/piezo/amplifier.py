@@ -64,6 +64,9 @@ class Amplifier:
         Equivalent output resistance R0 [Ohm]; with the load it forms the small-signal
         low-pass ``1 / (R0 C s + 1)`` (the R0 of the thesis's eq. 12).
     name : str, optional
+    mean_current : float, optional
+        The continuous (rms) current rating [A] where the datasheet gives one beside the
+        peak: a thermal limit, budgeted by the sizing but not simulated.
     """
 
     gain: float
@@ -73,6 +76,7 @@ class Amplifier:
     peak_current: float
     output_resistance: float = 0.0
     name: str = ""
+    mean_current: float | None = None
 
     def __post_init__(self):
         require_finite("amplifier gain", self.gain)
@@ -84,6 +88,8 @@ class Amplifier:
                              f"[{self.v_min}, {self.v_max}]")
         require_positive("amplifier peak_current", self.peak_current)
         require_positive("amplifier output_resistance", self.output_resistance, allow_zero=True)
+        if self.mean_current is not None:
+            require_positive("amplifier mean_current", self.mean_current)
 
     def param_vector(self) -> np.ndarray:
         return np.array([self.gain, self.offset, self.v_min, self.v_max, self.peak_current,

@@ -235,7 +235,8 @@ def load_amplifier(ref: str | Path) -> Amplifier:
     spec, source = load_spec("amplifier", ref, _AmplifierSpec)
     try:
         return Amplifier(spec.gain, spec.offset_v, spec.output_min_v, spec.output_max_v,
-                         spec.peak_current_ma * 1e-3, spec.output_resistance_ohm, spec.name)
+                         spec.peak_current_ma * 1e-3, spec.output_resistance_ohm, spec.name,
+                         None if spec.mean_current_ma is None else spec.mean_current_ma * 1e-3)
     except InputError as e:
         raise InputError(f"amplifier file {source}: {e}") from None
 

@@ -95,8 +95,9 @@ def render_design_report(design, version: str) -> str:
             opt = sz["passive_optimum"]
             rows = [[html.escape(c["actuator"]), html.escape(c["amplifier"]),
                      f"{c['mass_kg']:g}"]
-                    + [f"{c['usage_pct'][k]:.0f}" for k in ("stroke", "voltage", "current",
-                                                             "force")]
+                    + [f"{c['usage_pct'].get(k, 0):.0f}" for k in
+                       ("stroke", "voltage", "current", "current_rms", "current_step",
+                        "force")]
                     + ["✓" if max(c["usage_pct"].values()) <= sz["max_usage_pct"] else ""]
                     for c in sz["candidates"]]
             pick = sz["chosen"]
@@ -111,11 +112,13 @@ def render_design_report(design, version: str) -> str:
                    f"{html.escape(pick['amplifier'])}, {pick['mass_kg']:g} kg</p>" if pick
                    else '<p class="failed">no candidate fits</p>')
                 + _table(["stack", "amplifier", "mass [kg]", "stroke [%]", "voltage [%]",
-                          "current [%]", "force [%]", "fits"], rows) + "</section>")
+                          "current [%]", "rms current [%]", "step current [%]", "force [%]",
+                          "fits"], rows)
+                + "</section>")
         b = d["budget"]
         rows = [[f"{x['freq_hz']:g}", f"{x['force_n']:.3g}", f"{c:.0f}",
                  f"{x['elongation_um']:.3g}", f"{x['voltage_v']:.3g}",
-                 f"{x['current_ma']:.3g}", f"{x['stack_force_n']:.3g}"]
+                 f"{x['current_ma']:.3g}", f"{x['step_v']:.3g}", f"{x['stack_force_n']:.3g}"]
                 for x, c in zip(b["lines"], b["containment_pct"], strict=True)]
         use = "".join(
             f'<li class="{"failed" if u > 100 else "ok"}">{html.escape(k)}: {u:.0f} % of '
@@ -126,7 +129,7 @@ def render_design_report(design, version: str) -> str:
             f"<section><h2>Budget at {cut['rpm']:g} rpm, {cut['depth_mm']:g} mm "
             f"({html.escape(cut['process'])}, {cut['teeth']} teeth)</h2>"
             + _table(["Hz", "force [N]", "contained [%]", "elongation [µm]", "voltage [V]",
-                      "current [mA]", "stack force [N]"], rows)
+                      "current [mA]", "step per sample [V]", "stack force [N]"], rows)
             + f"<ul>{use}</ul></section>")
         lob = d["lobes"]
         conf = lob["configurations"]

@@ -14,7 +14,17 @@ amplitudes, each set against its limit:
   flexures (``SpindleAxis.stroke``);
 - voltage: ``Σ|v|`` against half the used range (a sine about its middle);
 - current: ``Σ|i|`` against the amplifier's peak current;
+- current_rms (where the amplifier has a continuous rating): ``sqrt(Σ|i|²/2)`` against it;
+- current_step (with the controller's sample period ``dt``): the command is held for a
+  sample and steps at the next, and the amplifier charges the stack through R0, so a
+  step of ``Δv`` asks ``Δv/R0`` at once; the largest step of the harmonics,
+  ``Σ|v| 2 sin(ω dt/2)``, against ``R0 × peak current`` (where the amplifier model's
+  current limit cuts in, :mod:`mechacell.piezo.amplifier_kernel`);
 - force: ``Σ|f_pea|`` against the stack's blocking force.
+
+With a designed loop, the steps the accelerometers' noise puts on the command through
+it are added (``noise_step_v``). What the budget leaves out: start-up transients and
+hysteresis; hence the sizing's margin.
 
 A usage above 1 is a limit the device will hit; the simulation's limit events say where.
 """
@@ -31,13 +41,14 @@ from ...errors import InputError
 
 __all__ = ["Budget", "BudgetLine", "budget"]
 
-LIMITS = ("stroke", "voltage", "current", "force")
+LIMITS = ("stroke", "voltage", "current", "current_rms", "current_step", "force")
 
 
 @dataclass(frozen=True)
 class BudgetLine:
     """One disturbance harmonic: frequency [Hz], force [N] and the amplitudes the device
-    needs there: elongation [m], stack voltage [V], current [A], stack force [N]."""
+    needs there: elongation [m], stack voltage [V], current [A], stack force [N], and the
+    largest change of the held command from one sample to the next [V]."""
 
     freq_hz: float
     force_n: float
@@ -45,6 +56,7 @@ class BudgetLine:
     voltage_v: float
     current_a: float
     stack_force_n: float
+    step_v: float = 0.0
 
 
 @dataclass
@@ -55,6 +67,7 @@ class Budget:
     containment: np.ndarray
     limits: dict[str, float]
     notes: list[str] = field(default_factory=list)
+    noise_step_v: float = 0.0
 
     @property
     def usage(self) -> dict[str, float]:
@@ -62,8 +75,10 @@ class Budget:
         need = {"stroke": 2 * sum(x.elongation_m for x in self.lines),
                 "voltage": sum(x.voltage_v for x in self.lines),
                 "current": sum(x.current_a for x in self.lines),
+                "current_rms": float(np.sqrt(sum(x.current_a ** 2 for x in self.lines) / 2)),
+                "current_step": sum(x.step_v for x in self.lines) + self.noise_step_v,
                 "force": sum(x.stack_force_n for x in self.lines)}
-        return {k: need[k] / self.limits[k] for k in LIMITS}
+        return {k: need[k] / self.limits[k] for k in LIMITS if self.limits.get(k)}
 
     @property
     def exceeded(self) -> list[str]:
@@ -74,16 +89,22 @@ class Budget:
                 "lines": [{"freq_hz": x.freq_hz, "force_n": x.force_n,
                            "elongation_um": x.elongation_m * 1e6, "voltage_v": x.voltage_v,
                            "current_ma": x.current_a * 1e3,
-                           "stack_force_n": x.stack_force_n} for x in self.lines],
+                           "stack_force_n": x.stack_force_n, "step_v": x.step_v}
+                          for x in self.lines],
                 "limits": {"stroke_um": self.limits["stroke"] * 1e6,
                            "voltage_v": self.limits["voltage"],
                            "current_ma": self.limits["current"] * 1e3,
+                           "current_rms_ma": None if self.limits.get("current_rms") is None
+                           else self.limits["current_rms"] * 1e3,
+                           "current_step_v": self.limits.get("current_step"),
                            "force_n": self.limits["force"]},
+                "noise_step_v": self.noise_step_v,
                 "usage_pct": {k: 100 * u for k, u in self.usage.items()},
                 "exceeded": self.exceeded, "notes": list(self.notes)}
 
 
-def budget(axis: SpindleAxis, components, containment: float) -> Budget:
+def budget(axis: SpindleAxis, components, containment, dt: float | None = None, *,
+           noise_step_v: float = 0.0) -> Budget:
     """The device's budget against a disturbance.
 
     Parameters
@@ -97,6 +118,12 @@ def budget(axis: SpindleAxis, components, containment: float) -> Budget:
         for every component, or one per component (what a designed loop reaches at
         each frequency; a value at or below 0 is budgeted as 0, the primary moving as it
         would without the device).
+    dt
+        The controller's sample period [s]; None leaves the held command's steps out.
+    noise_step_v
+        The command's sample-to-sample change [V] that sensor noise adds through the
+        loop (a designed loop's, :func:`~mechacell.scenarios.spindle.machine.noise_step_v`),
+        added to the harmonics' steps.
 
     Returns
     -------
@@ -135,13 +162,17 @@ def budget(axis: SpindleAxis, components, containment: float) -> Budget:
     current = (np.abs(phasor("v_stack") - phasor("v_pea")) / axis.r0 if axis.r0 > 0
                else np.zeros(freqs.size))
     e, f_pea = np.abs(phasor("e")), np.abs(phasor("f_pea"))
+    step = (np.abs(v) * 2 * np.abs(np.sin(np.pi * freqs * dt)) if dt
+            else np.zeros(freqs.size))
     lines = [BudgetLine(f, a, float(e[k]), float(abs(v[k])), float(current[k]),
-                        float(f_pea[k])) for k, (f, a) in enumerate(comps)]
+                        float(f_pea[k]), float(step[k])) for k, (f, a) in enumerate(comps)]
     blocked = axis.actuator.datasheet_blocking_force or axis.tem * (
         axis.voltage_max - axis.voltage_min)
     limits = {"stroke": axis.stroke, "voltage": (axis.voltage_max - axis.voltage_min) / 2,
-              "current": axis.amplifier.peak_current, "force": blocked}
+              "current": axis.amplifier.peak_current, "force": blocked,
+              "current_step": axis.r0 * axis.amplifier.peak_current if dt else None,
+              "current_rms": axis.amplifier.mean_current}
     notes = []
     if axis.r0 <= 0:
         notes.append("the amplifier has no output resistance: the current is not budgeted")
-    return Budget(lines, kappa, limits, notes)
+    return Budget(lines, kappa, limits, notes, float(noise_step_v))

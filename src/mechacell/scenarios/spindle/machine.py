@@ -26,21 +26,59 @@ from ...errors import InputError
 from .budget import Budget, budget
 from .campaign import SpindleCampaign
 
-__all__ = ["MachineDesign", "design_on_machine", "linear_containment"]
+__all__ = ["MachineDesign", "design_on_machine", "linear_containment", "noise_step_v"]
+
+#: a Gaussian's peak in one second of 10 kHz samples: exceeded about once in 16,000
+NOISE_PEAK_SIGMAS = 4.0
 
 
 def linear_containment(camp: SpindleCampaign, controller: str, freqs_hz) -> np.ndarray:
     """The designed loop's containment [fraction] of the primary's motion at
     ``freqs_hz`` (linear, sampled loop, against the primary alone)."""
-    from .design import cascade_controller, containment_curve
+    from .design import containment_curve
+
+    measured = ("aa", "a1") if controller == "cascade" else ("a1",)
+    return containment_curve(camp.axis_for(controller), _loop_controller(camp, controller),
+                             camp.dt, freqs_hz, measured)
+
+
+def _loop_controller(camp: SpindleCampaign, controller: str):
+    """The designed controller as a discrete system and the outputs it reads."""
+    from .design import _discrete, cascade_controller
 
     ax = camp.axis_for(controller)
     d = camp.design(controller)
     if controller == "cascade":
-        ctrl = cascade_controller(ax, d.inner, d.outer_kp, d.observer_pole_hz,
-                                  d.integrator_corner_hz, camp.dt)
-        return containment_curve(ax, ctrl, camp.dt, freqs_hz, ("aa", "a1"))
-    return containment_curve(ax, d.controller(), camp.dt, freqs_hz, ("a1",))
+        return _discrete(cascade_controller(ax, d.inner, d.outer_kp, d.observer_pole_hz,
+                                            d.integrator_corner_hz, camp.dt), camp.dt)
+    return _discrete(d.controller(), camp.dt)
+
+
+def noise_step_v(camp: SpindleCampaign, controller: str, samples: int = 20000) -> float:
+    """The largest sample-to-sample change of the stack command that the accelerometers'
+    noise alone puts there [V] (``NOISE_PEAK_SIGMAS`` standard deviations).
+
+    White noise of standard deviation σ on each accelerometer sample passes the
+    controller; the command's change per sample is then ``(1 − z⁻¹) C`` of it, whose
+    standard deviation is ``σ`` times the root sum of squares of that system's impulse
+    response. Open loop: the plant's answer to the noise is left out (it is slow beside
+    the sample steps that matter here)."""
+    k = _loop_controller(camp, controller)
+    a, b, c, d = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (k.A, k.B, k.C, k.D))
+    sigma = camp.axis.accel_noise
+    if sigma == 0:
+        return 0.0
+    total = 0.0
+    for j in range(b.shape[1]):
+        h = np.empty(samples)
+        h[0] = d[0, j]
+        x = b[:, j].copy()
+        for n in range(1, samples):
+            h[n] = c[0] @ x
+            x = a @ x
+        dh = np.diff(np.concatenate([[0.0], h]))
+        total += float(np.sum(dh * dh))
+    return NOISE_PEAK_SIGMAS * sigma * float(np.sqrt(total))
 
 
 @dataclass
@@ -153,7 +191,7 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     if keep_device:
         notes.append("the stack, amplifier and moving mass are the device file's (kept)")
     else:
-        sizing = size_spindle(camp.axis, harm, target_containment)
+        sizing = size_spindle(camp.axis, harm, target_containment, dt=camp.dt)
         notes += sizing.notes
         if sizing.chosen is not None:
             c = sizing.chosen
@@ -164,7 +202,8 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
             notes.append("no catalogue candidate fits: the device file's is kept")
     f_harm = np.array([f for f, _ in harm])
     kappa = linear_containment(camp, controller, f_harm)
-    b = budget(camp.axis, harm, np.clip(kappa, 0.0, 1.0))
+    b = budget(camp.axis, harm, np.clip(kappa, 0.0, 1.0), camp.dt,
+               noise_step_v=noise_step_v(camp, controller))
     freqs = np.geomspace(max(5.0, 0.2 * min(m.freq_hz for m in structure.modes)),
                          min(5000.0, 3 * f_harm.max()), 200)
     curve = linear_containment(camp, controller, freqs)

@@ -117,7 +117,7 @@ class Sizing:
 
 def size_spindle(base: SpindleAxis, components, containment: float, *,
                  actuators=None, amplifiers=None, masses=MASSES_KG,
-                 max_usage: float = 0.8) -> Sizing:
+                 max_usage: float = 0.8, dt: float | None = None) -> Sizing:
     """Every candidate's budget against ``components`` at ``containment``, and the pick.
 
     Parameters
@@ -135,6 +135,8 @@ def size_spindle(base: SpindleAxis, components, containment: float, *,
         Moving masses [kg].
     max_usage
         The largest usage of any limit a chosen candidate may have.
+    dt
+        The controller's sample period [s] (budgets the held command's steps).
 
     Returns
     -------
@@ -162,7 +164,7 @@ def size_spindle(base: SpindleAxis, components, containment: float, *,
                 except InputError as e:
                     notes.append(str(e))
                     continue
-                cands.append(Candidate(a, p, m, budget(ax, components, containment)))
+                cands.append(Candidate(a, p, m, budget(ax, components, containment, dt)))
     if not (0 < max_usage <= 1):
         raise InputError(f"max_usage must be in (0, 1], got {max_usage!r}")
     ok = [c for c in cands if c.worst <= max_usage]
