@@ -121,9 +121,9 @@ def budget(axis: SpindleAxis, components, containment, dt: float | None = None, 
     dt
         The controller's sample period [s]; None leaves the held command's steps out.
     noise_step_v
-        The command's sample-to-sample change [V] that sensor noise adds through the
-        loop (a designed loop's, :func:`~mechacell.scenarios.spindle.machine.noise_step_v`),
-        added to the harmonics' steps.
+        The command's sample-to-sample change [V] that sensor noise adds round a
+        designed loop (:func:`~mechacell.scenarios.spindle.machine.noise_step_v`), added
+        to the harmonics' steps.
 
     Returns
     -------

@@ -58,16 +58,27 @@ def noise_step_v(camp: SpindleCampaign, controller: str, samples: int = 20000) -
     """The largest sample-to-sample change of the stack command that the accelerometers'
     noise alone puts there [V] (``NOISE_PEAK_SIGMAS`` standard deviations).
 
-    White noise of standard deviation σ on each accelerometer sample passes the
-    controller; the command's change per sample is then ``(1 − z⁻¹) C`` of it, whose
-    standard deviation is ``σ`` times the root sum of squares of that system's impulse
-    response. Open loop: the plant's answer to the noise is left out (it is slow beside
-    the sample steps that matter here)."""
-    k = _loop_controller(camp, controller)
-    a, b, c, d = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (k.A, k.B, k.C, k.D))
+    White noise of standard deviation σ on each accelerometer sample goes round the
+    closed loop, ``u = C (y + n)`` with ``y = P u``: the command is ``(1 − C P)⁻¹ C n``, its
+    change per sample ``(1 − z⁻¹)`` of that, whose standard deviation is σ times the root
+    sum of squares of that system's impulse response (the loop's own amplification of the
+    noise included: a light primary under a stiff loop can turn millivolts of sensor noise
+    into volt steps)."""
+    import control
+
+    from .design import _sampled_plant
+
     sigma = camp.axis.accel_noise
     if sigma == 0:
         return 0.0
+    measured = ("aa", "a1") if controller == "cascade" else ("a1",)
+    ax = camp.axis_for(controller)
+    plant = _sampled_plant(ax, camp.dt, measured)[1:, 0]      # v -> measured
+    loop = control.feedback(_loop_controller(camp, controller), plant, sign=+1)
+    a, b, c, d = (np.atleast_2d(np.asarray(x, dtype=float))
+                  for x in (loop.A, loop.B, loop.C, loop.D))
+    if np.max(np.abs(np.linalg.eigvals(a))) >= 1.0:
+        return float("inf")
     total = 0.0
     for j in range(b.shape[1]):
         h = np.empty(samples)
