@@ -6,12 +6,11 @@ Reads ``examples/data/tap_spindle.csv`` (a recorded-style impact test along x), 
 modes, sizes the spindle platform for a 6000 rpm cut of the packaged spindle-demo process
 (``--depth-mm``, default 0.1) from the catalogue, designs its loop, budgets the cut
 against its limits, draws the lobes with the device absent, passive and active, and
-writes ``report.html``, ``design.json`` and ``structure.toml`` (as ``mechacell design
-spindle`` does).
+writes ``report.html``, ``design.json``, ``structure.toml`` and ``device.toml`` (the files
+of ``mechacell design spindle``).
 """
 
 import argparse
-import json
 import os
 import tempfile
 from pathlib import Path
@@ -19,9 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from mechacell import __version__
-from mechacell.machining.files import default_process, structure_toml
+from mechacell.machining.files import default_process
 from mechacell.modal import IdentifySettings, identify, impact_frf, read_tap_test
-from mechacell.report.design_report import render_design_report
+from mechacell.report.design_report import design_files
 from mechacell.scenarios.spindle.machine import design_on_machine
 
 HERE = Path(__file__).parent
@@ -57,9 +56,8 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.out or Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
-        (folder / "structure.toml").write_text(structure_toml(design.structure))
-        (folder / "design.json").write_text(json.dumps(res, indent=2, default=float))
-        (folder / "report.html").write_text(render_design_report(design, __version__))
+        for name, text in design_files(design, __version__, res, "tap_spindle.csv").items():
+            (folder / name).write_text(text, encoding="utf-8")
         print(f"wrote {folder / 'report.html'}" if args.out else
               "report written and removed (pass --out DIR to keep it)")
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -61,9 +60,9 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
     from .. import __version__
     from ..io.files import check_output_folder, write_text_new
     from ..machining import rpm_grid
-    from ..machining.files import default_process, load_process, structure_toml
+    from ..machining.files import default_process, load_process
     from ..modal import IdentifySettings, identify
-    from ..report.design_report import render_design_report
+    from ..report.design_report import design_files
     from ..scenarios.spindle.machine import design_on_machine
 
     t0 = time.perf_counter()
@@ -93,22 +92,9 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
     result = design.as_dict() | {"seconds": time.perf_counter() - t0,
                                  "files": [str(folder / f) for f in FILES]}
     folder.mkdir(parents=True, exist_ok=True)
-    comments = ["modal model of the tool point, from mechacell design spindle",
-                *[f"  {p}" for p in sources]]
-    write_text_new(folder / "structure.toml", structure_toml(design.structure, comments),
-                   overwrite=force)
-    from ..devices.spindle.params import device_toml
-
-    write_text_new(folder / "device.toml", device_toml(
-        design.campaign.axis, *design.device_ids,
-        comments=["the spindle platform sized by mechacell design spindle for",
-                  f"  {sources[0]} at {rpm:g} rpm, {depth_mm:g} mm; its primary is the first "
-                  "mode", "  (all modes: structure.toml, with spindle run --structure)"]),
-        overwrite=force)
-    write_text_new(folder / "design.json", json.dumps(result, indent=2, default=float),
-                   overwrite=force)
-    write_text_new(folder / "report.html", render_design_report(design, __version__),
-                   overwrite=force)
+    for name, text in design_files(design, __version__, result,
+                                   ", ".join(map(str, sources))).items():
+        write_text_new(folder / name, text, overwrite=force)
     if json_out:
         print_json(result)
         return

@@ -1,11 +1,12 @@
-"""Modal identification of a direct FRF: poles by LSCF, residues by LSFD (sdypy-EMA),
-physical poles picked automatically from the stabilisation diagram.
+"""Modal identification of a direct FRF: poles by LSCF (sdypy-EMA), physical poles picked
+automatically from the stabilisation diagram, refined with their residues by least
+squares.
 
-Why sdypy-EMA: it is the maintained open implementation of the industry's standard pair
-(the least-squares complex-frequency estimator for the poles, least-squares frequency
-domain for the residues with lower and upper residual terms), pure NumPy. Its own pole
-picking is interactive or needs the frequencies (and snaps close modes onto one pole),
-so the picking here is ours:
+Why sdypy-EMA: it is the maintained open implementation of the industry's
+least-squares complex-frequency estimator, pure NumPy. Its own pole picking is
+interactive or needs the frequencies (and snaps close modes onto one pole), and its
+LSFD residues on LSCF's noise-biased poles miss the damping of close modes (measured in
+``benchmarks/modal_id.py``), so the rest is ours:
 
 1. LSCF gives poles at every model order up to ``max_order``;
 2. a pole is *stable* when the previous order has one within ``freq_tol`` in frequency
@@ -14,12 +15,15 @@ so the picking here is ours:
    order before: one track per physical mode, so two close modes stay two tracks;
 4. a track present in at least ``min_presence`` of the orders is a mode; its pole is the
    member nearest the track's median;
-5. LSFD fits the residues; a mode whose residue cannot belong to a driving-point
-   receptance (a positive imaginary part: negative modal mass) or that adds less than
-   ``min_contribution`` of the FRF at its own frequency is dropped, and the rest
-   refitted.
+5. each mode's pole is moved to the least-squares optimum of the FRF in its own window
+   (:func:`_refine`), a second mode added where the residual shows one (:func:`_split`);
+6. the residues and the lower/upper residual terms are the linear least-squares fit for
+   those poles (the LSFD step, :func:`_linear_fit`); a mode whose residue cannot belong
+   to a driving-point receptance (a positive imaginary part: negative modal mass) or
+   that adds less than ``min_contribution`` of the FRF at its own frequency is dropped,
+   and the rest refitted.
 
-``--modes 73,410`` replaces steps 4–5's choice: the track nearest each given frequency
+``--modes 73,410`` replaces steps 4–6's choice: the track nearest each given frequency
 (within 5 %), or an error naming the stable frequencies there are.
 
 The exponential window of the impact test shifts every pole left by ``1/τ`` and leaves the
@@ -75,7 +79,7 @@ class IdentifySettings:
         ``−1/(2 ω_d Im A)`` (a modal constant, not a mass).
     refine
         Move the LSCF poles to the FRF's least-squares optimum (False: LSCF poles and
-        LSFD residues as they come).
+        linear least-squares residues as they come).
     """
 
     band_hz: tuple[float, float] | None = None
@@ -297,19 +301,6 @@ def _representative(track) -> complex:
     poles = np.array([p for _, p in track])
     med = complex(np.median(poles.real), np.median(poles.imag))
     return complex(poles[int(np.argmin(np.abs(poles - med)))])
-
-
-def _lsfd(frf: FRF, poles: list[complex]):
-    """Residues (of the receptance form) fitted in the measured form, and the residual
-    terms converted to the receptance form ``−LR/ω² + UR``."""
-    from sdypy.EMA.EMA import LSFD
-
-    form = _FORMS[frf.measured_as]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        a, _, lr, ur = LSFD(np.asarray(poles, complex), frf.as_measured[None, :],
-                            frf.freq_hz, True, True, 0, frf.freq_hz.size, form)
-    return a[0], complex(lr[0]), complex(ur[0])
 
 
 def _basis(f: np.ndarray, poles, power: int) -> np.ndarray:

@@ -12,7 +12,7 @@ import numpy as np
 from .figures import plt
 from .html import CSS, data_uri
 
-__all__ = ["render_design_report", "plot_containment"]
+__all__ = ["render_design_report", "plot_containment", "design_files"]
 
 
 def plot_containment(design):
@@ -152,3 +152,30 @@ def render_design_report(design, version: str) -> str:
             f"<style>{CSS}</style></head><body><main><h1>mechacell {html.escape(version)}: "
             f"the spindle platform on {html.escape(design.structure.name)}</h1>"
             + "\n".join(parts) + "</main></body></html>")
+
+
+def design_files(design, version: str, result: dict | None = None,
+                 source: str = "") -> dict[str, str]:
+    """The texts of ``design spindle``'s files, by name: ``structure.toml`` and
+    ``device.toml`` (which the other commands read), ``design.json`` (``result``, or the
+    design's numbers) and ``report.html``. ``source`` names the measurement in the
+    files' comments."""
+    import json
+
+    from ..devices.spindle.params import device_toml
+    from ..machining.files import structure_toml
+
+    cut = design.as_dict()["cut"] if result is None else result["cut"]
+    where = f" for {source}" if source else ""
+    return {
+        "structure.toml": structure_toml(
+            design.structure, [f"modal model of the tool point{where}, from mechacell "
+                               "design spindle"]),
+        "device.toml": device_toml(
+            design.campaign.axis, *design.device_ids,
+            comments=[f"the spindle platform sized by mechacell design spindle{where}",
+                      f"  at {cut['rpm']:g} rpm, {cut['depth_mm']:g} mm; its primary is the "
+                      "first mode (all modes: structure.toml, with --structure)"]),
+        "design.json": json.dumps(design.as_dict() if result is None else result,
+                                  indent=2, default=float),
+        "report.html": render_design_report(design, version)}

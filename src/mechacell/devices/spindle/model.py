@@ -41,7 +41,7 @@ from ...sim.plant import ActuatorChannel, Monitor, Plant, Sensor
 from .params import load_spindle_spec
 
 __all__ = ["SpindleAxis", "CONFIGURATIONS", "INPUTS", "OUTPUTS", "max_inertial_force",
-           "response"]
+           "response", "responses"]
 
 CONFIGURATIONS = ("primary", "passive", "active")
 INPUTS = ("v", "f_ext", "f_c")
@@ -51,11 +51,19 @@ OUTPUTS = ("x1", "e", "xa", "a1", "aa", "f_pea", "v_stack", "v_pea")
 def response(system, freqs_hz, output: str, inp: str) -> np.ndarray:
     """Complex ``output / inp`` of a device system at ``freqs_hz``, in the order given
     (``control.frequency_response`` sorts its frequencies)."""
+    return responses(system, freqs_hz, inp)[output]
+
+
+def responses(system, freqs_hz, inp: str) -> dict[str, np.ndarray]:
+    """Every output's complex response to ``inp`` at ``freqs_hz``, by output name: one
+    solve per frequency serves them all."""
     f = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
-    a, b = system.A, system.B[:, INPUTS.index(inp)]
-    c, d = system.C[OUTPUTS.index(output)], system.D[OUTPUTS.index(output), INPUTS.index(inp)]
+    j = INPUTS.index(inp)
+    a, b = system.A, system.B[:, j]
+    c, d = system.C, system.D[:, j]
     eye = np.eye(a.shape[0])
-    return np.array([c @ np.linalg.solve(2j * np.pi * fk * eye - a, b) + d for fk in f])
+    h = np.array([c @ np.linalg.solve(2j * np.pi * fk * eye - a, b) + d for fk in f])
+    return {name: h[:, k] for k, name in enumerate(OUTPUTS)}
 
 
 def max_inertial_force(freq_hz, mass: float, stroke: float):

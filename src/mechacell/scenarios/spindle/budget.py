@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...devices.spindle import SpindleAxis
-from ...devices.spindle.model import response
+from ...devices.spindle.model import response, responses
 from ...errors import InputError
 
 __all__ = ["Budget", "BudgetLine", "budget"]
@@ -132,13 +132,13 @@ def budget(axis: SpindleAxis, components, containment, dt: float | None = None, 
     comps = [(float(f), float(a)) for f, a in components]
     if not comps:
         raise InputError("the disturbance has no component")
-    kappa = np.broadcast_to(np.asarray(containment, dtype=float), (len(comps),)).copy() \
-        if np.ndim(containment) == 0 or np.size(containment) == len(comps) else None
-    if kappa is None:
-        raise InputError(f"{np.size(containment)} containments for {len(comps)} "
-                         "components")
-    if np.ndim(containment) == 0 and not (np.isfinite(kappa[0]) and 0.0 < kappa[0] <= 1.0):
-        raise InputError(f"containment must be in (0, 1], got {containment!r}")
+    kappa = np.asarray(containment, dtype=float)
+    if kappa.ndim == 0:
+        if not (np.isfinite(kappa) and 0.0 < kappa <= 1.0):
+            raise InputError(f"containment must be in (0, 1], got {containment!r}")
+        kappa = np.full(len(comps), float(kappa))
+    elif kappa.shape != (len(comps),):
+        raise InputError(f"{kappa.size} containments for {len(comps)} components")
     if not np.all(np.isfinite(kappa) & (kappa <= 1.0)):
         raise InputError(f"containments must be finite and at most 1, got {kappa.tolist()}")
     kappa = np.clip(kappa, 0.0, 1.0)
@@ -150,13 +150,11 @@ def budget(axis: SpindleAxis, components, containment, dt: float | None = None, 
     force = np.array([a for _, a in comps])
     active = axis.statespace("active")
     prim = response(axis.statespace("primary"), freqs, "x1", "f_ext")
+    by_force, by_v = responses(active, freqs, "f_ext"), responses(active, freqs, "v")
+    v = ((1 - kappa) * prim - by_force["x1"]) * force / by_v["x1"]
 
-    def g(out, inp):
-        return response(active, freqs, out, inp)
-
-    v = ((1 - kappa) * prim * force - g("x1", "f_ext") * force) / g("x1", "v")
     def phasor(out):
-        return g(out, "f_ext") * force + g(out, "v") * v
+        return by_force[out] * force + by_v[out] * v
 
     # the current through R0 is the source voltage less the terminal voltage, over R0
     current = (np.abs(phasor("v_stack") - phasor("v_pea")) / axis.r0 if axis.r0 > 0

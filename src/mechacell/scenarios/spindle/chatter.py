@@ -44,18 +44,9 @@ def _active(camp, controller: str) -> SampledStructure:
 
     from ...devices.spindle.model import INPUTS, OUTPUTS
     from ...sim.plant import Sensor
-    from .design import _discrete, cascade_controller
 
     ax = camp.axis_for(controller)
-    d = camp.design(controller)
-    if controller == "cascade":
-        measured = ("aa", "a1")
-        ctrl = cascade_controller(ax, d.inner, d.outer_kp, d.observer_pole_hz,
-                                  d.integrator_corner_hz, camp.dt)
-    else:
-        measured = ("a1",)
-        ctrl = d.controller()
-    k = _discrete(ctrl, camp.dt)
+    k, measured = camp.loop_controller(controller)
     sensors = [Sensor(OUTPUTS.index(m), bandwidth_hz=ax.accel_bandwidth_hz, name=m)
                for m in measured]
     plant = ax.plant("active", hysteresis=False, creep=False,

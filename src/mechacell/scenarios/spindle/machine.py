@@ -37,21 +37,8 @@ def linear_containment(camp: SpindleCampaign, controller: str, freqs_hz) -> np.n
     ``freqs_hz`` (linear, sampled loop, against the primary alone)."""
     from .design import containment_curve
 
-    measured = ("aa", "a1") if controller == "cascade" else ("a1",)
-    return containment_curve(camp.axis_for(controller), _loop_controller(camp, controller),
-                             camp.dt, freqs_hz, measured)
-
-
-def _loop_controller(camp: SpindleCampaign, controller: str):
-    """The designed controller as a discrete system and the outputs it reads."""
-    from .design import _discrete, cascade_controller
-
-    ax = camp.axis_for(controller)
-    d = camp.design(controller)
-    if controller == "cascade":
-        return _discrete(cascade_controller(ax, d.inner, d.outer_kp, d.observer_pole_hz,
-                                            d.integrator_corner_hz, camp.dt), camp.dt)
-    return _discrete(d.controller(), camp.dt)
+    k, measured = camp.loop_controller(controller)
+    return containment_curve(camp.axis_for(controller), k, camp.dt, freqs_hz, measured)
 
 
 def noise_step_v(camp: SpindleCampaign, controller: str, samples: int = 20000) -> float:
@@ -71,10 +58,9 @@ def noise_step_v(camp: SpindleCampaign, controller: str, samples: int = 20000) -
     sigma = camp.axis.accel_noise
     if sigma == 0:
         return 0.0
-    measured = ("aa", "a1") if controller == "cascade" else ("a1",)
-    ax = camp.axis_for(controller)
-    plant = _sampled_plant(ax, camp.dt, measured)[1:, 0]      # v -> measured
-    loop = control.feedback(_loop_controller(camp, controller), plant, sign=+1)
+    k, measured = camp.loop_controller(controller)
+    plant = _sampled_plant(camp.axis_for(controller), camp.dt, measured)[1:, 0]  # v -> y
+    loop = control.feedback(k, plant, sign=+1)
     a, b, c, d = (np.atleast_2d(np.asarray(x, dtype=float))
                   for x in (loop.A, loop.B, loop.C, loop.D))
     if np.max(np.abs(np.linalg.eigvals(a))) >= 1.0:
