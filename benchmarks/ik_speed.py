@@ -6,8 +6,15 @@ exact answer. mechacell: the learned model's guess for all poses at once (numpy)
 the guess refined by Gauss-Newton on the FK. Peers solve the full 6-joint pose one at a
 time (their interface). Success: position error < 1e-3 mm.
 
-Run: ``python benchmarks/ik_speed.py [--model MODEL.npz] [--poses 1000000]``; without a
-model a small one is trained first (a minute).
+The second part is the full pose, all six joints (issue 20): a wrist-scheme model
+(learned J1-J3 on the wrist centre, the wrist in closed form) of each robot, on poses of
+random joints on its branch, against ``ik_LM`` of the same DH model built in
+roboticstoolbox (so both read the same joints). Success there: position within 1e-3 mm
+and orientation within 0.01 deg, through mechacell's FK for both.
+
+Run: ``python benchmarks/ik_speed.py [--model MODEL.npz] [--poses 1000000]
+[--full-pose irb140,lrmate200ic,Puma560,KR5]``; without a model a small one is trained
+first (a minute), and a wrist model per robot for the second part (a minute or two each).
 """
 
 from __future__ import annotations
@@ -36,7 +43,104 @@ def main():
     ap.add_argument("--refined-poses", type=int, default=100_000)
     ap.add_argument("--peer-poses", type=int, default=200)
     ap.add_argument("--ikpy-poses", type=int, default=20)
+    ap.add_argument("--full-pose", default="irb140,lrmate200ic,Puma560,KR5",
+                    help="robots of the full-pose part (catalog names or roboticstoolbox "
+                    "DH model names); '' skips it")
+    ap.add_argument("--full-pose-epochs", type=int, default=300)
     args = ap.parse_args()
+    held_wrist(args)
+    for name in filter(None, args.full_pose.split(",")):
+        full_pose(name, args)
+
+
+def _robot(name):
+    """A catalog robot, or a roboticstoolbox DH model as a mechacell robot."""
+    from mechacell.robotics.robot import Robot
+    from mechacell.robotics.robot_file import CATALOG
+
+    if name in CATALOG:
+        return load_robot(name)
+    import roboticstoolbox as rtb
+
+    m = getattr(rtb.models.DH, name)()
+    lim = np.array([(-np.pi, np.pi) if lk.qlim is None else lk.qlim for lk in m.links])
+    return Robot(m.name, np.array([lk.offset for lk in m.links]),
+                 np.array([lk.d for lk in m.links]), np.array([lk.a for lk in m.links]),
+                 np.array([lk.alpha for lk in m.links]), lim, base=m.base.A.copy(),
+                 tool=m.tool.A[:3, 3].copy(), tool_rotation=m.tool.A[:3, :3].copy())
+
+
+def _as_rtb(rb):
+    """The same standard-DH robot in roboticstoolbox (joints read alike)."""
+    import roboticstoolbox as rtb
+    from spatialmath import SE3
+
+    tool = np.eye(4)
+    tool[:3, :3], tool[:3, 3] = rb.tool_rotation, rb.tool
+    links = [rtb.RevoluteDH(d=rb.d[k], a=rb.a[k], alpha=rb.alpha[k],
+                            offset=rb.theta_offset[k], qlim=rb.limits[k])
+             for k in range(rb.n_joints)]
+    return rtb.DHRobot(links, base=SE3(rb.base, check=False), tool=SE3(tool, check=False))
+
+
+def full_pose(name, args):
+    from mechacell.robotics.robot import learning_every_joint, rotation_angles
+    from mechacell.robotics.wrist import has_spherical_wrist
+
+    rb = _robot(name)
+    if not has_spherical_wrist(rb):
+        print(f"{rb.name}: no spherical wrist, skipped")
+        return
+    t0 = time.perf_counter()
+    model = build_model("wrist", 6, "20,20,20", TrainConfig(epochs=args.full_pose_epochs),
+                        robot=learning_every_joint(rb))
+    model.fit(make_dataset(model.robot, 10_000, 0, keep=model.on_branch))
+    w_train = time.perf_counter() - t0
+    rw = model.robot
+    q = np.random.default_rng(2).uniform(rw.learn_ranges[:, 0], rw.learn_ranges[:, 1],
+                                         (4 * args.refined_poses, 6))
+    q = q[model.on_branch(q)][:args.refined_poses]
+    poses = rw.fk(q)
+    model.predict(pose_features(poses[:100]))
+    t0 = time.perf_counter()
+    net = solve_poses(model, rw, poses)
+    w_net = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ref = solve_poses(model, rw, poses, refine=True, steps=3)
+    w_ref = time.perf_counter() - t0
+    first = slice(0, 1000)
+    e_net = net.position_error[first] * 1e3
+    within = (e_net <= 0.1) & (np.rad2deg(net.orientation_error[first]) <= 0.1)
+    print(f"{rw.name}, all six joints (wrist scheme, trained in {w_train:.0f} s, "
+          f"{args.full_pose_epochs} LM iterations)")
+    print(f"  net alone            : {len(q) / w_net:11.4g} poses/s  <= 0.1 mm and 0.1 deg on "
+          f"{within.mean() * 100:5.1f}"
+          f" % of 1000 poses; median {np.median(e_net):.3g} mm, p99 "
+          f"{np.quantile(e_net, 0.99):.3g} mm, max orientation "
+          f"{np.rad2deg(net.orientation_error[first].max()):.2g} deg")
+    print(f"  refined (full pose)  : {len(q) / w_ref:11.4g} poses/s  success "
+          f"{ref.ok.mean() * 100:5.1f} %  median {np.median(ref.position_error) * 1e3:.2e} mm, "
+          f"max orientation {np.rad2deg(ref.orientation_error[ref.ok].max()):.2g} deg")
+    try:
+        peer = _as_rtb(rw)
+    except ImportError:
+        print("  roboticstoolbox not installed")
+        return
+    n = args.peer_poses
+    qs = np.zeros((n, 6))
+    t0 = time.perf_counter()
+    for i in range(n):
+        qs[i] = np.asarray(peer.ik_LM(poses[i], tol=1e-12, joint_limits=True)[0])
+    w = time.perf_counter() - t0
+    got = rw.fk(qs)
+    e = np.linalg.norm(got[:, :3, 3] - poses[:n, :3, 3], axis=1)
+    ok = (e < TOL) & (np.rad2deg(rotation_angles(got, poses[:n])) < 0.01)
+    print(f"  roboticstoolbox ik_LM: {n / w:11.4g} poses/s  success {ok.mean() * 100:5.1f} %  "
+          f"median {np.median(e) * 1e3:.2e} mm  refined mechacell is "
+          f"{(len(q) / w_ref) / (n / w):.0f}x faster")
+
+
+def held_wrist(args):
     rb = load_robot("irb140")
     if args.model:
         model, _ = load_model(args.model, robot_sha256=rb.source_hash)

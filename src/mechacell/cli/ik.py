@@ -45,8 +45,16 @@ def dataset_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOM
 @app.command("train")
 @friendly_errors
 def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML file"),
-              scheme: str = typer.Option("sequential-base",
-                                         help="sequential-base | sequential-tcp | global"),
+              scheme: str = typer.Option("auto", help="sequential-base | sequential-tcp | "
+                                         "global | wrist | auto (wrist for all six joints "
+                                         "of an arm with a spherical wrist, else "
+                                         "sequential-base)"),
+              all_joints: bool = typer.Option(False, "--all-joints", help="learn every "
+                                              "joint, not only the robot file's [learn] "
+                                              "ones (the file's ranges where it gives them)"),
+              branch: str = typer.Option(None, help="wrist scheme: the configuration "
+                                         "branch to learn, e.g. 'front,elbow+,wrist+' "
+                                         "(default: the one most of the ranges hold)"),
               layers: str = typer.Option(None, help="hidden sizes per network, e.g. "
                                          "'20,20,20;25,20;20,20,20' (J1;J2;J3)"),
               n: int = typer.Option(10_000, help="data set size"),
@@ -75,12 +83,19 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
               out: Path = typer.Option(..., help="model file to write (.npz, not overwritten)"),
               json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """Train a learned IK model; with --search ga, tune its layers with a genetic search."""
-    from ..ik.api import baseline_layers, build_model, evaluate_model, trajectory_summary
+    from ..ik.api import (
+        baseline_layers,
+        build_model,
+        default_scheme,
+        evaluate_model,
+        trajectory_summary,
+    )
     from ..ik.dataset import make_dataset
     from ..ik.persist import save_model
     from ..ik.training import TrainConfig
     from ..io.files import new_file
     from ..robotics import load_robot
+    from ..robotics.robot import learning_every_joint
     from ..robotics.robot_file import read_robot_text
 
     require_int("--epochs", epochs, low=1)
@@ -88,8 +103,21 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     if search is not None and search != "ga":
         raise InputError(f"--search takes 'ga', got {search!r}")
     rb = load_robot(robot)
+    if all_joints:
+        rb = learning_every_joint(rb)
+    if scheme == "auto":
+        scheme = default_scheme(rb)
+    if branch is not None and scheme != "wrist":
+        raise InputError(f"--branch is for the wrist scheme, not {scheme}")
+    if scheme == "wrist" and search is not None:
+        raise InputError("--search ga tunes the sequential and global schemes; the wrist "
+                         "scheme's arm takes --layers")
     out = new_file(out, ".npz")   # before the work; its folder also holds the journal
-    ds = make_dataset(rb, n=n, seed=seed)
+    model = build_model(scheme, len(rb.learn), layers, TrainConfig(epochs=epochs, seed=seed),
+                        teacher=teacher, robot=rb, branch=branch or "wrist+")
+    if scheme == "wrist":
+        rb = model.robot
+    ds = make_dataset(rb, n=n, seed=seed, keep=getattr(model, "on_branch", None))
     search_report = None
     if search is not None:
         from ..ik.search import run_search
@@ -103,13 +131,15 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
                 grace_s=grace_period, study_prefix=study_prefix)
         layers = search_report.layers
         scheme = search_report.scheme
-    model = build_model(scheme, len(rb.learn), layers, TrainConfig(epochs=epochs, seed=seed),
-                        teacher=teacher)
+        model = build_model(scheme, len(rb.learn), layers,
+                            TrainConfig(epochs=epochs, seed=seed), teacher=teacher)
     _fit(model, ds, epochs, quiet=json_out)
     metrics = evaluate_model(model, rb, ds)
     save_model(model, out, robot_toml=read_robot_text(robot)[0], robot_sha256=rb.source_hash,
                dataset_meta=ds.meta | {"robot_ref": robot.lower()}, metrics=metrics)
     summary = {"out": str(out), "scheme": scheme, "layers": model.layers,
+               "learn_joints": [j + 1 for j in rb.learn],
+               "branch": getattr(model, "branch", None),
                "test": {k: metrics["test"][k] for k in ("mse_rad2", "rmse_rad", "maxe_rad")},
                "trajectories": trajectory_summary(metrics["trajectories"]),
                "search": None if search_report is None else search_report.as_dict()}
@@ -148,8 +178,12 @@ def _fit(model, ds, epochs: int, quiet: bool):
 
     from ..ik.models import joint_order
 
-    nets = ([f"J{j + 1}" for j in joint_order(len(model.layers), model.order)]
-            if model.scheme == "sequential" else ["all joints"])
+    if model.scheme == "wrist":
+        nets = ["J1", "J2", "J3"]
+    elif model.scheme == "sequential":
+        nets = [f"J{j + 1}" for j in joint_order(len(model.layers), model.order)]
+    else:
+        nets = ["all joints"]
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[val]}"),
                   TimeElapsedColumn(), console=console) as bar:
         tasks = [bar.add_task(f"training the {name} network on {ds.train.size} samples",
@@ -169,13 +203,11 @@ def _fit(model, ds, epochs: int, quiet: bool):
 
 
 def _load(model_path: Path):
-    from ..ik.persist import load_model
-    from ..robotics.robot_file import robot_from_toml
+    """The model, its metadata and its robot (learning what the model learned)."""
+    from ..ik.persist import load_model, model_robot
 
     model, meta = load_model(model_path)
-    rb = robot_from_toml(meta["robot_toml"], f"{model_path} (embedded)")
-    if rb.source_hash != meta["robot_sha256"]:
-        raise InputError(f"{model_path}: the embedded robot file does not match its hash")
+    rb = model.robot if model.scheme == "wrist" else model_robot(meta, str(model_path))
     return model, meta, rb
 
 
@@ -190,7 +222,8 @@ def eval_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
 
     model, meta, rb = _load(model_path)
     d = meta["dataset"]
-    ds = make_dataset(rb, n=d["n"], seed=d["seed"], split=tuple(d["split"]))
+    ds = make_dataset(rb, n=d["n"], seed=d["seed"], split=tuple(d["split"]),
+                      keep=getattr(model, "on_branch", None))
     m = evaluate_model(model, rb, ds)
     scheme = scheme_name(model)
     thesis = thesis_results(d.get("robot_ref", ""), scheme)
@@ -280,11 +313,22 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
                                            "ok [mm] (default 1e-3 refined, 1 unrefined)"),
               tol_deg: float = typer.Option(None, "--tol-deg", help="orientation tolerance "
                                             "of ok [deg] (default 0.01 refined, 1 unrefined)"),
+              branch: str = typer.Option(None, help="wrist-scheme models: the branch "
+                                         "(wrist+ | wrist-, or the model's whole branch "
+                                         "such as front,elbow+,wrist-), or 'all' for "
+                                         "every branch the model has (default: the "
+                                         "model's own)"),
+              tool_axis_free: bool = typer.Option(False, "--tool-axis-free", help="only the "
+                                                  "position and the tool's z axis bind: the "
+                                                  "turn about it is chosen away from joint "
+                                                  "limits and singularities"),
               json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """Joint solutions for poses. ok means the returned joints reach the position within
-    --tol-mm and the orientation within --tol-deg; any other pose is flagged with why."""
+    --tol-mm and the orientation within --tol-deg; any other pose is flagged with why.
+    Every answer of one call is on one branch (or, with --branch all, one per branch)."""
     from ..errors import require_positive
     from ..ik.refine import solve_poses
+    from ..ik.tool_axis import solve_tool_axis_free
 
     tols = {}
     if tol_mm is not None:
@@ -294,20 +338,46 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
         deg = require_positive("--tol-deg", tol_deg)
         tols["tol_rad" if refine else "unrefined_tol_rad"] = np.deg2rad(deg)
     model, _, rb = _load(model_path)
-    sol = solve_poses(model, rb, _poses_from(pose, poses), refine=refine, **tols)
-    out = {"solutions": [{"joints_rad": rb.full_joints(q[None])[0].tolist(),
-                          "position_error_mm": float(e * 1e3),
-                          "orientation_error_deg": float(np.rad2deg(o)), "ok": bool(ok),
-                          **({"reason": why} if why else {})}
-                         for q, e, o, ok, why in zip(sol.q, sol.position_error,
-                                                     sol.orientation_error, sol.ok,
-                                                     sol.reason, strict=True)]}
+    targets = _poses_from(pose, poses)
+    if branch == "all":
+        branches = model.branches() if hasattr(model, "branches") else [None]
+    else:
+        branches = [branch]
+    rows = []
+    for br in branches:
+        extra = [{} for _ in range(len(targets))]
+        if tool_axis_free:
+            choice = solve_tool_axis_free(model, rb, targets, refine=refine, branch=br, **tols)
+            sol = choice.solutions
+            extra = [{"tool_axis_angle_deg": float(np.rad2deg(a)), "manipulability": float(m),
+                      "limit_margin": float(g)}
+                     for a, m, g in zip(choice.angle, choice.manipulability,
+                                        choice.limit_margin, strict=True)]
+        else:
+            sol = solve_poses(model, rb, targets, refine=refine, branch=br, **tols)
+        named = getattr(model, "branch", None) if br is None else model.branch_of(br)
+        for i, (q, e, o, ok, why) in enumerate(zip(sol.q, sol.position_error,
+                                                   sol.orientation_error, sol.ok,
+                                                   sol.reason, strict=True)):
+            rows.append({"pose": i, "joints_rad": rb.full_joints(q[None])[0].tolist(),
+                         "position_error_mm": float(e * 1e3),
+                         "orientation_error_deg": float(np.rad2deg(o)), "ok": bool(ok),
+                         **({"branch": named} if named else {}), **extra[i],
+                         **({"reason": why} if why else {})})
+    rows.sort(key=lambda r: r["pose"])
+    out = {"solutions": rows}
     if json_out:
         print_json(out)
         return
-    for i, s in enumerate(out["solutions"]):
+    for s in out["solutions"]:
         flag = "ok" if s["ok"] else f"NOT OK ({s.get('reason')})"
-        console.print(f"pose {i}: joints {np.round(s['joints_rad'], 6).tolist()} rad, error "
+        where = f" [{s['branch']}]" if "branch" in s else ""
+        if "tool_axis_angle_deg" in s:
+            where += (f" turned {s['tool_axis_angle_deg']:.1f} deg about the tool axis "
+                      f"(manipulability {s['manipulability']:.3g}, limit margin "
+                      f"{s['limit_margin']:.2f})")
+        console.print(f"pose {s['pose']}{where}: joints "
+                      f"{np.round(s['joints_rad'], 6).tolist()} rad, error "
                       f"{s['position_error_mm']:.2e} mm, {s['orientation_error_deg']:.3g} deg, "
                       f"{flag}")
 

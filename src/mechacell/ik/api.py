@@ -10,9 +10,10 @@ from .metrics import cartesian_metrics, joint_metrics
 from .models import GlobalIK, SequentialIK, parse_layers
 from .training import TrainConfig
 
-__all__ = ["SCHEMES", "DEFAULT_LAYERS", "baseline_layers", "build_model", "evaluate_model"]
+__all__ = ["SCHEMES", "DEFAULT_LAYERS", "baseline_layers", "build_model", "default_scheme",
+           "evaluate_model"]
 
-SCHEMES = ("sequential-base", "sequential-tcp", "global")
+SCHEMES = ("sequential-base", "sequential-tcp", "global", "wrist")
 #: Small networks that Levenberg-Marquardt trains to ~1e-5 rad (see ik/training.py).
 DEFAULT_LAYERS = {"sequential": "20,20,20", "global": "30,30,30"}
 
@@ -22,11 +23,31 @@ def baseline_layers(scheme: str) -> list[int]:
     return [int(n) for n in DEFAULT_LAYERS[kind].split(",")]
 
 
+def default_scheme(robot: Robot) -> str:
+    """``wrist`` for a robot that learns all six joints of an arm with a spherical wrist
+    (the better of the two full-pose schemes, docs/ik.md), else ``sequential-base``."""
+    from ..robotics.wrist import has_spherical_wrist
+
+    whole = len(robot.learn) == robot.n_joints == 6
+    return "wrist" if whole and has_spherical_wrist(robot) else "sequential-base"
+
+
 def build_model(scheme: str, n_joints: int, layers: str | None = None,
-                config: TrainConfig | None = None, teacher: str = "predicted"):
-    """An untrained model for ``scheme`` (``sequential-base``, ``sequential-tcp``, ``global``)."""
+                config: TrainConfig | None = None, teacher: str = "predicted", *,
+                robot: Robot | None = None, branch: str = "wrist+"):
+    """An untrained model for ``scheme`` (``sequential-base``, ``sequential-tcp``,
+    ``global``, or ``wrist``: learned J1-J3 on the wrist centre, the sequential chain from
+    the base, with the wrist in closed form; it needs ``robot`` and takes ``branch``)."""
     if scheme not in SCHEMES:
         raise InputError(f"unknown scheme {scheme!r}; choose from {', '.join(SCHEMES)}")
+    if scheme == "wrist":
+        from .wrist_ik import WristIK
+
+        if robot is None:
+            raise InputError("the wrist scheme needs the robot")
+        arm = SequentialIK(parse_layers(layers or DEFAULT_LAYERS["sequential"], 3),
+                           order="base", teacher=teacher, config=config)
+        return WristIK(robot, arm, branch)
     if scheme == "global":
         return GlobalIK(parse_layers(layers or DEFAULT_LAYERS["global"], 1)[0], config)
     return SequentialIK(parse_layers(layers or DEFAULT_LAYERS["sequential"], n_joints),
@@ -40,7 +61,8 @@ def evaluate_model(model, robot: Robot, dataset: IKDataset | None = None,
     if dataset is not None:
         for part in ("train", "val", "test"):
             x, q = dataset.part(part)
-            out[part] = joint_metrics(model.predict(x), q)
+            out[part] = joint_metrics(model.predict(x), q,
+                                      turns=getattr(model, "turn_joints", ()))
     trajectories = trajectories or validation_trajectories(robot)
     rows = []
     for tr in trajectories:

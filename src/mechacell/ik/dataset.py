@@ -64,7 +64,31 @@ def _memory_bytes() -> int | None:
         return None
 
 
-def make_dataset(robot: Robot, n: int = 10_000, seed: int = 0, split=SPLIT) -> IKDataset:
+#: the smallest share of the learned ranges a ``keep`` rule may accept
+_MIN_ACCEPTED = 1e-3
+
+
+def _draw(rng, lo, hi, n: int, keep) -> np.ndarray:
+    """``n`` rows uniform in [lo, hi] that ``keep`` accepts (all rows without one)."""
+    if keep is None:
+        return rng.uniform(lo, hi, (n, lo.size))
+    rows, have, tried = [], 0, 0
+    while have < n:
+        m = max(64, 2 * (n - have))
+        q = rng.uniform(lo, hi, (m, lo.size))
+        q = q[keep(q)]
+        tried += m
+        rows.append(q)
+        have += len(q)
+        if tried > 1000 and have < _MIN_ACCEPTED * tried:
+            raise InputError(f"the learned ranges {np.column_stack([lo, hi]).tolist()} hold "
+                             f"almost no configuration on the asked branch ({have} of "
+                             f"{tried} draws); widen the ranges or ask another branch")
+    return np.concatenate(rows)[:n]
+
+
+def make_dataset(robot: Robot, n: int = 10_000, seed: int = 0, split=SPLIT,
+                 keep=None) -> IKDataset:
     """``n`` unique joint samples drawn uniformly in the learned ranges, held joints fixed.
 
     Parameters
@@ -73,6 +97,8 @@ def make_dataset(robot: Robot, n: int = 10_000, seed: int = 0, split=SPLIT) -> I
     n : number of samples (>= 10, and no more than half this machine's memory holds).
     seed : seed of the draw and the split (>= 0).
     split : train, validation and test shares.
+    keep : optional rule ``keep(q) -> (N,) bool`` on the learned joints: only the rows it
+        accepts are drawn (one configuration branch, for the wrist scheme).
 
     Returns
     -------
@@ -88,7 +114,7 @@ def make_dataset(robot: Robot, n: int = 10_000, seed: int = 0, split=SPLIT) -> I
         raise InputError(f"split must be three positive shares adding to 1, got {split}")
     rng = np.random.default_rng(seed)
     lo, hi = robot.learn_ranges[:, 0], robot.learn_ranges[:, 1]
-    q = rng.uniform(lo, hi, (n, len(robot.learn)))
+    q = _draw(rng, lo, hi, n, keep)
     # sampling without repetition: redraw any duplicated row (rare with floats, but the
     # contract is that every row is unique)
     for _ in range(_MAX_REDRAWS):
@@ -96,7 +122,7 @@ def make_dataset(robot: Robot, n: int = 10_000, seed: int = 0, split=SPLIT) -> I
         dup = np.setdiff1d(np.arange(n), first)
         if dup.size == 0:
             break
-        q[dup] = rng.uniform(lo, hi, (dup.size, len(robot.learn)))
+        q[dup] = _draw(rng, lo, hi, dup.size, keep)
     else:
         raise InputError(f"the learned ranges {robot.learn_ranges.tolist()} hold fewer "
                          f"distinct joint vectors than n = {n} (still {dup.size} duplicates "

@@ -56,6 +56,9 @@ def to_torch(model, dtype="float32"):
 def export_onnx(model, path: str | Path, *, check: bool = True, overwrite: bool = False) -> dict:
     """Write ``path`` (input ``pose_features`` (N, 9) float32, output ``joints``) and, where
     onnxruntime is installed, check it against the numpy model."""
+    if model.scheme == "wrist":
+        raise InputError("a wrist-scheme model's J4-J6 are a closed form, not a network: "
+                         "ONNX export covers the sequential and global schemes")
     import torch
 
     path = new_file(path, overwrite=overwrite)

@@ -13,11 +13,17 @@ R2_PENALTY_BELOW = 0.7
 PENALTY_COST = 1e3
 
 
-def joint_metrics(q_pred, q_true) -> dict:
-    """MSE [rad^2], MAE, RMSE, MAXE [rad], NRMSE and R^2, over all joints and per joint."""
+def joint_metrics(q_pred, q_true, turns=()) -> dict:
+    """MSE [rad^2], MAE, RMSE, MAXE [rad], NRMSE and R^2, over all joints and per joint.
+
+    ``turns``: indices of joints whose answers lie in a window of one turn (a closed-form
+    wrist's J4, J6): their error is the angle between answer and truth, since at the
+    window's seam the two may sit a whole turn apart for the same pose."""
     p = np.atleast_2d(q_pred)
     t = np.atleast_2d(q_true)
     e = p - t
+    for j in turns:
+        e[:, j] = np.angle(np.exp(1j * e[:, j]))
 
     def block(err, truth):
         mse = float(np.mean(err**2))

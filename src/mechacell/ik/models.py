@@ -23,7 +23,8 @@ import numpy as np
 from ..errors import InputError
 from .training import TrainConfig, train_network
 
-__all__ = ["Scaler", "TrainConfig", "SequentialIK", "GlobalIK", "parse_layers", "joint_order"]
+__all__ = ["Scaler", "TrainConfig", "SequentialIK", "GlobalIK", "parse_layers", "joint_order",
+           "outside_span"]
 
 
 def parse_layers(text: str, n_nets: int) -> list[list[int]]:
@@ -67,6 +68,21 @@ class Scaler:
         return (y + 1.0) * 0.5 * (self.hi - self.lo) + self.lo
 
 
+def outside_span(scaler: Scaler, x, margin: float) -> np.ndarray:
+    """(N,) bool: rows of ``x`` beyond the scaler's training span by more than ``margin``
+    of it in some column (a model's answer there is an extrapolation)."""
+    span = scaler.hi - scaler.lo
+    return np.any((x < scaler.lo - margin * span) | (x > scaler.hi + margin * span), axis=1)
+
+
+class _PoseWorkspace:
+    """The learned workspace of a model that reads the pose features directly."""
+
+    def outside_workspace(self, x, margin: float) -> np.ndarray:
+        """(N,) bool: poses whose features lie outside the learned workspace."""
+        return outside_span(self.x_scaler_, np.atleast_2d(x), margin)
+
+
 def _for_network(progress, k):
     return None if progress is None else (lambda it, v: progress(k, it, v))
 
@@ -75,7 +91,7 @@ def _predict_net(net, x):
     return net(np.asarray(x, dtype=float))
 
 
-class SequentialIK:
+class SequentialIK(_PoseWorkspace):
     """One network per learned joint, chained (thesis Figure 102).
 
     Parameters
@@ -143,7 +159,7 @@ class SequentialIK:
         return self.q_scaler_.inverse(out)
 
 
-class GlobalIK:
+class GlobalIK(_PoseWorkspace):
     """One network from the pose to all learned joints (the thesis's comparison)."""
 
     scheme = "global"

@@ -10,6 +10,7 @@ model, or is damaged, gives one clear error.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -17,10 +18,11 @@ import numpy as np
 from .. import __version__
 from ..errors import InputError
 from ..io.files import new_file
+from ..robotics.robot import Robot
 from .models import GlobalIK, Scaler, SequentialIK
 from .training import MLPWeights, TrainConfig
 
-__all__ = ["save_model", "load_model", "FORMAT"]
+__all__ = ["save_model", "load_model", "model_robot", "FORMAT"]
 
 FORMAT = "mechacell-ik-model/1"
 
@@ -58,9 +60,9 @@ def _check_net(path, name: str, net: MLPWeights, n_in: int, n_out: int) -> None:
         width = w.shape[0]
 
 
-def _check_model(path, model) -> None:
+def _check_model(path, model, n_features: int = _N_FEATURES) -> None:
     n = model.n_joints_
-    for what, sc, size in (("pose", model.x_scaler_, _N_FEATURES),
+    for what, sc, size in (("input", model.x_scaler_, n_features),
                            ("joint", model.q_scaler_, n)):
         if sc.lo.shape != (size,) or sc.hi.shape != (size,) or not (
                 np.all(np.isfinite(sc.lo)) and np.all(np.isfinite(sc.hi))):
@@ -71,27 +73,72 @@ def _check_model(path, model) -> None:
             raise InputError(f"{path}: the joint chain {model.chain_} does not cover the "
                              f"{n} joints")
         for step, j in enumerate(model.chain_):
-            _check_net(path, f"J{j + 1}", model.nets_[j], _N_FEATURES + step, 1)
+            _check_net(path, f"J{j + 1}", model.nets_[j], n_features + step, 1)
     else:
-        _check_net(path, "global", model.net_, _N_FEATURES, n)
+        _check_net(path, "global", model.net_, n_features, n)
+
+
+def _pack_model(model, arrays, prefix: str = "") -> dict:
+    """Store a sequential or global model's arrays under ``prefix``; its metadata."""
+    arrays.update({f"{prefix}x_lo": model.x_scaler_.lo, f"{prefix}x_hi": model.x_scaler_.hi,
+                   f"{prefix}q_lo": model.q_scaler_.lo, f"{prefix}q_hi": model.q_scaler_.hi})
+    nets = {}
+    if model.scheme == "sequential":
+        for j, net in model.nets_.items():
+            nets[str(j)] = _pack(f"{prefix}net{j}", net, arrays)
+    else:
+        nets["global"] = _pack(f"{prefix}netg", model.net_, arrays)
+    return {"scheme": model.scheme, "layers": model.layers,
+            "order": getattr(model, "order", None), "teacher": getattr(model, "teacher", None),
+            "chain": getattr(model, "chain_", None), "config": vars(model.config),
+            "n_joints": model.n_joints_, "nets": nets}
+
+
+def _unpack_model(meta: dict, z, prefix: str = ""):
+    cfg = TrainConfig(**meta["config"])
+    if meta["scheme"] == "sequential":
+        model = SequentialIK(meta["layers"], meta["order"], meta["teacher"], cfg)
+        model.chain_ = list(meta["chain"])
+        model.nets_ = {int(j): _unpack(f"{prefix}net{j}", n, z) for j, n in meta["nets"].items()}
+    elif meta["scheme"] == "global":
+        model = GlobalIK(meta["layers"], cfg)
+        model.net_ = _unpack(f"{prefix}netg", meta["nets"]["global"], z)
+    else:
+        raise InputError(f"unknown scheme {meta['scheme']!r}")
+    model.n_joints_ = meta["n_joints"]
+    model.x_scaler_ = Scaler(z[f"{prefix}x_lo"], z[f"{prefix}x_hi"])
+    model.q_scaler_ = Scaler(z[f"{prefix}q_lo"], z[f"{prefix}q_hi"])
+    return model
+
+
+def model_robot(meta: dict, source: str = "model") -> Robot:
+    """The robot a model file was trained for: its embedded file, checked against its
+    hash, with the learned joints and ranges of the model's data set."""
+    from ..robotics.robot_file import robot_from_toml
+
+    rb = robot_from_toml(meta["robot_toml"], f"{source} (embedded)")
+    if rb.source_hash != meta["robot_sha256"]:
+        raise InputError(f"{source}: the embedded robot file does not match its hash")
+    d = meta.get("dataset", {})
+    learn = tuple(j - 1 for j in d.get("learn_joints", [i + 1 for i in rb.learn]))
+    if learn != rb.learn and max(learn, default=-1) < rb.n_joints:
+        rb = replace(rb, learn=learn, learn_ranges=np.asarray(d["ranges"], dtype=float),
+                     hold=np.asarray(d["hold"], dtype=float))
+    return rb
 
 
 def save_model(model, path: str | Path, *, robot_toml: str, robot_sha256: str,
                dataset_meta: dict, metrics: dict | None = None, overwrite: bool = False) -> Path:
     """Write the model file; refuses to replace an existing file unless ``overwrite``."""
     path = new_file(path, ".npz", overwrite=overwrite)
-    arrays = {"x_lo": model.x_scaler_.lo, "x_hi": model.x_scaler_.hi,
-              "q_lo": model.q_scaler_.lo, "q_hi": model.q_scaler_.hi}
-    nets = {}
-    if model.scheme == "sequential":
-        for j, net in model.nets_.items():
-            nets[str(j)] = _pack(f"net{j}", net, arrays)
+    arrays: dict = {}
+    if model.scheme == "wrist":
+        part = {"scheme": "wrist", "branch": model.branch, "n_joints": model.n_joints_,
+                "arm": _pack_model(model.arm, arrays, "arm_"),
+                "layers": model.layers, "config": vars(model.config)}
     else:
-        nets["global"] = _pack("netg", model.net_, arrays)
-    meta = {"format": FORMAT, "mechacell_version": __version__, "scheme": model.scheme,
-            "layers": model.layers, "order": getattr(model, "order", None),
-            "teacher": getattr(model, "teacher", None), "chain": getattr(model, "chain_", None),
-            "config": vars(model.config), "n_joints": model.n_joints_, "nets": nets,
+        part = _pack_model(model, arrays)
+    meta = {"format": FORMAT, "mechacell_version": __version__, **part,
             "robot_toml": robot_toml, "robot_sha256": robot_sha256, "dataset": dataset_meta,
             "metrics": metrics or {}}
     arrays["meta"] = np.array(json.dumps(meta))
@@ -111,18 +158,16 @@ def load_model(path: str | Path, *, robot_sha256: str | None = None):
         meta = json.loads(str(z["meta"]))
         if meta.get("format") != FORMAT:
             raise InputError(f"{path} is not a mechacell IK model file")
-        cfg = TrainConfig(**meta["config"])
-        if meta["scheme"] == "sequential":
-            model = SequentialIK(meta["layers"], meta["order"], meta["teacher"], cfg)
-            model.chain_ = list(meta["chain"])
-            model.nets_ = {int(j): _unpack(f"net{j}", n, z) for j, n in meta["nets"].items()}
+        if meta["scheme"] == "wrist":
+            from .wrist_ik import WristIK
+
+            arm = _unpack_model(meta["arm"], z, "arm_")
+            _check_model(path, arm, n_features=3)
+            model = WristIK(model_robot(meta, str(path)), arm, meta["branch"])
+            model.n_joints_ = meta["n_joints"]
         else:
-            model = GlobalIK(meta["layers"], cfg)
-            model.net_ = _unpack("netg", meta["nets"]["global"], z)
-        model.n_joints_ = meta["n_joints"]
-        model.x_scaler_ = Scaler(z["x_lo"], z["x_hi"])
-        model.q_scaler_ = Scaler(z["q_lo"], z["q_hi"])
-        _check_model(path, model)
+            model = _unpack_model(meta, z)
+            _check_model(path, model)
     except InputError:
         raise
     except Exception as e:  # a damaged zip, missing arrays, bad JSON

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
 from ..robotics.ik_numeric import rotation_residual
 from ..robotics.robot import Robot, pose_features, rotation_angles
 
@@ -41,10 +42,33 @@ class Solutions:
     orientation_error: np.ndarray | None = None
 
 
+def _gauss_newton(robot: Robot, q, goal, steps: int, damping: float):
+    """Damped Gauss-Newton on the FK from the learned joints ``q``: the full pose when the
+    robot learns every joint, else the position."""
+    learn = list(robot.learn)
+    full_pose = not robot.held
+    for _ in range(steps):
+        full = robot.full_joints(q)
+        e = goal[:, :3, 3] - robot.position(full)
+        jac = robot.jacobian(full)
+        if full_pose:
+            t = robot.fk(full)
+            turn = rotation_residual(t[:, :3, :3], goal[:, :3, :3])
+            e = np.concatenate([e, ORIENTATION_LENGTH_M * turn], axis=1)
+            jac = np.concatenate([jac[:, :3, learn],
+                                  ORIENTATION_LENGTH_M * jac[:, 3:, learn]], axis=1)
+        else:
+            jac = jac[:, :3, learn]
+        jtj = np.einsum("nki,nkj->nij", jac, jac) + damping * np.eye(len(learn))
+        q = q + np.linalg.solve(jtj, np.einsum("nki,nk->ni", jac, e)[:, :, None])[:, :, 0]
+    return q
+
+
 def solve_poses(model, robot: Robot, poses, *, refine: bool = False, steps: int = 5,
                 tol: float = 1e-6, damping: float = 1e-9, workspace_margin: float = 0.02,
                 unrefined_tol: float = 1e-3, tol_rad: float = np.deg2rad(0.01),
-                unrefined_tol_rad: float = np.deg2rad(1.0)) -> Solutions:
+                unrefined_tol_rad: float = np.deg2rad(1.0),
+                branch: str | None = None) -> Solutions:
     """IK for poses (N, 4, 4): the model's guess, optionally refined.
 
     Parameters
@@ -57,6 +81,7 @@ def solve_poses(model, robot: Robot, poses, *, refine: bool = False, steps: int 
     tol, tol_rad : position [m] and orientation [rad] tolerances of ``ok`` after
         refinement; ``unrefined_tol``, ``unrefined_tol_rad`` without it.
     workspace_margin : share of each feature's training span a pose may lie outside.
+    branch : the wrist branch (wrist scheme only; default the model's).
 
     Returns
     -------
@@ -64,39 +89,26 @@ def solve_poses(model, robot: Robot, poses, *, refine: bool = False, steps: int 
     """
     poses = np.asarray(poses, dtype=float)
     x = pose_features(poses)
-    lo, hi = model.x_scaler_.lo, model.x_scaler_.hi
-    span = hi - lo
-    outside = np.any((x < lo - workspace_margin * span) | (x > hi + workspace_margin * span),
-                     axis=1)
-    q = model.predict(x)
-    learn = list(robot.learn)
+    outside = model.outside_workspace(x, workspace_margin)
+    if branch is not None and not hasattr(model, "branch"):
+        raise InputError(f"--branch is for the wrist scheme; this {model.scheme} model has "
+                         "one branch, that of its learned ranges")
+    q = model.predict(x) if branch is None else model.predict(x, branch=branch)
     target = poses[:, :3, 3]
-    full_pose = not robot.held
     if refine and (~outside).any():
         # a pose outside the learned workspace keeps its (flagged) guess
         inside = ~outside
-        qi = q[inside]
-        goal = poses[inside]
-        for _ in range(steps):
-            full = robot.full_joints(qi)
-            e = goal[:, :3, 3] - robot.position(full)
-            jac = robot.jacobian(full)
-            if full_pose:
-                t = robot.fk(full)
-                turn = rotation_residual(t[:, :3, :3], goal[:, :3, :3])
-                e = np.concatenate([e, ORIENTATION_LENGTH_M * turn], axis=1)
-                jac = np.concatenate([jac[:, :3, learn],
-                                      ORIENTATION_LENGTH_M * jac[:, 3:, learn]], axis=1)
-            else:
-                jac = jac[:, :3, learn]
-            jtj = np.einsum("nki,nkj->nij", jac, jac) + damping * np.eye(len(learn))
-            qi = qi + np.linalg.solve(jtj, np.einsum("nki,nk->ni", jac, e)[:, :, None])[:, :, 0]
-        q[inside] = qi
+        if hasattr(model, "refine"):
+            q[inside] = model.refine(x[inside], q[inside], steps)
+        else:
+            q[inside] = _gauss_newton(robot, q[inside], poses[inside], steps, damping)
     finite = np.all(np.isfinite(q), axis=1)
     reached = robot.fk(robot.full_joints(np.where(finite[:, None], q, 0.0)))
     err = np.where(finite, np.linalg.norm(target - reached[:, :3, 3], axis=1), np.inf)
     ori = np.where(finite, rotation_angles(poses, reached), np.inf)
-    rl, rh = robot.learn_ranges[:, 0], robot.learn_ranges[:, 1]
+    ranges = (model.joint_ranges(branch) if hasattr(model, "joint_ranges")
+              else robot.learn_ranges)
+    rl, rh = ranges[:, 0], ranges[:, 1]
     rspan = rh - rl
     out_of_range = np.any((q < rl - 1e-3 * rspan) | (q > rh + 1e-3 * rspan), axis=1)
     limit, limit_rad = (tol, tol_rad) if refine else (unrefined_tol, unrefined_tol_rad)

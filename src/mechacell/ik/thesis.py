@@ -51,8 +51,8 @@ def _tables() -> dict[str, _RobotResults]:
 
 
 def scheme_name(model) -> str:
-    """``sequential-base``, ``sequential-tcp`` or ``global`` for a fitted model."""
-    return "global" if model.scheme == "global" else f"sequential-{model.order}"
+    """``sequential-base``, ``sequential-tcp``, ``global`` or ``wrist`` for a fitted model."""
+    return model.scheme if model.scheme in ("global", "wrist") else f"sequential-{model.order}"
 
 
 def thesis_results(robot_ref: str, scheme: str) -> dict:

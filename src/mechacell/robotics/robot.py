@@ -18,8 +18,8 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Robot", "pose_features", "rotation_angles", "rpy_of", "rotation_to_quaternion",
-           "quaternion_to_rotation"]
+__all__ = ["Robot", "learning_every_joint", "pose_features", "poses_of_features",
+           "rotation_angles", "rpy_of", "rotation_to_quaternion", "quaternion_to_rotation"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,16 +114,20 @@ class Robot:
             t[..., :3, :3] = t[..., :3, :3] @ self.tool_rotation
         return t
 
-    def frames(self, q) -> np.ndarray:
-        """Every frame's transform, base first: (N, n+1, 4, 4); the last carries the tool."""
+    def frames(self, q, upto: int | None = None) -> np.ndarray:
+        """Every frame's transform, base first: (N, n+1, 4, 4); the last carries the tool.
+        With ``upto = k < n``: the frames 0..k only (N, k+1, 4, 4), no tool, from the
+        first k columns of ``q``."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
-        out = np.empty((q.shape[0], self.n_joints + 1, 4, 4))
+        count = self.n_joints if upto is None else min(int(upto), self.n_joints)
+        out = np.empty((q.shape[0], count + 1, 4, 4))
         t = np.broadcast_to(self.base, (q.shape[0], 4, 4)).copy()
         out[:, 0] = t
-        for k in range(self.n_joints):
+        for k in range(count):
             t = t @ self._link(k, q[:, k])
             out[:, k + 1] = t
-        out[:, -1] = self._with_tool(out[:, -1])
+        if count == self.n_joints:
+            out[:, -1] = self._with_tool(out[:, -1])
         return out
 
     def _link(self, k, qk):
@@ -193,10 +197,31 @@ class Robot:
         return t
 
 
+def learning_every_joint(robot: Robot) -> Robot:
+    """``robot`` with every joint learned: over its learned range where the file gives
+    one, else over its limits."""
+    from dataclasses import replace
+
+    ranges = np.array([robot.learn_ranges[robot.learn.index(j)] if j in robot.learn
+                       else robot.limits[j] for j in range(robot.n_joints)])
+    return replace(robot, learn=tuple(range(robot.n_joints)), learn_ranges=ranges,
+                   hold=np.zeros(0))
+
+
 def pose_features(t) -> np.ndarray:
     """Position [m] and 6D orientation of transforms (N, 4, 4) -> (N, 9)."""
     t = np.asarray(t)
     return np.concatenate([t[:, :3, 3], t[:, :3, 0], t[:, :3, 1]], axis=1)
+
+
+def poses_of_features(x) -> np.ndarray:
+    """Transforms (N, 4, 4) of pose features (N, 9): the inverse of :func:`pose_features`
+    (the third column is the cross product of the first two)."""
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    t = np.tile(np.eye(4), (x.shape[0], 1, 1))
+    t[:, :3, 3], t[:, :3, 0], t[:, :3, 1] = x[:, :3], x[:, 3:6], x[:, 6:9]
+    t[:, :3, 2] = np.cross(x[:, 3:6], x[:, 6:9])
+    return t
 
 
 def rotation_angles(a, b) -> np.ndarray:

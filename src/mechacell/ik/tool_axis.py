@@ -1,0 +1,95 @@
+"""Tool-axis freedom for milling: a spindle is symmetric about its axis, so a 5-axis tool
+pose (position and axis direction) leaves a 6-axis arm one free angle, the turn ``psi``
+about the tool's z axis. The choice keeps the arm away from its joint limits and its
+singularities.
+
+Every pose is tried at ``n_angles`` turns ``R Rz(psi)`` through the model (refined where
+asked); among the answers that are ``ok`` and clear of every joint limit by
+``clearance`` of its range, the one of largest manipulability ``|det J|`` (Yoshikawa's
+measure of the 6x6 geometric Jacobian, m^3 rad^3: zero at a singularity) is taken; where
+none is clear, the one farthest from its nearest limit. A pose with no ``ok`` turn at
+all keeps the asked orientation's answer, flagged with why.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, require_int
+from ..robotics.robot import Robot
+from .refine import Solutions, solve_poses
+
+__all__ = ["ToolAxisChoice", "solve_tool_axis_free", "limit_margin", "manipulability"]
+
+
+@dataclass(frozen=True)
+class ToolAxisChoice:
+    """The chosen turn per pose, its solutions and why it was chosen."""
+
+    solutions: Solutions
+    angle: np.ndarray           # (N,) [rad], the turn about the tool z from the asked pose
+    manipulability: np.ndarray  # (N,) |det J| at the chosen joints
+    limit_margin: np.ndarray    # (N,) the nearest joint limit, as a share of its range
+
+
+def manipulability(robot: Robot, q) -> np.ndarray:
+    """Yoshikawa's ``sqrt(det(J J^T))`` of the geometric Jacobian (N,) at joints (N, n)."""
+    jac = robot.jacobian(q)
+    return np.sqrt(np.abs(np.linalg.det(np.einsum("nij,nkj->nik", jac, jac))))
+
+
+def limit_margin(robot: Robot, q) -> np.ndarray:
+    """(N,) the distance to the nearest joint limit, as a share of that joint's range
+    (0.5: every joint mid-range; 0 or below: on or past a limit)."""
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    return np.min(np.minimum(q - lo, hi - q) / (hi - lo), axis=1)
+
+
+def solve_tool_axis_free(model, robot: Robot, poses, *, n_angles: int = 180,
+                         clearance: float = 0.05, **solve) -> ToolAxisChoice:
+    """IK for 5-axis tool poses: the asked position and tool z axis, the turn free.
+
+    Parameters
+    ----------
+    model, robot : a trained model of a robot that learns every joint, and that robot.
+    poses : (N, 4, 4) tool poses; only their position and z axis are binding.
+    n_angles : turns tried per pose, evenly over one turn (>= 4).
+    clearance : share of each joint's range an answer must keep from its limits to be
+        judged by manipulability alone.
+    **solve : passed to :func:`~mechacell.ik.refine.solve_poses` (``refine``, tolerances,
+        ``branch``).
+
+    Returns
+    -------
+    ToolAxisChoice
+    """
+    n_angles = require_int("n_angles", n_angles, low=4)
+    if robot.held:
+        held = ", ".join(f"J{j + 1}" for j in robot.held)
+        raise InputError(f"the tool-axis freedom needs a model of every joint; this one "
+                         f"holds {held} (ik train --all-joints)")
+    poses = np.asarray(poses, dtype=float)
+    n = poses.shape[0]
+    psi = np.arange(n_angles) * (2 * np.pi / n_angles)
+    c, s = np.cos(psi), np.sin(psi)
+    turn = np.zeros((n_angles, 3, 3))
+    turn[:, 0, 0], turn[:, 0, 1], turn[:, 1, 0], turn[:, 1, 1], turn[:, 2, 2] = c, -s, s, c, 1
+    tried = np.repeat(poses, n_angles, axis=0)
+    tried[:, :3, :3] = np.einsum("nij,njk->nik", tried[:, :3, :3], np.tile(turn, (n, 1, 1)))
+    sol = solve_poses(model, robot, tried, **solve)
+    q_all = robot.full_joints(np.where(np.isfinite(sol.q), sol.q, 0.0))
+    margin = limit_margin(robot, q_all).reshape(n, n_angles)
+    manip = manipulability(robot, q_all).reshape(n, n_angles)
+    ok = sol.ok.reshape(n, n_angles)
+    clear = ok & (margin >= clearance)
+    score = np.where(clear, manip, -np.inf)
+    fallback = np.where(ok, margin, -np.inf)
+    pick = np.where(clear.any(axis=1), np.argmax(score, axis=1), np.argmax(fallback, axis=1))
+    pick = np.where(ok.any(axis=1), pick, 0)
+    rows = np.arange(n) * n_angles + pick
+    chosen = Solutions(sol.q[rows], sol.position_error[rows], sol.ok[rows],
+                       [sol.reason[i] for i in rows], sol.orientation_error[rows])
+    return ToolAxisChoice(chosen, psi[pick], manip[np.arange(n), pick],
+                          margin[np.arange(n), pick])

@@ -1,0 +1,186 @@
+"""Learned J1-J3 on the wrist centre, J4-J6 in closed form: the IK of a 6-axis arm with a
+spherical wrist (:mod:`mechacell.robotics.wrist`).
+
+The arm's networks (the thesis's sequential chain, or the global net) map the wrist
+centre, 3 numbers, to J1-J3; the wrist then makes the asked orientation exactly from the
+J1-J3 it is given. So the orientation is right to rounding whatever the networks' error,
+and the position misses by the wrist centre's error alone. Measured against the
+thesis's sequential scheme extended to all six joints (nine pose features in, one network
+per joint) on the IRB140 in ``docs/ik.md``.
+
+Branches: the learned ranges of J1-J3 hold one shoulder/elbow branch (the data set's);
+the wrist has two (:data:`~mechacell.robotics.wrist.BRANCHES`), both available from one
+model, the trained one by default. An answer never changes branch unless asked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ..errors import InputError
+from ..robotics.branches import arm_signs, branch_text, parse_branch
+from ..robotics.robot import Robot, learning_every_joint, poses_of_features
+from ..robotics.wrist import spherical_wrist
+from .dataset import IKDataset
+from .models import outside_span
+
+__all__ = ["WristIK", "wrist_robot"]
+
+
+def wrist_robot(robot: Robot, branch: str = "wrist+") -> Robot:
+    """``robot`` learning all six joints: J1-J3 over their learned ranges (the limits for
+    any the file holds), J4-J6 over the ranges the closed form returns on ``branch``."""
+    wrist = spherical_wrist(robot)
+    whole = learning_every_joint(robot)
+    return replace(whole, learn_ranges=np.vstack([whole.learn_ranges[:3],
+                                                  wrist.ranges(branch)]))
+
+
+class WristIK:
+    """Learned J1-J3 (``arm``, a 3-joint :class:`SequentialIK` or :class:`GlobalIK`) on the
+    wrist centre, J4-J6 in closed form.
+
+    Parameters
+    ----------
+    robot : the robot (six joints, spherical wrist); its J1-J3 learned ranges are the arm's.
+    arm : the untrained 3-joint model of J1-J3.
+    branch : the branch (:mod:`mechacell.robotics.branches`) of the data set and of the
+        default answer; a shoulder or elbow left out is the one most of the learned
+        ranges hold, a wrist left out ``wrist+``.
+    """
+
+    scheme = "wrist"
+    #: J4 and J6 come back in a window of one turn (see :mod:`~mechacell.robotics.wrist`)
+    turn_joints = (3, 5)
+
+    def __init__(self, robot: Robot, arm, branch: str = "wrist+"):
+        asked = parse_branch(branch)
+        self.robot = wrist_robot(robot, branch_text({"wrist": asked.get("wrist", 1)}))
+        self.wrist = spherical_wrist(self.robot)
+        self.arm = arm
+        if "shoulder" not in asked or "elbow" not in asked:
+            for part, sign in zip(("shoulder", "elbow"), self._majority(), strict=True):
+                asked.setdefault(part, sign)
+        asked.setdefault("wrist", 1)
+        self.signs = asked
+        self.branch = branch_text(asked)
+
+    def _majority(self) -> tuple[int, int]:
+        """The shoulder and elbow branch most of the learned J1-J3 ranges hold."""
+        rb = self.robot
+        q = np.random.default_rng(0).uniform(rb.learn_ranges[:3, 0], rb.learn_ranges[:3, 1],
+                                             (4000, 3))
+        shoulder, elbow = arm_signs(self.wrist, q)
+        return (1 if np.mean(shoulder >= 0) >= 0.5 else -1,
+                1 if np.mean(elbow >= 0) >= 0.5 else -1)
+
+    def on_branch(self, q) -> np.ndarray:
+        """(N,) bool: joint vectors (N, 6) on the model's shoulder and elbow branch (its
+        data set's rule; the wrist's side is set by the ranges)."""
+        shoulder, elbow = arm_signs(self.wrist, np.asarray(q)[:, :3])
+        return (shoulder == self.signs["shoulder"]) & (elbow == self.signs["elbow"])
+
+    def _wrist_branch(self, branch: str | None) -> str:
+        """The wrist part of an asked branch; a shoulder or elbow other than the model's
+        is refused (those need another model, trained on that branch)."""
+        if branch is None:
+            return branch_text({"wrist": self.signs["wrist"]})
+        asked = parse_branch(branch)
+        for part in ("shoulder", "elbow"):
+            if part in asked and asked[part] != self.signs[part]:
+                raise InputError(f"this model learned the {self.branch} branch; the "
+                                 f"{branch_text({part: asked[part]})} {part} needs a model "
+                                 f"trained on it (ik train --branch)")
+        return branch_text({"wrist": asked.get("wrist", self.signs["wrist"])})
+
+    @property
+    def layers(self):
+        return self.arm.layers
+
+    @property
+    def config(self):
+        return self.arm.config
+
+    def _arm_features(self, poses) -> np.ndarray:
+        """The arm networks' inputs: the wrist centre in cylinder coordinates about the J1
+        axis (azimuth from the middle of J1's range, radius, height), in which J1 is the
+        azimuth less a smooth offset: the Cartesian centre would make the networks learn
+        an arctangent, which they fit to millimetres only (measured on the IRB140)."""
+        base = self.robot.base
+        c = (self.wrist.centre(poses) - base[:3, 3]) @ base[:3, :3]
+        if self.robot.prismatic[0]:
+            return c
+        ahead = np.mean(self.robot.learn_ranges[0]) + self.robot.theta_offset[0]
+        if self.signs["shoulder"] < 0:
+            ahead += np.pi
+        azimuth = np.angle(np.exp(1j * (np.arctan2(c[:, 1], c[:, 0]) - ahead)))
+        return np.column_stack([azimuth, np.hypot(c[:, 0], c[:, 1]), c[:, 2]])
+
+    def _arm_dataset(self, dataset: IKDataset) -> IKDataset:
+        return IKDataset(dataset.q[:, :3], self._arm_features(poses_of_features(dataset.x)),
+                         dataset.train, dataset.val, dataset.test, dataset.meta)
+
+    def fit(self, dataset: IKDataset, progress=None):
+        """Train the arm's networks on the wrist centres of ``dataset`` (six joints)."""
+        if dataset.q.shape[1] != 6:
+            raise InputError(f"the wrist scheme needs a data set of all six joints, got "
+                             f"{dataset.q.shape[1]}")
+        self.arm.fit(self._arm_dataset(dataset), progress=progress)
+        self.n_joints_ = 6
+        return self
+
+    def predict(self, x, branch: str | None = None) -> np.ndarray:
+        """All six joints [rad] for pose features ``x`` (N, 9); NaN wrist joints where the
+        wrist cannot make the orientation."""
+        poses = poses_of_features(x)
+        q_arm = self.arm.predict(self._arm_features(poses))
+        return self._with_wrist(q_arm, poses, branch)
+
+    def _with_wrist(self, q_arm, poses, branch):
+        q_wrist, _ = self.wrist.solve(q_arm, poses[:, :3, :3], self._wrist_branch(branch))
+        return np.column_stack([q_arm, q_wrist])
+
+    def refine(self, x, q, steps: int, damping: float = 1e-12) -> np.ndarray:
+        """Newton steps on J1-J3 toward the wrist centre from ``q`` (N, 6), then the
+        wrist again: the full pose, exact to rounding in two or three steps, and on the
+        branch of ``q``'s wrist (the sign of ``sin(theta_5)``)."""
+        poses = poses_of_features(x)
+        goal = self.wrist.centre(poses)
+        q_arm = q[:, :3].copy()
+        for _ in range(steps):
+            pc, jac = self.wrist.centre_jacobian(q_arm)
+            miss = goal - pc
+            if np.all(np.abs(miss) < 1e-13):    # converged to rounding: stop early
+                break
+            jtj = np.einsum("nki,nkj->nij", jac, jac) + damping * np.eye(3)
+            g = np.einsum("nki,nk->ni", jac, miss)
+            q_arm = q_arm + np.linalg.solve(jtj, g[:, :, None])[:, :, 0]
+        side = np.sin(q[:, 4] + self.robot.theta_offset[4]) >= 0   # NaN: False
+        side[np.isnan(q[:, 4])] = self.signs["wrist"] > 0
+        out = np.empty_like(q)
+        for branch, rows in (("wrist+", side), ("wrist-", ~side)):
+            if rows.any():
+                out[rows] = self._with_wrist(q_arm[rows], poses[rows], branch)
+        return out
+
+    def branches(self) -> list[str]:
+        """Every branch this model answers on (its shoulder and elbow, both wrists)."""
+        return [self.branch_of(w) for w in ("wrist+", "wrist-")]
+
+    def branch_of(self, branch: str) -> str:
+        """The whole branch an asked one means for this model (``wrist-`` ->
+        ``front,elbow+,wrist-``)."""
+        wrist = parse_branch(self._wrist_branch(branch))["wrist"]
+        return branch_text(self.signs | {"wrist": wrist})
+
+    def joint_ranges(self, branch: str | None = None) -> np.ndarray:
+        """(6, 2) ranges of the answers on ``branch``: J1-J3 learned, J4-J6 the wrist's."""
+        return np.vstack([self.robot.learn_ranges[:3],
+                          self.wrist.ranges(self._wrist_branch(branch))])
+
+    def outside_workspace(self, x, margin: float) -> np.ndarray:
+        """(N,) bool: poses whose wrist centre lies outside the arm's learned workspace."""
+        return outside_span(self.arm.x_scaler_, self._arm_features(poses_of_features(x)),
+                            margin)
