@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from mechacell.ik import make_dataset
-from mechacell.ik.api import build_model
+from mechacell.ik.api import build_model, dataset_for
 from mechacell.ik.persist import load_model
 from mechacell.ik.refine import solve_poses
 from mechacell.ik.training import TrainConfig
@@ -94,7 +94,7 @@ def full_pose(name, args):
     t0 = time.perf_counter()
     model = build_model("wrist", 6, "20,20,20", TrainConfig(epochs=args.full_pose_epochs),
                         robot=learning_every_joint(rb))
-    model.fit(make_dataset(model.robot, 10_000, 0, keep=model.on_branch))
+    model.fit(dataset_for(model, rb, 10_000, 0))
     w_train = time.perf_counter() - t0
     rw = model.robot
     q = np.random.default_rng(2).uniform(rw.learn_ranges[:, 0], rw.learn_ranges[:, 1],

@@ -58,6 +58,26 @@ def test_metrics_closed_forms():
     assert ga_cost(bad, m) == PENALTY_COST
 
 
+def test_the_lm_jacobian_is_the_networks_derivative():
+    """The in-place per-sample Jacobian of the LM training against central differences of
+    the network's output in its flat parameters (two outputs, three layers)."""
+    from mechacell.ik.training import _forward_acts, _init, _jacobian
+
+    rng = np.random.default_rng(0)
+    net = _init([4, 6, 5, 2], rng)
+    x = rng.normal(size=(7, 4))
+    w = net.flat()
+    h = 1e-6
+    for k in range(2):
+        jac = _jacobian(net, _forward_acts(net, x), k)
+        fd = np.empty_like(jac)
+        for p in range(w.size):
+            e = np.zeros_like(w)
+            e[p] = h
+            fd[:, p] = (net.with_flat(w + e)(x)[:, k] - net.with_flat(w - e)(x)[:, k]) / (2 * h)
+        np.testing.assert_allclose(jac, fd, atol=1e-8)
+
+
 def test_sequential_learns_and_chains(seq_model, data, robot):
     x, q = data.part("test")
     m = joint_metrics(seq_model.predict(x), q)

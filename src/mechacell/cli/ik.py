@@ -86,11 +86,11 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     from ..ik.api import (
         baseline_layers,
         build_model,
+        dataset_for,
         default_scheme,
         evaluate_model,
         trajectory_summary,
     )
-    from ..ik.dataset import make_dataset
     from ..ik.persist import save_model
     from ..ik.training import TrainConfig
     from ..io.files import new_file
@@ -117,7 +117,7 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
                         teacher=teacher, robot=rb, branch=branch or "wrist+")
     if scheme == "wrist":
         rb = model.robot
-    ds = make_dataset(rb, n=n, seed=seed, keep=getattr(model, "on_branch", None))
+    ds = dataset_for(model, rb, n=n, seed=seed)
     search_report = None
     if search is not None:
         from ..ik.search import run_search
@@ -216,14 +216,12 @@ def _load(model_path: Path):
 def eval_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
              json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """Test-set and trajectory errors of a model, beside the thesis's (Tables 16-17, 20-21)."""
-    from ..ik.api import evaluate_model
-    from ..ik.dataset import make_dataset
+    from ..ik.api import dataset_for, evaluate_model
     from ..ik.thesis import scheme_name, side_by_side, thesis_results
 
     model, meta, rb = _load(model_path)
     d = meta["dataset"]
-    ds = make_dataset(rb, n=d["n"], seed=d["seed"], split=tuple(d["split"]),
-                      keep=getattr(model, "on_branch", None))
+    ds = dataset_for(model, rb, n=d["n"], seed=d["seed"], split=tuple(d["split"]))
     m = evaluate_model(model, rb, ds)
     scheme = scheme_name(model)
     thesis = thesis_results(d.get("robot_ref", ""), scheme)

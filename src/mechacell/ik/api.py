@@ -5,13 +5,13 @@ from __future__ import annotations
 from ..errors import InputError
 from ..robotics.robot import Robot, pose_features
 from ..robotics.trajectories import validation_trajectories
-from .dataset import IKDataset
+from .dataset import SPLIT, IKDataset, make_dataset
 from .metrics import cartesian_metrics, joint_metrics
 from .models import GlobalIK, SequentialIK, parse_layers
 from .training import TrainConfig
 
-__all__ = ["SCHEMES", "DEFAULT_LAYERS", "baseline_layers", "build_model", "default_scheme",
-           "evaluate_model"]
+__all__ = ["SCHEMES", "DEFAULT_LAYERS", "baseline_layers", "build_model", "dataset_for",
+           "default_scheme", "evaluate_model"]
 
 SCHEMES = ("sequential-base", "sequential-tcp", "global", "wrist")
 #: Small networks that Levenberg-Marquardt trains to ~1e-5 rad (see ik/training.py).
@@ -52,6 +52,13 @@ def build_model(scheme: str, n_joints: int, layers: str | None = None,
         return GlobalIK(parse_layers(layers or DEFAULT_LAYERS["global"], 1)[0], config)
     return SequentialIK(parse_layers(layers or DEFAULT_LAYERS["sequential"], n_joints),
                         order=scheme.split("-")[1], teacher=teacher, config=config)
+
+
+def dataset_for(model, robot: Robot, n: int = 10_000, seed: int = 0, split=SPLIT) -> IKDataset:
+    """The data set ``model`` trains on: ``robot``'s learned ranges, or for the wrist
+    scheme its own (J1-J3 a little wider, one branch)."""
+    return make_dataset(getattr(model, "data_robot", robot), n=n, seed=seed, split=split,
+                        keep=getattr(model, "on_branch", None))
 
 
 def evaluate_model(model, robot: Robot, dataset: IKDataset | None = None,

@@ -134,6 +134,7 @@ def save_model(model, path: str | Path, *, robot_toml: str, robot_sha256: str,
     arrays: dict = {}
     if model.scheme == "wrist":
         part = {"scheme": "wrist", "branch": model.branch, "n_joints": model.n_joints_,
+                "arm_ranges": model.robot.learn_ranges[:3].tolist(),
                 "arm": _pack_model(model.arm, arrays, "arm_"),
                 "layers": model.layers, "config": vars(model.config)}
     else:
@@ -161,9 +162,12 @@ def load_model(path: str | Path, *, robot_sha256: str | None = None):
         if meta["scheme"] == "wrist":
             from .wrist_ik import WristIK
 
+            rb = model_robot(meta, str(path))    # learning the data set's wider ranges
+            rb = replace(rb, learn_ranges=np.vstack([meta["arm_ranges"],
+                                                     rb.learn_ranges[3:]]))
             arm = _unpack_model(meta["arm"], z, "arm_")
-            _check_model(path, arm, n_features=3)
-            model = WristIK(model_robot(meta, str(path)), arm, meta["branch"])
+            _check_model(path, arm, n_features=WristIK.n_arm_features(rb))
+            model = WristIK(rb, arm, meta["branch"])
             model.n_joints_ = meta["n_joints"]
         else:
             model = _unpack_model(meta, z)

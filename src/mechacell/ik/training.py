@@ -96,24 +96,48 @@ def _forward_acts(net: MLPWeights, x):
     return acts
 
 
-def _jacobian(net: MLPWeights, acts, n_out_index=0):
-    """d output / d parameters for every sample (N, P), by back-propagating per sample."""
+def _jacobian(net: MLPWeights, acts, n_out_index=0, out=None):
+    """d output / d parameters for every sample (N, P), by back-propagating per sample,
+    written in place into ``out`` (N, P) when given (in :meth:`MLPWeights.flat` order)."""
     n = acts[0].shape[0]
-    cols = []
+    if out is None:
+        out = np.empty((n, net.n_params))
     delta = np.zeros((n, net.layers[-1][0].shape[0]))
     delta[:, n_out_index] = 1.0
+    ends = np.cumsum([w.size + b.size for w, b in net.layers])
     for i in range(len(net.layers) - 1, -1, -1):
-        w, _ = net.layers[i]
+        w, b = net.layers[i]
         a = acts[i]
-        cols.append(np.concatenate([(delta[:, :, None] * a[:, None, :]).reshape(n, -1), delta],
-                                   axis=1))
+        start = ends[i] - w.size - b.size
+        block = out[:, start:start + w.size]
+        block.shape = (n, w.shape[0], w.shape[1])   # a view (raises rather than copy)
+        np.multiply(delta[:, :, None], a[:, None, :], out=block)
+        out[:, start + w.size:ends[i]] = delta
         if i > 0:
             delta = (delta @ w) * (1.0 - acts[i] ** 2)
-    return np.concatenate(cols[::-1], axis=1)
+    return out
+
+
+def _damped_step(a, diag, mu, g):
+    """The LM step ``(A + mu diag(A)) \\ g`` by Cholesky: the damped Gauss-Newton matrix
+    is symmetric positive definite, and a Cholesky factor costs half a general solve
+    (numpy's, measured faster here than scipy's ``cho_factor``); ``None`` where it is not
+    positive definite numerically, so the caller raises mu."""
+    from scipy.linalg import solve_triangular
+
+    damped = a.copy()
+    damped[np.diag_indices_from(damped)] += mu * diag
+    try:
+        low = np.linalg.cholesky(damped)
+    except np.linalg.LinAlgError:
+        return None
+    y = solve_triangular(low, g, lower=True, check_finite=False)
+    return solve_triangular(low.T, y, lower=False, check_finite=False)
 
 
 def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report):
     n_out = y_tr.shape[1]
+    n = x_tr.shape[0]
     w = net.flat()
     acts = _forward_acts(net, x_tr)
     r = (acts[-1] - y_tr).ravel(order="F")
@@ -121,17 +145,18 @@ def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report):
     mu = 1e-2
     best = (math.inf, w.copy(), 0)
     history = []
+    jac = np.empty((n * n_out, w.size))
     for it in range(cfg.epochs):
         cur = net.with_flat(w)
-        jac = np.concatenate([_jacobian(cur, acts, k) for k in range(n_out)], axis=0)
+        for k in range(n_out):
+            _jacobian(cur, acts, k, out=jac[k * n:(k + 1) * n])
         a = jac.T @ jac
         g = jac.T @ r
         diag = np.diag(a).copy() + 1e-9
         improved = False
         while mu < 1e10:
-            try:
-                step = np.linalg.solve(a + mu * np.diag(diag), g)
-            except np.linalg.LinAlgError:
+            step = _damped_step(a, diag, mu, g)
+            if step is None:
                 mu *= 4
                 continue
             w2 = w - step

@@ -55,6 +55,12 @@ class WristIK:
     #: J4 and J6 come back in a window of one turn (see :mod:`~mechacell.robotics.wrist`)
     turn_joints = (3, 5)
 
+    #: the share of each J1-J3 range the data set reaches beyond it on either side (within
+    #: the limits): networks fit worst at the edge of their data, so the learned ranges'
+    #: edges are kept inside it. On the IRB140 (10,000 samples, 300 LM iterations) the net
+    #: alone misses by p99 0.04 mm with it, 0.4-0.8 mm without.
+    data_margin = 0.1
+
     def __init__(self, robot: Robot, arm, branch: str = "wrist+"):
         asked = parse_branch(branch)
         self.robot = wrist_robot(robot, branch_text({"wrist": asked.get("wrist", 1)}))
@@ -75,6 +81,17 @@ class WristIK:
         shoulder, elbow = arm_signs(self.wrist, q)
         return (1 if np.mean(shoulder >= 0) >= 0.5 else -1,
                 1 if np.mean(elbow >= 0) >= 0.5 else -1)
+
+    @property
+    def data_robot(self) -> Robot:
+        """The robot whose ranges the data set is drawn in: J1-J3 widened by
+        :attr:`data_margin` (within the limits), J4-J6 the wrist's."""
+        rb = self.robot
+        r = rb.learn_ranges.copy()
+        span = r[:3, 1] - r[:3, 0]
+        r[:3, 0] = np.maximum(r[:3, 0] - self.data_margin * span, rb.limits[:3, 0])
+        r[:3, 1] = np.minimum(r[:3, 1] + self.data_margin * span, rb.limits[:3, 1])
+        return replace(rb, learn_ranges=r)
 
     def on_branch(self, q) -> np.ndarray:
         """(N,) bool: joint vectors (N, 6) on the model's shoulder and elbow branch (its
@@ -103,20 +120,39 @@ class WristIK:
     def config(self):
         return self.arm.config
 
+    @staticmethod
+    def n_arm_features(robot: Robot) -> int:
+        """How many inputs the arm's networks read (3 where J1 slides, else 5)."""
+        return 3 if robot.prismatic[0] else 5
+
     def _arm_features(self, poses) -> np.ndarray:
-        """The arm networks' inputs: the wrist centre in cylinder coordinates about the J1
-        axis (azimuth from the middle of J1's range, radius, height), in which J1 is the
-        azimuth less a smooth offset: the Cartesian centre would make the networks learn
-        an arctangent, which they fit to millimetres only (measured on the IRB140)."""
+        """The arm networks' inputs, from the wrist centre ``c`` in the DH base frame:
+        the azimuth about the J1 axis (from the middle of J1's range, so it does not wrap),
+        the radius and height (cylinder coordinates: J1 is the azimuth less a smooth
+        offset), and the distance and elevation of ``c`` from the shoulder (frame 1's
+        origin on the J2 axis, placed at the azimuth), where J3 is nearly a function of the
+        distance alone (the law of cosines) and J2 of the elevation less it.
+
+        Measured on the IRB140 (10,000 samples, 300 LM iterations, 1000 random poses on
+        the branch), the net alone's p99 position error: Cartesian ``c`` about 13 mm
+        (J1 is an arctangent of it), cylinder coordinates 0.8 mm, these five 0.04 mm
+        (with :attr:`data_margin`; 0.4 mm without)."""
         base = self.robot.base
         c = (self.wrist.centre(poses) - base[:3, 3]) @ base[:3, :3]
         if self.robot.prismatic[0]:
             return c
-        ahead = np.mean(self.robot.learn_ranges[0]) + self.robot.theta_offset[0]
+        middle = np.mean(self.robot.learn_ranges[0])
+        ahead = middle + self.robot.theta_offset[0]
         if self.signs["shoulder"] < 0:
             ahead += np.pi
         azimuth = np.angle(np.exp(1j * (np.arctan2(c[:, 1], c[:, 0]) - ahead)))
-        return np.column_stack([azimuth, np.hypot(c[:, 0], c[:, 1]), c[:, 2]])
+        f1 = self.robot.frames((azimuth + middle)[:, None], upto=1)
+        shoulder = (f1[:, 1, :3, 3] - base[:3, 3]) @ base[:3, :3]
+        forward = (f1[:, 1, :3, 0] @ base[:3, :3]) * self.signs["shoulder"]
+        v = c - shoulder
+        elevation = np.arctan2(v[:, 2], np.einsum("ni,ni->n", v, forward))
+        return np.column_stack([azimuth, np.hypot(c[:, 0], c[:, 1]), c[:, 2],
+                                np.linalg.norm(v, axis=1), elevation])
 
     def _arm_dataset(self, dataset: IKDataset) -> IKDataset:
         return IKDataset(dataset.q[:, :3], self._arm_features(poses_of_features(dataset.x)),

@@ -145,7 +145,12 @@ class SphericalWrist:
         mz = m[:, :, 2]
         cos5 = (np.cos(al4) * np.cos(al5) - mz[:, 2]) / (np.sin(al4) * np.sin(al5))
         reach = np.abs(cos5) <= 1.0 + 1e-9
-        t5 = sign * np.arccos(np.clip(cos5, -1.0, 1.0))
+        if abs(np.cos(al4)) < 1e-12 and abs(np.cos(al5)) < 1e-12:
+            # orthogonal wrist: |sin t5| = |m_xy| too, and atan2 keeps every digit near
+            # the singularity, where arccos loses half of them
+            t5 = np.arctan2(sign * np.hypot(mz[:, 0], mz[:, 1]), cos5)
+        else:
+            t5 = sign * np.arccos(np.clip(cos5, -1.0, 1.0))
         # w = Rx(al4) Rz(t5) Rx(al5) e_z: where Rz(t4) must take it
         wx = np.sin(t5) * np.sin(al5)
         wy = -np.cos(al4) * np.cos(t5) * np.sin(al5) - np.sin(al4) * np.cos(al5)
