@@ -6,6 +6,15 @@ Levenberg-Marquardt (MATLAB's ``trainlm``) is the default for networks up to
 1e-5 rad where first-order and quasi-Newton methods stall near 1e-3 rad on the same net
 (measured on the IRB140 J3 network: L-BFGS 1.7e-3 rad after 1000 iterations, LM 8e-5 rad
 after 400). Larger networks fall back to L-BFGS (torch) after an Adam warm start.
+
+Cost of one LM iteration (the IRB140's default J1-J3 training, 7000 samples, 20-20-20
+networks, about 1100 weights): the Gauss-Newton matrix ``J^T J`` (BLAS syrk), the damped
+solves (1.6 per iteration) and building ``J`` took about 35 %, 36 % and 22 %. The solve
+is a Cholesky factor and ``J`` is written in place: the default training (10,000 poses,
+1000 iterations) took 274 s against 412 s before, one sitting on 2 cores, at test RMSE
+1.8e-5 against 1.4e-5 rad (rounding sends LM on another path; one seed). Forming
+``J^T J`` in float32 halves it again (207 s) at 1.8e-5 rad, and is not used: it is not
+the same arithmetic.
 """
 
 from __future__ import annotations
