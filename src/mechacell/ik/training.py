@@ -13,8 +13,8 @@ solves (1.6 per iteration) and building ``J`` took about 35 %, 36 % and 22 %. Th
 is a Cholesky factor and ``J`` is written in place: the default training (10,000 poses,
 1000 iterations) took 274 s against 412 s before, one sitting on 2 cores, at test RMSE
 1.8e-5 against 1.4e-5 rad (rounding sends LM on another path; one seed). Forming
-``J^T J`` in float32 halves it again (207 s) at 1.8e-5 rad, and is not used: it is not
-the same arithmetic.
+``J^T J`` in float32 halves it again (207 s, 1.8e-5 rad on that seed); not adopted: one
+seed is too little evidence that single precision keeps LM's 1e-5 rad elsewhere.
 """
 
 from __future__ import annotations
