@@ -146,7 +146,10 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     if json_out:
         print_json(summary)
         return
-    console.print(f"wrote {out}: test RMSE {summary['test']['rmse_rad']:.3g} rad, trajectory "
+    learned = f"J{rb.learn[0] + 1}-J{rb.learn[-1] + 1}"
+    console.print(f"wrote {out} ({scheme} scheme, {learned}"
+                  + (f", {summary['branch']}" if summary["branch"] else "")
+                  + f"): test RMSE {summary['test']['rmse_rad']:.3g} rad, trajectory "
                   f"MAE {summary['trajectories']['mae_mm_min']:.4f}-"
                   f"{summary['trajectories']['mae_mm_max']:.4f} mm")
 
