@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import InputError, require_int
 from ..robotics.robot import Robot
+from ..robotics.wrist import rotations_z
 from .refine import Solutions, solve_poses
 
 __all__ = ["ToolAxisChoice", "solve_tool_axis_free", "limit_margin", "manipulability"]
@@ -73,9 +74,7 @@ def solve_tool_axis_free(model, robot: Robot, poses, *, n_angles: int = 180,
     poses = np.asarray(poses, dtype=float)
     n = poses.shape[0]
     psi = np.arange(n_angles) * (2 * np.pi / n_angles)
-    c, s = np.cos(psi), np.sin(psi)
-    turn = np.zeros((n_angles, 3, 3))
-    turn[:, 0, 0], turn[:, 0, 1], turn[:, 1, 0], turn[:, 1, 1], turn[:, 2, 2] = c, -s, s, c, 1
+    turn = rotations_z(psi)
     tried = np.repeat(poses, n_angles, axis=0)
     tried[:, :3, :3] = np.einsum("nij,njk->nik", tried[:, :3, :3], np.tile(turn, (n, 1, 1)))
     sol = solve_poses(model, robot, tried, **solve)

@@ -28,7 +28,7 @@ import numpy as np
 from ..errors import InputError
 from .robot import Robot
 
-__all__ = ["BRANCHES", "SphericalWrist", "spherical_wrist", "has_spherical_wrist"]
+__all__ = ["BRANCHES", "SphericalWrist", "spherical_wrist", "has_spherical_wrist", "rotations_z"]
 
 #: the wrist's branch names, by the side of the singularity ``sin(theta_5) = 0``
 BRANCHES = {"wrist+": 1, "wrist-": -1}
@@ -60,8 +60,8 @@ def _rx(alpha):
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
-def _rz(theta):
-    """(N, 3, 3) rotations about z."""
+def rotations_z(theta):
+    """(N, 3, 3) rotations about z by the angles ``theta`` (N,)."""
     c, s = np.cos(theta), np.sin(theta)
     r = np.zeros((theta.size, 3, 3))
     r[:, 0, 0], r[:, 0, 1], r[:, 1, 0], r[:, 1, 1], r[:, 2, 2] = c, -s, s, c, 1.0
@@ -157,7 +157,7 @@ class SphericalWrist:
         singular = np.hypot(wx, wy) < 1e-6
         t4 = np.where(singular, rb.theta_offset[3],
                       np.arctan2(mz[:, 1], mz[:, 0]) - np.arctan2(wy, wx))
-        first = _rz(t4) @ _rx(al4) @ _rz(t5) @ _rx(al5)
+        first = rotations_z(t4) @ _rx(al4) @ rotations_z(t5) @ _rx(al5)
         rest = np.einsum("nji,njk->nik", first, m)
         t6 = np.arctan2(rest[:, 1, 0], rest[:, 0, 0])
         qw = np.column_stack([t4, t5, t6]) - rb.theta_offset[3:]
