@@ -72,7 +72,8 @@ from .layout import (
     SENS_RES,
 )
 
-__all__ = ["run_loop", "ACT_FLAG_DAC", "ACT_FLAG_RANGE", "ACT_FLAG_CURRENT", "DIVERGE_LIMIT"]
+__all__ = ["run_loop", "sense_phase", "dac_phase", "log_phase", "actuator_substep",
+           "ACT_FLAG_DAC", "ACT_FLAG_RANGE", "ACT_FLAG_CURRENT", "DIVERGE_LIMIT"]
 
 ACT_FLAG_RANGE = FLAG_RANGE
 ACT_FLAG_CURRENT = FLAG_CURRENT
@@ -127,7 +128,7 @@ def _pi_chain(p, s, a, v):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _actuator(p, s, a, cmd, h):
+def actuator_substep(p, s, a, cmd, h):
     """One sub-step of actuator chain ``a`` (rows of ``p``, ``s``; :mod:`.layout`); returns
     (voltage into the plant, flags). Scalars only: array views per sub-step cost more
     than the maths."""
@@ -158,6 +159,52 @@ def _actuator(p, s, a, cmd, h):
             out += p[a, CREEP_GAIN + i] * s[a, S_CREEP + i]
         v = out
     return v, flags
+
+
+@njit(cache=True, nogil=True)
+def sense_phase(k, y, sens_p, noise, bus, log_meas):
+    """Phase 1 of sample ``k``: each sensor reads its plant output (noise, resolution,
+    ADC) onto the controller bus and the log."""
+    for s in range(sens_p.shape[0]):
+        val = y[int(sens_p[s, SENS_OUTPUT])]
+        val += noise[k, s]
+        res = sens_p[s, SENS_RES]
+        if res > 0.0:
+            val = res * math.floor(val / res + 0.5)
+        g = sens_p[s, SENS_GAIN]
+        if sens_p[s, SENS_ADC_STEP] > 0.0 or not math.isinf(sens_p[s, SENS_ADC_LO]):
+            val = _quantise(val * g, sens_p[s, SENS_ADC_STEP], sens_p[s, SENS_ADC_LO],
+                            sens_p[s, SENS_ADC_HI]) / g
+        bus[s] = val
+        log_meas[k, s] = val
+
+
+@njit(cache=True, nogil=True)
+def dac_phase(k, bus, outputs, act_p, delay, dac, dac_prev, act_flags, log_dac):
+    """Phase 3 of sample ``k``: each DAC command clipped, quantised and held (one sample
+    late with ``delay``)."""
+    for a in range(act_p.shape[0]):
+        raw = bus[outputs[a]]
+        q = _quantise(raw, act_p[a, DAC_STEP], act_p[a, DAC_LO], act_p[a, DAC_HI])
+        if raw > act_p[a, DAC_HI] or raw < act_p[a, DAC_LO]:
+            act_flags[k, a] |= ACT_FLAG_DAC
+        if delay:
+            dac[a] = dac_prev[a]
+            dac_prev[a] = q
+        else:
+            dac[a] = q
+        log_dac[k, a] = dac[a]
+
+
+@njit(cache=True, nogil=True)
+def log_phase(k, y, amp_v, stack, log_y, log_amp, log_stack):
+    """What sample ``k`` logs before the plant moves on: outputs, amplifier and stack
+    voltages."""
+    for i in range(y.shape[0]):
+        log_y[k, i] = y[i]
+    for a in range(amp_v.shape[0]):
+        log_amp[k, a] = amp_v[a]
+        log_stack[k, a] = stack[a]
 
 
 @njit(cache=True, nogil=True)
@@ -217,47 +264,19 @@ def run_loop(n_steps, m, h, delay, plant, chains, sensors, monitors, drive, grap
 
     for k in range(n_steps):
         t = k * big_t
-        # 1. sensors
-        for s in range(n_sens):
-            val = y[int(sens_p[s, SENS_OUTPUT])]
-            val += noise[k, s]
-            res = sens_p[s, SENS_RES]
-            if res > 0.0:
-                val = res * math.floor(val / res + 0.5)
-            g = sens_p[s, SENS_GAIN]
-            if sens_p[s, SENS_ADC_STEP] > 0.0 or not math.isinf(sens_p[s, SENS_ADC_LO]):
-                val = _quantise(val * g, sens_p[s, SENS_ADC_STEP], sens_p[s, SENS_ADC_LO],
-                                sens_p[s, SENS_ADC_HI]) / g
-            bus[s] = val
-            log_meas[k, s] = val
+        sense_phase(k, y, sens_p, noise, bus, log_meas)
         for r in range(n_ref):
             bus[n_sens + r] = refs[k, r]
-        # 2. controller
         controller_step(blocks, cstate, k, t, big_t, bus, fl_ctrl)
         for b in range(fl_ctrl.shape[0]):
             ctrl_flags[k, b] = fl_ctrl[b]
-        # 3. DAC
-        for a in range(n_act):
-            raw = bus[outputs[a]]
-            q = _quantise(raw, act_p[a, DAC_STEP], act_p[a, DAC_LO], act_p[a, DAC_HI])
-            if raw > act_p[a, DAC_HI] or raw < act_p[a, DAC_LO]:
-                act_flags[k, a] |= ACT_FLAG_DAC
-            if delay:
-                dac[a] = dac_prev[a]
-                dac_prev[a] = q
-            else:
-                dac[a] = q
-            log_dac[k, a] = dac[a]
-        for i in range(ny):
-            log_y[k, i] = y[i]
-        for a in range(n_act):
-            log_amp[k, a] = amp_v[a]
-            log_stack[k, a] = stack[a]
-        # 4. plant sub-steps: the chains, then the lifted update
+        dac_phase(k, bus, outputs, act_p, delay, dac, dac_prev, act_flags, log_dac)
+        log_phase(k, y, amp_v, stack, log_y, log_amp, log_stack)
+        # plant sub-steps: the chains, then the lifted update
         for j in range(m):
             base = nx + j * nu
             for a in range(n_act):
-                v, fl = _actuator(act_p, act_s, a, dac[a], h)
+                v, fl = actuator_substep(act_p, act_s, a, dac[a], h)
                 act_flags[k, a] |= fl
                 z[base + a] = v
             for d in range(n_dist):
@@ -280,7 +299,7 @@ def run_loop(n_steps, m, h, delay, plant, chains, sensors, monitors, drive, grap
                 val = y[r] if j == m - 1 else out[sub + sub_pos[r]]
                 if val < mon_p[mo, MON_LO] or val > mon_p[mo, MON_HI]:
                     mon_flags[k, mo] = 1
-        # 5. divergence
+        # divergence
         for i in range(nx):
             if not (abs(x[i]) < DIVERGE_LIMIT):
                 return k
