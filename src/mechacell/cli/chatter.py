@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import typer
 from rich.table import Table
 
@@ -111,7 +112,10 @@ def lobes_cmd(structure: Path = _STRUCTURE, process_file: Path = _PROCESS,
 
 @app.command("simulate")
 @friendly_errors
-def simulate_cmd(structure: Path = _STRUCTURE, process_file: Path = _PROCESS,
+def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="structure file "
+                                                "(TOML: [[mode]]); with --device, the "
+                                                "measured primary the device sits on"),
+                 process_file: Path = _PROCESS,
                  teeth: int = _TEETH, kt: float = _KT, kn: float = _KN, kte: float = _KTE,
                  kre: float = _KRE, material: str = _MATERIAL,
                  immersion: float = _IMMERSION, milling: str = _MILLING,
@@ -121,19 +125,47 @@ def simulate_cmd(structure: Path = _STRUCTURE, process_file: Path = _PROCESS,
                                                 help="axial depth of cut [mm]"),
                  periods: int = typer.Option(300, "--periods",
                                              help="tooth periods to simulate"),
+                 device: str = typer.Option(None, "--device", help="spindle: the spindle "
+                                            "platform's whole loop in the cut (sensors, "
+                                            "controller, DAC, amplifier, hysteresis, "
+                                            "creep, limits)"),
+                 controller: str = typer.Option("pd", "--controller",
+                                                help="with --device: pd, p or cascade"),
+                 configuration: str = typer.Option("active", "--configuration",
+                                                   help="with --device: active, passive "
+                                                   "or absent"),
+                 current_limit: bool = typer.Option(False, "--current-limit",
+                                                    help="with --device: the amplifier's "
+                                                    "current limit into the stack (as on "
+                                                    "the benches)"),
+                 direction: str = typer.Option("x", "--direction", help="with --device "
+                                               "and --structure: the device's axis in it"),
                  plot: Path = typer.Option(None, "--plot",
                                            help="write time, spectrum, per-tooth samples"),
                  force: bool = FORCE, json_out: bool = _JSON):
-    """Simulate one cut in the time domain (teeth leave the cut) and say if it chatters."""
+    """Simulate one cut in the time domain (teeth leave the cut) and say if it chatters;
+    with --device, the device's loop is the structure and its limit events are listed."""
     from ..machining.files import load_structure
     from ..machining.timedomain import simulate_milling
 
     check_outputs(force, plots=[plot])
     cut = _process(process_file, teeth, kt, kn, kte, kre, material, immersion, milling,
                    diameter_mm, feed_mm)
-    struct = load_structure(structure)
-    run = simulate_milling(struct, cut, rpm, depth_mm * 1e-3, periods=periods)
-    out = run.as_dict() | {"rpm": rpm, "depth_mm": depth_mm}
+    if device is None:
+        if structure is None:
+            raise InputError("give --structure FILE (or --device spindle)")
+        run = simulate_milling(load_structure(structure), cut, rpm, depth_mm * 1e-3,
+                               periods=periods)
+        out = run.as_dict() | {"rpm": rpm, "depth_mm": depth_mm}
+    else:
+        loop = _device_loop(device, configuration, controller, structure, direction,
+                            current_limit)
+        run = loop.simulate(cut, rpm, depth_mm * 1e-3, periods=periods)
+        out = run.as_dict() | {"rpm": 60.0 / (cut.tool.teeth * run.tooth_period_s),
+                               "rpm_asked": rpm, "depth_mm": depth_mm, "device": device,
+                               "configuration": configuration,
+                               "controller": controller if configuration == "active"
+                               else None, "current_limit": current_limit}
     from ..report.chatter_figures import plot_milling
 
     _save_plot(out, "plot", plot, lambda: plot_milling(run), force)
@@ -141,12 +173,54 @@ def simulate_cmd(structure: Path = _STRUCTURE, process_file: Path = _PROCESS,
         print_json(out)
         return
     verdict = "CHATTER" if run.chatter else "stable"
-    console.print(f"{verdict} at {rpm:g} rpm, {depth_mm:g} mm: growth "
+    console.print(f"{verdict} at {out['rpm']:g} rpm, {depth_mm:g} mm: growth "
                   f"{run.growth_per_period:.4f} per tooth period"
                   + (f", chatter at {', '.join(f'{f:.0f}' for f in run.chatter_hz)} Hz"
                      if run.chatter_hz else ""))
+    if run.events is not None:
+        if not run.events:
+            console.print("the device hit no limit")
+        for e in run.events:
+            console.print(f"limit: {e.kind} ({e.channel}) from {e.first_time_s:.3f} s, "
+                          f"{100 * e.fraction:.1f} % of the samples")
     if "plot" in out:
         console.print(f"plot: {out['plot']}")
+
+
+def _loop_borders(res, cut, controller, campaign, current_limit) -> dict:
+    """The whole loop's borders (active and passive) at the active lobes' lowest speed,
+    searched up to three times the linear border there."""
+    from ..machining.device_milling import loop_border
+    from ..scenarios.spindle.chatter import spindle_milling_loop
+
+    name = next(k for k in res.lobes if k.startswith("active"))
+    lob = res.lobes[name]
+    i = int(np.argmin(lob.critical_depth_m))
+    rpm, linear = float(lob.rpm[i]), float(lob.critical_depth_m[i])
+    out = {}
+    for conf in ("passive", "active"):
+        loop = spindle_milling_loop(conf, controller, campaign, current_limit=current_limit)
+        b = loop_border(loop, cut, rpm, 3 * linear)
+        out[conf] = b.as_dict() | {"linear_depth_mm": float(
+            res.lobes[name if conf == "active" else conf].critical_depth_m[i]) * 1e3}
+    return out
+
+
+def _device_loop(device, configuration, controller, structure, direction, current_limit):
+    """The device's loop for a cut, on the thesis's primary or a measured one."""
+    from ..scenarios.spindle.chatter import spindle_milling_loop
+
+    if device != "spindle":
+        raise InputError(f"--device must be spindle, got {device!r} (the workpiece holder "
+                         "as the workpiece side is not modelled for chatter yet)")
+    campaign = None
+    if structure is not None:
+        from ..machining.files import load_structure
+        from ..scenarios.spindle.campaign import SpindleCampaign
+
+        campaign = SpindleCampaign.on_structure(load_structure(structure), direction)
+    return spindle_milling_loop(configuration, controller, campaign,
+                                current_limit=current_limit)
 
 
 @app.command("compare")
@@ -168,6 +242,14 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
                                                "the controllers are redesigned for it"),
                 direction: str = typer.Option("x", "--direction", help="the device's axis "
                                               "in --structure (x or y)"),
+                limits: bool = typer.Option(False, "--limits", help="also simulate the "
+                                            "device's whole loop (limits, hysteresis, "
+                                            "noise) in the cut at the active lobes' "
+                                            "lowest speed: where chatter starts and "
+                                            "where the first limit is hit"),
+                current_limit: bool = typer.Option(False, "--current-limit",
+                                                   help="with --limits: the amplifier's "
+                                                   "current limit into the stack"),
                 force: bool = FORCE, json_out: bool = _JSON):
     """Lobes with the device absent, passive and active: what the device buys in depth."""
     from ..machining import rpm_grid
@@ -194,6 +276,8 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
     out = res.as_dict()
     out["configurations"] = {k.split(" (")[0]: v for k, v in out["configurations"].items()}
     out["controller"] = controller
+    if limits:
+        out["loop"] = _loop_borders(res, cut, controller, campaign, current_limit)
     from ..report.chatter_figures import plot_lobes
 
     _save_plot(out, "plot", plot, lambda: plot_lobes(
@@ -215,3 +299,10 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
                   f"{out['gain_over_absent']:.2f}")
     for n in res.notes:
         console.print(n)
+    for name, b in out.get("loop", {}).items():
+        crit, first = b["critical_depth_mm"], b["first_limit_depth_mm"]
+        console.print(f"{name}, whole loop at {b['rpm']:.0f} rpm (linear border "
+                      f"{b['linear_depth_mm']:.3f} mm): chatter from "
+                      + ("beyond the depths tried" if crit is None else f"{crit:.3f} mm")
+                      + ("; no limit hit" if first is None else
+                         f"; first limit at {first:.3f} mm: {b['first_limit']}"))

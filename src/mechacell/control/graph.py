@@ -11,7 +11,7 @@ from ..errors import InputError, require_positive
 from . import kernels as K
 from .blocks import Controller, Linear
 
-__all__ = ["Signal", "ControllerGraph", "CompiledGraph", "PlaceholderCopy"]
+__all__ = ["Signal", "ControllerGraph", "CompiledGraph", "PlaceholderCopy", "parallel_graphs"]
 
 
 class PlaceholderCopy(Linear):
@@ -213,3 +213,54 @@ def _graph_run(meas, refs, t0, h, n_bus, kinds, p_off, s_off, in_off, n_in, out_
             y[k, i] = bus[outputs[i]]
         for b in range(kinds.shape[0]):
             flags[k, b] = fl[b]
+
+
+def parallel_graphs(graphs, prefixes) -> CompiledGraph:
+    """Independent graphs side by side as one graph: the measurements of each in turn,
+    then the references of each, then each one's blocks (their names prefixed), and the
+    outputs of each in turn. How two axes that share one design run in one loop.
+
+    Parameters
+    ----------
+    graphs : the graphs (built or compiled), all at one controller period.
+    prefixes : one name prefix per graph (block names must stay unique).
+
+    Returns
+    -------
+    CompiledGraph
+    """
+    graphs = [g.compile() if isinstance(g, ControllerGraph) else g for g in graphs]
+    prefixes = list(prefixes)
+    if not graphs or len(prefixes) != len(graphs):
+        raise InputError("parallel_graphs needs at least one graph and a prefix per graph")
+    dt = graphs[0].dt
+    if any(not np.isclose(g.dt, dt, rtol=1e-12, atol=0.0) for g in graphs):
+        raise InputError("graphs in parallel must share one controller period")
+    n_meas = sum(g.n_meas for g in graphs)
+    n_ref = sum(g.n_ref for g in graphs)
+    meas0 = np.cumsum([0] + [g.n_meas for g in graphs])
+    ref0 = n_meas + np.cumsum([0] + [g.n_ref for g in graphs])
+    own0 = n_meas + n_ref + np.cumsum([0] + [g.n_bus - g.n_meas - g.n_ref for g in graphs])
+
+    def slot_map(i, g):
+        s = np.arange(g.n_bus)
+        return np.where(s < g.n_meas, meas0[i] + s,
+                        np.where(s < g.n_meas + g.n_ref, ref0[i] + s - g.n_meas,
+                                 own0[i] + s - g.n_meas - g.n_ref)).astype(np.int64)
+
+    maps = [slot_map(i, g) for i, g in enumerate(graphs)]
+    cat = np.concatenate
+    p_off = np.cumsum([0] + [p for g in graphs for p in np.diff(g.p_off)]).astype(np.int64)
+    s_off = np.cumsum([0] + [s for g in graphs for s in np.diff(g.s_off)]).astype(np.int64)
+    in0 = np.cumsum([0] + [g.in_idx.size for g in graphs])
+    return CompiledGraph(
+        dt=dt, n_meas=n_meas, n_ref=n_ref, n_bus=int(own0[-1]),
+        kinds=cat([g.kinds for g in graphs]), p_off=p_off, s_off=s_off,
+        in_off=cat([g.in_off + in0[i] for i, g in enumerate(graphs)]).astype(np.int64),
+        n_in=cat([g.n_in for g in graphs]).astype(np.int64),
+        out_off=cat([maps[i][g.out_off] for i, g in enumerate(graphs)]).astype(np.int64),
+        in_idx=cat([maps[i][g.in_idx] for i, g in enumerate(graphs)]).astype(np.int64),
+        params=cat([g.params for g in graphs]), state0=cat([g.state0 for g in graphs]),
+        outputs=cat([maps[i][g.outputs] for i, g in enumerate(graphs)]).astype(np.int64),
+        names=[f"{pre}{n}" for pre, g in zip(prefixes, graphs, strict=True) for n in g.names],
+        blocks=tuple(b for g in graphs for b in g.blocks))

@@ -34,10 +34,14 @@ from numba import njit
 from ..errors import InputError
 from .process import Process
 
-__all__ = ["MillingRun", "simulate_milling", "MAX_STEPS"]
+__all__ = ["MillingRun", "simulate_milling", "judge_run", "MAX_STEPS"]
 
 #: the longest run (its time series hold 40 bytes a step)
 MAX_STEPS = 20_000_000
+#: how far above a noisy structure's floor the once-per-tooth differences must stand to
+#: be chatter: a stable cut near its border amplifies the noise by 1/sqrt(1 - μ²) for its
+#: multiplier μ, 3.2x at 0.95 and 7x at 0.99
+NOISE_MARGIN = 10.0
 
 
 @njit(cache=True)
@@ -127,13 +131,20 @@ class MillingRun:
     per_tooth: np.ndarray        # once-per-period samples (tooth, or revolution if uneven)
     #: share of the last quarter's steps where a tooth in the window was out of the chip
     thrown_out: float = 0.0
+    #: with a device's sampled loop in the cut: its limit events, and its controller-rate
+    #: logs (a :class:`~mechacell.sim.result.SimResult`); ``None`` on a linear structure
+    events: list | None = None
+    samples: object = None
 
     def as_dict(self) -> dict:
-        return {"chatter": self.chatter, "growth_per_period": self.growth_per_period,
-                "chatter_hz": self.chatter_hz, "tooth_period_s": self.tooth_period_s,
-                "max_displacement_um": float(np.max(np.abs(self.displacement)) * 1e6),
-                "max_force_n": float(np.max(np.abs(self.force))),
-                "teeth_out_of_cut_share": self.thrown_out}
+        out = {"chatter": self.chatter, "growth_per_period": self.growth_per_period,
+               "chatter_hz": self.chatter_hz, "tooth_period_s": self.tooth_period_s,
+               "max_displacement_um": float(np.max(np.abs(self.displacement)) * 1e6),
+               "max_force_n": float(np.max(np.abs(self.force))),
+               "teeth_out_of_cut_share": self.thrown_out}
+        if self.events is not None:
+            out["limit_events"] = [e.as_dict() for e in self.events]
+        return out
 
 
 def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
@@ -217,21 +228,41 @@ def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
                                     max(1, n_steps // 5), cut.kt, cut.kr, cut.kte, cut.kre,
                                     st, ex, process.feed_per_tooth_m,
                                     2 * np.pi * rpm / 60.0 * dt, x0)
+    return judge_run(out, force, jumps, fail, dt, tau, steps_per_tooth, process)
+
+
+def judge_run(out, force, jumps, fail: int, dt: float, tau: float, steps_per_tooth: int,
+              process: Process, noise_floor: float = 0.0, **extra) -> MillingRun:
+    """The verdict on a simulated cut from its per-step displacement, force and teeth
+    thrown out of the chip (``fail >= 0``: it left the part, chatter). ``extra`` fields go
+    into the :class:`MillingRun` (a device loop's limit events and samples).
+
+    ``noise_floor`` [m] is the rms once-per-tooth difference that the structure's own
+    noise keeps up with no cut (a device loop's sensors and DAC steps). Growth is then
+    chatter only where the last quarter's differences stand above
+    :data:`NOISE_MARGIN` times it: noise that the cut amplifies near its border, and
+    does not make grow, is not chatter."""
+    teeth = process.tool.teeth
     t = dt * np.arange(out.shape[0])
     # the response repeats each tooth period, or each revolution for unequal pitch
     per_tooth = out[::steps_per_tooth * (1 if process.tool.equal_pitch else teeth)]
     if fail >= 0:
         return MillingRun(t, out, force, tau, steps_per_tooth, True, math.inf, [],
-                          per_tooth, 1.0)
+                          per_tooth, 1.0, **extra)
     growth = _growth(per_tooth)
     # in a stable cut every tooth in the window stays in the chip (the periodic response
     # repeats itself each pass); chatter that has grown to the nonlinearity throws them out
     late = jumps[-len(jumps) // 4:]
     thrown = float(np.count_nonzero(late)) / max(len(late), 1)
-    chatter = bool(growth > 1.0 or thrown > 0.005 or _saturated(per_tooth, growth, out))
+    chatter = bool(growth > 1.0 or _saturated(per_tooth, growth, out))
+    if chatter and noise_floor > 0.0:
+        q = max(len(per_tooth) // 4, 2)
+        late = np.linalg.norm(np.diff(per_tooth[-q:], axis=0), axis=1)
+        chatter = bool(np.sqrt(np.mean(late ** 2)) > NOISE_MARGIN * noise_floor)
+    chatter = chatter or thrown > 0.005
     return MillingRun(t, out, force, tau, steps_per_tooth, chatter, growth,
                       _chatter_lines(t, out, 1.0 / tau) if chatter else [], per_tooth,
-                      thrown)
+                      thrown, **extra)
 
 
 def _growth(per_tooth: np.ndarray) -> float:

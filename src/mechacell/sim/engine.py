@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -16,7 +17,8 @@ from .kernel import ACT_FLAG_CURRENT, ACT_FLAG_DAC, ACT_FLAG_RANGE, run_loop
 from .plant import Plant
 from .result import SimResult, SimulationDiverged, events_from_flags
 
-__all__ = ["simulate", "simulate_batch", "DEFAULT_SUBSTEPS", "DEFAULT_FS"]
+__all__ = ["simulate", "simulate_batch", "prepare_run", "PreparedRun", "limit_events",
+           "checked_graph", "DEFAULT_SUBSTEPS", "DEFAULT_FS"]
 
 DEFAULT_FS = 10_000.0
 #: Plant sub-steps per controller period; chosen by tests/test_sim_engine.py's
@@ -67,17 +69,9 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
         raise InputError(f"substeps must be a whole number >= 1 (the plant sub-step must "
                          f"divide the controller period), got {substeps!r}")
     substeps = int(substeps)
-    graph = controller.compile() if isinstance(controller, ControllerGraph) else controller
+    graph = checked_graph(plant, controller, fs)
     big_t = 1.0 / fs
-    if not math.isclose(graph.dt, big_t, rel_tol=1e-9):
-        raise InputError(f"controller period {graph.dt} s does not match fs = {fs} Hz")
     n_act, n_sens = len(plant.actuators), len(plant.sensors)
-    if graph.n_meas != n_sens:
-        raise InputError(f"controller takes {graph.n_meas} measurements, plant has "
-                         f"{n_sens} sensors")
-    if graph.outputs.size != n_act:
-        raise InputError(f"controller drives {graph.outputs.size} outputs, plant has "
-                         f"{n_act} actuators")
     h = big_t / substeps
     n = int(round(duration * fs))
     t = np.arange(n) * big_t
@@ -86,27 +80,11 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     refs = _series("references", references, t, graph.n_ref)
 
     ny_plant, y_labels = plant.system.noutputs, list(plant.system.output_labels)
-    plant = plant.with_sensor_states()
-    sys = plant.system
+    run = prepare_run(plant, h, n, seed)
+    plant, sys, x = run.plant, run.plant.system, run.x
     cmat = np.ascontiguousarray(sys.C, dtype=float)
     dmat = np.ascontiguousarray(sys.D, dtype=float)
-    act_p, act_s = plant.actuator_arrays(h)
-    stack0 = _chain_output(plant, act_s)
-    x = plant.x0.copy()
-    if not np.any(x):
-        # at rest under the actuators' initial output (an amplifier offset); the
-        # disturbances start acting at t = 0
-        u0 = np.concatenate([stack0, np.zeros(plant.n_disturbances)])
-        try:
-            x = -np.linalg.solve(sys.A, sys.B @ u0) if np.any(u0) else x
-        except np.linalg.LinAlgError:
-            pass
-    sens_p = plant.sensor_arrays()
-    if np.any(sens_p[:, L.SENS_NOISE] > 0):
-        noise = (np.random.default_rng(seed).standard_normal((n, n_sens))
-                 * sens_p[:, L.SENS_NOISE])
-    else:
-        noise = np.zeros((n, n_sens))
+    act_p, act_s, stack0, sens_p, noise = run.act_p, run.act_s, run.stack0, run.sens_p, run.noise
     mon_p = plant.monitor_arrays()
     sub_rows = np.unique(mon_p[:, L.MON_OUTPUT]).astype(np.int64)
     lift = plant.lifted(h, substeps, sub_rows)
@@ -135,6 +113,85 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
         raise SimulationDiverged(
             f"the simulation diverged at t = {k_fail * big_t:.6g} s: state {names[bad]!r} "
             f"reached {x[bad]:.3g} (is the loop unstable?)")
+    events = limit_events(t, plant, graph, act_flags, ctrl_flags, mon_flags)
+    return SimResult(t, log_y[:, :ny_plant], y_labels, log_meas, log_dac, log_amp,
+                     log_stack, refs, events, big_t)
+
+
+def checked_graph(plant: Plant, controller, fs: float) -> CompiledGraph:
+    """The controller compiled, checked against the plant (one measurement per sensor,
+    one output per actuator) and the sample rate ``fs`` [Hz]."""
+    graph = controller.compile() if isinstance(controller, ControllerGraph) else controller
+    if not math.isclose(graph.dt, 1.0 / fs, rel_tol=1e-9):
+        raise InputError(f"controller period {graph.dt} s does not match fs = {fs} Hz")
+    n_act, n_sens = len(plant.actuators), len(plant.sensors)
+    if graph.n_meas != n_sens:
+        raise InputError(f"controller takes {graph.n_meas} measurements, plant has "
+                         f"{n_sens} sensors")
+    if graph.outputs.size != n_act:
+        raise InputError(f"controller drives {graph.outputs.size} outputs, plant has "
+                         f"{n_act} actuators")
+    return graph
+
+
+@dataclass
+class PreparedRun:
+    """What a compiled loop starts from: the plant with its sensor band limits as states,
+    the actuator chains' rows for sub-step ``h``, their rest output, the state at rest,
+    the sensor rows and the seeded noise per sample."""
+
+    plant: Plant
+    act_p: np.ndarray
+    act_s: np.ndarray
+    stack0: np.ndarray
+    x: np.ndarray
+    sens_p: np.ndarray
+    noise: np.ndarray
+
+
+def prepare_run(plant: Plant, h: float, n: int, seed: int, commands0=None) -> PreparedRun:
+    """The arrays of a run of ``n`` controller samples with plant sub-step ``h``.
+
+    Parameters
+    ----------
+    plant : the plant as given (band-limited sensors not yet states).
+    h : plant sub-step [s].
+    n : controller samples.
+    seed : seed of the sensor noise.
+    commands0 : the DAC commands (one per chain) the run starts at rest on; default: the
+        amplifiers' offsets.
+
+    Returns
+    -------
+    PreparedRun
+    """
+    plant = plant.with_sensor_states()
+    sys = plant.system
+    act_p, act_s = plant.actuator_arrays(h, commands0)
+    stack0 = _chain_output(plant, act_s)
+    x = plant.x0.copy()
+    if not np.any(x):
+        # at rest under the actuators' initial output (an amplifier offset); the
+        # disturbances start acting at t = 0
+        u0 = np.concatenate([stack0, np.zeros(plant.n_disturbances)])
+        try:
+            x = -np.linalg.solve(sys.A, sys.B @ u0) if np.any(u0) else x
+        except np.linalg.LinAlgError:
+            pass
+    sens_p = plant.sensor_arrays()
+    n_sens = len(plant.sensors)
+    if np.any(sens_p[:, L.SENS_NOISE] > 0):
+        noise = (np.random.default_rng(seed).standard_normal((n, n_sens))
+                 * sens_p[:, L.SENS_NOISE])
+    else:
+        noise = np.zeros((n, n_sens))
+    return PreparedRun(plant, act_p, act_s, stack0, np.ascontiguousarray(x, dtype=float),
+                       sens_p, np.ascontiguousarray(noise))
+
+
+def limit_events(t, plant: Plant, graph: CompiledGraph, act_flags, ctrl_flags, mon_flags):
+    """The limit events of a run from the loop's flags per sample: amplifier range and
+    current, DAC saturation, controller saturation, monitored limits."""
     act_names = [ch.name or f"actuator{i}" for i, ch in enumerate(plant.actuators)]
     events = events_from_flags(t, act_flags, act_names, {
         ACT_FLAG_RANGE: "amplifier_output_range", ACT_FLAG_CURRENT: "amplifier_current_limit",
@@ -143,8 +200,7 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
                                 {FLAG_SATURATED: "controller_saturation"})
     events += events_from_flags(t, mon_flags, [m.name for m in plant.monitors],
                                 {1: "limit_exceeded"})
-    return SimResult(t, log_y[:, :ny_plant], y_labels, log_meas, log_dac, log_amp,
-                     log_stack, refs, events, big_t)
+    return events
 
 
 def _series(name, source, grid, width):

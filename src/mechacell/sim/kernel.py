@@ -72,7 +72,7 @@ from .layout import (
     SENS_RES,
 )
 
-__all__ = ["run_loop", "sense_phase", "dac_phase", "log_phase", "actuator_substep",
+__all__ = ["run_loop", "matvec", "sense_phase", "dac_phase", "log_phase", "actuator_substep",
            "ACT_FLAG_DAC", "ACT_FLAG_RANGE", "ACT_FLAG_CURRENT", "DIVERGE_LIMIT"]
 
 ACT_FLAG_RANGE = FLAG_RANGE
@@ -93,7 +93,7 @@ def _quantise(v, step, lo, hi):
 
 
 @njit(cache=True, nogil=True, fastmath={"contract", "reassoc", "nsz", "arcp"})
-def _matvec(mat, z, out):
+def matvec(mat, z, out):
     """out = mat @ z without temporaries. Reassociation lets the sums vectorise; no
     nnan/ninf, so a diverging state still reaches the loop's divergence check."""
     for i in range(out.shape[0]):
@@ -287,7 +287,7 @@ def run_loop(n_steps, m, h, delay, plant, chains, sensors, monitors, drive, grap
             amp_v[a] = act_s[a, S_AMP_V] if act_p[a, AMP_ON] > 0.0 else dac[a]
         for i in range(nx):
             z[i] = x[i]
-        _matvec(lift, z, out)
+        matvec(lift, z, out)
         for i in range(nx):
             x[i] = out[i]
         for i in range(ny):

@@ -30,7 +30,7 @@ from ..piezo.hysteresis import BoucWen, HysteresisModel
 from . import layout as L
 
 __all__ = ["with_acceleration_outputs", "Quantizer", "ActuatorChannel", "Sensor", "Monitor",
-           "Plant", "ADC_12BIT", "DAC_16BIT", "MAX_LAGS"]
+           "Plant", "parallel_plants", "ADC_12BIT", "DAC_16BIT", "MAX_LAGS"]
 
 MAX_LAGS = L.MAX_LAGS
 
@@ -266,9 +266,10 @@ class Plant:
                                               + [b[rows] for b in blocks_y[:-1]]))
 
     # --- flat arrays for the kernel (columns named in .layout) --------------------------
-    def actuator_arrays(self, h: float):
+    def actuator_arrays(self, h: float, commands0=None):
         """Per actuator chain a parameter row and a state row (:mod:`.layout`), with the
-        per-sub-step constants for sub-step ``h``."""
+        per-sub-step constants for sub-step ``h``. The chains start at rest on their
+        amplifier's offset, or on ``commands0`` (one DAC command per chain) held."""
         n = len(self.actuators)
         p = np.zeros((n, L.ACT_LEN))
         s = np.zeros((n, L.ACT_STATE))
@@ -283,8 +284,9 @@ class Plant:
                 p[i, amp] = ch.amplifier.param_vector()
                 p[i, L.AMP_C_LOAD] = ch.c_load
                 p[i, L.AMP_SETTLE] = settle_factor(p[i, amp], h, ch.c_load)
-                s[i, L.S_AMP_V] = float(np.clip(ch.amplifier.offset, ch.amplifier.v_min,
-                                                ch.amplifier.v_max))
+                amp = ch.amplifier
+                v0 = amp.offset if commands0 is None else amp.gain * commands0[i] + amp.offset
+                s[i, L.S_AMP_V] = float(np.clip(v0, amp.v_min, amp.v_max))
             if ch.hysteresis is not None and not isinstance(ch.hysteresis, BoucWen):
                 from ..piezo.prandtl_ishlinskii import MAX_PLAYS, PIHysteresis
 
@@ -341,3 +343,56 @@ class Plant:
         for i, m in enumerate(self.monitors):
             p[i, [L.MON_OUTPUT, L.MON_LO, L.MON_HI]] = (m.output, m.lo, m.hi)
         return p
+
+
+def parallel_plants(plants, prefixes) -> Plant:
+    """Independent plants side by side as one: the block-diagonal system with every
+    plant's actuator inputs first (in turn) and then every plant's disturbances, the
+    outputs, states, sensors and monitors of each in turn, names prefixed. How the two
+    axes of a device that share one design run in one loop (their coupling, e.g. a
+    cutting force, enters through the disturbances).
+
+    Parameters
+    ----------
+    plants : the plants.
+    prefixes : one label prefix per plant.
+
+    Returns
+    -------
+    Plant
+    """
+    import control
+    from scipy.linalg import block_diag
+
+    plants, prefixes = list(plants), list(prefixes)
+    if not plants or len(prefixes) != len(plants):
+        raise InputError("parallel_plants needs at least one plant and a prefix per plant")
+    systems = [p.system for p in plants]
+    n_act = [len(p.actuators) for p in plants]
+    cols_act, cols_dist = [], []
+    col = 0
+    for p, na in zip(plants, n_act, strict=True):
+        cols_act += list(range(col, col + na))
+        cols_dist += list(range(col + na, col + p.system.ninputs))
+        col += p.system.ninputs
+    order = cols_act + cols_dist
+    b = block_diag(*[s.B for s in systems])[:, order]
+    d = block_diag(*[s.D for s in systems])[:, order]
+
+    def labels(attr):
+        return [f"{pre}{lab}" for pre, s in zip(prefixes, systems, strict=True)
+                for lab in getattr(s, attr)]
+
+    sys = control.ss(block_diag(*[s.A for s in systems]), b,
+                     block_diag(*[s.C for s in systems]), d,
+                     inputs=[labels("input_labels")[i] for i in order],
+                     outputs=labels("output_labels"), states=labels("state_labels"))
+    y0 = np.cumsum([0] + [s.noutputs for s in systems])
+    actuators, sensors, monitors = [], [], []
+    for pre, p, off in zip(prefixes, plants, y0[:-1], strict=True):
+        actuators += [replace(ch, name=f"{pre}{ch.name}") for ch in p.actuators]
+        sensors += [replace(sn, output=sn.output + int(off), name=f"{pre}{sn.name}")
+                    for sn in p.sensors]
+        monitors += [replace(m, output=m.output + int(off), name=f"{pre}{m.name}")
+                     for m in p.monitors]
+    return Plant(sys, actuators, sensors, monitors, np.concatenate([p.x0 for p in plants]))

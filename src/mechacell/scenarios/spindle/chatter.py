@@ -7,8 +7,9 @@ active under a designed controller (P, P/PD, cascade). An active axis is a
 :class:`~mechacell.machining.structure.SampledStructure`: the continuous
 electromechanical plant with its accelerometer band limits, the controller sampled at
 the campaign's rate, its command held. The limits (stroke, voltage, current) are left
-out here: the lobes are the linear border (the device's nonlinear chain in the time
-domain is not wired yet).
+out there: the lobes are the linear border. :func:`spindle_milling_loop` is the device's
+whole nonlinear loop for the time-domain cut
+(:mod:`mechacell.machining.device_milling`), limits, hysteresis and noise included.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from scipy.linalg import block_diag
 from ...errors import InputError
 from ...machining.structure import SampledStructure, StateSpaceStructure
 
-__all__ = ["spindle_structures", "SPINDLE_CONTROLLERS"]
+__all__ = ["spindle_structures", "spindle_milling_loop", "SPINDLE_CONTROLLERS"]
 
 SPINDLE_CONTROLLERS = ("pd", "p", "cascade")
 
@@ -85,3 +86,56 @@ def spindle_structures(controllers=("pd",), campaign=None) -> dict:
     return out
 
 
+
+
+def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
+                         campaign=None, *, hysteresis: bool = True, creep: bool = True,
+                         current_limit: bool = False, accel_noise: float | None = None):
+    """The spindle platform's two axes as one sampled loop for a cut
+    (:class:`~mechacell.machining.device_milling.DeviceLoop`), with the device's whole
+    chain: ``configuration`` ``absent`` (the primary alone), ``passive`` (the stack held
+    at mid-stroke) or ``active`` under ``controller`` (``pd``, ``p``, ``cascade``: the
+    campaign's designs, their limits included).
+
+    ``hysteresis``, ``creep`` and ``current_limit`` are the actuator chain's. Without
+    the current limit the amplifier is the thesis's §4.2 one (its range, no slew); with
+    it, the benches' (the current into the stack clipped at its peak), where the
+    sensors' noise alone keeps the prototype's amplifier current-limited much of the
+    time (issue 21's noise chain); ``accel_noise`` [m/s² rms]
+    overrides the device file's accelerometer noise. The x and y axes share one design,
+    each with its own stack, amplifier, sensors and controller."""
+    from ...control.graph import parallel_graphs
+    from ...devices.spindle.model import INPUTS, OUTPUTS
+    from ...machining.device_milling import DeviceLoop
+    from ...sim.plant import parallel_plants
+    from .campaign import SpindleCampaign
+    from .controllers import cascade_graph, held_graph, pd_graph
+
+    camp = campaign or SpindleCampaign()
+    if configuration == "active":
+        if controller not in SPINDLE_CONTROLLERS:
+            raise InputError(f"--controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
+                             f", got {controller!r}")
+        ax = camp.axis_for(controller)
+        d = camp.design(controller)
+        graph = (cascade_graph if controller == "cascade" else pd_graph)(ax, d, camp.dt)
+        plant = ax.plant("active", hysteresis=hysteresis, creep=creep,
+                         current_limit=current_limit, accel_noise=accel_noise)
+        name = f"spindle platform, active ({controller})"
+    elif configuration in ("absent", "passive"):
+        ax = camp.axis
+        graph = held_graph(ax, camp.dt)
+        plant = ax.plant("primary" if configuration == "absent" else "passive",
+                         hysteresis=False, creep=False, accel_noise=accel_noise)
+        name = ("spindle primary, device absent" if configuration == "absent"
+                else "spindle platform, passive")
+    else:
+        raise InputError(f"configuration must be absent, passive or active, got "
+                         f"{configuration!r}")
+    both = parallel_plants([plant, plant], ["x_", "y_"])
+    n_in = len(INPUTS) - 1            # each axis's disturbances: all inputs but the stack
+    f_ext = INPUTS.index("f_ext") - 1
+    ny = len(plant.system.output_labels)
+    x1 = OUTPUTS.index("x1")
+    return DeviceLoop(both, parallel_graphs([graph, graph], ["x_", "y_"]),
+                      (f_ext, n_in + f_ext), (x1, ny + x1), 1.0 / camp.dt, name)

@@ -1,0 +1,453 @@
+"""Time-domain regenerative milling with a device's sampled loop in the cut.
+
+:func:`~mechacell.machining.timedomain.simulate_milling` cuts on a linear structure. Here
+the structure is a :class:`~mechacell.sim.plant.Plant` of :mod:`mechacell.sim` under its
+controller graph, so everything the device's simulations have is in the cut: the
+sensors' band limits, noise and ADC, the controller's own limits, the DAC's range and
+steps, the amplifier's voltage range and current limit, the stack's hysteresis and creep,
+and the monitors of stroke, tension and voltage. The cutting force is the plant's
+disturbance input; the tool-workpiece displacement is one of its outputs per direction.
+
+Per controller sample the loop is :func:`mechacell.sim.kernel.run_loop`'s (the sensor,
+controller, DAC and log phases are the same compiled functions); the plant then takes
+its sub-steps one at a time, because the force depends on where the tool is: each
+sub-step is one cutting step, with the chain's output held (zero-order) and the force
+ramping linearly to a predicted end value, as :mod:`.timedomain` does. The tooth period
+is a whole number of controller samples, so the speed moves to the nearest such one.
+
+The verdict (growth, teeth thrown out, chatter lines) is :func:`.timedomain.judge_run`'s,
+and the run also says which limits the device hit and when (its events).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..control.kernels import controller_step
+from ..errors import InputError
+from ..sim import layout as L
+from ..sim.engine import DEFAULT_FS, DEFAULT_SUBSTEPS, checked_graph, limit_events, prepare_run
+from ..sim.kernel import (
+    DIVERGE_LIMIT,
+    actuator_substep,
+    dac_phase,
+    log_phase,
+    matvec,
+    sense_phase,
+)
+from ..sim.plant import Plant
+from ..sim.result import SimResult
+from .process import Process
+from .timedomain import MAX_STEPS, MillingRun, _forces, judge_run
+
+__all__ = ["DeviceLoop", "LoopBorder", "simulate_device_milling", "loop_border",
+           "samples_per_tooth", "LEAD_IN_S", "PERTURBATION_M"]
+
+#: the loop's run before the tool reaches the part [s]: the spindle platform's loops
+#: settle on mid-stroke within it (their slowest closed-loop poles, at the 66-73 Hz
+#: modes with 5 % damping or more, decay by e^-5 in 0.25 s)
+LEAD_IN_S = 0.25
+#: the initial displacement that starts any chatter [m]: well above the floor that the
+#: DAC's steps and the sensors' noise keep the once-per-tooth differences at (about a
+#: nanometre on the spindle platform), so that a stable cut is seen to decay from it
+PERTURBATION_M = 1e-7
+
+
+@dataclass(frozen=True)
+class DeviceLoop:
+    """A device's sampled loop as the structure of a cut.
+
+    ``force_inputs`` are the plant's disturbance inputs (0-based among the disturbances)
+    that the cutting force (Fx, Fy) [N] drives, ``tool_outputs`` the plant outputs that
+    are the tool-workpiece displacement (x, y) [m], ``fs`` the controller rate [Hz]."""
+
+    plant: Plant
+    controller: object
+    force_inputs: tuple[int, int]
+    tool_outputs: tuple[int, int]
+    fs: float = DEFAULT_FS
+    name: str = ""
+
+    def simulate(self, process: Process, rpm: float, depth_m: float, **kw) -> MillingRun:
+        """:func:`simulate_device_milling` on this loop."""
+        return simulate_device_milling(self, process, rpm, depth_m, **kw)
+
+
+def samples_per_tooth(rpm: float, teeth: int, fs: float) -> int:
+    """The whole number of controller samples nearest one tooth period (at least 2)."""
+    return max(2, round(60.0 * fs / (teeth * rpm)))
+
+
+@njit(cache=True, nogil=True)
+def _outputs(cmat, dmat, x, u, y):
+    """y = C x + D u in place."""
+    matvec(cmat, x, y)
+    for q in range(y.shape[0]):
+        acc = 0.0
+        for p in range(u.shape[0]):
+            acc += dmat[q, p] * u[p]
+        y[q] += acc
+
+
+@njit(cache=True, nogil=True)
+def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, x, kick, k_kick,
+                force_cols, chains, sensors, mon_p, graph, logs, cut, disp, force, jumps):
+    """Simulate ``n_samples`` controller samples of ``m`` sub-steps, the first ``k_lead``
+    of them before the tool reaches the part (the loop settles on its operating point),
+    each later sub-step a cutting step, the state given a ``kick`` at sample ``k_kick``
+    (what starts any chatter where the sensors are noiseless); returns the cutting step
+    at which the tool left
+    the part or the state diverged, or -1. ``disp`` holds every sub-step, the lead-in's
+    included; ``force`` and ``jumps`` the cutting steps.
+
+    ``step = [Phi | G_act | G0 | G1]`` advances ``[x, u_act, f, f_next]`` one sub-step,
+    ``pred = [Phi | G_act | Gamma_f]`` predicts it with the force held."""
+    act_p, act_s, stack0 = chains
+    sens_p, noise = sensors
+    n_bus, blocks, cstate, outputs = graph
+    (log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
+     mon_flags) = logs
+    (offsets, steps_per_tooth, depth, ramp_steps, kt, kr, kte, kre, st, ex, fz,
+     omega_dt) = cut
+    nx = x.shape[0]
+    nu = dmat.shape[1]
+    ny = cmat.shape[0]
+    n_act = act_p.shape[0]
+    n_mon = mon_p.shape[0]
+    big_t = m * h
+    bins = steps_per_tooth * offsets.size
+    surface = np.full(bins, -1e300)       # nothing cut yet: the first pass cuts the feed
+    feed_per_step = fz / steps_per_tooth
+
+    u = np.zeros(nu)
+    y = np.zeros(ny)
+    bus = np.zeros(n_bus)
+    dac_prev = np.zeros(n_act)
+    dac = np.zeros(n_act)
+    stack = np.zeros(n_act)
+    amp_v = np.zeros(n_act)
+    fl_ctrl = np.zeros(ctrl_flags.shape[1], dtype=np.int64)
+    z = np.zeros(nx + n_act + 4)
+    zp = np.zeros(nx + n_act + 2)
+    xp = np.zeros(nx)
+    r = np.zeros(2)
+    for a in range(n_act):
+        stack[a] = stack0[a]
+        u[a] = stack0[a]
+        amp_v[a] = act_s[a, L.S_AMP_V] if act_p[a, L.AMP_ON] > 0.0 else 0.0
+    _outputs(cmat, dmat, x, u, y)
+    for k in range(n_samples):
+        if k == k_kick:
+            for q in range(nx):
+                x[q] += kick[q]
+        sense_phase(k, y, sens_p, noise, bus, log_meas)
+        controller_step(blocks, cstate, k, k * big_t, big_t, bus, fl_ctrl)
+        for b in range(fl_ctrl.shape[0]):
+            ctrl_flags[k, b] = fl_ctrl[b]
+        dac_phase(k, bus, outputs, act_p, delay, dac, dac_prev, act_flags, log_dac)
+        log_phase(k, y, amp_v, stack, log_y, log_amp, log_stack)
+        for j in range(m):
+            i = (k - k_lead) * m + j
+            for a in range(n_act):
+                v, fl = actuator_substep(act_p, act_s, a, dac[a], h)
+                act_flags[k, a] |= fl
+                u[a] = v
+            matvec(c_tool, x, r)
+            disp[k * m + j, 0] = r[0]
+            disp[k * m + j, 1] = r[1]
+            fx = 0.0
+            fy = 0.0
+            if i >= 0:
+                a_now = depth * min(1.0, (i + 1.0) / ramp_steps)  # the tool enters the part
+                fx, fy, thrown = _forces(r, i, feed_per_step * i, a_now, surface, True,
+                                         offsets, bins, kt, kr, kte, kre, st, ex, fz,
+                                         omega_dt)
+                force[i, 0] = fx
+                force[i, 1] = fy
+                jumps[i] = thrown
+            for q in range(nx):
+                zp[q] = x[q]
+                z[q] = x[q]
+            for a in range(n_act):
+                zp[nx + a] = u[a]
+                z[nx + a] = u[a]
+            zp[nx + n_act] = fx
+            zp[nx + n_act + 1] = fy
+            px = 0.0
+            py = 0.0
+            if i + 1 >= 0:
+                matvec(pred, zp, xp)
+                matvec(c_tool, xp, r)
+                a_next = depth * min(1.0, (i + 2.0) / ramp_steps)
+                px, py, _ = _forces(r, i + 1, feed_per_step * (i + 1), a_next, surface,
+                                    False, offsets, bins, kt, kr, kte, kre, st, ex, fz,
+                                    omega_dt)
+            z[nx + n_act] = fx
+            z[nx + n_act + 1] = fy
+            z[nx + n_act + 2] = px
+            z[nx + n_act + 3] = py
+            matvec(step, z, x)
+            # the outputs at the sub-step's end, under the force it ends on
+            u[force_cols[0]] = px
+            u[force_cols[1]] = py
+            _outputs(cmat, dmat, x, u, y)
+            for mo in range(n_mon):
+                val = y[int(mon_p[mo, L.MON_OUTPUT])]
+                if val < mon_p[mo, L.MON_LO] or val > mon_p[mo, L.MON_HI]:
+                    mon_flags[k, mo] = 1
+            for q in range(nx):
+                if not (abs(x[q]) < DIVERGE_LIMIT):
+                    return max(i, 0)
+            if i >= 0 and abs(r[0]) + abs(r[1]) > 0.01:   # 10 mm: off the part
+                return i
+        for a in range(n_act):
+            stack[a] = u[a]
+            amp_v[a] = act_s[a, L.S_AMP_V] if act_p[a, L.AMP_ON] > 0.0 else dac[a]
+    return -1
+
+
+def _step_matrices(plant: Plant, h: float, force_cols):
+    """``[Phi | G_act | G0 | G1]`` and ``[Phi | G_act | Gamma_f]`` of one sub-step: the
+    actuators' inputs held, the force ramping linearly (its prediction held)."""
+    from .stability import _step_weights
+
+    sys = plant.system
+    a = np.asarray(sys.A, dtype=float)
+    b = np.asarray(sys.B, dtype=float)
+    n_act = len(plant.actuators)
+    phi, lin, _ = _step_weights(a, h)
+    m0 = lin[0] + lin[1]                  # ∫ e^{A(h-σ)} dσ: the hold
+    g_act = m0 @ b[:, :n_act]
+    b_f = b[:, list(force_cols)]
+    step = np.hstack([phi, g_act, lin[1] @ b_f, lin[0] @ b_f])
+    pred = np.hstack([phi, g_act, m0 @ b_f])
+    return np.ascontiguousarray(step), np.ascontiguousarray(pred)
+
+
+def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, depth_m: float,
+                            *, periods: int = 300, substeps: int | None = None,
+                            delay: bool = False, seed: int = 0,
+                            lead_in_s: float = LEAD_IN_S) -> MillingRun:
+    """Simulate the cut with the device's loop as the structure and say whether it
+    chatters and which of the device's limits it hit.
+
+    Parameters
+    ----------
+    loop
+        The plant, its controller and where the force enters and the displacement leaves.
+    process
+        The cut (equal pitch).
+    rpm, depth_m
+        Spindle speed (moved to a whole number of controller samples per tooth period)
+        and axial depth of cut [m].
+    periods
+        Tooth periods to simulate.
+    substeps
+        Plant sub-steps (cutting steps) per controller sample; default: the engine's, and
+        at least 60 steps over the cutting window.
+    delay
+        Hold the DAC one extra sample (a computation delay).
+    seed
+        Seed of the sensor noise and of the small initial displacement.
+    lead_in_s
+        How long the loop runs before the tool reaches the part [s], so that the cut
+        starts on the loop's operating point (the stack at mid-stroke), not on the step
+        the controller's first command makes.
+
+    Returns
+    -------
+    MillingRun
+        With ``events`` (the device's limit events) and ``samples`` (the controller-rate
+        logs as a :class:`~mechacell.sim.result.SimResult`), both from the tool's entry
+        (t = 0) on.
+    """
+    if not (math.isfinite(rpm) and rpm > 0):
+        raise InputError(f"the spindle speed must be positive, got {rpm!r}")
+    if not (math.isfinite(depth_m) and depth_m >= 0):
+        raise InputError(f"the depth of cut must be zero or positive, got {depth_m!r}")
+    if int(periods) != periods or periods < 20:
+        raise InputError(f"simulate at least 20 tooth periods, got {periods!r}")
+    if not process.tool.equal_pitch:
+        raise InputError("unequal pitch with a device in the loop is not supported")
+    plant, fs = loop.plant, float(loop.fs)
+    graph = checked_graph(plant, loop.controller, fs)
+    if graph.n_ref:
+        raise InputError("the device's controller in a cut takes no references")
+    n_act = len(plant.actuators)
+    nd = plant.n_disturbances
+    if len(loop.force_inputs) != 2 or not all(0 <= i < nd for i in loop.force_inputs):
+        raise InputError(f"force_inputs must be two of the plant's {nd} disturbances, got "
+                         f"{loop.force_inputs!r}")
+    ny = plant.system.noutputs
+    if len(loop.tool_outputs) != 2 or not all(0 <= i < ny for i in loop.tool_outputs):
+        raise InputError(f"tool_outputs must be two of the plant's {ny} outputs, got "
+                         f"{loop.tool_outputs!r}")
+    force_cols = np.array([n_act + i for i in loop.force_inputs], dtype=np.int64)
+    if np.any(np.asarray(plant.system.D)[list(loop.tool_outputs)][:, force_cols]):
+        raise InputError("the tool displacement reads the force directly (D != 0): not a "
+                         "structure a cut can be simulated on")
+    teeth = process.tool.teeth
+    m_samples = samples_per_tooth(rpm, teeth, fs)
+    tau = m_samples / fs
+    st, ex = process.angles
+    window = min(ex - st, 2 * np.pi / teeth) / (2 * np.pi / teeth)
+    if substeps is None:
+        substeps = max(DEFAULT_SUBSTEPS, int(math.ceil(60 / window / m_samples)))
+    if int(substeps) != substeps or substeps < 1:
+        raise InputError(f"substeps must be a whole number >= 1, got {substeps!r}")
+    m = int(substeps)
+    steps_per_tooth = m_samples * m
+    if not (math.isfinite(lead_in_s) and lead_in_s >= 0):
+        raise InputError(f"the lead-in must be zero or positive, got {lead_in_s!r}")
+    k_lead = int(round(lead_in_s * fs))
+    n_cut = int(periods) * m_samples
+    n_samples = k_lead + n_cut
+    if n_samples * m > MAX_STEPS:
+        raise InputError(f"{periods} tooth periods of {steps_per_tooth} steps are "
+                         f"{n_samples * m:.3g} steps; at most {MAX_STEPS:.0e}: ask for fewer "
+                         "periods")
+    h = 1.0 / (fs * m)
+    # the loop starts at rest on the controller's first command (mid-stroke), so the
+    # lead-in holds only its noise
+    first, _ = graph.run(np.zeros((1, graph.n_meas)))
+    run = prepare_run(plant, h, n_samples, seed, commands0=first[0])
+    sysp = run.plant.system
+    cmat = np.ascontiguousarray(sysp.C, dtype=float)
+    dmat = np.ascontiguousarray(sysp.D, dtype=float)
+    c_tool = np.ascontiguousarray(cmat[list(loop.tool_outputs)])
+    step, pred = _step_matrices(run.plant, h, force_cols)
+    x = run.x.copy()
+    rng = np.random.default_rng(seed + 1)
+    # the kick comes at full depth (the end of the ramp), so that a stable cut is seen to
+    # decay from it towards the noise, and chatter to grow from it
+    k_kick = k_lead + n_cut // 5
+    kick = (PERTURBATION_M * rng.standard_normal(x.size)
+            / max(1.0, float(np.abs(c_tool).max())))
+    mon_p = run.plant.monitor_arrays()
+    n_sens, nyp = len(run.plant.sensors), sysp.noutputs
+    logs = L.LogArrays(np.empty((n_samples, nyp)), np.empty((n_samples, n_sens)),
+                       np.empty((n_samples, n_act)), np.empty((n_samples, n_act)),
+                       np.empty((n_samples, n_act)),
+                       np.zeros((n_samples, n_act), dtype=np.int64),
+                       np.zeros((n_samples, graph.kinds.size), dtype=np.int64),
+                       np.zeros((n_samples, len(run.plant.monitors)), dtype=np.int64))
+    n_sub = n_cut * m
+    disp = np.zeros((n_samples * m, 2))
+    force = np.zeros((n_sub, 2))
+    jumps = np.zeros(n_sub, dtype=np.int64)
+    offsets = np.round(process.tool.tooth_angles() / (2 * np.pi)
+                       * steps_per_tooth * teeth).astype(np.int64)
+    c = process.cutting
+    cut = (offsets, steps_per_tooth, float(depth_m), max(1, n_sub // 5), c.kt, c.kr,
+           c.kte, c.kre, st, ex, process.feed_per_tooth_m, 2 * np.pi / steps_per_tooth / teeth)
+    fail = _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, x,
+                       kick, k_kick, force_cols, L.ChainArrays(run.act_p, run.act_s, run.stack0),
+                       L.SensorArrays(run.sens_p, run.noise), mon_p,
+                       L.GraphArrays(graph.n_bus, graph.arrays, graph.initial_state(),
+                                     graph.outputs), logs, cut, disp, force, jumps)
+    n_done = n_cut if fail < 0 else fail // m + 1
+    t = np.arange(n_done) / fs
+    cut_logs = [arr[k_lead:k_lead + n_done] for arr in logs]
+    events = limit_events(t, run.plant, graph, cut_logs[5], cut_logs[6], cut_logs[7])
+    samples = SimResult(t, cut_logs[0][:, :ny], list(plant.system.output_labels),
+                        cut_logs[1], cut_logs[2], cut_logs[3], cut_logs[4],
+                        np.zeros((n_done, 0)), events, 1.0 / fs)
+    k_end = fail + 1 if fail >= 0 else n_sub
+    # what the loop's own noise (sensors, DAC steps) leaves in the once-per-tooth
+    # differences with no cut: the lead-in's second half, on the cut's tooth grid
+    settled = disp[k_lead * m // 2:k_lead * m:steps_per_tooth]
+    floor = (float(np.sqrt(np.mean(np.sum(np.diff(settled, axis=0) ** 2, axis=1))))
+             if len(settled) > 2 else 0.0)
+    return judge_run(disp[k_lead * m:][:k_end], force[:k_end], jumps[:k_end], fail, h, tau,
+                     steps_per_tooth, process, noise_floor=floor, events=events,
+                     samples=samples)
+
+
+@dataclass(frozen=True)
+class LoopBorder:
+    """The border of one speed with the device's whole chain in the cut: the smallest
+    depth that chatters and the smallest at which the device first hits a limit (both
+    [m], ``inf`` when none up to the depth searched), which limit that is, and the depths
+    tried with their verdicts."""
+
+    rpm: float
+    critical_depth_m: float
+    first_limit_depth_m: float
+    first_limit: str
+    tried: tuple[tuple[float, bool, tuple[str, ...]], ...]
+
+    def as_dict(self) -> dict:
+        mm = (lambda v: None if math.isinf(v) else v * 1e3)  # noqa: E731
+        return {"rpm": self.rpm, "critical_depth_mm": mm(self.critical_depth_m),
+                "first_limit_depth_mm": mm(self.first_limit_depth_m),
+                "first_limit": self.first_limit,
+                "tried": [{"depth_mm": d * 1e3, "chatter": c, "limits": list(lim)}
+                          for d, c, lim in self.tried]}
+
+
+def _limit_names(run: MillingRun) -> tuple[str, ...]:
+    return tuple(sorted({f"{e.kind} ({e.channel})" for e in run.events or []}))
+
+
+def loop_border(loop: DeviceLoop, process: Process, rpm: float, depth_max_m: float, *,
+                rel_tol: float = 0.02, periods: int = 300, seed: int = 0) -> LoopBorder:
+    """Where chatter starts, and where the device's first limit is hit, at one speed.
+
+    Each is the smallest depth of a geometric scan from 2 % of ``depth_max_m`` up (8
+    depths), refined by bisection to ``rel_tol``: a border of the nonlinear loop, not
+    of a linearisation, so it includes what the stroke, voltage and current limits do to
+    the device's gain.
+
+    Parameters
+    ----------
+    loop : the device's loop in the cut.
+    process : the cut.
+    rpm : spindle speed (moved to whole controller samples per tooth period).
+    depth_max_m : the largest depth to try [m].
+    rel_tol : relative width of the final brackets.
+    periods, seed : as :func:`simulate_device_milling`.
+
+    Returns
+    -------
+    LoopBorder
+    """
+    if not (math.isfinite(depth_max_m) and depth_max_m > 0):
+        raise InputError(f"the largest depth must be positive, got {depth_max_m!r}")
+    tried: dict[float, tuple[bool, tuple[str, ...]]] = {}
+
+    def run(d):
+        if d not in tried:
+            r = simulate_device_milling(loop, process, rpm, d, periods=periods, seed=seed)
+            tried[d] = (r.chatter, _limit_names(r))
+        return tried[d]
+
+    scan = list(np.geomspace(0.02 * depth_max_m, depth_max_m, 8))
+
+    def border(test):
+        lo = 0.0
+        for d in scan:
+            if test(d):
+                hi = d
+                break
+            lo = d
+        else:
+            return math.inf
+        while hi - lo > rel_tol * hi:
+            mid = 0.5 * (lo + hi)
+            if test(mid):
+                hi = mid
+            else:
+                lo = mid
+        return hi
+
+    crit = border(lambda d: run(d)[0])
+    first = border(lambda d: bool(run(d)[1]))
+    names = tried[first][1] if first in tried else ()
+    m = samples_per_tooth(rpm, process.tool.teeth, loop.fs)
+    return LoopBorder(60.0 * loop.fs / (process.tool.teeth * m), crit, first,
+                      ", ".join(names),
+                      tuple((d, *tried[d]) for d in sorted(tried)))

@@ -1,0 +1,193 @@
+"""Milling with the spindle platform's whole sampled loop in the cut
+(mechacell.machining.device_milling), checked against the linear methods where the loop
+is linear, and for what its limits do where it is not."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+
+from mechacell.control.graph import parallel_graphs
+from mechacell.errors import InputError
+from mechacell.machining.device_milling import DeviceLoop, loop_border
+from mechacell.machining.files import default_process
+from mechacell.machining.stability import lobes
+from mechacell.machining.timedomain import simulate_milling
+from mechacell.scenarios.spindle.campaign import SpindleCampaign
+from mechacell.scenarios.spindle.chatter import spindle_milling_loop, spindle_structures
+from mechacell.scenarios.spindle.controllers import pd_graph
+from mechacell.sim import simulate
+from mechacell.sim.plant import Plant, parallel_plants
+
+
+@pytest.fixture(scope="module")
+def campaign():
+    return SpindleCampaign()
+
+
+@pytest.fixture(scope="module")
+def active_structure(campaign):
+    return spindle_structures(("pd",), campaign)["active (pd)"]
+
+
+def _linear(loop: DeviceLoop, unlimited: bool = False, campaign=None) -> DeviceLoop:
+    """The loop with its DAC steps off (and, ``unlimited``, every range limit removed):
+    a linear sampled loop, what the lobes' SampledStructure is."""
+    p = loop.plant
+    acts = [dc.replace(a, dac=None) for a in p.actuators]
+    if not unlimited:
+        return dc.replace(loop, plant=Plant(p.system, acts, p.sensors, p.monitors))
+    acts = [dc.replace(a, amplifier=dc.replace(a.amplifier, v_min=-1e5, v_max=1e5))
+            for a in acts]
+    ax = campaign.axis_for("pd")
+    wide = dc.replace(ax, voltage_min=-1e4, voltage_max=1e4)
+    g = pd_graph(wide, campaign.design("pd"), campaign.dt)
+    return dc.replace(loop, plant=Plant(p.system, acts, p.sensors, p.monitors),
+                      controller=parallel_graphs([g, g], ["x_", "y_"]))
+
+
+def test_two_axes_side_by_side_run_as_each_alone(campaign):
+    ax = campaign.axis_for("pd")
+    g = pd_graph(ax, campaign.design("pd"), campaign.dt)
+    p = ax.plant("active", accel_noise=0.0, current_limit=True)
+    n = 2000 * 4
+    t = np.arange(n) / 4e4
+    d1 = np.zeros((n, p.n_disturbances))
+    d2 = np.zeros((n, p.n_disturbances))
+    d1[:, 0] = 30 * np.sin(2 * np.pi * 200 * t)
+    d2[:, 0] = 20 * np.sin(2 * np.pi * 510 * t)
+    r1, r2 = simulate(p, g, 0.2, disturbances=d1), simulate(p, g, 0.2, disturbances=d2)
+    both = simulate(parallel_plants([p, p], ["x_", "y_"]),
+                    parallel_graphs([g, g], ["x_", "y_"]), 0.2,
+                    disturbances=np.hstack([d1, d2]))
+    ny = p.system.noutputs
+    for part, alone in ((both.outputs[:, :ny], r1), (both.outputs[:, ny:], r2)):
+        assert np.abs(part - alone.outputs).max() <= 1e-12 * np.abs(alone.outputs).max()
+    assert np.array_equal(both.dac[:, 0], r1.dac[:, 0])
+    assert np.array_equal(both.dac[:, 1], r2.dac[:, 0])
+    assert both.output("y_x1").shape == r2.output("x1").shape
+    assert len(both.events) == len(r1.events) + len(r2.events)
+
+
+def test_the_linear_loop_agrees_with_the_full_discretization(active_structure):
+    """Points 10 % either side of the P/PD border: the loop with a linear chain, a tiny
+    feed (its forced motion far from every limit) and no edge forces chatters exactly
+    where the FDM on the linear sampled structure says."""
+    cut = default_process("spindle-demo")
+    cut = dc.replace(cut, feed_per_tooth_m=1e-6,
+                     cutting=dc.replace(cut.cutting, kte=0.0, kre=0.0))
+    loop = _linear(spindle_milling_loop("active", "pd", hysteresis=False, creep=False,
+                                        current_limit=False, accel_noise=0.0))
+    agree = 0
+    speeds = np.linspace(2400, 5800, 5)
+    for rpm in speeds:
+        r = active_structure.snap_rpm(rpm, cut.tool.teeth)
+        border = lobes(active_structure, cut, [r], "sdm").critical_depth_m[0]
+        for factor in (0.9, 1.1):
+            run = loop.simulate(cut, r, factor * border)
+            agree += run.chatter == (factor > 1)
+            assert run.events == [] or factor > 1
+    assert agree == 2 * len(speeds)
+
+
+def test_without_its_limits_the_loop_is_the_linear_structure_at_a_real_feed(
+        campaign, active_structure):
+    """At the demo feed the forced motion is tens of micrometres: with the ranges
+    removed, the loop's motion is the linear sampled structure's (same cut, same
+    verdict), so what the limits change is theirs, not the loop's."""
+    cut = default_process("spindle-demo")
+    loop = _linear(spindle_milling_loop("active", "pd", hysteresis=False, creep=False,
+                                        current_limit=False, accel_noise=0.0),
+                   unlimited=True, campaign=campaign)
+    for depth in (0.5e-3, 0.8e-3):
+        a = simulate_milling(active_structure, cut, 3300, depth)
+        b = loop.simulate(cut, 3300, depth)
+        assert a.chatter == b.chatter
+        amp_a, amp_b = np.abs(a.displacement).max(), np.abs(b.displacement).max()
+        assert abs(amp_b - amp_a) <= 0.03 * amp_a
+
+
+def test_the_loop_starts_at_rest_and_its_noise_is_not_chatter():
+    cut = default_process("spindle-demo")
+    loop = spindle_milling_loop("active", "pd")          # noise, DAC, hysteresis, creep
+    idle = loop.simulate(cut, 3300, 0.0)
+    assert not idle.chatter and idle.events == []
+    # before the kick that starts any chatter (at a fifth of the run): the noise's
+    # tens of nanometres, no start-up step
+    assert np.abs(idle.displacement[:len(idle.displacement) // 5]).max() < 1e-7
+    light = loop.simulate(cut, 3300, 0.05e-3)
+    assert not light.chatter and light.events == []
+
+
+def test_the_limits_are_reported_and_the_border_found():
+    """The whole chain at the demo process, 3300 rpm: the passive device's border is the
+    linear one (the process's own nonlinearity aside); the active one's controller
+    saturates on the forced motion well below its linear border, and the search says so."""
+    cut = default_process("spindle-demo")
+    structures = spindle_structures(("pd",))
+    passive = loop_border(spindle_milling_loop("passive"), cut, 3300, 1e-3)
+    linear = lobes(structures["passive"], cut, [passive.rpm], "sdm").critical_depth_m[0]
+    assert passive.first_limit == "" and np.isinf(passive.first_limit_depth_m)
+    assert abs(passive.critical_depth_m - linear) <= 0.05 * linear
+    active = loop_border(spindle_milling_loop("active", "pd"), cut, 3300, 1.5e-3)
+    linear_active = lobes(structures["active (pd)"], cut, [active.rpm],
+                          "sdm").critical_depth_m[0]
+    assert "controller_saturation" in active.first_limit
+    assert active.first_limit_depth_m < 0.6 * linear_active
+    assert np.isfinite(active.critical_depth_m)
+    d = active.as_dict()
+    assert d["first_limit_depth_mm"] == pytest.approx(active.first_limit_depth_m * 1e3)
+    assert any(t["chatter"] for t in d["tried"]) and any(t["limits"] for t in d["tried"])
+
+
+def test_bad_loops_and_cuts_are_refused():
+    cut = default_process("spindle-demo")
+    loop = spindle_milling_loop("passive")
+    with pytest.raises(InputError, match="force_inputs"):
+        dc.replace(loop, force_inputs=(0, 9)).simulate(cut, 3000, 1e-4)
+    with pytest.raises(InputError, match="tool_outputs"):
+        dc.replace(loop, tool_outputs=(0, 99)).simulate(cut, 3000, 1e-4)
+    with pytest.raises(InputError, match="lead-in"):
+        loop.simulate(cut, 3000, 1e-4, lead_in_s=float("nan"))
+    with pytest.raises(InputError, match="depth"):
+        loop.simulate(cut, 3000, -1e-4)
+    uneven = dc.replace(cut, tool=dc.replace(cut.tool, pitch_deg=(170.0, 190.0)))
+    with pytest.raises(InputError, match="unequal pitch"):
+        loop.simulate(uneven, 3000, 1e-4)
+    with pytest.raises(InputError, match="configuration"):
+        spindle_milling_loop("floating")
+    with pytest.raises(InputError, match="controller"):
+        spindle_milling_loop("active", "ara")
+
+
+def test_cli_simulate_and_compare_with_the_whole_loop(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from mechacell.cli.main import app
+
+    proc = ["--teeth", "2", "--material", "al7075-t6", "--immersion", "0.5"]
+    res = CliRunner().invoke(app, ["chatter", "simulate", "--device", "spindle", *proc,
+                                   "--rpm", "3300", "--depth-mm", "0.3", "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output)
+    assert {"chatter", "growth_per_period", "chatter_hz", "limit_events"} <= set(out)
+    assert out["rpm"] == pytest.approx(3296.7, abs=0.1) and out["rpm_asked"] == 3300
+    assert any(e["kind"] == "controller_saturation" for e in out["limit_events"])
+    res = CliRunner().invoke(app, ["chatter", "compare", "--rpm", "3000:3600:300",
+                                   "--method", "zoa", "--limits", "--json"])
+    assert res.exit_code == 0, res.output
+    loop = json.loads(res.output)["loop"]
+    assert set(loop) == {"passive", "active"}
+    assert {"critical_depth_mm", "first_limit_depth_mm", "first_limit",
+            "linear_depth_mm", "tried"} <= set(loop["active"])
+    for args, msg in ((["--device", "awh"], "not modelled"),
+                      (["--device", "spindle", "--configuration", "floating"],
+                       "configuration"),
+                      ([], "give --structure")):
+        bad = CliRunner().invoke(app, ["chatter", "simulate", *args, *proc, "--rpm", "3300",
+                                       "--depth-mm", "0.3"])
+        assert bad.exit_code == 2 and msg in bad.output, bad.output
