@@ -36,13 +36,15 @@ from ..sim.kernel import (
     actuator_substep,
     dac_phase,
     log_phase,
+    loop_buffers,
     matvec,
+    plant_outputs,
     sense_phase,
 )
 from ..sim.plant import Plant
 from ..sim.result import SimResult
 from .process import Process
-from .timedomain import MAX_STEPS, MillingRun, _forces, judge_run
+from .timedomain import MAX_STEPS, MillingRun, _forces, check_cut, judge_run
 
 __all__ = ["DeviceLoop", "LoopBorder", "simulate_device_milling", "loop_border",
            "samples_per_tooth", "LEAD_IN_S", "PERTURBATION_M"]
@@ -83,17 +85,6 @@ def samples_per_tooth(rpm: float, teeth: int, fs: float) -> int:
 
 
 @njit(cache=True, nogil=True)
-def _outputs(cmat, dmat, x, u, y):
-    """y = C x + D u in place."""
-    matvec(cmat, x, y)
-    for q in range(y.shape[0]):
-        acc = 0.0
-        for p in range(u.shape[0]):
-            acc += dmat[q, p] * u[p]
-        y[q] += acc
-
-
-@njit(cache=True, nogil=True)
 def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, x, kick, k_kick,
                 force_cols, chains, sensors, mon_p, graph, logs, cut, disp, force, jumps):
     """Simulate ``n_samples`` controller samples of ``m`` sub-steps, the first ``k_lead``
@@ -123,23 +114,13 @@ def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, 
     surface = np.full(bins, -1e300)       # nothing cut yet: the first pass cuts the feed
     feed_per_step = fz / steps_per_tooth
 
-    u = np.zeros(nu)
-    y = np.zeros(ny)
-    bus = np.zeros(n_bus)
-    dac_prev = np.zeros(n_act)
-    dac = np.zeros(n_act)
-    stack = np.zeros(n_act)
-    amp_v = np.zeros(n_act)
-    fl_ctrl = np.zeros(ctrl_flags.shape[1], dtype=np.int64)
+    u, y, bus, dac_prev, dac, stack, amp_v, fl_ctrl = loop_buffers(
+        nu, ny, n_bus, ctrl_flags.shape[1], act_p, act_s, stack0)
     z = np.zeros(nx + n_act + 4)
     zp = np.zeros(nx + n_act + 2)
     xp = np.zeros(nx)
     r = np.zeros(2)
-    for a in range(n_act):
-        stack[a] = stack0[a]
-        u[a] = stack0[a]
-        amp_v[a] = act_s[a, L.S_AMP_V] if act_p[a, L.AMP_ON] > 0.0 else 0.0
-    _outputs(cmat, dmat, x, u, y)
+    plant_outputs(cmat, dmat, x, u, y)
     for k in range(n_samples):
         if k == k_kick:
             for q in range(nx):
@@ -194,7 +175,7 @@ def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, 
             # the outputs at the sub-step's end, under the force it ends on
             u[force_cols[0]] = px
             u[force_cols[1]] = py
-            _outputs(cmat, dmat, x, u, y)
+            plant_outputs(cmat, dmat, x, u, y)
             for mo in range(n_mon):
                 val = y[int(mon_p[mo, L.MON_OUTPUT])]
                 if val < mon_p[mo, L.MON_LO] or val > mon_p[mo, L.MON_HI]:
@@ -265,12 +246,7 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
         logs as a :class:`~mechacell.sim.result.SimResult`), both from the tool's entry
         (t = 0) on.
     """
-    if not (math.isfinite(rpm) and rpm > 0):
-        raise InputError(f"the spindle speed must be positive, got {rpm!r}")
-    if not (math.isfinite(depth_m) and depth_m >= 0):
-        raise InputError(f"the depth of cut must be zero or positive, got {depth_m!r}")
-    if int(periods) != periods or periods < 20:
-        raise InputError(f"simulate at least 20 tooth periods, got {periods!r}")
+    check_cut(rpm, depth_m, periods)
     if not process.tool.equal_pitch:
         raise InputError("unequal pitch with a device in the loop is not supported")
     plant, fs = loop.plant, float(loop.fs)

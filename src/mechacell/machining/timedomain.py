@@ -34,7 +34,7 @@ from numba import njit
 from ..errors import InputError
 from .process import Process
 
-__all__ = ["MillingRun", "simulate_milling", "judge_run", "MAX_STEPS"]
+__all__ = ["MillingRun", "simulate_milling", "judge_run", "check_cut", "MAX_STEPS"]
 
 #: the longest run (its time series hold 40 bytes a step)
 MAX_STEPS = 20_000_000
@@ -172,12 +172,7 @@ def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
     -------
     MillingRun
     """
-    if not (math.isfinite(rpm) and rpm > 0):
-        raise InputError(f"the spindle speed must be positive, got {rpm!r}")
-    if not (math.isfinite(depth_m) and depth_m >= 0):
-        raise InputError(f"the depth of cut must be zero or positive, got {depth_m!r}")
-    if int(periods) != periods or periods < 20:
-        raise InputError(f"simulate at least 20 tooth periods, got {periods!r}")
+    check_cut(rpm, depth_m, periods)
     teeth = process.tool.teeth
     sampled = hasattr(structure, "step_pattern")
     if sampled:
@@ -229,6 +224,16 @@ def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
                                     st, ex, process.feed_per_tooth_m,
                                     2 * np.pi * rpm / 60.0 * dt, x0)
     return judge_run(out, force, jumps, fail, dt, tau, steps_per_tooth, process)
+
+
+def check_cut(rpm: float, depth_m: float, periods) -> None:
+    """Refuse a speed, depth or run length no cut can have."""
+    if not (math.isfinite(rpm) and rpm > 0):
+        raise InputError(f"the spindle speed must be positive, got {rpm!r}")
+    if not (math.isfinite(depth_m) and depth_m >= 0):
+        raise InputError(f"the depth of cut must be zero or positive, got {depth_m!r}")
+    if int(periods) != periods or periods < 20:
+        raise InputError(f"simulate at least 20 tooth periods, got {periods!r}")
 
 
 def judge_run(out, force, jumps, fail: int, dt: float, tau: float, steps_per_tooth: int,

@@ -72,8 +72,9 @@ from .layout import (
     SENS_RES,
 )
 
-__all__ = ["run_loop", "matvec", "sense_phase", "dac_phase", "log_phase", "actuator_substep",
-           "ACT_FLAG_DAC", "ACT_FLAG_RANGE", "ACT_FLAG_CURRENT", "DIVERGE_LIMIT"]
+__all__ = ["run_loop", "matvec", "loop_buffers", "plant_outputs", "sense_phase", "dac_phase",
+           "log_phase", "actuator_substep", "ACT_FLAG_DAC", "ACT_FLAG_RANGE",
+           "ACT_FLAG_CURRENT", "DIVERGE_LIMIT"]
 
 ACT_FLAG_RANGE = FLAG_RANGE
 ACT_FLAG_CURRENT = FLAG_CURRENT
@@ -208,6 +209,34 @@ def log_phase(k, y, amp_v, stack, log_y, log_amp, log_stack):
 
 
 @njit(cache=True, nogil=True)
+def loop_buffers(nu, ny, n_bus, n_flags, act_p, act_s, stack0):
+    """A loop's working arrays with the chains at rest: ``(u, y, bus, dac_prev, dac,
+    stack, amp_v, ctrl_flags)``, the plant inputs' actuator part and the stack outputs
+    at the chains' initial outputs, the amplifier voltages at their initial state."""
+    n_act = act_p.shape[0]
+    u = np.zeros(nu)
+    stack = np.zeros(n_act)
+    amp_v = np.zeros(n_act)
+    for a in range(n_act):
+        stack[a] = stack0[a]
+        u[a] = stack0[a]
+        amp_v[a] = act_s[a, S_AMP_V] if act_p[a, AMP_ON] > 0.0 else 0.0
+    return (u, np.zeros(ny), np.zeros(n_bus), np.zeros(n_act), np.zeros(n_act), stack,
+            amp_v, np.zeros(n_flags, dtype=np.int64))
+
+
+@njit(cache=True, nogil=True)
+def plant_outputs(cmat, dmat, x, u, y):
+    """y = C x + D u in place."""
+    matvec(cmat, x, y)
+    for q in range(y.shape[0]):
+        acc = 0.0
+        for p in range(u.shape[0]):
+            acc += dmat[q, p] * u[p]
+        y[q] += acc
+
+
+@njit(cache=True, nogil=True)
 def run_loop(n_steps, m, h, delay, plant, chains, sensors, monitors, drive, graph, logs):
     """Simulate ``n_steps`` controller samples; returns -1, or the sample that diverged.
 
@@ -232,14 +261,8 @@ def run_loop(n_steps, m, h, delay, plant, chains, sensors, monitors, drive, grap
     n_ref = refs.shape[1]
     big_t = m * h
 
-    u = np.zeros(nu)
-    y = np.zeros(ny)
-    bus = np.zeros(n_bus)
-    dac_prev = np.zeros(n_act)
-    dac = np.zeros(n_act)
-    stack = np.zeros(n_act)
-    amp_v = np.zeros(n_act)
-    fl_ctrl = np.zeros(ctrl_flags.shape[1], dtype=np.int64)
+    u, y, bus, dac_prev, dac, stack, amp_v, fl_ctrl = loop_buffers(
+        nu, ny, n_bus, ctrl_flags.shape[1], act_p, act_s, stack0)
     z = np.zeros(nx + m * nu)
     out = np.zeros(lift.shape[0])
     n_sub = sub_rows.shape[0]
@@ -248,19 +271,9 @@ def run_loop(n_steps, m, h, delay, plant, chains, sensors, monitors, drive, grap
         sub_pos[sub_rows[r]] = r
 
     # plant inputs at rest: the chains' initial outputs, the first disturbance sample
-    for a in range(n_act):
-        stack[a] = stack0[a]
-        u[a] = stack0[a]
-        amp_v[a] = act_s[a, S_AMP_V] if act_p[a, AMP_ON] > 0.0 else 0.0
     for d in range(n_dist):
         u[n_act + d] = dist[0, d]
-    for i in range(ny):
-        acc = 0.0
-        for j in range(nx):
-            acc += cmat[i, j] * x[j]
-        for j in range(nu):
-            acc += dmat[i, j] * u[j]
-        y[i] = acc
+    plant_outputs(cmat, dmat, x, u, y)
 
     for k in range(n_steps):
         t = k * big_t
