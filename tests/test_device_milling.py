@@ -146,9 +146,13 @@ def test_bad_loops_and_cuts_are_refused():
     cut = default_process("spindle-demo")
     loop = spindle_milling_loop("passive")
     with pytest.raises(InputError, match="force_inputs"):
-        dc.replace(loop, force_inputs=(0, 9)).simulate(cut, 3000, 1e-4)
+        DeviceLoop.at(loop.plant, loop.controller, (0, 9), (0, 8))
     with pytest.raises(InputError, match="tool_outputs"):
-        dc.replace(loop, tool_outputs=(0, 99)).simulate(cut, 3000, 1e-4)
+        DeviceLoop.at(loop.plant, loop.controller, (0, 2), (0, 99))
+    with pytest.raises(InputError, match="force map"):
+        dc.replace(loop, force_map=np.ones((3, 2))).simulate(cut, 3000, 1e-4)
+    with pytest.raises(InputError, match="references"):
+        dc.replace(loop, references=(1.0,)).simulate(cut, 3000, 1e-4)
     with pytest.raises(InputError, match="lead-in"):
         loop.simulate(cut, 3000, 1e-4, lead_in_s=float("nan"))
     with pytest.raises(InputError, match="depth"):

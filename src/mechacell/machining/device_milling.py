@@ -63,16 +63,40 @@ PERTURBATION_M = 1e-7
 class DeviceLoop:
     """A device's sampled loop as the structure of a cut.
 
-    ``force_inputs`` are the plant's disturbance inputs (0-based among the disturbances)
-    that the cutting force (Fx, Fy) [N] drives, ``tool_outputs`` the plant outputs that
-    are the tool-workpiece displacement (x, y) [m], ``fs`` the controller rate [Hz]."""
+    ``force_map`` (n_disturbances, 2) gives the plant's disturbance inputs from the
+    cutting force on the tool (Fx, Fy) [N]; ``tool_map`` (2, n_outputs) the
+    tool-workpiece displacement (x, y) [m] from the plant's outputs (a workpiece-side
+    device sees the force's reaction and moves the other way: both maps carry the sign).
+    ``references`` are held on the controller's reference inputs, ``fs`` is the
+    controller rate [Hz], ``lead_in_s`` how long the loop runs before the tool reaches
+    the part (:func:`simulate_device_milling`)."""
 
     plant: Plant
     controller: object
-    force_inputs: tuple[int, int]
-    tool_outputs: tuple[int, int]
+    force_map: np.ndarray
+    tool_map: np.ndarray
     fs: float = DEFAULT_FS
     name: str = ""
+    references: tuple = ()
+    lead_in_s: float = LEAD_IN_S
+
+    @classmethod
+    def at(cls, plant: Plant, controller, force_inputs, tool_outputs, **kw) -> DeviceLoop:
+        """A loop whose force (Fx, Fy) drives the disturbances ``force_inputs`` (0-based
+        among them) and whose displacement (x, y) is the outputs ``tool_outputs``."""
+        nd, ny = plant.n_disturbances, plant.system.noutputs
+        if len(force_inputs) != 2 or not all(0 <= i < nd for i in force_inputs):
+            raise InputError(f"force_inputs must be two of the plant's {nd} disturbances, "
+                             f"got {force_inputs!r}")
+        if len(tool_outputs) != 2 or not all(0 <= i < ny for i in tool_outputs):
+            raise InputError(f"tool_outputs must be two of the plant's {ny} outputs, got "
+                             f"{tool_outputs!r}")
+        fm = np.zeros((nd, 2))
+        tm = np.zeros((2, ny))
+        for k in range(2):
+            fm[force_inputs[k], k] = 1.0
+            tm[k, tool_outputs[k]] = 1.0
+        return cls(plant, controller, fm, tm, **kw)
 
     def simulate(self, process: Process, rpm: float, depth_m: float, **kw) -> MillingRun:
         """:func:`simulate_device_milling` on this loop."""
@@ -85,8 +109,9 @@ def samples_per_tooth(rpm: float, teeth: int, fs: float) -> int:
 
 
 @njit(cache=True, nogil=True)
-def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, x, kick, k_kick,
-                force_cols, chains, sensors, mon_p, graph, logs, cut, disp, force, jumps):
+def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, x, kick,
+                k_kick, f_map, refs, chains, sensors, mon_p, graph, logs, cut, disp, force,
+                jumps):
     """Simulate ``n_samples`` controller samples of ``m`` sub-steps, the first ``k_lead``
     of them before the tool reaches the part (the loop settles on its operating point),
     each later sub-step a cutting step, the state given a ``kick`` at sample ``k_kick``
@@ -126,6 +151,8 @@ def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, 
             for q in range(nx):
                 x[q] += kick[q]
         sense_phase(k, y, sens_p, noise, bus, log_meas)
+        for q in range(refs.shape[0]):
+            bus[sens_p.shape[0] + q] = refs[q]
         controller_step(blocks, cstate, k, k * big_t, big_t, bus, fl_ctrl)
         for b in range(fl_ctrl.shape[0]):
             ctrl_flags[k, b] = fl_ctrl[b]
@@ -173,8 +200,8 @@ def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, 
             z[nx + n_act + 3] = py
             matvec(step, z, x)
             # the outputs at the sub-step's end, under the force it ends on
-            u[force_cols[0]] = px
-            u[force_cols[1]] = py
+            for q in range(f_map.shape[0]):
+                u[n_act + q] = f_map[q, 0] * px + f_map[q, 1] * py
             plant_outputs(cmat, dmat, x, u, y)
             for mo in range(n_mon):
                 val = y[int(mon_p[mo, L.MON_OUTPUT])]
@@ -191,7 +218,7 @@ def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, 
     return -1
 
 
-def _step_matrices(plant: Plant, h: float, force_cols):
+def _step_matrices(plant: Plant, h: float, force_map):
     """``[Phi | G_act | G0 | G1]`` and ``[Phi | G_act | Gamma_f]`` of one sub-step: the
     actuators' inputs held, the force ramping linearly (its prediction held)."""
     from .stability import _step_weights
@@ -203,7 +230,7 @@ def _step_matrices(plant: Plant, h: float, force_cols):
     phi, lin, _ = _step_weights(a, h)
     m0 = lin[0] + lin[1]                  # ∫ e^{A(h-σ)} dσ: the hold
     g_act = m0 @ b[:, :n_act]
-    b_f = b[:, list(force_cols)]
+    b_f = b[:, n_act:] @ force_map
     step = np.hstack([phi, g_act, lin[1] @ b_f, lin[0] @ b_f])
     pred = np.hstack([phi, g_act, m0 @ b_f])
     return np.ascontiguousarray(step), np.ascontiguousarray(pred)
@@ -212,7 +239,7 @@ def _step_matrices(plant: Plant, h: float, force_cols):
 def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, depth_m: float,
                             *, periods: int = 300, substeps: int | None = None,
                             delay: bool = False, seed: int = 0,
-                            lead_in_s: float = LEAD_IN_S) -> MillingRun:
+                            lead_in_s: float | None = None) -> MillingRun:
     """Simulate the cut with the device's loop as the structure and say whether it
     chatters and which of the device's limits it hit.
 
@@ -235,7 +262,8 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
     seed
         Seed of the sensor noise and of the small initial displacement.
     lead_in_s
-        How long the loop runs before the tool reaches the part [s], so that the cut
+        How long the loop runs before the tool reaches the part [s] (default: the
+        loop's), so that the cut
         starts on the loop's operating point (the stack at mid-stroke), not on the step
         the controller's first command makes.
 
@@ -251,19 +279,20 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
         raise InputError("unequal pitch with a device in the loop is not supported")
     plant, fs = loop.plant, float(loop.fs)
     graph = checked_graph(plant, loop.controller, fs)
-    if graph.n_ref:
-        raise InputError("the device's controller in a cut takes no references")
+    refs = np.asarray(loop.references, dtype=float).reshape(-1)
+    if refs.size != graph.n_ref or not np.all(np.isfinite(refs)):
+        raise InputError(f"the controller takes {graph.n_ref} references, the loop holds "
+                         f"{refs.size} finite ones")
     n_act = len(plant.actuators)
     nd = plant.n_disturbances
-    if len(loop.force_inputs) != 2 or not all(0 <= i < nd for i in loop.force_inputs):
-        raise InputError(f"force_inputs must be two of the plant's {nd} disturbances, got "
-                         f"{loop.force_inputs!r}")
+    f_map = np.ascontiguousarray(np.asarray(loop.force_map, dtype=float))
+    t_map = np.asarray(loop.tool_map, dtype=float)
     ny = plant.system.noutputs
-    if len(loop.tool_outputs) != 2 or not all(0 <= i < ny for i in loop.tool_outputs):
-        raise InputError(f"tool_outputs must be two of the plant's {ny} outputs, got "
-                         f"{loop.tool_outputs!r}")
-    force_cols = np.array([n_act + i for i in loop.force_inputs], dtype=np.int64)
-    if np.any(np.asarray(plant.system.D)[list(loop.tool_outputs)][:, force_cols]):
+    if f_map.shape != (nd, 2) or t_map.shape != (2, ny) or not (
+            np.all(np.isfinite(f_map)) and np.all(np.isfinite(t_map))):
+        raise InputError(f"the force map must be ({nd}, 2) and the tool map (2, {ny}), "
+                         f"finite; got {f_map.shape} and {t_map.shape}")
+    if np.any(t_map @ np.asarray(plant.system.D)[:, n_act:] @ f_map):
         raise InputError("the tool displacement reads the force directly (D != 0): not a "
                          "structure a cut can be simulated on")
     teeth = process.tool.teeth
@@ -277,6 +306,7 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
         raise InputError(f"substeps must be a whole number >= 1, got {substeps!r}")
     m = int(substeps)
     steps_per_tooth = m_samples * m
+    lead_in_s = loop.lead_in_s if lead_in_s is None else lead_in_s
     if not (math.isfinite(lead_in_s) and lead_in_s >= 0):
         raise InputError(f"the lead-in must be zero or positive, got {lead_in_s!r}")
     k_lead = int(round(lead_in_s * fs))
@@ -294,8 +324,10 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
     sysp = run.plant.system
     cmat = np.ascontiguousarray(sysp.C, dtype=float)
     dmat = np.ascontiguousarray(sysp.D, dtype=float)
-    c_tool = np.ascontiguousarray(cmat[list(loop.tool_outputs)])
-    step, pred = _step_matrices(run.plant, h, force_cols)
+    # the sensors' band-limit states are outputs after the plant's own
+    t_full = np.hstack([t_map, np.zeros((2, sysp.noutputs - ny))])
+    c_tool = np.ascontiguousarray(t_full @ cmat)
+    step, pred = _step_matrices(run.plant, h, f_map)
     x = run.x.copy()
     rng = np.random.default_rng(seed + 1)
     # the kick comes at full depth (the end of the ramp), so that a stable cut is seen to
@@ -321,7 +353,8 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
     cut = (offsets, steps_per_tooth, float(depth_m), max(1, n_sub // 5), c.kt, c.kr,
            c.kte, c.kre, st, ex, process.feed_per_tooth_m, 2 * np.pi / steps_per_tooth / teeth)
     fail = _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, x,
-                       kick, k_kick, force_cols, L.ChainArrays(run.act_p, run.act_s, run.stack0),
+                       kick, k_kick, f_map, refs,
+                       L.ChainArrays(run.act_p, run.act_s, run.stack0),
                        L.SensorArrays(run.sens_p, run.noise), mon_p,
                        L.GraphArrays(graph.n_bus, graph.arrays, graph.initial_state(),
                                      graph.outputs), logs, cut, disp, force, jumps)

@@ -137,5 +137,5 @@ def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
     f_ext = INPUTS.index("f_ext") - 1
     ny = len(plant.system.output_labels)
     x1 = OUTPUTS.index("x1")
-    return DeviceLoop(both, parallel_graphs([graph, graph], ["x_", "y_"]),
-                      (f_ext, n_in + f_ext), (x1, ny + x1), 1.0 / camp.dt, name)
+    return DeviceLoop.at(both, parallel_graphs([graph, graph], ["x_", "y_"]),
+                         (f_ext, n_in + f_ext), (x1, ny + x1), fs=1.0 / camp.dt, name=name)
