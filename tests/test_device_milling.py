@@ -188,10 +188,81 @@ def test_cli_simulate_and_compare_with_the_whole_loop(tmp_path):
     assert set(loop) == {"passive", "active"}
     assert {"critical_depth_mm", "first_limit_depth_mm", "first_limit",
             "linear_depth_mm", "tried"} <= set(loop["active"])
-    for args, msg in ((["--device", "awh"], "not modelled"),
+    res = CliRunner().invoke(app, ["chatter", "simulate", "--device", "awh", *proc,
+                                   "--rpm", "6000", "--depth-mm", "5", "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.output)["limit_events"] == []
+    for args, msg in ((["--device", "robot"], "spindle or awh"),
+                      (["--device", "awh", "--configuration", "absent"], "configuration"),
                       (["--device", "spindle", "--configuration", "floating"],
                        "configuration"),
                       ([], "give --structure")):
         bad = CliRunner().invoke(app, ["chatter", "simulate", *args, *proc, "--rpm", "3300",
                                        "--depth-mm", "0.3"])
         assert bad.exit_code == 2 and msg in bad.output, bad.output
+
+
+@pytest.fixture(scope="module")
+def awh_campaign():
+    from mechacell.scenarios.awh.campaign import AWHCampaign
+
+    return AWHCampaign()
+
+
+def test_the_workpiece_holder_side_is_the_holders_own_response(awh_campaign):
+    """The passive structure's y-y compliance at the platform's centre and off it is the
+    holder's z response at that point to a unit z force there (its own force model),
+    and the feed direction is rigid."""
+    from mechacell.scenarios.awh.chatter import _maps, awh_structures
+
+    awh = awh_campaign.awh
+    freqs = np.array([200.0, 1000.0, 1900.0, 4000.0])
+    for point in ((0.0, 0.0), (0.02, -0.01)):
+        s = awh_structures(awh_campaign, point)["passive"]
+        lines, row = _maps(awh, point)
+        oracle = awh.force_response(freqs, lines)[:, 3:6] @ row
+        g = s.frf(freqs)
+        assert np.allclose(g[:, 1, 1], oracle, rtol=1e-9, atol=0)
+        assert np.all(g[:, 0, :] == 0) and np.all(g[:, :, 0] == 0)
+    with pytest.raises(InputError, match="radius"):
+        awh_structures(awh_campaign, (1.0, 0.0))
+
+
+def test_the_workpiece_holder_is_far_from_chatter_and_holds_its_set_point(awh_campaign):
+    """The holder is a thousand times stiffer than the spindle primary: the zeroth-order
+    floor of both its configurations lies metres deep for the demo cut. Its whole loop
+    runs the campaign's protocol before the cut (tracking to mid-stroke, the rejection
+    set) and cuts 10 mm deep without chatter or a limit."""
+    from mechacell.machining.stability import zoa_floor
+    from mechacell.scenarios.awh.chatter import awh_milling_loop, awh_structures
+
+    cut = default_process("spindle-demo")
+    for name, s in awh_structures(awh_campaign).items():
+        assert zoa_floor(s, cut)[0] > 0.5, name
+    mid = awh_campaign.spec.protocol.mid_stroke_um * 1e-6
+    for conf in ("passive", "active"):
+        run = awh_milling_loop(conf, awh_campaign).simulate(cut, 6000, 10e-3)
+        assert not run.chatter and run.events == []
+        z = run.samples.output("z")
+        assert abs(np.mean(z) - mid) < (0.01 if conf == "active" else 0.1) * mid
+    with pytest.raises(InputError, match="configuration"):
+        awh_milling_loop("absent", awh_campaign)
+
+
+def test_cli_compare_on_the_workpiece_holder():
+    import json
+
+    from typer.testing import CliRunner
+
+    from mechacell.cli.main import app
+
+    res = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--rpm",
+                                   "3000:9000:3000", "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output)
+    assert set(out["configurations"]) == {"passive", "active"}
+    assert out["gain"] is None and out["method"] == "zoa"
+    assert all(c["zoa_floor_mm"] > 500 for c in out["configurations"].values())
+    bad = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--structure",
+                                   "x.toml"])
+    assert bad.exit_code == 2 and "spindle platform's primary" in bad.output

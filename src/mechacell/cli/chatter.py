@@ -125,8 +125,8 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
                                                 help="axial depth of cut [mm]"),
                  periods: int = typer.Option(300, "--periods",
                                              help="tooth periods to simulate"),
-                 device: str = typer.Option(None, "--device", help="spindle: the spindle "
-                                            "platform's whole loop in the cut (sensors, "
+                 device: str = typer.Option(None, "--device", help="spindle or awh: the "
+                                            "device's whole loop in the cut (sensors, "
                                             "controller, DAC, amplifier, hysteresis, "
                                             "creep, limits)"),
                  controller: str = typer.Option("pd", "--controller",
@@ -165,7 +165,8 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
                                "rpm_asked": rpm, "depth_mm": depth_mm, "device": device,
                                "configuration": configuration,
                                "controller": controller if configuration == "active"
-                               else None, "current_limit": current_limit}
+                               and device == "spindle" else None,
+                               "current_limit": current_limit}
     from ..report.chatter_figures import plot_milling
 
     _save_plot(out, "plot", plot, lambda: plot_milling(run), force)
@@ -187,46 +188,64 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
         console.print(f"plot: {out['plot']}")
 
 
-def _loop_borders(res, cut, controller, campaign, current_limit) -> dict:
-    """The whole loop's borders (active and passive) at the active lobes' lowest speed,
-    searched up to three times the linear border there."""
-    from ..machining.device_milling import loop_border
-    from ..scenarios.spindle.chatter import spindle_milling_loop
+def _loops(device, controller, structure, direction, current_limit):
+    """``(loop factory by configuration, campaign)`` of a device for the cut: the
+    spindle platform on the thesis's primary or a measured one, or the workpiece holder
+    at its platform's centre."""
+    if device == "awh":
+        if structure is not None:
+            raise InputError("--structure is the spindle platform's primary; the workpiece "
+                             "holder is the thesis's")
+        from ..scenarios.awh.campaign import AWHCampaign
+        from ..scenarios.awh.chatter import awh_milling_loop
 
-    name = next(k for k in res.lobes if k.startswith("active"))
-    lob = res.lobes[name]
-    i = int(np.argmin(lob.critical_depth_m))
-    rpm, linear = float(lob.rpm[i]), float(lob.critical_depth_m[i])
-    out = {}
-    for conf in ("passive", "active"):
-        loop = spindle_milling_loop(conf, controller, campaign, current_limit=current_limit)
-        b = loop_border(loop, cut, rpm, 3 * linear)
-        out[conf] = b.as_dict() | {"linear_depth_mm": float(
-            res.lobes[name if conf == "active" else conf].critical_depth_m[i]) * 1e3}
-    return out
-
-
-def _device_loop(device, configuration, controller, structure, direction, current_limit):
-    """The device's loop for a cut, on the thesis's primary or a measured one."""
-    from ..scenarios.spindle.chatter import spindle_milling_loop
-
+        camp = AWHCampaign()
+        return (lambda conf: awh_milling_loop(conf, camp)), camp
     if device != "spindle":
-        raise InputError(f"--device must be spindle, got {device!r} (the workpiece holder "
-                         "as the workpiece side is not modelled for chatter yet)")
+        raise InputError(f"--device must be spindle or awh, got {device!r}")
+    from ..scenarios.spindle.chatter import spindle_milling_loop
+
     campaign = None
     if structure is not None:
         from ..machining.files import load_structure
         from ..scenarios.spindle.campaign import SpindleCampaign
 
         campaign = SpindleCampaign.on_structure(load_structure(structure), direction)
-    return spindle_milling_loop(configuration, controller, campaign,
-                                current_limit=current_limit)
+    return (lambda conf: spindle_milling_loop(conf, controller, campaign,
+                                              current_limit=current_limit)), campaign
+
+
+def _loop_borders(res, cut, loops) -> dict:
+    """The whole loop's borders (active and passive) at the active lobes' lowest speed,
+    searched up to three times the linear border there (or 50 mm where the lobes are
+    stable to their cap)."""
+    from ..machining.device_milling import loop_border
+
+    name = next(k for k in res.lobes if k.startswith("active"))
+    lob = res.lobes[name]
+    finite = np.isfinite(lob.critical_depth_m)
+    i = int(np.argmin(np.where(finite, lob.critical_depth_m, np.inf))) if finite.any() else 0
+    rpm, linear = float(lob.rpm[i]), float(lob.critical_depth_m[i])
+    out = {}
+    for conf in ("passive", "active"):
+        b = loop_border(loops(conf), cut, rpm, 3 * linear if math.isfinite(linear) else 0.05)
+        lin = float(res.lobes[name if conf == "active" else conf].critical_depth_m[i])
+        out[conf] = b.as_dict() | {"linear_depth_mm": lin * 1e3 if math.isfinite(lin)
+                                   else None}
+    return out
+
+
+def _device_loop(device, configuration, controller, structure, direction, current_limit):
+    """The device's loop for a cut in one configuration."""
+    loops, _ = _loops(device, controller, structure, direction, current_limit)
+    return loops(configuration)
 
 
 @app.command("compare")
 @friendly_errors
 def compare_cmd(device: str = typer.Option("spindle", "--device",
-                                           help="spindle (the platform at the tool)"),
+                                           help="spindle (the platform at the tool) or awh "
+                                           "(the workpiece holder, the workpiece side)"),
                 controller: str = typer.Option("pd", "--controller",
                                                help="pd, p or cascade"),
                 process_file: Path = typer.Option(None, "--process", help="process file "
@@ -234,7 +253,9 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
                                                   "spindle-demo process)"),
                 rpm: str = typer.Option("1500:6000:150", "--rpm",
                                         help="speeds START:STOP:STEP [rpm]"),
-                method: str = typer.Option("sdm", "--method", help="sdm or zoa"),
+                method: str = typer.Option(None, "--method", help="sdm or zoa (default: "
+                                           "sdm on the spindle, zoa on the holder, which "
+                                           "is stable to any cap)"),
                 plot: Path = typer.Option(None, "--plot", help="write the overlaid lobes"),
                 structure: Path = typer.Option(None, "--structure", help="a measured "
                                                "primary (modal file, e.g. from mechacell "
@@ -255,48 +276,53 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
     from ..machining import rpm_grid
     from ..machining.files import default_process, load_process
     from ..machining.gain import device_gain
-    from ..scenarios.spindle.chatter import spindle_structures
 
     check_outputs(force, plots=[plot])
-    if device != "spindle":
-        raise InputError(f"--device must be spindle, got {device!r} (the workpiece holder "
-                         "as the workpiece side is not modelled for chatter yet)")
+    method = method or ("zoa" if device == "awh" else "sdm")
     if method not in ("sdm", "zoa"):
         raise InputError(f"--method must be sdm or zoa, got {method!r}")
     speeds = rpm_grid(rpm)
     cut = load_process(process_file) if process_file else default_process("spindle-demo")
-    campaign = None
-    if structure is not None:
-        from ..machining.files import load_structure
-        from ..scenarios.spindle.campaign import SpindleCampaign
+    loops, campaign = _loops(device, controller, structure, direction, current_limit)
+    if device == "awh":
+        from ..scenarios.awh.chatter import awh_structures
 
-        campaign = SpindleCampaign.on_structure(load_structure(structure), direction)
-    structures = spindle_structures((controller,), campaign)
+        structures = awh_structures(campaign)
+        controller, title = "rejection PID", "Workpiece holder: lobes passive / active"
+    else:
+        from ..scenarios.spindle.chatter import spindle_structures
+
+        structures = spindle_structures((controller,), campaign)
+        title = f"Spindle platform: lobes absent / passive / active ({controller})"
     res = device_gain(structures, cut, speeds, method)
     out = res.as_dict()
     out["configurations"] = {k.split(" (")[0]: v for k, v in out["configurations"].items()}
     out["controller"] = controller
     if limits:
-        out["loop"] = _loop_borders(res, cut, controller, campaign, current_limit)
+        out["loop"] = _loop_borders(res, cut, loops)
     from ..report.chatter_figures import plot_lobes
 
-    _save_plot(out, "plot", plot, lambda: plot_lobes(
-        res.lobes, f"Spindle platform: lobes absent / passive / active ({controller}), "
-        f"{method}"), force)
+    _save_plot(out, "plot", plot, lambda: plot_lobes(res.lobes, f"{title}, {method}"),
+               force)
     if json_out:
         print_json(out)
         return
-    tab = Table(title=f"spindle platform, {controller}, {method}: lowest critical depth")
-    for col in ("configuration", "lowest depth", "best pocket"):
+    tab = Table(title=f"{device}, {controller}, {method}: lowest critical depth")
+    for col in ("configuration", "lowest depth", "best pocket", "ZOA floor"):
         tab.add_column(col)
     for name, lob in res.lobes.items():
         r, dep = lob.best_pocket
         low = lob.min_critical_depth_m
+        floor = res.floors.get(name, math.nan)
         tab.add_row(name, "stable to the cap" if math.isinf(low) else f"{low * 1e3:.3f} mm",
-                    f"{dep * 1e3:.3f} mm at {r:.0f} rpm")
+                    "none" if not math.isfinite(dep) else f"{dep * 1e3:.3f} mm at {r:.0f} rpm",
+                    f"{floor * 1e3:.4g} mm" if math.isfinite(floor) else "none")
     console.print(tab)
-    console.print(f"gain (active / passive): {out['gain']:.2f}; over the bare structure: "
-                  f"{out['gain_over_absent']:.2f}")
+    ratio = (lambda v: "undefined (stable to the cap)" if v is None  # noqa: E731
+             else f"{v:.2f}")
+    console.print(f"gain (active / passive): {ratio(out['gain'])}"
+                  + (f"; over the bare structure: {ratio(out['gain_over_absent'])}"
+                     if "gain_over_absent" in out else ""))
     for n in res.notes:
         console.print(n)
     for name, b in out.get("loop", {}).items():

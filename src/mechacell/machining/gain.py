@@ -4,10 +4,11 @@ and the ratios of their lowest critical depths (the devices' structures come fro
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from .process import Process
-from .stability import Lobes, lobes
+from .stability import Lobes, lobes, zoa_floor
 
 __all__ = ["DeviceGain", "device_gain"]
 
@@ -20,6 +21,9 @@ class DeviceGain:
     process: Process
     method: str
     notes: list[str] = field(default_factory=list)
+    #: the zeroth-order method's lowest border over all speeds [m] per configuration
+    #: (how far a structure is from chatter at all, where its lobes are off the cap)
+    floors: dict[str, float] = field(default_factory=dict)
 
     def min_depth_m(self, name: str) -> float:
         return self.lobes[name].min_critical_depth_m
@@ -30,19 +34,28 @@ class DeviceGain:
     def as_dict(self) -> dict:
         """``{"configurations": {name: {"min_critical_depth_mm", "best_pocket",
         "lobes"}}, "gain": active over passive, "gain_over_absent", ...}`` (with several
-        active configurations, ``gain`` maps each to its ratio)."""
+        active configurations, ``gain`` maps each to its ratio; a ratio is ``None``
+        where both are stable to the cap, ``gain_over_absent`` only where the family has
+        an absent configuration)."""
         conf = {k: {"min_critical_depth_mm": lob.as_dict()["min_critical_depth_mm"],
                     "best_pocket": {"rpm": lob.best_pocket[0],
-                                    "depth_mm": lob.best_pocket[1] * 1e3},
+                                    "depth_mm": _mm(lob.best_pocket[1])},
+                    "zoa_floor_mm": _mm(self.floors.get(k, math.nan)),
                     "lobes": lob.as_dict()} for k, lob in self.lobes.items()}
         active = [k for k in self.lobes if k.startswith("active")]
-        gain = {k: self.gain(k) for k in active}
-        over_absent = {k: self.gain(k, "absent") for k in active}
+
+        def ratio(k, over):
+            g = self.gain(k, over)      # inf / inf where both are stable to the cap
+            return float(g) if math.isfinite(g) else None
+
+        gain = {k: ratio(k, "passive") for k in active}
         one = len(active) == 1
-        return {"method": self.method, "configurations": conf,
-                "gain": gain[active[0]] if one else gain,
-                "gain_over_absent": over_absent[active[0]] if one else over_absent,
-                "notes": self.notes}
+        out = {"method": self.method, "configurations": conf,
+               "gain": gain[active[0]] if one else gain, "notes": self.notes}
+        if "absent" in self.lobes:
+            over_absent = {k: ratio(k, "absent") for k in active}
+            out["gain_over_absent"] = over_absent[active[0]] if one else over_absent
+        return out
 
 
 def device_gain(structures: dict, process: Process, rpm, method: str = "sdm",
@@ -51,4 +64,9 @@ def device_gain(structures: dict, process: Process, rpm, method: str = "sdm",
     ones over the passive device and over the bare structure."""
     out = {name: lobes(s, process, rpm, method, **kw) for name, s in structures.items()}
     notes = [f"{k}: {n}" for k, lob in out.items() for n in lob.notes]
-    return DeviceGain(out, process, method, notes)
+    floors = {name: zoa_floor(s, process)[0] for name, s in structures.items()}
+    return DeviceGain(out, process, method, notes, floors)
+
+
+def _mm(v: float):
+    return float(v) * 1e3 if math.isfinite(v) else None

@@ -1,0 +1,129 @@
+"""The active workpiece holder as the workpiece side of a cut, for the chatter methods.
+
+The holder moves along its own z (and tilts about x and y); the milling model is 2-D in
+the plane normal to the tool's axis. So the tool's axis is chosen horizontal, with the
+cut's normal direction (y of the milling model) along the holder's z: the normal force
+``Fy`` on the tool pushes the workpiece down, and the holder's z at the tool point is
+the tool-workpiece displacement's y with its sign turned. The holder is rigid in the feed
+direction (its model has no in-plane motion), and so is the tool here: the relative
+structure is flexible along y only.
+
+A force ``F`` along z at the tool point ``p = (px, py)`` on the platform is the
+generalised force ``[F, F py, -F px]`` on ``S = [z, θx, θy]``, the line forces
+``T⁻ᵀ [1, py, -px]ᵀ F`` (``B = Tᵀ``), and the platform's z at ``p`` is
+``[1, py, -px] S`` (the rows of T at the attachment points).
+
+Configurations: ``passive`` (the stacks held where the set-point put them) and
+``active`` (the campaign's rejection PID on each actuator line, as in its disturbance
+tests). There is no ``absent``: without the holder the workpiece is rigid here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import block_diag
+
+from ...errors import InputError
+from ...machining.structure import SampledStructure, StateSpaceStructure
+
+__all__ = ["awh_structures", "awh_milling_loop", "AWH_CONFIGURATIONS"]
+
+AWH_CONFIGURATIONS = ("passive", "active")
+
+
+def _maps(awh, point):
+    """The line forces per unit z force at ``point``, and the row giving z there."""
+    px, py = (float(v) for v in point)
+    row = np.array([1.0, py, -px])
+    return np.linalg.solve(awh.t.T, row), row
+
+
+def _check_point(awh, point):
+    p = np.asarray(point, dtype=float)
+    if p.shape != (2,) or not np.all(np.isfinite(p)) or np.hypot(*p) > awh.radius:
+        raise InputError(f"the tool point must be (x, y) within the platform's radius "
+                         f"{awh.radius * 1e3:.0f} mm, got {point!r}")
+    return p
+
+
+def awh_structures(campaign=None, point=(0.0, 0.0)) -> dict:
+    """``{"passive": ..., "active": ...}``: the holder at the tool ``point`` [m] as the
+    structure of the chatter methods (force on the tool in, tool-workpiece displacement
+    out; flexible along y only)."""
+    import control
+
+    from .campaign import AWHCampaign
+
+    camp = campaign or AWHCampaign()
+    awh = camp.awh
+    lines, row = _maps(awh, _check_point(awh, point))
+    plant = awh.plant(hysteresis=False, creep=False).with_sensor_states()
+    sys = control.ss(plant.system)
+    a, b, c = np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C)
+    dof = slice(3, 6)          # outputs z, theta_x, theta_y
+    # force on the tool (Fx, Fy) -> the reaction -Fy along the holder's z at the point
+    b_f = np.column_stack([np.zeros(a.shape[0]), -b[:, 3:6] @ lines])
+    c_r = np.vstack([np.zeros(a.shape[0]), -row @ c[dof]])
+    out = {"passive": StateSpaceStructure(a, b_f, c_r, name="workpiece holder, passive")}
+    # the stacks as the campaign linearises their hysteresis (a fitted low-pass on each
+    # voltage, what its PIDs were tuned on: on the bare linear stacks the rejection set
+    # is unstable)
+    lp = camp.tuning.lowpass
+    wc = 2 * np.pi * lp.cutoff_hz
+    n = a.shape[0]
+    a = np.block([[a, b[:, :3]], [np.zeros((3, n)), -wc * np.eye(3)]])
+    b_u = np.vstack([np.zeros((n, 3)), wc * lp.gain * np.eye(3)])
+    b_f = np.vstack([b_f, np.zeros((3, 2))])
+    c_r = np.hstack([c_r, np.zeros((2, 3))])
+    c = np.hstack([c, np.zeros((c.shape[0], 3))])
+    h = 1.0 / camp.spec.fs_hz
+    pid = control.ss(camp.tuning.rejection.transfer_function(h))
+    # the line's PID drives its DAC on the error (set-point - measurement); the
+    # amplifier's gain turns the command into stack volts
+    k = -awh.amplifier.gain * pid
+    ak, bk, ck, dk = (block_diag(*[np.asarray(m)] * 3) for m in (k.A, k.B, k.C, k.D))
+    c_y = c[[sn.output for sn in plant.sensors]]
+    out["active"] = SampledStructure(a, b_f, b_u, c_r, c_y, (ak, bk, ck, dk), h,
+                                     name="workpiece holder, active (rejection PID)")
+    return out
+
+
+def awh_milling_loop(configuration: str = "active", campaign=None, point=(0.0, 0.0), *,
+                     hysteresis: bool = True, creep: bool = True):
+    """The holder's whole sampled loop as the workpiece side of a cut
+    (:class:`~mechacell.machining.device_milling.DeviceLoop`): its three stacks with
+    their amplifiers, hysteresis and creep, the eddy sensors, the stroke monitors.
+
+    The loop runs the campaign's protocol before the tool reaches the part: the tracking
+    set moves the platform to mid-stroke, the rejection set takes over at the
+    protocol's switch, and the cut starts when its disturbance did (the lead-in).
+    ``passive`` holds the stacks at the commands that hold mid-stroke."""
+    from ...machining.device_milling import DeviceLoop
+    from .campaign import AWHCampaign
+
+    if configuration not in AWH_CONFIGURATIONS:
+        raise InputError(f"configuration must be one of {', '.join(AWH_CONFIGURATIONS)} for "
+                         f"the workpiece holder, got {configuration!r}")
+    camp = campaign or AWHCampaign()
+    awh, p = camp.awh, camp.spec.protocol
+    lines, row = _maps(awh, _check_point(awh, point))
+    plant = awh.plant(hysteresis=hysteresis, creep=creep)
+    ny = plant.system.noutputs
+    f_map = np.zeros((plant.n_disturbances, 2))
+    f_map[:, 1] = -lines
+    t_map = np.zeros((2, ny))
+    t_map[1, 3:6] = -row
+    mid = np.array([p.mid_stroke_um * 1e-6, 0.0, 0.0])
+    refs = camp.references([(0.0, mid)])(np.zeros(1))[0]
+    if configuration == "active":
+        graph = camp.controller(p.switch_times_s[:1])
+        return DeviceLoop(plant, graph, f_map, t_map, fs=camp.spec.fs_hz,
+                          name="workpiece holder, active (rejection PID)",
+                          references=tuple(refs), lead_in_s=p.disturbance_start_s)
+    # the held commands: the stack voltages whose static elongations are mid-stroke's
+    sys = plant.system
+    g0 = -(np.asarray(sys.C) @ np.linalg.solve(np.asarray(sys.A), np.asarray(sys.B)))
+    volts = np.linalg.solve(g0[:3, :3], awh.t @ mid)
+    hold = (volts - awh.amplifier.offset) / awh.amplifier.gain
+    return DeviceLoop(plant, camp._held(hold), f_map, t_map, fs=camp.spec.fs_hz,
+                      name="workpiece holder, passive", lead_in_s=p.disturbance_start_s)
