@@ -163,7 +163,7 @@ def test_bad_loops_and_cuts_are_refused():
     with pytest.raises(InputError, match="configuration"):
         spindle_milling_loop("floating")
     with pytest.raises(InputError, match="controller"):
-        spindle_milling_loop("active", "ara")
+        spindle_milling_loop("active", "lqr")
 
 
 def test_cli_simulate_and_compare_with_the_whole_loop(tmp_path):
@@ -188,6 +188,11 @@ def test_cli_simulate_and_compare_with_the_whole_loop(tmp_path):
     assert set(loop) == {"passive", "active"}
     assert {"critical_depth_mm", "first_limit_depth_mm", "first_limit",
             "linear_depth_mm", "tried"} <= set(loop["active"])
+    res = CliRunner().invoke(app, ["chatter", "simulate", "--device", "spindle",
+                                   "--controller", "ara", "--tuned-hz", "200", *proc,
+                                   "--rpm", "3000", "--depth-mm", "0.05", "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.output)["controller"] == "ara"
     res = CliRunner().invoke(app, ["chatter", "simulate", "--device", "awh", *proc,
                                    "--rpm", "6000", "--depth-mm", "5", "--json"])
     assert res.exit_code == 0, res.output
@@ -266,3 +271,41 @@ def test_cli_compare_on_the_workpiece_holder():
     bad = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--structure",
                                    "x.toml"])
     assert bad.exit_code == 2 and "spindle platform's primary" in bad.output
+
+
+def test_the_active_resonator_in_the_cut(campaign):
+    """The resonator's linear form is its graph (a FIR shift register whose impulse
+    response is the weights, over Tem to the stack volts), and it does what the thesis
+    built it for: at the tuned frequency it contains the primary's motion under a force
+    (measured 81 % against the passive device at 200 Hz); its whole loop cuts."""
+    import control
+
+    from mechacell.control.blocks import FIR
+    from mechacell.scenarios.spindle.chatter import _ara_loop
+    from mechacell.scenarios.spindle.controllers import ara_controller
+
+    def pulse_response(sys, n):
+        u = np.zeros(n)
+        u[0] = 1.0
+        return np.squeeze(control.forced_response(sys, T=np.arange(n) * sys.dt, U=u).outputs)
+
+    w = np.array([0.5, -1.0, 2.0, 0.25])
+    assert np.allclose(pulse_response(FIR(w).statespace(1e-4), 6), np.r_[w, 0, 0])
+    k, measured, analog = _ara_loop(campaign, 200.0)
+    graph, _ = ara_controller(campaign.axis_for("ara"), 200.0, campaign.dt)
+    meas = np.zeros((40, 2))
+    meas[0, 0] = 1.0
+    dac, _ = graph.compile().run(meas)
+    volts = (dac[:, 0] - dac[-1, 0]) * campaign.axis.amplifier.gain
+    assert measured == ("aa",) and analog < 0
+    assert np.allclose(volts, pulse_response(k, 40), atol=1e-12 * np.abs(volts).max())
+    s = spindle_structures(("ara",), campaign, tuned_hz=200.0)
+    f = np.array([200.0])
+    g_ara = abs(s["active (ara)"].frf(f)[0, 0, 0])
+    g_passive = abs(s["passive"].frf(f)[0, 0, 0])
+    assert g_ara < 0.3 * g_passive
+    run = spindle_milling_loop("active", "ara", campaign, tuned_hz=200.0).simulate(
+        default_process("spindle-demo"), 3000, 0.05e-3)
+    assert not run.chatter
+    with pytest.raises(InputError, match="tuned-hz"):
+        spindle_structures(("ara",), campaign, tuned_hz=-5.0)

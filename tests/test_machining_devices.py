@@ -67,8 +67,8 @@ def test_cli_compare_json(tmp_path):
     for conf in out["configurations"].values():
         assert {"min_critical_depth_mm", "lobes"} <= set(conf)
     assert isinstance(out["gain"], float) and (tmp_path / "g.png").exists()
-    bad = CliRunner().invoke(app, ["chatter", "compare", "--controller", "ara"])
-    assert bad.exit_code == 2 and "linear design" in bad.output
+    bad = CliRunner().invoke(app, ["chatter", "compare", "--controller", "lqr"])
+    assert bad.exit_code == 2 and "must be one of" in bad.output
 
 
 @pytest.mark.slow
@@ -80,4 +80,8 @@ def test_reproduce_has_a_chatter_section_outside_the_tally(tmp_path):
     by = {(n.case.get("configuration"), n.quantity): n.ours for n in res.numbers}
     assert by[("active (pd)", "gain in lowest depth over passive")] > 1.2
     assert by[(None, "time-domain checks agreeing with the border")] >= 95.0
+    # the whole loop: the P/PD command saturates below the depth where it chatters
+    assert by[("active", "first limit at")] < by[("active", "chatter from")]
+    assert ("passive", "first limit at") not in by
+    assert by[("passive", "zeroth-order floor (any speed)")] > 500.0     # the holder
     assert (tmp_path / "chatter_spindle_lobes.png").exists()

@@ -130,7 +130,11 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
                                             "controller, DAC, amplifier, hysteresis, "
                                             "creep, limits)"),
                  controller: str = typer.Option("pd", "--controller",
-                                                help="with --device: pd, p or cascade"),
+                                                help="with --device spindle: pd, p, cascade "
+                                                "or ara"),
+                 tuned_hz: float = typer.Option(None, "--tuned-hz", help="with --controller "
+                                                "ara: its frequency (default: the "
+                                                "primary's first mode) [Hz]"),
                  configuration: str = typer.Option("active", "--configuration",
                                                    help="with --device: active, passive "
                                                    "or absent"),
@@ -159,7 +163,7 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
         out = run.as_dict() | {"rpm": rpm, "depth_mm": depth_mm}
     else:
         loop = _device_loop(device, configuration, controller, structure, direction,
-                            current_limit)
+                            current_limit, tuned_hz)
         run = loop.simulate(cut, rpm, depth_mm * 1e-3, periods=periods)
         out = run.as_dict() | {"rpm": 60.0 / (cut.tool.teeth * run.tooth_period_s),
                                "rpm_asked": rpm, "depth_mm": depth_mm, "device": device,
@@ -188,7 +192,7 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
         console.print(f"plot: {out['plot']}")
 
 
-def _loops(device, controller, structure, direction, current_limit):
+def _loops(device, controller, structure, direction, current_limit, tuned_hz=None):
     """``(loop factory by configuration, campaign)`` of a device for the cut: the
     spindle platform on the thesis's primary or a measured one, or the workpiece holder
     at its platform's centre."""
@@ -212,7 +216,8 @@ def _loops(device, controller, structure, direction, current_limit):
 
         campaign = SpindleCampaign.on_structure(load_structure(structure), direction)
     return (lambda conf: spindle_milling_loop(conf, controller, campaign,
-                                              current_limit=current_limit)), campaign
+                                              current_limit=current_limit,
+                                              tuned_hz=tuned_hz)), campaign
 
 
 def _loop_borders(res, cut, loops) -> dict:
@@ -235,9 +240,10 @@ def _loop_borders(res, cut, loops) -> dict:
     return out
 
 
-def _device_loop(device, configuration, controller, structure, direction, current_limit):
+def _device_loop(device, configuration, controller, structure, direction, current_limit,
+                 tuned_hz=None):
     """The device's loop for a cut in one configuration."""
-    loops, _ = _loops(device, controller, structure, direction, current_limit)
+    loops, _ = _loops(device, controller, structure, direction, current_limit, tuned_hz)
     return loops(configuration)
 
 
@@ -247,7 +253,12 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
                                            help="spindle (the platform at the tool) or awh "
                                            "(the workpiece holder, the workpiece side)"),
                 controller: str = typer.Option("pd", "--controller",
-                                               help="pd, p or cascade"),
+                                               help="pd, p, cascade or ara (the active "
+                                               "resonator: 136 controller states, its "
+                                               "lobes take minutes)"),
+                tuned_hz: float = typer.Option(None, "--tuned-hz", help="with --controller "
+                                               "ara: its frequency (default: the "
+                                               "primary's first mode) [Hz]"),
                 process_file: Path = typer.Option(None, "--process", help="process file "
                                                   "(TOML; default: the packaged "
                                                   "spindle-demo process)"),
@@ -283,7 +294,8 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
         raise InputError(f"--method must be sdm or zoa, got {method!r}")
     speeds = rpm_grid(rpm)
     cut = load_process(process_file) if process_file else default_process("spindle-demo")
-    loops, campaign = _loops(device, controller, structure, direction, current_limit)
+    loops, campaign = _loops(device, controller, structure, direction, current_limit,
+                             tuned_hz)
     if device == "awh":
         from ..scenarios.awh.chatter import awh_structures
 
@@ -292,7 +304,7 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
     else:
         from ..scenarios.spindle.chatter import spindle_structures
 
-        structures = spindle_structures((controller,), campaign)
+        structures = spindle_structures((controller,), campaign, tuned_hz)
         title = f"Spindle platform: lobes absent / passive / active ({controller})"
     res = device_gain(structures, cut, speeds, method)
     out = res.as_dict()

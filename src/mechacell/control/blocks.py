@@ -267,6 +267,20 @@ class FIR(Controller):
     def initial_state(self):
         return np.zeros(1 + self.weights.size)
 
+    def statespace(self, h: float):
+        """The same sum as a discrete ``control.StateSpace`` (period ``h``): a shift
+        register of the last ``len(w) - 1`` inputs."""
+        import control
+
+        w = self.weights
+        n = w.size - 1
+        if n == 0:
+            return control.ss([], [], [], [[w[0]]], h)
+        a = np.eye(n, k=-1)
+        b = np.zeros((n, 1))
+        b[0, 0] = 1.0
+        return control.ss(a, b, w[1:][None, :], [[w[0]]], h)
+
 
 class Linear(Controller):
     """Static map ``y = clip(W u + bias, lo, hi)``: sums, gains, kinematic transforms."""

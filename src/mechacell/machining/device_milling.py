@@ -5,8 +5,9 @@ the structure is a :class:`~mechacell.sim.plant.Plant` of :mod:`mechacell.sim` u
 controller graph, so everything the device's simulations have is in the cut: the
 sensors' band limits, noise and ADC, the controller's own limits, the DAC's range and
 steps, the amplifier's voltage range and current limit, the stack's hysteresis and creep,
-and the monitors of stroke, tension and voltage. The cutting force is the plant's
-disturbance input; the tool-workpiece displacement is one of its outputs per direction.
+and the monitors of stroke, tension and voltage. The cutting force drives the plant's
+disturbance inputs and the tool-workpiece displacement is read from its outputs, each
+through a map (:class:`DeviceLoop`).
 
 Per controller sample the loop is :func:`mechacell.sim.kernel.run_loop`'s (the sensor,
 controller, DAC and log phases are the same compiled functions); the plant then takes
@@ -15,8 +16,13 @@ sub-step is one cutting step, with the chain's output held (zero-order) and the 
 ramping linearly to a predicted end value, as :mod:`.timedomain` does. The tooth period
 is a whole number of controller samples, so the speed moves to the nearest such one.
 
-The verdict (growth, teeth thrown out, chatter lines) is :func:`.timedomain.judge_run`'s,
-and the run also says which limits the device hit and when (its events).
+The loop first runs without the tool (the lead-in), from rest on the controller's first
+command: the cut then starts on the loop's operating point, and the lead-in's second
+half measures the noise floor that the sensors and the DAC's steps leave in the
+once-per-tooth differences. A kick at full depth starts any chatter. The verdict
+(growth above that floor, teeth thrown out, chatter lines) is
+:func:`.timedomain.judge_run`'s, and the run also says which limits the device hit and
+when (its events).
 """
 
 from __future__ import annotations
@@ -44,7 +50,7 @@ from ..sim.kernel import (
 from ..sim.plant import Plant
 from ..sim.result import SimResult
 from .process import Process
-from .timedomain import MAX_STEPS, MillingRun, _forces, check_cut, judge_run
+from .timedomain import MAX_STEPS, MillingRun, check_cut, cutting_forces, judge_run
 
 __all__ = ["DeviceLoop", "LoopBorder", "simulate_device_milling", "loop_border",
            "samples_per_tooth", "LEAD_IN_S", "PERTURBATION_M"]
@@ -171,7 +177,7 @@ def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, 
             fy = 0.0
             if i >= 0:
                 a_now = depth * min(1.0, (i + 1.0) / ramp_steps)  # the tool enters the part
-                fx, fy, thrown = _forces(r, i, feed_per_step * i, a_now, surface, True,
+                fx, fy, thrown = cutting_forces(r, i, feed_per_step * i, a_now, surface, True,
                                          offsets, bins, kt, kr, kte, kre, st, ex, fz,
                                          omega_dt)
                 force[i, 0] = fx
@@ -191,7 +197,7 @@ def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, 
                 matvec(pred, zp, xp)
                 matvec(c_tool, xp, r)
                 a_next = depth * min(1.0, (i + 2.0) / ramp_steps)
-                px, py, _ = _forces(r, i + 1, feed_per_step * (i + 1), a_next, surface,
+                px, py, _ = cutting_forces(r, i + 1, feed_per_step * (i + 1), a_next, surface,
                                     False, offsets, bins, kt, kr, kte, kre, st, ex, fz,
                                     omega_dt)
             z[nx + n_act] = fx

@@ -34,7 +34,8 @@ from numba import njit
 from ..errors import InputError
 from .process import Process
 
-__all__ = ["MillingRun", "simulate_milling", "judge_run", "check_cut", "MAX_STEPS"]
+__all__ = ["MillingRun", "simulate_milling", "judge_run", "check_cut", "cutting_forces",
+           "MAX_STEPS", "NOISE_MARGIN"]
 
 #: the longest run (its time series hold 40 bytes a step)
 MAX_STEPS = 20_000_000
@@ -45,7 +46,7 @@ NOISE_MARGIN = 10.0
 
 
 @njit(cache=True)
-def _forces(r, k, travel, a_now, surface, update, offsets, bins, kt, kr, kte, kre, st, ex,
+def cutting_forces(r, k, travel, a_now, surface, update, offsets, bins, kt, kr, kte, kre, st, ex,
             fz, omega_dt):
     """The cutting force (x, y) at step k; with ``update`` the teeth that cut leave their
     reach as the new surface. Returns (fx, fy, teeth in the window out of the chip)."""
@@ -96,7 +97,7 @@ def _mill(phis, gam, g0, g1, c, offsets, steps_per_tooth, n_steps, depth, ramp_s
         r = c @ x
         out[k] = r
         a_now = depth * min(1.0, (k + 1.0) / ramp_steps)   # the tool enters the part
-        fx, fy, thrown = _forces(r, k, feed_per_step * k, a_now, surface, True, offsets,
+        fx, fy, thrown = cutting_forces(r, k, feed_per_step * k, a_now, surface, True, offsets,
                                  bins, kt, kr, kte, kre, st, ex, fz, omega_dt)
         f[0] = fx
         f[1] = fy
@@ -105,7 +106,7 @@ def _mill(phis, gam, g0, g1, c, offsets, steps_per_tooth, n_steps, depth, ramp_s
         phi = phis[k % phis.shape[0]]      # a sampled loop repeats a pattern of steps
         x_pred = phi @ x + gam @ f
         a_next = depth * min(1.0, (k + 2.0) / ramp_steps)
-        px, py, _ = _forces(c @ x_pred, k + 1, feed_per_step * (k + 1), a_next, surface,
+        px, py, _ = cutting_forces(c @ x_pred, k + 1, feed_per_step * (k + 1), a_next, surface,
                             False, offsets, bins, kt, kr, kte, kre, st, ex, fz, omega_dt)
         f_next[0] = px
         f_next[1] = py

@@ -473,6 +473,7 @@ def chatter(profile: str, out: Path) -> ExperimentResult:
     res.numbers.append(Comparison({"subject": "spindle platform"},
                                   "time-domain checks agreeing with the border", None,
                                   100.0 * agree / tried, "%"))
+    res.numbers += _whole_loop_numbers(gains, process)
     _fig(res, cf.plot_lobes(gains.lobes, "Spindle platform: stable below each curve"),
          out / "chatter_spindle_lobes.png", "Lobes with the device absent, passive and "
          "active (P/PD, cascade), full discretization")
@@ -482,9 +483,42 @@ def chatter(profile: str, out: Path) -> ExperimentResult:
         f"{process.cutting.source.split(':')[0]} (data/machining/processes/"
         "spindle-demo.toml, chosen: the thesis names no cut); speeds "
         f"{rpm[0]:.0f}-{rpm[-1]:.0f} rpm. The lobes are the linear border: the stack's "
-        "stroke, voltage and current limits are not in them. See docs/chatter.md.")
+        "stroke, voltage and current limits are not in them; the whole loop's numbers "
+        "(at the P/PD lobes' lowest speed) have them, with the hysteresis and the noise. "
+        "The workpiece holder is the workpiece side with the tool's axis horizontal (the "
+        "cut's normal along its z). See docs/chatter.md.")
     res.notes += gains.notes
     return res
+
+
+def _whole_loop_numbers(gains, process) -> list:
+    """The spindle platform's whole loop at the P/PD lobes' lowest speed (where chatter
+    starts and where the first limit is hit), and the workpiece holder's zeroth-order
+    floors (how far it is from chatter at any speed)."""
+    from ..machining.device_milling import loop_border
+    from ..machining.stability import zoa_floor
+    from ..scenarios.awh.chatter import awh_structures
+    from ..scenarios.spindle.chatter import spindle_milling_loop
+
+    lob = gains.lobes["active (pd)"]
+    k = int(np.argmin(lob.critical_depth_m))
+    speed, depth = float(lob.rpm[k]), float(lob.critical_depth_m[k])
+    out = []
+    for conf in ("passive", "active"):
+        b = loop_border(spindle_milling_loop(conf, "pd"), process, speed, 3 * depth)
+        case = {"subject": "spindle platform, whole loop", "configuration": conf,
+                "rpm": round(b.rpm)}
+        if np.isfinite(b.critical_depth_m):
+            out.append(Comparison(case, "chatter from", None, b.critical_depth_m * 1e3,
+                                  "mm"))
+        if np.isfinite(b.first_limit_depth_m):
+            out.append(Comparison(case | {"limit": b.first_limit}, "first limit at", None,
+                                  b.first_limit_depth_m * 1e3, "mm"))
+    for conf, s in awh_structures().items():
+        out.append(Comparison({"subject": "workpiece holder", "configuration": conf},
+                              "zeroth-order floor (any speed)", None,
+                              zoa_floor(s, process)[0] * 1e3, "mm"))
+    return out
 
 
 EXPERIMENTS = {"piezo": piezo, "spindle": spindle, "spindle-benches": spindle_benches,

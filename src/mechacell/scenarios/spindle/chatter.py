@@ -22,7 +22,7 @@ from ...machining.structure import SampledStructure, StateSpaceStructure
 
 __all__ = ["spindle_structures", "spindle_milling_loop", "SPINDLE_CONTROLLERS"]
 
-SPINDLE_CONTROLLERS = ("pd", "p", "cascade")
+SPINDLE_CONTROLLERS = ("pd", "p", "cascade", "ara")
 
 
 def _two_axes(a, b, c) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -40,18 +40,35 @@ def _passive(axis, configuration: str, name: str) -> StateSpaceStructure:
     return StateSpaceStructure(*_two_axes(a, b, c), name=name)
 
 
-def _active(camp, controller: str) -> SampledStructure:
+def _ara_loop(camp, tuned_hz: float):
+    """The active resonator as the linear analyses see it: its distributed delay on the
+    mass's acceleration as a discrete state space to the stack voltage (the graph's FIR,
+    then ``1/(Tem k)`` to the DAC and the amplifier's ``k``), and the analog mass-term
+    gain the plant carries."""
+    from .controllers import ara_controller
+
+    ax = camp.axis_for("ara")
+    graph, analog = ara_controller(ax, tuned_hz, camp.dt)
+    fir = graph.compile().blocks[0]
+    return fir.statespace(camp.dt) * (1.0 / ax.tem), ("aa",), analog
+
+
+def _active(camp, controller: str, tuned_hz: float | None = None) -> SampledStructure:
     import control
 
     from ...devices.spindle.model import INPUTS, OUTPUTS
     from ...sim.plant import Sensor
 
     ax = camp.axis_for(controller)
-    k, measured = camp.loop_controller(controller)
+    analog = 0.0
+    if controller == "ara":
+        k, measured, analog = _ara_loop(camp, tuned_hz)
+    else:
+        k, measured = camp.loop_controller(controller)
     sensors = [Sensor(OUTPUTS.index(m), bandwidth_hz=ax.accel_bandwidth_hz, name=m)
                for m in measured]
-    plant = ax.plant("active", hysteresis=False, creep=False,
-                     sensors=sensors).with_sensor_states()
+    plant = ax.plant("active", hysteresis=False, creep=False, sensors=sensors,
+                     analog_acceleration_gain=analog).with_sensor_states()
     sys = control.ss(plant.system)
     a = np.asarray(sys.A)
     b_u = np.asarray(sys.B)[:, [INPUTS.index("v")]]
@@ -65,13 +82,26 @@ def _active(camp, controller: str) -> SampledStructure:
     bu2 = block_diag(b_u, b_u)
     cy2 = block_diag(c_y, c_y)
     ctrl2 = (block_diag(ak, ak), block_diag(bk, bk), block_diag(ck, ck), block_diag(dk, dk))
+    name = controller if controller != "ara" else f"ara {tuned_hz:g} Hz"
     return SampledStructure(a2, bf2, bu2, cr2, cy2, ctrl2, camp.dt,
-                            name=f"spindle platform, active ({controller})")
+                            name=f"spindle platform, active ({name})")
 
 
-def spindle_structures(controllers=("pd",), campaign=None) -> dict:
+def ara_tuning(campaign, tuned_hz: float | None) -> float:
+    """The active resonator's frequency [Hz]: ``tuned_hz``, or the primary's first
+    mode (the one the absorber was sized for)."""
+    from ...errors import require_positive
+
+    if tuned_hz is None:
+        return float(campaign.axis.statespace("primary").poles().imag.max() / (2 * np.pi))
+    return require_positive("--tuned-hz", tuned_hz)
+
+
+def spindle_structures(controllers=("pd",), campaign=None, tuned_hz: float | None = None
+                       ) -> dict:
     """``{"absent": ..., "passive": ..., "active (pd)": ...}``: the spindle platform's
-    primary structure at the tool point in each configuration."""
+    primary structure at the tool point in each configuration; the active resonator
+    (``"ara"``) tuned to ``tuned_hz`` (default :func:`ara_tuning`'s)."""
     from .campaign import SpindleCampaign
 
     camp = campaign or SpindleCampaign()
@@ -80,9 +110,9 @@ def spindle_structures(controllers=("pd",), campaign=None) -> dict:
     for c in controllers:
         if c not in SPINDLE_CONTROLLERS:
             raise InputError(f"--controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
-                             f", got {c!r} (the active resonator has no linear design "
-                             "to set in the loop yet)")
-        out[f"active ({c})"] = _active(camp, c)
+                             f", got {c!r}")
+        out[f"active ({c})"] = _active(camp, c, ara_tuning(camp, tuned_hz)
+                                       if c == "ara" else None)
     return out
 
 
@@ -90,12 +120,14 @@ def spindle_structures(controllers=("pd",), campaign=None) -> dict:
 
 def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
                          campaign=None, *, hysteresis: bool = True, creep: bool = True,
-                         current_limit: bool = False, accel_noise: float | None = None):
+                         current_limit: bool = False, accel_noise: float | None = None,
+                         tuned_hz: float | None = None):
     """The spindle platform's two axes as one sampled loop for a cut
     (:class:`~mechacell.machining.device_milling.DeviceLoop`), with the device's whole
     chain: ``configuration`` ``absent`` (the primary alone), ``passive`` (the stack held
     at mid-stroke) or ``active`` under ``controller`` (``pd``, ``p``, ``cascade``: the
-    campaign's designs, their limits included).
+    campaign's designs, their limits included; ``ara``, the active resonator tuned to
+    ``tuned_hz``, default :func:`ara_tuning`'s, on linear stacks as the thesis runs it).
 
     ``hysteresis``, ``creep`` and ``current_limit`` are the actuator chain's. Without
     the current limit the amplifier is the thesis's §4.2 one (its range, no slew); with
@@ -109,7 +141,7 @@ def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
     from ...machining.device_milling import DeviceLoop
     from ...sim.plant import parallel_plants
     from .campaign import SpindleCampaign
-    from .controllers import cascade_graph, held_graph, pd_graph
+    from .controllers import ara_controller, cascade_graph, held_graph, pd_graph
 
     camp = campaign or SpindleCampaign()
     if configuration == "active":
@@ -117,11 +149,20 @@ def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
             raise InputError(f"--controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
                              f", got {controller!r}")
         ax = camp.axis_for(controller)
-        d = camp.design(controller)
-        graph = (cascade_graph if controller == "cascade" else pd_graph)(ax, d, camp.dt)
+        analog = 0.0
+        if controller == "ara":
+            tuned = ara_tuning(camp, tuned_hz)
+            graph, analog = ara_controller(ax, tuned, camp.dt)
+            linear = camp.spec.ara.linear_pea
+            hysteresis, creep = hysteresis and not linear, creep and not linear
+            name = f"spindle platform, active (ara {tuned:g} Hz)"
+        else:
+            d = camp.design(controller)
+            graph = (cascade_graph if controller == "cascade" else pd_graph)(ax, d, camp.dt)
+            name = f"spindle platform, active ({controller})"
         plant = ax.plant("active", hysteresis=hysteresis, creep=creep,
-                         current_limit=current_limit, accel_noise=accel_noise)
-        name = f"spindle platform, active ({controller})"
+                         current_limit=current_limit, accel_noise=accel_noise,
+                         analog_acceleration_gain=analog)
     elif configuration in ("absent", "passive"):
         ax = camp.axis
         graph = held_graph(ax, camp.dt)
