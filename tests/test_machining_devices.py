@@ -31,7 +31,10 @@ def test_the_structures_are_the_campaigns_models(spindle):
     for name, key in (("absent", "primary"), ("passive", "passive"), ("active (pd)", "active")):
         g = s[name].frf(f)
         assert np.allclose(np.abs(g[:, 0, 0]), np.asarray(bode[key]).ravel(), rtol=1e-9)
-        assert np.allclose(g[:, 0, 0], g[:, 1, 1]) and np.all(g[:, 0, 1] == 0)
+        # the axes are uncoupled: their cross terms are rounding (the sampled loop's
+        # Schur form mixes the two blocks' bases)
+        assert np.allclose(g[:, 0, 0], g[:, 1, 1])
+        assert np.abs(g[:, 0, 1]).max() <= 1e-6 * np.abs(g[:, 0, 0]).max()
 
 
 def test_active_lobes_agree_with_the_time_domain(spindle):

@@ -254,8 +254,8 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
                                            "(the workpiece holder, the workpiece side)"),
                 controller: str = typer.Option("pd", "--controller",
                                                help="pd, p, cascade or ara (the active "
-                                               "resonator: 136 controller states, its "
-                                               "lobes take minutes)"),
+                                               "resonator, 136 controller states: its "
+                                               "sdm lobes take about 6 s a speed)"),
                 tuned_hz: float = typer.Option(None, "--tuned-hz", help="with --controller "
                                                "ara: its frequency (default: the "
                                                "primary's first mode) [Hz]"),

@@ -308,13 +308,26 @@ class SampledStructure(_Structure):
     def frf(self, freq_hz):
         """The sampled loop's response to a force held over each sample (the model its
         controllers were designed on), at ``e^{iωT}``."""
+        from scipy.linalg import matrix_balance, schur, solve_triangular
+
         phis, m0, _, _ = self.step_pattern(1)
-        a_d = phis[0]
-        b_d = m0 @ self.b_full
+        # balanced (the loop's entries span 1e-12 .. 1e12: metres against volts per
+        # m/s²), then the Schur form once (A_d = D Z T Z^H D^-1, T triangular; stable
+        # where eigenvectors are not, as for a delay line's nilpotent block), and one
+        # triangular solve per frequency instead of a dense one
+        a_b, scale = matrix_balance(phis[0], permute=False)
+        t_mat, z_mat = schur(a_b, output="complex")
+        b_t = z_mat.conj().T @ np.linalg.solve(scale, m0 @ self.b_full)
+        c_t = self.c_full @ scale @ z_mat
         z = np.exp(2j * np.pi * np.asarray(freq_hz, dtype=float) * self.dt)
-        eye = np.eye(a_d.shape[0])
+        diag = np.diag_indices(t_mat.shape[0])
+        shifted = -t_mat
+        out = np.empty((z.size, c_t.shape[0], b_t.shape[1]), dtype=complex)
+        for i, zi in enumerate(z):
+            shifted[diag] = zi - t_mat[diag]
+            out[i] = c_t @ solve_triangular(shifted, b_t, check_finite=False)
         # the displacement after the update-and-advance step: one sample's lag, as read
-        return np.stack([self.c_full @ np.linalg.solve(zi * eye - a_d, b_d) for zi in z])
+        return out
 
     @property
     def natural_freqs_hz(self) -> np.ndarray:
