@@ -309,3 +309,43 @@ def test_the_active_resonator_in_the_cut(campaign):
     assert not run.chatter
     with pytest.raises(InputError, match="tuned-hz"):
         spindle_structures(("ara",), campaign, tuned_hz=-5.0)
+
+
+def test_the_noise_budget_is_the_simulated_loops_and_the_slew_limit_is_not_noise(
+        campaign):
+    """Issue 21's noise chain, traced: with the tool away (depth 0) and the stacks
+    linear, the command's sample-to-sample steps in the simulated P/PD loop have the
+    standard deviation the budget's linear estimate gives (its 4 sigma over 4), from the
+    accelerometers' noise alone. With the benches' amplifier model (R0 charging the
+    loaded stack through the current limit) the loop steps five times more and is
+    current-limited half the time without any noise; with that limit lifted it grows into
+    the controller's limits: the P/PD designed on the §4.2 amplifier model is unstable
+    on the benches' one, and the current limit bounds the oscillation. No noise budget
+    predicts that."""
+    from mechacell.scenarios.spindle.machine import NOISE_PEAK_SIGMAS, noise_step_v
+
+    cut = default_process("spindle-demo")
+    gain = campaign.axis.amplifier.gain
+    sigma = noise_step_v(campaign, "pd") / NOISE_PEAK_SIGMAS
+
+    def steps(current_limit, noise, peak=None, kind="amplifier_current_limit"):
+        loop = spindle_milling_loop("active", "pd", campaign, hysteresis=False,
+                                    creep=False, current_limit=current_limit,
+                                    accel_noise=noise)
+        if peak is not None:
+            p = loop.plant
+            acts = [dc.replace(a, amplifier=dc.replace(a.amplifier, peak_current=peak))
+                    for a in p.actuators]
+            loop = dc.replace(loop, plant=Plant(p.system, acts, p.sensors, p.monitors))
+        run = loop.simulate(cut, 3300, 0.0)
+        limited = [e.fraction for e in run.events if e.kind == kind]
+        return np.std(np.diff(run.samples.dac[:, 0]) * gain), max(limited, default=0.0)
+
+    ideal, ideal_limited = steps(False, None)
+    assert abs(ideal - sigma) <= 0.1 * sigma and ideal_limited == 0.0
+    quiet, _ = steps(False, 0.0)
+    assert quiet < 0.2 * sigma                          # the DAC's steps alone
+    cycle, limited = steps(True, 0.0)
+    assert cycle > 3 * sigma and limited > 0.3
+    _, saturated = steps(True, 0.0, peak=1e3, kind="controller_saturation")
+    assert saturated > 0.2

@@ -131,9 +131,9 @@ def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
 
     ``hysteresis``, ``creep`` and ``current_limit`` are the actuator chain's. Without
     the current limit the amplifier is the thesis's §4.2 one (its range, no slew); with
-    it, the benches' (the current into the stack clipped at its peak), where the
-    sensors' noise alone keeps the prototype's amplifier current-limited much of the
-    time (issue 21's noise chain); ``accel_noise`` [m/s² rms]
+    it, the benches' (R0 charging the loaded stack, the current clipped at its peak), on
+    which the P/PD designed on the §4.2 model is marginal: unstable on linear stacks,
+    the current limit bounding the oscillation (docs/chatter.md); ``accel_noise`` [m/s² rms]
     overrides the device file's accelerometer noise. The x and y axes share one design,
     each with its own stack, amplifier, sensors and controller."""
     from ...control.graph import parallel_graphs
