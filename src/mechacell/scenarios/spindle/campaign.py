@@ -168,23 +168,34 @@ class SpindleCampaign:
             freqs = [t.freq_hz]
             comps = [(t.freq_hz, ax.force_for_amplitude(t.freq_hz, t.passive_um * 1e-6,
                                                         "passive"))]
-            graph, analog = ara_controller(ax, t.tuned_hz, self.dt)
-            # the thesis's ARA runs on the linear stack (§4.2.2)
-            hysteresis = hysteresis and not self.spec.ara.linear_pea
-            creep = creep and not self.spec.ara.linear_pea
             reference = "passive"
         else:
             t = self.spec.get_test(test_id)
             freqs = [c.freq_hz for c in t.components]
             comps = [(c.freq_hz, ax.force_for_amplitude(c.freq_hz, c.primary_um * 1e-6))
                      for c in t.components]
-            d = self.design(controller)
-            graph = cascade_graph(ax, d, self.dt) if controller == "cascade" else \
-                pd_graph(ax, d, self.dt)
             reference = "primary"
+        graph, analog, hysteresis, creep = self.active_loop(
+            controller, getattr(t, "tuned_hz", None), hysteresis=hysteresis, creep=creep)
         plant = ax.plant("active", hysteresis=hysteresis, creep=creep,
                          analog_acceleration_gain=analog)
         return ActiveSetup(ax, graph, plant, freqs, comps, reference, hysteresis, analog)
+
+    def active_loop(self, controller: str, tuned_hz: float | None = None, *,
+                    hysteresis: bool = True, creep: bool = True):
+        """``(graph, analog_gain, hysteresis, creep)`` of the active configuration under
+        ``controller``: its graph, the plant's analog acceleration path (the active
+        resonator's mass term, tuned to ``tuned_hz``; 0 otherwise), and whether the
+        stacks keep their hysteresis and creep (the thesis's resonator runs on linear
+        stacks, §4.2.2)."""
+        ax = self.axis_for(controller)
+        if controller == "ara":
+            graph, analog = ara_controller(ax, tuned_hz, self.dt)
+            linear = self.spec.ara.linear_pea
+            return graph, analog, hysteresis and not linear, creep and not linear
+        d = self.design(controller)
+        graph = (cascade_graph if controller == "cascade" else pd_graph)(ax, d, self.dt)
+        return graph, 0.0, hysteresis, creep
 
     def run(self, controller: str, test_id: int, *, hysteresis: bool = True,
             creep: bool = True, keep_series: bool = False, seed: int = 0,

@@ -141,7 +141,7 @@ def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
     from ...machining.device_milling import DeviceLoop
     from ...sim.plant import parallel_plants
     from .campaign import SpindleCampaign
-    from .controllers import ara_controller, cascade_graph, held_graph, pd_graph
+    from .controllers import held_graph
 
     camp = campaign or SpindleCampaign()
     if configuration == "active":
@@ -149,17 +149,11 @@ def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
             raise InputError(f"--controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
                              f", got {controller!r}")
         ax = camp.axis_for(controller)
-        analog = 0.0
-        if controller == "ara":
-            tuned = ara_tuning(camp, tuned_hz)
-            graph, analog = ara_controller(ax, tuned, camp.dt)
-            linear = camp.spec.ara.linear_pea
-            hysteresis, creep = hysteresis and not linear, creep and not linear
-            name = f"spindle platform, active (ara {tuned:g} Hz)"
-        else:
-            d = camp.design(controller)
-            graph = (cascade_graph if controller == "cascade" else pd_graph)(ax, d, camp.dt)
-            name = f"spindle platform, active ({controller})"
+        tuned = ara_tuning(camp, tuned_hz) if controller == "ara" else None
+        graph, analog, hysteresis, creep = camp.active_loop(
+            controller, tuned, hysteresis=hysteresis, creep=creep)
+        name = f"spindle platform, active ({controller}" + (
+            f" {tuned:g} Hz)" if tuned else ")")
         plant = ax.plant("active", hysteresis=hysteresis, creep=creep,
                          current_limit=current_limit, accel_noise=accel_noise,
                          analog_acceleration_gain=analog)
