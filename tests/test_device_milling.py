@@ -349,3 +349,18 @@ def test_the_noise_budget_is_the_simulated_loops_and_the_slew_limit_is_not_noise
     assert cycle > 3 * sigma and limited > 0.3
     _, saturated = steps(True, 0.0, peak=1e3, kind="controller_saturation")
     assert saturated > 0.2
+
+
+@pytest.mark.slow
+def test_the_resonators_lobes_agree_with_the_time_domain(campaign):
+    """Ten points 10 % either side of the resonator's border (tuned to the primary's
+    mode, the compare default): the full discretization and the time domain on the same
+    sampled loop agree. 600 tooth periods: at 5455 rpm, 10 % inside, the cut decays by
+    only 0.995 a period, and 300 periods leave it above the limit-cycle sign's floor."""
+    s = spindle_structures(("ara",), campaign)["active (ara)"]
+    cut = default_process("spindle-demo")
+    lob = lobes(s, cut, [1800.0, 2600.0, 3500.0, 4400.0, 5500.0], "sdm")
+    verdicts = [simulate_milling(s, cut, r, f * a, periods=600).chatter == (f > 1)
+                for r, a in zip(lob.rpm, lob.critical_depth_m, strict=True)
+                for f in (0.9, 1.1)]
+    assert np.mean(verdicts) >= 0.95
