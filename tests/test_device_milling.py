@@ -364,3 +364,23 @@ def test_the_resonators_lobes_agree_with_the_time_domain(campaign):
                 for r, a in zip(lob.rpm, lob.critical_depth_m, strict=True)
                 for f in (0.9, 1.1)]
     assert np.mean(verdicts) >= 0.95
+
+
+def test_a_computation_delay_enters_the_lobes_as_the_simulator_runs_it(campaign):
+    """The command applied one sample late: the lobes' sampled structure with a command
+    register (SampledStructure.with_delay) and the whole loop's DAC held one extra
+    sample (the simulator's delay) agree 10 % either side of the delayed border."""
+    cut = default_process("spindle-demo")
+    cut = dc.replace(cut, feed_per_tooth_m=1e-6,
+                     cutting=dc.replace(cut.cutting, kte=0.0, kre=0.0))
+    s = spindle_structures(("pd",), campaign, delay=True)["active (pd)"]
+    assert s.name.endswith("1 sample late") and s.sizes[1] == 14
+    loop = _linear(spindle_milling_loop("active", "pd", campaign, hysteresis=False,
+                                        creep=False, accel_noise=0.0, delay=True))
+    for rpm in (2400.0, 4400.0):
+        r = s.snap_rpm(rpm, cut.tool.teeth)
+        border = lobes(s, cut, [r], "sdm").critical_depth_m[0]
+        for factor in (0.9, 1.1):
+            assert loop.simulate(cut, r, factor * border).chatter == (factor > 1)
+    with pytest.raises(InputError, match="whole number"):
+        s.with_delay(-1)

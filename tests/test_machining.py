@@ -214,3 +214,21 @@ def test_cli_simulate_json_is_the_contract(tmp_path):
     assert rough["chatter"] is True and rough["chatter_hz"]
     assert any(abs(f - FN) < 100 for f in rough["chatter_hz"])      # near the mode
     assert (tmp_path / "s.png").exists()
+
+
+@pytest.mark.parametrize("immersion, milling", [(0.5, "down"), (1.0, "down"), (0.1, "up")])
+def test_zoa_lobes_never_fall_below_their_floor(immersion, milling):
+    """The border at any speed is -1/(2 Re λ) at its crossing frequency, so no lobe lies
+    below the floor min -1/(2 Re λ). Two equal directions make G H0's two eigenvalues
+    swap places in eigvals' output from one frequency to the next; a crossing looked for
+    across the swap is a false border (it put the spindle's passive lobes at 0.149 mm
+    under a 0.328 mm floor)."""
+    from mechacell.machining.files import load_structure
+    from mechacell.machining.stability import zoa_lobes
+
+    s = load_structure(EXAMPLES / "benchmark_2dof.toml")
+    cut = Process(Tool(2, 0.02), Cutting(6e8, 2e8), immersion, milling, 1e-4)
+    lob = zoa_lobes(s, cut, np.arange(2000.0, 25001.0, 50.0))
+    floor, _ = zoa_floor(s, cut)
+    assert np.nanmin(lob.critical_depth_m) >= floor * (1 - 1e-3)
+    assert np.nanmin(lob.critical_depth_m) <= floor * 1.05      # and the floor is reached

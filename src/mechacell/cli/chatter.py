@@ -144,6 +144,9 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
                                                     "the benches)"),
                  direction: str = typer.Option("x", "--direction", help="with --device "
                                                "and --structure: the device's axis in it"),
+                 computation_delay: bool = typer.Option(False, "--computation-delay",
+                                                        help="with --device spindle: the "
+                                                        "command goes out one sample late"),
                  plot: Path = typer.Option(None, "--plot",
                                            help="write time, spectrum, per-tooth samples"),
                  force: bool = FORCE, json_out: bool = _JSON):
@@ -163,14 +166,15 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
         out = run.as_dict() | {"rpm": rpm, "depth_mm": depth_mm}
     else:
         loop = _device_loop(device, configuration, controller, structure, direction,
-                            current_limit, tuned_hz)
+                            current_limit, tuned_hz, computation_delay)
         run = loop.simulate(cut, rpm, depth_mm * 1e-3, periods=periods)
         out = run.as_dict() | {"rpm": 60.0 / (cut.tool.teeth * run.tooth_period_s),
                                "rpm_asked": rpm, "depth_mm": depth_mm, "device": device,
                                "configuration": configuration,
                                "controller": controller if configuration == "active"
                                and device == "spindle" else None,
-                               "current_limit": current_limit}
+                               "current_limit": current_limit,
+                               "computation_delay": loop.delay}
     from ..report.chatter_figures import plot_milling
 
     _save_plot(out, "plot", plot, lambda: plot_milling(run), force)
@@ -192,7 +196,8 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
         console.print(f"plot: {out['plot']}")
 
 
-def _loops(device, controller, structure, direction, current_limit, tuned_hz=None):
+def _loops(device, controller, structure, direction, current_limit, tuned_hz=None,
+           delay=False):
     """``(loop factory by configuration, campaign)`` of a device for the cut: the
     spindle platform on the thesis's primary or a measured one, or the workpiece holder
     at its platform's centre."""
@@ -217,7 +222,7 @@ def _loops(device, controller, structure, direction, current_limit, tuned_hz=Non
         campaign = SpindleCampaign.on_structure(load_structure(structure), direction)
     return (lambda conf: spindle_milling_loop(conf, controller, campaign,
                                               current_limit=current_limit,
-                                              tuned_hz=tuned_hz)), campaign
+                                              tuned_hz=tuned_hz, delay=delay)), campaign
 
 
 def _loop_borders(res, cut, loops) -> dict:
@@ -241,9 +246,10 @@ def _loop_borders(res, cut, loops) -> dict:
 
 
 def _device_loop(device, configuration, controller, structure, direction, current_limit,
-                 tuned_hz=None):
+                 tuned_hz=None, delay=False):
     """The device's loop for a cut in one configuration."""
-    loops, _ = _loops(device, controller, structure, direction, current_limit, tuned_hz)
+    loops, _ = _loops(device, controller, structure, direction, current_limit, tuned_hz,
+                      delay)
     return loops(configuration)
 
 
@@ -282,6 +288,10 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
                 current_limit: bool = typer.Option(False, "--current-limit",
                                                    help="with --limits: the amplifier's "
                                                    "current limit into the stack"),
+                computation_delay: bool = typer.Option(False, "--computation-delay",
+                                                       help="on the spindle: the active "
+                                                       "loop's command goes out one "
+                                                       "sample late"),
                 force: bool = FORCE, json_out: bool = _JSON):
     """Lobes with the device absent, passive and active: what the device buys in depth."""
     from ..machining import rpm_grid
@@ -294,8 +304,10 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
         raise InputError(f"--method must be sdm or zoa, got {method!r}")
     speeds = rpm_grid(rpm)
     cut = load_process(process_file) if process_file else default_process("spindle-demo")
+    if computation_delay and device != "spindle":
+        raise InputError("--computation-delay is for the spindle platform's loops")
     loops, campaign = _loops(device, controller, structure, direction, current_limit,
-                             tuned_hz)
+                             tuned_hz, computation_delay)
     if device == "awh":
         from ..scenarios.awh.chatter import awh_structures
 
@@ -304,12 +316,14 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
     else:
         from ..scenarios.spindle.chatter import spindle_structures
 
-        structures = spindle_structures((controller,), campaign, tuned_hz)
+        structures = spindle_structures((controller,), campaign, tuned_hz,
+                                        computation_delay)
         title = f"Spindle platform: lobes absent / passive / active ({controller})"
     res = device_gain(structures, cut, speeds, method)
     out = res.as_dict()
     out["configurations"] = {k.split(" (")[0]: v for k, v in out["configurations"].items()}
     out["controller"] = controller
+    out["computation_delay"] = computation_delay
     if limits:
         out["loop"] = _loop_borders(res, cut, loops)
     from ..report.chatter_figures import plot_lobes

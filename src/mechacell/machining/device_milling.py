@@ -75,7 +75,8 @@ class DeviceLoop:
     device sees the force's reaction and moves the other way: both maps carry the sign).
     ``references`` are held on the controller's reference inputs, ``fs`` is the
     controller rate [Hz], ``lead_in_s`` how long the loop runs before the tool reaches
-    the part (:func:`simulate_device_milling`)."""
+    the part and ``delay`` whether the command goes out one sample late
+    (:func:`simulate_device_milling`)."""
 
     plant: Plant
     controller: object
@@ -85,6 +86,7 @@ class DeviceLoop:
     name: str = ""
     references: tuple = ()
     lead_in_s: float = LEAD_IN_S
+    delay: bool = False
 
     @classmethod
     def at(cls, plant: Plant, controller, force_inputs, tool_outputs, **kw) -> DeviceLoop:
@@ -244,7 +246,7 @@ def _step_matrices(plant: Plant, h: float, force_map):
 
 def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, depth_m: float,
                             *, periods: int = 300, substeps: int | None = None,
-                            delay: bool = False, seed: int = 0,
+                            delay: bool | None = None, seed: int = 0,
                             lead_in_s: float | None = None) -> MillingRun:
     """Simulate the cut with the device's loop as the structure and say whether it
     chatters and which of the device's limits it hit.
@@ -264,7 +266,7 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
         Plant sub-steps (cutting steps) per controller sample; default: the engine's, and
         at least 60 steps over the cutting window.
     delay
-        Hold the DAC one extra sample (a computation delay).
+        Hold the DAC one extra sample (a computation delay); default: the loop's.
     seed
         Seed of the sensor noise and of the small initial displacement.
     lead_in_s
@@ -313,6 +315,7 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
     m = int(substeps)
     steps_per_tooth = m_samples * m
     lead_in_s = loop.lead_in_s if lead_in_s is None else lead_in_s
+    delay = loop.delay if delay is None else bool(delay)
     if not (math.isfinite(lead_in_s) and lead_in_s >= 0):
         raise InputError(f"the lead-in must be zero or positive, got {lead_in_s!r}")
     k_lead = int(round(lead_in_s * fs))

@@ -124,9 +124,26 @@ def _freq_grid(structure, n: int = 4000) -> np.ndarray:
 
 
 def _zoa_branches(structure, process: Process):
+    """The frequency grid and the eigenvalues of ``G H0`` on it, each column one branch
+    followed by continuity: ``eigvals`` returns them in no fixed order, and a crossing
+    looked for between two different eigenvalues is a false border."""
     f = _freq_grid(structure)
     lam = np.linalg.eigvals(structure.frf(f) @ mean_directional_matrix(process))
-    return f, lam
+    return f, _follow_branches(lam)
+
+
+def _follow_branches(lam: np.ndarray) -> np.ndarray:
+    """``lam`` (n_freq, n) with each row's eigenvalues reordered to be nearest the
+    previous row's (over every permutation: n is the structure's 2 directions)."""
+    from itertools import permutations
+
+    out = lam.copy()
+    perms = [list(p) for p in permutations(range(lam.shape[1]))]
+    for k in range(1, lam.shape[0]):
+        prev, row = out[k - 1], lam[k]
+        cost = [np.sum(np.abs(row[p] - prev)) for p in perms]
+        out[k] = row[perms[int(np.argmin(cost))]]
+    return out
 
 
 def zoa_floor(structure, process: Process) -> tuple[float, float]:

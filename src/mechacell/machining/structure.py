@@ -13,7 +13,7 @@ Three sources, one interface (:meth:`frf` for the frequency-domain method,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -244,6 +244,25 @@ class SampledStructure(_Structure):
     @property
     def sizes(self) -> tuple[int, int, int]:
         return self.a.shape[0], self.ctrl[0].shape[0], self.b_u.shape[1]
+
+    def with_delay(self, samples: int = 1) -> SampledStructure:
+        """The same loop with the command applied ``samples`` controller periods late (a
+        computation that takes the whole period, as the simulator's ``delay=True``): a
+        register of the last commands appended to the controller's state."""
+        if int(samples) != samples or samples < 0:
+            raise InputError(f"the delay must be a whole number of samples >= 0, got "
+                             f"{samples!r}")
+        ak, bk, ck, dk = (np.atleast_2d(np.asarray(m, dtype=float)) for m in self.ctrl)
+        nu = ck.shape[0]
+        for _ in range(int(samples)):
+            nc = ak.shape[0]
+            ak = np.block([[ak, np.zeros((nc, nu))], [ck, np.zeros((nu, nu))]])
+            bk = np.vstack([bk, dk])
+            ck = np.hstack([np.zeros((nu, nc)), np.eye(nu)])
+            dk = np.zeros_like(dk)
+        late = f", command {int(samples)} sample{'s' if samples != 1 else ''} late"
+        return replace(self, ctrl=(ak, bk, ck, dk),
+                       name=self.name + (late if samples else ""))
 
     def snap_rpm(self, rpm: float, teeth: int) -> float:
         """The speed nearest ``rpm`` whose tooth period is a whole number of samples."""

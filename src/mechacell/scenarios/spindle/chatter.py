@@ -97,11 +97,13 @@ def ara_tuning(campaign, tuned_hz: float | None) -> float:
     return require_positive("--tuned-hz", tuned_hz)
 
 
-def spindle_structures(controllers=("pd",), campaign=None, tuned_hz: float | None = None
-                       ) -> dict:
+def spindle_structures(controllers=("pd",), campaign=None, tuned_hz: float | None = None,
+                       delay: bool = False) -> dict:
     """``{"absent": ..., "passive": ..., "active (pd)": ...}``: the spindle platform's
     primary structure at the tool point in each configuration; the active resonator
-    (``"ara"``) tuned to ``tuned_hz`` (default :func:`ara_tuning`'s)."""
+    (``"ara"``) tuned to ``tuned_hz`` (default :func:`ara_tuning`'s); with ``delay`` the
+    active loops apply their command one sample late (a computation taking the whole
+    period)."""
     from .campaign import SpindleCampaign
 
     camp = campaign or SpindleCampaign()
@@ -111,8 +113,8 @@ def spindle_structures(controllers=("pd",), campaign=None, tuned_hz: float | Non
         if c not in SPINDLE_CONTROLLERS:
             raise InputError(f"--controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
                              f", got {c!r}")
-        out[f"active ({c})"] = _active(camp, c, ara_tuning(camp, tuned_hz)
-                                       if c == "ara" else None)
+        loop = _active(camp, c, ara_tuning(camp, tuned_hz) if c == "ara" else None)
+        out[f"active ({c})"] = loop.with_delay(1) if delay else loop
     return out
 
 
@@ -121,7 +123,7 @@ def spindle_structures(controllers=("pd",), campaign=None, tuned_hz: float | Non
 def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
                          campaign=None, *, hysteresis: bool = True, creep: bool = True,
                          current_limit: bool = False, accel_noise: float | None = None,
-                         tuned_hz: float | None = None):
+                         tuned_hz: float | None = None, delay: bool = False):
     """The spindle platform's two axes as one sampled loop for a cut
     (:class:`~mechacell.machining.device_milling.DeviceLoop`), with the device's whole
     chain: ``configuration`` ``absent`` (the primary alone), ``passive`` (the stack held
@@ -134,7 +136,8 @@ def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
     it, the benches' (R0 charging the loaded stack, the current clipped at its peak), on
     which the P/PD designed on the §4.2 model is marginal: unstable on linear stacks,
     the current limit bounding the oscillation (docs/chatter.md); ``accel_noise`` [m/s² rms]
-    overrides the device file's accelerometer noise. The x and y axes share one design,
+    overrides the device file's accelerometer noise; ``delay`` sends the command one
+    sample late (a computation taking the whole period). The x and y axes share one design,
     each with its own stack, amplifier, sensors and controller."""
     from ...control.graph import parallel_graphs
     from ...devices.spindle.model import INPUTS, OUTPUTS
@@ -173,4 +176,5 @@ def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
     ny = len(plant.system.output_labels)
     x1 = OUTPUTS.index("x1")
     return DeviceLoop.at(both, parallel_graphs([graph, graph], ["x_", "y_"]),
-                         (f_ext, n_in + f_ext), (x1, ny + x1), fs=1.0 / camp.dt, name=name)
+                         (f_ext, n_in + f_ext), (x1, ny + x1), fs=1.0 / camp.dt, name=name,
+                         delay=delay)
