@@ -268,6 +268,12 @@ def test_cli_compare_on_the_workpiece_holder():
     assert set(out["configurations"]) == {"passive", "active"}
     assert out["gain"] is None and out["method"] == "zoa"
     assert all(c["zoa_floor_mm"] > 500 for c in out["configurations"].values())
+    res = CliRunner().invoke(app, ["chatter", "compare", "--rpm", "3000:3600:300",
+                                   "--method", "zoa", "--computation-delay", "--json"])
+    assert res.exit_code == 0 and json.loads(res.output)["computation_delay"] is True
+    bad = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh",
+                                   "--computation-delay"])
+    assert bad.exit_code == 2 and "spindle platform's loops" in bad.output
     bad = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--structure",
                                    "x.toml"])
     assert bad.exit_code == 2 and "spindle platform's primary" in bad.output
