@@ -30,6 +30,13 @@ _MILLING = typer.Option("down", "--milling", help="down or up")
 _DIAMETER = typer.Option(20.0, "--diameter-mm", help="tool diameter [mm]")
 _FEED = typer.Option(0.1, "--feed-mm", help="feed per tooth [mm]")
 _JSON = typer.Option(False, "--json", help="print one JSON object")
+_TUNED_HZ = typer.Option(None, "--tuned-hz", help="with --controller ara: its frequency "
+                         "(default: the primary's first mode) [Hz]")
+_CURRENT_LIMIT = typer.Option(False, "--current-limit", help="the device's whole loop with "
+                              "the amplifier's current limit into the stack (as on the "
+                              "benches)")
+_DELAY = typer.Option(False, "--computation-delay", help="on the spindle: the active loop's "
+                      "command goes out one sample late")
 
 
 def _process(process_file, teeth, kt, kn, kte, kre, material, immersion, milling,
@@ -132,21 +139,14 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
                  controller: str = typer.Option("pd", "--controller",
                                                 help="with --device spindle: pd, p, cascade "
                                                 "or ara"),
-                 tuned_hz: float = typer.Option(None, "--tuned-hz", help="with --controller "
-                                                "ara: its frequency (default: the "
-                                                "primary's first mode) [Hz]"),
+                 tuned_hz: float = _TUNED_HZ,
                  configuration: str = typer.Option("active", "--configuration",
                                                    help="with --device: active, passive "
                                                    "or absent"),
-                 current_limit: bool = typer.Option(False, "--current-limit",
-                                                    help="with --device: the amplifier's "
-                                                    "current limit into the stack (as on "
-                                                    "the benches)"),
+                 current_limit: bool = _CURRENT_LIMIT,
                  direction: str = typer.Option("x", "--direction", help="with --device "
                                                "and --structure: the device's axis in it"),
-                 computation_delay: bool = typer.Option(False, "--computation-delay",
-                                                        help="with --device spindle: the "
-                                                        "command goes out one sample late"),
+                 computation_delay: bool = _DELAY,
                  plot: Path = typer.Option(None, "--plot",
                                            help="write time, spectrum, per-tooth samples"),
                  force: bool = FORCE, json_out: bool = _JSON):
@@ -262,9 +262,7 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
                                                help="pd, p, cascade or ara (the active "
                                                "resonator, 136 controller states: its "
                                                "sdm lobes take about 6 s a speed)"),
-                tuned_hz: float = typer.Option(None, "--tuned-hz", help="with --controller "
-                                               "ara: its frequency (default: the "
-                                               "primary's first mode) [Hz]"),
+                tuned_hz: float = _TUNED_HZ,
                 process_file: Path = typer.Option(None, "--process", help="process file "
                                                   "(TOML; default: the packaged "
                                                   "spindle-demo process)"),
@@ -285,13 +283,8 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
                                             "noise) in the cut at the active lobes' "
                                             "lowest speed: where chatter starts and "
                                             "where the first limit is hit"),
-                current_limit: bool = typer.Option(False, "--current-limit",
-                                                   help="with --limits: the amplifier's "
-                                                   "current limit into the stack"),
-                computation_delay: bool = typer.Option(False, "--computation-delay",
-                                                       help="on the spindle: the active "
-                                                       "loop's command goes out one "
-                                                       "sample late"),
+                current_limit: bool = _CURRENT_LIMIT,
+                computation_delay: bool = _DELAY,
                 force: bool = FORCE, json_out: bool = _JSON):
     """Lobes with the device absent, passive and active: what the device buys in depth."""
     from ..machining import rpm_grid
