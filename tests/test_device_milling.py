@@ -268,6 +268,15 @@ def test_cli_compare_on_the_workpiece_holder():
     assert set(out["configurations"]) == {"passive", "active"}
     assert out["gain"] is None and out["method"] == "zoa"
     assert all(c["zoa_floor_mm"] > 500 for c in out["configurations"].values())
+    res = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--rpm",
+                                   "3000:6000:3000", "--limits"])
+    assert res.exit_code == 0 and "whole loop" in res.output, res.output
+    res = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--rpm",
+                                   "3000:6000:3000", "--limits", "--json"])
+    active = json.loads(res.output)["loop"]["active"]
+    # no border below the 50 mm searched; the stacks' current limit well before it
+    assert active["linear_depth_mm"] is None and active["critical_depth_mm"] is None
+    assert 5.0 < active["first_limit_depth_mm"] < 50.0
     res = CliRunner().invoke(app, ["chatter", "compare", "--rpm", "3000:3600:300",
                                    "--method", "zoa", "--computation-delay", "--json"])
     assert res.exit_code == 0 and json.loads(res.output)["computation_delay"] is True

@@ -345,9 +345,11 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
     for n in res.notes:
         console.print(n)
     for name, b in out.get("loop", {}).items():
-        crit, first = b["critical_depth_mm"], b["first_limit_depth_mm"]
+        crit, first, lin = (b["critical_depth_mm"], b["first_limit_depth_mm"],
+                            b["linear_depth_mm"])
         console.print(f"{name}, whole loop at {b['rpm']:.0f} rpm (linear border "
-                      f"{b['linear_depth_mm']:.3f} mm): chatter from "
+                      + ("beyond the cap" if lin is None else f"{lin:.3f} mm")
+                      + "): chatter from "
                       + ("beyond the depths tried" if crit is None else f"{crit:.3f} mm")
                       + ("; no limit hit" if first is None else
                          f"; first limit at {first:.3f} mm: {b['first_limit']}"))
