@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, field
 
 from .process import Process
-from .stability import Lobes, lobes, zoa_floor
+from .stability import Lobes, lobes
 
 __all__ = ["DeviceGain", "device_gain"]
 
@@ -64,7 +64,7 @@ def device_gain(structures: dict, process: Process, rpm, method: str = "sdm",
     ones over the passive device and over the bare structure."""
     out = {name: lobes(s, process, rpm, method, **kw) for name, s in structures.items()}
     notes = [f"{k}: {n}" for k, lob in out.items() for n in lob.notes]
-    floors = {name: zoa_floor(s, process)[0] for name, s in structures.items()}
+    floors = {name: lob.floor_m for name, lob in out.items()}
     return DeviceGain(out, process, method, notes, floors)
 
 

@@ -51,6 +51,9 @@ class Lobes:
     structure: str = ""
     max_depth_m: float = math.inf
     notes: list[str] = field(default_factory=list)
+    #: the zeroth-order method's lowest border over all speeds [m] (:func:`zoa_floor`),
+    #: which both methods compute on the way
+    floor_m: float = math.nan
 
     @property
     def min_critical_depth_m(self) -> float:
@@ -149,10 +152,16 @@ def _follow_branches(lam: np.ndarray) -> np.ndarray:
 def zoa_floor(structure, process: Process) -> tuple[float, float]:
     """The ZOA's lowest border over all speeds, ``min -1 / (2 Re λ)`` [m], and the
     frequency [Hz] it chatters at there."""
-    f, lam = _zoa_branches(structure, process)
+    depth, hz = _floor(*_zoa_branches(structure, process))
+    return depth, hz if math.isfinite(depth) else float(structure.natural_freqs_hz.max())
+
+
+def _floor(f, lam) -> tuple[float, float]:
+    """``min -1 / (2 Re λ)`` over the branches and its frequency (``inf``, ``nan`` where
+    no branch has a negative real part)."""
     re = np.where(lam.real < 0, lam.real, 0.0)
     if not np.any(re < 0):
-        return math.inf, float(structure.natural_freqs_hz.max())
+        return math.inf, math.nan
     i, _ = np.unravel_index(np.argmin(re), re.shape)
     return float(-1.0 / (2.0 * re.min())), float(f[i])
 
@@ -203,7 +212,8 @@ def zoa_lobes(structure, process: Process, rpm) -> Lobes:
         best[i] = depth[j]
         best_hz[i] = f[k[j]] + t[j] * (f[k[j] + 1] - f[k[j]])
     kind = ["hopf" if math.isfinite(d) else "none" for d in best]
-    return Lobes(rpm, best, kind, best_hz, "zoa", getattr(structure, "name", ""))
+    return Lobes(rpm, best, kind, best_hz, "zoa", getattr(structure, "name", ""),
+                 floor_m=_floor(f, lam)[0])
 
 
 # --- full discretization ----------------------------------------------------------------
@@ -457,7 +467,7 @@ def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
         kinds.append(kind)
         hz[i] = freq
     return Lobes(rpm, depth, kinds, hz, "sdm", getattr(structure, "name", ""), max_depth_m,
-                 notes)
+                 notes, floor)
 
 
 def _bracket(excess, start: float, cap: float, growth: float = 1.3):
