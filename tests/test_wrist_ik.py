@@ -314,3 +314,25 @@ def test_the_net_alone_on_both_thesis_robots(name, share):
     far = poses[:50].copy()
     far[:, :3, 3] *= 4.0       # beyond the arm's reach
     assert not solve_poses(model, rw, far, refine=True).ok.any()
+
+
+@pytest.mark.parametrize("name", ["irb140", "Puma560", "KR5"])
+def test_the_arm_azimuth_is_j1_with_or_without_a_shoulder_offset(name):
+    """The wrist centre lies on a tangent of the shoulder offset's circle, so the arm's
+    first input is J1 itself (less its range's middle) on both shoulder sides; the Puma's
+    offset is its d3."""
+    from mechacell.robotics.robot import learning_every_joint
+
+    rb = load_robot(name) if name == "irb140" else _rtb(name)
+    for side in ("front", "back"):
+        model = build_model("wrist", 6, "4", TrainConfig(epochs=1),
+                            robot=learning_every_joint(rb), branch=side)
+        rw = model.robot
+        q = np.random.default_rng(5).uniform(rw.learn_ranges[:, 0], rw.learn_ranges[:, 1],
+                                             (4000, 6))
+        q = q[model.on_branch(q)][:300]
+        assert len(q) > 50
+        azimuth = model._arm_features(rw.fk(q))[:, 0] + np.mean(rw.learn_ranges[0])
+        np.testing.assert_allclose(np.angle(np.exp(1j * (azimuth - q[:, 0]))), 0, atol=1e-9)
+    if name == "Puma560":
+        assert abs(abs(model.shoulder_offset) - rb.d[2]) < 1e-12

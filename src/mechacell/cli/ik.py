@@ -323,11 +323,20 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
                                                   "position and the tool's z axis bind: the "
                                                   "turn about it is chosen away from joint "
                                                   "limits and singularities"),
+              path: bool = typer.Option(False, "--path", help="the poses are one path, "
+                                        "in order: turn joints unwrapped from pose to "
+                                        "pose, and with --tool-axis-free the turns chosen "
+                                        "along the whole path"),
+              max_turn_step_deg: float = typer.Option(6.0, "--max-turn-step-deg",
+                                                      help="with --path --tool-axis-free: "
+                                                      "the largest change of the turn "
+                                                      "between neighbours [deg]"),
               json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """Joint solutions for poses. ok means the returned joints reach the position within
     --tol-mm and the orientation within --tol-deg; any other pose is flagged with why.
     Every answer of one call is on one branch (or, with --branch all, one per branch)."""
     from ..errors import require_positive
+    from ..ik.path import solve_path
     from ..ik.refine import solve_poses
     from ..ik.tool_axis import solve_tool_axis_free
 
@@ -344,18 +353,31 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
         branches = model.branches() if hasattr(model, "branches") else [None]
     else:
         branches = [branch]
+    max_step = np.deg2rad(require_positive("--max-turn-step-deg", max_turn_step_deg))
     rows = []
+    paths = []
     for br in branches:
         extra = [{} for _ in range(len(targets))]
-        if tool_axis_free:
+        choice = None
+        if path:
+            along = solve_path(model, rb, targets, tool_axis_free=tool_axis_free,
+                               max_turn_step=max_step, refine=refine, branch=br, **tols)
+            sol, choice = along.solutions, along.tool_axis
+            extra = [{"joint_step_deg": float(np.rad2deg(d))} for d in along.step]
+            paths.append({**({"branch": model.branch_of(br)} if br else {}),
+                          "largest_joint_step_deg": float(np.rad2deg(along.step.max())),
+                          "turn_jumps": along.turn_jumps,
+                          **({"axis_jumps": along.axis_jumps} if tool_axis_free else {})})
+        elif tool_axis_free:
             choice = solve_tool_axis_free(model, rb, targets, refine=refine, branch=br, **tols)
             sol = choice.solutions
-            extra = [{"tool_axis_angle_deg": float(np.rad2deg(a)), "manipulability": float(m),
-                      "limit_margin": float(g)}
-                     for a, m, g in zip(choice.angle, choice.manipulability,
-                                        choice.limit_margin, strict=True)]
         else:
             sol = solve_poses(model, rb, targets, refine=refine, branch=br, **tols)
+        if choice is not None:
+            extra = [e | {"tool_axis_angle_deg": float(np.rad2deg(a)),
+                          "manipulability": float(m), "limit_margin": float(g)}
+                     for e, a, m, g in zip(extra, choice.angle, choice.manipulability,
+                                           choice.limit_margin, strict=True)]
         named = getattr(model, "branch", None) if br is None else model.branch_of(br)
         for i, (q, e, o, ok, why) in enumerate(zip(sol.q, sol.position_error,
                                                    sol.orientation_error, sol.ok,
@@ -366,7 +388,7 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
                          **({"branch": named} if named else {}), **extra[i],
                          **({"reason": why} if why else {})})
     rows.sort(key=lambda r: r["pose"])
-    out = {"solutions": rows}
+    out = {"solutions": rows, **({"paths": paths} if path else {})}
     if json_out:
         print_json(out)
         return
@@ -381,6 +403,13 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
                       f"{np.round(s['joints_rad'], 6).tolist()} rad, error "
                       f"{s['position_error_mm']:.2e} mm, {s['orientation_error_deg']:.3g} deg, "
                       f"{flag}")
+    for p in out.get("paths", []):
+        where = f" [{p['branch']}]" if "branch" in p else ""
+        jumps = [f"turn joints at pose(s) {p['turn_jumps']}"] if p["turn_jumps"] else []
+        if p.get("axis_jumps"):
+            jumps.append(f"the tool-axis turn at pose(s) {p['axis_jumps']}")
+        console.print(f"path{where}: largest joint step {p['largest_joint_step_deg']:.3g} "
+                      f"deg; " + ("jumps: " + "; ".join(jumps) if jumps else "no jump"))
 
 
 @app.command("export")

@@ -8,6 +8,7 @@ from ..robotics.trajectories import validation_trajectories
 from .dataset import SPLIT, IKDataset, make_dataset
 from .metrics import cartesian_metrics, joint_metrics
 from .models import GlobalIK, SequentialIK, parse_layers
+from .path import tool_path_metrics
 from .training import TrainConfig
 
 __all__ = ["SCHEMES", "DEFAULT_LAYERS", "baseline_layers", "build_model", "dataset_for",
@@ -63,7 +64,12 @@ def dataset_for(model, robot: Robot, n: int = 10_000, seed: int = 0, split=SPLIT
 
 def evaluate_model(model, robot: Robot, dataset: IKDataset | None = None,
                    trajectories=None) -> dict:
-    """Joint-space metrics on train/val/test and Cartesian errors on the trajectories."""
+    """Joint-space metrics on train/val/test and Cartesian errors on the trajectories.
+
+    A model that learns every joint is judged on the trajectories as tool paths
+    (:func:`~mechacell.ik.path.tool_path_metrics`: one tool axis per path, the turn about
+    it chosen along the path); one that holds joints, as the thesis's, on the positions
+    of the trajectories' reference joints."""
     out: dict = {}
     if dataset is not None:
         for part in ("train", "val", "test"):
@@ -73,9 +79,14 @@ def evaluate_model(model, robot: Robot, dataset: IKDataset | None = None,
     trajectories = trajectories or validation_trajectories(robot)
     rows = []
     for tr in trajectories:
+        name = {"name": tr.name, "level": tr.level}
+        if not robot.held:
+            # every joint learned: the path is a milling tool's, its turn free
+            rows.append(name | tool_path_metrics(model, robot, tr))
+            continue
         q_pred = model.predict(pose_features(robot.fk(tr.q)))
         p_pred = robot.position(robot.full_joints(q_pred))
-        rows.append({"name": tr.name, "level": tr.level} | cartesian_metrics(p_pred, tr.points))
+        rows.append(name | cartesian_metrics(p_pred, tr.points))
     out["trajectories"] = rows
     return out
 

@@ -22,7 +22,8 @@ from ..robotics.robot import Robot
 from ..robotics.wrist import rotations_z
 from .refine import Solutions, solve_poses
 
-__all__ = ["ToolAxisChoice", "solve_tool_axis_free", "limit_margin", "manipulability"]
+__all__ = ["ToolAxisChoice", "TurnCandidates", "solve_tool_axis_free", "turn_candidates",
+           "limit_margin", "manipulability"]
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,70 @@ def limit_margin(robot: Robot, q) -> np.ndarray:
     return np.min(np.minimum(q - lo, hi - q) / (hi - lo), axis=1)
 
 
+@dataclass(frozen=True)
+class TurnCandidates:
+    """Every pose tried at ``n_angles`` turns about its tool axis: the solutions (pose-major,
+    N * K rows) and, per pose and turn (N, K), whether it is ``ok``, its manipulability
+    and its joint-limit margin."""
+
+    psi: np.ndarray            # (K,) [rad]
+    solutions: Solutions       # N * K rows
+    ok: np.ndarray
+    manipulability: np.ndarray
+    limit_margin: np.ndarray
+    clearance: float
+
+    @property
+    def spacing(self) -> float:
+        """The step between tried turns [rad]."""
+        return 2 * np.pi / len(self.psi)
+
+    @property
+    def clear(self) -> np.ndarray:
+        return self.ok & (self.limit_margin >= self.clearance)
+
+    def score(self, short_penalty: float) -> np.ndarray:
+        """(N, K) log-manipulability of the ``ok`` turns, less ``short_penalty`` plus the
+        shortfall (as a share of the range, times 1000) where a turn is short of the
+        clearance; -inf where a turn is no answer."""
+        log_m = np.log(np.maximum(self.manipulability, 1e-300))
+        short = short_penalty + 1000 * np.maximum(self.clearance - self.limit_margin, 0)
+        return np.where(self.ok, np.where(self.clear, log_m, log_m - short), -np.inf)
+
+    def take(self, pick) -> ToolAxisChoice:
+        """The answers at the turn index ``pick`` (N,) of each pose."""
+        n, k = self.ok.shape
+        rows = np.arange(n) * k + pick
+        s = self.solutions
+        chosen = Solutions(s.q[rows], s.position_error[rows], s.ok[rows],
+                           [s.reason[i] for i in rows], s.orientation_error[rows])
+        at = (np.arange(n), pick)
+        return ToolAxisChoice(chosen, self.psi[pick], self.manipulability[at],
+                              self.limit_margin[at])
+
+
+def turn_candidates(model, robot: Robot, poses, *, n_angles: int = 180,
+                    clearance: float = 0.05, **solve) -> TurnCandidates:
+    """Every pose of ``poses`` (N, 4, 4) solved at ``n_angles`` turns ``R Rz(psi)``
+    (arguments as :func:`solve_tool_axis_free`)."""
+    n_angles = require_int("n_angles", n_angles, low=4)
+    if robot.held:
+        held = ", ".join(f"J{j + 1}" for j in robot.held)
+        raise InputError(f"the tool-axis freedom needs a model of every joint; this one "
+                         f"holds {held} (ik train --all-joints)")
+    poses = np.asarray(poses, dtype=float)
+    n = poses.shape[0]
+    psi = np.arange(n_angles) * (2 * np.pi / n_angles)
+    turn = rotations_z(psi)
+    tried = np.repeat(poses, n_angles, axis=0)
+    tried[:, :3, :3] = np.einsum("nij,njk->nik", tried[:, :3, :3], np.tile(turn, (n, 1, 1)))
+    sol = solve_poses(model, robot, tried, **solve)
+    q_all = robot.full_joints(np.where(np.isfinite(sol.q), sol.q, 0.0))
+    return TurnCandidates(psi, sol, sol.ok.reshape(n, n_angles),
+                          manipulability(robot, q_all).reshape(n, n_angles),
+                          limit_margin(robot, q_all).reshape(n, n_angles), clearance)
+
+
 def solve_tool_axis_free(model, robot: Robot, poses, *, n_angles: int = 180,
                          clearance: float = 0.05, **solve) -> ToolAxisChoice:
     """IK for 5-axis tool poses: the asked position and tool z axis, the turn free.
@@ -66,29 +131,10 @@ def solve_tool_axis_free(model, robot: Robot, poses, *, n_angles: int = 180,
     -------
     ToolAxisChoice
     """
-    n_angles = require_int("n_angles", n_angles, low=4)
-    if robot.held:
-        held = ", ".join(f"J{j + 1}" for j in robot.held)
-        raise InputError(f"the tool-axis freedom needs a model of every joint; this one "
-                         f"holds {held} (ik train --all-joints)")
-    poses = np.asarray(poses, dtype=float)
-    n = poses.shape[0]
-    psi = np.arange(n_angles) * (2 * np.pi / n_angles)
-    turn = rotations_z(psi)
-    tried = np.repeat(poses, n_angles, axis=0)
-    tried[:, :3, :3] = np.einsum("nij,njk->nik", tried[:, :3, :3], np.tile(turn, (n, 1, 1)))
-    sol = solve_poses(model, robot, tried, **solve)
-    q_all = robot.full_joints(np.where(np.isfinite(sol.q), sol.q, 0.0))
-    margin = limit_margin(robot, q_all).reshape(n, n_angles)
-    manip = manipulability(robot, q_all).reshape(n, n_angles)
-    ok = sol.ok.reshape(n, n_angles)
-    clear = ok & (margin >= clearance)
-    score = np.where(clear, manip, -np.inf)
-    fallback = np.where(ok, margin, -np.inf)
-    pick = np.where(clear.any(axis=1), np.argmax(score, axis=1), np.argmax(fallback, axis=1))
-    pick = np.where(ok.any(axis=1), pick, 0)
-    rows = np.arange(n) * n_angles + pick
-    chosen = Solutions(sol.q[rows], sol.position_error[rows], sol.ok[rows],
-                       [sol.reason[i] for i in rows], sol.orientation_error[rows])
-    return ToolAxisChoice(chosen, psi[pick], manip[np.arange(n), pick],
-                          margin[np.arange(n), pick])
+    c = turn_candidates(model, robot, poses, n_angles=n_angles, clearance=clearance,
+                        **solve)
+    score = np.where(c.clear, c.manipulability, -np.inf)
+    fallback = np.where(c.ok, c.limit_margin, -np.inf)
+    pick = np.where(c.clear.any(axis=1), np.argmax(score, axis=1),
+                    np.argmax(fallback, axis=1))
+    return c.take(np.where(c.ok.any(axis=1), pick, 0))

@@ -72,6 +72,25 @@ class WristIK:
         asked.setdefault("wrist", 1)
         self.signs = asked
         self.branch = branch_text(asked)
+        self.shoulder_offset = self._shoulder_offset()
+
+    def _shoulder_offset(self) -> float:
+        """The wrist centre's signed distance [m] from the J1 axis's plane through the arm
+        (the plane of J1's ``x`` axis; 0 for the IRB140, the Puma's ``d3`` for it).
+
+        Where J2 and J3 are parallel and perpendicular to J1 it is one number whatever
+        J2-J3 are: the wrist centre moves on a circle of that radius's tangents as J1
+        turns. Measured as the mean over random J1-J3, so an arm that is not planar
+        still gets the offset it holds on average (its features stay valid coordinates,
+        only less decoupled)."""
+        if self.robot.prismatic[0]:
+            return 0.0
+        r = self.robot.learn_ranges[:3]
+        q = np.random.default_rng(1).uniform(r[:, 0], r[:, 1], (256, 3))
+        base = self.robot.base
+        c = (self.wrist.centre_of_joints(q) - base[:3, 3]) @ base[:3, :3]
+        ang = q[:, 0] + self.robot.theta_offset[0]
+        return float(np.mean(-c[:, 0] * np.sin(ang) + c[:, 1] * np.cos(ang)))
 
     def _majority(self) -> tuple[int, int]:
         """The shoulder and elbow branch most of the learned J1-J3 ranges hold."""
@@ -127,11 +146,17 @@ class WristIK:
 
     def _arm_features(self, poses) -> np.ndarray:
         """The arm networks' inputs, from the wrist centre ``c`` in the DH base frame:
-        the azimuth about the J1 axis (from the middle of J1's range, so it does not wrap),
-        the radius and height (cylinder coordinates: J1 is the azimuth less a smooth
-        offset), and the distance and elevation of ``c`` from the shoulder (frame 1's
-        origin on the J2 axis, placed at the azimuth), where J3 is nearly a function of the
-        distance alone (the law of cosines) and J2 of the elevation less it.
+        the azimuth about the J1 axis of the arm's plane (from the middle of J1's range,
+        so it does not wrap), the reach in that plane and the height, and the distance and
+        elevation of ``c`` from the shoulder (frame 1's origin on the J2 axis, placed at
+        the azimuth), where J3 is nearly a function of the distance alone (the law of
+        cosines) and J2 of the elevation less it.
+
+        The arm's plane is offset from the J1 axis by :attr:`shoulder_offset` ``d``: ``c``
+        lies on a tangent of the circle of radius ``d``, so the plane's azimuth is ``c``'s
+        less ``atan2(d, reach)``, and J1 is that azimuth exactly. On the Puma 560 (``d`` =
+        150 mm; 4000 samples, 100 LM iterations) the net alone's J1 error went from p99
+        3.1 deg with ``c``'s own azimuth to 0.015 deg.
 
         Measured on the IRB140 (10,000 samples, 300 LM iterations, 1000 random poses on
         the branch), the net alone's p99 position error: Cartesian ``c`` about 13 mm
@@ -143,16 +168,20 @@ class WristIK:
             return c
         middle = np.mean(self.robot.learn_ranges[0])
         ahead = middle + self.robot.theta_offset[0]
-        if self.signs["shoulder"] < 0:
+        side = self.signs["shoulder"]
+        if side < 0:
             ahead += np.pi
-        azimuth = np.angle(np.exp(1j * (np.arctan2(c[:, 1], c[:, 0]) - ahead)))
+        d = self.shoulder_offset
+        reach = np.sqrt(np.maximum(c[:, 0] ** 2 + c[:, 1] ** 2 - d * d, 0.0))
+        azimuth = np.angle(np.exp(1j * (np.arctan2(c[:, 1], c[:, 0]) - ahead
+                                        - np.arctan2(side * d, reach))))
         f1 = self.robot.frames((azimuth + middle)[:, None], upto=1)
         shoulder = (f1[:, 1, :3, 3] - base[:3, 3]) @ base[:3, :3]
-        forward = (f1[:, 1, :3, 0] @ base[:3, :3]) * self.signs["shoulder"]
+        forward = (f1[:, 1, :3, 0] @ base[:3, :3]) * side
         v = c - shoulder
         elevation = np.arctan2(v[:, 2], np.einsum("ni,ni->n", v, forward))
-        return np.column_stack([azimuth, np.hypot(c[:, 0], c[:, 1]), c[:, 2],
-                                np.linalg.norm(v, axis=1), elevation])
+        return np.column_stack([azimuth, reach, c[:, 2], np.linalg.norm(v, axis=1),
+                                elevation])
 
     def _arm_dataset(self, dataset: IKDataset) -> IKDataset:
         return IKDataset(dataset.q[:, :3], self._arm_features(poses_of_features(dataset.x)),
