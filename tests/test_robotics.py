@@ -33,6 +33,43 @@ def test_fk_prismatic_joint():
     assert rb.position(np.array([[0.2]]))[0, 2] == pytest.approx(0.3)
 
 
+def _dh_link(theta, d, a, alpha):
+    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+    return np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
+                     [0, sa, ca, d], [0, 0, 0, 1.0]])
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(1, 7), st.integers(0, 10**6))
+def test_compiled_frames_are_the_product_of_the_dh_links(n, seed):
+    """The compiled chain against the textbook product Rz Tz Tx Rx, link by link, with
+    prismatic joints, a turned base and a tool."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    base = np.eye(4)
+    base[:3, :3] = Rotation.random(random_state=seed).as_matrix()
+    base[:3, 3] = rng.normal(size=3)
+    rb = Robot("R", rng.normal(size=n), rng.normal(size=n), rng.normal(size=n),
+               rng.normal(size=n), np.array([[-3.0, 3.0]] * n),
+               prismatic=rng.random(n) < 0.3, base=base, tool=rng.normal(size=3))
+    q = rng.uniform(-3, 3, (5, n))
+    frames = rb.frames(q)
+    for i in range(len(q)):
+        t = base.copy()
+        for k in range(n):
+            th = rb.theta_offset[k] + (0 if rb.prismatic[k] else q[i, k])
+            dk = rb.d[k] + (q[i, k] if rb.prismatic[k] else 0)
+            t = t @ _dh_link(th, dk, rb.a[k], rb.alpha[k])
+            if k < n - 1:
+                np.testing.assert_allclose(frames[i, k + 1], t, atol=1e-12)
+        tool = t.copy()
+        tool[:3, 3] += t[:3, :3] @ rb.tool
+        np.testing.assert_allclose(frames[i, -1], tool, atol=1e-12)
+        np.testing.assert_allclose(rb.fk(q[i:i + 1])[0], tool, atol=1e-12)
+    np.testing.assert_allclose(rb.frames(q, upto=n - 1), frames[:, :n], atol=0)
+
+
 def test_irb140_matches_roboticstoolbox():
     rtb = pytest.importorskip("roboticstoolbox")
     peer = rtb.models.DH.IRB140()

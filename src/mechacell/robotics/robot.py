@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from ..errors import InputError
+from .dh_kernel import dh_frames, dh_last
 
 __all__ = ["Robot", "learning_every_joint", "pose_features", "poses_of_features",
            "rotation_angles", "rpy_of", "rotation_to_quaternion", "quaternion_to_rotation"]
@@ -100,10 +101,17 @@ class Robot:
             raise InputError(f"{self.name} has {self.n_joints} joints, got {q.shape[1]} values")
         if not np.all(np.isfinite(q)):
             raise InputError("joint values must be finite")
-        t = np.broadcast_to(self.base, (q.shape[0], 4, 4)).copy()
-        for k in range(self.n_joints):
-            t = t @ self._link(k, q[:, k])
-        return self._with_tool(t)
+        return self._with_tool(dh_last(*self._dh, np.ascontiguousarray(q)))
+
+    @property
+    def _dh(self) -> tuple:
+        """The chain's arrays as the compiled kernels take them."""
+        return (np.ascontiguousarray(self.base, dtype=float),
+                np.ascontiguousarray(self.theta_offset, dtype=float),
+                np.ascontiguousarray(self.d, dtype=float),
+                np.ascontiguousarray(self.a, dtype=float),
+                np.ascontiguousarray(self.alpha, dtype=float),
+                np.ascontiguousarray(self.prismatic, dtype=np.bool_))
 
     def _with_tool(self, t):
         if np.any(self.tool):
@@ -120,31 +128,13 @@ class Robot:
         first k columns of ``q``."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
         count = self.n_joints if upto is None else min(int(upto), self.n_joints)
-        out = np.empty((q.shape[0], count + 1, 4, 4))
-        t = np.broadcast_to(self.base, (q.shape[0], 4, 4)).copy()
-        out[:, 0] = t
-        for k in range(count):
-            t = t @ self._link(k, q[:, k])
-            out[:, k + 1] = t
+        if q.shape[1] < count:
+            raise InputError(f"{self.name}: frames up to {count} need {count} joint values, "
+                             f"got {q.shape[1]}")
+        out = dh_frames(*self._dh, np.ascontiguousarray(q), count)
         if count == self.n_joints:
             out[:, -1] = self._with_tool(out[:, -1])
         return out
-
-    def _link(self, k, qk):
-        if self.prismatic[k]:
-            th = np.full_like(qk, self.theta_offset[k])
-            dk = qk + self.d[k]
-        else:
-            th = qk + self.theta_offset[k]
-            dk = np.full_like(qk, self.d[k])
-        ct, st = np.cos(th), np.sin(th)
-        ca, sa = np.cos(self.alpha[k]), np.sin(self.alpha[k])
-        m = np.zeros((qk.size, 4, 4))
-        m[:, 0, 0], m[:, 0, 1], m[:, 0, 2], m[:, 0, 3] = ct, -st * ca, st * sa, self.a[k] * ct
-        m[:, 1, 0], m[:, 1, 1], m[:, 1, 2], m[:, 1, 3] = st, ct * ca, -ct * sa, self.a[k] * st
-        m[:, 2, 1], m[:, 2, 2], m[:, 2, 3] = sa, ca, dk
-        m[:, 3, 3] = 1.0
-        return m
 
     def position(self, q) -> np.ndarray:
         return self.fk(q)[:, :3, 3]
