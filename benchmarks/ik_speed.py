@@ -13,7 +13,7 @@ roboticstoolbox (so both read the same joints). Success there: position within 1
 and orientation within 0.01 deg, through mechacell's FK for both.
 
 Run: ``python benchmarks/ik_speed.py [--model MODEL.npz] [--poses 1000000]
-[--full-pose irb140,lrmate200ic,Puma560,KR5]``; without a model a small one is trained
+[--full-pose irb140,lrmate200ic,Puma560,KR5,Stanford]``; without a model a small one is trained
 first (a minute), and a wrist model per robot for the second part (a minute or two each).
 """
 
@@ -43,7 +43,7 @@ def main():
     ap.add_argument("--refined-poses", type=int, default=100_000)
     ap.add_argument("--peer-poses", type=int, default=200)
     ap.add_argument("--ikpy-poses", type=int, default=20)
-    ap.add_argument("--full-pose", default="irb140,lrmate200ic,Puma560,KR5",
+    ap.add_argument("--full-pose", default="irb140,lrmate200ic,Puma560,KR5,Stanford",
                     help="robots of the full-pose part (catalog names or roboticstoolbox "
                     "DH model names); '' skips it")
     ap.add_argument("--full-pose-epochs", type=int, default=300)
@@ -66,7 +66,8 @@ def _robot(name):
     lim = np.array([(-np.pi, np.pi) if lk.qlim is None else lk.qlim for lk in m.links])
     return Robot(m.name, np.array([lk.offset for lk in m.links]),
                  np.array([lk.d for lk in m.links]), np.array([lk.a for lk in m.links]),
-                 np.array([lk.alpha for lk in m.links]), lim, base=m.base.A.copy(),
+                 np.array([lk.alpha for lk in m.links]), lim,
+                 prismatic=np.array([lk.isprismatic for lk in m.links]), base=m.base.A.copy(),
                  tool=m.tool.A[:3, 3].copy(), tool_rotation=m.tool.A[:3, :3].copy())
 
 
@@ -77,7 +78,9 @@ def _as_rtb(rb):
 
     tool = np.eye(4)
     tool[:3, :3], tool[:3, 3] = rb.tool_rotation, rb.tool
-    links = [rtb.RevoluteDH(d=rb.d[k], a=rb.a[k], alpha=rb.alpha[k],
+    links = [rtb.PrismaticDH(theta=rb.theta_offset[k], a=rb.a[k], alpha=rb.alpha[k],
+                             offset=rb.d[k], qlim=rb.limits[k]) if rb.prismatic[k] else
+             rtb.RevoluteDH(d=rb.d[k], a=rb.a[k], alpha=rb.alpha[k],
                             offset=rb.theta_offset[k], qlim=rb.limits[k])
              for k in range(rb.n_joints)]
     return rtb.DHRobot(links, base=SE3(rb.base, check=False), tool=SE3(tool, check=False))

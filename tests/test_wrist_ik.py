@@ -172,6 +172,7 @@ def test_a_saved_wrist_model_answers_the_same(wrist_model, tmp_path):
                       robot_sha256=load_robot("irb140").source_hash, dataset_meta=ds.meta)
     back, _ = load_model(path)
     assert back.scheme == "wrist" and back.branch == model.branch
+    assert back.arm_inputs == model.arm_inputs
     x = ds.x[ds.test]
     np.testing.assert_array_equal(back.predict(x), model.predict(x))
     np.testing.assert_array_equal(back.joint_ranges("wrist-"), model.joint_ranges("wrist-"))
@@ -292,14 +293,17 @@ def test_the_tool_axis_freedom_needs_every_joint(wrist_model):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, share", [("irb140", 0.99), ("lrmate200ic", 0.97)])
-def test_the_net_alone_on_both_thesis_robots(name, share):
-    """Issue 20's acceptance for the thesis robots, all six joints: the net alone within
-    0.1 mm and 0.1 deg on >= 99 % of 1000 random reachable poses (met on the IRB140 with
-    300 LM iterations; the LR Mate reaches 97.8-98.6 % on two draws of poses, its p99
-    0.10-0.12 mm, and is held to 97 %), refined within
-    1e-3 mm and 0.01 deg, every pose out of reach flagged (3-4 minutes each on 2 cores)."""
-    rb = learning_every_joint(load_robot(name))
+@pytest.mark.parametrize("name", ["irb140", "lrmate200ic", "Puma560", "KR5"])
+def test_the_net_alone_on_the_thesis_robots_and_two_others(name):
+    """Issue 20's acceptance, all six joints: the net alone within 0.1 mm and 0.1 deg on
+    >= 99 % of 1000 random reachable poses (100 % on all four with 300 LM iterations,
+    p99 0.008-0.035 mm, since the arm's inputs follow the shoulder offset, the elbow's
+    angle and the elevation's gap; before, the LR Mate reached 97.8-98.6 %, the KR5 89 %
+    and the Puma 0.1 %), refined within 1e-3 mm and 0.01 deg, every pose out of reach
+    flagged (2-4 minutes each on 2 cores)."""
+    share = 0.99
+    rb = learning_every_joint(load_robot(name) if name in ("irb140", "lrmate200ic")
+                              else _rtb(name))
     model = build_model("wrist", 6, None, TrainConfig(epochs=300), robot=rb)
     model.fit(dataset_for(model, rb, n=10_000, seed=0))
     rw = model.robot
@@ -317,10 +321,10 @@ def test_the_net_alone_on_both_thesis_robots(name, share):
 
 
 @pytest.mark.parametrize("name", ["irb140", "Puma560", "KR5"])
-def test_the_arm_azimuth_is_j1_with_or_without_a_shoulder_offset(name):
+def test_the_arm_inputs_make_j1_and_j3_exact(name):
     """The wrist centre lies on a tangent of the shoulder offset's circle, so the arm's
-    first input is J1 itself (less its range's middle) on both shoulder sides; the Puma's
-    offset is its d3."""
+    first input is J1 itself (less its range's middle) on both shoulder sides (the Puma's
+    offset is its d3), and the elbow input is J3 less a constant, up to sign."""
     from mechacell.robotics.robot import learning_every_joint
 
     rb = load_robot(name) if name == "irb140" else _rtb(name)
@@ -332,7 +336,42 @@ def test_the_arm_azimuth_is_j1_with_or_without_a_shoulder_offset(name):
                                              (4000, 6))
         q = q[model.on_branch(q)][:300]
         assert len(q) > 50
-        azimuth = model._arm_features(rw.fk(q))[:, 0] + np.mean(rw.learn_ranges[0])
+        f = model._arm_features(rw.fk(q))
+        azimuth = f[:, 0] + np.mean(rw.learn_ranges[0])
         np.testing.assert_allclose(np.angle(np.exp(1j * (azimuth - q[:, 0]))), 0, atol=1e-9)
+        # the elbow input is J3's angle from the straight arm (law of cosines), up to sign
+        c0, c1, c2 = model.elbow
+        np.testing.assert_allclose(f[:, 3], np.abs(np.angle(np.exp(
+            1j * (q[:, 2] - np.arctan2(c2, c1))))), atol=1e-6)
+        # the elevation's seam lies outside the data set's elevations
+        seam = model.elevation_centre + np.pi
+        assert np.min(np.abs(np.angle(np.exp(1j * (f[:, 4] - seam))))) > 0.05
     if name == "Puma560":
         assert abs(abs(model.shoulder_offset) - rb.d[2]) < 1e-12
+
+
+def test_a_model_file_without_arm_inputs_reads_the_inputs_it_was_trained_on(wrist_model,
+                                                                            tmp_path):
+    """Files written before the inputs were kept: no shoulder offset, the elevation about
+    0, the distance for the elbow (the inputs those models learned)."""
+    import json as _json
+
+    from mechacell.ik.persist import LEGACY_ARM_INPUTS
+
+    model, ds = wrist_model
+    path = save_model(model, tmp_path / "w.npz", robot_toml=_irb140_text(),
+                      robot_sha256=load_robot("irb140").source_hash, dataset_meta=ds.meta)
+    z = dict(np.load(path))
+    meta = _json.loads(str(z["meta"]))
+    del meta["arm_inputs"]
+    z["meta"] = np.array(_json.dumps(meta))
+    np.savez(tmp_path / "old.npz", **z)
+    back, _ = load_model(tmp_path / "old.npz")
+    assert back.arm_inputs == LEGACY_ARM_INPUTS
+    q = _reachable(model, 20)
+    rb = model.robot
+    f = back._arm_features(rb.fk(q))
+    shoulder = rb.frames(q, upto=1)[:, 1, :3, 3]
+    distance = np.linalg.norm(model.wrist.centre_of_joints(q[:, :3]) - shoulder, axis=1)
+    np.testing.assert_allclose(f[:, 3], distance, rtol=1e-9)
+    assert np.all(np.abs(f[:, 4]) <= np.pi)

@@ -25,9 +25,10 @@ from .training import MLPWeights, TrainConfig
 __all__ = ["save_model", "load_model", "model_robot", "FORMAT"]
 
 FORMAT = "mechacell-ik-model/1"
-#: the wrist scheme's arm inputs: 2 since they follow the shoulder offset (a model of a
-#: robot without one reads the same inputs under 1 and 2)
-WRIST_FEATURES = 2
+#: the wrist scheme's arm inputs of a model file written before they were kept in it
+#: (no shoulder offset, the elevation about 0, the distance for the elbow): the inputs
+#: it was trained on
+LEGACY_ARM_INPUTS = {"shoulder_offset": 0.0, "elevation_centre": 0.0, "elbow": None}
 
 
 def _pack(prefix, net: MLPWeights, arrays):
@@ -139,7 +140,7 @@ def save_model(model, path: str | Path, *, robot_toml: str, robot_sha256: str,
         part = {"scheme": "wrist", "branch": model.branch, "n_joints": model.n_joints_,
                 "arm_ranges": model.robot.learn_ranges[:3].tolist(),
                 "arm": _pack_model(model.arm, arrays, "arm_"),
-                "arm_features": WRIST_FEATURES,
+                "arm_inputs": model.arm_inputs,
                 "layers": model.layers, "config": vars(model.config)}
     else:
         part = _pack_model(model, arrays)
@@ -171,14 +172,9 @@ def load_model(path: str | Path, *, robot_sha256: str | None = None):
                                                      rb.learn_ranges[3:]]))
             arm = _unpack_model(meta["arm"], z, "arm_")
             _check_model(path, arm, n_features=WristIK.n_arm_features(rb))
-            model = WristIK(rb, arm, meta["branch"])
+            model = WristIK(rb, arm, meta["branch"],
+                            arm_inputs=meta.get("arm_inputs", LEGACY_ARM_INPUTS))
             model.n_joints_ = meta["n_joints"]
-            if meta.get("arm_features", 1) != WRIST_FEATURES and \
-                    abs(model.shoulder_offset) > 1e-9:
-                raise InputError(f"{path} was trained on the arm inputs of an older "
-                                 f"mechacell, which this robot's shoulder offset "
-                                 f"({model.shoulder_offset * 1e3:.4g} mm) changes: train "
-                                 f"it again (ik train)")
         else:
             model = _unpack_model(meta, z)
             _check_model(path, model)

@@ -61,7 +61,8 @@ class WristIK:
     #: alone misses by p99 0.04 mm with it, 0.4-0.8 mm without.
     data_margin = 0.1
 
-    def __init__(self, robot: Robot, arm, branch: str = "wrist+"):
+    def __init__(self, robot: Robot, arm, branch: str = "wrist+",
+                 arm_inputs: dict | None = None):
         asked = parse_branch(branch)
         self.robot = wrist_robot(robot, branch_text({"wrist": asked.get("wrist", 1)}))
         self.wrist = spherical_wrist(self.robot)
@@ -72,7 +73,24 @@ class WristIK:
         asked.setdefault("wrist", 1)
         self.signs = asked
         self.branch = branch_text(asked)
-        self.shoulder_offset = self._shoulder_offset()
+        if arm_inputs is None:
+            self.shoulder_offset, self.elevation_centre = self._shoulder_offset(), 0.0
+            self.elbow = None
+            self.elevation_centre = self._elevation_centre()
+            self.elbow = self._elbow_law()
+        else:
+            self.shoulder_offset = float(arm_inputs["shoulder_offset"])
+            self.elevation_centre = float(arm_inputs["elevation_centre"])
+            self.elbow = (None if arm_inputs.get("elbow") is None
+                          else tuple(float(c) for c in arm_inputs["elbow"]))
+
+    @property
+    def arm_inputs(self) -> dict:
+        """The constants of the arm's inputs (kept in a model file, so a model answers on
+        the inputs it was trained on)."""
+        return {"shoulder_offset": self.shoulder_offset,
+                "elevation_centre": self.elevation_centre,
+                "elbow": None if self.elbow is None else list(self.elbow)}
 
     def _shoulder_offset(self) -> float:
         """The wrist centre's signed distance [m] from the J1 axis's plane through the arm
@@ -91,6 +109,46 @@ class WristIK:
         c = (self.wrist.centre_of_joints(q) - base[:3, 3]) @ base[:3, :3]
         ang = q[:, 0] + self.robot.theta_offset[0]
         return float(np.mean(-c[:, 0] * np.sin(ang) + c[:, 1] * np.cos(ang)))
+
+    def _elevation_centre(self) -> float:
+        """The direction [rad] the elevation input is measured about: opposite the widest
+        gap in the data set's elevations, so the input's seam (a whole turn) falls where
+        no pose of the branch is. An arm whose J2 sweeps over the top (the KR5: -180 to 65
+        deg) otherwise has poses on both sides of the seam, and J2 jumps by a turn in
+        its input there."""
+        if self.robot.prismatic[0]:
+            return 0.0
+        rb = self.data_robot
+        q = np.random.default_rng(2).uniform(rb.learn_ranges[:, 0], rb.learn_ranges[:, 1],
+                                             (8192, 6))
+        q = q[self.on_branch(q)]
+        if len(q) < 2:
+            return 0.0
+        e = np.sort(self._arm_features(rb.fk(q))[:, 4])
+        gaps = np.diff(np.concatenate([e, [e[0] + 2 * np.pi]]))
+        i = int(np.argmax(gaps))
+        return float(np.angle(np.exp(1j * (e[i] + gaps[i] / 2 + np.pi))))
+
+    def _elbow_law(self) -> tuple[float, float, float] | None:
+        """``(c0, c1, c2)`` of the law of cosines ``s² = c0 + c1 cos q3 + c2 sin q3`` of the
+        shoulder-to-wrist-centre distance ``s``, fitted over random J1-J3 (exact for an
+        arm whose J2 and J3 are parallel; None where J3 slides or the fit leaves more
+        than 1e-6 of ``s²``'s spread, an arm that is not planar)."""
+        if self.robot.prismatic[0] or self.robot.prismatic[2]:
+            return None
+        r = self.robot.learn_ranges[:3]
+        q = np.zeros((1024, 6))
+        q[:, :3] = np.random.default_rng(3).uniform(r[:, 0], r[:, 1], (1024, 3))
+        q = q[self.on_branch(q)]      # the inputs are the branch's (its shoulder side)
+        if len(q) < 16:
+            return None
+        s2 = self._arm_features(self.robot.fk(q))[:, 3] ** 2
+        a = np.column_stack([np.ones(len(q)), np.cos(q[:, 2]), np.sin(q[:, 2])])
+        c, *_ = np.linalg.lstsq(a, s2, rcond=None)
+        if np.max(np.abs(a @ c - s2)) > 1e-6 * max(np.ptp(s2), 1e-12) or \
+                np.hypot(c[1], c[2]) < 1e-9:
+            return None
+        return float(c[0]), float(c[1]), float(c[2])
 
     def _majority(self) -> tuple[int, int]:
         """The shoulder and elbow branch most of the learned J1-J3 ranges hold."""
@@ -156,7 +214,8 @@ class WristIK:
         lies on a tangent of the circle of radius ``d``, so the plane's azimuth is ``c``'s
         less ``atan2(d, reach)``, and J1 is that azimuth exactly. On the Puma 560 (``d`` =
         150 mm; 4000 samples, 100 LM iterations) the net alone's J1 error went from p99
-        3.1 deg with ``c``'s own azimuth to 0.015 deg.
+        3.1 deg with ``c``'s own azimuth to 0.015 deg. The elevation is a turn about
+        :attr:`elevation_centre`, so it does not wrap within the data.
 
         Measured on the IRB140 (10,000 samples, 300 LM iterations, 1000 random poses on
         the branch), the net alone's p99 position error: Cartesian ``c`` about 13 mm
@@ -180,8 +239,14 @@ class WristIK:
         forward = (f1[:, 1, :3, 0] @ base[:3, :3]) * side
         v = c - shoulder
         elevation = np.arctan2(v[:, 2], np.einsum("ni,ni->n", v, forward))
-        return np.column_stack([azimuth, reach, c[:, 2], np.linalg.norm(v, axis=1),
-                                elevation])
+        centre = self.elevation_centre
+        elevation = centre + np.angle(np.exp(1j * (elevation - centre)))
+        span = np.linalg.norm(v, axis=1)
+        if self.elbow is not None:
+            c0, c1, c2 = self.elbow
+            # the elbow's angle from its straight line: J3 less a constant, up to sign
+            span = np.arccos(np.clip((span * span - c0) / np.hypot(c1, c2), -1.0, 1.0))
+        return np.column_stack([azimuth, reach, c[:, 2], span, elevation])
 
     def _arm_dataset(self, dataset: IKDataset) -> IKDataset:
         return IKDataset(dataset.q[:, :3], self._arm_features(poses_of_features(dataset.x)),
