@@ -109,6 +109,32 @@ def test_without_its_limits_the_loop_is_the_linear_structure_at_a_real_feed(
         assert abs(amp_b - amp_a) <= 0.03 * amp_a
 
 
+def test_an_unequal_pitch_cutter_in_the_loop_cuts_as_on_the_linear_structure(campaign):
+    """With the pitch 170/190 deg, each tooth meets the surface its predecessor left: the
+    passive loop (its chain linear, held at mid-stroke) gives the linear time domain's
+    verdict and motion on the same structure, on both sides of the SDM's border, with
+    the cutting steps made fine enough for the teeth's angles."""
+    cut = default_process("spindle-demo")
+    uneven = dc.replace(cut, tool=dc.replace(cut.tool, pitch_deg=(170.0, 190.0)))
+    passive = spindle_structures((), campaign)["passive"]
+    loop = _linear(spindle_milling_loop("passive", hysteresis=False, creep=False,
+                                        accel_noise=0.0))
+    border = lobes(passive, uneven, [3300.0], "sdm").critical_depth_m[0]
+    assert border < lobes(passive, cut, [3300.0], "sdm").critical_depth_m[0]
+    for factor in (0.5, 1.2):
+        a = simulate_milling(passive, uneven, 3300, factor * border)
+        b = loop.simulate(uneven, 3300, factor * border)
+        assert a.chatter == b.chatter == (factor > 1)
+        assert b.steps_per_tooth >= 360
+        amp_a, amp_b = np.abs(a.displacement).max(), np.abs(b.displacement).max()
+        assert abs(amp_b - amp_a) <= 0.03 * amp_a
+        # the forced lines of an uneven cutter are the spindle's harmonics: not chatter
+        spindle_hz = 1.0 / (uneven.tool.teeth * b.tooth_period_s)
+        for f in a.chatter_hz + b.chatter_hz:
+            assert abs(f / spindle_hz - round(f / spindle_hz)) * spindle_hz > 1.0
+        assert b.chatter_hz or factor < 1
+
+
 def test_the_loop_starts_at_rest_and_its_noise_is_not_chatter():
     cut = default_process("spindle-demo")
     loop = spindle_milling_loop("active", "pd")          # noise, DAC, hysteresis, creep
@@ -157,9 +183,6 @@ def test_bad_loops_and_cuts_are_refused():
         loop.simulate(cut, 3000, 1e-4, lead_in_s=float("nan"))
     with pytest.raises(InputError, match="depth"):
         loop.simulate(cut, 3000, -1e-4)
-    uneven = dc.replace(cut, tool=dc.replace(cut.tool, pitch_deg=(170.0, 190.0)))
-    with pytest.raises(InputError, match="unequal pitch"):
-        loop.simulate(uneven, 3000, 1e-4)
     with pytest.raises(InputError, match="configuration"):
         spindle_milling_loop("floating")
     with pytest.raises(InputError, match="controller"):

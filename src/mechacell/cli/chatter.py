@@ -182,8 +182,9 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
         print_json(out)
         return
     verdict = "CHATTER" if run.chatter else "stable"
+    period = "tooth period" if cut.tool.equal_pitch else "revolution"
     console.print(f"{verdict} at {out['rpm']:g} rpm, {depth_mm:g} mm: growth "
-                  f"{run.growth_per_period:.4f} per tooth period"
+                  f"{run.growth_per_period:.4f} per {period}"
                   + (f", chatter at {', '.join(f'{f:.0f}' for f in run.chatter_hz)} Hz"
                      if run.chatter_hz else ""))
     if run.events is not None:

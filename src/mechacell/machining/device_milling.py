@@ -50,7 +50,14 @@ from ..sim.kernel import (
 from ..sim.plant import Plant
 from ..sim.result import SimResult
 from .process import Process
-from .timedomain import MAX_STEPS, MillingRun, check_cut, cutting_forces, judge_run
+from .timedomain import (
+    MAX_STEPS,
+    UNEQUAL_PITCH_STEPS,
+    MillingRun,
+    check_cut,
+    cutting_forces,
+    judge_run,
+)
 
 __all__ = ["DeviceLoop", "LoopBorder", "simulate_device_milling", "loop_border",
            "samples_per_tooth", "LEAD_IN_S", "PERTURBATION_M"]
@@ -256,7 +263,8 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
     loop
         The plant, its controller and where the force enters and the displacement leaves.
     process
-        The cut (equal pitch).
+        The cut (unequal pitch allowed: each tooth meets the surface its predecessor
+        left, the cutting steps made fine enough for the teeth's angles).
     rpm, depth_m
         Spindle speed (moved to a whole number of controller samples per tooth period)
         and axial depth of cut [m].
@@ -283,8 +291,6 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
         (t = 0) on.
     """
     check_cut(rpm, depth_m, periods)
-    if not process.tool.equal_pitch:
-        raise InputError("unequal pitch with a device in the loop is not supported")
     plant, fs = loop.plant, float(loop.fs)
     graph = checked_graph(plant, loop.controller, fs)
     refs = np.asarray(loop.references, dtype=float).reshape(-1)
@@ -310,6 +316,10 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
     window = min(ex - st, 2 * np.pi / teeth) / (2 * np.pi / teeth)
     if substeps is None:
         substeps = max(DEFAULT_SUBSTEPS, int(math.ceil(60 / window / m_samples)))
+        if not process.tool.equal_pitch:
+            # every tooth's angle a whole number of cutting steps: the linear time
+            # domain's resolution, at least 360 steps a tooth period
+            substeps = max(substeps, int(math.ceil(UNEQUAL_PITCH_STEPS / m_samples)))
     if int(substeps) != substeps or substeps < 1:
         raise InputError(f"substeps must be a whole number >= 1, got {substeps!r}")
     m = int(substeps)
@@ -377,7 +387,8 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
     k_end = fail + 1 if fail >= 0 else n_sub
     # what the loop's own noise (sensors, DAC steps) leaves in the once-per-tooth
     # differences with no cut: the lead-in's second half, on the cut's tooth grid
-    settled = disp[k_lead * m // 2:k_lead * m:steps_per_tooth]
+    repeat = steps_per_tooth * (1 if process.tool.equal_pitch else teeth)
+    settled = disp[k_lead * m // 2:k_lead * m:repeat]
     floor = (float(np.sqrt(np.mean(np.sum(np.diff(settled, axis=0) ** 2, axis=1))))
              if len(settled) > 2 else 0.0)
     return judge_run(disp[k_lead * m:][:k_end], force[:k_end], jumps[:k_end], fail, h, tau,

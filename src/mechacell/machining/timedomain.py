@@ -39,6 +39,9 @@ __all__ = ["MillingRun", "simulate_milling", "judge_run", "check_cut", "cutting_
 
 #: the longest run (its time series hold 40 bytes a step)
 MAX_STEPS = 20_000_000
+#: cutting steps a tooth period at least holds with unequal pitch: each tooth's angle is
+#: rounded to a whole step, within a quarter degree on a 2-tooth cutter
+UNEQUAL_PITCH_STEPS = 360
 #: how far above a noisy structure's floor the once-per-tooth differences must stand to
 #: be chatter: a stable cut near its border amplifies the noise by 1/sqrt(1 - μ²) for its
 #: multiplier μ, 3.2x at 0.95 and 7x at 0.99
@@ -198,7 +201,7 @@ def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
         steps_per_tooth = max(int(math.ceil(60 / window)), int(math.ceil(30 * f_top * tau)))
     if not sampled:
         if not process.tool.equal_pitch:     # every pitch a whole number of steps
-            steps_per_tooth = max(steps_per_tooth, 360)
+            steps_per_tooth = max(steps_per_tooth, UNEQUAL_PITCH_STEPS)
         a_mat, b_mat, c_mat = structure.statespace()
         from .stability import _step_weights
 
@@ -266,8 +269,10 @@ def judge_run(out, force, jumps, fail: int, dt: float, tau: float, steps_per_too
         late = np.linalg.norm(np.diff(per_tooth[-q:], axis=0), axis=1)
         chatter = bool(np.sqrt(np.mean(late ** 2)) > NOISE_MARGIN * noise_floor)
     chatter = chatter or thrown > 0.005
+    # the forced lines: the tooth-passing harmonics, or the spindle's with unequal pitch
+    forced_hz = 1.0 / (tau if process.tool.equal_pitch else teeth * tau)
     return MillingRun(t, out, force, tau, steps_per_tooth, chatter, growth,
-                      _chatter_lines(t, out, 1.0 / tau) if chatter else [], per_tooth,
+                      _chatter_lines(t, out, forced_hz) if chatter else [], per_tooth,
                       thrown, **extra)
 
 
