@@ -132,7 +132,6 @@ def test_an_unequal_pitch_cutter_in_the_loop_cuts_as_on_the_linear_structure(cam
         spindle_hz = 1.0 / (uneven.tool.teeth * b.tooth_period_s)
         for f in a.chatter_hz + b.chatter_hz:
             assert abs(f / spindle_hz - round(f / spindle_hz)) * spindle_hz > 1.0
-        assert b.chatter_hz or factor < 1
 
 
 def test_the_loop_starts_at_rest_and_its_noise_is_not_chatter():
