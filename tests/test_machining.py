@@ -232,3 +232,26 @@ def test_zoa_lobes_never_fall_below_their_floor(immersion, milling):
     floor, _ = zoa_floor(s, cut)
     assert np.nanmin(lob.critical_depth_m) >= floor * (1 - 1e-3)
     assert np.nanmin(lob.critical_depth_m) <= floor * 1.05      # and the floor is reached
+
+
+def test_an_uneven_cutters_forced_lines_are_the_spindles_harmonics_not_chatter():
+    """With unequal pitch the cut repeats each revolution: its forced lines sit at the
+    spindle's harmonics (55 Hz here), which are not chatter; a growing line between them
+    is."""
+    import dataclasses as dc
+
+    from mechacell.machining.files import default_process
+    from mechacell.machining.timedomain import judge_run
+
+    cut = default_process("spindle-demo")
+    uneven = dc.replace(cut, tool=dc.replace(cut.tool, pitch_deg=(170.0, 190.0)))
+    tau, steps = 1 / 110.0, 400
+    dt = tau / steps
+    t = dt * np.arange(600 * steps)
+    forced = 1e-5 * np.sin(2 * np.pi * 55.0 * t) + 4e-6 * np.sin(2 * np.pi * 165.0 * t)
+    growing = 1e-8 * np.exp(1.5 * t) * np.sin(2 * np.pi * 73.3 * t)
+    out = np.column_stack([forced + growing, 0.5 * forced])
+    run = judge_run(out, np.zeros_like(out), np.zeros(len(t), dtype=np.int64), -1, dt, tau,
+                    steps, uneven)
+    assert run.chatter
+    assert run.chatter_hz and all(abs(f - 73.3) < 1.0 for f in run.chatter_hz)
