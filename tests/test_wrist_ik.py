@@ -375,3 +375,21 @@ def test_a_model_file_without_arm_inputs_reads_the_inputs_it_was_trained_on(wris
     distance = np.linalg.norm(model.wrist.centre_of_joints(q[:, :3]) - shoulder, axis=1)
     np.testing.assert_allclose(f[:, 3], distance, rtol=1e-9)
     assert np.all(np.abs(f[:, 4]) <= np.pi)
+
+
+def test_cli_searches_the_wrist_schemes_arm(tmp_path):
+    """--search ga on the wrist scheme tunes the arm's networks on the arm's inputs, in
+    studies of their own, and the model keeps the direction the search chose."""
+    out = tmp_path / "g.npz"
+    res = runner.invoke(app, ["ik", "train", "irb140", "--all-joints", "--n", "400",
+                              "--epochs", "5", "--search", "ga", "--trials", "2",
+                              "--search-epochs", "3", "--out", str(out), "--json"])
+    assert res.exit_code == 0, res.output
+    got = json.loads(res.stdout)
+    assert got["scheme"] == "wrist"
+    studies = sorted(got["search"]["trials"])
+    assert [k.rsplit("-wrist-", 1)[1] for k in studies] == ["seq-J1", "seq-J2", "seq-J3"]
+    model, _ = load_model(out)
+    assert model.scheme == "wrist"
+    assert f"sequential-{model.arm.order}" == got["search"]["scheme"]
+    assert [list(x) for x in model.layers] == got["layers"]

@@ -109,9 +109,6 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
         scheme = default_scheme(rb)
     if branch is not None and scheme != "wrist":
         raise InputError(f"--branch is for the wrist scheme, not {scheme}")
-    if scheme == "wrist" and search is not None:
-        raise InputError("--search ga tunes the sequential and global schemes; the wrist "
-                         "scheme's arm takes --layers")
     out = new_file(out, ".npz")   # before the work; its folder also holds the journal
     model = build_model(scheme, len(rb.learn), layers, TrainConfig(epochs=epochs, seed=seed),
                         teacher=teacher, robot=rb, branch=branch or "wrist+")
@@ -122,17 +119,27 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     if search is not None:
         from ..ik.search import run_search
 
+        wrist = scheme == "wrist"
+        # the wrist scheme's search tunes its arm: J1-J3 on the arm's inputs, in its
+        # own studies (another data set than the robot's J1-J3 alone)
+        searched = model.arm_dataset(ds) if wrist else ds
+        prefix = study_prefix or (f"{rb.source_hash[:10]}-{seed}-wrist" if wrist else None)
         with _search_progress(quiet=json_out) as on_progress:
             search_report = run_search(
-                rb, ds, scheme=scheme, trials=trials, workers=workers,
-                storage=storage or f"journal:{out.with_suffix('.search.log')}",
+                rb, searched, scheme="sequential-base" if wrist else scheme, trials=trials,
+                workers=workers, storage=storage or f"journal:{out.with_suffix('.search.log')}",
                 resume=resume, epochs=search_epochs, seed=seed, on_progress=on_progress,
                 baseline=baseline_layers(scheme) if baseline else None, prune=prune,
-                grace_s=grace_period, study_prefix=study_prefix)
+                grace_s=grace_period, study_prefix=prefix)
         layers = search_report.layers
-        scheme = search_report.scheme
-        model = build_model(scheme, len(rb.learn), layers,
-                            TrainConfig(epochs=epochs, seed=seed), teacher=teacher)
+        if wrist:
+            model = build_model("wrist", 6, layers, TrainConfig(epochs=epochs, seed=seed),
+                                teacher=teacher, robot=model.robot, branch=model.branch,
+                                arm_order=search_report.scheme.split("-")[1])
+        else:
+            scheme = search_report.scheme
+            model = build_model(scheme, len(rb.learn), layers,
+                                TrainConfig(epochs=epochs, seed=seed), teacher=teacher)
     _fit(model, ds, epochs, quiet=json_out)
     metrics = evaluate_model(model, rb, ds)
     save_model(model, out, robot_toml=read_robot_text(robot)[0], robot_sha256=rb.source_hash,

@@ -35,10 +35,11 @@ def default_scheme(robot: Robot) -> str:
 
 def build_model(scheme: str, n_joints: int, layers: str | None = None,
                 config: TrainConfig | None = None, teacher: str = "predicted", *,
-                robot: Robot | None = None, branch: str = "wrist+"):
+                robot: Robot | None = None, branch: str = "wrist+", arm_order: str = "base"):
     """An untrained model for ``scheme`` (``sequential-base``, ``sequential-tcp``,
-    ``global``, or ``wrist``: learned J1-J3 on the wrist centre, the sequential chain from
-    the base, with the wrist in closed form; it needs ``robot`` and takes ``branch``)."""
+    ``global``, or ``wrist``: learned J1-J3 on the wrist centre, a sequential chain in
+    ``arm_order`` (``base`` or ``tcp``), with the wrist in closed form; it needs ``robot``
+    and takes ``branch``)."""
     if scheme not in SCHEMES:
         raise InputError(f"unknown scheme {scheme!r}; choose from {', '.join(SCHEMES)}")
     if scheme == "wrist":
@@ -47,7 +48,7 @@ def build_model(scheme: str, n_joints: int, layers: str | None = None,
         if robot is None:
             raise InputError("the wrist scheme needs the robot")
         arm = SequentialIK(parse_layers(layers or DEFAULT_LAYERS["sequential"], 3),
-                           order="base", teacher=teacher, config=config)
+                           order=arm_order, teacher=teacher, config=config)
         return WristIK(robot, arm, branch)
     if scheme == "global":
         return GlobalIK(parse_layers(layers or DEFAULT_LAYERS["global"], 1)[0], config)

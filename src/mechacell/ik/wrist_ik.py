@@ -248,7 +248,9 @@ class WristIK:
             span = np.arccos(np.clip((span * span - c0) / np.hypot(c1, c2), -1.0, 1.0))
         return np.column_stack([azimuth, reach, c[:, 2], span, elevation])
 
-    def _arm_dataset(self, dataset: IKDataset) -> IKDataset:
+    def arm_dataset(self, dataset: IKDataset) -> IKDataset:
+        """The arm's own data set from one of all six joints: J1-J3 against the arm's
+        inputs (what its networks train on, and what a search of their layers tries)."""
         return IKDataset(dataset.q[:, :3], self._arm_features(poses_of_features(dataset.x)),
                          dataset.train, dataset.val, dataset.test, dataset.meta)
 
@@ -257,7 +259,7 @@ class WristIK:
         if dataset.q.shape[1] != 6:
             raise InputError(f"the wrist scheme needs a data set of all six joints, got "
                              f"{dataset.q.shape[1]}")
-        self.arm.fit(self._arm_dataset(dataset), progress=progress)
+        self.arm.fit(self.arm_dataset(dataset), progress=progress)
         self.n_joints_ = 6
         return self
 
