@@ -184,3 +184,9 @@ def test_cli_solves_a_path(flange_model, tmp_path):
     res = runner.invoke(app, ["ik", "solve", str(path), "--poses", str(tmp_path / "path.csv"),
                               "--path", "--tool-axis-free", "--max-turn-step-deg", "0"])
     assert res.exit_code == 2 and "--max-turn-step-deg" in res.output
+
+
+def test_a_turn_step_beyond_half_a_turn_allows_every_step_and_returns_at_once():
+    score = np.random.default_rng(4).normal(size=(50, 8))
+    pick, jumps = _viterbi(score, 10**9)
+    assert np.array_equal(pick, np.argmax(score, axis=1)) and jumps == []

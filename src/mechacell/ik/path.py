@@ -170,6 +170,7 @@ def _viterbi(score: np.ndarray, window: int) -> tuple[np.ndarray, list]:
     A pose with no answer at all breaks the path: the next pose starts afresh, and the
     pose itself takes candidate 0 (flagged by its solutions)."""
     n, k = score.shape
+    window = min(int(window), k // 2)      # beyond half a turn every step is allowed
     cols = np.arange(k)
     values = np.full((n, k), -np.inf)
     back = np.full((n, k), -1, dtype=np.int64)
