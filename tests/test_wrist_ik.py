@@ -293,14 +293,15 @@ def test_the_tool_axis_freedom_needs_every_joint(wrist_model):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["irb140", "lrmate200ic", "Puma560", "KR5"])
-def test_the_net_alone_on_the_thesis_robots_and_two_others(name):
+@pytest.mark.parametrize("name", ["irb140", "lrmate200ic", "Puma560"])
+def test_the_net_alone_on_the_thesis_robots_and_the_puma(name):
     """Issue 20's acceptance, all six joints: the net alone within 0.1 mm and 0.1 deg on
-    >= 99 % of 1000 random reachable poses (100 % on all four with 300 LM iterations,
-    p99 0.008-0.035 mm, since the arm's inputs follow the shoulder offset, the elbow's
-    angle and the elevation's gap; before, the LR Mate reached 97.8-98.6 %, the KR5 89 %
-    and the Puma 0.1 %), refined within 1e-3 mm and 0.01 deg, every pose out of reach
-    flagged (2-4 minutes each on 2 cores)."""
+    >= 99 % of 1000 random reachable poses (100 % on the three, and on the KR5 and the
+    Stanford arm in benchmarks/ik_speed.py, with 300 LM iterations, p99 0.008-0.035 mm,
+    since the arm's inputs follow the shoulder offset, the elbow's angle and the
+    elevation's gap; before, the LR Mate reached 97.8-98.6 % and the Puma 0.1 %),
+    refined within 1e-3 mm and 0.01 deg, every pose out of reach flagged (2-3 minutes
+    each on 2 cores)."""
     share = 0.99
     rb = learning_every_joint(load_robot(name) if name in ("irb140", "lrmate200ic")
                               else _rtb(name))
@@ -316,7 +317,9 @@ def test_the_net_alone_on_the_thesis_robots_and_two_others(name):
     assert np.max(ref.position_error[ref.ok]) <= 1e-6
     assert np.max(ref.orientation_error[ref.ok]) <= np.deg2rad(0.01)
     far = poses[:50].copy()
-    far[:, :3, 3] *= 4.0       # beyond the arm's reach
+    # 3 m from the base along each pose's own direction: beyond every arm's reach
+    p = far[:, :3, 3] - rw.base[:3, 3]
+    far[:, :3, 3] = rw.base[:3, 3] + 3.0 * p / np.linalg.norm(p, axis=1, keepdims=True)
     assert not solve_poses(model, rw, far, refine=True).ok.any()
 
 
