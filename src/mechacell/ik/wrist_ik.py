@@ -205,10 +205,12 @@ class WristIK:
     def _arm_features(self, poses) -> np.ndarray:
         """The arm networks' inputs, from the wrist centre ``c`` in the DH base frame:
         the azimuth about the J1 axis of the arm's plane (from the middle of J1's range,
-        so it does not wrap), the reach in that plane and the height, and the distance and
-        elevation of ``c`` from the shoulder (frame 1's origin on the J2 axis, placed at
-        the azimuth), where J3 is nearly a function of the distance alone (the law of
-        cosines) and J2 of the elevation less it.
+        so it does not wrap), the reach in that plane and the height, the elbow's angle
+        from the straight arm (:attr:`elbow`'s law of cosines on the distance of ``c``
+        from the shoulder, frame 1's origin on the J2 axis placed at the azimuth; the
+        distance itself where there is no such law), and the elevation of ``c`` from the
+        shoulder. J3 is then the elbow's angle plus a constant, up to sign, and J2 the
+        elevation less a smooth function of it.
 
         The arm's plane is offset from the J1 axis by :attr:`shoulder_offset` ``d``: ``c``
         lies on a tangent of the circle of radius ``d``, so the plane's azimuth is ``c``'s
