@@ -22,7 +22,7 @@ of a path although nothing in the path does:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -69,13 +69,9 @@ def joint_steps(q) -> np.ndarray:
     finite joints (0 for the first and for rows without joints)."""
     q = np.asarray(q, dtype=float)
     out = np.zeros(len(q))
-    last = None
-    for i, row in enumerate(q):
-        if not np.all(np.isfinite(row)):
-            continue
-        if last is not None:
-            out[i] = float(np.max(np.abs(row - last)))
-        last = row
+    rows = np.flatnonzero(np.all(np.isfinite(q), axis=1))
+    if rows.size > 1:
+        out[rows[1:]] = np.max(np.abs(np.diff(q[rows], axis=0)), axis=1)
     return out
 
 
@@ -156,9 +152,9 @@ def solve_path(model, robot: Robot, poses, *, tool_axis_free: bool = False,
     else:
         sol = solve_poses(model, robot, poses, **solve)
     q, turn_jumps = unwrap_turns(robot, sol.q)
-    sol = Solutions(q, sol.position_error, sol.ok, sol.reason, sol.orientation_error)
+    sol = replace(sol, q=q)
     if choice is not None:
-        choice = ToolAxisChoice(sol, choice.angle, choice.manipulability, choice.limit_margin)
+        choice = replace(choice, solutions=sol)
     return PathSolution(sol, joint_steps(q), turn_jumps, choice, axis_jumps)
 
 

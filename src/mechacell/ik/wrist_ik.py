@@ -119,9 +119,7 @@ class WristIK:
         if self.robot.prismatic[0]:
             return 0.0
         rb = self.data_robot
-        q = np.random.default_rng(2).uniform(rb.learn_ranges[:, 0], rb.learn_ranges[:, 1],
-                                             (8192, 6))
-        q = q[self.on_branch(q)]
+        q = self._branch_joints(rb, 8192, seed=2)
         if len(q) < 2:
             return 0.0
         e = np.sort(self._arm_features(rb.fk(q))[:, 4])
@@ -136,10 +134,7 @@ class WristIK:
         than 1e-6 of ``s²``'s spread, an arm that is not planar)."""
         if self.robot.prismatic[0] or self.robot.prismatic[2]:
             return None
-        r = self.robot.learn_ranges[:3]
-        q = np.zeros((1024, 6))
-        q[:, :3] = np.random.default_rng(3).uniform(r[:, 0], r[:, 1], (1024, 3))
-        q = q[self.on_branch(q)]      # the inputs are the branch's (its shoulder side)
+        q = self._branch_joints(self.robot, 1024, seed=3, arm_only=True)
         if len(q) < 16:
             return None
         s2 = self._arm_features(self.robot.fk(q))[:, 3] ** 2
@@ -149,6 +144,16 @@ class WristIK:
                 np.hypot(c[1], c[2]) < 1e-9:
             return None
         return float(c[0]), float(c[1]), float(c[2])
+
+    def _branch_joints(self, robot: Robot, n: int, seed: int,
+                       arm_only: bool = False) -> np.ndarray:
+        """Joints (at most ``n``, six columns) drawn over ``robot``'s learned ranges and
+        kept on the model's branch (the arm's inputs are the branch's: its shoulder side);
+        ``arm_only`` holds the wrist at 0."""
+        r = robot.learn_ranges[:3] if arm_only else robot.learn_ranges
+        q = np.zeros((n, 6))
+        q[:, :len(r)] = np.random.default_rng(seed).uniform(r[:, 0], r[:, 1], (n, len(r)))
+        return q[self.on_branch(q)]
 
     def _majority(self) -> tuple[int, int]:
         """The shoulder and elbow branch most of the learned J1-J3 ranges hold."""

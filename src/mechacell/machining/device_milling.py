@@ -387,7 +387,7 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
     k_end = fail + 1 if fail >= 0 else n_sub
     # what the loop's own noise (sensors, DAC steps) leaves in the once-per-tooth
     # differences with no cut: the lead-in's second half, on the cut's tooth grid
-    repeat = steps_per_tooth * (1 if process.tool.equal_pitch else teeth)
+    repeat = steps_per_tooth * process.tool.teeth_per_period
     settled = disp[k_lead * m // 2:k_lead * m:repeat]
     floor = (float(np.sqrt(np.mean(np.sum(np.diff(settled, axis=0) ** 2, axis=1))))
              if len(settled) > 2 else 0.0)

@@ -58,6 +58,12 @@ class Tool:
         return self.pitch_deg is None or bool(np.allclose(self.pitch_deg,
                                                           360.0 / self.teeth))
 
+    @property
+    def teeth_per_period(self) -> int:
+        """Tooth periods in the cut's principal period: one for an equal pitch, every
+        tooth (a revolution) for an unequal one."""
+        return 1 if self.equal_pitch else self.teeth
+
 
 @dataclass(frozen=True)
 class Cutting:

@@ -251,10 +251,9 @@ def judge_run(out, force, jumps, fail: int, dt: float, tau: float, steps_per_too
     chatter only where the last quarter's differences stand above
     :data:`NOISE_MARGIN` times it: noise that the cut amplifies near its border, and
     does not make grow, is not chatter."""
-    teeth = process.tool.teeth
     t = dt * np.arange(out.shape[0])
     # the response repeats each tooth period, or each revolution for unequal pitch
-    per_tooth = out[::steps_per_tooth * (1 if process.tool.equal_pitch else teeth)]
+    per_tooth = out[::steps_per_tooth * process.tool.teeth_per_period]
     if fail >= 0:
         return MillingRun(t, out, force, tau, steps_per_tooth, True, math.inf, [],
                           per_tooth, 1.0, **extra)
@@ -270,7 +269,7 @@ def judge_run(out, force, jumps, fail: int, dt: float, tau: float, steps_per_too
         chatter = bool(np.sqrt(np.mean(late ** 2)) > NOISE_MARGIN * noise_floor)
     chatter = chatter or thrown > 0.005
     # the forced lines: the tooth-passing harmonics, or the spindle's with unequal pitch
-    forced_hz = 1.0 / (tau if process.tool.equal_pitch else teeth * tau)
+    forced_hz = 1.0 / (process.tool.teeth_per_period * tau)
     return MillingRun(t, out, force, tau, steps_per_tooth, chatter, growth,
                       _chatter_lines(t, out, forced_hz) if chatter else [], per_tooth,
                       thrown, **extra)
