@@ -12,6 +12,9 @@
   [N], acceleration [m/s²]) of ``TAP_MODES`` below, 2048 Hz, three hits 1.5 s apart, the
   second a double hit, 0.3 % noise on the accelerometer (seed 0). It stands in for a
   measurement of one's own machine.
+- ``tap_table.csv``: the same kind of record on a machine table where a workpiece holder
+  would stand, along the cut's normal (``TABLE_MODES``; 4096 Hz, three hits, the second
+  a double hit, 0.3 % noise, seed 1).
 """
 
 from pathlib import Path
@@ -28,11 +31,14 @@ HERE = Path(__file__).parent
 TAP_MODES = ((73.0, 0.03, 2.0), (410.0, 0.02, 0.5))
 
 
-def tap_structure():
+#: the table of ``tap_table.csv``: a fixture plate's modes (frequency [Hz], damping, mass)
+TABLE_MODES = ((180.0, 0.04, 60.0), (520.0, 0.03, 25.0))
+
+
+def tap_structure(modes=TAP_MODES, name="demo tool point"):
     from mechacell.machining.structure import ModalStructure, Mode
 
-    return ModalStructure(tuple(Mode((1.0, 0.0), f, z, m) for f, z, m in TAP_MODES),
-                          "demo tool point")
+    return ModalStructure(tuple(Mode((1.0, 0.0), f, z, m) for f, z, m in modes), name)
 
 
 def main():
@@ -52,6 +58,12 @@ def main():
     tap = synthetic_tap_test(lambda f: st.frf(f)[:, 0, 0], fs=2048.0, hits=3,
                              spacing_s=1.5, noise=0.003, double_hit=1, seed=0)
     np.savetxt(HERE / "tap_spindle.csv",
+               np.column_stack([tap.t, tap.force, tap.channels[0].values]), delimiter=",",
+               header="t,force_n,x_m_s2", comments="", fmt=["%.10g", "%.7g", "%.7g"])
+    table = tap_structure(TABLE_MODES, "demo table")
+    tap = synthetic_tap_test(lambda f: table.frf(f)[:, 0, 0], fs=4096.0, hits=3,
+                             spacing_s=1.5, noise=0.003, double_hit=1, seed=1)
+    np.savetxt(HERE / "tap_table.csv",
                np.column_stack([tap.t, tap.force, tap.channels[0].values]), delimiter=",",
                header="t,force_n,x_m_s2", comments="", fmt=["%.10g", "%.7g", "%.7g"])
 

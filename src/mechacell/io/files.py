@@ -170,3 +170,8 @@ def read_text(path: str | Path, what: str = "file") -> str:
         line = data[: e.start].count(b"\n") + 1
         raise InputError(f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} on line "
                          f"{line}); save the {what} as UTF-8") from None
+
+
+def toml_string(s: str) -> str:
+    """``s`` as a TOML basic string (backslashes and quotes escaped)."""
+    return '"' + str(s).replace("\\", "\\\\").replace('"', '\\"') + '"'

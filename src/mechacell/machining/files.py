@@ -35,7 +35,7 @@ import numpy as np
 from pydantic import ValidationError, model_validator
 
 from ..errors import InputError
-from ..io.files import read_text
+from ..io.files import read_text, toml_string
 from ..schema import StrictModel
 from .process import Cutting, Process, Tool
 from .structure import MeasuredFRF, ModalStructure, Mode
@@ -136,7 +136,7 @@ def structure_toml(structure: ModalStructure, comments: list[str] | None = None)
     """A :class:`ModalStructure` as the text of a structure file (``repr`` precision, so
     it reads back exactly); ``comments`` go on top."""
     lines = [f"# {c}" for c in comments or []]
-    lines.append(f"name = {_toml_str(structure.name or 'structure')}")
+    lines.append(f"name = {toml_string(structure.name or 'structure')}")
     for m in structure.modes:
         d = m.unit
         direction = ('"x"' if np.allclose(d, (1, 0)) else '"y"' if np.allclose(d, (0, 1))
@@ -145,10 +145,6 @@ def structure_toml(structure: ModalStructure, comments: list[str] | None = None)
                   f"freq_hz = {float(m.freq_hz)!r}", f"damping = {float(m.damping)!r}",
                   f"mass_kg = {float(m.mass_kg)!r}"]
     return "\n".join(lines) + "\n"
-
-
-def _toml_str(s: str) -> str:
-    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 @cache

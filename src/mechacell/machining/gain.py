@@ -31,6 +31,17 @@ class DeviceGain:
     def gain(self, name: str, over: str = "passive") -> float:
         return self.min_depth_m(name) / self.min_depth_m(over)
 
+    def reach_notes(self, cap_m: float, limit: str, device: str = "device") -> list[str]:
+        """A note for each active configuration whose lowest border lies deeper than
+        ``cap_m``, the depth at which the device reaches its ``limit`` (the linear lobes
+        know no limit)."""
+        return [f"{k}: the lowest border ({lob.min_critical_depth_m * 1e3:.3g} mm) lies "
+                f"beyond the {device}'s reach: at about {cap_m * 1e3:.3g} mm the cut takes "
+                f"all of its {limit} (the budget grows with the depth)"
+                for k, lob in self.lobes.items() if k.startswith("active")
+                and math.isfinite(lob.min_critical_depth_m)
+                and lob.min_critical_depth_m > cap_m]
+
     def as_dict(self) -> dict:
         """``{"configurations": {name: {"min_critical_depth_mm", "best_pocket",
         "lobes"}}, "gain": active over passive, "gain_over_absent", ...}`` (with several

@@ -108,7 +108,8 @@ def rpm_grid(spec: str) -> np.ndarray:
 def _freq_grid(structure, n: int = 4000) -> np.ndarray:
     """A measured FRF's own grid; for a model, a linear grid over its modes plus a dense
     cluster across each resonance (within ±20 half-bandwidths), where the border's depth
-    runs from infinity down to its lowest in a fraction of a hertz."""
+    runs from infinity down to its lowest in a fraction of a hertz; for a sampled loop,
+    below its Nyquist frequency."""
     if hasattr(structure, "gxx"):
         return np.asarray(structure.freq_hz, dtype=float)
     lam = (structure.poles() if hasattr(structure, "poles")
@@ -123,7 +124,10 @@ def _freq_grid(structure, n: int = 4000) -> np.ndarray:
     for f0, z in zip(fn, zeta, strict=True):
         parts.append(f0 * (1.0 + z * x))
     f = np.unique(np.concatenate(parts))
-    return f[f > 0]
+    # a sampled loop's response repeats every sample rate: above Nyquist it is the
+    # image of a lower line, not a mode to chatter on
+    top = 0.5 / structure.dt if hasattr(structure, "dt") else np.inf
+    return f[(f > 0) & (f < top)]
 
 
 def _zoa_branches(structure, process: Process):

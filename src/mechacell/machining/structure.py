@@ -20,7 +20,10 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Mode", "ModalStructure", "StateSpaceStructure", "MeasuredFRF"]
+__all__ = ["Mode", "ModalStructure", "StateSpaceStructure", "MeasuredFRF", "modes_along"]
+
+#: the axes a device may act along
+AXES = {"x": (1.0, 0.0), "y": (0.0, 1.0)}
 
 
 @dataclass(frozen=True)
@@ -53,6 +56,37 @@ class Mode:
     @property
     def stiffness(self) -> float:
         return self.mass_kg * (2 * np.pi * self.freq_hz) ** 2
+
+
+def modes_along(structure, direction: str = "x") -> list[Mode]:
+    """The modes of ``structure`` as seen along the axis ``direction``, lowest first.
+
+    A mode along the unit vector u with modal mass m moves by ``(u·d)`` along d per unit
+    of its coordinate, so seen along d it acts as a mass ``m / (u·d)²`` with the same
+    frequency and damping. Modes across the axis are left out.
+
+    Parameters
+    ----------
+    structure
+        Any object with ``modes``, each with ``unit``, ``freq_hz``, ``damping`` and
+        ``mass_kg`` (a :class:`ModalStructure`).
+    direction
+        ``"x"`` or ``"y"``.
+
+    Returns
+    -------
+    list of Mode
+        Each along ``direction``; empty where no mode moves along it.
+    """
+    if direction not in AXES:
+        raise InputError(f"direction must be x or y, got {direction!r}")
+    d = np.asarray(AXES[direction])
+    seen = []
+    for m in structure.modes:
+        c = float(np.dot(np.asarray(m.unit, dtype=float), d))
+        if abs(c) >= 1e-6:
+            seen.append(Mode(AXES[direction], m.freq_hz, m.damping, m.mass_kg / c**2))
+    return sorted(seen, key=lambda m: m.freq_hz)
 
 
 class _Structure:

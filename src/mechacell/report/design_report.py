@@ -27,8 +27,8 @@ def plot_containment(design):
     ax.set_ylabel("containment [%]")
     ax.set_ylim(max(-100, ax.get_ylim()[0]), 100)
     ax.grid(alpha=0.3, which="both")
-    ax.set_title(f"{design.controller}: containment of the primary's motion (dotted: the "
-                 "cut's tooth-passing harmonics)")
+    ax.set_title(f"{design.controller}: containment of the {design.contained} (dotted: "
+                 "the cut's tooth-passing harmonics)")
     fig.tight_layout()
     return fig
 
@@ -74,20 +74,12 @@ def render_design_report(design, version: str) -> str:
                           for n in fit.frf.notes + fit.notes)
                 + _figure(plot_modal_fit(fit), "stabilisation diagram and the modal model "
                           "against the measured FRF", tmp, f"fit{i}"))
-        parts.append("<section><h2>The tool point, measured</h2>" + "".join(fit_parts)
+        parts.append(f"<section><h2>The {design.measured}, measured</h2>" + "".join(fit_parts)
                      + "</section>")
-        dev = d["device"]
         parts.append(
             "<section><h2>The device on it</h2>"
-            + _table(["quantity", "value"], [
-                ["device", html.escape(dev["name"])],
-                ["stack / amplifier", html.escape(f"{dev['actuator']} / {dev['amplifier']}")],
-                ["moving mass", f"{dev['absorber_mass_kg']:.4g} kg"],
-                ["flexures", f"{dev['flexure_stiffness_n_per_um']:.4g} N/µm"],
-                ["absorber resonance", f"{dev['absorber_resonance_hz']:.4g} Hz"],
-                ["primary (from the fit)", f"{dev['primary_mass_kg']:.4g} kg at "
-                 f"{dev['primary_freq_hz']:.4g} Hz"],
-                ["controller", html.escape(design.controller)]])
+            + _table(["quantity", "value"], [[html.escape(k), html.escape(v)]
+                                             for k, v in design.device_rows()])
             + _figure(plot_containment(design), "linear containment of the designed loop",
                       tmp, "containment") + "</section>")
         if d["sizing"] is not None:
@@ -102,11 +94,13 @@ def render_design_report(design, version: str) -> str:
                     for c in sz["candidates"]]
             pick = sz["chosen"]
             parts.append(
-                "<section><h2>Sizing</h2>"
-                f"<p>Den Hartog's passive optimum for this primary: "
-                f"{opt['absorber_mass_kg']:.3g} kg tuned to {opt['tuned_hz']:.3g} Hz, "
-                f"{opt['stiffness_n_per_m'] / 1e6:.3g} N/µm, damping ratio "
-                f"{opt['damping_ratio']:.3g}. Every candidate budgeted at the target "
+                "<section><h2>Sizing</h2><p>"
+                + ("" if opt is None else
+                   f"Den Hartog's passive optimum for this primary: "
+                   f"{opt['absorber_mass_kg']:.3g} kg tuned to {opt['tuned_hz']:.3g} Hz, "
+                   f"{opt['stiffness_n_per_m'] / 1e6:.3g} N/µm, damping ratio "
+                   f"{opt['damping_ratio']:.3g}. ")
+                + f"Every candidate budgeted at the target "
                 f"containment; ✓: every limit below {sz['max_usage_pct']:.0f} %.</p>"
                 + (f"<p class=\"ok\">chosen: {html.escape(pick['actuator'])} + "
                    f"{html.escape(pick['amplifier'])}, {pick['mass_kg']:g} kg</p>" if pick
@@ -137,11 +131,12 @@ def render_design_report(design, version: str) -> str:
                  f"{v['best_pocket']['depth_mm']:.4g} mm at {v['best_pocket']['rpm']:.0f} rpm"]
                 for k, v in conf.items()]
         gain = lob["gain"]
-        gtxt = gain if isinstance(gain, float) else next(iter(gain.values()))
+        gtxt = gain if isinstance(gain, float) or gain is None else next(iter(gain.values()))
         parts.append(
             f"<section><h2>Stability lobes ({html.escape(lob['method'])})</h2>"
             + _table(["configuration", "lowest critical depth [mm]", "best pocket"], rows)
-            + f"<p>active over passive: ×{gtxt:.3g}</p>"
+            + ("<p>active and passive both stable to the cap</p>" if gtxt is None else
+               f"<p>active over passive: ×{gtxt:.3g}</p>")
             + _figure(plot_lobes(design.gain.lobes, "lobes: device absent, passive, active"),
                       "stability lobes (stable below each curve)", tmp, "lobes")
             + "</section>")
@@ -150,32 +145,28 @@ def render_design_report(design, version: str) -> str:
     return (f"<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<title>mechacell design: {html.escape(design.structure.name)}</title>"
             f"<style>{CSS}</style></head><body><main><h1>mechacell {html.escape(version)}: "
-            f"the spindle platform on {html.escape(design.structure.name)}</h1>"
+            f"{html.escape(design.title)} on {html.escape(design.structure.name)}</h1>"
             + "\n".join(parts) + "</main></body></html>")
 
 
 def design_files(design, version: str, result: dict | None = None,
                  source: str = "") -> dict[str, str]:
-    """The texts of ``design spindle``'s files, by name: ``structure.toml`` and
+    """The texts of ``design spindle|awh``'s files, by name: ``structure.toml`` and
     ``device.toml`` (which the other commands read), ``design.json`` (``result``, or the
     design's numbers) and ``report.html``. ``source`` names the measurement in the
     files' comments."""
     import json
 
-    from ..devices.spindle.params import device_toml
     from ..machining.files import structure_toml
 
     cut = design.as_dict()["cut"] if result is None else result["cut"]
     where = f" for {source}" if source else ""
     return {
         "structure.toml": structure_toml(
-            design.structure, [f"modal model of the tool point{where}, from mechacell "
-                               "design spindle"]),
-        "device.toml": device_toml(
-            design.campaign.axis, *design.device_ids,
-            comments=[f"the spindle platform sized by mechacell design spindle{where}",
-                      f"  at {cut['rpm']:g} rpm, {cut['depth_mm']:g} mm; its primary is the "
-                      "first mode (all modes: structure.toml, with --structure)"]),
+            design.structure, [f"modal model{where}, from mechacell {design.command}"]),
+        "device.toml": design.device_toml(
+            [f"{design.title} sized by mechacell {design.command}{where}",
+             f"  at {cut['rpm']:g} rpm, {cut['depth_mm']:g} mm ({design.structure_role})"]),
         "design.json": json.dumps(design.as_dict() if result is None else result,
                                   indent=2, default=float),
         "report.html": render_design_report(design, version)}

@@ -19,6 +19,19 @@ measures what the simplification costs (the thesis found < 4.93 dB).
 
 External forces ``f_A, f_B, f_C`` act on the platform along the actuator lines (the
 thesis's disturbance tests give them per actuator, in kN).
+
+On a flexible base (``base``: the machine table's or fixture's modes at the holder, along
+its z, e.g. from a tap test), each base mode is a modal mass on its modal stiffness; the
+stacks push between it and the platform, so a line's elongation is the platform's travel
+there less the base's ``z_b = Σ q_b``, and the sum of the stack forces acts on every
+base mode. The base translates only (its tilt under the holder is left out: a tap test
+at one point does not give it). The eddy sensors measure the elongation (the gap from
+base to platform): ``sensing = "relative"``, the thesis's. They cannot see the base move,
+so a loop on them holds the gap and lets the workpiece ride the base's modes;
+``sensing = "absolute"`` reads the platform's travel along each line in space (a sensor
+referenced to the machine frame, e.g. an integrated accelerometer or a probe from the
+spindle head), which a loop can hold still against the base's motion, at the cost of the
+stroke that motion needs.
 """
 
 from __future__ import annotations
@@ -37,7 +50,11 @@ from ...sim.plant import ActuatorChannel, Monitor, Plant, Sensor
 from .geometry import ACTUATORS, DOFS, Workspace, t_matrix, workspace
 from .params import load_awh_spec
 
-__all__ = ["AWH"]
+__all__ = ["AWH", "SENSING"]
+
+SENSING = ("relative", "absolute")
+#: the statespace's first output each sensing reads (z_A.. the gaps, w_A.. in space)
+SENSED_OUTPUT = {"relative": 0, "absolute": 9}
 
 
 @dataclass(frozen=True)
@@ -61,11 +78,47 @@ class AWH:
     sensor_bandwidth_hz: float
     sensor_noise: float = 0.0
     name: str = "AWH"
+    #: the base's modes along the holder's z (:class:`~mechacell.machining.structure.Mode`
+    #: records, their masses as seen along z); empty: a rigid base
+    base: tuple = ()
+    #: what the line sensors read: the elongation (``relative``) or the platform's
+    #: travel in space (``absolute``)
+    sensing: str = "relative"
 
     def __post_init__(self):
         for f in ("radius", "mass", "inertia_x", "inertia_y", "rod_stiffness", "tip_mass",
                   "sensor_bandwidth_hz"):
             require_positive(f, getattr(self, f))
+        if self.sensing not in SENSING:
+            raise InputError(f"sensing must be one of {', '.join(SENSING)}, got "
+                             f"{self.sensing!r}")
+
+    def on_base(self, structure, direction: str = "x", *, sensing: str | None = None) -> AWH:
+        """The holder on a measured base: the modes of ``structure`` seen along
+        ``direction`` (the structure's axis that is the holder's z).
+
+        Parameters
+        ----------
+        structure
+            A modal model (:class:`~mechacell.machining.structure.ModalStructure`).
+        direction
+            ``"x"`` or ``"y"``.
+        sensing
+            ``relative`` or ``absolute`` (default: keep this holder's).
+
+        Returns
+        -------
+        AWH
+        """
+        from ...machining.structure import modes_along
+
+        modes = tuple(modes_along(structure, direction))
+        if not modes:
+            raise InputError(f"the structure has no mode along {direction}: the base "
+                             "would be rigid")
+        name = getattr(structure, "name", "") or "a measured base"
+        return replace(self, base=modes, sensing=sensing or self.sensing,
+                       name=f"{self.name} on {name}")
 
     @classmethod
     def from_file(cls, ref: str | Path = "awh") -> AWH:
@@ -78,7 +131,8 @@ class AWH:
                    rod_stiffness=fs.rod_stiffness_n_per_um * 1e6, tip_mass=fs.tip_mass_kg,
                    tip_damping_ratio=fs.tip_damping_ratio,
                    sensor_bandwidth_hz=spec.sensor.bandwidth_hz,
-                   sensor_noise=spec.sensor.noise_um * 1e-6, name=spec.name)
+                   sensor_noise=spec.sensor.noise_um * 1e-6, name=spec.name,
+                   sensing=spec.sensor.sensing)
 
     def scaled(self, **changes) -> AWH:
         """A copy with some fields changed (``radius=0.03``, ``actuator=...``)."""
@@ -159,8 +213,10 @@ class AWH:
 
         Inputs ``v_A, v_B, v_C`` (stack voltages, V) then ``f_A, f_B, f_C`` (external
         forces on the actuator lines, N). Outputs ``z_A, z_B, z_C`` (elongation at each
-        line, m), ``z, theta_x, theta_y`` and the PEA forces ``F_A, F_B, F_C`` (N).
-        ``electrical=False`` (or R0 = 0) drops the charge states (eq. 25).
+        line, m), ``z, theta_x, theta_y`` (the platform in space), the PEA forces ``F_A,
+        F_B, F_C`` (N) and ``w_A, w_B, w_C``, the platform's travel along each line in
+        space (the elongation plus the base's motion). ``electrical=False`` (or R0 = 0)
+        drops the charge states (eq. 25).
         """
         import control
 
@@ -168,6 +224,9 @@ class AWH:
         ka, tem, cp = self.k_actuator, self.actuator.transformer_ratio, \
             self.actuator.linear.capacitance
         with_q = electrical and self.r0 > 0
+        nb = len(self.base)
+        if full_scheme and nb:
+            raise InputError("the full scheme is the thesis's, on a rigid base")
         if full_scheme:
             n = 6
             m = np.diag([self.mass, self.inertia_x, self.inertia_y] + [self.tip_mass] * 3)
@@ -180,11 +239,19 @@ class AWH:
             c[3:, 3:] = np.eye(3) * 2 * self.tip_damping_ratio * math.sqrt(
                 (ka + self.rod_stiffness) * self.tip_mass)
         else:
-            n = 3
-            m = self.mass_matrix()
-            pea = line = t
-            k_struct = np.zeros((3, 3))
-            c = self.damping_matrix()
+            n = 3 + nb
+            m = np.diag([self.mass, self.inertia_x, self.inertia_y]
+                        + [b.mass_kg for b in self.base])
+            line = np.hstack([t, np.zeros((3, nb))])
+            pea = np.hstack([t, -np.ones((3, nb))])       # the gap from base to platform
+            k_struct = np.diag([0.0] * 3 + [b.stiffness for b in self.base])
+            # the platform's damping acts on its motion relative to the base (its
+            # z less the base's), as the stacks' stiffness does
+            rel = np.hstack([np.eye(3), np.zeros((3, nb))])
+            rel[0, 3:] = -1.0
+            c = rel.T @ self.damping_matrix() @ rel
+            for i, b in enumerate(self.base):
+                c[3 + i, 3 + i] += 2 * b.damping * math.sqrt(b.stiffness * b.mass_kg)
         k_stack = ka + (self.k_electric if with_q else 0.0)
         k_total = k_struct + k_stack * pea.T @ pea
         minv = np.linalg.inv(m)
@@ -198,8 +265,12 @@ class AWH:
         a[iv, iv] = -minv @ c
         b[iv, 3:] = minv @ line.T
         # PEA force on its coordinate: Tem/Cp q - k_stack e (charge), or Tem v - k e
-        cz = np.hstack([np.zeros((3, nq)), line, np.zeros((3, n))])
+        # the sensors' gap: the platform's line travel less the base's (the tip's travel
+        # in the full scheme is the stack's, not the gap's)
+        gap = line if full_scheme else pea
+        cz = np.hstack([np.zeros((3, nq)), gap, np.zeros((3, n))])
         cs = np.hstack([np.zeros((3, nq)), np.linalg.solve(t, line), np.zeros((3, n))])
+        cw = np.hstack([np.zeros((3, nq)), line, np.zeros((3, n))])
         cf = np.zeros((3, nx))
         df = np.zeros((3, 6))
         cf[:, iy] = -k_stack * pea
@@ -213,14 +284,15 @@ class AWH:
         else:
             b[iv, :3] = minv @ pea.T * tem
             df[:, :3] = np.eye(3) * tem
-        cmat = np.vstack([cz, cs, cf])
-        dmat = np.vstack([np.zeros((6, 6)), df])
+        cmat = np.vstack([cz, cs, cf, cw])
+        dmat = np.vstack([np.zeros((6, 6)), df, np.zeros((3, 6))])
         states = ([f"q_{x}" for x in ACTUATORS] if with_q else []) + \
             [f"s{i}" for i in range(n)] + [f"s{i}_dot" for i in range(n)]
         return control.ss(a, b, cmat, dmat,
                           inputs=[f"v_{x}" for x in ACTUATORS] + [f"f_{x}" for x in ACTUATORS],
                           outputs=[f"z_{x}" for x in ACTUATORS] + list(DOFS)
-                          + [f"F_{x}" for x in ACTUATORS], states=states)
+                          + [f"F_{x}" for x in ACTUATORS] + [f"w_{x}" for x in ACTUATORS],
+                          states=states)
 
     def force_response(self, freqs_hz, forces, *, full_scheme: bool = False) -> np.ndarray:
         """Complex amplitude of every output for sinusoidal line forces ``forces`` [N]
@@ -259,7 +331,9 @@ class AWH:
         times, eddy sensors on ``z_A..z_C`` and the stroke monitored.
 
         The amplifier's R0 is part of the stage (the charge states), so its channel
-        model keeps only gain, range and the current limit (as a slew limit).
+        model keeps only gain, range and the current limit (as a slew limit). The
+        sensors read the gaps or the lines' travel in space (``sensing``); the stroke is
+        the gap's.
         """
         amp = replace(self.amplifier, output_resistance=0.0)
         act = self.actuator
@@ -267,7 +341,8 @@ class AWH:
         chans = [ActuatorChannel(amplifier=amp, c_load=act.linear.capacitance,
                                  hysteresis=act.hysteresis if hysteresis else None,
                                  creep=lags, name=f"PEA_{x}") for x in ACTUATORS]
-        sensors = [Sensor(output=i, bandwidth_hz=self.sensor_bandwidth_hz,
+        first = SENSED_OUTPUT[self.sensing]
+        sensors = [Sensor(output=first + i, bandwidth_hz=self.sensor_bandwidth_hz,
                           noise_std=self.sensor_noise, name=f"eddy_{x}")
                    for i, x in enumerate(ACTUATORS)]
         monitors = [Monitor(output=i, lo=0.0, hi=self.stroke, name=f"stroke_{x}")

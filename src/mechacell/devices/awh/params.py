@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field
 
 from ...errors import InputError
+from ...io.files import toml_string
 from ...piezo.catalog import load_spec
 from ...schema import StrictModel
 
-__all__ = ["AWHSpec", "load_awh_spec"]
+__all__ = ["AWHSpec", "load_awh_spec", "awh_device_toml"]
 
 
 
@@ -30,6 +32,9 @@ class _FullScheme(StrictModel):
 class _Sensor(StrictModel):
     bandwidth_hz: float = Field(gt=0)
     noise_um: float = Field(0.0, ge=0)
+    #: the gap from base to platform (the thesis's eddy sensors) or the platform's
+    #: travel in space
+    sensing: Literal["relative", "absolute"] = "relative"
 
 
 class AWHSpec(StrictModel):
@@ -50,3 +55,21 @@ def load_awh_spec(ref: str | Path = "awh") -> AWHSpec:
             raise InputError(f"device file {source}: platform.damping_ratio[{i}] must be in "
                              f"[0, 5), got {z}")
     return spec
+
+
+def awh_device_toml(awh, actuator: str, amplifier: str, comments=()) -> str:
+    """A device file for ``awh`` (an :class:`~mechacell.devices.awh.AWH`) that
+    ``AWH.from_file`` reads back to the same holder on a rigid base: ``actuator`` and
+    ``amplifier`` are catalogue ids. A measured base lives in the structure file."""
+    lines = [f"# {c}" for c in comments]
+    lines += [f"name = {toml_string(awh.name)}", f"radius_mm = {awh.radius * 1e3!r}",
+              f"actuator = {toml_string(actuator)}", f"amplifier = {toml_string(amplifier)}", "",
+              "[platform]", f"mass_kg = {awh.mass!r}",
+              f"inertia_x_kg_m2 = {awh.inertia_x!r}", f"inertia_y_kg_m2 = {awh.inertia_y!r}",
+              f"damping_ratio = [{', '.join(repr(float(z)) for z in awh.damping_ratio)}]",
+              "", "[full_scheme]", f"rod_stiffness_n_per_um = {awh.rod_stiffness / 1e6!r}",
+              f"tip_mass_kg = {awh.tip_mass!r}",
+              f"tip_damping_ratio = {awh.tip_damping_ratio!r}", "", "[sensor]",
+              f"bandwidth_hz = {awh.sensor_bandwidth_hz!r}",
+              f"noise_um = {awh.sensor_noise * 1e6!r}", f"sensing = {toml_string(awh.sensing)}"]
+    return "\n".join(lines) + "\n"

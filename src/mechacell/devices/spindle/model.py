@@ -149,10 +149,9 @@ class SpindleAxis:
         model, e.g. the file ``mechacell modal identify`` writes) as seen along the
         device's axis ``direction`` (``"x"`` or ``"y"``).
 
-        A mode along the unit vector u has modal mass m; seen along d it moves by
-        ``(u·d)`` per unit of its coordinate, so it acts there as a mass ``m / (u·d)²``
-        with the same frequency and damping. Modes across the axis are left out; the
-        lowest mode seen becomes the primary mode, the others its extra modes.
+        The modes are taken as seen along the axis
+        (:func:`~mechacell.machining.structure.modes_along`); the lowest becomes the
+        primary mode, the others its extra modes.
 
         Parameters
         ----------
@@ -166,20 +165,13 @@ class SpindleAxis:
         -------
         SpindleAxis
         """
-        axes = {"x": np.array([1.0, 0.0]), "y": np.array([0.0, 1.0])}
-        if direction not in axes:
-            raise InputError(f"direction must be x or y, got {direction!r}")
-        seen = []
-        for m in structure.modes:
-            c = float(np.dot(np.asarray(m.unit, dtype=float), axes[direction]))
-            if abs(c) < 1e-6:
-                continue
-            mass = m.mass_kg / c**2
-            seen.append((m.freq_hz, mass, mass * (2 * math.pi * m.freq_hz) ** 2, m.damping))
+        from ...machining.structure import modes_along
+
+        seen = [(m.freq_hz, m.mass_kg, m.stiffness, m.damping)
+                for m in modes_along(structure, direction)]
         if not seen:
             raise InputError(f"the structure has no mode along {direction}: the device "
                              "would act on nothing")
-        seen.sort()
         (_, m1, k1, z1), rest = seen[0], seen[1:]
         name = getattr(structure, "name", "") or "measured primary"
         return replace(self.with_primary(m1, k1, z1, tuple((m, k, z) for _, m, k, z in rest)),

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from pydantic import Field, model_validator
 
+from ...io.files import toml_string
 from ...piezo.catalog import load_spec
 from ...schema import StrictModel
 
@@ -72,8 +73,8 @@ def device_toml(axis, actuator: str, amplifier: str, comments=()) -> str:
     stroke_um = axis.stack.d33 * (axis.voltage_max - axis.voltage_min) * 1e6
     kf = axis.flexure_stiffness / 1e6
     lines = [f"# {c}" for c in comments]
-    lines += [f"name = {_q(axis.name)}", f"actuator = {_q(actuator)}",
-              f"amplifier = {_q(amplifier)}", "", "[pea]",
+    lines += [f"name = {toml_string(axis.name)}", f"actuator = {toml_string(actuator)}",
+              f"amplifier = {toml_string(amplifier)}", "", "[pea]",
               f"voltage_used = [{axis.voltage_min!r}, {axis.voltage_max!r}]",
               f"stroke_um = {stroke_um!r}", "", "[absorber]",
               f"mass_kg = {axis.absorber_mass!r}",
@@ -87,7 +88,3 @@ def device_toml(axis, actuator: str, amplifier: str, comments=()) -> str:
               f"accelerometer_bandwidth_hz = {axis.accel_bandwidth_hz!r}",
               f"accelerometer_noise_m_s2 = {axis.accel_noise!r}"]
     return "\n".join(lines) + "\n"
-
-
-def _q(s: str) -> str:
-    return '"' + str(s).replace("\\", "\\\\").replace('"', '\\"') + '"'

@@ -15,10 +15,13 @@ generalised force ``[F, F py, -F px]`` on ``S = [z, θx, θy]``, the line forces
 
 Configurations: ``passive`` (the stacks held where the set-point put them) and
 ``active`` (the campaign's rejection PID on each actuator line, as in its disturbance
-tests). There is no ``absent``: without the holder the workpiece is rigid here.
+tests). There is no ``absent`` on the thesis's rigid base: without the holder the
+workpiece is rigid there; on a measured base, ``absent`` is the base alone.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import block_diag
@@ -26,7 +29,8 @@ from scipy.linalg import block_diag
 from ...errors import InputError
 from ...machining.structure import SampledStructure, StateSpaceStructure
 
-__all__ = ["awh_structures", "awh_milling_loop", "AWH_CONFIGURATIONS"]
+__all__ = ["awh_structures", "awh_milling_loop", "loop_matrices", "LoopMatrices",
+           "AWH_CONFIGURATIONS"]
 
 AWH_CONFIGURATIONS = ("passive", "active")
 
@@ -46,10 +50,42 @@ def _check_point(awh, point):
     return p
 
 
-def awh_structures(campaign=None, point=(0.0, 0.0)) -> dict:
-    """``{"passive": ..., "active": ...}``: the holder at the tool ``point`` [m] as the
-    structure of the chatter methods (force on the tool in, tool-workpiece displacement
-    out; flexible along y only)."""
+@dataclass(frozen=True)
+class LoopMatrices:
+    """The holder's linear sampled loop, continuous plant and discrete controller.
+
+    States: the plant's (charges, DOFs, sensor filters), then the stacks' fitted
+    low-pass (none where the stacks have no hysteresis model). ``b_f`` takes the force
+    on the tool (Fx, Fy) [N], ``b_u`` the amplifier's
+    output per line [V] (through the low-pass), ``c_r`` gives the tool-workpiece
+    displacement (x, y) [m], ``c_y`` the sensed lines [m], ``c`` every output of the
+    plant (:meth:`~mechacell.devices.awh.AWH.statespace`'s, sensor filters after);
+    ``controller`` (A, B, C, D) maps the sensed lines to ``u`` at period ``h``."""
+
+    a: np.ndarray
+    b_f: np.ndarray
+    b_u: np.ndarray
+    c_r: np.ndarray
+    c_y: np.ndarray
+    c: np.ndarray
+    controller: tuple
+    h: float
+    #: the line forces per unit z force at the tool point, and the row giving z there
+    lines: np.ndarray
+    row: np.ndarray
+    #: the plant's states (the first ``n_plant``; the low-pass's after, if any) and
+    #: its input matrix of the stack voltages
+    n_plant: int = 0
+    b_v: np.ndarray | None = None
+    #: the stacks' fitted low-pass (:class:`~mechacell.piezo.amplifier.LowPass`)
+    lowpass: object = None
+
+
+def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True
+                  ) -> LoopMatrices:
+    """The holder's rejection loop at the tool ``point`` [m] as matrices (the campaign's
+    rejection PID on each line, the stacks as its tuning linearised them).
+    ``controller=False`` leaves the PID out (``controller`` None) and does not tune."""
     import control
 
     from .campaign import AWHCampaign
@@ -64,26 +100,59 @@ def awh_structures(campaign=None, point=(0.0, 0.0)) -> dict:
     # force on the tool (Fx, Fy) -> the reaction -Fy along the holder's z at the point
     b_f = np.column_stack([np.zeros(a.shape[0]), -b[:, 3:6] @ lines])
     c_r = np.vstack([np.zeros(a.shape[0]), -row @ c[dof]])
-    out = {"passive": StateSpaceStructure(a, b_f, c_r, name="workpiece holder, passive")}
     # the stacks as the campaign linearises their hysteresis (a fitted low-pass on each
     # voltage, what its PIDs were tuned on: on the bare linear stacks the rejection set
     # is unstable)
-    lp = camp.tuning.lowpass
-    wc = 2 * np.pi * lp.cutoff_hz
+    if controller:
+        lp = camp.tuning.lowpass
+    else:
+        from .tuning import hysteresis_lowpass
+
+        rj = camp.spec.controller.rejection
+        lp = hysteresis_lowpass(awh, rj.lowpass_fit_amplitude_v, rj.band_hz)
     n = a.shape[0]
-    a = np.block([[a, b[:, :3]], [np.zeros((3, n)), -wc * np.eye(3)]])
-    b_u = np.vstack([np.zeros((n, 3)), wc * lp.gain * np.eye(3)])
-    b_f = np.vstack([b_f, np.zeros((3, 2))])
-    c_r = np.hstack([c_r, np.zeros((2, 3))])
-    c = np.hstack([c, np.zeros((c.shape[0], 3))])
+    if np.isfinite(lp.cutoff_hz):
+        wc = 2 * np.pi * lp.cutoff_hz
+        a = np.block([[a, b[:, :3]], [np.zeros((3, n)), -wc * np.eye(3)]])
+        b_u = np.vstack([np.zeros((n, 3)), wc * lp.gain * np.eye(3)])
+        b_f = np.vstack([b_f, np.zeros((3, 2))])
+        c_r = np.hstack([c_r, np.zeros((2, 3))])
+        c = np.hstack([c, np.zeros((c.shape[0], 3))])
+    else:                        # stacks without a hysteresis model: no low-pass
+        b_u = b[:, :3] * lp.gain
     h = 1.0 / camp.spec.fs_hz
-    pid = control.ss(camp.tuning.rejection.transfer_function(h))
-    # the line's PID drives its DAC on the error (set-point - measurement); the
-    # amplifier's gain turns the command into stack volts
-    k = -awh.amplifier.gain * pid
-    ak, bk, ck, dk = (block_diag(*[np.asarray(m)] * 3) for m in (k.A, k.B, k.C, k.D))
+    ctrl = None
+    if controller:
+        pid = control.ss(camp.tuning.rejection.transfer_function(h))
+        # the line's PID drives its DAC on the error (set-point - measurement); the
+        # amplifier's gain turns the command into stack volts
+        k = -awh.amplifier.gain * pid
+        ctrl = tuple(block_diag(*[np.asarray(m)] * 3) for m in (k.A, k.B, k.C, k.D))
     c_y = c[[sn.output for sn in plant.sensors]]
-    out["active"] = SampledStructure(a, b_f, b_u, c_r, c_y, (ak, bk, ck, dk), h,
+    return LoopMatrices(a, b_f, b_u, c_r, c_y, c, ctrl, h, lines, row, n, b[:, :3], lp)
+
+
+def awh_structures(campaign=None, point=(0.0, 0.0)) -> dict:
+    """``{"passive": ..., "active": ...}``: the holder at the tool ``point`` [m] as the
+    structure of the chatter methods (force on the tool in, tool-workpiece displacement
+    out; flexible along y only). On a flexible base (``AWH.base``) ``absent`` is added:
+    the workpiece clamped on the base without the holder."""
+    from .campaign import AWHCampaign
+
+    camp = campaign or AWHCampaign()
+    m = loop_matrices(camp, point)
+    n = m.n_plant               # the plant without the low-pass (the passive holder)
+    out = {}
+    if camp.awh.base:
+        from dataclasses import replace
+
+        from ...machining.structure import ModalStructure
+
+        out["absent"] = ModalStructure(tuple(replace(b, direction=(0.0, 1.0))
+                                             for b in camp.awh.base), name="the base alone")
+    out["passive"] = StateSpaceStructure(m.a[:n, :n], m.b_f[:n], m.c_r[:, :n],
+                                         name="workpiece holder, passive")
+    out["active"] = SampledStructure(m.a, m.b_f, m.b_u, m.c_r, m.c_y, m.controller, m.h,
                                      name="workpiece holder, active (rejection PID)")
     return out
 

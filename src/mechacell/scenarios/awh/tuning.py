@@ -66,13 +66,56 @@ def hysteresis_lowpass(awh: AWH, amplitude_v: float, band_hz, *, fs: float = 40_
     return lp
 
 
-def modal_plant(awh: AWH, dof: str, lowpass: LowPass | None = None):
-    """Continuous SISO plant from a DAC command [V] on a mode's pattern to the sensed
-    elongation along it [m]: amplifier gain, hysteresis low-pass, stage, eddy sensor."""
+def _pattern_plant(awh: AWH, dof: str):
+    """DAC command on the DOF's line pattern to the sensed quantity along it.
+
+    On a rigid base with the gap sensed it is the 1-DOF stage (:meth:`AWH.modal_stage`).
+    A base that translates moves every line alike, so it couples to the ``z`` pattern
+    alone and the patterns stay decoupled; the SISO plant is then the MIMO plant
+    projected on the pattern ``w``, ``wᵀ G w``."""
     import control
 
-    stage = awh.modal_stage(dof)
-    chain = stage.statespace()[0, 0] * control.tf(
+    from ...devices.awh.model import SENSED_OUTPUT
+
+    if not awh.base and awh.sensing == "relative":
+        return awh.modal_stage(dof).statespace()[0, 0]
+    if dof not in DOFS:
+        raise InputError(f"dof must be one of {', '.join(DOFS)}, got {dof!r}")
+    w = awh.t[:, DOFS.index(dof)]
+    w = w / np.linalg.norm(w)
+    sys = awh.statespace()
+    first = SENSED_OUTPUT[awh.sensing]
+    a, b = np.asarray(sys.A), np.asarray(sys.B)[:, :3] @ w * awh.amplifier.gain
+    c = w @ np.asarray(sys.C)[first:first + 3]
+    d = w @ np.asarray(sys.D)[first:first + 3, :3] @ w * awh.amplifier.gain
+    # the pattern's own states (its charge pattern, its DOF and, for z, the base) span
+    # a subspace A leaves invariant: the other patterns' states are dropped, so that the
+    # loop's polynomial stays of the stage's order and its roots accurate
+    n = 3 + len(awh.base)
+    nq = a.shape[0] - 2 * n
+    cols = []
+    for block, vec in ((0, w), (nq, None), (nq + n, None)):
+        if vec is not None and nq:
+            cols.append(np.r_[np.zeros(block), vec, np.zeros(a.shape[0] - block - 3)])
+        elif vec is None:
+            for k in [DOFS.index(dof)] + (list(range(3, n)) if dof == "z" else []):
+                e = np.zeros(a.shape[0])
+                e[block + k] = 1.0
+                cols.append(e)
+    p = np.column_stack(cols)
+    ar = p.T @ a @ p
+    if np.linalg.norm(a @ p - p @ ar) > 1e-9 * np.linalg.norm(a):
+        return control.ss(a, b[:, None], c[None, :], [[d]])
+    return control.ss(ar, p.T @ b[:, None], (c @ p)[None, :], [[d]])
+
+
+def modal_plant(awh: AWH, dof: str, lowpass: LowPass | None = None):
+    """Continuous SISO plant from a DAC command [V] on a mode's pattern to the sensed
+    quantity along it [m]: amplifier gain, hysteresis low-pass, stage (on its base),
+    sensor."""
+    import control
+
+    chain = _pattern_plant(awh, dof) * control.tf(
         [1.0], [1 / (2 * math.pi * awh.sensor_bandwidth_hz), 1.0])
     if lowpass is not None:
         if math.isfinite(lowpass.cutoff_hz):

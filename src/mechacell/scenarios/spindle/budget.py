@@ -84,6 +84,15 @@ class Budget:
     def exceeded(self) -> list[str]:
         return [k for k, u in self.usage.items() if u > 1.0]
 
+    def depth_at_limit(self, depth_m: float) -> tuple[float, str]:
+        """The depth of cut [m] at which the first limit is reached, and that limit,
+        for a budget made at ``depth_m``: the cut's force grows with the depth, and so
+        does every need (a linear estimate: the noise's steps, which do not grow, and
+        a mean force's offset, which eats the room, make it a little optimistic)."""
+        use = self.usage
+        limit = max(use, key=use.get)
+        return (depth_m / use[limit] if use[limit] > 0 else float("inf")), limit
+
     def as_dict(self) -> dict:
         return {"containment_pct": (100 * self.containment).tolist(),
                 "lines": [{"freq_hz": x.freq_hz, "force_n": x.force_n,

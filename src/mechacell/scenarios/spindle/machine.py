@@ -96,6 +96,29 @@ class MachineDesign:
     sizing: object = None
     device_ids: tuple[str, str] = ("", "")
     notes: list[str] = field(default_factory=list)
+    title = "the spindle platform"
+    measured = "tool point"
+    command = "design spindle"
+    contained = "primary's motion"
+    structure_role = ("its primary is the first mode; all modes: structure.toml, with "
+                      "--structure")
+
+    def device_rows(self) -> list[tuple[str, str]]:
+        """The device's table on the page: quantity and value."""
+        dev = self.as_dict()["device"]
+        return [("device", dev["name"]),
+                ("stack / amplifier", f"{dev['actuator']} / {dev['amplifier']}"),
+                ("moving mass", f"{dev['absorber_mass_kg']:.4g} kg"),
+                ("flexures", f"{dev['flexure_stiffness_n_per_um']:.4g} N/µm"),
+                ("absorber resonance", f"{dev['absorber_resonance_hz']:.4g} Hz"),
+                ("primary (from the fit)", f"{dev['primary_mass_kg']:.4g} kg at "
+                 f"{dev['primary_freq_hz']:.4g} Hz"),
+                ("controller", self.controller)]
+
+    def device_toml(self, comments=()) -> str:
+        from ...devices.spindle.params import device_toml
+
+        return device_toml(self.campaign.axis, *self.device_ids, comments=comments)
 
     def as_dict(self) -> dict:
         from .design import to_dict
@@ -210,6 +233,7 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     notes += [f"the device must deliver {u:.0f} % of its {k} at {rpm:g} rpm and "
               f"{depth_m * 1e3:g} mm: it will hit that limit" for k, u in
               ((k, 100 * u) for k, u in b.usage.items()) if u > 100]
+    notes += gain.reach_notes(*b.depth_at_limit(depth_m), "device")
     low = [f"{f:g} Hz" for f, c in zip(f_harm, kappa, strict=True) if c < 0]
     if low:
         notes.append("the loop amplifies the primary's motion at " + ", ".join(low))

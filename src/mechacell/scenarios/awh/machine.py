@@ -1,0 +1,357 @@
+"""The workpiece holder on one's own machine: a measured base in, what the holder does
+there out.
+
+The chain mirrors the spindle platform's (:mod:`mechacell.scenarios.spindle.machine`):
+the modal fit of the base's FRF (a tap test on the table or fixture where the holder
+stands, along the cut's normal) becomes the holder's base (:meth:`AWH.on_base`); the
+stacks and amplifier are sized from the catalogue against the cut's tooth-passing
+harmonics at a target containment (:mod:`.budget`); the rejection PID is tuned for the
+sized holder on that base by the campaign's rules (:mod:`.tuning`); the budget is made
+again on the tuned loop, and the lobes of the base alone, the held holder and the active
+one say what it buys in depth of cut.
+
+What a holder on a flexible base can do depends on what its sensors read. The thesis's
+eddy sensors read the gap from base to platform: a loop on them holds the gap, and the
+workpiece rides the base's modes; the lobes say so. ``sensing="absolute"`` reads the
+platform in space, and the loop holds the workpiece against the base's motion with the
+stroke that motion needs (the budget says how much).
+
+The campaign's rules carry over to another stack and amplifier as the thesis set them
+for its own: the command range is the stack's voltage range through the amplifier's
+gain, the hysteresis low-pass is fitted at a tenth of the stack's voltage range (the
+thesis's 100 V of 1000 V), and the platform sits at half its stroke.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...devices.awh import AWH
+from ...errors import DesignError, InputError
+from ..spindle.sizing import Candidate, Sizing
+from .budget import awh_budget
+from .campaign import AWHCampaign
+from .spec import CampaignSpec
+
+__all__ = ["AWHDesign", "design_awh_on_machine", "design_spec", "size_awh",
+           "candidate_awh"]
+
+#: the share of the stack's voltage range the hysteresis low-pass is fitted at
+LOWPASS_FIT_SHARE = 0.1
+
+
+def design_spec(awh: AWH, spec: CampaignSpec) -> CampaignSpec:
+    """The campaign's rules for ``awh``'s stack and amplifier (see the module's text)."""
+    act, amp = awh.actuator, awh.amplifier
+    lo, hi = ((v - amp.offset) / amp.gain for v in (act.voltage_min, act.voltage_max))
+    ctrl = spec.controller.model_copy(update={
+        "command_limits_v": (lo, hi),
+        "rejection": spec.controller.rejection.model_copy(
+            update={"lowpass_fit_amplitude_v": LOWPASS_FIT_SHARE * act.voltage_span})})
+    prot = spec.protocol.model_copy(update={"mid_stroke_um": 0.5 * awh.stroke * 1e6})
+    return spec.model_copy(update={"controller": ctrl, "protocol": prot})
+
+
+def candidate_awh(awh: AWH, actuator: str, amplifier: str) -> AWH:
+    """``awh`` with three other catalogue stacks and another amplifier (the platform,
+    sensors and base kept). The amplifier must cover the stack's whole voltage range."""
+    from ...piezo.catalog import load_actuator, load_amplifier
+
+    act, amp = load_actuator(actuator), load_amplifier(amplifier)
+    if amp.v_min > act.voltage_min or amp.v_max < act.voltage_max:
+        raise InputError(f"{amp.name} ({amp.v_min:g}..{amp.v_max:g} V) does not cover "
+                         f"{act.name}'s {act.voltage_min:g}..{act.voltage_max:g} V")
+    return awh.scaled(actuator=act, amplifier=amp, name=f"{act.name} + {amp.name}")
+
+
+def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
+             mean_force_n: float = 0.0, point=(0.0, 0.0), actuators=None, amplifiers=None,
+             max_usage: float = 0.8) -> Sizing:
+    """Every catalogue stack and amplifier budgeted against the cut, and the pick.
+
+    Parameters
+    ----------
+    awh
+        The holder on its base (platform, sensors, base kept for every candidate).
+    spec
+        The campaign's rules.
+    components
+        ``(freq_hz, force_n)`` of the cut's normal force.
+    containment
+        The containment every sensed line is budgeted for.
+    mean_force_n, point
+        The cut's mean normal force [N] and the tool point [m].
+    actuators, amplifiers
+        Catalogue ids (default: all).
+    max_usage
+        The largest usage of any limit a chosen candidate may have.
+
+    Returns
+    -------
+    Sizing
+        Candidates by blocking force, smallest first; ``chosen`` the smallest stack
+        within every limit (the most margin among its amplifiers) whose loop the
+        campaign's rules can tune to their containment floor, or None with a note.
+    """
+    from ...piezo.catalog import list_catalog, load_actuator
+
+    if not (0 < max_usage <= 1):
+        raise InputError(f"max_usage must be in (0, 1], got {max_usage!r}")
+    cat = list_catalog()
+    acts = sorted(actuators or cat["actuator"],
+                  key=lambda a: load_actuator(a).datasheet_blocking_force
+                  or load_actuator(a).blocked_force)
+    notes, cands = [], []
+    for a in acts:
+        fitted = False
+        for p in amplifiers or cat["amplifier"]:
+            try:
+                dev = candidate_awh(awh, a, p)
+            except InputError:
+                continue
+            fitted = True
+            camp = AWHCampaign(dev, design_spec(dev, spec))
+            b = awh_budget(camp, components, containment=containment,
+                           mean_force_n=mean_force_n, point=point)
+            cands.append(Candidate(a, p, dev.mass, b))
+        if not fitted:
+            notes.append(f"no catalogue amplifier covers {load_actuator(a).name}'s voltage "
+                         "range: left out")
+    ok = [c for c in cands if c.worst <= max_usage]
+    # the smallest stack first, its amplifiers by margin; a stack whose loop the
+    # campaign's rules cannot make reach their containment floor is passed over (the
+    # amplifier scales out of the normalised loop gain: one try per stack)
+    ok.sort(key=lambda c: (acts.index(c.actuator), c.worst))
+    chosen, failed = None, set()
+    floor = spec.controller.rejection.min_containment
+    for c in ok:
+        if c.actuator in failed:
+            continue
+        dev = candidate_awh(awh, c.actuator, c.amplifier)
+        try:
+            reached = AWHCampaign(dev, design_spec(dev, spec)).tuning \
+                .rejection_min_containment
+        except DesignError as e:
+            reached, why = -math.inf, str(e)
+        else:
+            why = (f"its rejection loop reaches {100 * reached:.0f} % containment over the "
+                   f"band, below the rules' {100 * floor:.0f} % (the platform's first mode: "
+                   f"{dev.scaled(base=()).natural_frequencies_hz()[0]:.0f} Hz)")
+        if reached >= floor - 1e-3:
+            chosen = c
+            break
+        failed.add(c.actuator)
+        notes.append(f"{dev.actuator.name} fits the budget, but {why}: passed over")
+    if ok and chosen is None:
+        notes.append("no stack that fits the budget lets the campaign's rules tune a loop")
+    elif not ok and cands:
+        best = min(cands, key=lambda c: c.worst)
+        limit = max(best.budget.usage, key=best.budget.usage.get)
+        notes.append(f"no candidate stays below {100 * max_usage:.0f} % of its limits: the "
+                     f"closest ({best.actuator} + {best.amplifier}) needs "
+                     f"{100 * best.budget.usage[limit]:.0f} % of its {limit}")
+    return Sizing(cands, chosen, None, max_usage, notes)
+
+
+@dataclass
+class AWHDesign:
+    """The holder on a measured base: its sizing, loop, containment, budget and lobes."""
+
+    fits: list
+    structure: object
+    campaign: AWHCampaign
+    freqs_hz: np.ndarray
+    containment: np.ndarray
+    budget: object
+    gain: object
+    process: object
+    rpm: float
+    depth_m: float
+    sizing: Sizing | None = None
+    device_ids: tuple[str, str] = ("", "")
+    notes: list[str] = field(default_factory=list)
+    controller: str = "rejection PID"
+    title = "the workpiece holder"
+    measured = "base"
+    command = "design awh"
+    contained = "sensed lines' motion (z pattern)"
+    structure_role = "its base: structure.toml, the modes along the holder's z"
+
+    def device_rows(self) -> list[tuple[str, str]]:
+        """The device's table on the page: quantity and value."""
+        awh = self.campaign.awh
+        d = self.as_dict()["device"]
+        return [("device", awh.name),
+                ("stacks / amplifier", f"3 × {awh.actuator.name} / {awh.amplifier.name}"),
+                ("platform", f"{awh.mass:.4g} kg, radius {awh.radius * 1e3:.4g} mm"),
+                ("stroke", f"{d['stroke_um']:.4g} µm (held at half)"),
+                ("sensors read", "the gap from base to platform" if awh.sensing ==
+                 "relative" else "the platform in space"),
+                ("base (from the fit)", ", ".join(f"{m.mass_kg:.4g} kg at {m.freq_hz:.4g} Hz"
+                                                  for m in awh.base)),
+                ("controller", self.controller)]
+
+    def as_dict(self) -> dict:
+        awh, tu = self.campaign.awh, self.campaign.tuning
+        rej = tu.rejection
+        return {
+            "structure": {"name": self.structure.name,
+                          "modes": [{"direction": m.unit.tolist(), "freq_hz": m.freq_hz,
+                                     "damping": m.damping, "mass_kg": m.mass_kg}
+                                    for m in self.structure.modes]},
+            "fits": [f.as_dict() for f in self.fits],
+            "device": {"name": awh.name, "actuator": awh.actuator.name,
+                       "amplifier": awh.amplifier.name, "platform_mass_kg": awh.mass,
+                       "radius_mm": awh.radius * 1e3, "stroke_um": awh.stroke * 1e6,
+                       "sensing": awh.sensing,
+                       "platform_modes_hz": [float(f) for f in
+                                             awh.scaled(base=()).natural_frequencies_hz()],
+                       "base": [{"freq_hz": m.freq_hz, "damping": m.damping,
+                                 "mass_kg": m.mass_kg} for m in awh.base]},
+            "controller": self.controller,
+            "design": {"kp": rej.kp, "ti_s": rej.ti, "td_s": rej.td, "n": rej.n,
+                       "peak_sensitivity": tu.rejection_peak_sensitivity,
+                       "min_containment_pct": 100 * tu.rejection_min_containment,
+                       "low_end_containment_pct": 100 * tu.rejection_low_end_containment,
+                       "lowpass": {"gain": tu.lowpass.gain,
+                                   "cutoff_hz": _finite(tu.lowpass.cutoff_hz)}},
+            "containment": [{"freq_hz": float(f), "containment_pct": float(c)}
+                            for f, c in zip(self.freqs_hz, self.containment, strict=True)],
+            "cut": {"process": self.process.name, "rpm": self.rpm,
+                    "depth_mm": self.depth_m * 1e3, "teeth": self.process.tool.teeth},
+            "budget": self.budget.as_dict(),
+            "sizing": None if self.sizing is None else self.sizing.as_dict(),
+            "lobes": self.gain.as_dict(),
+            "notes": list(self.notes),
+        }
+
+    def device_toml(self, comments=()) -> str:
+        from ...devices.awh.params import awh_device_toml
+
+        return awh_device_toml(self.campaign.awh.scaled(base=()), *self.device_ids,
+                               comments=comments)
+
+
+def _lobe_notes(gain, budget, depth_m: float, structures) -> list[str]:
+    """What the lobes leave out: the limits at the active border's depth, and why an
+    active holder can chatter sooner than a held one."""
+    out = gain.reach_notes(*budget.depth_at_limit(depth_m), "holder")
+    act = gain.lobes["active"]
+    if gain.gain("active") < 1:
+        f0 = float(act.chatter_hz[int(np.nanargmin(act.critical_depth_m))])
+        f = np.linspace(0.7 * f0, 1.3 * f0, 601)
+        worst = {k: float(np.min(structures[k].frf(f)[:, 1, 1].real))
+                 for k in ("active", "passive")}
+        out.append(f"the active holder chatters sooner than the held one, at {f0:.0f} Hz: "
+                   f"there the loop makes the most negative real part of the compliance "
+                   f"the cut sees {worst['active'] * 1e9:.3g} nm/N, against the held "
+                   f"holder's {worst['passive'] * 1e9:.3g} (the zeroth-order border is "
+                   "inversely proportional to it)")
+    return out
+
+
+def _finite(v: float):
+    return float(v) if math.isfinite(v) else None
+
+
+def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
+                          direction: str = "x", sensing: str | None = None, lobe_rpm=None,
+                          method: str = "zoa", harmonics: int = 5, name: str = "",
+                          keep_device: bool = False, target_containment: float = 0.3,
+                          device=None, point=(0.0, 0.0)) -> AWHDesign:
+    """The workpiece holder on the base the fits describe.
+
+    Parameters
+    ----------
+    fits
+        :class:`~mechacell.modal.ModalFit` of the base's direct FRF(s) where the holder
+        stands.
+    process
+        The cut (:class:`~mechacell.machining.Process`).
+    rpm, depth_m
+        The spindle speed [rpm] and the axial depth [m] the budget is made for.
+    direction
+        The structure's axis that is the holder's z (the cut's normal).
+    sensing
+        ``relative`` (the thesis's eddy sensors) or ``absolute``; default the device
+        file's.
+    lobe_rpm
+        Speeds of the lobes (default 0.5 to 1.5 times ``rpm``, 61 speeds).
+    method
+        ``zoa`` or ``sdm`` for the lobes.
+    harmonics
+        Tooth-passing harmonics budgeted.
+    name
+        The structure's name.
+    keep_device
+        Keep the device file's stacks and amplifier instead of sizing them.
+    target_containment
+        The containment the sizing budgets for (the thesis's holder reaches about 30 %
+        over its band).
+    device
+        The device file (default: the thesis prototype's).
+    point
+        The tool point on the platform (x, y) [m].
+
+    Returns
+    -------
+    AWHDesign
+    """
+    from ...machining.gain import device_gain
+    from ...machining.process import static_force_harmonics
+    from ...modal import structure_from_fits
+    from .chatter import awh_structures
+    from .spec import load_awh_campaign
+    from .tuning import containment_curve
+
+    structure = structure_from_fits(fits, name or "measured base")
+    spec0 = load_awh_campaign()
+    dev = AWH.from_file(device or spec0.device).on_base(structure, direction,
+                                                        sensing=sensing)
+    from ...devices.awh.params import load_awh_spec
+
+    file_spec = load_awh_spec(device or spec0.device)
+    ids = (file_spec.actuator, file_spec.amplifier)
+    mean, comps = static_force_harmonics(process, rpm, depth_m, harmonics)
+    harm = [(c[0], c[2]) for c in comps]        # the normal force: the holder's z
+    mean_n = abs(float(mean[1]))
+    sizing, notes = None, []
+    if keep_device:
+        notes.append("the stacks and amplifier are the device file's (kept)")
+    else:
+        sizing = size_awh(dev, spec0, harm, target_containment, mean_force_n=mean_n,
+                          point=point)
+        notes += sizing.notes
+        if sizing.chosen is not None:
+            c = sizing.chosen
+            dev = candidate_awh(dev, c.actuator, c.amplifier)
+            ids = (c.actuator, c.amplifier)
+        else:
+            notes.append("no catalogue candidate fits: the device file's is kept")
+    camp = AWHCampaign(dev, design_spec(dev, spec0))
+    b = awh_budget(camp, harm, mean_force_n=mean_n, point=point)
+    f_harm = np.array([f for f, _ in harm])
+    freqs = np.geomspace(max(5.0, 0.2 * min(m.freq_hz for m in structure.modes)),
+                         min(0.45 * camp.spec.fs_hz, 3 * f_harm.max()), 200)
+    curve = containment_curve(camp.awh, camp.tuning, freqs) / 100
+    speeds = (np.linspace(0.5 * rpm, 1.5 * rpm, 61) if lobe_rpm is None
+              else np.asarray(lobe_rpm, dtype=float))
+    structures = awh_structures(camp, point)
+    gain = device_gain(structures, process, speeds, method)
+    notes += [f"the holder must deliver {100 * u:.0f} % of its {k} at {rpm:g} rpm and "
+              f"{depth_m * 1e3:g} mm: it will hit that limit" for k, u in b.usage.items()
+              if u > 1]
+    notes += b.notes
+    low = [f"{f:g} Hz" for f, c in zip(f_harm, b.containment, strict=True) if c < 0]
+    if low:
+        notes.append("the loop amplifies the sensed motion at " + ", ".join(low))
+    notes += _lobe_notes(gain, b, depth_m, structures)
+    if dev.sensing == "relative":
+        notes.append("the sensors read the gap from base to platform: the loop holds the "
+                     "gap, and the workpiece rides the base's modes (sensing = absolute "
+                     "would hold it in space)")
+    return AWHDesign(list(fits), structure, camp, freqs, curve, b, gain, process,
+                     float(rpm), float(depth_m), sizing, ids, notes)
