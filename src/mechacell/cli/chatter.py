@@ -198,18 +198,28 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
 
 
 def _loops(device, controller, structure, direction, current_limit, tuned_hz=None,
-           delay=False):
+           delay=False, device_file=None):
     """``(loop factory by configuration, campaign)`` of a device for the cut: the
     spindle platform on the thesis's primary or a measured one, or the workpiece holder
-    at its platform's centre."""
+    at its platform's centre, on the thesis's rigid base or a measured one; the device
+    the thesis's or ``device_file`` (e.g. the one ``mechacell design`` wrote)."""
     if device == "awh":
-        if structure is not None:
-            raise InputError("--structure is the spindle platform's primary; the workpiece "
-                             "holder is the thesis's")
-        from ..scenarios.awh.campaign import AWHCampaign
+        from ..scenarios.awh.campaign import AWHCampaign, design_spec
         from ..scenarios.awh.chatter import awh_milling_loop
 
-        camp = AWHCampaign()
+        if structure is not None:
+            from ..machining.files import load_structure
+
+            camp = AWHCampaign.on_base(load_structure(structure), direction,
+                                       device=device_file)
+        elif device_file is not None:
+            from ..devices.awh import AWH
+            from ..scenarios.awh.spec import load_awh_campaign
+
+            awh = AWH.from_file(device_file)
+            camp = AWHCampaign(awh, design_spec(awh, load_awh_campaign()))
+        else:
+            camp = AWHCampaign()
         return (lambda conf: awh_milling_loop(conf, camp)), camp
     if device != "spindle":
         raise InputError(f"--device must be spindle or awh, got {device!r}")
@@ -220,7 +230,13 @@ def _loops(device, controller, structure, direction, current_limit, tuned_hz=Non
         from ..machining.files import load_structure
         from ..scenarios.spindle.campaign import SpindleCampaign
 
-        campaign = SpindleCampaign.on_structure(load_structure(structure), direction)
+        campaign = SpindleCampaign.on_structure(load_structure(structure), direction,
+                                                device=device_file)
+    elif device_file is not None:
+        from ..devices.spindle import SpindleAxis
+        from ..scenarios.spindle.campaign import SpindleCampaign
+
+        campaign = SpindleCampaign(SpindleAxis.from_file(device_file))
     return (lambda conf: spindle_milling_loop(conf, controller, campaign,
                                               current_limit=current_limit,
                                               tuned_hz=tuned_hz, delay=delay)), campaign
@@ -274,11 +290,15 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
                                            "is stable to any cap)"),
                 plot: Path = typer.Option(None, "--plot", help="write the overlaid lobes"),
                 structure: Path = typer.Option(None, "--structure", help="a measured "
-                                               "primary (modal file, e.g. from mechacell "
-                                               "modal identify) instead of the thesis's; "
-                                               "the controllers are redesigned for it"),
+                                               "primary, or the holder's base (modal "
+                                               "file, e.g. from mechacell modal identify) "
+                                               "instead of the thesis's; the controllers "
+                                               "are redesigned for it"),
                 direction: str = typer.Option("x", "--direction", help="the device's axis "
                                               "in --structure (x or y)"),
+                device_file: Path = typer.Option(None, "--device-file", help="the device "
+                                                 "(TOML, e.g. the device.toml mechacell "
+                                                 "design wrote) instead of the thesis's"),
                 limits: bool = typer.Option(False, "--limits", help="also simulate the "
                                             "device's whole loop (limits, hysteresis, "
                                             "noise) in the cut at the active lobes' "
@@ -301,12 +321,13 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
     if computation_delay and device != "spindle":
         raise InputError("--computation-delay is for the spindle platform's loops")
     loops, campaign = _loops(device, controller, structure, direction, current_limit,
-                             tuned_hz, computation_delay)
+                             tuned_hz, computation_delay, device_file)
     if device == "awh":
         from ..scenarios.awh.chatter import awh_structures
 
         structures = awh_structures(campaign)
-        controller, title = "rejection PID", "Workpiece holder: lobes passive / active"
+        controller = "rejection PID"
+        title = "Workpiece holder: lobes " + " / ".join(structures)
     else:
         from ..scenarios.spindle.chatter import spindle_structures
 

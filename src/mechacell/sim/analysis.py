@@ -141,9 +141,16 @@ def bode(system, freqs_hz):
 
 def margins(loop) -> dict:
     """Gain margin [dB], phase margin [deg] and their crossover frequencies [Hz]."""
+    import warnings
+
     import control
 
-    gm, pm, _, wpc, wgc, _ = control.stability_margins(loop)
+    with warnings.catch_warnings():
+        # python-control falls back from its polynomial method to the frequency
+        # response where the loop's polynomial is ill-conditioned (a high-order sampled
+        # loop): the fallback is the accurate one, not a fault to report
+        warnings.filterwarnings("ignore", message="stability_margins: Falling back")
+        gm, pm, _, wpc, wgc, _ = control.stability_margins(loop)
     return {"gain_margin_db": float(20 * np.log10(gm)) if np.isfinite(gm) and gm > 0 else
             float("inf"), "phase_margin_deg": float(pm),
             "phase_crossover_hz": float(wpc / (2 * np.pi)),

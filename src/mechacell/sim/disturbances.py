@@ -15,7 +15,8 @@ import numpy as np
 
 from ..errors import InputError, require_finite, require_positive
 
-__all__ = ["Disturbance", "Sines", "RampIn", "Milling", "Chatter", "WhiteNoise", "Mix"]
+__all__ = ["Disturbance", "Constant", "Sines", "RampIn", "Milling", "Chatter", "WhiteNoise",
+           "Mix"]
 
 
 class Disturbance(abc.ABC):
@@ -67,6 +68,19 @@ def _evaluate(d, t, memo):
         hit = d._memo_call(t, memo) if hasattr(d, "_memo_call") else d(t)
         memo[d] = hit
     return hit
+
+
+@dataclass(frozen=True)
+class Constant(Disturbance):
+    """A steady force ``value`` [N] (a cut's mean force, under an envelope)."""
+
+    value: float
+
+    def __post_init__(self):
+        require_finite("disturbance value", self.value)
+
+    def __call__(self, t):
+        return np.full(np.shape(t), float(self.value))
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ from ...sim.result import LimitEvent, SimResult
 from .spec import CampaignSpec, TestSpec, load_awh_campaign
 from .tuning import Tuning, tune
 
-__all__ = ["AWHCampaign", "TestResult", "StepResult", "step_targets"]
+__all__ = ["AWHCampaign", "TestResult", "StepResult", "step_targets", "design_spec"]
 
 
 def step_targets() -> dict[str, tuple[float, float, float]]:
@@ -96,6 +96,26 @@ class StepResult:
                 "overshoot": self.overshoot * scale, "final": self.final * scale}
 
 
+#: the share of the stack's voltage range the hysteresis low-pass is fitted at
+LOWPASS_FIT_SHARE = 0.1
+
+
+def design_spec(awh: AWH, spec: CampaignSpec) -> CampaignSpec:
+    """The campaign's rules carried over to ``awh``'s stack and amplifier as the thesis
+    set them for its own: the command range is the stack's voltage range through the
+    amplifier's gain, the hysteresis low-pass is fitted at ``LOWPASS_FIT_SHARE`` of the
+    stack's voltage range (the thesis's 100 V of 1000 V), and the platform sits at half
+    its stroke. On the prototype it gives back the campaign file."""
+    act, amp = awh.actuator, awh.amplifier
+    lo, hi = ((v - amp.offset) / amp.gain for v in (act.voltage_min, act.voltage_max))
+    ctrl = spec.controller.model_copy(update={
+        "command_limits_v": (lo, hi),
+        "rejection": spec.controller.rejection.model_copy(
+            update={"lowpass_fit_amplitude_v": LOWPASS_FIT_SHARE * act.voltage_span})})
+    prot = spec.protocol.model_copy(update={"mid_stroke_um": 0.5 * awh.stroke * 1e6})
+    return spec.model_copy(update={"controller": ctrl, "protocol": prot})
+
+
 @lru_cache(maxsize=8)
 def _tuned(awh: AWH, spec_json: str) -> Tuning:
     return tune(awh, CampaignSpec.model_validate_json(spec_json))
@@ -110,6 +130,17 @@ class AWHCampaign:
         self.awh = awh or AWH.from_file(self.spec.device)
         self.hysteresis = hysteresis
         self.creep = creep
+
+    @classmethod
+    def on_base(cls, structure, direction: str = "x", *, device=None,
+                sensing: str | None = None) -> AWHCampaign:
+        """The campaign with the holder (the campaign's, or the device file ``device``)
+        on a measured base (:meth:`AWH.on_base`), its rules carried over to the device
+        (:func:`design_spec`); the loops are tuned for it."""
+        spec = load_awh_campaign()
+        awh = AWH.from_file(device or spec.device).on_base(structure, direction,
+                                                           sensing=sensing)
+        return cls(awh, design_spec(awh, spec))
 
     @property
     def tuning(self) -> Tuning:

@@ -17,9 +17,7 @@ platform in space, and the loop holds the workpiece against the base's motion wi
 stroke that motion needs (the budget says how much).
 
 The campaign's rules carry over to another stack and amplifier as the thesis set them
-for its own: the command range is the stack's voltage range through the amplifier's
-gain, the hysteresis low-pass is fitted at a tenth of the stack's voltage range (the
-thesis's 100 V of 1000 V), and the platform sits at half its stroke.
+for its own (:func:`~.campaign.design_spec`).
 """
 
 from __future__ import annotations
@@ -33,27 +31,10 @@ from ...devices.awh import AWH
 from ...errors import DesignError, InputError
 from ..spindle.sizing import Candidate, Sizing
 from .budget import awh_budget
-from .campaign import AWHCampaign
+from .campaign import AWHCampaign, design_spec
 from .spec import CampaignSpec
 
-__all__ = ["AWHDesign", "design_awh_on_machine", "design_spec", "size_awh",
-           "candidate_awh"]
-
-#: the share of the stack's voltage range the hysteresis low-pass is fitted at
-LOWPASS_FIT_SHARE = 0.1
-
-
-def design_spec(awh: AWH, spec: CampaignSpec) -> CampaignSpec:
-    """The campaign's rules for ``awh``'s stack and amplifier (see the module's text)."""
-    act, amp = awh.actuator, awh.amplifier
-    lo, hi = ((v - amp.offset) / amp.gain for v in (act.voltage_min, act.voltage_max))
-    ctrl = spec.controller.model_copy(update={
-        "command_limits_v": (lo, hi),
-        "rejection": spec.controller.rejection.model_copy(
-            update={"lowpass_fit_amplitude_v": LOWPASS_FIT_SHARE * act.voltage_span})})
-    prot = spec.protocol.model_copy(update={"mid_stroke_um": 0.5 * awh.stroke * 1e6})
-    return spec.model_copy(update={"controller": ctrl, "protocol": prot})
-
+__all__ = ["AWHDesign", "design_awh_on_machine", "size_awh", "candidate_awh"]
 
 def candidate_awh(awh: AWH, actuator: str, amplifier: str) -> AWH:
     """``awh`` with three other catalogue stacks and another amplifier (the platform,
@@ -173,6 +154,8 @@ class AWHDesign:
     sizing: Sizing | None = None
     device_ids: tuple[str, str] = ("", "")
     notes: list[str] = field(default_factory=list)
+    mean_force_n: float = 0.0
+    point: tuple[float, float] = (0.0, 0.0)
     controller: str = "rejection PID"
     title = "the workpiece holder"
     measured = "base"
@@ -221,12 +204,44 @@ class AWHDesign:
             "containment": [{"freq_hz": float(f), "containment_pct": float(c)}
                             for f, c in zip(self.freqs_hz, self.containment, strict=True)],
             "cut": {"process": self.process.name, "rpm": self.rpm,
-                    "depth_mm": self.depth_m * 1e3, "teeth": self.process.tool.teeth},
+                    "depth_mm": self.depth_m * 1e3, "teeth": self.process.tool.teeth,
+                    "mean_normal_force_n": self.mean_force_n,
+                    "tool_point_mm": [v * 1e3 for v in self.point]},
             "budget": self.budget.as_dict(),
             "sizing": None if self.sizing is None else self.sizing.as_dict(),
             "lobes": self.gain.as_dict(),
             "notes": list(self.notes),
         }
+
+    def simulate(self, *, hysteresis: bool = True, creep: bool = True):
+        """The designed holder through the campaign's protocol (positioned to half
+        stroke, the rejection loop switched in) under the cut it was designed for: the
+        normal force's mean and budgeted harmonics (in phase: a peak below the budget's
+        worst case), spread over the lines, ramped in and out as the protocol's cut.
+
+        Returns
+        -------
+        SimResult
+            Its ``events`` are the limits the holder met.
+        """
+        from ...sim.disturbances import Constant, Mix, RampIn, Sines
+        from ...sim.engine import simulate
+        from .chatter import loop_matrices
+
+        camp, p = self.campaign, self.campaign.spec.protocol
+        lines = loop_matrices(camp, self.point, controller=False).lines
+        env = RampIn(p.disturbance_start_s, p.disturbance_rise_s, p.disturbance_stop_s)
+        force = (Sines(tuple(x.freq_hz for x in self.budget.lines),
+                       tuple(x.force_n for x in self.budget.lines))
+                 + Constant(self.mean_force_n)) * env
+        # the workpiece takes the reaction of the tool's normal force
+        dist = Mix(tuple(force * Constant(-float(w)) for w in lines))
+        mid = np.array([p.mid_stroke_um * 1e-6, 0.0, 0.0])
+        home = np.array([p.home_um * 1e-6, 0.0, 0.0])
+        refs = camp.references([(0.0, mid), (p.return_home_s, home)])
+        return simulate(camp.awh.plant(hysteresis=hysteresis, creep=creep),
+                        camp.controller(p.switch_times_s), p.duration_s,
+                        disturbances=dist, references=refs, fs=camp.spec.fs_hz)
 
     def device_toml(self, comments=()) -> str:
         from ...devices.awh.params import awh_device_toml
@@ -354,4 +369,5 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
                      "gap, and the workpiece rides the base's modes (sensing = absolute "
                      "would hold it in space)")
     return AWHDesign(list(fits), structure, camp, freqs, curve, b, gain, process,
-                     float(rpm), float(depth_m), sizing, ids, notes)
+                     float(rpm), float(depth_m), sizing, ids, notes, mean_n,
+                     tuple(float(v) for v in point))

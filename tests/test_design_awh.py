@@ -1,0 +1,137 @@
+"""``mechacell design awh``: a measured base in, the workpiece holder sized, tuned and
+judged on it (issue 21)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from mechacell.cli.main import app
+from mechacell.devices.awh import AWH
+from mechacell.machining.files import default_process, load_structure
+from mechacell.modal import IdentifySettings, identify, impact_frf, read_tap_test
+
+TAP = Path(__file__).resolve().parent.parent / "examples" / "data" / "tap_table.csv"
+
+#: the simulator's limit events and the budget's limits that predict them
+PREDICTED_BY = {"amplifier_current_limit": {"current", "current_step"},
+                "amplifier_output_range": {"voltage"}, "controller_saturation": {"voltage"},
+                "dac_saturation": {"voltage"}, "limit_exceeded": {"stroke", "force"}}
+
+
+def _run(*args):
+    return CliRunner().invoke(app, ["design", "awh", *map(str, args)])
+
+
+def test_design_awh_sizes_tunes_and_writes_files_the_other_commands_read(tmp_path):
+    """The shipped table (60 kg at 180 Hz, 25 kg at 520 Hz), a light cut: the smallest
+    stack whose loop the campaign's rules can tune is taken (the softest SA stack puts
+    the platform's tilt at 477 Hz, inside the 100-1000 Hz band: passed over, and said
+    so); the budget at the tuned loop stays within 80 %; the lobes carry the base alone;
+    the device file reads back to the sized holder."""
+    out = tmp_path / "d"
+    r = _run("--tap-test", TAP, "--band", "20,1500", "--rpm", 6000, "--depth-mm", 0.5,
+             "--lobe-rpm", "4500:7500:500", "--out", out, "--json")
+    assert r.exit_code == 0, r.output
+    res = json.loads(r.output)
+    base = [m["freq_hz"] for m in res["structure"]["modes"]]
+    assert base == pytest.approx([180.0, 520.0], rel=0.005)
+    pick = res["sizing"]["chosen"]
+    assert pick["actuator"] == "sa070718"
+    assert any("SA050536" in n and "passed over" in n for n in res["notes"])
+    assert res["design"]["min_containment_pct"] >= 27.9          # the rules' floor
+    assert max(res["budget"]["usage_pct"].values()) <= 80
+    assert set(res["lobes"]["configurations"]) == {"absent", "passive", "active"}
+    assert any("gap" in n for n in res["notes"])                  # relative sensing
+    dev = AWH.from_file(out / "device.toml")
+    assert dev.actuator.name == res["device"]["actuator"] and dev.base == ()
+    assert load_structure(out / "structure.toml").modes[0].freq_hz == pytest.approx(base[0])
+    page = (out / "report.html").read_text()
+    assert "The base, measured" in page and page.count("data:image/png") == 3
+    lobes = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--structure",
+                                     str(out / "structure.toml"), "--device-file",
+                                     str(out / "device.toml"), "--rpm", "4500:7500:500",
+                                     "--json"])
+    assert lobes.exit_code == 0, lobes.output
+    again = json.loads(lobes.output)["configurations"]
+    for k, v in res["lobes"]["configurations"].items():       # the same holder and base
+        assert again[k]["min_critical_depth_mm"] == pytest.approx(
+            v["min_critical_depth_mm"], rel=1e-3)
+    again = _run("--tap-test", TAP, "--rpm", 6000, "--depth-mm", 0.5, "--out", out)
+    assert again.exit_code == 2 and "holds files" in again.output
+
+
+def test_design_awh_refuses_bad_input_before_any_work(tmp_path):
+    r = _run("--tap-test", TAP, "--rpm", 6000, "--depth-mm", 1, "--sensing", "laser",
+             "--out", tmp_path / "a")
+    assert r.exit_code == 2 and "--sensing must be one of" in r.output
+    r = _run("--tap-test", TAP, "--band", "20,1500", "--rpm", 6000, "--depth-mm", 1,
+             "--direction", "y", "--out", tmp_path / "b")
+    assert r.exit_code == 2 and "no mode along y" in r.output
+    r = _run("--rpm", 6000, "--depth-mm", 1, "--out", tmp_path / "c")
+    assert r.exit_code == 2 and "--tap-test FILE or --frf FILE" in r.output
+    assert not any((tmp_path / x).exists() for x in "abc")
+
+
+def test_the_campaign_rules_carry_over_to_the_thesis_holder_unchanged():
+    """The design's rules for another stack are the thesis's for its own: on the
+    prototype they give back the campaign file's command range, low-pass amplitude and
+    mid-stroke exactly (so a design that keeps the device tunes the thesis's loop)."""
+    from mechacell.scenarios.awh.campaign import design_spec
+    from mechacell.scenarios.awh.spec import load_awh_campaign
+
+    spec = load_awh_campaign()
+    assert design_spec(AWH.from_file(), spec) == spec
+
+
+def _fit():
+    return identify(impact_frf(read_tap_test(TAP)), IdentifySettings(band_hz=(20, 1500)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("depth_mm, keep, sensing", [(0.5, False, "relative"),
+                                                     (12.0, True, "absolute")])
+def test_no_limit_event_the_report_did_not_predict(depth_mm, keep, sensing):
+    """The designed holder through the campaign's protocol under the cut it was designed
+    for (its mean force included, hysteresis and creep on): every limit event while the
+    tool is in the cut is one the budget predicted. The sized holder at 0.5 mm: none
+    predicted, none met. The thesis's holder kept, absolute sensing, 12 mm: the budget
+    says stroke, voltage and the amplifier's step current, and the simulation is current
+    limited and saturates its command."""
+    from mechacell.scenarios.awh.machine import design_awh_on_machine
+
+    design = design_awh_on_machine([_fit()], default_process("spindle-demo"), 6000.0,
+                                   depth_mm * 1e-3, lobe_rpm=[6000.0], keep_device=keep,
+                                   sensing=sensing)
+    run = design.simulate()
+    p = design.campaign.spec.protocol
+    seen = {e.kind for e in run.events
+            if e.last_time_s >= p.disturbance_start_s and e.first_time_s < p.disturbance_stop_s}
+    predicted = set(design.budget.exceeded)
+    for kind in seen:
+        assert PREDICTED_BY.get(kind, set()) & predicted, (kind, predicted)
+    if keep:
+        assert {"stroke", "voltage"} <= predicted and "amplifier_current_limit" in seen
+    else:
+        assert not predicted and not seen
+
+
+@pytest.mark.slow
+def test_absolute_sensing_holds_the_workpiece_and_says_where_the_stroke_ends():
+    """On the same table and cut, a loop on the platform's motion in space raises the
+    lowest border several times over the held holder, where the gap sensors' loop
+    cannot; the page says at which depth the stroke runs out."""
+    from mechacell.scenarios.awh.machine import design_awh_on_machine
+
+    speeds = np.arange(4500.0, 7501.0, 300.0)
+    out = {s: design_awh_on_machine([_fit()], default_process("spindle-demo"), 6000.0,
+                                    0.5e-3, lobe_rpm=speeds, sensing=s)
+           for s in ("relative", "absolute")}
+    assert out["relative"].gain.gain("active") < 1.1
+    assert out["absolute"].gain.gain("active") > 2
+    assert any("beyond the holder's reach" in n and "stroke" in n
+               for n in out["absolute"].notes)
