@@ -1,13 +1,15 @@
-"""The spindle platform on one's own tool point, from a tap test to a one-page report.
+"""A device on one's own machine, from a tap test to a one-page report.
 
     python examples/design_from_tap_test.py [--out my-machine] [--controller pd]
+    python examples/design_from_tap_test.py --device awh [--sensing absolute]
 
-Reads ``examples/data/tap_spindle.csv`` (a recorded-style impact test along x), fits its
-modes, sizes the spindle platform for a 6000 rpm cut of the packaged spindle-demo process
+Reads ``examples/data/tap_spindle.csv`` (a recorded-style impact test at a tool point
+along x; with ``--device awh``, ``tap_table.csv``, the table under the workpiece holder),
+fits its modes, sizes the device for a 6000 rpm cut of the packaged spindle-demo process
 (``--depth-mm``, default 0.1) from the catalogue, designs its loop, budgets the cut
 against its limits, draws the lobes with the device absent, passive and active, and
 writes ``report.html``, ``design.json``, ``structure.toml`` and ``device.toml`` (the files
-of ``mechacell design spindle``).
+of ``mechacell design spindle|awh``) into a new or empty ``--out``.
 """
 
 import argparse
@@ -18,9 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from mechacell import __version__
+from mechacell.cli.design import FILES
+from mechacell.errors import MechacellError
+from mechacell.io.files import check_output_folder, write_text_new
 from mechacell.machining.files import default_process
 from mechacell.modal import IdentifySettings, identify, impact_frf, read_tap_test
 from mechacell.report.design_report import design_files
+from mechacell.scenarios.awh.machine import design_awh_on_machine
 from mechacell.scenarios.spindle.machine import design_on_machine
 
 HERE = Path(__file__).parent
@@ -32,15 +38,30 @@ def main():
                     "one, removed at the end)")
     ap.add_argument("--controller", default="cascade", help="pd, p or cascade")
     ap.add_argument("--depth-mm", type=float, default=0.1)
+    ap.add_argument("--device", default="spindle", choices=("spindle", "awh"))
+    ap.add_argument("--sensing", default="relative", choices=("relative", "absolute"),
+                    help="the holder's sensors: the gap or the platform in space")
+    ap.add_argument("--force", action="store_true", help="replace the four files in --out")
     args = ap.parse_args()
+    if args.out is not None:
+        check_output_folder(args.out, FILES, args.force)
     fast = os.environ.get("MECHACELL_EXAMPLES_FAST") == "1"
-    fit = identify(impact_frf(read_tap_test(HERE / "data" / "tap_spindle.csv")),
-                   IdentifySettings(band_hz=(10.0, 800.0)))
     speeds = np.linspace(3000, 9000, 13 if fast else 61)
-    design = design_on_machine([fit], default_process("spindle-demo"), 6000.0,
-                               args.depth_mm * 1e-3,
-                               controller=args.controller, lobe_rpm=speeds,
-                               name="tap_spindle")
+    cut = default_process("spindle-demo")
+    if args.device == "awh":
+        source = "tap_table.csv"
+        fit = identify(impact_frf(read_tap_test(HERE / "data" / source)),
+                       IdentifySettings(band_hz=(20.0, 1500.0)))
+        design = design_awh_on_machine([fit], cut, 6000.0, args.depth_mm * 1e-3,
+                                       sensing=args.sensing, lobe_rpm=speeds,
+                                       name="tap_table")
+    else:
+        source = "tap_spindle.csv"
+        fit = identify(impact_frf(read_tap_test(HERE / "data" / source)),
+                       IdentifySettings(band_hz=(10.0, 800.0)))
+        design = design_on_machine([fit], cut, 6000.0, args.depth_mm * 1e-3,
+                                   controller=args.controller, lobe_rpm=speeds,
+                                   name="tap_spindle")
     res = design.as_dict()
     print("modes: " + ", ".join(f"{m['freq_hz']:.2f} Hz / {m['mass_kg']:.3f} kg"
                                 for m in res["structure"]["modes"]))
@@ -53,14 +74,19 @@ def main():
     print("lowest critical depth: " + ", ".join(
         f"{k} {v['min_critical_depth_mm']:.4g} mm"
         for k, v in res["lobes"]["configurations"].items()))
+    for n in res["notes"]:
+        print(f"note: {n}")
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.out or Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
-        for name, text in design_files(design, __version__, res, "tap_spindle.csv").items():
-            (folder / name).write_text(text, encoding="utf-8")
+        for name, text in design_files(design, __version__, res, source).items():
+            write_text_new(folder / name, text, overwrite=args.force)
         print(f"wrote {folder / 'report.html'}" if args.out else
               "report written and removed (pass --out DIR to keep it)")
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except MechacellError as e:
+        raise SystemExit(f"error: {e}") from None

@@ -306,8 +306,8 @@ def test_cli_compare_on_the_workpiece_holder():
                                    "--computation-delay"])
     assert bad.exit_code == 2 and "spindle platform's loops" in bad.output
     bad = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--structure",
-                                   "x.toml"])
-    assert bad.exit_code == 2 and "spindle platform's primary" in bad.output
+                                   "no-such-base.toml"])
+    assert bad.exit_code == 2 and "no-such-base.toml" in bad.output
 
 
 def test_the_active_resonator_in_the_cut(campaign):

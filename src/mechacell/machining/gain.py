@@ -35,9 +35,13 @@ class DeviceGain:
         """A note for each active configuration whose lowest border lies deeper than
         ``cap_m``, the depth at which the device reaches its ``limit`` (the linear lobes
         know no limit)."""
+        held = min((lob.min_critical_depth_m for k, lob in self.lobes.items()
+                    if not k.startswith("active")), default=0.0)
+        tail = (f"; below that depth the {device} held is stable already: the loop buys no "
+                "depth here" if cap_m < held else "")
         return [f"{k}: the lowest border ({lob.min_critical_depth_m * 1e3:.3g} mm) lies "
                 f"beyond the {device}'s reach: at about {cap_m * 1e3:.3g} mm the cut takes "
-                f"all of its {limit} (the budget grows with the depth)"
+                f"all of its {limit} (the budget grows with the depth){tail}"
                 for k, lob in self.lobes.items() if k.startswith("active")
                 and math.isfinite(lob.min_critical_depth_m)
                 and lob.min_critical_depth_m > cap_m]

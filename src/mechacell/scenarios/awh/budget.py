@@ -149,8 +149,8 @@ def awh_budget(campaign, components, *, containment=None, mean_force_n: float = 
     e0, v0 = worst[0][0], worst[1][0]    # the static offsets about mid-stroke
     room_e = mid - e0
     room_v = 0.5 * (hi - lo) - v0
-    notes = [f"the cut's mean force ({mean_force_n:.3g} N) holds {e0 * 1e6:.2g} µm of the "
-             f"stroke and {v0:.2g} V of the command"] if mean_force_n and (
+    notes = [f"the cut's mean force ({mean_force_n:.3g} N) holds {e0 * 1e6:.2f} µm of the "
+             f"stroke and {v0:.2f} V of the command"] if mean_force_n and (
         e0 > 1e-3 * mid or v0 > 1e-3 * (hi - lo)) else []
     if room_e <= 0 or room_v <= 0:
         notes.append("the cut's mean force alone takes the whole stroke or voltage room")

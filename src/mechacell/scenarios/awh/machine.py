@@ -347,6 +347,13 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
         else:
             notes.append("no catalogue candidate fits: the device file's is kept")
     camp = AWHCampaign(dev, design_spec(dev, spec0))
+    try:
+        _ = camp.tuning          # tuned here, so that a failure names the device
+    except DesignError as e:
+        why = "; ".join(n for n in notes if "passed over" in n)
+        raise DesignError(f"the campaign's rules tune no loop for {dev.name} "
+                          f"({dev.sensing} sensing): {e}" + (f" (and: {why})" if why else "")
+                          ) from None
     b = awh_budget(camp, harm, mean_force_n=mean_n, point=point)
     f_harm = np.array([f for f, _ in harm])
     freqs = np.geomspace(max(5.0, 0.2 * min(m.freq_hz for m in structure.modes)),

@@ -166,29 +166,39 @@ class _Loop:
         return bool(np.all(np.abs(np.roots(char)) < 1.0))
 
 
+#: how far below the file's bandwidth the tracking set may go (halving) to keep its
+#: phase margin: positioning may be slower, never less damped
+TRACKING_HALVINGS = 5
+
+
 def _tracking(awh, spec: CampaignSpec, plants, h) -> tuple[PIDParams, dict]:
-    tr = spec.controller.tracking
-    lo, hi = spec.controller.command_limits_v
-    g0 = float(np.real(np.squeeze(plants["z"].dcgain())))
-    tau = 1.0 / (2 * math.pi * tr.bandwidth_hz)
-    kappa = tr.proportional_ratio
-    if kappa == 0:
-        raise InputError("proportional_ratio must be > 0 (the ISA form needs Kp)")
-    kp = kappa / g0
-    ti = tau * kappa / (1 + kappa)
-    pid = PIDParams(kp=kp, ti=ti, b=tr.b, c=tr.c, u_min=lo, u_max=hi)
+    """The tracking PI at the file's bandwidth; where a modal loop's phase margin falls
+    short (a base mode near the bandwidth breaks the quasi-static plant the rule
+    assumes), at half of it, and so on ``TRACKING_HALVINGS`` times."""
     import control
 
     from ...sim.analysis import margins
 
-    pm = {}
-    for dof, plant in plants.items():
-        loop = pid.transfer_function(h) * control.sample_system(plant, h, method="zoh")
-        pm[dof] = margins(loop)["phase_margin_deg"]
-        if not pm[dof] >= tr.min_phase_margin_deg:
-            raise DesignError(f"tracking PID leaves the {dof} loop a phase margin of "
-                              f"{pm[dof]:.1f} deg, below the {tr.min_phase_margin_deg} asked")
-    return pid, pm
+    tr = spec.controller.tracking
+    lo, hi = spec.controller.command_limits_v
+    g0 = float(np.real(np.squeeze(plants["z"].dcgain())))
+    kappa = tr.proportional_ratio
+    if kappa == 0:
+        raise InputError("proportional_ratio must be > 0 (the ISA form needs Kp)")
+    sampled = {dof: control.sample_system(p, h, method="zoh") for dof, p in plants.items()}
+    for k in range(TRACKING_HALVINGS + 1):
+        tau = 1.0 / (2 * math.pi * tr.bandwidth_hz / 2**k)
+        pid = PIDParams(kp=kappa / g0, ti=tau * kappa / (1 + kappa), b=tr.b, c=tr.c,
+                        u_min=lo, u_max=hi)
+        pm = {dof: margins(pid.transfer_function(h) * p)["phase_margin_deg"]
+              for dof, p in sampled.items()}
+        short = [d for d, v in pm.items() if not v >= tr.min_phase_margin_deg]
+        if not short:
+            return pid, pm
+    d = short[0]
+    raise DesignError(f"tracking PID leaves the {d} loop a phase margin of {pm[d]:.1f} deg, "
+                      f"below the {tr.min_phase_margin_deg} asked, even at "
+                      f"{tr.bandwidth_hz / 2**TRACKING_HALVINGS:.3g} Hz")
 
 
 def _rejection(spec: CampaignSpec, plants, h, g0) -> tuple[PIDParams, dict, np.ndarray]:
