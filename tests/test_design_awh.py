@@ -135,3 +135,23 @@ def test_absolute_sensing_holds_the_workpiece_and_says_where_the_stroke_ends():
     assert out["absolute"].gain.gain("active") > 2
     assert any("beyond the holder's reach" in n and "stroke" in n
                for n in out["absolute"].notes)
+
+
+def test_a_holder_no_rule_can_tune_is_one_clear_error(tmp_path):
+    """A light fixture (4 kg at 250 Hz) with absolute sensing: the base's mode sits in
+    the tracking loop, whose 75° phase margin no catalogue stack keeps, even at 1 Hz.
+    One message naming each stack's reason, exit 3, no files."""
+    from mechacell.machining.structure import ModalStructure, Mode
+
+    st = ModalStructure((Mode((1.0, 0.0), 250.0, 0.02, 4.0),
+                         Mode((1.0, 0.0), 900.0, 0.02, 2.0)), "fixture")
+    f = np.arange(20.0, 1500.0, 1.0)
+    h = st.frf(f)[:, 0, 0]
+    frf = tmp_path / "fixture.csv"
+    frf.write_text("freq_hz,re,im\n" + "".join(f"{a:.9g},{b.real:.9g},{b.imag:.9g}\n"
+                                               for a, b in zip(f, h, strict=True)))
+    r = _run("--frf", frf, "--rpm", 6000, "--depth-mm", 0.5, "--sensing", "absolute",
+             "--out", tmp_path / "d")
+    assert r.exit_code == 3, r.output
+    assert "tune no loop" in r.output and "passed over" in r.output
+    assert "Traceback" not in r.output and not (tmp_path / "d").exists()
