@@ -283,3 +283,25 @@ def test_a_structure_across_the_axis_is_refused_and_a_slanted_mode_is_heavier():
     assert ax.primary_mass == pytest.approx(6.0)       # m / cos²45°
     assert ax.extra_modes[0][0] == pytest.approx(1.0)
     assert ax.primary_stiffness == pytest.approx(6.0 * (2 * np.pi * 100.0) ** 2)
+
+
+def test_a_ready_frf_off_the_multiples_of_its_spacing():
+    """A ready FRF whose grid does not start at a multiple of its spacing (20-1500 Hz in
+    1500 points) is resampled for LSCF. Straight lines between the samples of a 2 %
+    mode (five samples across its half-power width) made LSCF see a second pole beside
+    it (249.75 and 250.73 Hz); a cubic spline, and tracks joined where a spurious pole
+    broke them, give back both modes."""
+    from mechacell.machining.structure import ModalStructure, Mode
+    from mechacell.modal import FRF
+
+    st = ModalStructure((Mode((1.0, 0.0), 250.0, 0.02, 4.0),
+                         Mode((1.0, 0.0), 900.0, 0.02, 2.0)), "fixture")
+    f = np.linspace(20.0, 1500.0, 1500)
+    fit = identify(FRF(f, st.frf(f)[:, 0, 0], name="x"), IdentifySettings())
+    assert any("resampled" in n for n in fit.notes)
+    got = [(m.freq_hz, m.damping, m.mass_kg) for m in fit.modes]
+    assert len(got) == 2
+    for (fr, z, m), (f0, z0, m0) in zip(got, [(250.0, 0.02, 4.0), (900.0, 0.02, 2.0)],
+                                        strict=True):
+        assert fr == pytest.approx(f0, rel=1e-3) and z == pytest.approx(z0, rel=0.02)
+        assert m == pytest.approx(m0, rel=0.01)

@@ -229,7 +229,12 @@ def _uniform(frf: FRF) -> tuple[FRF, list[str]]:
         return frf, []
     df = float(np.min(np.diff(frf.freq_hz)))
     f = np.arange(np.ceil(frf.freq_hz[0] / df), np.floor(frf.freq_hz[-1] / df) + 1) * df
-    h = np.interp(f, frf.freq_hz, frf.h.real) + 1j * np.interp(f, frf.freq_hz, frf.h.imag)
+    # a cubic spline through the samples: a resonance a few samples wide is curved, and
+    # straight lines between its samples (0.7 % off at a 2 % mode sampled at a fifth of
+    # its half-power width) read to LSCF as a second pole beside it
+    from scipy.interpolate import CubicSpline
+
+    h = CubicSpline(frf.freq_hz, frf.h)(f)
     coh = None if frf.coherence is None else np.interp(f, frf.freq_hz, frf.coherence)
     note = f"the FRF was resampled onto a uniform {df:g} Hz grid for LSCF"
     return frf.replaced(f, h, coh), [note]
@@ -295,6 +300,37 @@ def _tracks(per_order: list[np.ndarray], freq_tol: float, damping_tol: float):
                 taken.add(best)
         prev = poles
     return tracks, stable_flags
+
+
+def _merge_fragments(tracks, freq_tol: float, damping_tol: float):
+    """Tracks that are pieces of one pole's: the same frequency and damping within the
+    stability tolerances, at (nearly) disjoint orders. A spurious pole that comes and
+    goes next to a physical one breaks its track where it takes the link; the pieces,
+    each shorter than the presence asked, would lose the mode. Two modes closer than
+    the tolerance show at the same orders, and stay apart."""
+    out = sorted(tracks, key=lambda tr: abs(_representative(tr)))
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(out)):
+            for j in range(i + 1, len(out)):
+                a, b = _representative(out[i]), _representative(out[j])
+                if abs(abs(a) - abs(b)) > freq_tol * abs(a):
+                    break
+                za, zb = -a.real / abs(a), -b.real / abs(b)
+                orders_a = {k for k, _ in out[i]}
+                orders_b = {k for k, _ in out[j]}
+                shared = len(orders_a & orders_b)
+                if (abs(za - zb) <= damping_tol * max(za, 1e-12)
+                        and shared <= 0.2 * min(len(orders_a), len(orders_b))):
+                    keep = {k: p for k, p in out[j]} | {k: p for k, p in out[i]}
+                    out[i] = sorted(keep.items())
+                    del out[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return out
 
 
 def _representative(track) -> complex:
@@ -486,6 +522,7 @@ def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> Modal
                          "band; a modal fit needs at least 8")
     per_order = _lscf(band, settings.max_order)
     tracks, stable = _tracks(per_order, settings.freq_tol, settings.damping_tol)
+    tracks = _merge_fragments(tracks, settings.freq_tol, settings.damping_tol)
     n_orders = len(per_order)
     f_lo, f_hi = float(band.freq_hz[0]), float(band.freq_hz[-1])
 
