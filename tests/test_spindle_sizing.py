@@ -51,3 +51,28 @@ def test_a_disturbance_no_candidate_can_take_is_said():
     assert any("no candidate stays below 80 %" in n for n in s.notes)
     with pytest.raises(InputError, match="max_usage"):
         size_spindle(SpindleAxis.from_file(), _harmonics(), 0.5, max_usage=1.5)
+
+
+@pytest.mark.slow
+def test_the_thesis_stack_sized_for_its_own_campaign_gives_back_its_mass():
+    """The thesis's primary and its largest 200 Hz test (test 3, 7.3 µm), at the
+    containment the cascade reaches there: among the thesis's PST 150 with every
+    amplifier and the mass grid, the lightest mass within 80 % of every limit is 1 kg,
+    the grid's nearest to the prototype's 1.109 kg (0.5 kg needs 163 % of the stroke).
+    The SVR150/3 it was built with is not taken: at 1 kg it needs about nine times its
+    60 mA, the current limit the thesis's benches ran into (§5.2.4)."""
+    from mechacell.scenarios.spindle.campaign import SpindleCampaign
+    from mechacell.scenarios.spindle.machine import linear_containment
+    from mechacell.scenarios.spindle.sizing import size_spindle
+
+    camp = SpindleCampaign()
+    ax = camp.axis
+    test = camp.spec.get_test(3)
+    comps = [(c.freq_hz, ax.force_for_amplitude(c.freq_hz, c.primary_um * 1e-6))
+             for c in test.components]
+    kappa = float(linear_containment(camp, "cascade", [comps[0][0]])[0])
+    sz = size_spindle(ax, comps, kappa, dt=camp.dt, actuators=["pst150-10-40-vs15"])
+    assert sz.chosen is not None and sz.chosen.mass_kg == 1.0
+    assert sz.chosen.amplifier != "svr150-3"
+    svr = {c.mass_kg: c.budget.usage for c in sz.candidates if c.amplifier == "svr150-3"}
+    assert svr[1.0]["current"] > 5 and svr[0.5]["stroke"] > 1
