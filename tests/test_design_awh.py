@@ -74,7 +74,11 @@ def test_design_awh_refuses_bad_input_before_any_work(tmp_path):
     assert r.exit_code == 2 and "no mode along y" in r.output
     r = _run("--rpm", 6000, "--depth-mm", 1, "--out", tmp_path / "c")
     assert r.exit_code == 2 and "--tap-test FILE or --frf FILE" in r.output
-    assert not any((tmp_path / x).exists() for x in "abc")
+    for i, bad in enumerate(("100,0", "nan,0", "1,2,3")):
+        r = _run("--tap-test", TAP, "--band", "20,1500", "--rpm", 6000, "--depth-mm", 1,
+                 "--point", bad, "--out", tmp_path / f"p{i}")
+        assert r.exit_code == 2 and ("radius 54 mm" in r.output or "2 numbers" in r.output)
+    assert not list(tmp_path.iterdir())          # nothing written
 
 
 def test_the_campaign_rules_carry_over_to_the_thesis_holder_unchanged():

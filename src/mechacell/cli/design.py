@@ -142,6 +142,8 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
             sensing: str = typer.Option(None, "--sensing", help="relative (the gap, the "
                                         "thesis's eddy sensors) or absolute (the platform "
                                         "in space); default the device file's"),
+            point_mm: str = typer.Option(None, "--point", help="X,Y of the tool point on "
+                                         "the platform [mm] (default: its centre)"),
             lobe_rpm: str = typer.Option(None, "--lobe-rpm", help="START:STOP:STEP of the "
                                          "lobes (default 0.5-1.5 x --rpm)"),
             method: str = typer.Option("zoa", "--method", help="lobes by zoa or sdm"),
@@ -164,6 +166,7 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
     t0 = time.perf_counter()
     if sensing is not None and sensing not in SENSING:
         raise InputError(f"--sensing must be one of {', '.join(SENSING)}, got {sensing!r}")
+    point = tuple(v * 1e-3 for v in _floats(point_mm, "--point", 2)) if point_mm else (0, 0)
     sources, folder, cut, fits, speeds = _inputs(tap_test, frf, channel, band, modes,
                                                  process_file, rpm, depth_mm, method,
                                                  direction, containment_pct, lobe_rpm, out,
@@ -171,7 +174,8 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
     design = design_awh_on_machine(fits, cut, rpm, depth_mm * 1e-3, direction=direction,
                                    sensing=sensing, lobe_rpm=speeds, method=method,
                                    name=sources[0].stem, keep_device=keep_device,
-                                   target_containment=containment_pct / 100, device=device)
+                                   target_containment=containment_pct / 100, device=device,
+                                   point=point)
     result = _write(design, folder, sources, t0, force)
     _summary(result, design, folder, json_out,
              f"sized: 3 × {{actuator}} + {{amplifier}} (within 80 % of every limit at "

@@ -45,8 +45,10 @@ def _maps(awh, point):
 def _check_point(awh, point):
     p = np.asarray(point, dtype=float)
     if p.shape != (2,) or not np.all(np.isfinite(p)) or np.hypot(*p) > awh.radius:
+        shown = (f"({', '.join(f'{v * 1e3:g}' for v in p.ravel())}) mm" if p.size <= 3
+                 else repr(point))
         raise InputError(f"the tool point must be (x, y) within the platform's radius "
-                         f"{awh.radius * 1e3:.0f} mm, got {point!r}")
+                         f"{awh.radius * 1e3:.0f} mm, got {shown}")
     return p
 
 
