@@ -48,17 +48,16 @@ def main():
     fast = os.environ.get("MECHACELL_EXAMPLES_FAST") == "1"
     speeds = np.linspace(3000, 9000, 13 if fast else 61)
     cut = default_process("spindle-demo")
+    # the record and the band its modes are fitted over
+    source, band = {"awh": ("tap_table.csv", (20.0, 1500.0)),
+                    "spindle": ("tap_spindle.csv", (10.0, 800.0))}[args.device]
+    fit = identify(impact_frf(read_tap_test(HERE / "data" / source)),
+                   IdentifySettings(band_hz=band))
     if args.device == "awh":
-        source = "tap_table.csv"
-        fit = identify(impact_frf(read_tap_test(HERE / "data" / source)),
-                       IdentifySettings(band_hz=(20.0, 1500.0)))
         design = design_awh_on_machine([fit], cut, 6000.0, args.depth_mm * 1e-3,
                                        sensing=args.sensing, lobe_rpm=speeds,
                                        name="tap_table")
     else:
-        source = "tap_spindle.csv"
-        fit = identify(impact_frf(read_tap_test(HERE / "data" / source)),
-                       IdentifySettings(band_hz=(10.0, 800.0)))
         design = design_on_machine([fit], cut, 6000.0, args.depth_mm * 1e-3,
                                    controller=args.controller, lobe_rpm=speeds,
                                    name="tap_spindle")

@@ -18,6 +18,24 @@ app = typer.Typer(help="A device on your machine: tap test or FRF in, the device
 FILES = ("structure.toml", "device.toml", "design.json", "report.html")
 
 
+#: the options both commands share
+_CHANNEL = typer.Option(None, "--channel", help="response channel of the tap test")
+_BAND = typer.Option(None, "--band", help="LO,HI fitted [Hz]")
+_MODES = typer.Option(None, "--modes", help="keep these modes [Hz]")
+_PROCESS = typer.Option(None, "--process", help="process file (TOML; default: the "
+                        "packaged spindle-demo process)")
+_RPM = typer.Option(..., "--rpm", help="spindle speed of the cut [rpm]")
+_DEPTH = typer.Option(..., "--depth-mm", help="axial depth of the cut [mm]")
+_LOBE_RPM = typer.Option(None, "--lobe-rpm", help="START:STOP:STEP of the lobes (default "
+                         "0.5-1.5 x --rpm)")
+_METHOD = typer.Option("zoa", "--method", help="lobes by zoa or sdm")
+_DEVICE = typer.Option(None, "--device", help="device file (default: the thesis "
+                       "prototype's)")
+_OUT = typer.Option(..., "--out", help="folder for structure.toml, device.toml, "
+                    "design.json and report.html (new or empty)")
+_JSON = typer.Option(False, "--json", help="print design.json")
+
+
 def _inputs(tap_test, frf, channel, band, modes, process_file, rpm, depth_mm, method,
             direction, containment_pct, lobe_rpm, out, force):
     """The checked inputs both commands share: sources, output folder, the cut, the
@@ -70,36 +88,28 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
                 frf: list[Path] = typer.Option(None, "--frf", help="FRF file (CSV "
                                                "freq_hz,re,im or UFF 58; one per "
                                                "direction)"),
-                channel: str = typer.Option(None, "--channel", help="response channel of "
-                                            "the tap test"),
-                band: str = typer.Option(None, "--band", help="LO,HI fitted [Hz]"),
-                modes: str = typer.Option(None, "--modes", help="keep these modes [Hz]"),
-                process_file: Path = typer.Option(None, "--process", help="process file "
-                                                  "(TOML; default: the packaged "
-                                                  "spindle-demo process)"),
-                rpm: float = typer.Option(..., "--rpm", help="spindle speed of the cut "
-                                          "[rpm]"),
-                depth_mm: float = typer.Option(..., "--depth-mm", help="axial depth of "
-                                               "the cut [mm]"),
+                channel: str = _CHANNEL,
+                band: str = _BAND,
+                modes: str = _MODES,
+                process_file: Path = _PROCESS,
+                rpm: float = _RPM,
+                depth_mm: float = _DEPTH,
                 controller: str = typer.Option("pd", "--controller", help="pd, p or "
                                                "cascade"),
                 direction: str = typer.Option("x", "--direction", help="the device's axis "
                                               "(x or y)"),
-                lobe_rpm: str = typer.Option(None, "--lobe-rpm", help="START:STOP:STEP of "
-                                             "the lobes (default 0.5-1.5 x --rpm)"),
-                method: str = typer.Option("zoa", "--method", help="lobes by zoa or sdm"),
+                lobe_rpm: str = _LOBE_RPM,
+                method: str = _METHOD,
                 containment_pct: float = typer.Option(50.0, "--containment", help="the "
                                                       "containment the sizing budgets for "
                                                       "[%]"),
                 keep_device: bool = typer.Option(False, "--keep-device", help="keep the "
                                                  "device file's stack, amplifier and mass "
                                                  "(no sizing)"),
-                device: Path = typer.Option(None, "--device", help="device file (default: "
-                                            "the thesis prototype's)"),
-                out: Path = typer.Option(..., "--out", help="folder for structure.toml, "
-                                         "design.json and report.html"),
+                device: Path = _DEVICE,
+                out: Path = _OUT,
                 force: bool = FORCE,
-                json_out: bool = typer.Option(False, "--json", help="print design.json")):
+                json_out: bool = _JSON):
     """The spindle platform on a measured tool point: modal fit, the device with its loop
     redesigned, containment, the budget of the cut, and the lobes absent/passive/active."""
     from ..scenarios.spindle.machine import design_on_machine
@@ -126,16 +136,12 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
                                                  "(CSV/.mat)"),
             frf: list[Path] = typer.Option(None, "--frf", help="FRF file of the base (CSV "
                                            "freq_hz,re,im or UFF 58)"),
-            channel: str = typer.Option(None, "--channel", help="response channel of the "
-                                        "tap test"),
-            band: str = typer.Option(None, "--band", help="LO,HI fitted [Hz]"),
-            modes: str = typer.Option(None, "--modes", help="keep these modes [Hz]"),
-            process_file: Path = typer.Option(None, "--process", help="process file (TOML; "
-                                              "default: the packaged spindle-demo "
-                                              "process)"),
-            rpm: float = typer.Option(..., "--rpm", help="spindle speed of the cut [rpm]"),
-            depth_mm: float = typer.Option(..., "--depth-mm", help="axial depth of the "
-                                           "cut [mm]"),
+            channel: str = _CHANNEL,
+            band: str = _BAND,
+            modes: str = _MODES,
+            process_file: Path = _PROCESS,
+            rpm: float = _RPM,
+            depth_mm: float = _DEPTH,
             direction: str = typer.Option("x", "--direction", help="the measured axis "
                                           "that is the holder's z, the cut's normal (x or "
                                           "y)"),
@@ -144,19 +150,16 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
                                         "in space); default the device file's"),
             point_mm: str = typer.Option(None, "--point", help="X,Y of the tool point on "
                                          "the platform [mm] (default: its centre)"),
-            lobe_rpm: str = typer.Option(None, "--lobe-rpm", help="START:STOP:STEP of the "
-                                         "lobes (default 0.5-1.5 x --rpm)"),
-            method: str = typer.Option("zoa", "--method", help="lobes by zoa or sdm"),
+            lobe_rpm: str = _LOBE_RPM,
+            method: str = _METHOD,
             containment_pct: float = typer.Option(30.0, "--containment", help="the "
                                                   "containment the sizing budgets for [%]"),
             keep_device: bool = typer.Option(False, "--keep-device", help="keep the device "
                                              "file's stacks and amplifier (no sizing)"),
-            device: Path = typer.Option(None, "--device", help="device file (default: the "
-                                        "thesis prototype's)"),
-            out: Path = typer.Option(..., "--out", help="folder for structure.toml, "
-                                     "device.toml, design.json and report.html"),
+            device: Path = _DEVICE,
+            out: Path = _OUT,
             force: bool = FORCE,
-            json_out: bool = typer.Option(False, "--json", help="print design.json")):
+            json_out: bool = _JSON):
     """The workpiece holder on a measured base: modal fit, the stacks and amplifier sized,
     the rejection loop tuned for them, the budget of the cut, and the lobes of the base
     alone, the held holder and the active one."""

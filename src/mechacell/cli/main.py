@@ -10,7 +10,8 @@ from ._common import EXIT_EPILOG
 
 app = typer.Typer(help="mechacell: piezo active vibration control and learned robot inverse "
                        "kinematics for the robotic milling cell.",
-                  no_args_is_help=True, pretty_exceptions_enable=False, epilog=EXIT_EPILOG)
+                  no_args_is_help=True, pretty_exceptions_enable=False, epilog=EXIT_EPILOG,
+                  rich_markup_mode=None)
 app.add_typer(piezo.app, name="piezo")
 app.add_typer(awh.app, name="awh")
 app.add_typer(spindle.app, name="spindle")

@@ -180,38 +180,25 @@ class AWHDesign:
     def as_dict(self) -> dict:
         awh, tu = self.campaign.awh, self.campaign.tuning
         rej = tu.rejection
-        return {
-            "structure": {"name": self.structure.name,
-                          "modes": [{"direction": m.unit.tolist(), "freq_hz": m.freq_hz,
-                                     "damping": m.damping, "mass_kg": m.mass_kg}
-                                    for m in self.structure.modes]},
-            "fits": [f.as_dict() for f in self.fits],
-            "device": {"name": awh.name, "actuator": awh.actuator.name,
-                       "amplifier": awh.amplifier.name, "platform_mass_kg": awh.mass,
-                       "radius_mm": awh.radius * 1e3, "stroke_um": awh.stroke * 1e6,
-                       "sensing": awh.sensing,
-                       "platform_modes_hz": [float(f) for f in
-                                             awh.scaled(base=()).natural_frequencies_hz()],
-                       "base": [{"freq_hz": m.freq_hz, "damping": m.damping,
-                                 "mass_kg": m.mass_kg} for m in awh.base]},
-            "controller": self.controller,
-            "design": {"kp": rej.kp, "ti_s": rej.ti, "td_s": rej.td, "n": rej.n,
-                       "peak_sensitivity": tu.rejection_peak_sensitivity,
-                       "min_containment_pct": 100 * tu.rejection_min_containment,
-                       "low_end_containment_pct": 100 * tu.rejection_low_end_containment,
-                       "lowpass": {"gain": tu.lowpass.gain,
-                                   "cutoff_hz": _finite(tu.lowpass.cutoff_hz)}},
-            "containment": [{"freq_hz": float(f), "containment_pct": float(c)}
-                            for f, c in zip(self.freqs_hz, self.containment, strict=True)],
-            "cut": {"process": self.process.name, "rpm": self.rpm,
-                    "depth_mm": self.depth_m * 1e3, "teeth": self.process.tool.teeth,
-                    "mean_normal_force_n": self.mean_force_n,
-                    "tool_point_mm": [v * 1e3 for v in self.point]},
-            "budget": self.budget.as_dict(),
-            "sizing": None if self.sizing is None else self.sizing.as_dict(),
-            "lobes": self.gain.as_dict(),
-            "notes": list(self.notes),
-        }
+        from ..design_record import design_dict
+
+        device = {"name": awh.name, "actuator": awh.actuator.name,
+                  "amplifier": awh.amplifier.name, "platform_mass_kg": awh.mass,
+                  "radius_mm": awh.radius * 1e3, "stroke_um": awh.stroke * 1e6,
+                  "sensing": awh.sensing,
+                  "platform_modes_hz": [float(f) for f in
+                                        awh.scaled(base=()).natural_frequencies_hz()],
+                  "base": [{"freq_hz": m.freq_hz, "damping": m.damping,
+                            "mass_kg": m.mass_kg} for m in awh.base]}
+        loop = {"kp": rej.kp, "ti_s": rej.ti, "td_s": rej.td, "n": rej.n,
+                "peak_sensitivity": tu.rejection_peak_sensitivity,
+                "min_containment_pct": 100 * tu.rejection_min_containment,
+                "low_end_containment_pct": 100 * tu.rejection_low_end_containment,
+                "lowpass": {"gain": tu.lowpass.gain,
+                            "cutoff_hz": _finite(tu.lowpass.cutoff_hz)}}
+        return design_dict(self, device, loop,
+                           {"mean_normal_force_n": self.mean_force_n,
+                            "tool_point_mm": [v * 1e3 for v in self.point]})
 
     def simulate(self, *, hysteresis: bool = True, creep: bool = True):
         """The designed holder through the campaign's protocol (positioned to half

@@ -121,33 +121,18 @@ class MachineDesign:
         return device_toml(self.campaign.axis, *self.device_ids, comments=comments)
 
     def as_dict(self) -> dict:
+        from ..design_record import design_dict
         from .design import to_dict
 
         ax = self.campaign.axis
-        return {
-            "structure": {"name": self.structure.name,
-                          "modes": [{"direction": m.unit.tolist(), "freq_hz": m.freq_hz,
-                                     "damping": m.damping, "mass_kg": m.mass_kg}
-                                    for m in self.structure.modes]},
-            "fits": [f.as_dict() for f in self.fits],
-            "device": {"name": ax.name, "actuator": ax.actuator.name,
-                       "amplifier": ax.amplifier.name, "absorber_mass_kg": ax.absorber_mass,
-                       "flexure_stiffness_n_per_um": ax.flexure_stiffness / 1e6,
-                       "absorber_resonance_hz": ax.absorber_resonance_hz,
-                       "primary_mass_kg": ax.primary_mass,
-                       "primary_freq_hz": float(np.sqrt(ax.primary_stiffness
-                                                        / ax.primary_mass) / 2 / np.pi)},
-            "controller": self.controller,
-            "design": to_dict(self.campaign.design(self.controller)),
-            "containment": [{"freq_hz": float(f), "containment_pct": float(100 * c)}
-                            for f, c in zip(self.freqs_hz, self.containment, strict=True)],
-            "cut": {"process": self.process.name, "rpm": self.rpm,
-                    "depth_mm": self.depth_m * 1e3, "teeth": self.process.tool.teeth},
-            "budget": self.budget.as_dict(),
-            "sizing": None if self.sizing is None else self.sizing.as_dict(),
-            "lobes": self.gain.as_dict(),
-            "notes": list(self.notes),
-        }
+        device = {"name": ax.name, "actuator": ax.actuator.name,
+                  "amplifier": ax.amplifier.name, "absorber_mass_kg": ax.absorber_mass,
+                  "flexure_stiffness_n_per_um": ax.flexure_stiffness / 1e6,
+                  "absorber_resonance_hz": ax.absorber_resonance_hz,
+                  "primary_mass_kg": ax.primary_mass,
+                  "primary_freq_hz": float(np.sqrt(ax.primary_stiffness
+                                                   / ax.primary_mass) / 2 / np.pi)}
+        return design_dict(self, device, to_dict(self.campaign.design(self.controller)))
 
 
 def design_on_machine(fits, process, rpm: float, depth_m: float, *,
