@@ -240,13 +240,13 @@ def test_the_workpiece_holder_side_is_the_holders_own_response(awh_campaign):
     """The passive structure's y-y compliance at the platform's centre and off it is the
     holder's z response at that point to a unit z force there (its own force model),
     and the feed direction is rigid."""
-    from mechacell.scenarios.awh.chatter import _maps, awh_structures
+    from mechacell.scenarios.awh.chatter import awh_structures, tool_point_maps
 
     awh = awh_campaign.awh
     freqs = np.array([200.0, 1000.0, 1900.0, 4000.0])
     for point in ((0.0, 0.0), (0.02, -0.01)):
         s = awh_structures(awh_campaign, point)["passive"]
-        lines, row = _maps(awh, point)
+        lines, row = tool_point_maps(awh, point)
         oracle = awh.force_response(freqs, lines)[:, 3:6] @ row
         g = s.frf(freqs)
         assert np.allclose(g[:, 1, 1], oracle, rtol=1e-9, atol=0)

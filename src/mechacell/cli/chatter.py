@@ -204,7 +204,7 @@ def _loops(device, controller, structure, direction, current_limit, tuned_hz=Non
     at its platform's centre, on the thesis's rigid base or a measured one; the device
     the thesis's or ``device_file`` (e.g. the one ``mechacell design`` wrote)."""
     if device == "awh":
-        from ..scenarios.awh.campaign import AWHCampaign, design_spec
+        from ..scenarios.awh.campaign import AWHCampaign
         from ..scenarios.awh.chatter import awh_milling_loop
 
         if structure is not None:
@@ -214,10 +214,8 @@ def _loops(device, controller, structure, direction, current_limit, tuned_hz=Non
                                        device=device_file)
         elif device_file is not None:
             from ..devices.awh import AWH
-            from ..scenarios.awh.spec import load_awh_campaign
 
-            awh = AWH.from_file(device_file)
-            camp = AWHCampaign(awh, design_spec(awh, load_awh_campaign()))
+            camp = AWHCampaign.for_device(AWH.from_file(device_file))
         else:
             camp = AWHCampaign()
         return (lambda conf: awh_milling_loop(conf, camp)), camp

@@ -38,7 +38,7 @@ from ..errors import InputError
 from ..io.files import read_text, toml_string
 from ..schema import StrictModel
 from .process import Cutting, Process, Tool
-from .structure import MeasuredFRF, ModalStructure, Mode
+from .structure import AXES, MeasuredFRF, ModalStructure, Mode
 
 __all__ = ["load_structure", "structure_toml", "load_process", "materials", "material",
            "default_process"]
@@ -125,7 +125,7 @@ def load_structure(path: str | Path):
                                       base / data.frf.y if data.frf.y else None, name)
     modes = []
     for m in data.mode:
-        d = {"x": (1.0, 0.0), "y": (0.0, 1.0)}.get(m.direction, m.direction)
+        d = AXES.get(m.direction, m.direction)
         w2 = (2 * 3.141592653589793 * m.freq_hz) ** 2
         mass = m.mass_kg if m.mass_kg is not None else m.stiffness_n_per_m / w2
         modes.append(Mode(tuple(d), m.freq_hz, m.damping, mass))

@@ -186,10 +186,10 @@ class ModalFit:
 
         Only a driving-point fit has modal masses; a mode with a negative or infinite
         one (a cross FRF's) is refused."""
-        from ..machining.structure import Mode
+        from ..machining.structure import AXES, Mode
 
         d = direction or self.frf.direction or "x"
-        vec = {"x": (1.0, 0.0), "y": (0.0, 1.0)}.get(d, d) if isinstance(d, str) else d
+        vec = AXES.get(d, d) if isinstance(d, str) else d
         out = []
         for m in self.modes:
             if not (np.isfinite(m.mass_kg) and m.mass_kg > 0):

@@ -79,7 +79,7 @@ def render_design_report(design, version: str) -> str:
         parts.append(
             "<section><h2>The device on it</h2>"
             + _table(["quantity", "value"], [[html.escape(k), html.escape(v)]
-                                             for k, v in design.device_rows()])
+                                             for k, v in design.device_rows(d["device"])])
             + _figure(plot_containment(design), "linear containment of the designed loop",
                       tmp, "containment") + "</section>")
         if d["sizing"] is not None:

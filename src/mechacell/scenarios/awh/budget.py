@@ -46,11 +46,12 @@ def _zoh(a, b, h):
 
 
 def _loop_states(m, freqs, forces):
-    """State phasors (n, k) and commands (3, k) of the sampled closed loop."""
+    """State phasors (n, k), commands (3, k) and the states with the stacks held
+    (n, k) of the sampled closed loop."""
     n = m.a.shape[0]
     ad, bd = _zoh(m.a, m.b_u, m.h)
     ak, bk, ck, dk = m.controller
-    xs, us = [], []
+    xs, us, held = [], [], []
     for f, amp in zip(freqs, forces, strict=True):
         w = 2 * np.pi * f
         z = np.exp(1j * w * m.h)
@@ -60,15 +61,17 @@ def _loop_states(m, freqs, forces):
         u = np.linalg.solve(np.eye(3) - k @ m.c_y @ gd, k @ m.c_y @ xf)
         xs.append(xf + gd @ u)
         us.append(u)
-    return np.array(xs).T, np.array(us).T
+        held.append(xf)
+    return np.array(xs).T, np.array(us).T, np.array(held).T
 
 
 def _target_states(m, freqs, forces, kappa, lowpass):
-    """State phasors and commands with the stacks asked for a containment ``kappa``
-    (continuous plant; the command through the stacks' low-pass, where there is one)."""
+    """State phasors, commands and the states with the stacks held, the stacks asked
+    for a containment ``kappa`` (continuous plant; the command through the stacks'
+    low-pass, where there is one)."""
     n, nx = m.n_plant, m.a.shape[0]
     a, c_y = m.a[:n, :n], m.c_y[:, :n]
-    xs, us = [], []
+    xs, us, held = [], [], []
     for f, amp, kap in zip(freqs, forces, kappa, strict=True):
         w = 2 * np.pi * f
         res = np.linalg.inv(1j * w * np.eye(n) - a)
@@ -78,11 +81,13 @@ def _target_states(m, freqs, forces, kappa, lowpass):
         x = xf + res @ m.b_v @ v
         if nx > n:                                      # the low-pass's states are v
             x = np.concatenate([x, v])
+            xf = np.concatenate([xf, np.zeros(3)])
+        held.append(xf)
         # the amplifier's output that gives v through the low-pass
         lag = 1 + 1j * w / (2 * np.pi * lowpass.cutoff_hz) if nx > n else 1.0
         xs.append(x)
         us.append(v * lag / lowpass.gain)
-    return np.array(xs).T, np.array(us).T
+    return np.array(xs).T, np.array(us).T, np.array(held).T
 
 
 def awh_budget(campaign, components, *, containment=None, mean_force_n: float = 0.0,
@@ -125,13 +130,12 @@ def awh_budget(campaign, components, *, containment=None, mean_force_n: float = 
     freqs = np.array([STATIC_HZ] + [f for f, _ in comps])
     forces = np.array([float(mean_force_n)] + [a for _, a in comps])
     if containment is None:
-        x, u = _loop_states(m, freqs, forces)
+        x, u, x_held = _loop_states(m, freqs, forces)
     else:
         kappa = np.r_[1.0, np.full(len(comps), float(containment))]  # the integrator's 1
-        x, u = _target_states(m, freqs, forces, kappa, lp)
+        x, u, x_held = _target_states(m, freqs, forces, kappa, lp)
     sensed = np.max(np.abs(m.c_y @ x), axis=0)[1:]
-    held = np.max(np.abs(m.c_y @ _target_states(m, freqs, forces, np.zeros(freqs.size),
-                                                lp)[0]), axis=0)[1:]
+    held = np.max(np.abs(m.c_y @ x_held), axis=0)[1:]
     reached = 1 - sensed / np.where(held > 0, held, 1.0)
     gap, f_pea = np.abs(m.c[:3] @ x), np.abs(m.c[6:9] @ x)
     # a stack's current is its charge's rate (the charges are the plant's first states)

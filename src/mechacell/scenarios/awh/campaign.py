@@ -132,15 +132,21 @@ class AWHCampaign:
         self.creep = creep
 
     @classmethod
+    def for_device(cls, awh: AWH, spec: CampaignSpec | None = None) -> AWHCampaign:
+        """The campaign (``spec``, default the packaged file) on another holder, its
+        rules carried over to that holder's stack and amplifier (:func:`design_spec`)."""
+        return cls(awh, design_spec(awh, spec or load_awh_campaign()))
+
+    @classmethod
     def on_base(cls, structure, direction: str = "x", *, device=None,
                 sensing: str | None = None) -> AWHCampaign:
         """The campaign with the holder (the campaign's, or the device file ``device``)
         on a measured base (:meth:`AWH.on_base`), its rules carried over to the device
-        (:func:`design_spec`); the loops are tuned for it."""
+        (:meth:`for_device`); the loops are tuned for it."""
         spec = load_awh_campaign()
         awh = AWH.from_file(device or spec.device).on_base(structure, direction,
                                                            sensing=sensing)
-        return cls(awh, design_spec(awh, spec))
+        return cls.for_device(awh, spec)
 
     @property
     def tuning(self) -> Tuning:

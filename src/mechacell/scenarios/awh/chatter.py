@@ -30,26 +30,22 @@ from ...errors import InputError
 from ...machining.structure import SampledStructure, StateSpaceStructure
 
 __all__ = ["awh_structures", "awh_milling_loop", "loop_matrices", "LoopMatrices",
-           "AWH_CONFIGURATIONS"]
+           "tool_point_maps", "AWH_CONFIGURATIONS"]
 
 AWH_CONFIGURATIONS = ("passive", "active")
 
 
-def _maps(awh, point):
-    """The line forces per unit z force at ``point``, and the row giving z there."""
-    px, py = (float(v) for v in point)
-    row = np.array([1.0, py, -px])
-    return np.linalg.solve(awh.t.T, row), row
-
-
-def _check_point(awh, point):
+def tool_point_maps(awh, point):
+    """The line forces per unit z force at the tool ``point`` (x, y) [m], and the row
+    giving the platform's z there; a point off the platform is refused."""
     p = np.asarray(point, dtype=float)
     if p.shape != (2,) or not np.all(np.isfinite(p)) or np.hypot(*p) > awh.radius:
         shown = (f"({', '.join(f'{v * 1e3:g}' for v in p.ravel())}) mm" if p.size <= 3
                  else repr(point))
         raise InputError(f"the tool point must be (x, y) within the platform's radius "
                          f"{awh.radius * 1e3:.0f} mm, got {shown}")
-    return p
+    row = np.array([1.0, p[1], -p[0]])
+    return np.linalg.solve(awh.t.T, row), row
 
 
 @dataclass(frozen=True)
@@ -94,7 +90,7 @@ def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True
 
     camp = campaign or AWHCampaign()
     awh = camp.awh
-    lines, row = _maps(awh, _check_point(awh, point))
+    lines, row = tool_point_maps(awh, point)
     plant = awh.plant(hysteresis=False, creep=False).with_sensor_states()
     sys = control.ss(plant.system)
     a, b, c = np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C)
@@ -177,7 +173,7 @@ def awh_milling_loop(configuration: str = "active", campaign=None, point=(0.0, 0
                          f"the workpiece holder, got {configuration!r}")
     camp = campaign or AWHCampaign()
     awh, p = camp.awh, camp.spec.protocol
-    lines, row = _maps(awh, _check_point(awh, point))
+    lines, row = tool_point_maps(awh, point)
     plant = awh.plant(hysteresis=hysteresis, creep=creep)
     ny = plant.system.noutputs
     f_map = np.zeros((plant.n_disturbances, 2))

@@ -31,7 +31,7 @@ from ...devices.awh import AWH
 from ...errors import DesignError, InputError
 from ..spindle.sizing import Candidate, Sizing
 from .budget import awh_budget
-from .campaign import AWHCampaign, design_spec
+from .campaign import AWHCampaign
 from .spec import CampaignSpec
 
 __all__ = ["AWHDesign", "design_awh_on_machine", "size_awh", "candidate_awh"]
@@ -85,7 +85,7 @@ def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
     acts = sorted(actuators or cat["actuator"],
                   key=lambda a: load_actuator(a).datasheet_blocking_force
                   or load_actuator(a).blocked_force)
-    notes, cands = [], []
+    notes, cands, camps = [], [], {}
     for a in acts:
         fitted = False
         for p in amplifiers or cat["amplifier"]:
@@ -94,8 +94,8 @@ def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
             except InputError:
                 continue
             fitted = True
-            camp = AWHCampaign(dev, design_spec(dev, spec))
-            b = awh_budget(camp, components, containment=containment,
+            camps[a, p] = AWHCampaign.for_device(dev, spec)
+            b = awh_budget(camps[a, p], components, containment=containment,
                            mean_force_n=mean_force_n, point=point)
             cands.append(Candidate(a, p, dev.mass, b))
         if not fitted:
@@ -111,10 +111,10 @@ def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
     for c in ok:
         if c.actuator in failed:
             continue
-        dev = candidate_awh(awh, c.actuator, c.amplifier)
+        camp = camps[c.actuator, c.amplifier]
+        dev = camp.awh
         try:
-            reached = AWHCampaign(dev, design_spec(dev, spec)).tuning \
-                .rejection_min_containment
+            reached = camp.tuning.rejection_min_containment
         except DesignError as e:
             reached, why = -math.inf, str(e)
         else:
@@ -163,10 +163,10 @@ class AWHDesign:
     contained = "sensed lines' motion (z pattern)"
     structure_role = "its base: structure.toml, the modes along the holder's z"
 
-    def device_rows(self) -> list[tuple[str, str]]:
-        """The device's table on the page: quantity and value."""
+    def device_rows(self, d: dict) -> list[tuple[str, str]]:
+        """The device's table on the page, quantity and value, from ``as_dict()``'s
+        ``device``."""
         awh = self.campaign.awh
-        d = self.as_dict()["device"]
         return [("device", awh.name),
                 ("stacks / amplifier", f"3 × {awh.actuator.name} / {awh.amplifier.name}"),
                 ("platform", f"{awh.mass:.4g} kg, radius {awh.radius * 1e3:.4g} mm"),
@@ -178,9 +178,10 @@ class AWHDesign:
                 ("controller", self.controller)]
 
     def as_dict(self) -> dict:
+        from ..design_record import design_dict
+
         awh, tu = self.campaign.awh, self.campaign.tuning
         rej = tu.rejection
-        from ..design_record import design_dict
 
         device = {"name": awh.name, "actuator": awh.actuator.name,
                   "amplifier": awh.amplifier.name, "platform_mass_kg": awh.mass,
@@ -213,10 +214,10 @@ class AWHDesign:
         """
         from ...sim.disturbances import Constant, Mix, RampIn, Sines
         from ...sim.engine import simulate
-        from .chatter import loop_matrices
+        from .chatter import tool_point_maps
 
         camp, p = self.campaign, self.campaign.spec.protocol
-        lines = loop_matrices(camp, self.point, controller=False).lines
+        lines, _ = tool_point_maps(camp.awh, self.point)
         env = RampIn(p.disturbance_start_s, p.disturbance_rise_s, p.disturbance_stop_s)
         force = (Sines(tuple(x.freq_hz for x in self.budget.lines),
                        tuple(x.force_n for x in self.budget.lines))
@@ -302,6 +303,7 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
     -------
     AWHDesign
     """
+    from ...devices.awh.params import load_awh_spec
     from ...machining.gain import device_gain
     from ...machining.process import static_force_harmonics
     from ...modal import structure_from_fits
@@ -313,8 +315,6 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
     spec0 = load_awh_campaign()
     dev = AWH.from_file(device or spec0.device).on_base(structure, direction,
                                                         sensing=sensing)
-    from ...devices.awh.params import load_awh_spec
-
     file_spec = load_awh_spec(device or spec0.device)
     ids = (file_spec.actuator, file_spec.amplifier)
     mean, comps = static_force_harmonics(process, rpm, depth_m, harmonics)
@@ -333,7 +333,7 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
             ids = (c.actuator, c.amplifier)
         else:
             notes.append("no catalogue candidate fits: the device file's is kept")
-    camp = AWHCampaign(dev, design_spec(dev, spec0))
+    camp = AWHCampaign.for_device(dev, spec0)
     try:
         _ = camp.tuning          # tuned here, so that a failure names the device
     except DesignError as e:

@@ -92,16 +92,11 @@ def _pattern_plant(awh: AWH, dof: str):
     # a subspace A leaves invariant: the other patterns' states are dropped, so that the
     # loop's polynomial stays of the stage's order and its roots accurate
     n = 3 + len(awh.base)
-    nq = a.shape[0] - 2 * n
-    cols = []
-    for block, vec in ((0, w), (nq, None), (nq + n, None)):
-        if vec is not None and nq:
-            cols.append(np.r_[np.zeros(block), vec, np.zeros(a.shape[0] - block - 3)])
-        elif vec is None:
-            for k in [DOFS.index(dof)] + (list(range(3, n)) if dof == "z" else []):
-                e = np.zeros(a.shape[0])
-                e[block + k] = 1.0
-                cols.append(e)
+    nq = a.shape[0] - 2 * n                       # states: charges, positions, velocities
+    coords = [DOFS.index(dof)] + (list(range(3, n)) if dof == "z" else [])
+    eye = np.eye(a.shape[0])
+    cols = ([np.r_[w, np.zeros(a.shape[0] - 3)]] if nq else []) + [
+        eye[start + k] for start in (nq, nq + n) for k in coords]
     p = np.column_stack(cols)
     ar = p.T @ a @ p
     if np.linalg.norm(a @ p - p @ ar) > 1e-9 * np.linalg.norm(a):

@@ -103,9 +103,9 @@ class MachineDesign:
     structure_role = ("its primary is the first mode; all modes: structure.toml, with "
                       "--structure")
 
-    def device_rows(self) -> list[tuple[str, str]]:
-        """The device's table on the page: quantity and value."""
-        dev = self.as_dict()["device"]
+    def device_rows(self, dev: dict) -> list[tuple[str, str]]:
+        """The device's table on the page, quantity and value, from ``as_dict()``'s
+        ``device``."""
         return [("device", dev["name"]),
                 ("stack / amplifier", f"{dev['actuator']} / {dev['amplifier']}"),
                 ("moving mass", f"{dev['absorber_mass_kg']:.4g} kg"),
