@@ -78,6 +78,26 @@ def test_the_lm_jacobian_is_the_networks_derivative():
         np.testing.assert_allclose(jac, fd, atol=1e-8)
 
 
+def test_lm_stops_at_the_goal_and_not_before():
+    """A smooth target a small net fits well: with a goal LM stops at the first iteration
+    whose validation MSE is at or below it; without one it runs on to a lower error."""
+    from mechacell.ik.training import goal_mse, train_network
+
+    rng = np.random.default_rng(1)
+    x = rng.uniform(-1, 1, (600, 2))
+    y = np.sin(1.5 * x[:, :1]) * np.cos(x[:, 1:])
+    cfg = TrainConfig(epochs=200, seed=0)
+    goal = goal_mse(TrainConfig(goal=1e-3), 1.0)
+    assert goal == pytest.approx(1e-6)
+    _, capped = train_network([8], x[:400], y[:400], x[400:], y[400:], cfg, goal=goal)
+    _, free = train_network([8], x[:400], y[:400], x[400:], y[400:], cfg)
+    assert capped[-1] <= goal < min(capped[:-1])
+    assert len(capped) < len(free) and min(free) < capped[-1]
+    # the goal in joint units is met on every output's range: half ranges 2 and 0.5
+    assert goal_mse(TrainConfig(goal=1e-3), [2.0, 0.5]) == pytest.approx(
+        0.5 * ((1e-3 / 2) ** 2 + (1e-3 / 0.5) ** 2))
+
+
 def test_sequential_learns_and_chains(seq_model, data, robot):
     x, q = data.part("test")
     m = joint_metrics(seq_model.predict(x), q)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .training import TrainConfig, train_network
+from .training import TrainConfig, goal_mse, train_network
 
 __all__ = ["Scaler", "TrainConfig", "SequentialIK", "GlobalIK", "parse_layers", "joint_order",
            "outside_span"]
@@ -134,9 +134,11 @@ class SequentialIK(_PoseWorkspace):
         for step, j in enumerate(self.chain_):
             inp_tr = np.column_stack([xs_tr] + prev_tr)
             inp_va = np.column_stack([xs_va] + prev_va)
+            half = 0.5 * (self.q_scaler_.hi[j] - self.q_scaler_.lo[j])
             net, hist = train_network(self.layers[j], inp_tr, qs_tr[:, [j]], inp_va,
                                       qs_va[:, [j]], self.config, seed_offset=step,
-                                      report=_for_network(progress, step))
+                                      report=_for_network(progress, step),
+                                      goal=goal_mse(self.config, half))
             self.nets_[j] = net
             self.history_[j] = hist
             if self.teacher == "true":
@@ -179,7 +181,8 @@ class GlobalIK(_PoseWorkspace):
         self.net_, self.history_ = train_network(
             self.layers, self.x_scaler_.forward(x_tr), self.q_scaler_.forward(q_tr),
             self.x_scaler_.forward(x_va), self.q_scaler_.forward(q_va), self.config,
-            report=_for_network(progress, 0))
+            report=_for_network(progress, 0),
+            goal=goal_mse(self.config, 0.5 * (self.q_scaler_.hi - self.q_scaler_.lo)))
         return self
 
     def predict(self, x) -> np.ndarray:

@@ -14,7 +14,13 @@ is a Cholesky factor and ``J`` is written in place: the default training (10,000
 1000 iterations) took 274 s against 412 s before, one sitting on 2 cores, at test RMSE
 1.8e-5 against 1.4e-5 rad (rounding sends LM on another path; one seed). Forming
 ``J^T J`` in float32 halves it again (207 s, 1.8e-5 rad on that seed); not adopted: one
-seed is too little evidence that single precision keeps LM's 1e-5 rad elsewhere.
+seed is too little evidence that single precision keeps LM's 1e-5 rad elsewhere; it did
+not: in session 17 J2's validation MSE after 1000 iterations came out 5.5× higher.
+
+A network stops at :attr:`TrainConfig.goal` (validation RMSE in joint units): the default
+IRB140 training went from 572 s to 161 s with it, J1 and J2 stopping at 130 and 400
+iterations instead of 1000, at a test RMSE of 2.4e-5 against 2.1e-5 rad (the J3 network's
+error, which moves as much between runs; ``docs/learned-ik.md``).
 """
 
 from __future__ import annotations
@@ -24,7 +30,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["TrainConfig", "MLPWeights", "train_network"]
+__all__ = ["TrainConfig", "MLPWeights", "train_network", "goal_mse", "GOAL"]
+
+#: the default :attr:`TrainConfig.goal` [rad]: below what the IRB140's default J3 network
+#: reaches (2-4e-5 rad, the part of the chain that sets its test error), so the networks
+#: before it stop where more precision no longer shows in the chain's error
+GOAL = 1e-5
 
 
 @dataclass
@@ -38,6 +49,8 @@ class TrainConfig:
     adam_lr: float = 3e-3
     patience: int = 50            # iterations without validation improvement
     seed: int = 0
+    #: a network's validation RMSE [rad, or m for a sliding joint] at which LM stops
+    goal: float = GOAL
 
 
 @dataclass
@@ -144,7 +157,7 @@ def _damped_step(a, diag, mu, g):
     return solve_triangular(low.T, y, lower=False, check_finite=False)
 
 
-def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report):
+def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report, goal=0.0):
     n_out = y_tr.shape[1]
     n = x_tr.shape[0]
     w = net.flat()
@@ -183,7 +196,7 @@ def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report):
         report(it + 1, v)
         if v < best[0] * (1 - 1e-9):
             best = (v, w.copy(), it)
-        if not improved or it - best[2] > cfg.patience:
+        if not improved or it - best[2] > cfg.patience or v <= goal:
             break
     return net.with_flat(best[1]), history
 
@@ -241,10 +254,18 @@ def _silent(iteration, val_mse):
     pass
 
 
+def goal_mse(cfg: TrainConfig, half_ranges) -> float:
+    """:attr:`TrainConfig.goal` as the scaled validation MSE of a network whose outputs
+    span ``half_ranges`` (the scaler's half ranges of its joints)."""
+    half = np.atleast_1d(np.asarray(half_ranges, dtype=float))
+    return float(np.mean((cfg.goal / half) ** 2))
+
+
 def train_network(hidden, x_tr, y_tr, x_va, y_va, cfg: TrainConfig, seed_offset: int = 0,
-                  report=None):
+                  report=None, goal: float = 0.0):
     """Train one MLP on scaled arrays; returns ``(weights, validation history)`` with the
-    best-validation weights. ``report(iteration, validation_mse)`` is called as it goes."""
+    best-validation weights. ``report(iteration, validation_mse)`` is called as it goes;
+    LM stops once the validation MSE is at or below ``goal`` (scaled, :func:`goal_mse`)."""
     report = report or _silent
     rng = np.random.default_rng(cfg.seed + 1000 * seed_offset)
     sizes = [x_tr.shape[1], *hidden, y_tr.shape[1]]
@@ -253,7 +274,7 @@ def train_network(hidden, x_tr, y_tr, x_va, y_va, cfg: TrainConfig, seed_offset:
     if method == "auto":
         method = "lm" if net.n_params <= cfg.lm_max_params else "lbfgs"
     if method == "lm":
-        return _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report)
+        return _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report, goal)
     if method == "lbfgs":
         return _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg, report)
     raise ValueError(f"unknown training method {method!r}")

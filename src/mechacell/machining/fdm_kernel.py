@@ -14,9 +14,11 @@ the first step after a tooth enters or leaves:
 with ``Φ = e^{AΔt}`` and ``W`` the integrals of ``e^{A(Δt-σ)}`` against the Lagrange
 basis (:func:`mechacell.machining.stability._step_weights`); ``q_{i+1}`` holds
 ``s_{i+1}``, so each step solves ``(I - a W+ B̃_{i+1} C) s_{i+1} = ...``.
-Only the displacement history (2 per step) is kept, not the whole state: the discrete map
-has ``n + 2 d_max`` states instead of ``n (d_max + 1)`` (a 20-state device with 40 steps:
-100 instead of 820).
+Only the displacement history is kept, not the whole state, and only in the directions
+the structure moves (``p`` = 2, or 1 for a structure flexible along one direction, such
+as the 1-DOF benchmark): the discrete map has ``n + p (d_max + 1)`` states instead of
+``n (d_max + 1)`` (a 20-state device with 40 steps: 102 instead of 820). The eigenvalues
+are most of the cost and grow as the cube of that size.
 """
 
 from __future__ import annotations
@@ -36,48 +38,48 @@ def monodromy(phi, wp, w0, wm, bp, bl, br, c, delays, a):
     phi : (S, n, n) each step's ``Φ`` (steps may differ in length).
     wp, w0, wm : (S, n, n) each step's weights of the forcing at its right node, its left
         node and the node before (zero for a step that interpolates linearly).
-    bp, bl, br : (terms, S, n, 2) ``B̃_j`` at the node before, the left and the right node
+    bp, bl, br : (terms, S, n, p) ``B̃_j`` at the node before, the left and the right node
         of each step, one-sided (a tooth entering or leaving at a node is exact).
-    c : (2, n) displacement output.
+    c : (p, n) displacement output (p = 1 or 2 directions).
     delays : (terms,) int, each ≥ 2 steps.
     a : axial depth of cut [m].
 
     Returns
     -------
-    (n + 2 (d_max + 1),) square: the monodromy matrix on ``[s, r_{-1}, .., r_{-d_max-1}]``.
+    (n + p (d_max + 1),) square: the monodromy matrix on ``[s, r_{-1}, .., r_{-d_max-1}]``.
     """
-    n = c.shape[1]
+    p, n = c.shape
     terms, steps = bl.shape[0], bl.shape[1]
     dmax = 0
     for j in range(terms):
         dmax = max(dmax, delays[j])
     hist = dmax + 1
-    size = n + 2 * hist
+    size = n + p * hist
     psi = np.eye(size)
     eye = np.eye(n)
     for i in range(steps):
-        b_m = np.zeros((n, 2))
-        b_0 = np.zeros((n, 2))
-        b_p = np.zeros((n, 2))
+        b_m = np.zeros((n, p))
+        b_0 = np.zeros((n, p))
+        b_p = np.zeros((n, p))
         for j in range(terms):
             b_m += bp[j, i]
             b_0 += bl[j, i]
             b_p += br[j, i]
         lhs = eye - a * (wp[i] @ b_p @ c)
         top = (phi[i] + a * (w0[i] @ b_0 @ c)) @ psi[:n]
-        top += a * (wm[i] @ b_m) @ psi[n:n + 2]                 # C s_{i-1} = r_{i-1}
+        top += a * (wm[i] @ b_m) @ psi[n:n + p]                 # C s_{i-1} = r_{i-1}
         for j in range(terms):
             d = delays[j]
-            nxt = n + 2 * (d - 2)          # rows of r_{i+1-d}
-            cur = n + 2 * (d - 1)          # rows of r_{i-d}
-            prv = n + 2 * d                # rows of r_{i-1-d}
-            top -= a * (wp[i] @ br[j, i]) @ psi[nxt:nxt + 2]
-            top -= a * (w0[i] @ bl[j, i]) @ psi[cur:cur + 2]
-            top -= a * (wm[i] @ bp[j, i]) @ psi[prv:prv + 2]
+            nxt = n + p * (d - 2)          # rows of r_{i+1-d}
+            cur = n + p * (d - 1)          # rows of r_{i-d}
+            prv = n + p * d                # rows of r_{i-1-d}
+            top -= a * (wp[i] @ br[j, i]) @ psi[nxt:nxt + p]
+            top -= a * (w0[i] @ bl[j, i]) @ psi[cur:cur + p]
+            top -= a * (wm[i] @ bp[j, i]) @ psi[prv:prv + p]
         r_now = c @ psi[:n]
         for k in range(hist - 1, 0, -1):   # r_{i-k} becomes r_{(i+1)-(k+1)}
-            psi[n + 2 * k:n + 2 * k + 2] = psi[n + 2 * (k - 1):n + 2 * k]
-        psi[n:n + 2] = r_now
+            psi[n + p * k:n + p * k + p] = psi[n + p * (k - 1):n + p * k]
+        psi[n:n + p] = r_now
         psi[:n] = np.linalg.solve(lhs, top)
     return psi
 

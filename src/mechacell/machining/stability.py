@@ -33,9 +33,13 @@ __all__ = ["Lobes", "lobes", "zoa_lobes", "sdm_lobes", "rpm_grid", "spectral_rad
            "zoa_floor"]
 
 #: the discretization's least steps over the cutting part of a period, and its steps per
-#: chatter cycle (tests/test_machining_stability.py measures the convergence)
+#: chatter cycle (tests/test_machining.py measures the convergence)
 DEFAULT_STEPS = 20
 DEFAULT_STEPS_PER_CYCLE = 20.0
+#: each speed's root search first tries the previous speed's border ×/÷ this: the border
+#: is continuous in speed (where two lobes cross they share a depth), so about 6 spectral
+#: radii a speed instead of 14 for a scan up from a quarter of the ZOA's floor
+NEAR = 1.03
 
 
 @dataclass
@@ -141,22 +145,32 @@ def _zoa_branches(structure, process: Process):
 
 def _follow_branches(lam: np.ndarray) -> np.ndarray:
     """``lam`` (n_freq, n) with each row's eigenvalues reordered to be nearest the
-    previous row's (over every permutation: n is the structure's 2 directions)."""
+    previous row's (over every permutation: n is the structure's 2 directions).
+
+    Matching row k to the reordered row k - 1 is matching it to the raw row k - 1 and
+    then applying row k - 1's order, so each raw match is found for all rows at once and
+    only the orders (small integers) are composed row after row."""
     from itertools import permutations
 
-    out = lam.copy()
-    perms = [list(p) for p in permutations(range(lam.shape[1]))]
+    perms = np.array(list(permutations(range(lam.shape[1]))))
+    if lam.shape[0] < 2 or len(perms) == 1:
+        return lam.copy()
+    cost = np.stack([np.sum(np.abs(lam[1:, p] - lam[:-1]), axis=1) for p in perms])
+    match = perms[np.argmin(cost, axis=0)]            # (n_freq - 1, n)
+    order = np.empty((lam.shape[0], lam.shape[1]), dtype=np.intp)
+    order[0] = np.arange(lam.shape[1])
     for k in range(1, lam.shape[0]):
-        prev, row = out[k - 1], lam[k]
-        cost = [np.sum(np.abs(row[p] - prev)) for p in perms]
-        out[k] = row[perms[int(np.argmin(cost))]]
-    return out
+        order[k] = match[k - 1][order[k - 1]]
+    return np.take_along_axis(lam, order, axis=1)
 
 
 def zoa_floor(structure, process: Process) -> tuple[float, float]:
     """The ZOA's lowest border over all speeds, ``min -1 / (2 Re λ)`` [m], and the
-    frequency [Hz] it chatters at there."""
-    depth, hz = _floor(*_zoa_branches(structure, process))
+    frequency [Hz] it chatters at there (the least real part over every eigenvalue: the
+    branches' order does not matter here, so they are not followed)."""
+    f = _freq_grid(structure)
+    depth, hz = _floor(f, np.linalg.eigvals(structure.frf(f)
+                                            @ mean_directional_matrix(process)))
     return depth, hz if math.isfinite(depth) else float(structure.natural_freqs_hz.max())
 
 
@@ -386,13 +400,25 @@ def _period(structure, process: Process, rpm: float, steps: int):
         quad = list(np.all(same, axis=0) & even)
         dts = list(lengths / omega)
 
+    moving = _moving_directions(c_mat)
+
     def tilde(hs):
-        return np.ascontiguousarray(np.stack([-(b_mat @ h) for h in hs]))
+        return np.ascontiguousarray(np.stack([-(b_mat @ h @ moving) for h in hs]))
 
     phi, wp, w0, wm = _step_set(a_mat, dts, quad)
     return (phi, wp, w0, wm, tilde(hp_), tilde(hl_), tilde(hr_),
-            np.ascontiguousarray(c_mat, dtype=float), np.asarray(delays, dtype=np.int64),
-            period, period / len(dts))
+            np.ascontiguousarray(moving.T @ c_mat, dtype=float),
+            np.asarray(delays, dtype=np.int64), period, period / len(dts))
+
+
+def _moving_directions(c_mat) -> np.ndarray:
+    """(2, p) orthonormal directions in which the tool point can move (the range of C):
+    the delayed displacement is kept along these only, so a structure flexible along one
+    direction carries one history per step, not two (the discrete map's eigenvalues, most
+    of the cost, on about half the size; the dropped ones are exact zeros)."""
+    u, sv, _ = np.linalg.svd(np.asarray(c_mat, dtype=float), full_matrices=False)
+    keep = sv > 1e-12 * max(float(sv.max(initial=0.0)), np.finfo(float).tiny)
+    return np.ascontiguousarray(u[:, keep])
 
 
 def _period_sampled(structure, process: Process, rpm: float, steps: int, per_cycle: float,
@@ -416,16 +442,17 @@ def _period_sampled(structure, process: Process, rpm: float, steps: int, per_cyc
     hl = directional_matrix(process, omega * h * t + eps)
     hr = directional_matrix(process, omega * h * (t + 1) - eps)
     b = structure.b_full
+    moving = _moving_directions(structure.c_full)
 
     def tilde(hs):
-        return np.ascontiguousarray((-(b @ hs))[None])
+        return np.ascontiguousarray((-(b @ hs @ moving))[None])
 
     phi = np.ascontiguousarray(np.stack([phis[i % k] for i in range(total)]))
     wp = np.ascontiguousarray(np.broadcast_to(m1, (total, *m1.shape)))
     w0 = np.ascontiguousarray(np.broadcast_to(m0 - m1, (total, *m0.shape)))
     wm = np.zeros_like(wp)
     return (phi, wp, w0, wm, tilde(np.zeros_like(hl)), tilde(hl), tilde(hr),
-            np.ascontiguousarray(structure.c_full), np.asarray([total], dtype=np.int64),
+            np.ascontiguousarray(moving.T @ structure.c_full), np.asarray([total], dtype=np.int64),
             tau, h)
 
 
@@ -489,6 +516,15 @@ def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
     Returns
     -------
     Lobes
+
+    Notes
+    -----
+    The first speed, and any after one stable up to ``max_depth_m``, scan up from a
+    quarter of the ZOA's floor by ×1.3 to the first unstable depth; every other speed
+    starts at the previous speed's border (:data:`NEAR`) and walks down or up by ×1.3
+    from there. So an island of instability that opens below the border between two
+    speeds of the grid (the border then jumps down) is found only where it reaches the
+    previous border's depth; the scan up has the like blind spot between its ×1.3 steps.
     """
     if int(steps) != steps or steps < 4:
         raise InputError(f"the discretization needs at least 4 steps per period, got "
@@ -506,6 +542,7 @@ def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
     start = 0.25 * floor if math.isfinite(floor) else 1e-6
     depth = np.full(rpm.shape, np.nan)
     kinds, hz = [], np.full(rpm.shape, np.nan)
+    guess = None
     for i, r in enumerate(rpm):
         if sampled:
             mats = _period_sampled(structure, process, float(r), steps, steps_per_cycle,
@@ -518,11 +555,17 @@ def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
         def excess(a, mats=mats):
             return spectral_radius(*mats[:-2], a) - 1.0
 
-        lo, hi = _bracket(excess, start, max_depth_m)
+        if guess is None:
+            lo, hi = _bracket(excess, start, max_depth_m)
+        else:             # near the previous speed's border, first ±NEAR around it
+            lo, hi = _bracket(excess, guess / NEAR, max_depth_m, first=NEAR * NEAR,
+                              down=1.3)
         if hi is None:
             kinds.append("none")
+            guess = None
             continue
         a_crit = brentq(excess, lo, hi, rtol=rtol) if lo < hi else hi
+        guess = a_crit
         depth[i] = a_crit
         kind, freq = _classify(structure, monodromy(*mats[:-2], a_crit * (1 + 2 * rtol)),
                                period)
@@ -532,21 +575,25 @@ def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
                  notes, floor)
 
 
-def _bracket(excess, start: float, cap: float, growth: float = 1.3):
-    """(stable depth, unstable depth) around the lowest crossing, or (.., None)."""
+def _bracket(excess, start: float, cap: float, growth: float = 1.3,
+             first: float | None = None, down: float = 4.0):
+    """(stable depth, unstable depth) around the lowest crossing at or above a stable
+    ``start`` (walking down by ``down`` from an unstable one), or (.., None) below
+    ``cap``; the first step up is ``first`` (default ``growth``)."""
     a = min(start, cap)
     if excess(a) >= 0:          # unstable already: walk down to a stable depth
         while True:
-            hi, a = a, a / 4.0
+            hi, a = a, a / down
             if a < 1e-12:       # a damped structure is stable at zero depth
                 raise InputError("the structure is unstable without cutting")
             if excess(a) < 0:
                 return a, hi
+    step = first or growth
     while a < cap:
-        nxt = min(a * growth, cap)
+        nxt = min(a * step, cap)
         if excess(nxt) >= 0:
             return a, nxt
-        a = nxt
+        a, step = nxt, growth
     return a, None
 
 
