@@ -12,7 +12,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from ..errors import InputError, require_int
+from ..errors import InputError, require_int, require_positive
 from ._common import console, friendly_errors, print_json
 
 app = typer.Typer(help="Learned inverse kinematics.", no_args_is_help=True)
@@ -60,6 +60,9 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
               n: int = typer.Option(10_000, help="data set size"),
               seed: int = typer.Option(0, help="seed of data, split and initial weights"),
               epochs: int = typer.Option(1000, help="training iterations per network"),
+              goal: float = typer.Option(None, help="stop a network once its validation "
+                                         "RMSE is at or below this [rad; m for a sliding "
+                                         "joint]; 0 runs every iteration (default 1e-5)"),
               teacher: str = typer.Option("predicted", help="earlier joints as inputs in "
                                           "training: predicted | true"),
               search: str = typer.Option(None, help="'ga': search the layers first"),
@@ -100,6 +103,9 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
 
     require_int("--epochs", epochs, low=1)
     require_int("--seed", seed, low=0)
+    config = {"epochs": epochs, "seed": seed}
+    if goal is not None:
+        config["goal"] = require_positive("--goal", goal, allow_zero=True)
     if search is not None and search != "ga":
         raise InputError(f"--search takes 'ga', got {search!r}")
     rb = load_robot(robot)
@@ -110,7 +116,7 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     if branch is not None and scheme != "wrist":
         raise InputError(f"--branch is for the wrist scheme, not {scheme}")
     out = new_file(out, ".npz")   # before the work; its folder also holds the journal
-    model = build_model(scheme, len(rb.learn), layers, TrainConfig(epochs=epochs, seed=seed),
+    model = build_model(scheme, len(rb.learn), layers, TrainConfig(**config),
                         teacher=teacher, robot=rb, branch=branch or "wrist+")
     if scheme == "wrist":
         rb = model.robot
@@ -133,13 +139,13 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
                 grace_s=grace_period, study_prefix=prefix)
         layers = search_report.layers
         if wrist:
-            model = build_model("wrist", 6, layers, TrainConfig(epochs=epochs, seed=seed),
+            model = build_model("wrist", 6, layers, TrainConfig(**config),
                                 teacher=teacher, robot=model.robot, branch=model.branch,
                                 arm_order=search_report.scheme.split("-")[1])
         else:
             scheme = search_report.scheme
             model = build_model(scheme, len(rb.learn), layers,
-                                TrainConfig(epochs=epochs, seed=seed), teacher=teacher)
+                                TrainConfig(**config), teacher=teacher)
     _fit(model, ds, epochs, quiet=json_out)
     metrics = evaluate_model(model, rb, ds)
     save_model(model, out, robot_toml=read_robot_text(robot)[0], robot_sha256=rb.source_hash,
