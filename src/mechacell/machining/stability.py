@@ -134,12 +134,17 @@ def _freq_grid(structure, n: int = 4000) -> np.ndarray:
     return f[(f > 0) & (f < top)]
 
 
-def _zoa_branches(structure, process: Process):
-    """The frequency grid and the eigenvalues of ``G H0`` on it, each column one branch
-    followed by continuity: ``eigvals`` returns them in no fixed order, and a crossing
-    looked for between two different eigenvalues is a false border."""
+def _zoa_eigenvalues(structure, process: Process):
+    """The frequency grid and the eigenvalues of ``G H0`` on it, in ``eigvals``' order."""
     f = _freq_grid(structure)
-    lam = np.linalg.eigvals(structure.frf(f) @ mean_directional_matrix(process))
+    return f, np.linalg.eigvals(structure.frf(f) @ mean_directional_matrix(process))
+
+
+def _zoa_branches(structure, process: Process):
+    """:func:`_zoa_eigenvalues` with each column one branch followed by continuity:
+    ``eigvals`` returns them in no fixed order, and a crossing looked for between two
+    different eigenvalues is a false border."""
+    f, lam = _zoa_eigenvalues(structure, process)
     return f, _follow_branches(lam)
 
 
@@ -168,9 +173,7 @@ def zoa_floor(structure, process: Process) -> tuple[float, float]:
     """The ZOA's lowest border over all speeds, ``min -1 / (2 Re λ)`` [m], and the
     frequency [Hz] it chatters at there (the least real part over every eigenvalue: the
     branches' order does not matter here, so they are not followed)."""
-    f = _freq_grid(structure)
-    depth, hz = _floor(f, np.linalg.eigvals(structure.frf(f)
-                                            @ mean_directional_matrix(process)))
+    depth, hz = _floor(*_zoa_eigenvalues(structure, process))
     return depth, hz if math.isfinite(depth) else float(structure.natural_freqs_hz.max())
 
 
