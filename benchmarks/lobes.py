@@ -3,16 +3,19 @@
 The 1-DOF benchmark of the semi-discretization papers (N = 2, Kt = 6e8, Kn = 2e8 N/m²,
 922 Hz, ζ = 0.011, 0.03993 kg; flexible in x) at a/D = 0.05 down-milling, 200 speeds in
 5000-25000 rpm. Both compute the critical depth per speed by the same root search
-(geometric bracket from a quarter of the ZOA floor, then Brent) on the spectral radius
-of a full-discretization monodromy matrix:
+(``stability._bracket``: a geometric bracket from a quarter of the ZOA floor at the first
+speed, from the previous speed's border at the next ones; then Brent) on the spectral
+radius of a full-discretization monodromy matrix:
 
 * mechacell: ``sdm_lobes`` (second order, exact free flight, nodes at tooth entry and
   exit, displacement-only history, compiled kernel);
 * plain: the textbook first-order full discretization (Ding et al. 2010) written here
   in NumPy, as the papers' scripts do it: uniform steps over the tooth period, the whole
   state in the history, the monodromy as a product of dense step matrices; with the
-  steps it needs to reach 0.5 % (found by doubling, at most 80). It is timed on every
-  tenth speed and its time scaled to the whole grid (it would take many minutes).
+  steps it needs to reach 0.5 % (found by doubling, at most 80, on every tenth speed).
+  It is timed on ten neighbouring speeds in the middle of the grid (the search from the
+  previous border needs neighbours) and its time scaled to the whole grid (it would take
+  many minutes).
 
 Accuracy is against mechacell at a fine discretization. One core (BLAS threads pinned to
 1). Prints wall times, worst depth errors and the ratio. Run:
@@ -36,7 +39,7 @@ from scipy.optimize import brentq  # noqa: E402
 
 from mechacell.machining import Cutting, ModalStructure, Mode, Process, Tool  # noqa: E402
 from mechacell.machining.process import directional_matrix  # noqa: E402
-from mechacell.machining.stability import sdm_lobes, zoa_floor  # noqa: E402
+from mechacell.machining.stability import NEAR, _bracket, sdm_lobes, zoa_floor  # noqa: E402
 
 STRUCTURE = ModalStructure((Mode((1.0, 0.0), 922.0, 0.011, 0.03993),), "1 DOF benchmark")
 
@@ -47,6 +50,7 @@ def plain_lobes(structure, process, rpm, m, max_depth=0.05, rtol=1e-3):
     n = a_mat.shape[0]
     start = 0.25 * zoa_floor(structure, process)[0]
     out = np.full(len(rpm), np.nan)
+    guess = None
     for i, r in enumerate(rpm):
         tau = 60.0 / (process.tool.teeth * r)
         dt = tau / m
@@ -73,11 +77,13 @@ def plain_lobes(structure, process, rpm, m, max_depth=0.05, rtol=1e-3):
                 psi = step @ psi
             return np.max(np.abs(np.linalg.eigvals(psi))) - 1.0
 
-        a = start
-        while a < max_depth and rho(a * 1.3) < 0:
-            a *= 1.3
-        if a < max_depth:
-            out[i] = brentq(rho, a, a * 1.3, rtol=rtol)
+        if guess is None:
+            lo, hi = _bracket(rho, start, max_depth)
+        else:
+            lo, hi = _bracket(rho, guess / NEAR, max_depth, first=NEAR * NEAR, down=1.3)
+        guess = None if hi is None else brentq(rho, lo, hi, rtol=rtol) if lo < hi else hi
+        if guess is not None:
+            out[i] = guess
     return out
 
 
@@ -100,18 +106,20 @@ def main():
     probe_ref = ref[:: max(1, len(rpm) // 10)]
     m = 20
     while True:                       # the plain method's steps for 0.5 %
-        t0 = time.perf_counter()
         plain = plain_lobes(STRUCTURE, process, probe, m)
-        t_probe = time.perf_counter() - t0
         err_plain = np.nanmax(np.abs(plain / probe_ref - 1))
         if err_plain <= 5e-3 or m >= 80:
             break
         m *= 2
-    t_plain = t_probe * len(rpm) / len(probe)
+    mid = len(rpm) // 2
+    block = rpm[max(0, mid - 5):mid + 5]
+    t0 = time.perf_counter()
+    plain_lobes(STRUCTURE, process, block, m)
+    t_plain = (time.perf_counter() - t0) * len(rpm) / len(block)
     print(f"1-DOF benchmark, a/D = {args.immersion}, down, {len(rpm)} speeds, one core")
     print(f"  mechacell sdm_lobes     {t_ours:8.2f} s   worst depth error {err_ours:.2%}")
     print(f"  plain NumPy FDM (m={m:3d}) {t_plain:8.2f} s   worst depth error {err_plain:.2%}"
-          f"   (timed on {len(probe)} speeds, scaled)")
+          f"   (timed on {len(block)} neighbouring speeds, scaled)")
     print(f"  ratio plain / mechacell {t_plain / t_ours:8.1f}x")
     if args.device:
         from mechacell.machining.files import default_process
