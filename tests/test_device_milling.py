@@ -13,7 +13,8 @@ from mechacell.control.graph import parallel_graphs
 from mechacell.errors import InputError
 from mechacell.machining.device_milling import DeviceLoop, loop_border
 from mechacell.machining.files import default_process
-from mechacell.machining.stability import lobes
+from mechacell.machining.process import Tool
+from mechacell.machining.stability import lobes, spectral_radius_at
 from mechacell.machining.timedomain import simulate_milling
 from mechacell.scenarios.spindle.campaign import SpindleCampaign
 from mechacell.scenarios.spindle.chatter import spindle_milling_loop, spindle_structures
@@ -149,6 +150,72 @@ def test_an_unequal_pitch_cutter_in_the_loop_cuts_as_on_the_linear_structure(cam
         spindle_hz = 1.0 / (uneven.tool.teeth * b.tooth_period_s)
         for f in a.chatter_hz + b.chatter_hz:
             assert abs(f / spindle_hz - round(f / spindle_hz)) * spindle_hz > 1.0
+
+
+def test_a_sampled_loops_revolution_is_its_tooth_period_squared(active_structure):
+    """The unequal-pitch period of a sampled loop (a revolution, one delay per tooth) on
+    an even cutter: its multiplier is the tooth period's squared."""
+    class Uneven(Tool):
+        equal_pitch = False
+
+    cut = default_process("spindle-demo")
+    forced = dc.replace(cut, tool=Uneven(2, cut.tool.diameter_m, pitch_deg=(180.0, 180.0)))
+    r = active_structure.snap_rpm(3300, 2)
+    for depth in (0.3e-3, 0.6e-3):
+        rho = spectral_radius_at(active_structure, cut, r, depth)
+        assert spectral_radius_at(active_structure, forced, r, depth) == pytest.approx(
+            rho ** 2, rel=1e-8)
+
+
+def test_a_silent_controller_gives_the_passive_structures_uneven_lobes(campaign,
+                                                                      active_structure):
+    """The sampled loop with its controller's output zeroed is the passive device: its
+    unequal-pitch lobes (the teeth on sub-steps, forcing linear) are those of the
+    continuous revolution grid (every edge and pitch on a node, second order) within
+    0.3 %."""
+    passive = spindle_structures((), campaign)["passive"]
+    ak, bk, ck, dk = active_structure.ctrl
+    silent = dc.replace(active_structure, ctrl=(ak, bk, 0 * ck, 0 * dk))
+    cut = default_process("spindle-demo")
+    uneven = dc.replace(cut, tool=dc.replace(cut.tool, pitch_deg=(170.0, 190.0)))
+    rpm = [silent.snap_rpm(r, 2) for r in (2400.0, 3300.0, 5200.0)]
+    a = lobes(silent, uneven, rpm, "sdm", rtol=1e-4).critical_depth_m
+    b = lobes(passive, uneven, rpm, "sdm", rtol=1e-4).critical_depth_m
+    assert np.allclose(a, b, rtol=3e-3)
+
+
+def test_an_unequal_pitch_cutter_on_the_active_loop_agrees_with_the_time_domain(
+        active_structure):
+    """170/190 deg on the P/PD loop, 10 % either side of the full discretization's
+    border where it is a Hopf one: the linear sampled time domain and the whole loop
+    (its chain linear, no noise) agree. The teeth's angles rounded to the controller's
+    sub-steps move the border by under 1e-3 against a grid four times finer. Where the
+    border is a fold of the revolution (3300 rpm: the multiplier near +1, so the
+    revolution-periodic forced motion of the uneven teeth swells), the teeth leave the
+    chip more and more below the border, and the time domain's nonlinearity, which
+    the linear method leaves out, decides."""
+    cut = default_process("spindle-demo")
+    cut = dc.replace(cut, feed_per_tooth_m=1e-6,
+                     cutting=dc.replace(cut.cutting, kte=0.0, kre=0.0))
+    uneven = dc.replace(cut, tool=dc.replace(cut.tool, pitch_deg=(170.0, 190.0)))
+    loop = _linear(spindle_milling_loop("active", "pd", hysteresis=False, creep=False,
+                                        current_limit=False, accel_noise=0.0))
+    lob = lobes(active_structure, uneven, [2400.0, 3300.0, 4400.0, 5200.0], "sdm")
+    even = lobes(active_structure, cut, lob.rpm, "sdm")
+    assert not np.allclose(lob.critical_depth_m, even.critical_depth_m, rtol=1e-3)
+    assert lob.kind == ["hopf", "fold", "hopf", "hopf"]
+    for r, a, kind in zip(lob.rpm, lob.critical_depth_m, lob.kind, strict=True):
+        fine = spectral_radius_at(active_structure, uneven, r, a, steps=400)
+        assert abs(fine - 1.0) < 1e-3
+        if kind == "fold":
+            lost = [simulate_milling(active_structure, uneven, r, f * a).contact_lost
+                    for f in (0.3, 0.9)]
+            assert lost[1] > 4 * lost[0] > 0
+            continue
+        for factor in (0.9, 1.1):
+            alone = simulate_milling(active_structure, uneven, r, factor * a, periods=600)
+            whole = loop.simulate(uneven, r, factor * a, periods=600)
+            assert alone.chatter == whole.chatter == (factor > 1)
 
 
 def test_the_loop_starts_at_rest_and_its_noise_is_not_chatter():
@@ -291,6 +358,39 @@ def test_the_workpiece_holder_is_far_from_chatter_and_holds_its_set_point(awh_ca
         assert abs(np.mean(z) - mid) < (0.01 if conf == "active" else 0.1) * mid
     with pytest.raises(InputError, match="configuration"):
         awh_milling_loop("absent", awh_campaign)
+
+
+@pytest.mark.slow
+def test_the_holder_on_a_soft_table_agrees_with_the_time_domain(tmp_path):
+    """On a soft table (60 kg at 180 Hz, 25 kg at 520 Hz) the holder's borders lie tens of
+    millimetres deep, not the metres of the thesis's rigid base: five speeds 10 % either
+    side of the full discretization's border, passive and active, agree with the time
+    domain on the same structure. The cut is the linear method's (a 1 µm feed, no edge
+    forces): at the demo feed, 50 mm deep, the table's forced motion throws the teeth out
+    of the chip on 7 % of their cut, and the passive verdicts part at 3000 and 7500 rpm."""
+    from mechacell.machining.files import load_structure
+    from mechacell.scenarios.awh.campaign import AWHCampaign
+    from mechacell.scenarios.awh.chatter import awh_structures
+
+    table = tmp_path / "table.toml"
+    table.write_text('name = "soft table"\n'
+                     '[[mode]]\ndirection = "x"\nfreq_hz = 180.0\ndamping = 0.04\n'
+                     'mass_kg = 60.0\n'
+                     '[[mode]]\ndirection = "x"\nfreq_hz = 520.0\ndamping = 0.03\n'
+                     'mass_kg = 25.0\n')
+    structures = awh_structures(AWHCampaign.on_base(load_structure(table)))
+    cut = default_process("spindle-demo")
+    cut = dc.replace(cut, feed_per_tooth_m=1e-6,
+                     cutting=dc.replace(cut.cutting, kte=0.0, kre=0.0))
+    agree = []
+    for name in ("passive", "active"):
+        s = structures[name]
+        lob = lobes(s, cut, [3000.0, 4500.0, 6000.0, 7500.0, 9000.0], "sdm", max_depth_m=0.5)
+        assert np.all((lob.critical_depth_m > 0.02) & (lob.critical_depth_m < 0.2)), name
+        agree += [simulate_milling(s, cut, r, f * a).chatter == (f > 1)
+                  for r, a in zip(lob.rpm, lob.critical_depth_m, strict=True)
+                  for f in (0.9, 1.1)]
+    assert len(agree) == 20 and np.mean(agree) >= 0.95
 
 
 def test_cli_compare_on_the_workpiece_holder():

@@ -57,6 +57,10 @@ def monodromy(phi, wp, w0, wm, bp, bl, br, c, delays, a):
     size = n + p * hist
     psi = np.eye(size)
     eye = np.eye(n)
+    # the history is a ring: slot k (r_{i-1-k}) lies at rows n + p ((head + k) % hist),
+    # so a step writes one slot instead of moving all of them (a revolution's history
+    # of hundreds of steps would otherwise cost more to move than to advance)
+    head = 0
     for i in range(steps):
         b_m = np.zeros((n, p))
         b_0 = np.zeros((n, p))
@@ -67,21 +71,26 @@ def monodromy(phi, wp, w0, wm, bp, bl, br, c, delays, a):
             b_p += br[j, i]
         lhs = eye - a * (wp[i] @ b_p @ c)
         top = (phi[i] + a * (w0[i] @ b_0 @ c)) @ psi[:n]
-        top += a * (wm[i] @ b_m) @ psi[n:n + p]                 # C s_{i-1} = r_{i-1}
+        last = n + p * head
+        top += a * (wm[i] @ b_m) @ psi[last:last + p]           # C s_{i-1} = r_{i-1}
         for j in range(terms):
             d = delays[j]
-            nxt = n + p * (d - 2)          # rows of r_{i+1-d}
-            cur = n + p * (d - 1)          # rows of r_{i-d}
-            prv = n + p * d                # rows of r_{i-1-d}
+            nxt = n + p * ((head + d - 2) % hist)   # rows of r_{i+1-d}
+            cur = n + p * ((head + d - 1) % hist)   # rows of r_{i-d}
+            prv = n + p * ((head + d) % hist)       # rows of r_{i-1-d}
             top -= a * (wp[i] @ br[j, i]) @ psi[nxt:nxt + p]
             top -= a * (w0[i] @ bl[j, i]) @ psi[cur:cur + p]
             top -= a * (wm[i] @ bp[j, i]) @ psi[prv:prv + p]
-        r_now = c @ psi[:n]
-        for k in range(hist - 1, 0, -1):   # r_{i-k} becomes r_{(i+1)-(k+1)}
-            psi[n + p * k:n + p * k + p] = psi[n + p * (k - 1):n + p * k]
-        psi[n:n + p] = r_now
+        head = (head - 1) % hist           # r_{i-k} becomes slot k of step i + 1 ...
+        now = n + p * head                 # ... and r_i, in the oldest's place, slot 0
+        psi[now:now + p] = c @ psi[:n]
         psi[:n] = np.linalg.solve(lhs, top)
-    return psi
+    out = np.empty_like(psi)
+    out[:n] = psi[:n]
+    for k in range(hist):
+        at = n + p * ((head + k) % hist)
+        out[n + p * k:n + p * k + p] = psi[at:at + p]
+    return out
 
 
 def spectral_radius(phi, wp, w0, wm, bp, bl, br, c, delays, a):

@@ -427,36 +427,55 @@ def _moving_directions(c_mat) -> np.ndarray:
 def _period_sampled(structure, process: Process, rpm: float, steps: int, per_cycle: float,
                     chatter_hz: float):
     """The discretized period of a sampled loop: uniform sub-steps of the controller
-    period (the controller updated on the first of each), forcing linear over each."""
-    if not process.tool.equal_pitch:
-        raise InputError("unequal pitch on a sampled loop is not supported")
+    period (the controller updated on the first of each), forcing linear over each.
+
+    An unequal-pitch cutter's period is a revolution, its teeth times the tooth period
+    (whole controller samples, :meth:`~.structure.SampledStructure.snap_rpm`). Each
+    tooth sits at its angle rounded to a whole sub-step, and its delay is the step count
+    to the tooth ahead: the sub-steps cannot also fall on every edge and pitch, as the
+    continuous revolution grid's do, because the controller's samples fix them. The
+    rounding moves the border little: on the spindle platform's P/PD loop, 170/190 deg
+    at 2400-4400 rpm, by under 0.1 % between this grid (91-182 sub-steps a tooth period)
+    and one of 1440 (``tests/test_device_milling.py`` checks it against 360)."""
+    tool = process.tool
     tau = process.tooth_period_s(rpm)
     m = int(round(tau / structure.dt))
     st, ex = process.angles
-    share = min(ex - st, 2 * np.pi / process.tool.teeth) / (2 * np.pi / process.tool.teeth)
+    share = min(ex - st, 2 * np.pi / tool.teeth) / (2 * np.pi / tool.teeth)
     need = max(steps / share, per_cycle * chatter_hz * tau)
     k = max(1, min(16, int(math.ceil(need / m))))
     phis, m0, m1, _ = structure.step_pattern(k)
-    total = m * k
+    per_tooth = m * k
+    total = per_tooth * tool.teeth_per_period
     omega = 2 * np.pi * rpm / 60.0
-    h = tau / total
+    h = tau / per_tooth
     eps = 1e-9 * h * omega
     t = np.arange(total)
-    hl = directional_matrix(process, omega * h * t + eps)
-    hr = directional_matrix(process, omega * h * (t + 1) - eps)
+    left, right = omega * h * t + eps, omega * h * (t + 1) - eps
+    if tool.equal_pitch:       # the teeth's sum, one delay of a tooth period
+        hl, hr = directional_matrix(process, left)[None], directional_matrix(process, right)[None]
+        delays = [total]
+    else:                      # one term per tooth, each with its own delay
+        at = np.round(tool.tooth_angles() / (2 * np.pi) * total).astype(np.int64)
+        delays = np.diff(np.r_[at, total])
+        kt, kr = process.cutting.kt, process.cutting.kr
+        offsets = 2 * np.pi * at / total
+        hl, hr = ([process.in_cut(nodes + o)[:, None, None] * _h(nodes + o, kt, kr)
+                   for o in offsets] for nodes in (left, right))
+        hl, hr = np.stack(hl), np.stack(hr)
     b = structure.b_full
     moving = _moving_directions(structure.c_full)
 
     def tilde(hs):
-        return np.ascontiguousarray((-(b @ hs @ moving))[None])
+        return np.ascontiguousarray(-(b @ hs @ moving))
 
     phi = np.ascontiguousarray(np.stack([phis[i % k] for i in range(total)]))
     wp = np.ascontiguousarray(np.broadcast_to(m1, (total, *m1.shape)))
     w0 = np.ascontiguousarray(np.broadcast_to(m0 - m1, (total, *m0.shape)))
     wm = np.zeros_like(wp)
     return (phi, wp, w0, wm, tilde(np.zeros_like(hl)), tilde(hl), tilde(hr),
-            np.ascontiguousarray(moving.T @ structure.c_full), np.asarray([total], dtype=np.int64),
-            tau, h)
+            np.ascontiguousarray(moving.T @ structure.c_full),
+            np.asarray(delays, dtype=np.int64), tau * tool.teeth_per_period, h)
 
 
 def spectral_radius_at(structure, process: Process, rpm: float, depth_m: float,

@@ -198,8 +198,8 @@ def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
         m = int(round(tau / structure.dt))
         window = min(ex - st, 2 * np.pi / teeth) / (2 * np.pi / teeth)
         k = max(1, min(16, int(math.ceil(60 / window / m))))
-        if not process.tool.equal_pitch:
-            raise InputError("unequal pitch on a sampled loop is not supported")
+        if not process.tool.equal_pitch:     # each tooth's angle to a sub-step
+            k = max(k, int(math.ceil(UNEQUAL_PITCH_STEPS / m)))
         steps_per_tooth = m * k
         phis, m0, m1, _ = structure.step_pattern(k)
         b_mat, c_mat = structure.b_full, structure.c_full
