@@ -13,7 +13,7 @@ from mechacell.ik.metrics import PENALTY_COST, ga_cost, joint_metrics
 from mechacell.ik.models import SequentialIK, joint_order, parse_layers
 from mechacell.ik.persist import load_model, save_model
 from mechacell.ik.refine import solve_poses
-from mechacell.ik.training import TrainConfig
+from mechacell.ik.training import TrainConfig, tanh_inplace
 from mechacell.robotics import load_robot
 
 runner = CliRunner()
@@ -295,3 +295,15 @@ def test_a_pose_whose_orientation_the_held_wrist_cannot_reach_is_never_ok(seq_mo
                                    atol=0.05)
         raw = solve_poses(seq_model, robot, turned, refine=False)
         assert not raw.ok.any()
+
+
+def test_the_networks_tanh_is_numpys_to_rounding():
+    """The exponential form of tanh the networks run on: within 4e-16 of np.tanh over
+    the range a unit sees, the limits exact where the exponential overflows or
+    underflows, NaN kept."""
+    x = np.concatenate([np.random.default_rng(0).normal(0, 5, 100_000),
+                        np.linspace(-40, 40, 8001), [0.0, -0.0, 1e-300, -1e-300]])
+    assert np.abs(tanh_inplace(x.copy()) - np.tanh(x)).max() <= 4e-16
+    ends = tanh_inplace(np.array([-1e308, -800.0, 800.0, 1e308, -np.inf, np.inf]))
+    assert ends.tolist() == [-1.0, -1.0, 1.0, 1.0, -1.0, 1.0]
+    assert np.isnan(tanh_inplace(np.array([np.nan])))[0]

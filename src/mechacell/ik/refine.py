@@ -89,18 +89,19 @@ def solve_poses(model, robot: Robot, poses, *, refine: bool = False, steps: int 
     """
     poses = np.asarray(poses, dtype=float)
     x = pose_features(poses)
-    outside = model.outside_workspace(x, workspace_margin)
     if branch is not None and not hasattr(model, "branch"):
         raise InputError(f"--branch is for the wrist scheme; this {model.scheme} model has "
                          "one branch, that of its learned ranges")
-    q = model.predict(x) if branch is None else model.predict(x, branch=branch)
     target = poses[:, :3, 3]
-    if refine and (~outside).any():
-        # a pose outside the learned workspace keeps its (flagged) guess
-        inside = ~outside
-        if hasattr(model, "refine"):
-            q[inside] = model.refine(x[inside], q[inside], steps)
-        else:
+    if hasattr(model, "solve_features"):      # the wrist scheme: its arm's inputs once
+        q, outside = model.solve_features(x, workspace_margin, steps if refine else 0,
+                                          branch)
+    else:
+        outside = model.outside_workspace(x, workspace_margin)
+        q = model.predict(x)
+        if refine and (~outside).any():
+            # a pose outside the learned workspace keeps its (flagged) guess
+            inside = ~outside
             q[inside] = _gauss_newton(robot, q[inside], poses[inside], steps, damping)
     finite = np.all(np.isfinite(q), axis=1)
     reached = robot.fk(robot.full_joints(np.where(finite[:, None], q, 0.0)))

@@ -53,6 +53,21 @@ class TrainConfig:
     goal: float = GOAL
 
 
+def tanh_inplace(a: np.ndarray) -> np.ndarray:
+    """``tanh`` of a float64 array, in place, as ``1 - 2 / (e^{2a} + 1)``: numpy's
+    ``tanh`` costs about twice its ``exp`` (25 against 11 ns an element on this
+    project's VM), and the networks' inference is mostly their tanh. Within 4e-16 of
+    ``np.tanh``; an exponential that overflows gives the limit 1, one that underflows -1.
+    """
+    with np.errstate(over="ignore"):
+        np.multiply(a, 2.0, out=a)
+        np.exp(a, out=a)
+    a += 1.0
+    np.divide(-2.0, a, out=a)
+    a += 1.0
+    return a
+
+
 @dataclass
 class MLPWeights:
     """A tanh MLP as arrays: ``layers = [(W (out, in), b (out,)), ...]``, linear output."""
@@ -70,7 +85,7 @@ class MLPWeights:
             a = a @ w.T
             a += b
             if i < last:
-                np.tanh(a, out=a)
+                tanh_inplace(a)
         return a
 
     def flat(self):
@@ -114,7 +129,7 @@ def _forward_acts(net: MLPWeights, x):
     last = len(net.layers) - 1
     for i, (w, b) in enumerate(net.layers):
         z = acts[-1] @ w.T + b
-        acts.append(np.tanh(z) if i < last else z)
+        acts.append(tanh_inplace(z) if i < last else z)
     return acts
 
 

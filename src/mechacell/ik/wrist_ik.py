@@ -277,17 +277,28 @@ class WristIK:
         q_arm = self.arm.predict(self._arm_features(poses))
         return self._with_wrist(q_arm, poses, branch)
 
-    def _with_wrist(self, q_arm, poses, branch):
-        q_wrist, _ = self.wrist.solve(q_arm, poses[:, :3, :3], self._wrist_branch(branch))
-        return np.column_stack([q_arm, q_wrist])
-
-    def refine(self, x, q, steps: int, damping: float = 1e-12) -> np.ndarray:
-        """Newton steps on J1-J3 toward the wrist centre from ``q`` (N, 6), then the
-        wrist again: the full pose, exact to rounding in two or three steps, and on the
-        branch of ``q``'s wrist (the sign of ``sin(theta_5)``)."""
+    def solve_features(self, x, margin: float, steps: int = 0,
+                       branch: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """All six joints for pose features ``x`` (N, 9), refined by ``steps`` Newton
+        steps where the wrist centre lies inside the learned workspace, and the rows
+        outside it (by ``margin`` of a feature's span): what :meth:`predict`,
+        :meth:`outside_workspace` and :meth:`refine` give in turn, with the arm's inputs
+        found once and the wrist solved once, on ``branch``, after the arm's last step.
+        """
         poses = poses_of_features(x)
+        feats = self._arm_features(poses)
+        outside = outside_span(self.arm.x_scaler_, feats, margin)
+        q_arm = self.arm.predict(feats)
+        inside = ~outside
+        if steps and inside.any():
+            q_arm[inside] = self._newton(q_arm[inside], poses[inside], steps)
+        return self._with_wrist(q_arm, poses, branch), outside
+
+    def _newton(self, q_arm, poses, steps: int, damping: float = 1e-12) -> np.ndarray:
+        """``steps`` Newton steps on J1-J3 (N, 3) toward the poses' wrist centres, or
+        fewer where every row has converged to rounding."""
         goal = self.wrist.centre(poses)
-        q_arm = q[:, :3].copy()
+        q_arm = q_arm.copy()
         for _ in range(steps):
             pc, jac = self.wrist.centre_jacobian(q_arm)
             miss = goal - pc
@@ -296,13 +307,11 @@ class WristIK:
             jtj = np.einsum("nki,nkj->nij", jac, jac) + damping * np.eye(3)
             g = np.einsum("nki,nk->ni", jac, miss)
             q_arm = q_arm + np.linalg.solve(jtj, g[:, :, None])[:, :, 0]
-        side = np.sin(q[:, 4] + self.robot.theta_offset[4]) >= 0   # NaN: False
-        side[np.isnan(q[:, 4])] = self.signs["wrist"] > 0
-        out = np.empty_like(q)
-        for branch, rows in (("wrist+", side), ("wrist-", ~side)):
-            if rows.any():
-                out[rows] = self._with_wrist(q_arm[rows], poses[rows], branch)
-        return out
+        return q_arm
+
+    def _with_wrist(self, q_arm, poses, branch):
+        q_wrist, _ = self.wrist.solve(q_arm, poses[:, :3, :3], self._wrist_branch(branch))
+        return np.column_stack([q_arm, q_wrist])
 
     def branches(self) -> list[str]:
         """Every branch this model answers on (its shoulder and elbow, both wrists)."""
