@@ -14,7 +14,7 @@ from mechacell.errors import InputError
 from mechacell.machining.device_milling import DeviceLoop, loop_border
 from mechacell.machining.files import default_process
 from mechacell.machining.process import Tool
-from mechacell.machining.stability import lobes, spectral_radius_at
+from mechacell.machining.stability import _period_sampled, lobes, spectral_radius_at
 from mechacell.machining.timedomain import simulate_milling
 from mechacell.scenarios.spindle.campaign import SpindleCampaign
 from mechacell.scenarios.spindle.chatter import spindle_milling_loop, spindle_structures
@@ -165,6 +165,10 @@ def test_a_sampled_loops_revolution_is_its_tooth_period_squared(active_structure
         rho = spectral_radius_at(active_structure, cut, r, depth)
         assert spectral_radius_at(active_structure, forced, r, depth) == pytest.approx(
             rho ** 2, rel=1e-8)
+    # a pitch narrower than a sub-step still gets a delay of two or more
+    narrow = dc.replace(cut, tool=dc.replace(cut.tool, pitch_deg=(0.5, 359.5)))
+    mats = _period_sampled(active_structure, narrow, r, 20, 20.0, 70.0)
+    assert mats[8].min() >= 2 and mats[8].sum() == mats[0].shape[0]
 
 
 def test_a_silent_controller_gives_the_passive_structures_uneven_lobes(campaign,

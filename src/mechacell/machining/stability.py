@@ -444,6 +444,8 @@ def _period_sampled(structure, process: Process, rpm: float, steps: int, per_cyc
     share = min(ex - st, 2 * np.pi / tool.teeth) / (2 * np.pi / tool.teeth)
     need = max(steps / share, per_cycle * chatter_hz * tau)
     k = max(1, min(16, int(math.ceil(need / m))))
+    if not tool.equal_pitch:     # the narrowest pitch at least 3 sub-steps: each delay >= 2
+        k = max(k, int(math.ceil(3 * 360.0 / (min(tool.pitch_deg) * tool.teeth * m))))
     phis, m0, m1, _ = structure.step_pattern(k)
     per_tooth = m * k
     total = per_tooth * tool.teeth_per_period
