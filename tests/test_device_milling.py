@@ -193,7 +193,7 @@ def test_an_unequal_pitch_cutter_on_the_active_loop_agrees_with_the_time_domain(
     """170/190 deg on the P/PD loop, 10 % either side of the full discretization's
     border where it is a Hopf one: the linear sampled time domain and the whole loop
     (its chain linear, no noise) agree. The teeth's angles rounded to the controller's
-    sub-steps move the border by under 1e-3 against a grid four times finer. Where the
+    sub-steps move ρ at the border by under 1e-3 against a grid 7-14 times finer. Where the
     border is a fold of the revolution (3300 rpm: the multiplier near +1, so the
     revolution-periodic forced motion of the uneven teeth swells), the teeth leave the
     chip more and more below the border, and the time domain's nonlinearity, which

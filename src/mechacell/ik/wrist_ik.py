@@ -279,11 +279,13 @@ class WristIK:
 
     def solve_features(self, x, margin: float, steps: int = 0,
                        branch: str | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """All six joints for pose features ``x`` (N, 9), refined by ``steps`` Newton
-        steps where the wrist centre lies inside the learned workspace, and the rows
-        outside it (by ``margin`` of a feature's span): what :meth:`predict`,
-        :meth:`outside_workspace` and :meth:`refine` give in turn, with the arm's inputs
-        found once and the wrist solved once, on ``branch``, after the arm's last step.
+        """All six joints for pose features ``x`` (N, 9), J1-J3 refined by ``steps``
+        Newton steps toward the wrist centre where it lies inside the learned workspace,
+        and the rows outside it (by ``margin`` of a feature's span).
+
+        What :meth:`predict` and :meth:`outside_workspace` give, with the arm's inputs
+        found once and the wrist solved once, on ``branch``, after the arm's last step:
+        the full pose exact to rounding in two or three steps.
         """
         poses = poses_of_features(x)
         feats = self._arm_features(poses)

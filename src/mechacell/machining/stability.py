@@ -435,8 +435,9 @@ def _period_sampled(structure, process: Process, rpm: float, steps: int, per_cyc
     to the tooth ahead: the sub-steps cannot also fall on every edge and pitch, as the
     continuous revolution grid's do, because the controller's samples fix them. The
     rounding moves the border little: on the spindle platform's P/PD loop, 170/190 deg
-    at 2400-4400 rpm, by under 0.1 % between this grid (91-182 sub-steps a tooth period)
-    and one of 1440 (``tests/test_device_milling.py`` checks it against 360)."""
+    at 2400-4400 rpm, by under 0.1 % between this grid (one sub-step a sample there) and
+    one of 1440 sub-steps a tooth period (``tests/test_device_milling.py`` checks ρ at
+    the border on a grid 7-14 times finer)."""
     tool = process.tool
     tau = process.tooth_period_s(rpm)
     m = int(round(tau / structure.dt))
