@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from mechacell.cli.main import app
+from mechacell.errors import InputError
 from mechacell.machining import (
     Cutting,
     MeasuredFRF,
@@ -299,3 +300,12 @@ def test_an_uneven_cutters_forced_lines_are_the_spindles_harmonics_not_chatter()
                     steps, uneven)
     assert run.chatter
     assert run.chatter_hz and all(abs(f - 73.3) < 1.0 for f in run.chatter_hz)
+
+
+def test_a_pitch_that_does_not_fit_the_teeth_is_one_plain_message():
+    with pytest.raises(InputError, match=r"2 positive angles summing to 360, got "
+                                         r"\[100\.0, 100\.0, 160\.0\]"):
+        Tool(2, pitch_deg=(100.0, 100.0, 160.0))
+    for bad in ((-10.0, 370.0), (float("nan"), 180.0), (180.0, 170.0)):
+        with pytest.raises(InputError, match="summing to 360"):
+            Tool(2, pitch_deg=bad)

@@ -45,7 +45,7 @@ class Tool:
             if p.size != self.teeth or not np.all(np.isfinite(p)) or np.any(p <= 0) \
                     or abs(p.sum() - 360.0) > 1e-6:
                 raise InputError(f"pitch_deg needs {self.teeth} positive angles summing "
-                                 f"to 360, got {list(p)}")
+                                 f"to 360, got {p.tolist()}")
 
     def tooth_angles(self) -> np.ndarray:
         """Each tooth's angle behind tooth 0 [rad] at one instant."""
