@@ -117,8 +117,8 @@ def test_time_domain_growth_is_the_spectral_radius():
         assert run.growth_per_period == pytest.approx(rho, abs=0.01)
 
 
-def _agreement(structure, process, rpm):
-    lob = sdm_lobes(structure, process, rpm)
+def _agreement(structure, process, rpm, method: str = "sdm", periods: int = 300):
+    lob = (sdm_lobes if method == "sdm" else zoa_lobes)(structure, process, rpm)
     verdicts = []
     for r, a in zip(rpm, lob.critical_depth_m, strict=True):
         if not np.isfinite(a):              # stable up to the search's cap
@@ -126,7 +126,8 @@ def _agreement(structure, process, rpm):
                                                  periods=100).chatter)
             continue
         for f, want in ((0.9, False), (1.1, True)):
-            verdicts.append(simulate_milling(structure, process, r, f * a).chatter == want)
+            verdicts.append(simulate_milling(structure, process, r, f * a,
+                                             periods=periods).chatter == want)
     return np.mean(verdicts)
 
 
@@ -134,6 +135,15 @@ def _agreement(structure, process, rpm):
 def test_lobes_agree_with_the_time_domain_10_percent_either_side(imm, milling):
     rpm = np.random.default_rng(3).uniform(5000, 25000, 5)
     assert _agreement(ONE, cut(imm, milling), rpm) >= 0.95
+
+
+def test_zoa_agrees_with_the_time_domain_where_the_force_direction_holds():
+    """The zeroth-order method on its own ground (four teeth in a slot: the teeth in the
+    cut always sum to the same H, the case where it equals the discretization): its
+    borders, 10 % either side, against the time domain. 600 tooth periods: 10 % inside
+    the border a slot's cut decays by only 0.4 % a period at 24,000 rpm."""
+    rpm = np.random.default_rng(4).uniform(5000, 25000, 6)
+    assert _agreement(ONE, cut(1.0, teeth=4), rpm, "zoa", periods=600) >= 0.95
 
 
 @pytest.mark.slow
