@@ -21,7 +21,8 @@ import numpy as np
 
 from ..errors import InputError, require_int, require_positive
 
-__all__ = ["Tool", "Cutting", "Process", "directional_matrix", "mean_directional_matrix",
+__all__ = ["Tool", "Cutting", "Process", "directional_matrix", "tooth_directional_matrix",
+           "mean_directional_matrix",
            "static_force_harmonics"]
 
 
@@ -137,10 +138,16 @@ def directional_matrix(process: Process, phase) -> np.ndarray:
     phase = np.asarray(phase, dtype=float)
     out = np.zeros(phase.shape + (2, 2))
     for off in process.tool.tooth_angles():
-        phi = phase + off
-        g = process.in_cut(phi)[..., None, None]
-        out += g * _h(phi, process.cutting.kt, process.cutting.kr)
+        out += tooth_directional_matrix(process, phase + off)
     return out
+
+
+def tooth_directional_matrix(process: Process, angle) -> np.ndarray:
+    """One tooth's share of H at its own angles ``angle`` [rad]: zero out of the cut.
+    Shape ``angle.shape + (2, 2)``."""
+    angle = np.asarray(angle, dtype=float)
+    return (process.in_cut(angle)[..., None, None]
+            * _h(angle, process.cutting.kt, process.cutting.kr))
 
 
 def mean_directional_matrix(process: Process) -> np.ndarray:

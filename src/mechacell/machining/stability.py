@@ -27,7 +27,13 @@ from scipy.optimize import brentq
 
 from ..errors import InputError
 from .fdm_kernel import monodromy, spectral_radius
-from .process import Process, _h, directional_matrix, mean_directional_matrix
+from .process import (
+    Process,
+    _h,
+    directional_matrix,
+    mean_directional_matrix,
+    tooth_directional_matrix,
+)
 
 __all__ = ["Lobes", "lobes", "zoa_lobes", "sdm_lobes", "rpm_grid", "spectral_radius_at",
            "zoa_floor"]
@@ -461,18 +467,16 @@ def _period_sampled(structure, process: Process, rpm: float, steps: int, per_cyc
     else:                      # one term per tooth, each with its own delay
         at = np.round(tool.tooth_angles() / (2 * np.pi) * total).astype(np.int64)
         delays = np.diff(np.r_[at, total])
-        kt, kr = process.cutting.kt, process.cutting.kr
         offsets = 2 * np.pi * at / total
-        hl, hr = ([process.in_cut(nodes + o)[:, None, None] * _h(nodes + o, kt, kr)
-                   for o in offsets] for nodes in (left, right))
-        hl, hr = np.stack(hl), np.stack(hr)
+        hl = np.stack([tooth_directional_matrix(process, left + o) for o in offsets])
+        hr = np.stack([tooth_directional_matrix(process, right + o) for o in offsets])
     b = structure.b_full
     moving = _moving_directions(structure.c_full)
 
     def tilde(hs):
         return np.ascontiguousarray(-(b @ hs @ moving))
 
-    phi = np.ascontiguousarray(np.stack([phis[i % k] for i in range(total)]))
+    phi = np.ascontiguousarray(np.tile(np.stack(phis), (total // k, 1, 1)))
     wp = np.ascontiguousarray(np.broadcast_to(m1, (total, *m1.shape)))
     w0 = np.ascontiguousarray(np.broadcast_to(m0 - m1, (total, *m0.shape)))
     wm = np.zeros_like(wp)
