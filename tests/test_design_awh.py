@@ -98,14 +98,18 @@ def _fit():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("depth_mm, keep, sensing", [(0.5, False, "relative"),
+                                                     (1.0, True, "absolute"),
+                                                     (2.0, True, "absolute"),
                                                      (12.0, True, "absolute")])
 def test_no_limit_event_the_report_did_not_predict(depth_mm, keep, sensing):
     """The designed holder through the campaign's protocol under the cut it was designed
     for (its mean force included, hysteresis and creep on): every limit event while the
     tool is in the cut is one the budget predicted. The sized holder at 0.5 mm: none
-    predicted, none met. The thesis's holder kept, absolute sensing, 12 mm: the budget
-    says stroke, voltage and the amplifier's step current, and the simulation is current
-    limited and saturates its command."""
+    predicted, none met. The thesis's holder kept, absolute sensing: at 1 mm the budget's
+    step current is within the HV 1000's (70 %) and the simulation is never current
+    limited; at 2 mm it is beyond (140 %) and the simulation is; at 12 mm the budget says
+    stroke, voltage and the step current, and the simulation is current limited and
+    saturates its command."""
     from mechacell.scenarios.awh.machine import design_awh_on_machine
 
     design = design_awh_on_machine([_fit()], default_process("spindle-demo"), 6000.0,
@@ -113,14 +117,14 @@ def test_no_limit_event_the_report_did_not_predict(depth_mm, keep, sensing):
                                    sensing=sensing)
     run = design.simulate()
     p = design.campaign.spec.protocol
-    seen = {e.kind for e in run.events
-            if e.last_time_s >= p.disturbance_start_s and e.first_time_s < p.disturbance_stop_s}
+    seen = {e.kind for e in run.events_between(p.disturbance_start_s, p.disturbance_stop_s)}
     predicted = set(design.budget.exceeded)
     for kind in seen:
         assert PREDICTED_BY.get(kind, set()) & predicted, (kind, predicted)
-    if keep:
-        assert {"stroke", "voltage"} <= predicted and "amplifier_current_limit" in seen
-    else:
+    assert ("current_step" in predicted) == ("amplifier_current_limit" in seen)
+    if depth_mm > 10:
+        assert {"stroke", "voltage"} <= predicted
+    elif depth_mm < 1.5:
         assert not predicted and not seen
 
 

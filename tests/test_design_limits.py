@@ -48,7 +48,7 @@ def test_no_limit_event_the_report_did_not_predict(depth_mm, keep):
                                depth_mm * 1e-3, lobe_rpm=[6000.0], keep_device=keep)
     run = _simulate(design)
     start = design.campaign.spec.protocol.disturbance_start_s
-    seen = {(e.kind, e.channel) for e in run.events if e.last_time_s >= start}
+    seen = {(e.kind, e.channel) for e in run.events_between(start, float("inf"))}
     predicted = set(design.budget.exceeded)
     for kind, channel in seen:
         why = PREDICTED_BY.get((kind, channel), PREDICTED_BY.get(kind, set()))

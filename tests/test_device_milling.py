@@ -304,7 +304,7 @@ def test_cli_simulate_and_compare_with_the_whole_loop(tmp_path):
     assert res.exit_code == 0, res.output
     assert json.loads(res.output)["controller"] == "ara"
     res = CliRunner().invoke(app, ["chatter", "simulate", "--device", "awh", *proc,
-                                   "--rpm", "6000", "--depth-mm", "5", "--json"])
+                                   "--rpm", "6000", "--depth-mm", "2", "--json"])
     assert res.exit_code == 0, res.output
     assert json.loads(res.output)["limit_events"] == []
     for args, msg in ((["--device", "robot"], "spindle or awh"),
@@ -347,7 +347,9 @@ def test_the_workpiece_holder_is_far_from_chatter_and_holds_its_set_point(awh_ca
     """The holder is a thousand times stiffer than the spindle primary: the zeroth-order
     floor of both its configurations lies metres deep for the demo cut. Its whole loop
     runs the campaign's protocol before the cut (tracking to mid-stroke, the rejection
-    set) and cuts 10 mm deep without chatter or a limit."""
+    set) and cuts 10 mm deep without chatter; the held holder meets no limit, the
+    active one only its amplifiers' current limit (the command's steps at the
+    tooth-passing harmonics pass R0 x I_peak for a few per cent of the time)."""
     from mechacell.machining.stability import zoa_floor
     from mechacell.scenarios.awh.chatter import awh_milling_loop, awh_structures
 
@@ -357,7 +359,12 @@ def test_the_workpiece_holder_is_far_from_chatter_and_holds_its_set_point(awh_ca
     mid = awh_campaign.spec.protocol.mid_stroke_um * 1e-6
     for conf in ("passive", "active"):
         run = awh_milling_loop(conf, awh_campaign).simulate(cut, 6000, 10e-3)
-        assert not run.chatter and run.events == []
+        assert not run.chatter
+        if conf == "passive":
+            assert run.events == []
+        else:
+            assert {e.kind for e in run.events} == {"amplifier_current_limit"}
+            assert max(e.fraction for e in run.events) < 0.1
         z = run.samples.output("z")
         assert abs(np.mean(z) - mid) < (0.01 if conf == "active" else 0.1) * mid
     with pytest.raises(InputError, match="configuration"):
@@ -417,9 +424,11 @@ def test_cli_compare_on_the_workpiece_holder():
     res = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--rpm",
                                    "3000:6000:3000", "--limits", "--json"])
     active = json.loads(res.output)["loop"]["active"]
-    # no border below the 50 mm searched; the stacks' current limit well before it
+    # no border below the 50 mm searched; the amplifiers' current limit well before it
+    # (the whole loop is free of it at 3 mm, current-limited from 4 mm at 6000 rpm)
     assert active["linear_depth_mm"] is None and active["critical_depth_mm"] is None
-    assert 5.0 < active["first_limit_depth_mm"] < 50.0
+    assert 2.0 < active["first_limit_depth_mm"] < 10.0
+    assert "current" in active["first_limit"]
     res = CliRunner().invoke(app, ["chatter", "compare", "--rpm", "3000:3600:300",
                                    "--method", "zoa", "--computation-delay", "--json"])
     assert res.exit_code == 0 and json.loads(res.output)["computation_delay"] is True
@@ -469,44 +478,47 @@ def test_the_active_resonator_in_the_cut(campaign):
         spindle_structures(("ara",), campaign, tuned_hz=-5.0)
 
 
-def test_the_noise_budget_is_the_simulated_loops_and_the_slew_limit_is_not_noise(
+def test_the_noise_budget_is_the_simulated_loops_with_and_without_the_current_limit(
         campaign):
     """Issue 21's noise chain, traced: with the tool away (depth 0) and the stacks
     linear, the command's sample-to-sample steps in the simulated P/PD loop have the
     standard deviation the budget's linear estimate gives (its 4 sigma over 4), from the
-    accelerometers' noise alone. With the benches' amplifier model (R0 charging the
-    loaded stack through the current limit) the loop steps five times more and is
-    current-limited half the time without any noise; with that limit lifted it grows into
-    the controller's limits: the P/PD designed on the §4.2 amplifier model is unstable
-    on the benches' one, and the current limit bounds the oscillation. No noise budget
-    predicts that."""
+    accelerometers' noise alone. The current limit (R0 in the stage, the chain's load
+    deciding when it acts) changes nothing while it does not act: the same run to the
+    bit, and no limit event. The benches' lumped load (the stage following the
+    amplifier's output into the loaded capacitance) lags where the loop crosses over:
+    there the loop oscillates at idle, current-limited a third of the time and more,
+    without any noise; that is why the device's runs do not use it."""
     from mechacell.scenarios.spindle.machine import NOISE_PEAK_SIGMAS, noise_step_v
 
     cut = default_process("spindle-demo")
     gain = campaign.axis.amplifier.gain
     sigma = noise_step_v(campaign, "pd") / NOISE_PEAK_SIGMAS
 
-    def steps(current_limit, noise, peak=None, kind="amplifier_current_limit"):
+    def run(current_limit, noise, lumped=False):
         loop = spindle_milling_loop("active", "pd", campaign, hysteresis=False,
                                     creep=False, current_limit=current_limit,
                                     accel_noise=noise)
-        if peak is not None:
-            p = loop.plant
-            acts = [dc.replace(a, amplifier=dc.replace(a.amplifier, peak_current=peak))
-                    for a in p.actuators]
-            loop = dc.replace(loop, plant=Plant(p.system, acts, p.sensors, p.monitors))
-        run = loop.simulate(cut, 3300, 0.0)
-        limited = [e.fraction for e in run.events if e.kind == kind]
-        return np.std(np.diff(run.samples.dac[:, 0]) * gain), max(limited, default=0.0)
+        if lumped:
+            p = campaign.axis_for("pd").plant("active", hysteresis=False, creep=False,
+                                              current_limit=True, lumped_load=True,
+                                              accel_noise=noise)
+            loop = dc.replace(loop, plant=parallel_plants([p, p], ["x_", "y_"]))
+        return loop.simulate(cut, 3300, 0.0)
 
-    ideal, ideal_limited = steps(False, None)
-    assert abs(ideal - sigma) <= 0.1 * sigma and ideal_limited == 0.0
-    quiet, _ = steps(False, 0.0)
+    def steps(r):
+        limited = [e.fraction for e in r.events if e.kind == "amplifier_current_limit"]
+        return np.std(np.diff(r.samples.dac[:, 0]) * gain), max(limited, default=0.0)
+
+    ideal, limited = run(False, None), run(True, None)
+    assert np.array_equal(ideal.samples.dac, limited.samples.dac)
+    assert not limited.events
+    s, _ = steps(ideal)
+    assert abs(s - sigma) <= 0.1 * sigma
+    quiet, _ = steps(run(True, 0.0))
     assert quiet < 0.2 * sigma                          # the DAC's steps alone
-    cycle, limited = steps(True, 0.0)
-    assert cycle > 3 * sigma and limited > 0.3
-    _, saturated = steps(True, 0.0, peak=1e3, kind="controller_saturation")
-    assert saturated > 0.2
+    cycle, fraction = steps(run(True, 0.0, lumped=True))
+    assert cycle > 3 * sigma and fraction > 0.3
 
 
 @pytest.mark.slow

@@ -300,3 +300,69 @@ def test_pi_hysteresis_in_the_chain_is_the_offline_model(form):
     y, _ = pi.run(held, H / m, state=pi.initial_state(0.0))
     np.testing.assert_allclose(res.stack[1:, 0], y[m - 1:-1:m], rtol=1e-12, atol=1e-12)
     assert np.ptp(res.stack[:, 0]) > 50          # it moved: not a trivial pass
+
+
+def _rc_load(r0, cap):
+    """A capacitor charged through R0 from the chain's output: the stage holds R0 (as
+    the piezo stages' charge states do); outputs the capacitor's voltage and the
+    current."""
+    a = [[-1 / (r0 * cap)]]
+    b = [[1 / r0, 0.0]]
+    return control.ss(a, b, [[1 / cap], [-1 / (r0 * cap)]], [[0.0, 0.0], [1 / r0, 0.0]],
+                      inputs=["v_src", "f_dist"], outputs=["v_c", "i"], states=["q"])
+
+
+@pytest.mark.parametrize("step_v", [0.2, 0.5, 20.0])
+def test_current_limit_with_r0_in_the_plant(step_v):
+    """A source behind R0 into a capacitor, R0 in the plant: a command step below
+    R0 x I_peak charges it as the plain RC (to the bit, no event); above it the current
+    the plant carries stays at the peak (within the sub-step's averaging) and the charge
+    slews at I_peak / C until the error falls below R0 x I_peak, then settles as the RC;
+    the limit is flagged exactly when the step exceeds R0 x I_peak."""
+    r0, cap, ipk = 4.4, 7.2e-6, 0.06          # R0 x I_peak = 0.264 V
+    amp = Amplifier(1.0, 0.0, -200.0, 200.0, ipk, r0)
+    g = ControllerGraph(1, 1, H)
+    g.set_outputs([g.reference(0)])
+    refs = np.full((200, 1), step_v)
+    refs[:20] = 0.0
+
+    def run(channel):
+        return simulate(Plant(_rc_load(r0, cap), [channel], [Sensor(0)]), g, 0.02,
+                        references=refs, substeps=16)
+
+    limited = run(ActuatorChannel(amplifier=amp, c_load=cap, dac=None, r0_in_plant=True))
+    plain = run(ActuatorChannel(dac=None))
+    i = limited.output("i")
+    flagged = any(e.kind == "amplifier_current_limit" for e in limited.events)
+    assert flagged == (step_v > r0 * ipk)
+    if not flagged:
+        assert np.array_equal(limited.outputs, plain.outputs)
+        return
+    assert np.max(np.abs(i)) <= 1.05 * ipk
+    # the slew: from the step until within R0 x I_peak of the target, I_peak / C
+    slew_s = (step_v - r0 * ipk) * cap / ipk
+    v_c = limited.output("v_c")
+    k = 20 + int(0.5 * slew_s * FS)
+    if 0.5 * slew_s > 2 * H:
+        assert v_c[k] == pytest.approx(ipk / cap * (k - 20) * H, rel=0.05)
+    assert v_c[-1] == pytest.approx(step_v, abs=1e-6)
+
+
+def test_events_between_are_the_windows_samples():
+    """The events of a window are made from its samples alone: a limit hit only before
+    it is not in it, and the fractions are of the window's samples."""
+    amp = Amplifier(1.0, 0.0, -200.0, 200.0, 0.06, 4.4)
+    g = ControllerGraph(1, 1, H)
+    g.set_outputs([g.reference(0)])
+    refs = np.zeros((400, 1))
+    refs[10:] = 20.0                      # a step at 1 ms, current-limited for 2.3 ms
+    run = simulate(Plant(_rc_load(4.4, 7.2e-6), [ActuatorChannel(
+        amplifier=amp, c_load=7.2e-6, dac=None, r0_in_plant=True)], [Sensor(0)]), g, 0.04,
+        references=refs)
+    whole = run.events_of("amplifier_current_limit")
+    assert len(whole) == 1 and whole[0].first_time_s == pytest.approx(1e-3)
+    assert run.events_between(0.0, 0.04) == run.events
+    assert run.events_between(0.01, 0.04) == []
+    early = run.events_between(0.0, 0.01)
+    assert early[0].samples == whole[0].samples
+    assert early[0].fraction == pytest.approx(whole[0].samples / 100)

@@ -150,6 +150,10 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
                                         "in space); default the device file's"),
             point_mm: str = typer.Option(None, "--point", help="X,Y of the tool point on "
                                          "the platform [mm] (default: its centre)"),
+            workpiece_kg: float = typer.Option(None, "--workpiece-kg", help="mass of the "
+                                               "workpiece clamped on the platform [kg]"),
+            workpiece_mm: str = typer.Option(None, "--workpiece-mm", help="LX,LY,HEIGHT "
+                                             "of the workpiece [mm] (with --workpiece-kg)"),
             lobe_rpm: str = _LOBE_RPM,
             method: str = _METHOD,
             containment_pct: float = typer.Option(30.0, "--containment", help="the "
@@ -170,6 +174,7 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
     if sensing is not None and sensing not in SENSING:
         raise InputError(f"--sensing must be one of {', '.join(SENSING)}, got {sensing!r}")
     point = tuple(v * 1e-3 for v in _floats(point_mm, "--point", 2)) if point_mm else (0, 0)
+    workpiece = _workpiece(workpiece_kg, workpiece_mm)
     sources, folder, cut, fits, speeds = _inputs(tap_test, frf, channel, band, modes,
                                                  process_file, rpm, depth_mm, method,
                                                  direction, containment_pct, lobe_rpm, out,
@@ -178,11 +183,24 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
                                    sensing=sensing, lobe_rpm=speeds, method=method,
                                    name=sources[0].stem, keep_device=keep_device,
                                    target_containment=containment_pct / 100, device=device,
-                                   point=point)
+                                   point=point, workpiece=workpiece)
     result = _write(design, folder, sources, t0, force)
     _summary(result, design, folder, json_out,
              f"sized: 3 × {{actuator}} + {{amplifier}} (within 80 % of every limit at "
              f"{containment_pct:g} % containment, the loop tuned to the rules' floor)")
+
+
+def _workpiece(mass_kg, size_mm):
+    """The workpiece of ``--workpiece-kg`` and ``--workpiece-mm`` (both or neither)."""
+    from ..devices.awh.workpiece import Workpiece
+
+    if mass_kg is None and size_mm is None:
+        return None
+    if mass_kg is None or size_mm is None:
+        raise InputError("a workpiece needs both --workpiece-kg and --workpiece-mm "
+                         "LX,LY,HEIGHT (its inertia depends on its size)")
+    return Workpiece(mass_kg, tuple(v * 1e-3 for v in _floats(size_mm, "--workpiece-mm",
+                                                               3)))
 
 
 def _mm(v) -> str:

@@ -15,9 +15,10 @@ from ..errors import InputError, require_positive
 from . import layout as L
 from .kernel import ACT_FLAG_CURRENT, ACT_FLAG_DAC, ACT_FLAG_RANGE, run_loop
 from .plant import Plant
-from .result import SimResult, SimulationDiverged, events_from_flags
+from .result import LimitFlags, SimResult, SimulationDiverged
 
 __all__ = ["simulate", "simulate_batch", "prepare_run", "PreparedRun", "limit_events",
+           "limit_flags",
            "checked_graph", "DEFAULT_SUBSTEPS", "DEFAULT_FS"]
 
 DEFAULT_FS = 10_000.0
@@ -113,9 +114,9 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
         raise SimulationDiverged(
             f"the simulation diverged at t = {k_fail * big_t:.6g} s: state {names[bad]!r} "
             f"reached {x[bad]:.3g} (is the loop unstable?)")
-    events = limit_events(t, plant, graph, act_flags, ctrl_flags, mon_flags)
+    flags = limit_flags(t, plant, graph, act_flags, ctrl_flags, mon_flags)
     return SimResult(t, log_y[:, :ny_plant], y_labels, log_meas, log_dac, log_amp,
-                     log_stack, refs, events, big_t)
+                     log_stack, refs, flags.events(), big_t, flags)
 
 
 def checked_graph(plant: Plant, controller, fs: float) -> CompiledGraph:
@@ -189,18 +190,22 @@ def prepare_run(plant: Plant, h: float, n: int, seed: int, commands0=None) -> Pr
                        sens_p, np.ascontiguousarray(noise))
 
 
-def limit_events(t, plant: Plant, graph: CompiledGraph, act_flags, ctrl_flags, mon_flags):
-    """The limit events of a run from the loop's flags per sample: amplifier range and
-    current, DAC saturation, controller saturation, monitored limits."""
+def limit_flags(t, plant: Plant, graph: CompiledGraph, act_flags, ctrl_flags,
+                mon_flags) -> LimitFlags:
+    """The loop's limit flags per sample, named: amplifier range and current, DAC
+    saturation, controller saturation, monitored limits."""
     act_names = [ch.name or f"actuator{i}" for i, ch in enumerate(plant.actuators)]
-    events = events_from_flags(t, act_flags, act_names, {
-        ACT_FLAG_RANGE: "amplifier_output_range", ACT_FLAG_CURRENT: "amplifier_current_limit",
-        ACT_FLAG_DAC: "dac_saturation"})
-    events += events_from_flags(t, ctrl_flags, list(graph.names),
-                                {FLAG_SATURATED: "controller_saturation"})
-    events += events_from_flags(t, mon_flags, [m.name for m in plant.monitors],
-                                {1: "limit_exceeded"})
-    return events
+    return LimitFlags(t, (
+        (act_flags, act_names, {ACT_FLAG_RANGE: "amplifier_output_range",
+                                ACT_FLAG_CURRENT: "amplifier_current_limit",
+                                ACT_FLAG_DAC: "dac_saturation"}),
+        (ctrl_flags, list(graph.names), {FLAG_SATURATED: "controller_saturation"}),
+        (mon_flags, [m.name for m in plant.monitors], {1: "limit_exceeded"})))
+
+
+def limit_events(t, plant: Plant, graph: CompiledGraph, act_flags, ctrl_flags, mon_flags):
+    """The limit events of a run from the loop's flags per sample (:func:`limit_flags`)."""
+    return limit_flags(t, plant, graph, act_flags, ctrl_flags, mon_flags).events()
 
 
 def _series(name, source, grid, width):

@@ -34,6 +34,7 @@ from .layout import (
     AMP_ON,
     AMP_P,
     AMP_SETTLE,
+    AMP_SOURCE,
     BW_LAG_A,
     BW_LAG_B,
     BW_ON,
@@ -130,6 +131,21 @@ def _pi_chain(p, s, a, v):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _source_behind_r0(p, a, cmd, v0, v1, current, flags):
+    """The voltage of the amplifier's ideal source when the plant's stage holds its R0.
+
+    The chain's own load (the capacitance it charges through R0) only decides when the
+    current limit acts: below it the source is the amplifier's target, so the loop's
+    linear dynamics are the stage's exactly; while it acts the source sits R0 times the
+    limited mean current above the load's mid-sub-step voltage, which drives that current
+    through the stage's R0."""
+    if flags & FLAG_CURRENT:
+        return 0.5 * (v0 + v1) + p[a, AMP_P + 5] * current
+    target = p[a, AMP_P] * cmd + p[a, AMP_P + 1]
+    return min(max(target, p[a, AMP_P + 2]), p[a, AMP_P + 3])
+
+
+@njit(cache=True, nogil=True, inline="always")
 def actuator_substep(p, s, a, cmd, h):
     """One sub-step of actuator chain ``a`` (rows of ``p``, ``s``; :mod:`.layout`); returns
     (voltage into the plant, flags). Scalars only: array views per sub-step cost more
@@ -137,11 +153,14 @@ def actuator_substep(p, s, a, cmd, h):
     flags = 0
     v = cmd
     if p[a, AMP_ON] > 0.0:
-        v, _, fl = amp_advance(p[a, AMP_P], p[a, AMP_P + 1], p[a, AMP_P + 2], p[a, AMP_P + 3],
-                               p[a, AMP_P + 4], p[a, AMP_P + 5], s[a, S_AMP_V], cmd, h,
-                               p[a, AMP_C_LOAD], p[a, AMP_SETTLE])
+        v0 = s[a, S_AMP_V]
+        v, cur, fl = amp_advance(p[a, AMP_P], p[a, AMP_P + 1], p[a, AMP_P + 2],
+                                 p[a, AMP_P + 3], p[a, AMP_P + 4], p[a, AMP_P + 5], v0, cmd,
+                                 h, p[a, AMP_C_LOAD], p[a, AMP_SETTLE])
         s[a, S_AMP_V] = v
         flags |= fl
+        if p[a, AMP_SOURCE] > 0.0:
+            v = _source_behind_r0(p, a, cmd, v0, v, cur, fl)
     if p[a, BW_ON] > 0.0:
         y, hh, u = bw_advance(p[a, BW_P], p[a, BW_P + 1], p[a, BW_P + 2], p[a, BW_P + 3],
                               p[a, BW_P + 4], p[a, BW_P + 5], s[a, S_BW_VIN], s[a, S_BW_H],

@@ -51,7 +51,8 @@ PI_R = PI_VC + 1                              # MAX_PLAYS thresholds [V]
 PI_W = PI_R + MAX_PLAYS                       # MAX_PLAYS weights
 PI_ENV = PI_W + MAX_PLAYS                     # ENV_LEN envelope slots (generalized plays;
 ENV_LEN = 8                                   # piezo.prandtl_ishlinskii.ENV_LEN)
-ACT_LEN = PI_ENV + ENV_LEN
+AMP_SOURCE = PI_ENV + ENV_LEN                 # 1.0 when the plant's stage holds R0
+ACT_LEN = AMP_SOURCE + 1
 
 # --- an actuator chain's state row --------------------------------------------------------
 S_AMP_V = 0                                   # amplifier output voltage [V]

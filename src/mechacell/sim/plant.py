@@ -84,6 +84,11 @@ class ActuatorChannel:
     """One DAC-to-plant-input chain; ``None`` parts are bypassed.
 
     ``amplifier`` needs ``c_load`` [F], the capacitance it drives (for its current limit).
+    ``r0_in_plant``: the plant's stage holds the amplifier's output resistance (its charge
+    states), so the chain passes on the source voltage behind R0, not the load's: the
+    amplifier's target while the current through R0 into ``c_load`` stays below the
+    limit (the loop's linear dynamics are then the stage's exactly), the voltage that
+    drives the limited current while it does not (see :mod:`.kernel`).
     """
 
     amplifier: Amplifier | None = None
@@ -92,6 +97,7 @@ class ActuatorChannel:
     creep: CreepLags | None = None
     dac: Quantizer | None = DAC_16BIT
     name: str = ""
+    r0_in_plant: bool = False
 
     def __post_init__(self):
         if self.amplifier is not None:
@@ -284,6 +290,7 @@ class Plant:
                 p[i, amp] = ch.amplifier.param_vector()
                 p[i, L.AMP_C_LOAD] = ch.c_load
                 p[i, L.AMP_SETTLE] = settle_factor(p[i, amp], h, ch.c_load)
+                p[i, L.AMP_SOURCE] = float(ch.r0_in_plant)
                 amp = ch.amplifier
                 v0 = amp.offset if commands0 is None else amp.gain * commands0[i] + amp.offset
                 s[i, L.S_AMP_V] = float(np.clip(v0, amp.v_min, amp.v_max))

@@ -6,9 +6,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import SimulationDiverged
+from ..errors import InputError, SimulationDiverged
 
-__all__ = ["LimitEvent", "SimResult", "SimulationDiverged", "events_from_flags"]
+__all__ = ["LimitEvent", "LimitFlags", "SimResult", "SimulationDiverged", "events_from_flags"]
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,24 @@ def events_from_flags(t, flags, names, kinds: dict[int, str]) -> list[LimitEvent
     return out
 
 
+@dataclass(frozen=True)
+class LimitFlags:
+    """A run's limit flags per sample, by group: ``(flags (n x channels), channel
+    names, {bit: kind})``; what its :class:`LimitEvent` records are made from."""
+
+    t: np.ndarray
+    groups: tuple
+
+    def events(self, t0: float = -np.inf, t1: float = np.inf) -> list[LimitEvent]:
+        """The events of the samples with ``t0 <= t < t1`` (the whole run by default;
+        each event's fraction is of that window's samples)."""
+        keep = (self.t >= t0) & (self.t < t1)
+        out = []
+        for flags, names, kinds in self.groups:
+            out += events_from_flags(self.t[keep], flags[keep], names, kinds)
+        return out
+
+
 @dataclass
 class SimResult:
     """Time series at the controller's sample instants and the limit events.
@@ -60,6 +78,15 @@ class SimResult:
     references: np.ndarray
     events: list[LimitEvent] = field(default_factory=list)
     dt: float = 0.0
+    #: the flags per sample the events come from (None where a run did not keep them)
+    flags: LimitFlags | None = None
+
+    def events_between(self, t0: float, t1: float) -> list[LimitEvent]:
+        """The limit events of the samples with ``t0 <= t < t1`` [s] (a protocol's
+        phase: a positioning step's limit is not the cut's)."""
+        if self.flags is None:
+            raise InputError("this run kept no flags per sample")
+        return self.flags.events(t0, t1)
 
     def output(self, name: str) -> np.ndarray:
         """One plant output by name."""

@@ -49,6 +49,7 @@ from ...piezo.stage import PiezoStage
 from ...sim.plant import ActuatorChannel, Monitor, Plant, Sensor
 from .geometry import ACTUATORS, DOFS, Workspace, t_matrix, workspace
 from .params import load_awh_spec
+from .workpiece import Workpiece
 
 __all__ = ["AWH", "SENSING"]
 
@@ -84,14 +85,57 @@ class AWH:
     #: what the line sensors read: the elongation (``relative``) or the platform's
     #: travel in space (``absolute``)
     sensing: str = "relative"
+    #: the platform's side [m] (a square plate; None: not given, no footprint check)
+    side: float | None = None
+    #: the workpiece clamped on the platform (:class:`~.workpiece.Workpiece`), already
+    #: in ``mass`` and the inertias, which are what moves
+    workpiece: Workpiece | None = None
 
     def __post_init__(self):
         for f in ("radius", "mass", "inertia_x", "inertia_y", "rod_stiffness", "tip_mass",
                   "sensor_bandwidth_hz"):
             require_positive(f, getattr(self, f))
+        if self.side is not None:
+            require_positive("side", self.side)
         if self.sensing not in SENSING:
             raise InputError(f"sensing must be one of {', '.join(SENSING)}, got "
                              f"{self.sensing!r}")
+
+    def with_workpiece(self, workpiece: Workpiece) -> AWH:
+        """The holder carrying ``workpiece``: its mass and inertia added to the
+        platform's (:mod:`.workpiece`).
+
+        A workpiece whose footprint is wider than the platform's side gets a platform
+        that wide: the plate scaled by ``s`` in plan, its thickness kept (mass ``s²``,
+        inertia ``s⁴``), the stacks' circle with it (radius ``s``).
+
+        Parameters
+        ----------
+        workpiece
+            The block on the platform.
+
+        Returns
+        -------
+        AWH
+        """
+        if self.workpiece is not None:
+            raise InputError("the holder already carries a workpiece")
+        s = 1.0
+        if self.side is not None and workpiece.footprint > self.side:
+            s = workpiece.footprint / self.side
+        m = workpiece.mass
+        return replace(self, radius=self.radius * s,
+                       side=None if self.side is None else self.side * s,
+                       mass=self.mass * s**2 + m,
+                       inertia_x=self.inertia_x * s**4 + workpiece.inertia_x,
+                       inertia_y=self.inertia_y * s**4 + workpiece.inertia_y,
+                       workpiece=workpiece,
+                       name=f"{self.name} with a {m:.3g} kg workpiece")
+
+    @property
+    def platform_mass(self) -> float:
+        """The platform's own mass, without the workpiece [kg]."""
+        return self.mass - (self.workpiece.mass if self.workpiece else 0.0)
 
     def on_base(self, structure, direction: str = "x", *, sensing: str | None = None) -> AWH:
         """The holder on a measured base: the modes of ``structure`` seen along
@@ -124,15 +168,22 @@ class AWH:
     def from_file(cls, ref: str | Path = "awh") -> AWH:
         spec = load_awh_spec(ref)
         p, fs = spec.platform, spec.full_scheme
-        return cls(radius=spec.radius_mm * 1e-3, actuator=load_actuator(spec.actuator),
-                   amplifier=load_amplifier(spec.amplifier), mass=p.mass_kg,
-                   inertia_x=p.inertia_x_kg_m2, inertia_y=p.inertia_y_kg_m2,
-                   damping_ratio=tuple(p.damping_ratio),
-                   rod_stiffness=fs.rod_stiffness_n_per_um * 1e6, tip_mass=fs.tip_mass_kg,
-                   tip_damping_ratio=fs.tip_damping_ratio,
-                   sensor_bandwidth_hz=spec.sensor.bandwidth_hz,
-                   sensor_noise=spec.sensor.noise_um * 1e-6, name=spec.name,
-                   sensing=spec.sensor.sensing)
+        awh = cls(radius=spec.radius_mm * 1e-3, actuator=load_actuator(spec.actuator),
+                  amplifier=load_amplifier(spec.amplifier), mass=p.mass_kg,
+                  inertia_x=p.inertia_x_kg_m2, inertia_y=p.inertia_y_kg_m2,
+                  damping_ratio=tuple(p.damping_ratio),
+                  rod_stiffness=fs.rod_stiffness_n_per_um * 1e6, tip_mass=fs.tip_mass_kg,
+                  tip_damping_ratio=fs.tip_damping_ratio,
+                  sensor_bandwidth_hz=spec.sensor.bandwidth_hz,
+                  sensor_noise=spec.sensor.noise_um * 1e-6, name=spec.name,
+                  sensing=spec.sensor.sensing,
+                  side=None if p.side_mm is None else p.side_mm * 1e-3)
+        if spec.workpiece is None:
+            return awh
+        w = spec.workpiece
+        return replace(awh.with_workpiece(Workpiece(w.mass_kg, tuple(v * 1e-3 for v in
+                                                                     w.size_mm))),
+                       name=spec.name)
 
     def scaled(self, **changes) -> AWH:
         """A copy with some fields changed (``radius=0.03``, ``actuator=...``)."""
@@ -330,17 +381,19 @@ class AWH:
         """The sampled-data plant: DAC -> amplifier -> Bouc-Wen -> creep -> stack, three
         times, eddy sensors on ``z_A..z_C`` and the stroke monitored.
 
-        The amplifier's R0 is part of the stage (the charge states), so its channel
-        model keeps only gain, range and the current limit (as a slew limit). The
+        The amplifier's R0 is part of the stage (the charge states); its channel keeps
+        gain, range and the current limit, which acts when the current through R0 into
+        the stack's capacitance would pass the peak (the source behind R0 goes on to
+        the stage: below the limit the loop is the linear one exactly). The
         sensors read the gaps or the lines' travel in space (``sensing``); the stroke is
         the gap's.
         """
-        amp = replace(self.amplifier, output_resistance=0.0)
         act = self.actuator
         lags = act.creep_lags() if creep else None
-        chans = [ActuatorChannel(amplifier=amp, c_load=act.linear.capacitance,
+        chans = [ActuatorChannel(amplifier=self.amplifier, c_load=act.linear.capacitance,
                                  hysteresis=act.hysteresis if hysteresis else None,
-                                 creep=lags, name=f"PEA_{x}") for x in ACTUATORS]
+                                 creep=lags, name=f"PEA_{x}", r0_in_plant=self.r0 > 0)
+                 for x in ACTUATORS]
         first = SENSED_OUTPUT[self.sensing]
         sensors = [Sensor(output=first + i, bandwidth_hz=self.sensor_bandwidth_hz,
                           noise_std=self.sensor_noise, name=f"eddy_{x}")

@@ -143,11 +143,14 @@ class BenchAxis:
                       bandwidth_hz=self.sensor_bandwidth_hz, adc=ADC_12BIT, name="eddy")
 
     def plant(self, *, hysteresis: bool = True):
-        """The twin's sampled plant: the amplifier keeps its R0 in the stage and its
-        current limit into the stack (the thesis's "loaded" capacitance is the stack's
-        plus what the electromechanical coupling adds)."""
+        """The twin's sampled plant: the amplifier charges the stack's "loaded"
+        capacitance (the stack's plus what the electromechanical coupling adds) through
+        R0 with its current limit, and the stage follows its output (the lumped load the
+        benches' gains were calibrated on; the twins' eddy loops are far slower than the
+        load's corner)."""
         return self.axis.plant("active", hysteresis=hysteresis, creep=hysteresis,
-                               current_limit=True, sensors=[self.sensor()])
+                               current_limit=True, lumped_load=True,
+                               sensors=[self.sensor()])
 
     def open_loop(self, freqs_hz, volts, gain: float | None = None) -> np.ndarray:
         """Open-loop (device passive) amplitude [m] per component under ``gain`` newtons

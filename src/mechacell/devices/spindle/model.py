@@ -368,7 +368,7 @@ class SpindleAxis:
 
     # --- simulation plant --------------------------------------------------------------
     def plant(self, configuration: str = "active", *, hysteresis: bool = True,
-              creep: bool = True, current_limit: bool = False,
+              creep: bool = True, current_limit: bool = False, lumped_load: bool = False,
               analog_acceleration_gain: float = 0.0, accel_noise: float | None = None,
               sensors: list[Sensor] | None = None) -> Plant:
         """The sampled-data plant: DAC -> amplifier -> Bouc-Wen -> creep -> stack.
@@ -377,22 +377,30 @@ class SpindleAxis:
         primary (``a1``). Monitors: the stroke, tension beyond the stack's preload, the
         voltage range.
 
-        Without ``current_limit`` (the thesis's §4.2 simulations: the amplifier as an
-        ideal 5 kHz low-pass) the amplifier's R0 sits in the stage's charge dynamics.
-        With it (the benches), the amplifier kernel drives the stack's loaded capacitance
-        through R0 with its current clipped at the peak, and the stage follows the
-        amplifier's output voltage (eq. 25): the current through R0 is what the limit
-        acts on.
+        The amplifier's R0 sits in the stage's charge dynamics (the thesis's §4.2
+        simulations: with the stack's capacitance, an ideal 5 kHz low-pass). With
+        ``current_limit`` its current is clipped at the peak as well: the chain charges
+        the stack's loaded capacitance through R0 to decide when the limit acts, and
+        passes the source voltage behind R0 on to the stage, so that below the limit the
+        loop is the §4.2 one exactly. ``lumped_load`` (the benches' twins, whose results
+        were calibrated so) instead lets the stage follow the amplifier's output voltage
+        (eq. 25), the coupling lumped into the loaded capacitance: right at low
+        frequency, but above the device's own resonance the moving mass blocks the stack
+        and its capacitance falls back towards Cp, so that model lags where a fast loop
+        crosses over (a P/PD designed on the §4.2 plant oscillates on it).
         """
-        if current_limit:
+        if current_limit and lumped_load:
             amp, c_load, electrical = self.amplifier, self.loaded_capacitance, False
+        elif current_limit:
+            amp, c_load, electrical = self.amplifier, self.loaded_capacitance, True
         else:
             amp = replace(self.amplifier, output_resistance=0.0, peak_current=1e6)
             c_load, electrical = self.cp, True
         act = self.actuator
         chan = ActuatorChannel(amplifier=amp, c_load=c_load,
                                hysteresis=act.hysteresis if hysteresis else None,
-                               creep=act.creep_lags() if creep else None, name="PEA")
+                               creep=act.creep_lags() if creep else None, name="PEA",
+                               r0_in_plant=current_limit and not lumped_load)
         noise = self.accel_noise if accel_noise is None else accel_noise
         if sensors is None:
             sensors = [Sensor(output=OUTPUTS.index(o), bandwidth_hz=self.accel_bandwidth_hz,

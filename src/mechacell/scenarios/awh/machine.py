@@ -118,8 +118,9 @@ def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
         except DesignError as e:
             reached, why = -math.inf, str(e)
         else:
-            why = (f"its rejection loop reaches {100 * reached:.0f} % containment over the "
-                   f"band, below the rules' {100 * floor:.0f} % (the platform's first mode: "
+            why = (f"its rejection loop reaches {round(100 * reached) + 0:.0f} % containment "
+                   f"over the band, below the rules' {100 * floor:.0f} % (the platform's "
+                   "first mode: "
                    f"{dev.scaled(base=()).natural_frequencies_hz()[0]:.0f} Hz)")
         if reached >= floor - 1e-3:
             chosen = c
@@ -167,15 +168,22 @@ class AWHDesign:
         """The device's table on the page, quantity and value, from ``as_dict()``'s
         ``device``."""
         awh = self.campaign.awh
-        return [("device", awh.name),
+        wp = awh.workpiece
+        rows = [("device", awh.name),
                 ("stacks / amplifier", f"3 × {awh.actuator.name} / {awh.amplifier.name}"),
-                ("platform", f"{awh.mass:.4g} kg, radius {awh.radius * 1e3:.4g} mm"),
-                ("stroke", f"{d['stroke_um']:.4g} µm (held at half)"),
-                ("sensors read", "the gap from base to platform" if awh.sensing ==
-                 "relative" else "the platform in space"),
-                ("base (from the fit)", ", ".join(f"{m.mass_kg:.4g} kg at {m.freq_hz:.4g} Hz"
-                                                  for m in awh.base)),
-                ("controller", self.controller)]
+                ("platform", f"{awh.platform_mass:.4g} kg, radius {awh.radius * 1e3:.4g} mm"
+                 + ("" if awh.side is None else f", {awh.side * 1e3:.4g} mm square"))]
+        if wp is not None:
+            rows.append(("workpiece", f"{wp.mass:.4g} kg, "
+                         + " × ".join(f"{v * 1e3:.4g}" for v in wp.size) + " mm"))
+        return rows + [
+            ("platform modes", ", ".join(f"{f:.4g} Hz" for f in d["platform_modes_hz"])),
+            ("stroke", f"{d['stroke_um']:.4g} µm (held at half)"),
+            ("sensors read", "the gap from base to platform" if awh.sensing == "relative"
+             else "the platform in space"),
+            ("base (from the fit)", ", ".join(f"{m.mass_kg:.4g} kg at {m.freq_hz:.4g} Hz"
+                                              for m in awh.base)),
+            ("controller", self.controller)]
 
     def as_dict(self) -> dict:
         from ..design_record import design_dict
@@ -184,7 +192,10 @@ class AWHDesign:
         rej = tu.rejection
 
         device = {"name": awh.name, "actuator": awh.actuator.name,
-                  "amplifier": awh.amplifier.name, "platform_mass_kg": awh.mass,
+                  "amplifier": awh.amplifier.name, "platform_mass_kg": awh.platform_mass,
+                  "moving_mass_kg": awh.mass,
+                  "workpiece": None if awh.workpiece is None else awh.workpiece.as_dict(),
+                  "side_mm": None if awh.side is None else awh.side * 1e3,
                   "radius_mm": awh.radius * 1e3, "stroke_um": awh.stroke * 1e6,
                   "sensing": awh.sensing,
                   "platform_modes_hz": [float(f) for f in
@@ -256,6 +267,25 @@ def _lobe_notes(gain, budget, depth_m: float, structures) -> list[str]:
     return out
 
 
+def _workpiece_notes(awh: AWH, workpiece) -> list[str]:
+    """What the workpiece does to the platform: its modes with and without it, and the
+    platform made wider where the workpiece's footprint asks for it."""
+    loaded = awh.with_workpiece(workpiece)
+
+    def modes(a):
+        return ", ".join(f"{f:.0f}" for f in sorted(set(np.round(
+            a.natural_frequencies_hz(), 6))))
+
+    out = [f"the {workpiece.mass:.3g} kg workpiece moves with the platform: its modes "
+           f"(stacks short-circuited) fall from {modes(awh)} Hz to {modes(loaded)} Hz"]
+    if loaded.radius > awh.radius:
+        out.append(f"the workpiece is {workpiece.footprint * 1e3:.4g} mm wide, the "
+                   f"platform {awh.side * 1e3:.4g} mm: the platform is made that wide (the "
+                   f"plate scaled, its thickness kept: {loaded.platform_mass:.3g} kg, the "
+                   f"stacks on a {loaded.radius * 1e3:.4g} mm radius)")
+    return out
+
+
 def _finite(v: float):
     return float(v) if math.isfinite(v) else None
 
@@ -264,7 +294,7 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
                           direction: str = "x", sensing: str | None = None, lobe_rpm=None,
                           method: str = "zoa", harmonics: int = 5, name: str = "",
                           keep_device: bool = False, target_containment: float = 0.3,
-                          device=None, point=(0.0, 0.0)) -> AWHDesign:
+                          device=None, point=(0.0, 0.0), workpiece=None) -> AWHDesign:
     """The workpiece holder on the base the fits describe.
 
     Parameters
@@ -298,6 +328,10 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
         The device file (default: the thesis prototype's).
     point
         The tool point on the platform (x, y) [m].
+    workpiece
+        The :class:`~mechacell.devices.awh.workpiece.Workpiece` clamped on the platform
+        (default none): its mass and inertia move with the platform, and a footprint
+        wider than the platform gets a platform that wide.
 
     Returns
     -------
@@ -313,14 +347,18 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
 
     structure = structure_from_fits(fits, name or "measured base")
     spec0 = load_awh_campaign()
-    dev = AWH.from_file(device or spec0.device).on_base(structure, direction,
-                                                        sensing=sensing)
+    dev = AWH.from_file(device or spec0.device)
+    notes = []
+    if workpiece is not None:
+        notes += _workpiece_notes(dev, workpiece)
+        dev = dev.with_workpiece(workpiece)
+    dev = dev.on_base(structure, direction, sensing=sensing)
     file_spec = load_awh_spec(device or spec0.device)
     ids = (file_spec.actuator, file_spec.amplifier)
     mean, comps = static_force_harmonics(process, rpm, depth_m, harmonics)
     harm = [(c[0], c[2]) for c in comps]        # the normal force: the holder's z
     mean_n = abs(float(mean[1]))
-    sizing, notes = None, []
+    sizing = None
     if keep_device:
         notes.append("the stacks and amplifier are the device file's (kept)")
     else:

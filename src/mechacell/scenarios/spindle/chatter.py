@@ -132,10 +132,9 @@ def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
     ``tuned_hz``, default :func:`ara_tuning`'s, on linear stacks as the thesis runs it).
 
     ``hysteresis``, ``creep`` and ``current_limit`` are the actuator chain's. Without
-    the current limit the amplifier is the thesis's §4.2 one (its range, no slew); with
-    it, the benches' (R0 charging the loaded stack, the current clipped at its peak), on
-    which the P/PD designed on the §4.2 model is marginal: unstable on linear stacks,
-    the current limit bounding the oscillation (docs/chatter.md); ``accel_noise`` [m/s² rms]
+    the current limit the amplifier is the thesis's §4.2 one (its range, R0 in the
+    stage, no slew); with it, the same with the current through R0 clipped at its peak
+    (:meth:`~mechacell.devices.spindle.SpindleAxis.plant`); ``accel_noise`` [m/s² rms]
     overrides the device file's accelerometer noise; ``delay`` sends the command one
     sample late (a computation taking the whole period). The x and y axes share one design,
     each with its own stack, amplifier, sensors and controller."""
