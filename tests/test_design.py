@@ -32,7 +32,7 @@ def test_design_spindle_writes_the_page_the_numbers_and_a_structure_file(tmp_pat
     assert modes == pytest.approx([73.0, 410.0], rel=0.005)
     assert load_structure(out / "structure.toml").modes[0].freq_hz == pytest.approx(modes[0])
     assert set(res["budget"]["usage_pct"]) == {"stroke", "voltage", "current",
-                                               "current_step", "force"}
+                                               "current_step", "force", "tension"}
     assert "current" in res["budget"]["exceeded"]            # 60 mA at 400 Hz
     assert any("current" in n and "hit that limit" in n for n in res["notes"])
     assert set(res["lobes"]["configurations"]) == {"absent", "passive", "active (pd)"}

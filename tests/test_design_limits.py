@@ -19,7 +19,7 @@ PREDICTED_BY = {"amplifier_current_limit": {"current", "current_step"},
                 "dac_saturation": {"voltage"},
                 ("limit_exceeded", "pea_elongation"): {"stroke"},
                 ("limit_exceeded", "pea_voltage"): {"voltage"},
-                ("limit_exceeded", "pea_tension"): {"force", "stroke"}}
+                ("limit_exceeded", "pea_tension"): {"tension"}}
 
 
 def _simulate(design):

@@ -102,9 +102,57 @@ def test_cli_budget(tmp_path):
     assert r.exit_code == 0, r.output
     out = json.loads(r.output)
     assert [x["freq_hz"] for x in out["lines"]][:2] == [200.0, 400.0]
-    assert set(out["usage_pct"]) == {"stroke", "voltage", "current", "current_step", "force"}
+    assert set(out["usage_pct"]) == {"stroke", "voltage", "current", "current_step", "force",
+                                     "tension"}
     # the SVR150/3 has no continuous rating beside its peak: no current_rms line
     assert "current" in out["exceeded"]        # the SVR150/3's 60 mA at 200 Hz
     bad = CliRunner().invoke(app, ["spindle", "budget", "--rpm", "6000", "--depth-mm", "1",
                                    "--containment", "150"])
     assert bad.exit_code == 2
+
+
+@pytest.mark.parametrize("actuator, kf_n_per_um", [("pst150-10-40-vs15", 25.72),
+                                                    ("sa050536", 2.8), ("sa050536", 14.0)])
+def test_the_tension_limit_is_where_the_simulated_stack_goes_into_tension(actuator,
+                                                                          kf_n_per_um):
+    """The stack sits at its bias under its own preload (400 N in the PST 150's casing,
+    none for a bare SA stack) plus the flexures' push back, ``Tem v_mid kf/(kp + kf)``
+    (360 N on the thesis's device); a sine on the bias goes into tension, in the
+    simulation's monitor, when its stack-force amplitude passes that, and not at 90 % of
+    it: the budget's tension limit. Open loop (the command is the reference), linear
+    stack, below the absorber's resonance."""
+    import dataclasses as dc
+
+    from mechacell.control import ControllerGraph
+    from mechacell.devices.spindle.model import response
+    from mechacell.piezo.catalog import load_amplifier
+    from mechacell.scenarios.spindle.sizing import candidate_axis
+    from mechacell.sim import simulate
+
+    base = SpindleAxis.from_file()
+    if actuator == "pst150-10-40-vs15":          # the thesis's device, its stroke reading
+        ax = dc.replace(base, amplifier=load_amplifier("pd200"))
+    else:
+        ax = candidate_axis(base, actuator, "pd200", 1.109, kf_n_per_um * 1e6)
+    prestress = ax.actuator.prestress or 0.0
+    limit = budget(ax, [(300.0, 1.0)], 0.5).limits["tension"]
+    bias = ax.tem * ax.mid_voltage * ax.flexure_stiffness / ax.ka
+    assert limit == pytest.approx(prestress + bias, rel=1e-12)
+    if actuator.startswith("pst"):
+        assert bias == pytest.approx(360.06, abs=0.05)
+    # near the absorber's resonance the stack's force is many newtons per volt, so that
+    # a sine within the voltage range reaches the limit
+    f, fs = 0.95 * np.sqrt(ax.ka / ax.absorber_mass) / (2 * np.pi), 20_000.0
+    g_fv = abs(response(ax.statespace("active"), [f], "f_pea", "v")[0])
+    assert 1.1 * limit / g_fv < 0.5 * (ax.voltage_max - ax.voltage_min)
+    plant = ax.plant("active", hysteresis=False, creep=False, accel_noise=0.0)
+    graph = ControllerGraph(2, 1, 1 / fs)
+    graph.set_outputs([graph.reference(0)])
+    t = np.arange(int(0.2 * fs)) / fs
+    gain = ax.amplifier.gain
+    for share, tension in ((0.9, False), (1.1, True)):
+        amp_v = share * limit / g_fv
+        refs = (ax.mid_voltage + amp_v * np.sin(2 * np.pi * f * t) * (t > 0.05)) / gain
+        run = simulate(plant, graph, 0.2, references=refs[:, None], fs=fs)
+        hit = any(e.channel == "pea_tension" for e in run.events_between(0.1, 0.2))
+        assert hit == tension, (share, run.events)

@@ -76,3 +76,25 @@ def test_the_thesis_stack_sized_for_its_own_campaign_gives_back_its_mass():
     assert sz.chosen.amplifier != "svr150-3"
     svr = {c.mass_kg: c.budget.usage for c in sz.candidates if c.amplifier == "svr150-3"}
     assert svr[1.0]["current"] > 5 and svr[0.5]["stroke"] > 1
+
+
+def test_flexures_tried_trade_stroke_and_tension_and_the_softest_wins_here():
+    """The flexures stand in parallel with the stack: stiffer ones take stroke (the
+    elongation shares as kp/(kp+kf)) and hold a bare stack under more compression at its
+    bias, but the stack's dynamic force is mostly their own reaction, so the tension's
+    usage rises with kf too and the softest flexures tried are taken; without a list the
+    sizing keeps the device file's."""
+    base = SpindleAxis.from_file()
+    kfs = [2.8e6, 7e6, 14e6, 28e6]
+    s = size_spindle(base, _harmonics(), 0.5, actuators=["sa050536"], amplifiers=["pd200"],
+                     masses=(0.5,), flexures=kfs)
+    assert [c.flexure_stiffness for c in s.candidates] == kfs
+    for limit in ("stroke", "tension"):
+        use = [c.budget.usage[limit] for c in s.candidates]
+        assert all(a < b for a, b in zip(use, use[1:], strict=False)), (limit, use)
+    assert s.chosen.flexure_stiffness == 2.8e6
+    assert s.as_dict()["chosen"]["flexure_n_per_um"] == pytest.approx(2.8)
+    kept = size_spindle(base, _harmonics(), 0.5, actuators=["sa050536"], masses=(0.5,))
+    assert {c.flexure_stiffness for c in kept.candidates} == {base.flexure_stiffness}
+    with pytest.raises(InputError, match="flexure"):
+        size_spindle(base, _harmonics(), 0.5, flexures=[0.0])

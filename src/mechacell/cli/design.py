@@ -106,6 +106,9 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
                 keep_device: bool = typer.Option(False, "--keep-device", help="keep the "
                                                  "device file's stack, amplifier and mass "
                                                  "(no sizing)"),
+                flexures: str = typer.Option(None, "--flexures", help="flexure "
+                                             "stiffnesses the sizing tries [N/µm] "
+                                             "(default: the device file's)"),
                 device: Path = _DEVICE,
                 out: Path = _OUT,
                 force: bool = FORCE,
@@ -115,6 +118,9 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
     from ..scenarios.spindle.machine import design_on_machine
 
     t0 = time.perf_counter()
+    kfs = _floats(flexures, "--flexures")
+    if kfs is not None and not all(0 < k < float("inf") for k in kfs):
+        raise InputError(f"--flexures must be positive stiffnesses [N/µm], got {flexures!r}")
     sources, folder, cut, fits, speeds = _inputs(tap_test, frf, channel, band, modes,
                                                  process_file, rpm, depth_mm, method,
                                                  direction, containment_pct, lobe_rpm, out,
@@ -122,11 +128,13 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
     design = design_on_machine(fits, cut, rpm, depth_mm * 1e-3, controller=controller,
                                direction=direction, lobe_rpm=speeds, method=method,
                                name=sources[0].stem, keep_device=keep_device,
-                               target_containment=containment_pct / 100, device=device)
+                               target_containment=containment_pct / 100, device=device,
+                               flexures=None if kfs is None else [k * 1e6 for k in kfs])
     result = _write(design, folder, sources, t0, force)
     _summary(result, design, folder, json_out,
-             f"sized: {{actuator}} + {{amplifier}}, moving mass {{mass_kg:g}} kg (within 80 % "
-             f"of every limit at {containment_pct:g} % containment)")
+             f"sized: {{actuator}} + {{amplifier}}, moving mass {{mass_kg:g}} kg, "
+             f"{{flexure_n_per_um:.3g}} N/µm flexures (within 80 % of every limit at "
+             f"{containment_pct:g} % containment)")
 
 
 @app.command("awh")

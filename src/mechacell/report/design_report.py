@@ -33,6 +33,11 @@ def plot_containment(design):
     return fig
 
 
+def _usage(pct) -> str:
+    """A limit's usage in a table cell ("–" where the limit is not budgeted)."""
+    return "–" if pct is None else f"{pct:.0f}"
+
+
 def _table(head, rows) -> str:
     th = "".join(f'<th class="{"l" if i == 0 else ""}">{html.escape(h)}</th>'
                  for i, h in enumerate(head))
@@ -85,11 +90,13 @@ def render_design_report(design, version: str) -> str:
         if d["sizing"] is not None:
             sz = d["sizing"]
             opt = sz["passive_optimum"]
+            flex = any("flexure_n_per_um" in c for c in sz["candidates"])
+            limits = ("stroke", "voltage", "current", "current_rms", "current_step", "force",
+                      "tension")
             rows = [[html.escape(c["actuator"]), html.escape(c["amplifier"]),
                      f"{c['mass_kg']:g}"]
-                    + [f"{c['usage_pct'].get(k, 0):.0f}" for k in
-                       ("stroke", "voltage", "current", "current_rms", "current_step",
-                        "force")]
+                    + ([f"{c['flexure_n_per_um']:.3g}"] if flex else [])
+                    + [_usage(c["usage_pct"].get(k)) for k in limits]
                     + ["✓" if max(c["usage_pct"].values()) <= sz["max_usage_pct"] else ""]
                     for c in sz["candidates"]]
             pick = sz["chosen"]
@@ -103,11 +110,14 @@ def render_design_report(design, version: str) -> str:
                 + f"Every candidate budgeted at the target "
                 f"containment; ✓: every limit below {sz['max_usage_pct']:.0f} %.</p>"
                 + (f"<p class=\"ok\">chosen: {html.escape(pick['actuator'])} + "
-                   f"{html.escape(pick['amplifier'])}, {pick['mass_kg']:g} kg</p>" if pick
+                   f"{html.escape(pick['amplifier'])}, {pick['mass_kg']:g} kg"
+                   + (f", {pick['flexure_n_per_um']:.3g} N/µm flexures"
+                      if "flexure_n_per_um" in pick else "") + "</p>" if pick
                    else '<p class="failed">no candidate fits</p>')
-                + _table(["stack", "amplifier", "mass [kg]", "stroke [%]", "voltage [%]",
-                          "current [%]", "rms current [%]", "step current [%]", "force [%]",
-                          "fits"], rows)
+                + _table(["stack", "amplifier", "mass [kg]"]
+                         + (["flexures [N/µm]"] if flex else [])
+                         + ["stroke [%]", "voltage [%]", "current [%]", "rms current [%]",
+                            "step current [%]", "force [%]", "tension [%]", "fits"], rows)
                 + "</section>")
         b = d["budget"]
         rows = [[f"{x['freq_hz']:g}", f"{x['force_n']:.3g}", f"{c:.0f}",

@@ -243,6 +243,13 @@ class SpindleAxis:
     def mid_voltage(self) -> float:
         return 0.5 * (self.voltage_min + self.voltage_max)
 
+    @property
+    def bias_compression(self) -> float:
+        """The stack's compression at the mid-range bias [N], the flexures' push back on
+        its elongation: ``Tem v_mid kf / (kp + kf)`` (the static ``f_pea``; no
+        compression below 0 V)."""
+        return max(0.0, self.tem * self.mid_voltage * self.flexure_stiffness / self.ka)
+
     def max_force(self, freq_hz):
         """The device's largest inertial force at ``freq_hz`` (Figure 13)."""
         return max_inertial_force(freq_hz, self.absorber_mass, self.stroke)

@@ -20,7 +20,12 @@ amplitudes, each set against its limit:
   step of ``Δv`` asks ``Δv/R0`` at once; the largest step of the harmonics,
   ``Σ|v| 2 sin(ω dt/2)``, against ``R0 × peak current`` (where the amplifier model's
   current limit cuts in, :mod:`mechacell.piezo.amplifier_kernel`);
-- force: ``Σ|f_pea|`` against the stack's blocking force.
+- force: ``Σ|f_pea|`` against the stack's blocking force;
+- tension: the same ``Σ|f_pea|`` against the compression the stack sits under at the
+  operating point, its own preload (a casing's prestress, none for a bare stack) plus
+  what the flexures push back with at the mid-range bias, ``Tem v_mid k_f / (k_p + k_f)``
+  (:attr:`~mechacell.devices.spindle.SpindleAxis.bias_compression`): a stack must not
+  go into tension, and the softer the flexures, the less they hold it.
 
 With a designed loop, the steps the accelerometers' noise puts on the command through
 it are added (``noise_step_v``). What the budget leaves out: start-up transients and
@@ -41,7 +46,8 @@ from ...errors import InputError
 
 __all__ = ["Budget", "BudgetLine", "budget"]
 
-LIMITS = ("stroke", "voltage", "current", "current_rms", "current_step", "force")
+LIMITS = ("stroke", "voltage", "current", "current_rms", "current_step", "force",
+          "tension")
 
 
 @dataclass(frozen=True)
@@ -77,7 +83,8 @@ class Budget:
                 "current": sum(x.current_a for x in self.lines),
                 "current_rms": float(np.sqrt(sum(x.current_a ** 2 for x in self.lines) / 2)),
                 "current_step": sum(x.step_v for x in self.lines) + self.noise_step_v,
-                "force": sum(x.stack_force_n for x in self.lines)}
+                "force": sum(x.stack_force_n for x in self.lines),
+                "tension": sum(x.stack_force_n for x in self.lines)}
         return {k: need[k] / self.limits[k] for k in LIMITS if self.limits.get(k)}
 
     @property
@@ -106,7 +113,8 @@ class Budget:
                            "current_rms_ma": None if self.limits.get("current_rms") is None
                            else self.limits["current_rms"] * 1e3,
                            "current_step_v": self.limits.get("current_step"),
-                           "force_n": self.limits["force"]},
+                           "force_n": self.limits["force"],
+                           "tension_n": self.limits.get("tension")},
                 "noise_step_v": self.noise_step_v,
                 "usage_pct": {k: 100 * u for k, u in self.usage.items()},
                 "exceeded": self.exceeded, "notes": list(self.notes)}
@@ -178,7 +186,8 @@ def budget(axis: SpindleAxis, components, containment, dt: float | None = None, 
     limits = {"stroke": axis.stroke, "voltage": (axis.voltage_max - axis.voltage_min) / 2,
               "current": axis.amplifier.peak_current, "force": blocked,
               "current_step": axis.r0 * axis.amplifier.peak_current if dt else None,
-              "current_rms": axis.amplifier.mean_current}
+              "current_rms": axis.amplifier.mean_current,
+              "tension": (axis.actuator.prestress or 0.0) + axis.bias_compression}
     notes = []
     if axis.r0 <= 0:
         notes.append("the amplifier has no output resistance: the current is not budgeted")

@@ -139,7 +139,7 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
                       controller: str = "pd", direction: str = "x", lobe_rpm=None,
                       method: str = "zoa", harmonics: int = 5, name: str = "",
                       keep_device: bool = False, target_containment: float = 0.5,
-                      device=None) -> MachineDesign:
+                      device=None, flexures=None) -> MachineDesign:
     """The spindle platform on the tool point the fits describe.
 
     Parameters
@@ -168,6 +168,8 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
         The containment the sizing budgets for.
     device
         The device file (default: the campaign's, the thesis prototype).
+    flexures
+        Flexure stiffnesses the sizing tries [N/m] (default: the device file's).
 
     Returns
     -------
@@ -196,12 +198,14 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     if keep_device:
         notes.append("the stack, amplifier and moving mass are the device file's (kept)")
     else:
-        sizing = size_spindle(camp.axis, harm, target_containment, dt=camp.dt)
+        sizing = size_spindle(camp.axis, harm, target_containment, dt=camp.dt,
+                              flexures=flexures)
         notes += sizing.notes
         if sizing.chosen is not None:
             c = sizing.chosen
             camp = SpindleCampaign(candidate_axis(camp.axis, c.actuator, c.amplifier,
-                                                  c.mass_kg), camp.spec)
+                                                  c.mass_kg, c.flexure_stiffness),
+                                   camp.spec)
             ids = (c.actuator, c.amplifier)
         else:
             notes.append("no catalogue candidate fits: the device file's is kept")

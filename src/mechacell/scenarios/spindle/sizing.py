@@ -10,13 +10,25 @@ working above its own resonance, and what sizes it is the budget: the moving mas
 stack's stroke and force and the amplifier's voltage and current against the cut's
 tooth-passing harmonics at the containment asked for (:mod:`.budget`).
 
-The sizing lists every candidate (catalogue stack × amplifier × moving mass, the
-flexures the device file's) with its usage of each limit, and picks the lightest
-candidate whose every usage stays below ``max_usage`` (80 % by default: a quarter of
-margin for what the linear budget leaves out, hysteresis and the loop's own overshoot),
-the most margin among equals. The stack's stroke is taken over
-the voltage range both the stack and the amplifier reach (from 0 V up: the platform's
-stacks are driven unipolar, as the thesis's).
+The sizing lists every candidate (catalogue stack × amplifier × moving mass × flexure
+stiffness) with its usage of each limit, and picks the lightest candidate whose every
+usage stays below ``max_usage`` (80 % by default: a quarter of margin for what the
+linear budget leaves out, hysteresis and the loop's own overshoot), the most margin
+among equals.
+
+The flexures stand in parallel with the stack, so they cannot make the absorber soft.
+Stiffer flexures take stroke, the stack's free elongation shared as ``kp / (kp + kf)``;
+softer ones hold the stack under less compression at its bias, ``Tem v_mid kf / (kp +
+kf)``, and a bare stack (no casing preload) must not go into tension. The stack's
+dynamic force is mostly the flexures' own reaction to its elongation, though, so over
+the range measured (a tenth of the stack's stiffness to all of it) the tension's usage
+falls with ``kf`` as the stroke's does: the budget alone drives the flexures to the
+softest tried, and what bounds them from below (guiding the mass across the axis, its
+weight, the flexures' own strength) is not in the model. So the flexures are the device
+file's unless ``flexures`` lists others to try.
+
+The stack's stroke is taken over the voltage range both the stack and the amplifier
+reach (from 0 V up: the platform's stacks are driven unipolar, as the thesis's).
 """
 
 from __future__ import annotations
@@ -65,9 +77,9 @@ def den_hartog(primary_mass: float, primary_hz: float, mass_ratio: float) -> dic
 
 
 def candidate_axis(base: SpindleAxis, actuator: str, amplifier: str,
-                   mass_kg: float) -> SpindleAxis:
-    """``base`` with another catalogue stack, amplifier and moving mass (the flexures,
-    damping, sensors and primary kept)."""
+                   mass_kg: float, flexure_stiffness: float | None = None) -> SpindleAxis:
+    """``base`` with another catalogue stack, amplifier, moving mass and (if given)
+    flexure stiffness [N/m] (damping, sensors and primary kept)."""
     act, amp = load_actuator(actuator), load_amplifier(amplifier)
     lo = max(0.0, act.voltage_min, amp.v_min)
     hi = min(act.voltage_max, amp.v_max)
@@ -76,9 +88,11 @@ def candidate_axis(base: SpindleAxis, actuator: str, amplifier: str,
                          f"V meets none of {act.voltage_min:g}..{act.voltage_max:g} V)")
     # the stack's own d33 over the range this pair reaches
     stack = LinearStack(act.linear.stiffness, act.linear.d33, act.linear.capacitance)
+    kf = base.flexure_stiffness if flexure_stiffness is None else float(flexure_stiffness)
     return replace(base, actuator=act, stack=stack, voltage_min=lo, voltage_max=hi,
-                   amplifier=amp, absorber_mass=float(mass_kg),
-                   name=f"{act.name} + {amp.name}, {mass_kg:g} kg")
+                   amplifier=amp, absorber_mass=float(mass_kg), flexure_stiffness=kf,
+                   name=f"{act.name} + {amp.name}, {mass_kg:g} kg, {kf / 1e6:.3g} N/µm "
+                        "flexures")
 
 
 @dataclass(frozen=True)
@@ -87,6 +101,8 @@ class Candidate:
     amplifier: str
     mass_kg: float
     budget: Budget
+    #: the flexures' stiffness [N/m] (None: the device's, not sized)
+    flexure_stiffness: float | None = None
 
     @property
     def worst(self) -> float:
@@ -104,19 +120,23 @@ class Sizing:
     def as_dict(self) -> dict:
         return {"passive_optimum": self.passive_optimum,
                 "max_usage_pct": 100 * self.max_usage,
-                "candidates": [{"actuator": c.actuator, "amplifier": c.amplifier,
-                                "mass_kg": c.mass_kg,
+                "candidates": [{**_ids(c),
                                 "usage_pct": {k: 100 * u for k, u in c.budget.usage.items()},
                                 "within_limits": not c.budget.exceeded}
                                for c in self.candidates],
-                "chosen": None if self.chosen is None else
-                {"actuator": self.chosen.actuator, "amplifier": self.chosen.amplifier,
-                 "mass_kg": self.chosen.mass_kg},
+                "chosen": None if self.chosen is None else _ids(self.chosen),
                 "notes": list(self.notes)}
 
 
+def _ids(c: Candidate) -> dict:
+    out = {"actuator": c.actuator, "amplifier": c.amplifier, "mass_kg": c.mass_kg}
+    if c.flexure_stiffness is not None:
+        out["flexure_n_per_um"] = c.flexure_stiffness / 1e6
+    return out
+
+
 def size_spindle(base: SpindleAxis, components, containment: float, *,
-                 actuators=None, amplifiers=None, masses=MASSES_KG,
+                 actuators=None, amplifiers=None, masses=MASSES_KG, flexures=None,
                  max_usage: float = 0.8, dt: float | None = None) -> Sizing:
     """Every candidate's budget against ``components`` at ``containment``, and the pick.
 
@@ -133,6 +153,8 @@ def size_spindle(base: SpindleAxis, components, containment: float, *,
         drive it unipolar up to at most 200 V, the platform's class).
     masses
         Moving masses [kg].
+    flexures
+        Flexure stiffnesses to try [N/m] (default: the base's alone).
     max_usage
         The largest usage of any limit a chosen candidate may have.
     dt
@@ -155,16 +177,22 @@ def size_spindle(base: SpindleAxis, components, containment: float, *,
              "the stacks alone are stiffer by a factor of "
              f"{softest / opt['stiffness_n_per_m']:.0f} or more: the device works as an "
              "inertial actuator, sized by its budget"]
+    kfs = sorted(float(k) for k in (flexures or (base.flexure_stiffness,)))
+    if not all(math.isfinite(k) and k > 0 for k in kfs):
+        raise InputError(f"flexure stiffnesses must be positive, got {list(flexures)!r}")
     cands = []
     for m in sorted(masses):
         for a in acts:
             for p in amps:
-                try:
-                    ax = candidate_axis(base, a, p, m)
-                except InputError as e:
-                    notes.append(str(e))
-                    continue
-                cands.append(Candidate(a, p, m, budget(ax, components, containment, dt)))
+                for kf in kfs:
+                    try:
+                        ax = candidate_axis(base, a, p, m, kf)
+                    except InputError as e:
+                        if str(e) not in notes:
+                            notes.append(str(e))
+                        continue
+                    cands.append(Candidate(a, p, m, budget(ax, components, containment,
+                                                           dt), kf))
     if not (0 < max_usage <= 1):
         raise InputError(f"max_usage must be in (0, 1], got {max_usage!r}")
     ok = [c for c in cands if c.worst <= max_usage]
@@ -173,7 +201,7 @@ def size_spindle(base: SpindleAxis, components, containment: float, *,
         best = min(cands, key=lambda c: c.worst)
         limit = max(best.budget.usage, key=best.budget.usage.get)
         notes.append(f"no candidate stays below {100 * max_usage:.0f} % of its limits: the "
-                     f"closest "
-                     f"({best.actuator} + {best.amplifier}, {best.mass_kg:g} kg) needs "
+                     f"closest ({best.actuator} + {best.amplifier}, {best.mass_kg:g} kg, "
+                     f"{best.flexure_stiffness / 1e6:.3g} N/µm flexures) needs "
                      f"{100 * best.budget.usage[limit]:.0f} % of its {limit}")
     return Sizing(cands, chosen, opt, max_usage, notes)
