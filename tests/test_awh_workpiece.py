@@ -68,6 +68,8 @@ def test_a_wider_workpiece_gets_a_wider_platform():
     assert big.inertia_y == pytest.approx(16 * awh.inertia_y + w.inertia_y)
     with pytest.raises(InputError, match="already carries"):
         big.with_workpiece(w)
+    with pytest.raises(InputError, match="another holder"):
+        awh.with_workpiece(Workpiece(4.0, (0.7, 0.2, 0.03)))
 
 
 @pytest.mark.parametrize("mass, size", [(0.0, (0.1, 0.1, 0.1)), (float("nan"), (0.1, 0.1, 0.1)),

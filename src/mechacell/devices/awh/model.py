@@ -54,6 +54,9 @@ from .workpiece import Workpiece
 __all__ = ["AWH", "SENSING"]
 
 SENSING = ("relative", "absolute")
+#: the most a workpiece's footprint may scale the platform (a plate four times as wide,
+#: 16 times as heavy, is as far as the prototype's proportions are a guide)
+MAX_PLATFORM_SCALE = 4.0
 #: the statespace's first output each sensing reads (z_A.. the gaps, w_A.. in space)
 SENSED_OUTPUT = {"relative": 0, "absolute": 9}
 
@@ -123,6 +126,12 @@ class AWH:
         s = 1.0
         if self.side is not None and workpiece.footprint > self.side:
             s = workpiece.footprint / self.side
+            if s > MAX_PLATFORM_SCALE:
+                raise InputError(
+                    f"a {workpiece.footprint * 1e3:.4g} mm workpiece on a "
+                    f"{self.side * 1e3:.4g} mm platform: scaling the platform more than "
+                    f"{MAX_PLATFORM_SCALE:g} times is another holder, not this one (give "
+                    "a device file with a platform that size)")
         m = workpiece.mass
         return replace(self, radius=self.radius * s,
                        side=None if self.side is None else self.side * s,
