@@ -396,18 +396,17 @@ class SpindleAxis:
         and its capacitance falls back towards Cp, so that model lags where a fast loop
         crosses over (a P/PD designed on the §4.2 plant oscillates on it).
         """
-        if current_limit and lumped_load:
-            amp, c_load, electrical = self.amplifier, self.loaded_capacitance, False
-        elif current_limit:
-            amp, c_load, electrical = self.amplifier, self.loaded_capacitance, True
+        lumped = current_limit and lumped_load
+        if current_limit:
+            amp, c_load = self.amplifier, self.loaded_capacitance
         else:
             amp = replace(self.amplifier, output_resistance=0.0, peak_current=1e6)
-            c_load, electrical = self.cp, True
+            c_load = self.cp
         act = self.actuator
         chan = ActuatorChannel(amplifier=amp, c_load=c_load,
                                hysteresis=act.hysteresis if hysteresis else None,
                                creep=act.creep_lags() if creep else None, name="PEA",
-                               r0_in_plant=current_limit and not lumped_load)
+                               r0_in_plant=current_limit and not lumped)
         noise = self.accel_noise if accel_noise is None else accel_noise
         if sensors is None:
             sensors = [Sensor(output=OUTPUTS.index(o), bandwidth_hz=self.accel_bandwidth_hz,
@@ -421,6 +420,6 @@ class SpindleAxis:
                                 "pea_tension"),
                         Monitor(OUTPUTS.index("v_stack"), self.voltage_min - 1.0,
                                 self.voltage_max + 1.0, "pea_voltage")]
-        return Plant(self.statespace(configuration, electrical=electrical,
+        return Plant(self.statespace(configuration, electrical=not lumped,
                                      analog_acceleration_gain=analog_acceleration_gain),
                      [chan], sensors, monitors)

@@ -118,7 +118,7 @@ def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
         except DesignError as e:
             reached, why = -math.inf, str(e)
         else:
-            why = (f"its rejection loop reaches {round(100 * reached) + 0:.0f} % containment "
+            why = (f"its rejection loop reaches {round(100 * reached)} % containment "
                    f"over the band, below the rules' {100 * floor:.0f} % (the platform's "
                    "first mode: "
                    f"{dev.scaled(base=()).natural_frequencies_hz()[0]:.0f} Hz)")
@@ -267,10 +267,11 @@ def _lobe_notes(gain, budget, depth_m: float, structures) -> list[str]:
     return out
 
 
-def _workpiece_notes(awh: AWH, workpiece) -> list[str]:
-    """What the workpiece does to the platform: its modes with and without it, and the
-    platform made wider where the workpiece's footprint asks for it."""
-    loaded = awh.with_workpiece(workpiece)
+def _workpiece_notes(awh: AWH, loaded: AWH) -> list[str]:
+    """What the workpiece does to the platform (``awh`` without it, ``loaded`` with it):
+    its modes with and without it, and the platform made wider where the workpiece's
+    footprint asks for it."""
+    workpiece = loaded.workpiece
 
     def modes(a):
         return ", ".join(f"{f:.0f}" for f in sorted(set(np.round(
@@ -350,8 +351,8 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
     dev = AWH.from_file(device or spec0.device)
     notes = []
     if workpiece is not None:
-        notes += _workpiece_notes(dev, workpiece)
-        dev = dev.with_workpiece(workpiece)
+        bare, dev = dev, dev.with_workpiece(workpiece)
+        notes += _workpiece_notes(bare, dev)
     dev = dev.on_base(structure, direction, sensing=sensing)
     file_spec = load_awh_spec(device or spec0.device)
     ids = (file_spec.actuator, file_spec.amplifier)

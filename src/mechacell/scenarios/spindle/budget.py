@@ -78,13 +78,13 @@ class Budget:
     @property
     def usage(self) -> dict[str, float]:
         """Fraction of each limit the disturbance takes (worst case: amplitudes add)."""
+        force = sum(x.stack_force_n for x in self.lines)
         need = {"stroke": 2 * sum(x.elongation_m for x in self.lines),
                 "voltage": sum(x.voltage_v for x in self.lines),
                 "current": sum(x.current_a for x in self.lines),
                 "current_rms": float(np.sqrt(sum(x.current_a ** 2 for x in self.lines) / 2)),
                 "current_step": sum(x.step_v for x in self.lines) + self.noise_step_v,
-                "force": sum(x.stack_force_n for x in self.lines),
-                "tension": sum(x.stack_force_n for x in self.lines)}
+                "force": force, "tension": force}
         return {k: need[k] / self.limits[k] for k in LIMITS if self.limits.get(k)}
 
     @property

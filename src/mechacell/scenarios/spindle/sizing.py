@@ -22,7 +22,7 @@ softer ones hold the stack under less compression at its bias, ``Tem v_mid kf / 
 kf)``, and a bare stack (no casing preload) must not go into tension. The stack's
 dynamic force is mostly the flexures' own reaction to its elongation, though, so over
 the range measured (a tenth of the stack's stiffness to all of it) the tension's usage
-falls with ``kf`` as the stroke's does: the budget alone drives the flexures to the
+rises with ``kf`` as the stroke's does: the budget alone drives the flexures to the
 softest tried, and what bounds them from below (guiding the mass across the axis, its
 weight, the flexures' own strength) is not in the model. So the flexures are the device
 file's unless ``flexures`` lists others to try.
@@ -33,6 +33,7 @@ reach (from 0 V up: the platform's stacks are driven unipolar, as the thesis's).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -181,18 +182,14 @@ def size_spindle(base: SpindleAxis, components, containment: float, *,
     if not all(math.isfinite(k) and k > 0 for k in kfs):
         raise InputError(f"flexure stiffnesses must be positive, got {list(flexures)!r}")
     cands = []
-    for m in sorted(masses):
-        for a in acts:
-            for p in amps:
-                for kf in kfs:
-                    try:
-                        ax = candidate_axis(base, a, p, m, kf)
-                    except InputError as e:
-                        if str(e) not in notes:
-                            notes.append(str(e))
-                        continue
-                    cands.append(Candidate(a, p, m, budget(ax, components, containment,
-                                                           dt), kf))
+    for m, a, p, kf in itertools.product(sorted(masses), acts, amps, kfs):
+        try:
+            ax = candidate_axis(base, a, p, m, kf)
+        except InputError as e:        # the pair's voltage ranges: once per pair
+            if str(e) not in notes:
+                notes.append(str(e))
+            continue
+        cands.append(Candidate(a, p, m, budget(ax, components, containment, dt), kf))
     if not (0 < max_usage <= 1):
         raise InputError(f"max_usage must be in (0, 1], got {max_usage!r}")
     ok = [c for c in cands if c.worst <= max_usage]
