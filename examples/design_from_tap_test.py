@@ -1,12 +1,14 @@
 """A device on one's own machine, from a tap test to a one-page report.
 
     python examples/design_from_tap_test.py [--out my-machine] [--controller pd]
-    python examples/design_from_tap_test.py --device awh [--sensing absolute]
+    python examples/design_from_tap_test.py --device awh [--sensing absolute] [--feet]
 
 Reads ``examples/data/tap_spindle.csv`` (a recorded-style impact test at a tool point
-along x; with ``--device awh``, ``tap_table.csv``, the table under the workpiece holder),
-fits its modes, sizes the device for a 6000 rpm cut of the packaged spindle-demo process
-(``--depth-mm``, default 0.1) from the catalogue, designs its loop, budgets the cut
+along x; with ``--device awh``, ``tap_table.csv``, the table under the workpiece holder;
+with ``--feet`` too, ``tap_table_feet.csv``, a plate tapped at the holder's three feet, whose
+modes' shapes there make the base tilt), fits its modes, sizes the device for a
+6000 rpm cut of the packaged spindle-demo process (``--depth-mm``, default 0.1) from the
+catalogue, designs its loop, budgets the cut
 against its limits, draws the lobes with the device absent, passive and active, and
 writes ``report.html``, ``design.json``, ``structure.toml`` and ``device.toml`` (the files
 of ``mechacell design spindle|awh``) into a new or empty ``--out``.
@@ -24,7 +26,7 @@ from mechacell.cli.design import FILES
 from mechacell.errors import MechacellError
 from mechacell.io.files import check_output_folder, write_text_new
 from mechacell.machining.files import default_process
-from mechacell.modal import IdentifySettings, identify, impact_frf, read_tap_test
+from mechacell.modal import IdentifySettings, identify, identify_shapes, impact_frf, read_tap_test
 from mechacell.report.design_report import design_files
 from mechacell.scenarios.awh.machine import design_awh_on_machine
 from mechacell.scenarios.spindle.machine import design_on_machine
@@ -41,6 +43,8 @@ def main():
     ap.add_argument("--device", default="spindle", choices=("spindle", "awh"))
     ap.add_argument("--sensing", default="relative", choices=("relative", "absolute"),
                     help="the holder's sensors: the gap or the platform in space")
+    ap.add_argument("--feet", action="store_true", help="with --device awh: the plate "
+                    "tapped at the three feet (its tilt)")
     ap.add_argument("--force", action="store_true", help="replace the four files in --out")
     args = ap.parse_args()
     if args.out is not None:
@@ -51,18 +55,30 @@ def main():
     # the record and the band its modes are fitted over
     source, band = {"awh": ("tap_table.csv", (20.0, 1500.0)),
                     "spindle": ("tap_spindle.csv", (10.0, 800.0))}[args.device]
-    fit = identify(impact_frf(read_tap_test(HERE / "data" / source)),
-                   IdentifySettings(band_hz=band))
+    if args.feet:
+        if args.device != "awh":
+            raise SystemExit("error: --feet is for --device awh")
+        source, band = "tap_table_feet.csv", (20.0, 900.0)
+        tap = read_tap_test(HERE / "data" / source)
+        # the hammer hit foot A; an accelerometer on each foot
+        fit = identify_shapes({foot: impact_frf(tap, foot) for foot in "ABC"}, "A",
+                              IdentifySettings(band_hz=band))
+    else:
+        fit = identify(impact_frf(read_tap_test(HERE / "data" / source)),
+                       IdentifySettings(band_hz=band))
     if args.device == "awh":
         design = design_awh_on_machine([fit], cut, 6000.0, args.depth_mm * 1e-3,
                                        sensing=args.sensing, lobe_rpm=speeds,
-                                       name="tap_table")
+                                       name=Path(source).stem)
     else:
         design = design_on_machine([fit], cut, 6000.0, args.depth_mm * 1e-3,
                                    controller=args.controller, lobe_rpm=speeds,
                                    name="tap_spindle")
     res = design.as_dict()
     print("modes: " + ", ".join(f"{m['freq_hz']:.2f} Hz / {m['mass_kg']:.3f} kg"
+                                + (" (shape " + ", ".join(f"{p} {v:+.2f}" for p, v in
+                                                          m["shape"].items()) + ")"
+                                   if "shape" in m else "")
                                 for m in res["structure"]["modes"]))
     print(f"device: {res['device']['name']}")
     print("containment at the harmonics: " + ", ".join(

@@ -78,7 +78,40 @@ def test_design_awh_refuses_bad_input_before_any_work(tmp_path):
         r = _run("--tap-test", TAP, "--band", "20,1500", "--rpm", 6000, "--depth-mm", 1,
                  "--point", bad, "--out", tmp_path / f"p{i}")
         assert r.exit_code == 2 and ("radius 54 mm" in r.output or "2 numbers" in r.output)
+    feet = TAP.parent / "tap_table_feet.csv"
+    for i, (args, msg) in enumerate([
+            (("--feet", "A,B"), "must name 3 different responses"),
+            (("--feet", "A,B,C", "--reference", "D"), "--reference must be one of A, B, C"),
+            (("--reference", "B"), "give --feet too"),
+            (("--feet", "A,B,C", "--channel", "A"), "leave --channel out"),
+            (("--feet", "A,B,X"), "no response channel 'X'")]):
+        r = _run("--tap-test", feet, "--rpm", 6000, "--depth-mm", 1, *args,
+                 "--out", tmp_path / f"f{i}")
+        assert r.exit_code == 2 and msg in " ".join(r.output.split()), r.output
+    r = _run("--tap-test", TAP, "--tap-test", feet, "--feet", "a,b,c", "--rpm", 6000,
+             "--depth-mm", 1, "--out", tmp_path / "g")
+    assert r.exit_code == 2 and "give one tap test with a channel per point" in r.output
     assert not list(tmp_path.iterdir())          # nothing written
+
+
+def test_design_awh_on_a_tap_test_at_the_three_feet(tmp_path):
+    """The shipped plate tapped at A with an accelerometer on each foot: the structure
+    file carries the shapes (a bounce, two rockings), the holder's base has them at its
+    feet, design.json and the page show them, and the file reads back."""
+    out = tmp_path / "d"
+    r = _run("--tap-test", TAP.parent / "tap_table_feet.csv", "--feet", "A,B,C", "--band",
+             "20,900", "--rpm", 6000, "--depth-mm", 0.1, "--lobe-rpm", "4500:7500:500",
+             "--out", out, "--json")
+    assert r.exit_code == 0, r.output
+    res = json.loads(r.output)
+    shapes = [m["shape"] for m in res["structure"]["modes"]]
+    assert [round(s["B"], 1) for s in shapes] == [0.9, -0.5, 2.0]
+    assert [round(b["feet"]["C"], 1) for b in res["device"]["base"]] == [1.1, -0.5, -1.5]
+    assert res["fits"][0]["reference"] == "A"
+    back = load_structure(out / "structure.toml")
+    assert [m.shape_at("ABC")[2] for m in back.modes] == pytest.approx([1.1, -0.5, -1.5],
+                                                                       abs=0.02)
+    assert "Mode shapes at A, B, C" in (out / "report.html").read_text()
 
 
 def test_the_campaign_rules_carry_over_to_the_thesis_holder_unchanged():

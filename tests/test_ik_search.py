@@ -97,7 +97,9 @@ def test_kill_9_then_resume_loses_no_finished_trial(tmp_path):
     rb = load_robot("irb140")
     name = f"{rb.source_hash[:10]}-0-global"
     url = f"journal:{log}"
-    deadline = time.time() + 120
+    # the loop ends at the second finished trial; the deadline only bounds a hang (a
+    # loaded 2-core machine once took more than 120 s to finish two)
+    deadline = time.time() + 480
     while time.time() < deadline and (not log.exists() or _complete(url, name) < 2):
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGKILL)  # the command and its worker, mid-search

@@ -15,6 +15,10 @@
 - ``tap_table.csv``: the same kind of record on a machine table where a workpiece holder
   would stand, along the cut's normal (``TABLE_MODES``; 4096 Hz, three hits, the second
   a double hit, 0.3 % noise, seed 1).
+- ``tap_table_feet.csv``: a tap test of a fixture plate at the three feet A, B, C of a
+  workpiece holder, hammer at A, an accelerometer at each foot (``FEET_MODES``: a
+  bounce, a rocking about x and one about y; 2048 Hz, three hits, the second a double
+  hit, 0.3 % noise, seed 2).
 """
 
 from pathlib import Path
@@ -33,6 +37,24 @@ TAP_MODES = ((73.0, 0.03, 2.0), (410.0, 0.02, 0.5))
 
 #: the table of ``tap_table.csv``: a fixture plate's modes (frequency [Hz], damping, mass)
 TABLE_MODES = ((180.0, 0.04, 60.0), (520.0, 0.03, 25.0))
+
+
+#: the plate of ``tap_table_feet.csv``: (frequency [Hz], damping, modal mass at A [kg],
+#: motion at the feet A, B, C per unit motion at A)
+FEET_MODES = ((180.0, 0.04, 60.0, (1.0, 0.9, 1.1)), (260.0, 0.03, 30.0, (1.0, -0.5, -0.5)),
+              (330.0, 0.03, 40.0, (1.0, 2.0, -1.5)))
+
+
+def feet_receptance(foot: int, modes=FEET_MODES):
+    """The receptance from a force at A to the motion at foot ``foot`` (0, 1, 2)."""
+    def h(f):
+        w = 2 * np.pi * np.asarray(f, dtype=float)
+        out = np.zeros(w.shape, complex)
+        for fn, z, m, shape in modes:
+            wn = 2 * np.pi * fn
+            out += shape[foot] * shape[0] / (m * (wn**2 - w**2 + 2j * z * wn * w))
+        return out
+    return h
 
 
 def tap_structure(modes=TAP_MODES, name="demo tool point"):
@@ -66,6 +88,13 @@ def main():
     np.savetxt(HERE / "tap_table.csv",
                np.column_stack([tap.t, tap.force, tap.channels[0].values]), delimiter=",",
                header="t,force_n,x_m_s2", comments="", fmt=["%.10g", "%.7g", "%.7g"])
+    tap = synthetic_tap_test({foot: feet_receptance(i) for i, foot in enumerate("ABC")},
+                             fs=2048.0, hits=3, spacing_s=1.5, noise=0.003, double_hit=1,
+                             seed=2)
+    np.savetxt(HERE / "tap_table_feet.csv",
+               np.column_stack([tap.t, tap.force] + [c.values for c in tap.channels]),
+               delimiter=",", header="t,force_n,A_m_s2,B_m_s2,C_m_s2", comments="",
+               fmt=["%.10g", "%.7g", "%.7g", "%.7g", "%.7g"])
 
 
 if __name__ == "__main__":

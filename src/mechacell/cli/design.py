@@ -36,8 +36,17 @@ _OUT = typer.Option(..., "--out", help="folder for structure.toml, device.toml, 
 _JSON = typer.Option(False, "--json", help="print design.json")
 
 
+def _feet_fit(sources, feet, reference, settings):
+    """The base's modes with their shapes at the feet A, B, C (``feet`` names the
+    responses there)."""
+    from ..devices.awh.geometry import ACTUATORS
+    from .modal import shape_fit_of
+
+    return shape_fit_of(sources, feet, reference, settings, keys=ACTUATORS, option="--feet")
+
+
 def _inputs(tap_test, frf, channel, band, modes, process_file, rpm, depth_mm, method,
-            direction, containment_pct, lobe_rpm, out, force):
+            direction, containment_pct, lobe_rpm, out, force, feet=None, reference=None):
     """The checked inputs both commands share: sources, output folder, the cut, the
     modal fits and the lobes' speeds."""
     from ..io.files import check_output_folder
@@ -62,7 +71,13 @@ def _inputs(tap_test, frf, channel, band, modes, process_file, rpm, depth_mm, me
     cut = load_process(process_file) if process_file else default_process("spindle-demo")
     settings = IdentifySettings(band_hz=_floats(band, "--band", 2),
                                 modes_hz=_floats(modes, "--modes"))
-    fits = [identify(frf_of(p, channel if tap_test else None), settings) for p in sources]
+    if feet is not None:
+        if channel is not None:
+            raise InputError("--feet names the channels: leave --channel out")
+        fits = [_feet_fit(sources, feet, reference, settings)]
+    else:
+        fits = [identify(frf_of(p, channel if tap_test else None), settings)
+                for p in sources]
     return sources, folder, cut, fits, rpm_grid(lobe_rpm) if lobe_rpm else None
 
 
@@ -162,6 +177,11 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
                                                "workpiece clamped on the platform [kg]"),
             workpiece_mm: str = typer.Option(None, "--workpiece-mm", help="LX,LY,HEIGHT "
                                              "of the workpiece [mm] (with --workpiece-kg)"),
+            feet: str = typer.Option(None, "--feet", help="A,B,C: the responses measured "
+                                     "at the holder's three feet (the tap test's channels, "
+                                     "or the --frf files' names): the base's tilt"),
+            reference: str = typer.Option(None, "--reference", help="with --feet, the foot "
+                                          "where hammer and sensor met (default A)"),
             lobe_rpm: str = _LOBE_RPM,
             method: str = _METHOD,
             containment_pct: float = typer.Option(30.0, "--containment", help="the "
@@ -183,10 +203,13 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
         raise InputError(f"--sensing must be one of {', '.join(SENSING)}, got {sensing!r}")
     point = tuple(v * 1e-3 for v in _floats(point_mm, "--point", 2)) if point_mm else (0, 0)
     workpiece = _workpiece(workpiece_kg, workpiece_mm)
+    if reference is not None and feet is None:
+        raise InputError("--reference is the hammer's foot of a test at the feet: give "
+                         "--feet too")
     sources, folder, cut, fits, speeds = _inputs(tap_test, frf, channel, band, modes,
                                                  process_file, rpm, depth_mm, method,
                                                  direction, containment_pct, lobe_rpm, out,
-                                                 force)
+                                                 force, feet, reference)
     design = design_awh_on_machine(fits, cut, rpm, depth_mm * 1e-3, direction=direction,
                                    sensing=sensing, lobe_rpm=speeds, method=method,
                                    name=sources[0].stem, keep_device=keep_device,

@@ -67,6 +67,39 @@ def frf_of(path: Path, channel: str | None, estimator: str = "H1",
     return load_frf(path, direction=direction)
 
 
+def shape_fit_of(files: list[Path], points: str, reference: str | None, settings, *,
+                 keys=None, estimator: str = "H1", record_s: float | None = None,
+                 option: str = "--points"):
+    """A tap test at several points: its modes with their shapes.
+
+    ``points`` names the responses at the points (a tap test's channels, or the FRF
+    files' names without their extension), ``keys`` the points themselves (default the
+    same names), ``reference`` the point where hammer and sensor met (default the
+    first key)."""
+    from ..modal import identify_shapes
+
+    names = [n.strip() for n in points.split(",")]
+    want = "two or more" if keys is None else str(len(keys))
+    keys = list(names if keys is None else keys)
+    if len(names) != len(keys) or len(names) < 2 or not all(names) \
+            or len(set(names)) != len(names):
+        raise InputError(f"{option} must name {want} different responses, got {points!r}")
+    reference = keys[0] if reference is None else reference
+    if reference not in keys:
+        raise InputError(f"--reference must be one of {', '.join(keys)}, got {reference!r}")
+    if all(is_tap_test(f) for f in files):
+        if len(files) != 1:
+            raise InputError(f"with {option}, give one tap test with a channel per point")
+        frfs = [frf_of(files[0], n, estimator, record_s) for n in names]
+    else:
+        stems = {f.stem: f for f in files}
+        if sorted(stems) != sorted(names) or len(files) != len(names):
+            raise InputError(f"with {option} and FRF files, give {len(names)} files named "
+                             f"{', '.join(names)} (got {', '.join(stems)})")
+        frfs = [frf_of(stems[n], None) for n in names]
+    return identify_shapes(dict(zip(keys, frfs, strict=True)), reference, settings)
+
+
 def _frf_summary(frf, min_coherence: float) -> dict:
     band = (frf.freq_hz[0], frf.usable_to_hz or frf.freq_hz[-1])
     return {"channel": frf.name, "direction": frf.direction, "measured_as": frf.measured_as,
@@ -129,6 +162,12 @@ def identify_cmd(files: list[Path] = typer.Argument(..., help="tap tests or FRF 
                                                "model order"),
                  cross: bool = typer.Option(False, "--cross", help="a cross FRF (response "
                                             "away from the hit): residues of both signs"),
+                 points: str = typer.Option(None, "--points", help="a test at several "
+                                            "points: the responses (channels, or FRF files' "
+                                            "names) whose mode shapes to fit, e.g. A,B,C"),
+                 reference: str = typer.Option(None, "--reference", help="with --points, "
+                                               "where hammer and sensor met (default the "
+                                               "first)"),
                  name: str = typer.Option(None, "--name", help="structure name"),
                  out: Path = typer.Option(None, "--out", help="write the structure file "
                                           "(TOML [[mode]]) here"),
@@ -136,7 +175,9 @@ def identify_cmd(files: list[Path] = typer.Argument(..., help="tap tests or FRF 
                                            "diagram and the fit here"),
                  force: bool = FORCE, json_out: bool = _JSON):
     """Modal identification: poles and modal masses of the tool point's direct FRFs, the
-    fit's error against them, and the structure file the chatter commands read."""
+    fit's error against them, and the structure file the chatter commands read; with
+    --points, the mode shapes at several points of one test (the structure file carries
+    them)."""
     from ..machining.files import structure_toml
     from ..modal import IdentifySettings, identify, structure_from_fits
 
@@ -151,8 +192,17 @@ def identify_cmd(files: list[Path] = typer.Argument(..., help="tap tests or FRF 
     band_hz = _floats(band, "--band", 2)
     settings = IdentifySettings(band_hz=band_hz, max_order=max_order,
                                 modes_hz=_floats(modes, "--modes"), driving_point=not cross)
-    fits = [identify(frf_of(f, channel, estimator, record_s, direction), settings)
-            for f in files]
+    if points is None:
+        if reference is not None:
+            raise InputError("--reference is the driving point of --points: give both")
+        fits = [identify(frf_of(f, channel, estimator, record_s, direction), settings)
+                for f in files]
+    else:
+        if channel is not None or cross:
+            raise InputError("--points names the responses and fits the driving point's: "
+                             "leave --channel and --cross out")
+        fits = [shape_fit_of(files, points, reference, settings, estimator=estimator,
+                             record_s=record_s)]
     res = {"fits": [f.as_dict() for f in fits]}
     if out is not None:
         from ..io.files import write_text_new
@@ -184,6 +234,15 @@ def identify_cmd(files: list[Path] = typer.Argument(..., help="tap tests or FRF 
                         f"{m.mass_kg * (2 * 3.141592653589793 * m.freq_hz) ** 2 / 1e6:.4g}",
                         f"{100 * m.presence:.0f} %")
         console.print(tab)
+        if hasattr(fit, "shapes"):
+            shapes = Table(title=f"shapes per unit motion at {fit.reference}; fit error "
+                           + ", ".join(f"{p} {100 * e:.1f} %"
+                                       for p, e in fit.fit_errors.items()))
+            for col in ("freq [Hz]", *fit.points):
+                shapes.add_column(col, justify="right")
+            for row in fit.shape_rows():
+                shapes.add_row(*row)
+            console.print(shapes)
         for n in fit.notes:
             console.print(f"note: {n}")
     for key in ("out", "plot"):

@@ -8,6 +8,7 @@ Structure file::
     freq_hz = 922.0
     damping = 0.011
     mass_kg = 0.03993           # or stiffness_n_per_m
+    shape = { A = 1.0, B = 0.62, C = -0.41 }   # optional: its motion at named points
     [frf]                       # measured FRFs, paths relative to this file
     x = "tap_x.csv"             # freq_hz,re,im in m/N, or a UFF type-58 file
     y = "tap_y.uff"
@@ -50,6 +51,7 @@ class _Mode(StrictModel):
     damping: float
     mass_kg: float | None = None
     stiffness_n_per_m: float | None = None
+    shape: dict[str, float] = {}
 
     @model_validator(mode="after")
     def _one_of(self):
@@ -128,7 +130,7 @@ def load_structure(path: str | Path):
         d = AXES.get(m.direction, m.direction)
         w2 = (2 * 3.141592653589793 * m.freq_hz) ** 2
         mass = m.mass_kg if m.mass_kg is not None else m.stiffness_n_per_m / w2
-        modes.append(Mode(tuple(d), m.freq_hz, m.damping, mass))
+        modes.append(Mode(tuple(d), m.freq_hz, m.damping, mass, tuple(m.shape.items())))
     return ModalStructure(tuple(modes), name)
 
 
@@ -144,6 +146,9 @@ def structure_toml(structure: ModalStructure, comments: list[str] | None = None)
         lines += ["", "[[mode]]", f"direction = {direction}",
                   f"freq_hz = {float(m.freq_hz)!r}", f"damping = {float(m.damping)!r}",
                   f"mass_kg = {float(m.mass_kg)!r}"]
+        if m.shape:
+            lines.append("shape = { " + ", ".join(f"{toml_string(n)} = {float(v)!r}"
+                                                  for n, v in m.shape) + " }")
     return "\n".join(lines) + "\n"
 
 

@@ -29,12 +29,21 @@ AXES = {"x": (1.0, 0.0), "y": (0.0, 1.0)}
 @dataclass(frozen=True)
 class Mode:
     """One mode: unit direction (x, y), natural frequency [Hz], damping ratio and modal
-    mass [kg] (so the modal stiffness is ``mass (2π f)²``)."""
+    mass [kg] (so the modal stiffness is ``mass (2π f)²``).
+
+    The mode's coordinate is its motion at the structure's point (the tool point, or
+    the point a tap test's hammer hit) along ``direction``. ``shape`` optionally gives its
+    motion at other named points, per unit of that coordinate: ``(("A", 1.0), ("B",
+    0.6), ("C", -0.4))`` for a base measured at a workpiece holder's three feet (a tap
+    test at several points, :func:`mechacell.modal.identify_shapes`); empty where only
+    the one point was measured.
+    """
 
     direction: tuple[float, float]
     freq_hz: float
     damping: float
     mass_kg: float
+    shape: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self):
         d = np.asarray(self.direction, dtype=float)
@@ -47,6 +56,11 @@ class Mode:
         if not math.isfinite(self.damping) or not 0.0 <= self.damping < 1.0:
             raise InputError(f"a mode's damping ratio must be in [0, 1), got "
                              f"{self.damping!r}")
+        names = [n for n, _ in self.shape]
+        if len(set(names)) != len(names) or not all(
+                isinstance(n, str) and n and math.isfinite(v) for n, v in self.shape):
+            raise InputError(f"a mode's shape must give each point once, by name, with a "
+                             f"finite value, got {self.shape!r}")
 
     @property
     def unit(self) -> np.ndarray:
@@ -57,13 +71,26 @@ class Mode:
     def stiffness(self) -> float:
         return self.mass_kg * (2 * np.pi * self.freq_hz) ** 2
 
+    def shape_at(self, points) -> np.ndarray | None:
+        """The mode's motion at the named ``points`` per unit of its coordinate, or None
+        where the shape names none of them; a shape naming some but not all is refused."""
+        have = dict(self.shape)
+        missing = [p for p in points if p not in have]
+        if len(missing) == len(points):
+            return None
+        if missing:
+            raise InputError(f"the mode at {self.freq_hz:.4g} Hz has a shape at "
+                             f"{', '.join(have)}, not at {', '.join(missing)}")
+        return np.array([have[p] for p in points], dtype=float)
+
 
 def modes_along(structure, direction: str = "x") -> list[Mode]:
     """The modes of ``structure`` as seen along the axis ``direction``, lowest first.
 
     A mode along the unit vector u with modal mass m moves by ``(u·d)`` along d per unit
     of its coordinate, so seen along d it acts as a mass ``m / (u·d)²`` with the same
-    frequency and damping. Modes across the axis are left out.
+    frequency and damping (and its shape, per unit of the coordinate seen along d,
+    ``1/(u·d)`` times as large). Modes across the axis are left out.
 
     Parameters
     ----------
@@ -85,7 +112,10 @@ def modes_along(structure, direction: str = "x") -> list[Mode]:
     for m in structure.modes:
         c = float(np.dot(np.asarray(m.unit, dtype=float), d))
         if abs(c) >= 1e-6:
-            seen.append(Mode(AXES[direction], m.freq_hz, m.damping, m.mass_kg / c**2))
+            # the coordinate seen along d is c times the mode's: its shape per unit of it
+            # is 1/c times as large
+            seen.append(Mode(AXES[direction], m.freq_hz, m.damping, m.mass_kg / c**2,
+                             tuple((n, v / c) for n, v in getattr(m, "shape", ()))))
     return sorted(seen, key=lambda m: m.freq_hz)
 
 

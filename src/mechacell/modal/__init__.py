@@ -6,18 +6,21 @@ commands read."""
 from .frf import FRF, load_frf, to_receptance
 from .identify import FittedMode, IdentifySettings, ModalFit, Stabilisation, identify
 from .impact import Hit, ImpactSettings, find_hits, impact_frf
+from .shapes import ShapeFit, identify_shapes
 from .synthetic import hammer_pulse, random_modal_structure, synthetic_tap_test
 from .taptest import Channel, TapTest, read_tap_test
 
 __all__ = ["FRF", "load_frf", "to_receptance", "FittedMode", "IdentifySettings", "ModalFit",
-           "Stabilisation", "identify", "Hit", "ImpactSettings", "find_hits", "impact_frf",
+           "Stabilisation", "identify", "ShapeFit", "identify_shapes", "Hit",
+           "ImpactSettings", "find_hits", "impact_frf",
            "hammer_pulse", "random_modal_structure", "synthetic_tap_test", "Channel",
            "TapTest", "read_tap_test", "structure_from_fits"]
 
 
 def structure_from_fits(fits, name: str = ""):
     """One :class:`~mechacell.machining.structure.ModalStructure` from the fits of the
-    tool point's direct FRFs (x and/or y), each along its FRF's direction."""
+    tool point's direct FRFs (x and/or y), each along its FRF's direction; a
+    :class:`ShapeFit` (a tap test at several points) gives its modes with their shapes."""
     from ..errors import InputError
     from ..machining.structure import ModalStructure
 

@@ -36,7 +36,8 @@ def synthetic_tap_test(receptance, *, fs: float = 10240.0, hits: int = 5,
     ----------
     receptance
         Callable ``f_hz -> H(i2πf)`` [m/N] (e.g. a :class:`~mechacell.machining.structure`
-        object's ``frf(f)[:, 0, 0]``).
+        object's ``frf(f)[:, 0, 0]``), or a mapping of channel names to such callables:
+        several responses to the same hits (a tap test at several points).
     fs, hits, spacing_s
         Sample rate [Hz], number of hits and their spacing [s].
     peak_n, width_s
@@ -53,7 +54,7 @@ def synthetic_tap_test(receptance, *, fs: float = 10240.0, hits: int = 5,
     decay_s
         Zero padding after the last hit [s] before the periodic transform wraps.
     name
-        The response channel's name (``x`` / ``y`` sets the direction).
+        The response channel's name (``x`` / ``y`` sets the direction), for one callable.
     seed
         Noise seed.
 
@@ -77,17 +78,21 @@ def synthetic_tap_test(receptance, *, fs: float = 10240.0, hits: int = 5,
         if double_hit == k:
             force += hammer_pulse(t, t0 + double_hit_delay_s, 0.3 * peak_n, width_s)
     freq = np.fft.rfftfreq(t.size, 1 / fs)
-    h = np.zeros(freq.size, complex)
-    h[1:] = receptance(freq[1:])
     power = {"displacement": 0, "velocity": 1, "acceleration": 2}[quantity]
-    h *= (2j * np.pi * freq) ** power
-    x = np.fft.irfft(np.fft.rfft(force) * h, n=t.size)[:n]
-    force = force[:n]
-    rng = np.random.default_rng(seed)
-    x = x + noise * np.max(np.abs(x)) * rng.standard_normal(n)
-    f_meas = force + force_noise * peak_n * rng.standard_normal(n)
     unit = {"displacement": "m", "velocity": "m_s", "acceleration": "m_s2"}[quantity]
-    return TapTest(t[:n], f_meas, (Channel(name, quantity, x, unit),), "synthetic tap test")
+    rng = np.random.default_rng(seed)
+    spectrum = np.fft.rfft(force)
+    responses = receptance if isinstance(receptance, dict) else {name: receptance}
+    channels = []
+    for ch_name, rec in responses.items():
+        h = np.zeros(freq.size, complex)
+        h[1:] = rec(freq[1:])
+        h *= (2j * np.pi * freq) ** power
+        x = np.fft.irfft(spectrum * h, n=t.size)[:n]
+        x = x + noise * np.max(np.abs(x)) * rng.standard_normal(n)
+        channels.append(Channel(ch_name, quantity, x, unit))
+    f_meas = force[:n] + force_noise * peak_n * rng.standard_normal(n)
+    return TapTest(t[:n], f_meas, tuple(channels), "synthetic tap test")
 
 
 def random_modal_structure(rng: np.random.Generator, direction=(1.0, 0.0)):

@@ -115,6 +115,10 @@ class TapTest:
         for c in self.channels:
             if c.name == name:
                 return c
+        # a file's column names are read in lower case
+        for c in self.channels:
+            if c.name == name.strip().lower():
+                return c
         raise InputError(f"{self.source}: no response channel {name!r} (have: "
                          f"{', '.join(c.name for c in self.channels)})")
 

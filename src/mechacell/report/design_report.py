@@ -55,6 +55,17 @@ def _figure(fig, caption: str, tmp: Path, name: str) -> str:
             f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
 
+def _shapes(fit) -> str:
+    """A tap test at several points: the modes' shapes there and each point's fit."""
+    if not hasattr(fit, "shapes"):
+        return ""
+    errors = ", ".join(f"{p} {100 * e:.1f} %" for p, e in fit.fit_errors.items())
+    return (f"<p>Mode shapes at {', '.join(fit.points)} per unit motion at {fit.reference} "
+            f"(the hammer's point; in brackets the shape's complexity where it shows); "
+            f"each point's fit error with the common poles: {errors}</p>"
+            + _table(["freq [Hz]"] + list(fit.points), fit.shape_rows()))
+
+
 def render_design_report(design, version: str) -> str:
     """The page's HTML (the caller writes it, atomically)."""
     from .chatter_figures import plot_lobes
@@ -75,6 +86,7 @@ def render_design_report(design, version: str) -> str:
                 f"{fit.frf.freq_hz[-1]:.5g} Hz, fit error {100 * fit.fit_error:.2f} %</p>"
                 + _table(["freq [Hz]", "damping [%]", "modal mass [kg]", "stiffness [N/µm]",
                           "stable in"], rows)
+                + _shapes(fit)
                 + "".join(f"<p class=\"note\">{html.escape(n)}</p>"
                           for n in fit.frf.notes + fit.notes)
                 + _figure(plot_modal_fit(fit), "stabilisation diagram and the modal model "

@@ -30,6 +30,7 @@ def design_dict(design, device: dict, controller_design: dict, cut: dict | None 
         "structure": {"name": design.structure.name,
                       "modes": [{"direction": m.unit.tolist(), "freq_hz": m.freq_hz,
                                  "damping": m.damping, "mass_kg": m.mass_kg}
+                                | ({"shape": dict(m.shape)} if m.shape else {})
                                 for m in design.structure.modes]},
         "fits": [f.as_dict() for f in design.fits],
         "device": device,

@@ -23,9 +23,13 @@ thesis's disturbance tests give them per actuator, in kN).
 On a flexible base (``base``: the machine table's or fixture's modes at the holder, along
 its z, e.g. from a tap test), each base mode is a modal mass on its modal stiffness; the
 stacks push between it and the platform, so a line's elongation is the platform's travel
-there less the base's ``z_b = Σ q_b``, and the sum of the stack forces acts on every
-base mode. The base translates only (its tilt under the holder is left out: a tap test
-at one point does not give it). The eddy sensors measure the elongation (the gap from
+there less the base's at its foot, ``Σ_b φ_ib q_b``, and the stack forces act on each
+base mode through the same shape, ``−Σ_i φ_ib F_i``. ``φ_ib`` is the mode's motion at
+foot i (A, B, C) per unit of its coordinate: its shape at the feet where a tap test at
+the three feet measured it (:func:`mechacell.modal.identify_shapes`), so that the base
+tilts under the holder; 1 at every foot (the base translates) where one point was
+measured. The platform's damping acts on its motion relative to the plane through the
+feet. The eddy sensors measure the elongation (the gap from
 base to platform): ``sensing = "relative"``, the thesis's. They cannot see the base move,
 so a loop on them holds the gap and lets the workpiece ride the base's modes;
 ``sensing = "absolute"`` reads the platform's travel along each line in space (a sensor
@@ -83,7 +87,8 @@ class AWH:
     sensor_noise: float = 0.0
     name: str = "AWH"
     #: the base's modes along the holder's z (:class:`~mechacell.machining.structure.Mode`
-    #: records, their masses as seen along z); empty: a rigid base
+    #: records, their masses as seen along z, their shapes at the feet ``A, B, C`` where
+    #: measured); empty: a rigid base
     base: tuple = ()
     #: what the line sensors read: the elongation (``relative``) or the platform's
     #: travel in space (``absolute``)
@@ -169,6 +174,8 @@ class AWH:
         if not modes:
             raise InputError(f"the structure has no mode along {direction}: the base "
                              "would be rigid")
+        for m in modes:
+            m.shape_at(ACTUATORS)          # a shape at some feet only is refused
         name = getattr(structure, "name", "") or "a measured base"
         return replace(self, base=modes, sensing=sensing or self.sensing,
                        name=f"{self.name} on {name}")
@@ -224,6 +231,14 @@ class AWH:
     @property
     def r0(self) -> float:
         return self.amplifier.output_resistance
+
+    def base_feet(self) -> np.ndarray:
+        """``(3, n_base)``: each base mode's motion at the feet A, B, C per unit of its
+        coordinate (its shape there; 1 at each foot where it has none)."""
+        cols = [b.shape_at(ACTUATORS) if getattr(b, "shape", ()) else None
+                for b in self.base]
+        return np.array([np.ones(3) if c is None else c for c in cols]).T.reshape(
+            3, len(self.base))
 
     def mass_matrix(self) -> np.ndarray:
         return np.diag([self.mass, self.inertia_x, self.inertia_y])
@@ -302,13 +317,13 @@ class AWH:
             n = 3 + nb
             m = np.diag([self.mass, self.inertia_x, self.inertia_y]
                         + [b.mass_kg for b in self.base])
+            feet = self.base_feet()
             line = np.hstack([t, np.zeros((3, nb))])
-            pea = np.hstack([t, -np.ones((3, nb))])       # the gap from base to platform
+            pea = np.hstack([t, -feet])                   # the gap from base to platform
             k_struct = np.diag([0.0] * 3 + [b.stiffness for b in self.base])
-            # the platform's damping acts on its motion relative to the base (its
-            # z less the base's), as the stacks' stiffness does
-            rel = np.hstack([np.eye(3), np.zeros((3, nb))])
-            rel[0, 3:] = -1.0
+            # the platform's damping acts on its motion relative to the base (its DOFs
+            # less those of the plane through the feet), as the stacks' stiffness does
+            rel = np.hstack([np.eye(3), -np.linalg.solve(t, feet)])
             c = rel.T @ self.damping_matrix() @ rel
             for i, b in enumerate(self.base):
                 c[3 + i, 3 + i] += 2 * b.damping * math.sqrt(b.stiffness * b.mass_kg)

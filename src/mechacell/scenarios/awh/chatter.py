@@ -29,7 +29,7 @@ from scipy.linalg import block_diag
 from ...errors import InputError
 from ...machining.structure import SampledStructure, StateSpaceStructure
 
-__all__ = ["awh_structures", "awh_milling_loop", "loop_matrices", "LoopMatrices",
+__all__ = ["awh_structures", "base_at_point", "awh_milling_loop", "loop_matrices", "LoopMatrices",
            "tool_point_maps", "AWH_CONFIGURATIONS"]
 
 AWH_CONFIGURATIONS = ("passive", "active")
@@ -130,6 +130,30 @@ def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True
     return LoopMatrices(a, b_f, b_u, c_r, c_y, c, ctrl, h, lines, row, n, b[:, :3], lp)
 
 
+def base_at_point(awh, point=(0.0, 0.0)):
+    """The base alone under the tool ``point`` [m] (the workpiece clamped on it without
+    the holder), as the chatter methods' structure, flexible along y.
+
+    A base mode moves the plane through the feet by ``T⁻¹ φ`` (``[z, θx, θy]`` per unit
+    of its coordinate), so at the point it moves ``row · T⁻¹ φ`` and acts there as the
+    mass ``m / (row · T⁻¹ φ)²``; a mode with a node under the point is left out. A base
+    that translates (φ = 1 at every foot) is the same everywhere.
+    """
+    from dataclasses import replace
+
+    from ...machining.structure import ModalStructure
+
+    _, row = tool_point_maps(awh, point)
+    at = row @ np.linalg.solve(awh.t, awh.base_feet())
+    modes = tuple(replace(b, direction=(0.0, 1.0), mass_kg=b.mass_kg / float(c) ** 2,
+                          shape=()) for b, c in zip(awh.base, at, strict=True)
+                  if abs(c) > 1e-6)
+    if not modes:
+        raise InputError("every base mode has a node under the tool point: the base "
+                         "alone does not move there")
+    return ModalStructure(modes, name="the base alone")
+
+
 def awh_structures(campaign=None, point=(0.0, 0.0)) -> dict:
     """``{"passive": ..., "active": ...}``: the holder at the tool ``point`` [m] as the
     structure of the chatter methods (force on the tool in, tool-workpiece displacement
@@ -142,12 +166,7 @@ def awh_structures(campaign=None, point=(0.0, 0.0)) -> dict:
     n = m.n_plant               # the plant without the low-pass (the passive holder)
     out = {}
     if camp.awh.base:
-        from dataclasses import replace
-
-        from ...machining.structure import ModalStructure
-
-        out["absent"] = ModalStructure(tuple(replace(b, direction=(0.0, 1.0))
-                                             for b in camp.awh.base), name="the base alone")
+        out["absent"] = base_at_point(camp.awh, point)
     out["passive"] = StateSpaceStructure(m.a[:n, :n], m.b_f[:n], m.c_r[:, :n],
                                          name="workpiece holder, passive")
     out["active"] = SampledStructure(m.a, m.b_f, m.b_u, m.c_r, m.c_y, m.controller, m.h,

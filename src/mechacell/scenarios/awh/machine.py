@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...devices.awh import AWH
+from ...devices.awh.geometry import ACTUATORS
 from ...errors import DesignError, InputError
 from ..spindle.sizing import Candidate, Sizing
 from .budget import awh_budget
@@ -181,8 +182,10 @@ class AWHDesign:
             ("stroke", f"{d['stroke_um']:.4g} µm (held at half)"),
             ("sensors read", "the gap from base to platform" if awh.sensing == "relative"
              else "the platform in space"),
-            ("base (from the fit)", ", ".join(f"{m.mass_kg:.4g} kg at {m.freq_hz:.4g} Hz"
-                                              for m in awh.base)),
+            ("base (from the fit)", ", ".join(
+                f"{m.mass_kg:.4g} kg at {m.freq_hz:.4g} Hz"
+                + (" (feet " + ", ".join(f"{p} {v:+.2f}" for p, v in m.shape) + ")"
+                   if m.shape else "") for m in awh.base)),
             ("controller", self.controller)]
 
     def as_dict(self) -> dict:
@@ -201,7 +204,9 @@ class AWHDesign:
                   "platform_modes_hz": [float(f) for f in
                                         awh.scaled(base=()).natural_frequencies_hz()],
                   "base": [{"freq_hz": m.freq_hz, "damping": m.damping,
-                            "mass_kg": m.mass_kg} for m in awh.base]}
+                            "mass_kg": m.mass_kg, "feet": dict(zip(ACTUATORS, map(float, f),
+                                                                   strict=True))}
+                           for m, f in zip(awh.base, awh.base_feet().T, strict=True)]}
         loop = {"kp": rej.kp, "ti_s": rej.ti, "td_s": rej.td, "n": rej.n,
                 "peak_sensitivity": tu.rejection_peak_sensitivity,
                 "min_containment_pct": 100 * tu.rejection_min_containment,
@@ -284,6 +289,28 @@ def _workpiece_notes(awh: AWH, loaded: AWH) -> list[str]:
                    f"platform {awh.side * 1e3:.4g} mm: the platform is made that wide (the "
                    f"plate scaled, its thickness kept: {loaded.platform_mass:.3g} kg, the "
                    f"stacks on a {loaded.radius * 1e3:.4g} mm radius)")
+    return out
+
+
+def _tilt_notes(awh: AWH, point) -> list[str]:
+    """Where the base was measured at the feet: how much of each mode's motion at the
+    hammer's foot reaches the tool point, and the modes with their node near it."""
+    if not any(m.shape for m in awh.base):
+        return []
+    from .chatter import tool_point_maps
+
+    _, row = tool_point_maps(awh, point)
+    at = row @ np.linalg.solve(awh.t, awh.base_feet())
+    shares = ", ".join(f"{m.freq_hz:.4g} Hz {c:+.2f}" for m, c in zip(awh.base, at,
+                                                                     strict=True))
+    out = [f"the base was measured at the three feet: at the tool point its modes move "
+           f"(per unit at the hammer's foot) {shares}"]
+    quiet = [f"{m.freq_hz:.4g} Hz" for m, c in zip(awh.base, at, strict=True)
+             if abs(c) < 0.1]
+    if quiet:
+        out.append(f"the base's mode(s) at {', '.join(quiet)} rock the holder with their "
+                   "node near the tool point: the workpiece tilts with them there but "
+                   "hardly moves along the cut's normal")
     return out
 
 
@@ -397,6 +424,7 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
     if low:
         notes.append("the loop amplifies the sensed motion at " + ", ".join(low))
     notes += _lobe_notes(gain, b, depth_m, structures)
+    notes += _tilt_notes(camp.awh, point)
     if dev.sensing == "relative":
         notes.append("the sensors read the gap from base to platform: the loop holds the "
                      "gap, and the workpiece rides the base's modes (sensing = absolute "

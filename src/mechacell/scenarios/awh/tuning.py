@@ -70,9 +70,11 @@ def _pattern_plant(awh: AWH, dof: str):
     """DAC command on the DOF's line pattern to the sensed quantity along it.
 
     On a rigid base with the gap sensed it is the 1-DOF stage (:meth:`AWH.modal_stage`).
-    A base that translates moves every line alike, so it couples to the ``z`` pattern
-    alone and the patterns stay decoupled; the SISO plant is then the MIMO plant
-    projected on the pattern ``w``, ``wᵀ G w``."""
+    On a base the SISO plant is the MIMO plant projected on the pattern ``w``,
+    ``wᵀ G w`` (the other lines' loops open, the campaign's decentralised rule). A base
+    that translates moves every line alike, so it couples to the ``z`` pattern alone and
+    the patterns stay decoupled; a base mode that tilts under the feet couples to every
+    pattern its shape has a share of."""
     import control
 
     from ...devices.awh.model import SENSED_OUTPUT
@@ -88,12 +90,14 @@ def _pattern_plant(awh: AWH, dof: str):
     a, b = np.asarray(sys.A), np.asarray(sys.B)[:, :3] @ w * awh.amplifier.gain
     c = w @ np.asarray(sys.C)[first:first + 3]
     d = w @ np.asarray(sys.D)[first:first + 3, :3] @ w * awh.amplifier.gain
-    # the pattern's own states (its charge pattern, its DOF and, for z, the base) span
-    # a subspace A leaves invariant: the other patterns' states are dropped, so that the
+    # the pattern's own states (its charge pattern, its DOF and the base modes with a
+    # share of it) span a subspace A leaves invariant where no base mode couples it to
+    # another pattern: the other patterns' states are dropped, so that the
     # loop's polynomial stays of the stage's order and its roots accurate
     n = 3 + len(awh.base)
     nq = a.shape[0] - 2 * n                       # states: charges, positions, velocities
-    coords = [DOFS.index(dof)] + (list(range(3, n)) if dof == "z" else [])
+    share = np.linalg.solve(awh.t, awh.base_feet())[DOFS.index(dof)] if awh.base else []
+    coords = [DOFS.index(dof)] + [3 + k for k, v in enumerate(share) if abs(v) > 1e-12]
     eye = np.eye(a.shape[0])
     cols = ([np.r_[w, np.zeros(a.shape[0] - 3)]] if nq else []) + [
         eye[start + k] for start in (nq, nq + n) for k in coords]
