@@ -161,6 +161,45 @@ def test_no_limit_event_the_report_did_not_predict(depth_mm, keep, sensing):
         assert not predicted and not seen
 
 
+def _feet_fit():
+    from mechacell.modal import identify_shapes
+
+    tap = read_tap_test(TAP.parent / "tap_table_feet.csv")
+    return identify_shapes({p: impact_frf(tap, p) for p in "ABC"}, "A",
+                           IdentifySettings(band_hz=(20, 900)))
+
+
+@pytest.mark.slow
+def test_on_a_rocking_base_the_loops_are_checked_together():
+    """The plate tapped at the three feet (a bounce and two rockings under the holder),
+    the tool 30 mm off the centre so that the cut rocks the platform too. With the gap
+    sensed, the thesis's holder kept: the three loops together are stable, and the
+    simulation in the cut meets no limit the budget did not predict. With absolute
+    sensing each pattern's loop meets the rules but the three together are unstable
+    (the 330 Hz rocking couples z and the tilt about y; measured: the rejection set's
+    pole grows at 34/s, the tracking set's at 1.7/s, and the simulation saturates every
+    command): one message, for the kept holder and for the sizing alike."""
+    from mechacell.errors import DesignError
+    from mechacell.scenarios.awh.chatter import unstable_loops
+    from mechacell.scenarios.awh.machine import design_awh_on_machine
+
+    cut, fit = default_process("spindle-demo"), _feet_fit()
+    design = design_awh_on_machine([fit], cut, 6000.0, 0.5e-3, lobe_rpm=[6000.0],
+                                   keep_device=True, sensing="relative",
+                                   point=(0.0, 0.03))
+    assert unstable_loops(design.campaign) == {}
+    run = design.simulate()
+    p = design.campaign.spec.protocol
+    seen = {e.kind for e in run.events_between(p.disturbance_start_s, p.disturbance_stop_s)}
+    predicted = set(design.budget.exceeded)
+    for kind in seen:
+        assert PREDICTED_BY.get(kind, set()) & predicted, (kind, predicted)
+    for keep in (True, False):
+        with pytest.raises(DesignError, match="the three together are unstable"):
+            design_awh_on_machine([fit], cut, 6000.0, 0.5e-3, lobe_rpm=[6000.0],
+                                  keep_device=keep, sensing="absolute", point=(0.0, 0.03))
+
+
 @pytest.mark.slow
 def test_absolute_sensing_holds_the_workpiece_and_says_where_the_stroke_ends():
     """On the same table and cut, a loop on the platform's motion in space raises the

@@ -305,3 +305,15 @@ def test_a_ready_frf_off_the_multiples_of_its_spacing():
                                         strict=True):
         assert fr == pytest.approx(f0, rel=1e-3) and z == pytest.approx(z0, rel=0.02)
         assert m == pytest.approx(m0, rel=0.01)
+
+
+def test_a_record_too_short_for_the_order_is_capped():
+    """A 23 ms record has 15 bins up to 1 kHz: LSCF's order (80 asked) is capped below
+    them, with a note, rather than failing inside sdypy."""
+    rec = _receptance(_structure([(180.0, 0.04, 60.0), (330.0, 0.03, 40.0)]))
+    frf = impact_frf(synthetic_tap_test(rec, fs=2048.0, hits=1, spacing_s=0.0234,
+                                        decay_s=0.0))
+    bins = round(frf.freq_hz[-1] / frf.df)
+    fit = identify(frf, IdentifySettings(min_presence=0.1))
+    assert any(f"LSCF order is capped at {bins - 2}" in n for n in fit.notes)
+    assert len(fit.stabilisation.orders) == bins - 2

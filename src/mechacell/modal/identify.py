@@ -520,7 +520,15 @@ def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> Modal
     if band.freq_hz.size < 8:
         raise InputError(f"{frf.name or 'FRF'}: {band.freq_hz.size} frequencies in the "
                          "band; a modal fit needs at least 8")
-    per_order = _lscf(band, settings.max_order)
+    # LSCF's order must stay below the bins from 0 Hz to the band's top (its correlation
+    # has that many lags; one more kept for sdypy's own padding, which can lose a bin)
+    bins = int(round(band.freq_hz[-1] / band.df))
+    # (the band's 8 frequencies at least keep it at 6 or more)
+    order = min(int(settings.max_order), bins - 2)
+    if order < settings.max_order:
+        notes.append(f"the LSCF order is capped at {order}: the band's {bins} bins from "
+                     "0 Hz allow no more")
+    per_order = _lscf(band, order)
     tracks, stable = _tracks(per_order, settings.freq_tol, settings.damping_tol)
     tracks = _merge_fragments(tracks, settings.freq_tol, settings.damping_tol)
     n_orders = len(per_order)

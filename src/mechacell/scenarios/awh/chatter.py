@@ -29,8 +29,8 @@ from scipy.linalg import block_diag
 from ...errors import InputError
 from ...machining.structure import SampledStructure, StateSpaceStructure
 
-__all__ = ["awh_structures", "base_at_point", "awh_milling_loop", "loop_matrices", "LoopMatrices",
-           "tool_point_maps", "AWH_CONFIGURATIONS"]
+__all__ = ["awh_structures", "base_at_point", "unstable_loops", "awh_milling_loop",
+           "loop_matrices", "LoopMatrices", "tool_point_maps", "AWH_CONFIGURATIONS"]
 
 AWH_CONFIGURATIONS = ("passive", "active")
 
@@ -79,11 +79,12 @@ class LoopMatrices:
     lowpass: object = None
 
 
-def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True
-                  ) -> LoopMatrices:
+def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True,
+                  pid_set: str = "rejection") -> LoopMatrices:
     """The holder's rejection loop at the tool ``point`` [m] as matrices (the campaign's
     rejection PID on each line, the stacks as its tuning linearised them).
-    ``controller=False`` leaves the PID out (``controller`` None) and does not tune."""
+    ``controller=False`` leaves the PID out (``controller`` None) and does not tune;
+    ``pid_set="tracking"`` closes the positioning set instead."""
     import control
 
     from .campaign import AWHCampaign
@@ -121,7 +122,9 @@ def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True
     h = 1.0 / camp.spec.fs_hz
     ctrl = None
     if controller:
-        pid = control.ss(camp.tuning.rejection.transfer_function(h))
+        if pid_set not in ("rejection", "tracking"):
+            raise InputError(f"pid_set must be rejection or tracking, got {pid_set!r}")
+        pid = control.ss(getattr(camp.tuning, pid_set).transfer_function(h))
         # the line's PID drives its DAC on the error (set-point - measurement); the
         # amplifier's gain turns the command into stack volts
         k = -awh.amplifier.gain * pid
@@ -152,6 +155,26 @@ def base_at_point(awh, point=(0.0, 0.0)):
         raise InputError("every base mode has a node under the tool point: the base "
                          "alone does not move there")
     return ModalStructure(modes, name="the base alone")
+
+
+def unstable_loops(campaign) -> dict[str, float]:
+    """The PID sets whose sampled loop around the whole holder is unstable, with the
+    growth rate of its fastest-growing pole [1/s].
+
+    The campaign's rules tune each line pattern's loop on its own SISO plant (the other
+    loops open). On a rigid base, or one that only translates, the patterns are
+    decoupled and that is the loop; a base that rocks under the feet couples them, and
+    the three loops together can be unstable where each pattern's is not (a plate's
+    rocking mode under absolute sensing, measured): the design checks it here.
+    """
+    out = {}
+    for which in ("tracking", "rejection"):
+        m = loop_matrices(campaign, pid_set=which)
+        loop = SampledStructure(m.a, m.b_f, m.b_u, m.c_r, m.c_y, m.controller, m.h)
+        growth = float(np.max(loop.poles().real))
+        if growth >= 0:
+            out[which] = growth
+    return out
 
 
 def awh_structures(campaign=None, point=(0.0, 0.0)) -> dict:

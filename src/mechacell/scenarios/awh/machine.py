@@ -33,6 +33,7 @@ from ...errors import DesignError, InputError
 from ..spindle.sizing import Candidate, Sizing
 from .budget import awh_budget
 from .campaign import AWHCampaign
+from .chatter import unstable_loops
 from .spec import CampaignSpec
 
 __all__ = ["AWHDesign", "design_awh_on_machine", "size_awh", "candidate_awh"]
@@ -124,8 +125,11 @@ def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
                    "first mode: "
                    f"{dev.scaled(base=()).natural_frequencies_hz()[0]:.0f} Hz)")
         if reached >= floor - 1e-3:
-            chosen = c
-            break
+            growing = unstable_loops(camp) if dev.base else {}
+            if not growing:
+                chosen = c
+                break
+            why = _unstable_why(growing)
         failed.add(c.actuator)
         notes.append(f"{dev.actuator.name} fits the budget, but {why}: passed over")
     if ok and chosen is None:
@@ -292,6 +296,13 @@ def _workpiece_notes(awh: AWH, loaded: AWH) -> list[str]:
     return out
 
 
+def _unstable_why(growing: dict[str, float]) -> str:
+    """Why a holder's loops, each tuned on its pattern, fail together."""
+    sets = " and ".join(f"{k} set (a pole growing at {v:.3g}/s)" for k, v in growing.items())
+    return (f"each line pattern's loop meets the rules, but the three together are "
+            f"unstable on this base: the {sets}; the base's modes couple the patterns")
+
+
 def _tilt_notes(awh: AWH, point) -> list[str]:
     """Where the base was measured at the feet: how much of each mode's motion at the
     hammer's foot reaches the tool point, and the modes with their node near it."""
@@ -402,6 +413,9 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
     camp = AWHCampaign.for_device(dev, spec0)
     try:
         _ = camp.tuning          # tuned here, so that a failure names the device
+        growing = unstable_loops(camp)
+        if growing:
+            raise DesignError(_unstable_why(growing))
     except DesignError as e:
         why = "; ".join(n for n in notes if "passed over" in n)
         raise DesignError(f"the campaign's rules tune no loop for {dev.name} "
