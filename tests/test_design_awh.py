@@ -125,6 +125,18 @@ def test_the_campaign_rules_carry_over_to_the_thesis_holder_unchanged():
     assert design_spec(AWH.from_file(), spec) == spec
 
 
+def _events_in_the_cut(design):
+    """The limit kinds the designed holder's simulation meets while the tool is in the
+    cut, and those its budget predicted; every kind met must be predicted."""
+    run = design.simulate()
+    p = design.campaign.spec.protocol
+    seen = {e.kind for e in run.events_between(p.disturbance_start_s, p.disturbance_stop_s)}
+    predicted = set(design.budget.exceeded)
+    for kind in seen:
+        assert PREDICTED_BY.get(kind, set()) & predicted, (kind, predicted)
+    return seen, predicted
+
+
 def _fit():
     return identify(impact_frf(read_tap_test(TAP)), IdentifySettings(band_hz=(20, 1500)))
 
@@ -148,12 +160,7 @@ def test_no_limit_event_the_report_did_not_predict(depth_mm, keep, sensing):
     design = design_awh_on_machine([_fit()], default_process("spindle-demo"), 6000.0,
                                    depth_mm * 1e-3, lobe_rpm=[6000.0], keep_device=keep,
                                    sensing=sensing)
-    run = design.simulate()
-    p = design.campaign.spec.protocol
-    seen = {e.kind for e in run.events_between(p.disturbance_start_s, p.disturbance_stop_s)}
-    predicted = set(design.budget.exceeded)
-    for kind in seen:
-        assert PREDICTED_BY.get(kind, set()) & predicted, (kind, predicted)
+    seen, predicted = _events_in_the_cut(design)
     assert ("current_step" in predicted) == ("amplifier_current_limit" in seen)
     if depth_mm > 10:
         assert {"stroke", "voltage"} <= predicted
@@ -188,12 +195,7 @@ def test_on_a_rocking_base_the_loops_are_checked_together():
                                    keep_device=True, sensing="relative",
                                    point=(0.0, 0.03))
     assert unstable_loops(design.campaign) == {}
-    run = design.simulate()
-    p = design.campaign.spec.protocol
-    seen = {e.kind for e in run.events_between(p.disturbance_start_s, p.disturbance_stop_s)}
-    predicted = set(design.budget.exceeded)
-    for kind in seen:
-        assert PREDICTED_BY.get(kind, set()) & predicted, (kind, predicted)
+    _events_in_the_cut(design)
     for keep in (True, False):
         with pytest.raises(DesignError, match="the three together are unstable"):
             design_awh_on_machine([fit], cut, 6000.0, 0.5e-3, lobe_rpm=[6000.0],
