@@ -33,7 +33,7 @@ from .identify import IdentifySettings, ModalFit, _linear_fit, _synth, identify
 __all__ = ["ShapeFit", "identify_shapes"]
 
 #: a response whose fit error passes both this and this many times the driving point's
-#: is marked (a mode the hammer's point does not see, or a poor channel)
+#: is marked (a mode the hammer's point hardly sees, or a poor channel)
 _POOR_ERROR = 0.05
 _POOR_RATIO = 3.0
 #: a shape ratio whose phase leaves the real axis by more than this is marked complex
@@ -179,11 +179,8 @@ def identify_shapes(frfs: dict[str, FRF], reference: str,
     shift = 1.0 / band.window_decay_s if band.window_decay_s else 0.0
     notes = list(fit.notes)
     points = tuple(frfs)
-    a_ref = np.array([m.residue for m in fit.modes])
-    shapes = np.zeros((len(fit.modes), len(points)))
-    complexity = np.zeros_like(shapes)
     errors, residues, on_band = {}, {}, {}
-    for j, p in enumerate(points):
+    for p in points:
         frf = _on_band(frfs[p], band, p)
         if abs((frf.window_decay_s or 0.0) - (band.window_decay_s or 0.0)) > \
                 1e-6 * max(band.window_decay_s or 0.0, 1e-12):
@@ -196,10 +193,11 @@ def identify_shapes(frfs: dict[str, FRF], reference: str,
         meas = frf.as_measured
         errors[p] = float(np.linalg.norm(res) / np.linalg.norm(np.concatenate(
             [meas.real, meas.imag])))
-        ratio = a / a_ref
-        shapes[:, j] = np.abs(ratio) * np.sign(np.cos(np.angle(ratio)))
-        complexity[:, j] = np.abs(np.sin(np.angle(ratio)))
         residues[p], on_band[p] = (a, lr, ur), frf
+    # the reference's own residues from the same fit: its shape is 1 exactly
+    ratio = np.column_stack([residues[p][0] for p in points]) / residues[reference][0][:, None]
+    shapes = np.abs(ratio) * np.sign(np.cos(np.angle(ratio)))
+    complexity = np.abs(np.sin(np.angle(ratio)))
     ref_err = errors[reference]
     for p in points:
         if errors[p] > max(_POOR_ERROR, _POOR_RATIO * ref_err):
