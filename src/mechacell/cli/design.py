@@ -36,15 +36,6 @@ _OUT = typer.Option(..., "--out", help="folder for structure.toml, device.toml, 
 _JSON = typer.Option(False, "--json", help="print design.json")
 
 
-def _feet_fit(sources, feet, reference, settings):
-    """The base's modes with their shapes at the feet A, B, C (``feet`` names the
-    responses there)."""
-    from ..devices.awh.geometry import ACTUATORS
-    from .modal import shape_fit_of
-
-    return shape_fit_of(sources, feet, reference, settings, keys=ACTUATORS, option="--feet")
-
-
 def _inputs(tap_test, frf, channel, band, modes, process_file, rpm, depth_mm, method,
             direction, containment_pct, lobe_rpm, out, force, feet=None, reference=None):
     """The checked inputs both commands share: sources, output folder, the cut, the
@@ -72,9 +63,14 @@ def _inputs(tap_test, frf, channel, band, modes, process_file, rpm, depth_mm, me
     settings = IdentifySettings(band_hz=_floats(band, "--band", 2),
                                 modes_hz=_floats(modes, "--modes"))
     if feet is not None:
+        from ..devices.awh.geometry import ACTUATORS
+        from .modal import shape_fit_of
+
         if channel is not None:
             raise InputError("--feet names the channels: leave --channel out")
-        fits = [_feet_fit(sources, feet, reference, settings)]
+        # the base's modes with their shapes at the holder's feet
+        fits = [shape_fit_of(sources, feet, reference, settings, keys=ACTUATORS,
+                             option="--feet")]
     else:
         fits = [identify(frf_of(p, channel if tap_test else None), settings)
                 for p in sources]

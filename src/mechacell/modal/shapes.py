@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import InputError
 from .frf import FRF
-from .identify import IdentifySettings, ModalFit, _linear_fit, _synth, identify
+from .identify import IdentifySettings, ModalFit, _linear_fit, identify
 
 __all__ = ["ShapeFit", "identify_shapes"]
 
@@ -69,9 +69,6 @@ class ShapeFit:
     shapes: np.ndarray
     complexity: np.ndarray
     fit_errors: dict[str, float]
-    residues: dict[str, tuple[np.ndarray, complex, complex]] = field(repr=False,
-                                                                       default_factory=dict)
-    frfs: dict[str, FRF] = field(repr=False, default_factory=dict)
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -107,13 +104,6 @@ class ShapeFit:
                                          for v, c in zip(row, cplx, strict=True)]
                 for m, row, cplx in zip(self.modes, self.shapes, self.complexity,
                                         strict=True)]
-
-    def reconstruct(self, point: str, freq_hz=None) -> np.ndarray:
-        """The model's receptance at ``point`` [m/N] (window removed)."""
-        a, lr, ur = self.residues[point]
-        f = self.frfs[point].freq_hz if freq_hz is None else np.asarray(freq_hz, float)
-        return _synth(f, [(m.pole, ai) for m, ai in zip(self.fit.modes, a, strict=True)],
-                      lr, ur)
 
     def modes_along(self, direction=None) -> list:
         """The modes as :class:`~mechacell.machining.structure.Mode` records, their
@@ -179,7 +169,9 @@ def identify_shapes(frfs: dict[str, FRF], reference: str,
     shift = 1.0 / band.window_decay_s if band.window_decay_s else 0.0
     notes = list(fit.notes)
     points = tuple(frfs)
-    errors, residues, on_band = {}, {}, {}
+    # the poles as the windowed FRFs have them
+    poles = [complex(m.pole.real - shift, m.pole.imag) for m in fit.modes]
+    errors, residues = {}, {}
     for p in points:
         frf = _on_band(frfs[p], band, p)
         if abs((frf.window_decay_s or 0.0) - (band.window_decay_s or 0.0)) > \
@@ -187,15 +179,13 @@ def identify_shapes(frfs: dict[str, FRF], reference: str,
             raise InputError(f"the FRF at {p} was windowed otherwise than the driving "
                              f"point's ({frf.window_decay_s} s, {band.window_decay_s} s): "
                              "measure every point with the same window")
-        # the poles as the windowed FRFs have them
-        poles = [complex(m.pole.real - shift, m.pole.imag) for m in fit.modes]
-        a, lr, ur, res = _linear_fit(frf, poles)
+        a, _, _, res = _linear_fit(frf, poles)
         meas = frf.as_measured
         errors[p] = float(np.linalg.norm(res) / np.linalg.norm(np.concatenate(
             [meas.real, meas.imag])))
-        residues[p], on_band[p] = (a, lr, ur), frf
+        residues[p] = a
     # the reference's own residues from the same fit: its shape is 1 exactly
-    ratio = np.column_stack([residues[p][0] for p in points]) / residues[reference][0][:, None]
+    ratio = np.column_stack([residues[p] for p in points]) / residues[reference][:, None]
     shapes = np.abs(ratio) * np.sign(np.cos(np.angle(ratio)))
     complexity = np.abs(np.sin(np.angle(ratio)))
     ref_err = errors[reference]
@@ -210,5 +200,4 @@ def identify_shapes(frfs: dict[str, FRF], reference: str,
             notes.append(f"the shape of the mode at {m.freq_hz:.4g} Hz is complex at "
                          f"{', '.join(bad)} (phase off 0/180° by more than "
                          f"{np.degrees(np.arcsin(_COMPLEX)):.0f}°): its real part is used")
-    return ShapeFit(fit, reference, points, shapes, complexity, errors, residues, on_band,
-                    notes)
+    return ShapeFit(fit, reference, points, shapes, complexity, errors, notes)

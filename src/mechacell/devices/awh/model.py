@@ -235,10 +235,14 @@ class AWH:
     def base_feet(self) -> np.ndarray:
         """``(3, n_base)``: each base mode's motion at the feet A, B, C per unit of its
         coordinate (its shape there; 1 at each foot where it has none)."""
-        cols = [b.shape_at(ACTUATORS) if getattr(b, "shape", ()) else None
-                for b in self.base]
+        cols = [b.shape_at(ACTUATORS) for b in self.base]
         return np.array([np.ones(3) if c is None else c for c in cols]).T.reshape(
             3, len(self.base))
+
+    def base_plane(self) -> np.ndarray:
+        """``(3, n_base)``: the plane through the feet, ``[z, θx, θy]``, per unit of each
+        base mode's coordinate (``T⁻¹`` of its motion at the feet)."""
+        return np.linalg.solve(self.t, self.base_feet())
 
     def mass_matrix(self) -> np.ndarray:
         return np.diag([self.mass, self.inertia_x, self.inertia_y])
@@ -323,7 +327,7 @@ class AWH:
             k_struct = np.diag([0.0] * 3 + [b.stiffness for b in self.base])
             # the platform's damping acts on its motion relative to the base (its DOFs
             # less those of the plane through the feet), as the stacks' stiffness does
-            rel = np.hstack([np.eye(3), -np.linalg.solve(t, feet)])
+            rel = np.hstack([np.eye(3), -self.base_plane()])
             c = rel.T @ self.damping_matrix() @ rel
             for i, b in enumerate(self.base):
                 c[3 + i, 3 + i] += 2 * b.damping * math.sqrt(b.stiffness * b.mass_kg)

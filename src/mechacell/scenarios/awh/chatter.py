@@ -29,8 +29,9 @@ from scipy.linalg import block_diag
 from ...errors import InputError
 from ...machining.structure import SampledStructure, StateSpaceStructure
 
-__all__ = ["awh_structures", "base_at_point", "unstable_loops", "awh_milling_loop",
-           "loop_matrices", "LoopMatrices", "tool_point_maps", "AWH_CONFIGURATIONS"]
+__all__ = ["awh_structures", "base_at_point", "base_motion_at", "unstable_loops",
+           "awh_milling_loop", "loop_matrices", "LoopMatrices", "tool_point_maps",
+           "AWH_CONFIGURATIONS"]
 
 AWH_CONFIGURATIONS = ("passive", "active")
 
@@ -133,6 +134,13 @@ def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True,
     return LoopMatrices(a, b_f, b_u, c_r, c_y, c, ctrl, h, lines, row, n, b[:, :3], lp)
 
 
+def base_motion_at(awh, point=(0.0, 0.0)) -> np.ndarray:
+    """Each base mode's motion along z under the tool ``point`` [m], per unit of its
+    coordinate: its plane through the feet read at the point, ``row · T⁻¹ φ``."""
+    _, row = tool_point_maps(awh, point)
+    return row @ awh.base_plane()
+
+
 def base_at_point(awh, point=(0.0, 0.0)):
     """The base alone under the tool ``point`` [m] (the workpiece clamped on it without
     the holder), as the chatter methods' structure, flexible along y.
@@ -146,8 +154,7 @@ def base_at_point(awh, point=(0.0, 0.0)):
 
     from ...machining.structure import ModalStructure
 
-    _, row = tool_point_maps(awh, point)
-    at = row @ np.linalg.solve(awh.t, awh.base_feet())
+    at = base_motion_at(awh, point)
     modes = tuple(replace(b, direction=(0.0, 1.0), mass_kg=b.mass_kg / float(c) ** 2,
                           shape=()) for b, c in zip(awh.base, at, strict=True)
                   if abs(c) > 1e-6)

@@ -125,7 +125,7 @@ def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
                    "first mode: "
                    f"{dev.scaled(base=()).natural_frequencies_hz()[0]:.0f} Hz)")
         if reached >= floor - 1e-3:
-            growing = unstable_loops(camp) if dev.base else {}
+            growing = unstable_loops(camp)
             if not growing:
                 chosen = c
                 break
@@ -308,10 +308,9 @@ def _tilt_notes(awh: AWH, point) -> list[str]:
     hammer's foot reaches the tool point, and the modes with their node near it."""
     if not any(m.shape for m in awh.base):
         return []
-    from .chatter import tool_point_maps
+    from .chatter import base_motion_at
 
-    _, row = tool_point_maps(awh, point)
-    at = row @ np.linalg.solve(awh.t, awh.base_feet())
+    at = base_motion_at(awh, point)
     shares = ", ".join(f"{m.freq_hz:.4g} Hz {c:+.2f}" for m, c in zip(awh.base, at,
                                                                      strict=True))
     out = [f"the base was measured at the three feet: at the tool point its modes move "

@@ -96,7 +96,7 @@ def _pattern_plant(awh: AWH, dof: str):
     # loop's polynomial stays of the stage's order and its roots accurate
     n = 3 + len(awh.base)
     nq = a.shape[0] - 2 * n                       # states: charges, positions, velocities
-    share = np.linalg.solve(awh.t, awh.base_feet())[DOFS.index(dof)] if awh.base else []
+    share = awh.base_plane()[DOFS.index(dof)]
     coords = [DOFS.index(dof)] + [3 + k for k, v in enumerate(share) if abs(v) > 1e-12]
     eye = np.eye(a.shape[0])
     cols = ([np.r_[w, np.zeros(a.shape[0] - 3)]] if nq else []) + [
