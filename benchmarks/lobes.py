@@ -1,26 +1,26 @@
-"""Stability lobes: mechacell's full discretization against a plain NumPy one.
+"""Stability lobes: mechacell's full discretization against a plain NumPy one, and the
+cold start of the commands a user runs first.
 
-The 1-DOF benchmark of the semi-discretization papers (N = 2, Kt = 6e8, Kn = 2e8 N/m²,
-922 Hz, ζ = 0.011, 0.03993 kg; flexible in x) at a/D = 0.05 down-milling, 200 speeds in
-5000-25000 rpm. Both compute the critical depth per speed by the same root search
-(``stability._bracket``: a geometric bracket from a quarter of the ZOA floor at the first
-speed, from the previous speed's border at the next ones; then Brent) on the spectral
-radius of a full-discretization monodromy matrix:
+The work: a 200-speed lobe diagram (5000-25000 rpm) of a 3-mode 2-DOF structure (x:
+700 Hz ζ 0.03 k 8e6 and 1300 Hz ζ 0.02 k 1.2e7; y: 900 Hz ζ 0.02 k 1e7 N/m), three
+teeth, 25 % down-milling, Kt 6e8, Kn 2e8 N/m² (the outside check's asymmetric case).
 
-* mechacell: ``sdm_lobes`` (second order, exact free flight, nodes at tooth entry and
-  exit, displacement-only history, compiled kernel);
-* plain: the textbook first-order full discretization (Ding et al. 2010) written here
-  in NumPy, as the papers' scripts do it: uniform steps over the tooth period, the whole
-  state in the history, the monodromy as a product of dense step matrices; with the
-  steps it needs to reach 0.5 % (found by doubling, at most 80, on every tenth speed).
-  It is timed on ten neighbouring speeds in the middle of the grid (the search from the
-  previous border needs neighbours) and its time scaled to the whole grid (it would take
-  many minutes).
+* mechacell: ``sdm_lobes`` (second-order full discretization, steps from the highest
+  mode, the island-safe depth scan from the small-gain bound, each border checked at
+  twice the steps, compiled kernel);
+* plain: the first-order semi-discretization of ``tests/sd_reference.py`` (Insperger &
+  Stépán, written from the papers in NumPy: a matrix exponential per step, the whole
+  period map, LAPACK's eigenvalues) with the same island-safe scan and root
+  (``mechacell.machining.border.scan_first_crossing``, Brent), at the steps it needs for
+  the same accuracy (doubled from 20 until its worst error on the probe speeds is no
+  more than mechacell's, at most 320). It is timed on ten neighbouring speeds and the
+  time scaled to the grid.
 
-Accuracy is against mechacell at a fine discretization. One core (BLAS threads pinned to
-1). Prints wall times, worst depth errors and the ratio. Run:
-``python benchmarks/lobes.py [--speeds 200] [--immersion 0.05] [--device]`` (``--device``
-also times the spindle platform's active P/PD structure, 26 states with its controller).
+Accuracy is against the converged reference (the semi-discretization at m, 2m, 4m steps
+extrapolated) on five probe speeds. One core (BLAS threads pinned to 1). Then the cold
+start: ``mechacell --help``, an error path and a one-speed ``chatter lobes``, each a fresh
+process, best of three. Run: ``python benchmarks/lobes.py [--speeds 200] [--device]``
+(``--device`` also times the spindle platform's active P/PD loop).
 """
 
 from __future__ import annotations
@@ -31,107 +31,114 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_v, "1")
 
 import argparse  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
-from scipy.linalg import expm  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+import sd_reference as sd  # noqa: E402
+
 from mechacell.machining import Cutting, ModalStructure, Mode, Process, Tool  # noqa: E402
-from mechacell.machining.process import directional_matrix  # noqa: E402
-from mechacell.machining.stability import NEAR, _bracket, sdm_lobes, zoa_floor  # noqa: E402
+from mechacell.machining.border import scan_first_crossing  # noqa: E402
+from mechacell.machining.stability import sdm_lobes  # noqa: E402
 
-STRUCTURE = ModalStructure((Mode((1.0, 0.0), 922.0, 0.011, 0.03993),), "1 DOF benchmark")
+MODES = [[1.0, 0.0, 700.0, 0.03, 8e6], [1.0, 0.0, 1300.0, 0.02, 1.2e7],
+         [0.0, 1.0, 900.0, 0.02, 1e7]]
+TEETH, KT, KN, IMM, MILL = 3, 6e8, 2e8, 0.25, "down"
+STRUCTURE = ModalStructure(tuple(Mode((ux, uy), f, z, k / (2 * np.pi * f) ** 2)
+                                 for ux, uy, f, z, k in MODES), "3-mode 2-DOF")
+PROCESS = Process(Tool(TEETH), Cutting(KT, KN), IMM, MILL)
 
 
-def plain_lobes(structure, process, rpm, m, max_depth=0.05, rtol=1e-3):
-    """First-order FDM, uniform grid, full-state history, NumPy only."""
-    a_mat, b_mat, c_mat = structure.statespace()
-    n = a_mat.shape[0]
-    start = 0.25 * zoa_floor(structure, process)[0]
-    out = np.full(len(rpm), np.nan)
-    guess = None
-    for i, r in enumerate(rpm):
-        tau = 60.0 / (process.tool.teeth * r)
-        dt = tau / m
-        big = np.zeros((3 * n, 3 * n))
-        big[:n, :n] = a_mat * dt
-        big[:n, n:2 * n] = np.eye(n) * dt
-        big[n:2 * n, 2 * n:] = np.eye(n)
-        e = expm(big)
-        phi, g_all, g1 = e[:n, :n], e[:n, n:2 * n], e[:n, 2 * n:]
-        g0 = g_all - g1
-        phase = 2 * np.pi * r / 60.0 * dt * np.arange(m + 1)
-        kk = [-(b_mat @ h @ c_mat) for h in directional_matrix(process, phase)]
+def plain_border(rpm, m, cap=0.05):
+    """The plain semi-discretization's border at one speed, m steps a tooth period."""
+    mats = sd.modal_matrices(MODES)
+    tau = 60.0 / (TEETH * rpm)
+    hs = sd.step_means(rpm, TEETH, KT, KN, IMM, MILL, m)
 
-        def rho(a, kk=kk, phi=phi, g0=g0, g1=g1):
-            size = n * (m + 1)
-            psi = np.eye(size)
-            for j in range(m):
-                step = np.zeros((size, size))
-                lhs = np.linalg.inv(np.eye(n) - a * g1 @ kk[j + 1])
-                step[:n, :n] = lhs @ (phi + a * g0 @ kk[j])
-                step[:n, n * (m - 1):n * m] = -lhs @ (a * g1 @ kk[j + 1])
-                step[:n, n * m:] = -lhs @ (a * g0 @ kk[j])
-                step[n:, :n * m] = np.eye(n * m)
-                psi = step @ psi
-            return np.max(np.abs(np.linalg.eigvals(psi))) - 1.0
+    def moduli(a):
+        return np.array([sd.spectral_radius(mats, hs, tau, a)])
 
-        if guess is None:
-            lo, hi = _bracket(rho, start, max_depth)
-        else:
-            lo, hi = _bracket(rho, guess / NEAR, max_depth, first=NEAR * NEAR, down=1.3)
-        guess = None if hi is None else brentq(rho, lo, hi, rtol=rtol) if lo < hi else hi
-        if guess is not None:
-            out[i] = guess
+    start = sd.small_gain_depth(mats, rpm, TEETH, KT, KN, IMM, MILL)
+    br = scan_first_crossing(moduli, start, cap)
+    return np.inf if br is None else brentq(lambda a: moduli(a)[0] - 1, *br, rtol=2e-4)
+
+
+def cold_start() -> dict[str, float]:
+    """Best-of-three wall time of three fresh commands [s]."""
+    cmd = [sys.executable, "-m", "mechacell.cli.main"]
+    with tempfile.TemporaryDirectory() as tmp:
+        s = Path(tmp) / "s.toml"
+        s.write_text('[[mode]]\ndirection = "x"\nfreq_hz = 922.0\ndamping = 0.011\n'
+                     'mass_kg = 0.03993\n')
+        cut = ["--teeth", "2", "--kt", "6e8", "--kn", "2e8", "--immersion", "0.05"]
+        runs = {"--help": ["--help"],
+                "error path": ["chatter", "lobes", "--structure", str(s), *cut, "--rpm",
+                               "9000:5000:100"],
+                "one-speed lobes": ["chatter", "lobes", "--structure", str(s), *cut,
+                                    "--rpm", "10000"]}
+        out = {}
+        for name, args in runs.items():
+            best = np.inf
+            for _ in range(3):
+                t0 = time.perf_counter()
+                subprocess.run(cmd + args, capture_output=True, check=False)
+                best = min(best, time.perf_counter() - t0)
+            out[name] = best
     return out
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--speeds", type=int, default=200)
-    ap.add_argument("--immersion", type=float, default=0.05)
     ap.add_argument("--device", action="store_true",
                     help="also time the spindle platform's active structure")
     args = ap.parse_args()
-    process = Process(Tool(2), Cutting(6e8, 2e8), args.immersion, "down")
     rpm = np.linspace(5000, 25000, args.speeds)
-    sdm_lobes(STRUCTURE, process, rpm[:2])                  # compile outside the timing
-    ref = sdm_lobes(STRUCTURE, process, rpm, steps=80, steps_per_cycle=60).critical_depth_m
+    sdm_lobes(STRUCTURE, PROCESS, rpm[:2])                  # compile outside the timing
     t0 = time.perf_counter()
-    ours = sdm_lobes(STRUCTURE, process, rpm).critical_depth_m
+    ours = sdm_lobes(STRUCTURE, PROCESS, rpm)
     t_ours = time.perf_counter() - t0
-    err_ours = np.nanmax(np.abs(ours / ref - 1))
-    probe = rpm[:: max(1, len(rpm) // 10)]
-    probe_ref = ref[:: max(1, len(rpm) // 10)]
+    probe_i = np.linspace(0, len(rpm) - 1, 5).astype(int)
+    ref = np.array([sd.border(MODES, rpm[i], TEETH, KT, KN, IMM, MILL)[0] for i in probe_i])
+    err_ours = float(np.max(np.abs(ours.critical_depth_m[probe_i] / ref - 1)))
     m = 20
-    while True:                       # the plain method's steps for 0.5 %
-        plain = plain_lobes(STRUCTURE, process, probe, m)
-        err_plain = np.nanmax(np.abs(plain / probe_ref - 1))
-        if err_plain <= 5e-3 or m >= 80:
+    while True:
+        plain = np.array([plain_border(rpm[i], m) for i in probe_i])
+        err_plain = float(np.max(np.abs(plain / ref - 1)))
+        if err_plain <= err_ours or m >= 320:
             break
         m *= 2
     mid = len(rpm) // 2
     block = rpm[max(0, mid - 5):mid + 5]
     t0 = time.perf_counter()
-    plain_lobes(STRUCTURE, process, block, m)
+    for r in block:
+        plain_border(r, m)
     t_plain = (time.perf_counter() - t0) * len(rpm) / len(block)
-    print(f"1-DOF benchmark, a/D = {args.immersion}, down, {len(rpm)} speeds, one core")
-    print(f"  mechacell sdm_lobes     {t_ours:8.2f} s   worst depth error {err_ours:.2%}")
-    print(f"  plain NumPy FDM (m={m:3d}) {t_plain:8.2f} s   worst depth error {err_plain:.2%}"
-          f"   (timed on {len(block)} neighbouring speeds, scaled)")
-    print(f"  ratio plain / mechacell {t_plain / t_ours:8.1f}x")
+    print(f"{STRUCTURE.name}, {TEETH} teeth, a/D = {IMM} {MILL}, {len(rpm)} speeds, one core")
+    print(f"  mechacell sdm_lobes        {t_ours:8.2f} s   worst depth error {err_ours:.3%}"
+          f"   (steps {int(ours.steps.min())}-{int(ours.steps.max())})")
+    print(f"  plain NumPy SD (m = {m:3d})  {t_plain:8.2f} s   worst depth error "
+          f"{err_plain:.3%}   (timed on {len(block)} neighbouring speeds, scaled)")
+    print(f"  ratio plain / mechacell    {t_plain / t_ours:8.1f}x")
+    for name, t in cold_start().items():
+        print(f"  cold start, {name:16s} {t:6.2f} s")
     if args.device:
         from mechacell.machining.files import default_process
         from mechacell.scenarios.spindle.chatter import spindle_structures
 
         active = spindle_structures(("pd",))["active (pd)"]
-        n = sum(active.sizes)
         grid = np.linspace(1500, 12000, args.speeds)
         t0 = time.perf_counter()
         lob = sdm_lobes(active, default_process("spindle-demo"), grid)
-        print(f"spindle platform, active P/PD ({n} states, sampled at 10 kHz), "
-              f"{lob.rpm.size} speeds in 1500-12000 rpm: {time.perf_counter() - t0:.1f} s")
+        print(f"spindle platform, active P/PD ({sum(active.sizes)} states, sampled at "
+              f"10 kHz), {lob.rpm.size} speeds in 1500-12000 rpm: "
+              f"{time.perf_counter() - t0:.1f} s")
 
 
 if __name__ == "__main__":

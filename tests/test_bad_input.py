@@ -19,6 +19,7 @@ from mechacell.cli.main import app
 ROOT = Path(__file__).parent.parent
 DEMO = ROOT / "examples" / "data"
 KEEP = b"an earlier result: must survive\n"
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "data"
 _DEMO_TEXT = (DEMO / "demo_arm.toml").read_text()
 _DEMO_RANGES = _DEMO_TEXT[_DEMO_TEXT.index("ranges = "):_DEMO_TEXT.index("\nhold")]
 
@@ -97,7 +98,8 @@ CASES = [
      ["robot", "fk", "r.toml", "--joints", "0,0,0,0,0,0"], 2, "line 1"),
     ("jog-binary", {"j.csv": b"joint,q1\n\xff\n"}, ["robot", "identify-dh", "j.csv"], 2,
      "not UTF-8 text"),
-    ("loop-latin1-comment", {"l.csv": ("# mesur\xe9\n" + _loop_rows()).encode("latin-1")},
+    # a Latin-1 export is read (tests/test_modal_checks.py); a binary file is not text
+    ("loop-binary", {"l.csv": b"\x00\xff\xfe" + _loop_rows().encode()},
      ["piezo", "fit-hysteresis", "l.csv"], 2, "not UTF-8 text"),
     ("actuator-binary", {"a.toml": b"name = \"\xff\"\n"},
      ["piezo", "loop", "--actuator", "a.toml", "--amplitude", "1", "--freq", "1", "--out",
@@ -190,6 +192,39 @@ CASES = [
     ("chatter-plot-exists", {"s.toml": _MODE, "l.png": KEEP},
      ["chatter", "lobes", "--structure", "s.toml", *_CUT, "--plot", "l.png"], 2,
      "l.png exists"),
+    # --- chatter and modal, the hostile round of issue 37 -----------------------------
+    ("chatter-undamped-mode", {"s.toml": _MODE.replace("0.011", "0.0")},
+     ["chatter", "lobes", "--structure", "s.toml", *_CUT], 2, "922 Hz has no damping"),
+    ("chatter-undamped-mode-zoa", {"s.toml": _MODE.replace("0.011", "0.0")},
+     ["chatter", "lobes", "--structure", "s.toml", *_CUT, "--method", "zoa"], 2,
+     "922 Hz has no damping"),
+    ("chatter-terahertz-mode", {"s.toml": _MODE.replace("922.0", "1e12")},
+     ["chatter", "lobes", "--structure", "s.toml", *_CUT], 2, "steps a tooth period"),
+    *[(f"chatter-simulate-{flag.strip('-')}-without-device", {"s.toml": _MODE},
+       ["chatter", "simulate", "--structure", "s.toml", *_CUT[:-2], "--rpm", "12000",
+        "--depth-mm", "1", flag, value], 2, f"{flag} is an option of a device's loop")
+      for flag, value in (("--controller", "ara"), ("--tuned-hz", "500"),
+                          ("--configuration", "passive"))],
+    ("chatter-simulate-awh-controller", {},
+     ["chatter", "simulate", *_CUT[:-2], "--rpm", "12000", "--depth-mm", "1", "--device",
+      "awh", "--controller", "p"], 2, "--controller is for --device spindle"),
+    ("chatter-compare-awh-tuned", {},
+     ["chatter", "compare", "--device", "awh", "--tuned-hz", "300"], 2,
+     "--tuned-hz is for --device spindle"),
+    ("chatter-compare-direction-z", {}, ["chatter", "compare", "--direction", "z"], 2,
+     "--direction must be x or y"),
+    ("modal-identify-same-file-twice", {"a.csv": (EXAMPLES / "tap_spindle.csv").read_bytes()},
+     ["modal", "identify", "a.csv", "./a.csv"], 2, "is given twice"),
+    ("modal-duplicated-column", {"d.csv": "t,force_n,x_m_s2,x_m_s2\n0,0,1,1\n1e-4,1,2,2\n"},
+     ["modal", "frf", "d.csv"], 2, "column 'x_m_s2' appears twice"),
+    *[(f"modal-min-coherence-{v}", {"a.csv": (EXAMPLES / "tap_spindle.csv").read_bytes()},
+       ["modal", "frf", "a.csv", "--min-coherence", v], 2, "--min-coherence must be in [0, 1]")
+      for v in ("2", "-1", "nan")],
+    ("modal-huge-force", {"a.csv": "t,force_n,x_m_s2\n0,1e300,0\n1e-4,0,1\n2e-4,0,0\n"},
+     ["modal", "frf", "a.csv"], 2, "beyond 1e+12 in its unit"),
+    ("modal-quantity-of-a-tap-test", {"a.csv": (EXAMPLES / "tap_spindle.csv").read_bytes()},
+     ["modal", "identify", "a.csv", "--quantity", "mobility"], 2,
+     "--quantity is for FRF files"),
 ]
 
 

@@ -290,7 +290,7 @@ def test_export_c_commands(tmp_path):
     # a taken folder: one message, exit 2, nothing replaced
     before = (tmp_path / "awh" / "awh_pid.c").read_text()
     res = runner.invoke(app, ["awh", "export-c", "--out", str(tmp_path / "awh")])
-    assert res.exit_code == 2 and "holds files" in res.output
+    assert res.exit_code == 2 and "holds files" in " ".join(res.output.split())
     assert (tmp_path / "awh" / "awh_pid.c").read_text() == before
     res = runner.invoke(app, ["spindle", "export-c", "--controller", "lqr", "--out",
                               str(tmp_path / "x")])

@@ -434,7 +434,8 @@ def test_cli_compare_on_the_workpiece_holder():
     assert res.exit_code == 0 and json.loads(res.output)["computation_delay"] is True
     bad = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh",
                                    "--computation-delay"])
-    assert bad.exit_code == 2 and "spindle platform's loops" in bad.output
+    assert bad.exit_code == 2
+    assert "--computation-delay is for --device spindle" in " ".join(bad.output.split())
     bad = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--structure",
                                    "no-such-base.toml"])
     assert bad.exit_code == 2 and "no-such-base.toml" in bad.output

@@ -39,8 +39,23 @@ def _default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
+def _finite(o):
+    """``o`` with every NaN and infinity as None: JSON has no such numbers (Python's
+    ``Infinity`` is not JSON, and a script's parser refuses it)."""
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return _finite(o.tolist())
+    if isinstance(o, (float, np.floating)):
+        return float(o) if np.isfinite(o) else None
+    return o
+
+
 def print_json(obj) -> None:
-    sys.stdout.write(json.dumps(obj, default=_default, indent=2) + "\n")
+    sys.stdout.write(json.dumps(_finite(obj), default=_default, indent=2, allow_nan=False)
+                     + "\n")
 
 
 def _fail(message: str, code: int, as_json: bool = False, kind: str = ""):
@@ -68,7 +83,7 @@ def friendly_errors(fn):
             what = f"{e.strerror or e}" if e.filename is None else f"{e.strerror}: {e.filename}"
             _fail(what, EXIT_BAD_INPUT, as_json, "OSError")
         except MemoryError:
-            _fail("out of memory: ask for less (a smaller --n, fewer samples)", EXIT_BAD_INPUT,
+            _fail("out of memory: ask for less (fewer samples, speeds or steps)", EXIT_BAD_INPUT,
                   as_json, "MemoryError")
         except KeyboardInterrupt:
             _fail("interrupted; finished files are kept, partial ones removed",

@@ -79,7 +79,15 @@ def lobes_cmd(structure: Path = _STRUCTURE, process_file: Path = _PROCESS,
                                                  help="search depths up to this"),
               plot: Path = typer.Option(None, "--plot", help="write the lobe diagram here"),
               force: bool = FORCE, json_out: bool = _JSON):
-    """Stability lobes: the critical axial depth of cut per spindle speed."""
+    """Stability lobes: the critical axial depth of cut per spindle speed.
+
+    sdm: per speed, the lowest depth where a Floquet multiplier leaves the unit circle.
+    The depth scan starts at the small-gain bound (no depth below it can chatter) and
+    steps by at most 1 % of the depth wherever the largest multiplier is within 1 % of
+    the circle, so no unstable island at least 1 % of its depth wide is stepped over.
+    The steps follow the highest mode that matters; each border is found again with
+    twice the steps until the two agree to 0.3 % (depth_error_mm in --json is the
+    difference). See docs/chatter.md."""
     from ..machining import lobes, rpm_grid
     from ..machining.files import load_structure
 
@@ -95,10 +103,13 @@ def lobes_cmd(structure: Path = _STRUCTURE, process_file: Path = _PROCESS,
     kw = {"max_depth_m": max_depth_mm * 1e-3} if method == "sdm" else {}
     res = lobes(struct, cut, speeds, method, **kw)
     out = res.as_dict()
-    from ..report.chatter_figures import plot_lobes
 
-    _save_plot(out, "plot", plot, lambda: plot_lobes({f"{struct.name} ({method})": res}),
-               force)
+    def figure():      # matplotlib (most of a start-up) only where a plot is drawn
+        from ..report.chatter_figures import plot_lobes
+
+        return plot_lobes({f"{struct.name} ({method})": res})
+
+    _save_plot(out, "plot", plot, figure, force)
     if json_out:
         print_json(out)
         return
@@ -112,7 +123,12 @@ def lobes_cmd(structure: Path = _STRUCTURE, process_file: Path = _PROCESS,
     tab.add_row("best pocket", f"{depth_best * 1e3:.3f} mm at {rpm_best:.0f} rpm")
     kinds = {k: res.kind.count(k) for k in sorted(set(res.kind))}
     tab.add_row("border kinds", ", ".join(f"{k} {n}" for k, n in kinds.items()))
+    if res.error_m is not None and np.any(np.isfinite(res.error_m)):
+        rel = np.nanmax(res.error_m / res.critical_depth_m)
+        tab.add_row("largest discretization error", f"{100 * rel:.2f} % (estimated)")
     console.print(tab)
+    for n in res.notes:
+        console.print(f"note: {n}")
     if "plot" in out:
         console.print(f"plot: {out['plot']}")
 
@@ -136,13 +152,13 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
                                             "device's whole loop in the cut (sensors, "
                                             "controller, DAC, amplifier, hysteresis, "
                                             "creep, limits)"),
-                 controller: str = typer.Option("pd", "--controller",
-                                                help="with --device spindle: pd, p, cascade "
-                                                "or ara"),
+                 controller: str = typer.Option(None, "--controller",
+                                                help="with --device spindle: pd (default), "
+                                                "p, cascade or ara"),
                  tuned_hz: float = _TUNED_HZ,
-                 configuration: str = typer.Option("active", "--configuration",
-                                                   help="with --device: active, passive "
-                                                   "or absent"),
+                 configuration: str = typer.Option(None, "--configuration",
+                                                   help="with --device: active (default), "
+                                                   "passive or absent"),
                  current_limit: bool = _CURRENT_LIMIT,
                  direction: str = typer.Option("x", "--direction", help="with --device "
                                                "and --structure: the device's axis in it"),
@@ -156,6 +172,12 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
     from ..machining.timedomain import simulate_milling
 
     check_outputs(force, plots=[plot])
+    _device_options(device, controller=controller, tuned_hz=tuned_hz,
+                    configuration=configuration, current_limit=current_limit or None,
+                    computation_delay=computation_delay or None)
+    controller, configuration = controller or "pd", configuration or "active"
+    if direction not in ("x", "y"):
+        raise InputError(f"--direction must be x or y, got {direction!r}")
     cut = _process(process_file, teeth, kt, kn, kte, kre, material, immersion, milling,
                    diameter_mm, feed_mm)
     if device is None:
@@ -175,9 +197,12 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
                                and device == "spindle" else None,
                                "current_limit": current_limit,
                                "computation_delay": loop.delay}
-    from ..report.chatter_figures import plot_milling
+    def figure():
+        from ..report.chatter_figures import plot_milling
 
-    _save_plot(out, "plot", plot, lambda: plot_milling(run), force)
+        return plot_milling(run)
+
+    _save_plot(out, "plot", plot, figure, force)
     if json_out:
         print_json(out)
         return
@@ -201,6 +226,30 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
                           f"{100 * e.fraction:.1f} % of the samples")
     if "plot" in out:
         console.print(f"plot: {out['plot']}")
+
+
+#: the options that only a device's loop reads, and the devices that read each
+_DEVICE_ONLY = {"controller": ("spindle",), "tuned_hz": ("spindle",),
+                "computation_delay": ("spindle",), "configuration": ("spindle", "awh"),
+                "current_limit": ("spindle", "awh")}
+
+
+def _device_options(device, **given) -> None:
+    """Refuse a device option that the cut would silently ignore: given without
+    ``--device``, or for a device that has no such thing (the holder has one controller
+    and no tuned resonator)."""
+    if device not in (None, "spindle", "awh"):
+        raise InputError(f"--device must be spindle or awh, got {device!r}")
+    for key, value in given.items():
+        if value is None:
+            continue
+        flag = "--" + key.replace("_", "-")
+        if device is None:
+            raise InputError(f"{flag} is an option of a device's loop: give --device "
+                             "spindle (or awh), or leave it out")
+        if device not in _DEVICE_ONLY[key]:
+            raise InputError(f"{flag} is for --device spindle; the workpiece holder has "
+                             "no such option")
 
 
 def _loops(device, controller, structure, direction, current_limit, tuned_hz=None,
@@ -279,8 +328,8 @@ def _device_loop(device, configuration, controller, structure, direction, curren
 def compare_cmd(device: str = typer.Option("spindle", "--device",
                                            help="spindle (the platform at the tool) or awh "
                                            "(the workpiece holder, the workpiece side)"),
-                controller: str = typer.Option("pd", "--controller",
-                                               help="pd, p, cascade or ara (the active "
+                controller: str = typer.Option(None, "--controller",
+                                               help="pd (default), p, cascade or ara (the active "
                                                "resonator, 136 controller states: its "
                                                "sdm lobes take about 6 s a speed)"),
                 tuned_hz: float = _TUNED_HZ,
@@ -317,13 +366,16 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
     from ..machining.gain import device_gain
 
     check_outputs(force, plots=[plot])
+    _device_options(device, controller=controller, tuned_hz=tuned_hz,
+                    computation_delay=computation_delay or None)
+    controller = controller or "pd"
+    if direction not in ("x", "y"):
+        raise InputError(f"--direction must be x or y, got {direction!r}")
     method = method or ("zoa" if device == "awh" else "sdm")
     if method not in ("sdm", "zoa"):
         raise InputError(f"--method must be sdm or zoa, got {method!r}")
     speeds = rpm_grid(rpm)
     cut = load_process(process_file) if process_file else default_process("spindle-demo")
-    if computation_delay and device != "spindle":
-        raise InputError("--computation-delay is for the spindle platform's loops")
     loops, campaign = _loops(device, controller, structure, direction, current_limit,
                              tuned_hz, computation_delay, device_file)
     if device == "awh":
@@ -345,10 +397,12 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
     out["computation_delay"] = computation_delay
     if limits:
         out["loop"] = _loop_borders(res, cut, loops)
-    from ..report.chatter_figures import plot_lobes
+    def figure():
+        from ..report.chatter_figures import plot_lobes
 
-    _save_plot(out, "plot", plot, lambda: plot_lobes(res.lobes, f"{title}, {method}"),
-               force)
+        return plot_lobes(res.lobes, f"{title}, {method}")
+
+    _save_plot(out, "plot", plot, figure, force)
     if json_out:
         print_json(out)
         return

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import typer
@@ -50,11 +51,15 @@ def is_tap_test(path: Path) -> bool:
 
 
 def frf_of(path: Path, channel: str | None, estimator: str = "H1",
-           record_s: float | None = None, direction: str | None = None):
-    """An FRF from a tap-test or an FRF file."""
+           record_s: float | None = None, direction: str | None = None,
+           quantity: str | None = None):
+    """An FRF from a tap-test or an FRF file (``quantity``: what the FRF file holds)."""
     from ..modal import ImpactSettings, impact_frf, load_frf, read_tap_test
 
     if is_tap_test(path):
+        if quantity is not None:
+            raise InputError(f"{path} is a tap test, whose channel names say what they "
+                             "measured: --quantity is for FRF files")
         frf = impact_frf(read_tap_test(path), channel,
                          ImpactSettings(estimator=estimator, record_s=record_s))
         if direction is not None:
@@ -64,7 +69,7 @@ def frf_of(path: Path, channel: str | None, estimator: str = "H1",
         return frf
     if channel is not None:
         raise InputError(f"{path} is an FRF file: --channel is for tap tests")
-    return load_frf(path, direction=direction)
+    return load_frf(path, direction=direction, quantity=quantity)
 
 
 def shape_fit_of(files: list[Path], points: str, reference: str | None, settings, *,
@@ -124,6 +129,9 @@ def frf_cmd(tap_test: Path = typer.Argument(..., help="tap test: CSV t,force_n,N
     from ..modal import ImpactSettings, impact_frf, read_tap_test
 
     check_outputs(force, plots=[plot], files=[out])
+    if not (math.isfinite(min_coherence) and 0.0 <= min_coherence <= 1.0):
+        raise InputError(f"--min-coherence must be in [0, 1] (a coherence), got "
+                         f"{min_coherence!r}")
     frf = impact_frf(read_tap_test(tap_test), channel,
                      ImpactSettings(estimator=estimator, record_s=record_s))
     res = _frf_summary(frf, min_coherence)
@@ -168,6 +176,12 @@ def identify_cmd(files: list[Path] = typer.Argument(..., help="tap tests or FRF 
                  reference: str = typer.Option(None, "--reference", help="with --points, "
                                                "where hammer and sensor met (default the "
                                                "first)"),
+                 quantity: str = typer.Option(None, "--quantity", help="what an FRF "
+                                              "file holds: receptance (m/N, default), "
+                                              "mobility (m/s/N) or accelerance (m/s²/N)"),
+                 flip_sign: bool = typer.Option(False, "--flip-sign", help="turn the "
+                                                "FRF's sign over (an accelerometer "
+                                                "mounted facing the other way)"),
                  name: str = typer.Option(None, "--name", help="structure name"),
                  out: Path = typer.Option(None, "--out", help="write the structure file "
                                           "(TOML [[mode]]) here"),
@@ -184,6 +198,11 @@ def identify_cmd(files: list[Path] = typer.Argument(..., help="tap tests or FRF 
     check_outputs(force, plots=[plot], files=[out])
     if direction not in (None, "x", "y"):
         raise InputError(f"--direction must be x or y, got {direction!r}")
+    same = [f for i, f in enumerate(files) if any(f.resolve() == g.resolve()
+                                                  for g in files[:i])]
+    if same:
+        raise InputError(f"{same[0]} is given twice: give each file once (one per "
+                         "direction, or --points for several channels of one test)")
     if direction is not None and len(files) > 1:
         raise InputError("--direction is for one file; name the channels x and y instead")
     if cross and out is not None:
@@ -191,13 +210,16 @@ def identify_cmd(files: list[Path] = typer.Argument(..., help="tap tests or FRF 
                          "FRF at the tool (drop --cross)")
     band_hz = _floats(band, "--band", 2)
     settings = IdentifySettings(band_hz=band_hz, max_order=max_order,
-                                modes_hz=_floats(modes, "--modes"), driving_point=not cross)
+                                modes_hz=_floats(modes, "--modes"), driving_point=not cross,
+                                flip_sign=flip_sign)
     if points is None:
         if reference is not None:
             raise InputError("--reference is the driving point of --points: give both")
-        fits = [identify(frf_of(f, channel, estimator, record_s, direction), settings)
-                for f in files]
+        fits = [identify(frf_of(f, channel, estimator, record_s, direction, quantity),
+                         settings) for f in files]
     else:
+        if quantity is not None:
+            raise InputError("--quantity is for FRF files given one per direction")
         if channel is not None or cross:
             raise InputError("--points names the responses and fits the driving point's: "
                              "leave --channel and --cross out")

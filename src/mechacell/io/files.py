@@ -147,7 +147,7 @@ def write_text_new(path: str | Path, text: str, *, overwrite: bool = False) -> P
     return Path(path)
 
 
-def read_text(path: str | Path, what: str = "file") -> str:
+def read_text(path: str | Path, what: str = "file", fallback: str | None = None) -> str:
     """The text of a UTF-8 file (a BOM is dropped), or :class:`InputError` naming the
     line and byte that are not UTF-8 (a Latin-1 comment, a binary file given by mistake).
 
@@ -155,6 +155,8 @@ def read_text(path: str | Path, what: str = "file") -> str:
     ----------
     path : the file.
     what : what the file is, for the message ("jog file", "robot file").
+    fallback : the encoding to read a file that is not UTF-8 in (``"latin-1"`` for an
+        instrument's export); a file holding NUL bytes is refused as binary all the same.
 
     Returns
     -------
@@ -167,11 +169,22 @@ def read_text(path: str | Path, what: str = "file") -> str:
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as e:
+        if fallback is not None and b"\x00" not in data:
+            return data.decode(fallback)
         line = data[: e.start].count(b"\n") + 1
         raise InputError(f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} on line "
                          f"{line}); save the {what} as UTF-8") from None
 
 
+_TOML_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n",
+                 "\f": "\\f", "\r": "\\r"}
+
+
 def toml_string(s: str) -> str:
-    """``s`` as a TOML basic string (backslashes and quotes escaped)."""
-    return '"' + str(s).replace("\\", "\\\\").replace('"', '\\"') + '"'
+    """``s`` as a TOML basic string: backslashes, quotes and every control character
+    escaped (a raw newline or \\x01 in a name would make the file unreadable)."""
+    def esc(ch: str) -> str:
+        if ch in _TOML_ESCAPES:
+            return _TOML_ESCAPES[ch]
+        return f"\\u{ord(ch):04X}" if ord(ch) < 0x20 or ord(ch) == 0x7F else ch
+    return '"' + "".join(esc(c) for c in str(s)) + '"'

@@ -121,17 +121,64 @@ def read_loop(path: str | Path, *, signals: dict[str, str] | None = None,
                             x_scale=_UNITS[x_unit])
 
 
+def _numeric_row(fields: list[str]) -> bool:
+    try:
+        [float(f) for f in fields]
+    except ValueError:
+        return False
+    return bool(fields)
+
+
+def _mostly_numeric(fields: list[str]) -> bool:
+    def num(f):
+        try:
+            float(f)
+        except ValueError:
+            return False
+        return True
+    return bool(fields) and 2 * sum(num(f) for f in fields) >= len(fields)
+
+
+def csv_table(path: Path, what: str = "data file") -> tuple[list[str], list[list[str]]]:
+    """The header (lower case) and the data rows of a measurement's text file.
+
+    Made for exports as instruments write them: UTF-8, or Latin-1 where it is not UTF-8
+    (an analyser's ``m/s²``); comma, tab or semicolon separated; ``#`` lines and blank
+    lines skipped; and any preamble (title, date, units lines) above the header skipped
+    by rule: the header is the row just above the first row of (mostly) numbers. A column named
+    twice is refused (which one is meant cannot be told)."""
+    text = read_text(path, what, fallback="latin-1")
+    lines = [r for r in text.splitlines() if r.strip() and not r.lstrip().startswith("#")]
+    if not lines:
+        raise InputError(f"{path}: the file is empty")
+    def numeric_rows(d):      # the separator is the one that splits rows into numbers
+        return sum(len(r) > 1 and _numeric_row([c.strip() for c in r])
+                   for r in csv.reader(lines[:200], delimiter=d))
+
+    delim = max((",", "\t", ";"), key=numeric_rows)
+    rows = [[c.strip() for c in r] for r in csv.reader(lines, delimiter=delim)]
+    # the data start at the first row whose cells are mostly numbers (a data row with a
+    # bad cell is still data, for the caller's "not a number" message)
+    first = next((i for i, r in enumerate(rows) if _mostly_numeric(r)), None)
+    if first is None or first == 0:
+        start = 0          # no numbers (the caller says what is missing) or no header
+    else:
+        start = first - 1
+    header = [h.lower() for h in rows[start]]
+    seen = {}
+    for j, h in enumerate(header):
+        if h in seen:
+            raise InputError(f"{path}: column {h!r} appears twice (columns {seen[h] + 1} "
+                             f"and {j + 1}); name each column once")
+        seen[h] = j
+    return header, rows[start + 1:]
+
+
 def read_csv_columns(path: Path, names: dict[str, str]) -> dict[str, np.ndarray]:
-    """The named columns of a CSV file with a header row (``#`` lines skipped), as
+    """The named columns of a CSV file with a header row (:func:`csv_table`), as
     ``{key: values}`` for ``names = {key: column}``; a clear error for a missing column or
     a cell that is not a number."""
-    lines = read_text(path, "data file").splitlines()
-    reader = csv.reader(row for row in lines if row.strip() and not row.startswith("#"))
-    try:
-        header = [h.strip().lower() for h in next(reader)]
-    except StopIteration:
-        raise InputError(f"{path}: the file is empty") from None
-    rows = list(reader)
+    header, rows = csv_table(path)
     out = {}
     for key, col in names.items():
         col_l = col.lower()

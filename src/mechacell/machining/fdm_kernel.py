@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["monodromy", "spectral_radius"]
+__all__ = ["monodromy", "spectral_radius", "multiplier_moduli"]
 
 
 @njit(cache=True)
@@ -98,3 +98,10 @@ def spectral_radius(phi, wp, w0, wm, bp, bl, br, c, delays, a):
     the compiled code cannot call without going complex)."""
     mu = np.linalg.eigvals(monodromy(phi, wp, w0, wm, bp, bl, br, c, delays, a))
     return float(np.max(np.abs(mu)))
+
+
+def multiplier_moduli(phi, wp, w0, wm, bp, bl, br, c, delays, a, k: int = 6):
+    """The ``k`` largest |Floquet multipliers| at depth ``a``, largest first (sorted
+    moduli are continuous in ``a``, so the border search can read how fast they rise)."""
+    mu = np.abs(np.linalg.eigvals(monodromy(phi, wp, w0, wm, bp, bl, br, c, delays, a)))
+    return -np.sort(-mu)[:k]

@@ -23,10 +23,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg import expm
-from scipy.optimize import brentq
 
 from ..errors import InputError
-from .fdm_kernel import monodromy, spectral_radius
+from .border import ISLAND_RTOL, MAX_REFINEMENTS, RESOLUTION_RTOL, find_border
+from .fdm_kernel import monodromy, multiplier_moduli, spectral_radius
 from .process import (
     Process,
     _h,
@@ -34,6 +34,7 @@ from .process import (
     mean_directional_matrix,
     tooth_directional_matrix,
 )
+from .structure import SampledStructure
 
 __all__ = ["Lobes", "lobes", "zoa_lobes", "sdm_lobes", "rpm_grid", "spectral_radius_at",
            "zoa_floor"]
@@ -42,10 +43,6 @@ __all__ = ["Lobes", "lobes", "zoa_lobes", "sdm_lobes", "rpm_grid", "spectral_rad
 #: chatter cycle (tests/test_machining.py measures the convergence)
 DEFAULT_STEPS = 20
 DEFAULT_STEPS_PER_CYCLE = 20.0
-#: each speed's root search first tries the previous speed's border ×/÷ this: the border
-#: is continuous in speed (where two lobes cross they share a depth), so about 6 spectral
-#: radii a speed instead of 14 for a scan up from a quarter of the ZOA's floor
-NEAR = 1.03
 
 
 @dataclass
@@ -64,6 +61,11 @@ class Lobes:
     #: the zeroth-order method's lowest border over all speeds [m] (:func:`zoa_floor`),
     #: which both methods compute on the way
     floor_m: float = math.nan
+    #: per speed, the border's estimated discretization error [m] (``sdm``: the change
+    #: from the last doubling of the steps; ``nan`` where stable or for ``zoa``)
+    error_m: np.ndarray | None = None
+    #: per speed, the steps of the period the border was found at (``sdm``)
+    steps: np.ndarray | None = None
 
     @property
     def min_critical_depth_m(self) -> float:
@@ -90,7 +92,11 @@ class Lobes:
                 "kind": list(self.kind), "chatter_hz": hz(self.chatter_hz),
                 "method": self.method,
                 "min_critical_depth_mm": None if not math.isfinite(m) else m * 1e3,
-                "structure": self.structure, "notes": self.notes}
+                "structure": self.structure, "notes": self.notes,
+                "depth_error_mm": (None if self.error_m is None
+                                   else mm(np.where(np.isfinite(self.critical_depth_m),
+                                                    self.error_m, np.nan))),
+                "steps": None if self.steps is None else [int(k) for k in self.steps]}
 
 
 def rpm_grid(spec: str) -> np.ndarray:
@@ -215,6 +221,7 @@ def zoa_lobes(structure, process: Process, rpm) -> Lobes:
     Lobes
         Kind ``hopf`` everywhere (the method cannot see period doubling).
     """
+    require_damped(structure)
     rpm = np.asarray(rpm, dtype=float)
     f, lam = _zoa_branches(structure, process)
     w = 2 * np.pi * f
@@ -489,13 +496,10 @@ def spectral_radius_at(structure, process: Process, rpm: float, depth_m: float,
                        steps: int = DEFAULT_STEPS,
                        steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE) -> float:
     """The largest |Floquet multiplier| of the cut at one speed and depth (< 1: stable)."""
-    f_ref = zoa_floor(structure, process)[1]
-    if hasattr(structure, "step_pattern"):
-        mats = _period_sampled(structure, process, structure.snap_rpm(rpm, process.tool.teeth),
-                               steps, steps_per_cycle, f_ref)
-    else:
-        mats = _period(structure, process, rpm,
-                       _cut_steps(process, rpm, steps, steps_per_cycle, f_ref))
+    if isinstance(structure, SampledStructure):
+        rpm = structure.snap_rpm(rpm, process.tool.teeth)
+    mats = _period_mats(structure, process, rpm, steps, steps_per_cycle,
+                        _resolved_hz(structure, process))
     return spectral_radius(*mats[:-2], float(depth_m))
 
 
@@ -519,15 +523,73 @@ def _classify(structure, psi: np.ndarray, period: float) -> tuple[str, float]:
     return kind, float(cand[int(np.argmax(gain))])
 
 
+def _resolved_hz(structure, process: Process) -> float:
+    """The highest frequency [Hz] the discretization must follow: the highest mode that
+    matters (its receptance at resonance at least 2 % of the structure's largest), and
+    at least the ZOA floor's chatter frequency (a controller's loop may chatter off any
+    one mode)."""
+    f_ref = zoa_floor(structure, process)[1]
+    fn = np.asarray(structure.natural_freqs_hz, dtype=float)
+    if isinstance(structure, SampledStructure):
+        fn = fn[fn < 0.5 / structure.dt]
+    if fn.size == 0:
+        return f_ref
+    gain = np.linalg.norm(structure.frf(fn), ord=2, axis=(1, 2))
+    keep = fn[gain >= 0.02 * float(gain.max())]
+    return float(max(f_ref, keep.max()))
+
+
+def small_gain_depth(structure, process: Process) -> float:
+    """``1 / (2 ‖G‖∞ max_t ‖H(t)‖)`` [m]: below it no depth can chatter (the
+    regenerative feedback's gain is at most ``2 a max‖H‖``), the border scan's start."""
+    f = _freq_grid(structure)
+    g = float(np.max(np.linalg.norm(structure.frf(f), ord=2, axis=(1, 2))))
+    angles = np.linspace(0.0, 2 * np.pi, 4097)
+    h = float(np.max(np.linalg.norm(directional_matrix(process, angles), ord=2,
+                                    axis=(1, 2))))
+    return 1.0 / (2.0 * g * h)
+
+
+#: the most steps a period may take (a mode far above the cut's band would ask for
+#: millions and exhaust the memory)
+MAX_PERIOD_STEPS = 4000
+
+
+def _period_mats(structure, process: Process, rpm: float, steps: int, per_cycle: float,
+                 f_top: float):
+    """The discretized period at one speed (a sampled loop's or a continuous one's)."""
+    if isinstance(structure, SampledStructure):
+        return _period_sampled(structure, process, rpm, steps, per_cycle, f_top)
+    k = _cut_steps(process, rpm, steps, per_cycle, f_top)
+    if k > MAX_PERIOD_STEPS:
+        raise InputError(f"the structure's mode at {f_top:.4g} Hz needs {k} steps a tooth "
+                         f"period at {rpm:g} rpm (at most {MAX_PERIOD_STEPS}): leave modes "
+                         "far above the cut's band out of the structure, or raise the "
+                         "speed")
+    return _period(structure, process, rpm, k)
+
+
+def require_damped(structure) -> None:
+    """Refuse a structure with an undamped mode: it chatters at any depth at the speeds
+    that excite it, and its receptance is infinite there (no lobes to draw)."""
+    for m in getattr(structure, "modes", ()):
+        if m.damping <= 0.0:
+            raise InputError(f"the mode at {m.freq_hz:.4g} Hz has no damping (damping = "
+                             f"{m.damping!r}): lobes need every mode's damping ratio above "
+                             "0 (an undamped mode chatters at any depth)")
+
+
 def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
-              max_depth_m: float = 0.05, rtol: float = 1e-3,
-              steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE) -> Lobes:
+              max_depth_m: float = 0.05, rtol: float = 2e-4,
+              steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE,
+              island_rtol: float = ISLAND_RTOL,
+              resolution_rtol: float = RESOLUTION_RTOL) -> Lobes:
     """The full-discretization lobes at the speeds ``rpm``.
 
     Parameters
     ----------
     structure
-        A structure with ``statespace()`` (modal or state-space).
+        A structure with ``statespace()`` (modal or state-space), or a sampled loop.
     process
         The cut.
     rpm
@@ -535,31 +597,33 @@ def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
     steps
         The least discretization steps over the cutting part of a period.
     steps_per_cycle
-        And at least this many per cycle of the chatter frequency at the ZOA's floor
-        (low speeds hold many vibration cycles per tooth period).
+        And at least this many per cycle of the highest mode that matters
+        (:func:`_resolved_hz`); the resolution check doubles both.
     max_depth_m
         Depths above this are not searched (reported as stable, ``nan``).
     rtol
         Relative tolerance of the critical depth's root search.
+    island_rtol
+        The widest unstable island (a fraction of its depth) the depth scan may step
+        over (:mod:`mechacell.machining.border`).
+    resolution_rtol
+        The steps double until two successive borders agree to this.
 
     Returns
     -------
     Lobes
-
-    Notes
-    -----
-    The first speed, and any after one stable up to ``max_depth_m``, scan up from a
-    quarter of the ZOA's floor by ×1.3 to the first unstable depth; every other speed
-    starts at the previous speed's border (:data:`NEAR`) and walks down or up by ×1.3
-    from there. So an island of instability that opens below the border between two
-    speeds of the grid (the border then jumps down) is found only where it reaches the
-    previous border's depth; the scan up has the like blind spot between its ×1.3 steps.
+        With each speed's estimated discretization error and step count.
     """
     if int(steps) != steps or steps < 4:
         raise InputError(f"the discretization needs at least 4 steps per period, got "
                          f"{steps!r}")
+    for name, v in (("max_depth_m", max_depth_m), ("island_rtol", island_rtol),
+                    ("resolution_rtol", resolution_rtol), ("rtol", rtol)):
+        if not (math.isfinite(v) and v > 0):
+            raise InputError(f"{name} must be positive, got {v!r}")
+    require_damped(structure)
     rpm = np.asarray(rpm, dtype=float)
-    sampled = hasattr(structure, "step_pattern")
+    sampled = isinstance(structure, SampledStructure)
     notes = []
     if sampled:       # a tooth period of whole controller samples
         snapped = np.unique([structure.snap_rpm(float(r), process.tool.teeth) for r in rpm])
@@ -567,63 +631,53 @@ def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
             notes.append(f"speeds moved to whole controller samples per tooth period: "
                          f"{snapped.size} distinct of {rpm.size}")
         rpm = snapped
-    floor, f_ref = zoa_floor(structure, process)
-    start = 0.25 * floor if math.isfinite(floor) else 1e-6
+    floor = zoa_floor(structure, process)[0]
+    f_top = _resolved_hz(structure, process)
+    start = min(small_gain_depth(structure, process), 0.25 * floor
+                if math.isfinite(floor) else math.inf, 0.5 * max_depth_m)
     depth = np.full(rpm.shape, np.nan)
+    error = np.full(rpm.shape, np.nan)
+    n_steps = np.zeros(rpm.shape, dtype=int)
     kinds, hz = [], np.full(rpm.shape, np.nan)
-    guess = None
+    unresolved = []
     for i, r in enumerate(rpm):
-        if sampled:
-            mats = _period_sampled(structure, process, float(r), steps, steps_per_cycle,
-                                   f_ref)
-        else:
-            mats = _period(structure, process, float(r),
-                           _cut_steps(process, float(r), steps, steps_per_cycle, f_ref))
-        period = mats[-2]
+        cache = {}
 
-        def excess(a, mats=mats):
-            return spectral_radius(*mats[:-2], a) - 1.0
+        def mats_at(level, r=float(r), cache=cache):
+            if level not in cache:
+                cache[level] = _period_mats(structure, process, r, steps * 2**level,
+                                            steps_per_cycle * 2**level, f_top)
+            return cache[level]
 
-        if guess is None:
-            lo, hi = _bracket(excess, start, max_depth_m)
-        else:             # near the previous speed's border, first ±NEAR around it
-            lo, hi = _bracket(excess, guess / NEAR, max_depth_m, first=NEAR * NEAR,
-                              down=1.3)
-        if hi is None:
+        def moduli_at(level):
+            m = mats_at(level)
+            return lambda a: multiplier_moduli(*m[:-2], float(a))
+
+        # a sampled loop's sub-steps are fixed by its controller's samples (the tests
+        # check them against grids 7-14 times finer); its border is not redone finer
+        b = find_border(moduli_at, start, max_depth_m, island_rtol, resolution_rtol,
+                        0 if sampled else MAX_REFINEMENTS, rtol=rtol,
+                        steps_at=lambda lv: int(mats_at(lv)[0].shape[0]))
+        n_steps[i] = b.steps
+        if not b.converged:
+            unresolved.append(float(r))
+        if not math.isfinite(b.depth_m):
             kinds.append("none")
-            guess = None
             continue
-        a_crit = brentq(excess, lo, hi, rtol=rtol) if lo < hi else hi
-        guess = a_crit
-        depth[i] = a_crit
-        kind, freq = _classify(structure, monodromy(*mats[:-2], a_crit * (1 + 2 * rtol)),
-                               period)
+        depth[i], error[i] = b.depth_m, b.error_m
+        level = max(lv for lv in cache if int(cache[lv][0].shape[0]) == b.steps)
+        m = cache[level]
+        kind, freq = _classify(structure, monodromy(*m[:-2], b.depth_m * (1 + 2 * rtol)),
+                               m[-2])
         kinds.append(kind)
         hz[i] = freq
+    if unresolved:
+        notes.append(f"the discretization did not settle to {resolution_rtol:.1%} at "
+                     f"{len(unresolved)} speed(s) (first {unresolved[0]:.0f} rpm) after "
+                     f"{MAX_REFINEMENTS} doublings of the steps: their error estimate is "
+                     "larger")
     return Lobes(rpm, depth, kinds, hz, "sdm", getattr(structure, "name", ""), max_depth_m,
-                 notes, floor)
-
-
-def _bracket(excess, start: float, cap: float, growth: float = 1.3,
-             first: float | None = None, down: float = 4.0):
-    """(stable depth, unstable depth) around the lowest crossing at or above a stable
-    ``start`` (walking down by ``down`` from an unstable one), or (.., None) below
-    ``cap``; the first step up is ``first`` (default ``growth``)."""
-    a = min(start, cap)
-    if excess(a) >= 0:          # unstable already: walk down to a stable depth
-        while True:
-            hi, a = a, a / down
-            if a < 1e-12:       # a damped structure is stable at zero depth
-                raise InputError("the structure is unstable without cutting")
-            if excess(a) < 0:
-                return a, hi
-    step = first or growth
-    while a < cap:
-        nxt = min(a * step, cap)
-        if excess(nxt) >= 0:
-            return a, nxt
-        a, step = nxt, growth
-    return a, None
+                 notes, floor, error, n_steps)
 
 
 def lobes(structure, process: Process, rpm, method: str = "sdm", **kw) -> Lobes:

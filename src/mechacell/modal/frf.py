@@ -192,8 +192,13 @@ class FRF:
         return "\n".join(lines) + "\n"
 
 
+#: what an FRF file's ordinate may be, and the quantity its response was measured as
+FILE_QUANTITIES = {"receptance": "displacement", "mobility": "velocity",
+                   "accelerance": "acceleration"}
+
+
 def load_frf(path: str | Path, *, direction: str | None = None,
-             window_decay_s: float | None = None) -> FRF:
+             window_decay_s: float | None = None, quantity: str | None = None) -> FRF:
     """An FRF file (CSV ``freq_hz,re,im[,coherence]`` or UFF type 58) as an :class:`FRF`.
 
     Parameters
@@ -205,6 +210,9 @@ def load_frf(path: str | Path, *, direction: str | None = None,
     window_decay_s
         The exponential window's τ [s] the FRF was measured with, if any (a file written
         by :meth:`FRF.save` says it in its first line and is read back with it).
+    quantity
+        What the file's ordinate is: ``"receptance"`` (m/N, the default for a CSV),
+        ``"mobility"`` (m/s/N) or ``"accelerance"`` (m/s²/N); converted to receptance.
 
     Returns
     -------
@@ -225,8 +233,63 @@ def load_frf(path: str | Path, *, direction: str | None = None,
                          None)
     if coh is not None:
         coh = coh[-f.size:]         # read_frf drops a 0 Hz row
+    if quantity is not None:
+        if quantity not in FILE_QUANTITIES:
+            raise InputError(f"quantity must be one of {', '.join(FILE_QUANTITIES)}, got "
+                             f"{quantity!r}")
+        measured = FILE_QUANTITIES[quantity]
+        g = to_receptance(f, g, measured)
     return FRF(f, g, coh, path.stem, direction, tau,
                measured_as=measured or _measured_as(path))
+
+
+def low_frequency_slope(frf: FRF) -> float | None:
+    """How |receptance| grows with frequency below the first resonance (the log-log
+    slope over a tenth to a half of the first peak's frequency): about 0 for a
+    grounded structure's receptance, 1 for a mobility and 2 for an accelerance taken as
+    one. None where the record holds too little below its first peak."""
+    f1 = first_peak_hz(frf)
+    if f1 is None:
+        return None
+    f = frf.freq_hz
+    keep = (f >= max(f[0], f1 / 10)) & (f <= f1 / 2)
+    if keep.sum() < 4:
+        return None
+    return float(np.polyfit(np.log(f[keep]), np.log(np.abs(frf.h[keep])), 1)[0])
+
+
+def first_peak_hz(frf: FRF) -> float | None:
+    """The first local maximum of |h| at least a tenth of the largest (the first mode
+    that counts), or None."""
+    mag = np.abs(frf.h)
+    top = float(mag.max())
+    for k in range(1, mag.size - 1):
+        if mag[k] >= mag[k - 1] and mag[k] >= mag[k + 1] and mag[k] >= 0.1 * top:
+            return float(frf.freq_hz[k])
+    return None
+
+
+def default_band(frf: FRF, min_coherence: float = 0.8) -> tuple[float, float, str]:
+    """The band a modal fit takes when none is given, from the data: up to the hammer's
+    usable band (or the record's end), from a quarter of the first peak's frequency
+    (the record below is the sensor's low cut and the window's leakage, not the
+    structure: a fit from 0 Hz spends its terms there) and, where a coherence was
+    measured, above its last dip below ``min_coherence`` before the first peak; from the
+    record's start where fewer than 20 bins lie below that peak. Returns (lo, hi, why)."""
+    f = frf.freq_hz
+    hi = float(frf.usable_to_hz or f[-1])
+    f1 = first_peak_hz(frf)
+    if f1 is None or np.count_nonzero(f < f1) < 20:
+        # no peak, or too coarse a record to leave bins out below it (a short record's
+        # few bins are all the fit has)
+        return float(f[0]), hi, "the whole record"
+    lo, why = max(float(f[0]), 0.25 * f1), f"a quarter of the first peak ({f1:.4g} Hz)"
+    if frf.coherence is not None:
+        low = np.flatnonzero((f < f1) & (frf.coherence < min_coherence))
+        if low.size and f[min(low[-1] + 1, f.size - 1)] > lo:
+            lo = float(f[min(low[-1] + 1, f.size - 1)])
+            why = f"the coherence above {min_coherence} up to the first peak"
+    return lo, hi, why
 
 
 def _measured_as(path: Path) -> str:

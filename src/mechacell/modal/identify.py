@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from .frf import FRF
+from .frf import FRF, default_band, low_frequency_slope
 from .taptest import QUANTITIES
 
 __all__ = ["IdentifySettings", "FittedMode", "Stabilisation", "ModalFit", "identify"]
@@ -58,8 +58,9 @@ class IdentifySettings:
     Attributes
     ----------
     band_hz
-        ``(lo, hi)`` fitted; None: from the first bin to the hammer's usable band (or the
-        whole FRF).
+        ``(lo, hi)`` fitted; None: chosen from the data (:func:`~.frf.default_band`: from
+        a quarter of the first peak, above the coherence's dips, to the hammer's usable
+        band).
     max_order
         Highest LSCF model order.
     freq_tol, damping_tol
@@ -91,6 +92,9 @@ class IdentifySettings:
     modes_hz: tuple[float, ...] | None = None
     refine: bool = True
     driving_point: bool = True
+    #: the FRF's sign turned over before the fit (an accelerometer mounted facing the
+    #: other way, or a hammer channel of the opposite sign convention)
+    flip_sign: bool = False
 
     def __post_init__(self):
         if not 4 <= int(self.max_order) <= 200:
@@ -496,6 +500,17 @@ _SPLIT_FLOOR = 5.0
 _SPLIT_GAIN = 0.2
 
 
+def _suspect_quantity(frf: FRF) -> str | None:
+    """A note where the receptance's low-frequency slope says the data is another
+    quantity than declared (an accelerance read as a receptance rises as f²)."""
+    slope = low_frequency_slope(frf)
+    if slope is None or slope <= 0.5:
+        return None
+    held = "an accelerance (m/s²/N)" if slope > 1.5 else "a mobility (m/s/N)"
+    return (f"the receptance rises as f^{slope:.1f} below its first resonance, as "
+            f"{held} read as a receptance does: declare the file's quantity")
+
+
 def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> ModalFit:
     """Identify the modes of a direct FRF.
 
@@ -512,8 +527,18 @@ def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> Modal
         Modes (window-corrected), residual terms, fit error and the stabilisation data.
     """
     notes = []
-    lo, hi = settings.band_hz if settings.band_hz is not None else (
-        float(frf.freq_hz[0]), float(frf.usable_to_hz or frf.freq_hz[-1]))
+    if settings.flip_sign:
+        frf = frf.replaced(frf.freq_hz, -frf.h, frf.coherence)
+        notes.append("the FRF's sign turned over before the fit (flip_sign)")
+    if settings.band_hz is not None:
+        lo, hi = settings.band_hz
+    else:
+        lo, hi, why = default_band(frf)
+        if lo > float(frf.freq_hz[0]):
+            notes.append(f"band {lo:.4g}–{hi:.4g} Hz chosen from the data (from {why})")
+    suspect = _suspect_quantity(frf)
+    if suspect:
+        notes.append(suspect)
     band = frf.band(max(lo, float(frf.freq_hz[0])), min(hi, float(frf.freq_hz[-1])))
     band, resampled = _uniform(band)
     notes += resampled
@@ -588,6 +613,12 @@ def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> Modal
             del poles[i]
         if settings.refine:
             poles = _distinct(_refine(band, poles))
+    if settings.driving_point and settings.modes_hz is None and all(wrong_sign):
+        cause = suspect or ("the FRF's sign is turned over (an accelerometer facing the "
+                            "other way, or the force channel's sign): refit with "
+                            "flip_sign")
+        raise InputError(f"{frf.name or 'FRF'}: every mode of the driving point has a "
+                         f"negative modal mass, which a driving point cannot have; {cause}")
     presence = []
     for p in poles:
         j = int(np.argmin([abs(abs(r) - abs(p)) for r in reps]))

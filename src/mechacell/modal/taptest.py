@@ -17,14 +17,12 @@ names as vectors; a dSPACE recording's signals are matched by the same names.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
-from ..io.files import read_text
 
 __all__ = ["Channel", "TapTest", "read_tap_test", "QUANTITIES", "G_M_S2"]
 
@@ -131,6 +129,11 @@ def _split_unit(column: str) -> tuple[str, str] | None:
     return None
 
 
+#: the largest magnitude a tap test's column may hold (a hammer of 1e9 N or an
+#: accelerometer reading 1e9 g is a broken file, and squared it overflows the spectra)
+MAX_ABS = 1e12
+
+
 def _from_columns(cols: dict[str, np.ndarray], source: str) -> TapTest:
     names = list(cols)
     if "t" not in cols:
@@ -156,19 +159,23 @@ def _from_columns(cols: dict[str, np.ndarray], source: str) -> TapTest:
                          "unit: name them NAME_UNIT with UNIT one of "
                          f"{', '.join(_RESPONSE_UNITS)} (e.g. x_m_s2)")
     notes = [f"columns without a unit ignored: {', '.join(unitless)}"] if unitless else []
+    for n in [forces[0], *(n for n in names if n not in ("t", forces[0]))]:
+        big = float(np.max(np.abs(cols[n]), initial=0.0))
+        if big > MAX_ABS:     # beyond any sensor's range: the products would overflow
+            raise InputError(f"{source}: column {n!r} holds {big:.3g}, beyond {MAX_ABS:g} "
+                             "in its unit: not a measurement")
     return TapTest(cols["t"], cols[forces[0]] * _FORCE_UNITS[forces[0]], tuple(channels),
                    source, notes)
 
 
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
-    lines = [r for r in read_text(path, "tap test").splitlines()
-             if r.strip() and not r.startswith("#")]
-    rows = list(csv.reader(lines))
-    if len(rows) < 2:
+    from ..io.measurements import csv_table
+
+    header, rows = csv_table(path, "tap test")
+    if not rows:
         raise InputError(f"{path}: the tap test has no data rows")
-    header = [h.strip().lower() for h in rows[0]]
-    data = np.empty((len(rows) - 1, len(header)))
-    for i, r in enumerate(rows[1:]):
+    data = np.empty((len(rows), len(header)))
+    for i, r in enumerate(rows):
         if len(r) != len(header):
             raise InputError(f"{path}: row {i + 2} has {len(r)} values, the header "
                              f"{len(header)}")
