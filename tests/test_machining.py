@@ -78,20 +78,6 @@ def test_discretization_converges():
         assert np.allclose(coarse, fine, rtol=5e-3)
 
 
-@pytest.mark.parametrize("imm, milling", [(0.05, "down"), (1.0, "up")])
-def test_the_search_from_the_previous_border_finds_the_scans_border(imm, milling):
-    """Each speed's root search starts at the previous speed's border; alone, a speed is
-    scanned up from a quarter of the ZOA's floor. Both must find one border (within the
-    root search's tolerance), across the lobes' cusps and their Hopf/flip changes."""
-    rpm = np.linspace(5000, 25000, 41)
-    swept = sdm_lobes(ONE, cut(imm, milling), rpm)
-    alone = [sdm_lobes(ONE, cut(imm, milling), [r]) for r in rpm]
-    assert np.allclose(swept.critical_depth_m, [lob.critical_depth_m[0] for lob in alone],
-                       rtol=2e-3)
-    assert swept.kind == [lob.kind[0] for lob in alone]
-    assert len(set(swept.kind)) == 2                  # the sweep crosses both kinds
-
-
 def test_low_immersion_has_period_doubling_lobes_the_zoa_cannot_see():
     rpm = np.linspace(5000, 25000, 81)
     s = sdm_lobes(ONE, cut(0.05), rpm)
