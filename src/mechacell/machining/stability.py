@@ -9,9 +9,9 @@ Two methods on one force model (:mod:`mechacell.machining.process`):
 - ``sdm``, the full-discretization method (Ding, Ding, Ding & Zhu 2010; first order), a
   semi-discretization of the time-periodic delay system: the Floquet multipliers of one
   principal period (a tooth period, or a revolution for unequal pitch) from a state-space
-  structure. Per speed the critical depth is a root of ``ρ(a) = 1`` (spectral radius),
-  bracketed on a geometric grid from a quarter of the ZOA's lowest border and refined by
-  Brent's method; the crossing multiplier tells the kind (``hopf`` for a complex pair,
+  structure. Per speed the critical depth is the lowest root of ``ρ(a) = 1`` (spectral
+  radius), found by the island-safe scan of :mod:`.border` from the small-gain bound and
+  checked at twice the steps; the crossing multiplier tells the kind (``hopf`` for a complex pair,
   ``flip`` (period doubling) for a real one below -1) and, with its eigenvector, the
   chatter frequency.
 """
