@@ -144,7 +144,9 @@ def find_border(moduli_at: Callable[[int], Moduli], start: float, cap: float,
             return Border(math.inf, 0.0, steps_at(1), True, count[0])
     else:
         level0 = 0
-    depth = _root(mod, *br, rtol)
+    # where a finer resolution follows, its secant sets the border: this root need only
+    # land inside the finer check's ±resolution_rtol window
+    depth = _root(mod, *br, rtol if max_refinements == 0 else max(rtol, resolution_rtol / 3))
     if max_refinements == 0:       # the resolution is the caller's to vouch for
         return Border(depth, math.nan, steps_at(level0), True, count[0])
     err, converged, level = math.inf, False, level0
