@@ -16,7 +16,7 @@ import platform
 import tempfile
 import time
 
-from mechacell.control.codegen import check_folder_sources, export_c
+from mechacell.codegen import check_folder_sources, export_c
 
 
 def _exports():

@@ -49,9 +49,9 @@ def _run(controller: str, device: str) -> None:
 
     from mechacell import __version__
     from mechacell.machining.files import default_process
-    from mechacell.machining.structure import ModalStructure, Mode
     from mechacell.modal import IdentifySettings, identify, impact_frf, synthetic_tap_test
     from mechacell.report.design_report import render_design_report
+    from mechacell.structures import ModalStructure, Mode
 
     mark("imports")
     st = ModalStructure(tuple(Mode((1.0, 0.0), f, z, m) for f, z, m in MODES[device]),

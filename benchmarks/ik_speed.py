@@ -99,7 +99,7 @@ def full_pose(name, args):
                         robot=learning_every_joint(rb))
     model.fit(dataset_for(model, rb, 10_000, 0))
     w_train = time.perf_counter() - t0
-    rw = model.robot
+    rw = model.learning_robot
     q = np.random.default_rng(2).uniform(rw.learn_ranges[:, 0], rw.learn_ranges[:, 1],
                                          (4 * args.refined_poses, 6))
     q = q[model.on_branch(q)][:args.refined_poses]

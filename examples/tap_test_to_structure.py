@@ -16,8 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from mechacell.machining import lobes, rpm_grid
-from mechacell.machining.files import default_process, load_structure, structure_toml
+from mechacell.machining.files import default_process
 from mechacell.modal import IdentifySettings, identify, impact_frf, read_tap_test
+from mechacell.structures import load_structure, structure_toml
 
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE / "data"))

@@ -34,11 +34,17 @@ def rich_input(dt=1e-4, duration=0.6):
 @pytest.fixture(scope="session", autouse=True)
 def _private_cache(tmp_path_factory):
     """Every test run has its own design cache (inherited by the commands it starts), so
-    a test never reads a design that an older checkout stored in the user's cache."""
+    a test never reads a design that an older checkout stored in the user's cache. The
+    workers of one parallel run (pytest-xdist) share it: a design made in one is read by
+    the others (entries are written atomically)."""
     import os
 
     old = os.environ.get("MECHACELL_CACHE_DIR")
-    os.environ["MECHACELL_CACHE_DIR"] = str(tmp_path_factory.mktemp("mechacell-cache"))
+    base = tmp_path_factory.getbasetemp()
+    run = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    folder = run / "mechacell-cache"
+    folder.mkdir(exist_ok=True)
+    os.environ["MECHACELL_CACHE_DIR"] = str(folder)
     yield
     if old is None:
         os.environ.pop("MECHACELL_CACHE_DIR", None)

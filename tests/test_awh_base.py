@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from mechacell.devices.awh import AWH
 from mechacell.errors import InputError
-from mechacell.machining.structure import ModalStructure, Mode
+from mechacell.structures import ModalStructure, Mode
 
 
 def _base(*modes, direction=(1.0, 0.0)):

@@ -13,8 +13,6 @@ from hypothesis import strategies as st
 
 from mechacell.devices.awh import AWH
 from mechacell.errors import InputError
-from mechacell.machining.files import load_structure, structure_toml
-from mechacell.machining.structure import ModalStructure, Mode
 from mechacell.modal import (
     IdentifySettings,
     identify_shapes,
@@ -23,6 +21,7 @@ from mechacell.modal import (
     structure_from_fits,
     synthetic_tap_test,
 )
+from mechacell.structures import ModalStructure, Mode, load_structure, structure_toml
 
 FEET_TAP = (Path(__file__).resolve().parent.parent / "examples" / "data"
             / "tap_table_feet.csv")

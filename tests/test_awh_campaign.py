@@ -7,7 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 from mechacell.cli.main import app
-from mechacell.control.blocks import PID, PIDParams
+from mechacell.control import PID, PIDParams, run_block
 from mechacell.errors import InputError
 from mechacell.scenarios.awh.campaign import AWHCampaign
 from mechacell.scenarios.awh.tuning import containment_curve
@@ -24,7 +24,7 @@ def test_discrete_pid_law_matches_the_compiled_block():
     t = np.arange(20000) * h
     for f in (50.0, 2000.0):
         y = np.sin(2 * np.pi * f * t)
-        u, _ = PID(p).run(np.column_stack([np.zeros_like(y), -y]), h)
+        u, _ = run_block(PID(p), np.column_stack([np.zeros_like(y), -y]), h)
         keep = t > 1.0
         a = np.column_stack([np.ones(keep.sum()), t[keep] - t[keep].mean(),
                              np.sin(2 * np.pi * f * t[keep]), np.cos(2 * np.pi * f * t[keep])])

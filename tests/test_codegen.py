@@ -1,5 +1,5 @@
 """The C export of controller graphs: equal to the Python graph, in the loop, refusing
-what it cannot do (mechacell.control.codegen, issue 22)."""
+what it cannot do (mechacell.codegen, issue 22)."""
 
 from __future__ import annotations
 
@@ -14,8 +14,7 @@ import pytest
 from typer.testing import CliRunner
 
 from mechacell.cli.main import app
-from mechacell.control import FIR, PID, ControllerGraph, Linear, LTIBlock, PIDParams
-from mechacell.control.codegen import (
+from mechacell.codegen import (
     DOUBLE_TOLERANCE,
     CController,
     TestVectors,
@@ -24,7 +23,8 @@ from mechacell.control.codegen import (
     export_c,
     vectors_from_inputs,
 )
-from mechacell.control.codegen.toolchain import compile_c
+from mechacell.codegen.toolchain import compile_c
+from mechacell.control import FIR, PID, ControllerGraph, Linear, LTIBlock, PIDParams
 from mechacell.control.filters import bandpass, lowpass
 from mechacell.errors import InputError, ToolchainError
 

@@ -6,7 +6,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mechacell.control import PI, PID, ControllerGraph, Linear, LTIBlock, PIDParams
+from mechacell.control import (
+    PI,
+    PID,
+    ControllerGraph,
+    Linear,
+    LTIBlock,
+    PIDParams,
+    run_block,
+)
 from mechacell.control.ara import ActiveResonator
 from mechacell.control.filters import bandpass, filtered_double_integrator
 from mechacell.control.observer import kalman, luenberger
@@ -19,7 +27,7 @@ H = 1e-4
 
 def test_pid_matches_hand_computed_samples():
     p = PIDParams(kp=2.0, ti=0.01, td=1e-3, n=10.0, b=0.5, c=0.0)
-    u, _ = PID(p).run([[1.0, 0.0]] * 3, h=H)
+    u, _ = run_block(PID(p), [[1.0, 0.0]] * 3, h=H)
     # k=0: P = 2*0.5 = 1, I = 0, D = 0 (no kick on the set point with c = 0)
     assert u[0] == pytest.approx(1.0)
     # integral: Kp h / Ti = 0.02 per sample of unit error
@@ -30,7 +38,7 @@ def test_pid_matches_hand_computed_samples():
 def test_derivative_filter_step_response():
     p = PIDParams(kp=1.0, td=1e-3, n=10.0, b=0.0, c=0.0)
     y = np.r_[0.0, np.ones(50)]
-    u, _ = PID(p).run(np.column_stack([np.zeros_like(y), y]), h=H)
+    u, _ = run_block(PID(p), np.column_stack([np.zeros_like(y), y]), h=H)
     # backward-difference filter: kick -Kp N ad, then decays by ad per sample
     ad = 1e-3 / (1e-3 + 10.0 * H)
     assert u[1] == pytest.approx(-1.0 - 10.0 * ad)
@@ -44,7 +52,7 @@ def test_bumpless_switch_at_steady_state():
     n = 1200
     sp = np.full(n, 20e-6)
     y = sp - 1e-7 * np.exp(-np.arange(n) * H / 5e-3)   # settled loop, tiny residual error
-    u, _ = pid.run(np.column_stack([sp, y]), h=H)
+    u, _ = run_block(pid, np.column_stack([sp, y]), h=H)
     u_range = 150.0
     k1, k2 = int(0.05 / H), int(0.08 / H)
     for k in (k1, k2):
@@ -131,7 +139,7 @@ def test_lti_block_matches_python_control():
     f = filtered_double_integrator(20.0)
     blk = LTIBlock(f)
     u = np.sin(2 * np.pi * 300 * np.arange(4000) * H)
-    y, _ = blk.run(u, h=H)
+    y, _ = run_block(blk, u, h=H)
     ref = control.forced_response(control.sample_system(f, H, "tustin"),
                                   np.arange(4000) * H, u).outputs
     np.testing.assert_allclose(y, ref, atol=1e-12)
@@ -144,7 +152,8 @@ def test_bandpass_and_linear():
     bp = bandpass(50.0, 500.0)
     assert abs(bp(2j * np.pi * 158.0)) == pytest.approx(1.0, rel=0.05)
     assert abs(bp(2j * np.pi * 5.0)) < 0.02
-    y, _ = Linear([[1.0, -1.0]], lo=[-0.5], hi=[0.5]).run([[2.0, 0.5], [0.1, 0.3]], h=H)
+    lin = Linear([[1.0, -1.0]], lo=[-0.5], hi=[0.5])
+    y, _ = run_block(lin, [[2.0, 0.5], [0.1, 0.3]], h=H)
     np.testing.assert_allclose(y, [0.5, -0.2])
 
 

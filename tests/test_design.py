@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 from mechacell.cli.main import app
 from mechacell.devices.spindle import SpindleAxis
-from mechacell.machining.files import load_structure
+from mechacell.structures import load_structure
 
 TAP = Path(__file__).resolve().parent.parent / "examples" / "data" / "tap_spindle.csv"
 

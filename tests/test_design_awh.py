@@ -12,8 +12,9 @@ from typer.testing import CliRunner
 
 from mechacell.cli.main import app
 from mechacell.devices.awh import AWH
-from mechacell.machining.files import default_process, load_structure
+from mechacell.machining.files import default_process
 from mechacell.modal import IdentifySettings, identify, impact_frf, read_tap_test
+from mechacell.structures import load_structure
 
 TAP = Path(__file__).resolve().parent.parent / "examples" / "data" / "tap_table.csv"
 
@@ -223,7 +224,7 @@ def test_a_holder_no_rule_can_tune_is_one_clear_error(tmp_path):
     """A light fixture (4 kg at 250 Hz) with absolute sensing: the base's mode sits in
     the tracking loop, whose 75° phase margin no catalogue stack keeps, even at 1 Hz.
     One message naming each stack's reason, exit 3, no files."""
-    from mechacell.machining.structure import ModalStructure, Mode
+    from mechacell.structures import ModalStructure, Mode
 
     st = ModalStructure((Mode((1.0, 0.0), 250.0, 0.02, 4.0),
                          Mode((1.0, 0.0), 900.0, 0.02, 2.0)), "fixture")

@@ -379,9 +379,9 @@ def test_the_holder_on_a_soft_table_agrees_with_the_time_domain(tmp_path):
     domain on the same structure. The cut is the linear method's (a 1 µm feed, no edge
     forces): at the demo feed, 50 mm deep, the table's forced motion throws the teeth out
     of the chip on 7 % of their cut, and the passive verdicts part at 3000 and 7500 rpm."""
-    from mechacell.machining.files import load_structure
     from mechacell.scenarios.awh.campaign import AWHCampaign
     from mechacell.scenarios.awh.chatter import awh_structures
+    from mechacell.structures import load_structure
 
     table = tmp_path / "table.toml"
     table.write_text('name = "soft table"\n'
@@ -475,7 +475,7 @@ def test_the_active_resonator_in_the_cut(campaign):
     run = spindle_milling_loop("active", "ara", campaign, tuned_hz=200.0).simulate(
         default_process("spindle-demo"), 3000, 0.05e-3)
     assert not run.chatter
-    with pytest.raises(InputError, match="tuned-hz"):
+    with pytest.raises(InputError, match="tuned_hz"):
         spindle_structures(("ara",), campaign, tuned_hz=-5.0)
 
 

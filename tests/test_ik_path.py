@@ -107,7 +107,7 @@ def _circle(robot, q0, n=160, radius=0.06):
 
 def test_a_path_through_the_wrist_windows_seam_stays_continuous(flange_model):
     model = flange_model
-    rb = model.robot
+    rb = model.learning_robot
     t = np.linspace(0, 1, 61)
     q = np.column_stack([0.2 + 0.1 * t, 0.6 + 0 * t, -0.3 + 0.2 * t, 0.5 + 0 * t,
                          0.8 + 0 * t, np.deg2rad(150 + 60 * t)])
@@ -124,7 +124,7 @@ def test_a_spindle_along_the_flange_keeps_its_turn_along_the_path(flange_model):
     """With the tool axis along the flange's, the turn is J6 alone and leaves the
     manipulability as it is: pose by pose the choice hops, along the path it holds."""
     model = flange_model
-    rb = model.robot
+    rb = model.learning_robot
     poses = _circle(rb, [0.1, 0.5, -0.2, 0.3, 0.9, 0.2])
     alone = solve_tool_axis_free(model, rb, poses, refine=True, n_angles=90)
     assert np.max(np.abs(np.angle(np.exp(1j * np.diff(alone.angle))))) > np.pi / 2
@@ -143,7 +143,7 @@ def test_a_spindle_across_the_flange_follows_the_dexterous_turn_in_small_steps()
                  tool_rotation=Rotation.from_euler("y", 90, degrees=True).as_matrix())
     model = build_model("wrist", 6, "12,12", TrainConfig(epochs=60), robot=rb)
     model.fit(dataset_for(model, rb, n=2000, seed=1))
-    rw = model.robot
+    rw = model.learning_robot
     poses = _circle(rw, [0.1, 0.5, -0.2, 0.3, 0.9, 0.2], n=80)
     step = np.deg2rad(4.0)
     along = solve_path(model, rw, poses, refine=True, tool_axis_free=True, n_angles=90,
@@ -166,7 +166,7 @@ def test_cli_solves_a_path(flange_model, tmp_path):
     path = save_model(model, tmp_path / "m.npz", robot_toml=read_robot_text("irb140")[0],
                       robot_sha256=load_robot("irb140").source_hash,
                       dataset_meta=model.dataset_meta)
-    poses = _circle(model.robot, [0.1, 0.5, -0.2, 0.3, 0.9, 0.2], n=24)
+    poses = _circle(model.learning_robot, [0.1, 0.5, -0.2, 0.3, 0.9, 0.2], n=24)
     quat = rotation_to_quaternion(poses[:, :3, :3])
     lines = ["x,y,z,qw,qx,qy,qz"] + [",".join(f"{v:.12g}" for v in
                                              np.r_[p[:3, 3] * 1e3, qq])

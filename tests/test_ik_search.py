@@ -34,8 +34,9 @@ def test_search_runs_resumes_and_refuses_to_clobber(tmp_path):
     assert 3 <= len(layers) <= 7 and all(10 <= n <= 80 and n % 5 == 0 for n in layers)
     from mechacell.errors import InputError
 
-    with pytest.raises(InputError, match="--resume"):
+    with pytest.raises(InputError) as refused:
         run_search(rb, ds, scheme="global", trials=3, storage=url, epochs=5)
+    assert refused.value.parameter == "resume"
     more = run_search(rb, ds, scheme="global", trials=5, workers=1, storage=url, epochs=5,
                       resume=True)
     assert more.total_trials == 5

@@ -264,8 +264,8 @@ def test_zoa_lobes_never_fall_below_their_floor(immersion, milling):
     swap places in eigvals' output from one frequency to the next; a crossing looked for
     across the swap is a false border (it put the spindle's passive lobes at 0.149 mm
     under a 0.328 mm floor)."""
-    from mechacell.machining.files import load_structure
     from mechacell.machining.stability import zoa_lobes
+    from mechacell.structures import load_structure
 
     s = load_structure(EXAMPLES / "benchmark_2dof.toml")
     cut = Process(Tool(2, 0.02), Cutting(6e8, 2e8), immersion, milling, 1e-4)

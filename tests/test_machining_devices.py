@@ -51,7 +51,9 @@ def test_active_lobes_agree_with_the_time_domain(spindle):
 
 def test_gain_is_the_ratio_of_lowest_depths(spindle):
     _, s = spindle
-    res = device_gain(s, default_process("spindle-demo"), np.arange(1500.0, 6001.0, 500.0))
+    # five speeds over the range, the lowest border among them (each sampled-loop border
+    # costs seconds: more speeds would check the same ratio again)
+    res = device_gain(s, default_process("spindle-demo"), np.arange(1500.0, 6001.0, 1125.0))
     out = res.as_dict()
     low = {k: v["min_critical_depth_mm"] for k, v in out["configurations"].items()}
     assert out["gain"] == pytest.approx(low["active (pd)"] / low["passive"])

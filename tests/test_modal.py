@@ -9,8 +9,6 @@ import numpy as np
 import pytest
 
 from mechacell.errors import InputError
-from mechacell.machining.files import load_structure, structure_toml
-from mechacell.machining.structure import ModalStructure, Mode
 from mechacell.modal import (
     FRF,
     Channel,
@@ -26,6 +24,7 @@ from mechacell.modal import (
     structure_from_fits,
     synthetic_tap_test,
 )
+from mechacell.structures import ModalStructure, Mode, load_structure, structure_toml
 
 DATA = Path(__file__).parent / "data" / "tap"
 
@@ -291,8 +290,8 @@ def test_a_ready_frf_off_the_multiples_of_its_spacing():
     mode (five samples across its half-power width) made LSCF see a second pole beside
     it (249.75 and 250.73 Hz); a cubic spline, and tracks joined where a spurious pole
     broke them, give back both modes."""
-    from mechacell.machining.structure import ModalStructure, Mode
     from mechacell.modal import FRF
+    from mechacell.structures import ModalStructure, Mode
 
     st = ModalStructure((Mode((1.0, 0.0), 250.0, 0.02, 4.0),
                          Mode((1.0, 0.0), 900.0, 0.02, 2.0)), "fixture")

@@ -112,7 +112,7 @@ def test_cli_flip_sign_and_quantity(tmp_path):
                                    "accelerance", "--out", str(out), "--name", "a\nb\x01"])
     assert res.exit_code == 0, res.output
     # the hostile name round-trips: the chatter commands read the file back
-    from mechacell.machining.files import load_structure
+    from mechacell.structures import load_structure
 
     s = load_structure(out)
     assert s.name == "a\nb\x01"

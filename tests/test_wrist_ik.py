@@ -107,7 +107,7 @@ def wrist_model():
 
 
 def _reachable(model, n, seed=3):
-    rb = model.robot
+    rb = model.learning_robot
     q = np.random.default_rng(seed).uniform(rb.learn_ranges[:, 0], rb.learn_ranges[:, 1],
                                             (4 * n, 6))
     return q[model.on_branch(q)][:n]
@@ -115,7 +115,7 @@ def _reachable(model, n, seed=3):
 
 def test_the_wrist_data_set_holds_one_branch(wrist_model):
     model, ds = wrist_model
-    assert model.branch == "front,elbow+,wrist+"
+    assert model.branch_of(None) == "front,elbow+,wrist+"
     assert model.on_branch(ds.q).all()
     assert np.all(np.sin(ds.q[:, 4]) >= 0)
 
@@ -123,7 +123,7 @@ def test_the_wrist_data_set_holds_one_branch(wrist_model):
 def test_the_wrist_scheme_makes_the_orientation_exactly_and_refines_the_whole_pose(
         wrist_model):
     model, _ = wrist_model
-    rb = model.robot
+    rb = model.learning_robot
     poses = rb.fk(_reachable(model, 300))
     raw = solve_poses(model, rb, poses)
     # the closed form makes the orientation whatever the networks' error on J1-J3
@@ -143,7 +143,7 @@ def test_turned_poses_are_reached_not_falsely_flagged(wrist_model):
     """The issue's case for a model that covers the wrist: a valid pose turned about the
     tool z is another reachable pose, and its answer reaches that turn."""
     model, _ = wrist_model
-    rb = model.robot
+    rb = model.learning_robot
     poses = rb.fk(_reachable(model, 100))
     for deg in (5.0, 10.0, 60.0):
         turned = poses.copy()
@@ -157,7 +157,7 @@ def test_turned_poses_are_reached_not_falsely_flagged(wrist_model):
 
 def test_unreachable_poses_and_other_branches_are_flagged(wrist_model):
     model, _ = wrist_model
-    rb = model.robot
+    rb = model.learning_robot
     far = rb.fk(_reachable(model, 2))
     far[:, :3, 3] = [[2.0, 2.0, 2.0], [0.0, 0.0, -3.0]]
     sol = solve_poses(model, rb, far, refine=True)
@@ -171,11 +171,12 @@ def test_a_saved_wrist_model_answers_the_same(wrist_model, tmp_path):
     path = save_model(model, tmp_path / "w.npz", robot_toml=_irb140_text(),
                       robot_sha256=load_robot("irb140").source_hash, dataset_meta=ds.meta)
     back, _ = load_model(path)
-    assert back.scheme == "wrist" and back.branch == model.branch
-    assert back.arm_inputs == model.arm_inputs
+    assert back.scheme == "wrist" and back.branch_of(None) == model.branch_of(None)
+    assert back.input_constants == model.input_constants
     x = ds.x[ds.test]
     np.testing.assert_array_equal(back.predict(x), model.predict(x))
-    np.testing.assert_array_equal(back.joint_ranges("wrist-"), model.joint_ranges("wrist-"))
+    np.testing.assert_array_equal(back.joint_ranges(branch="wrist-"),
+                                  model.joint_ranges(branch="wrist-"))
 
 
 def _irb140_text() -> str:
@@ -260,7 +261,7 @@ def test_the_tool_axis_turn_keeps_the_axis_and_gains_manipulability(side_spindle
     from mechacell.ik.tool_axis import limit_margin, manipulability, solve_tool_axis_free
 
     model = side_spindle
-    rb = model.robot
+    rb = model.learning_robot
     poses = rb.fk(_reachable(model, 40, seed=7))
     asked = solve_poses(model, rb, poses, refine=True)
     free = solve_tool_axis_free(model, rb, poses, refine=True, n_angles=72)
@@ -307,7 +308,7 @@ def test_the_net_alone_on_the_thesis_robots_and_the_puma(name):
                               else _rtb(name))
     model = build_model("wrist", 6, None, TrainConfig(epochs=300), robot=rb)
     model.fit(dataset_for(model, rb, n=10_000, seed=0))
-    rw = model.robot
+    rw = model.learning_robot
     poses = rw.fk(_reachable(model, 1000, seed=11))
     net = solve_poses(model, rw, poses)
     within = (net.position_error <= 1e-4) & (net.orientation_error <= np.deg2rad(0.1))
@@ -334,7 +335,7 @@ def test_the_arm_inputs_make_j1_and_j3_exact(name):
     for side in ("front", "back"):
         model = build_model("wrist", 6, "4", TrainConfig(epochs=1),
                             robot=learning_every_joint(rb), branch=side)
-        rw = model.robot
+        rw = model.learning_robot
         q = np.random.default_rng(5).uniform(rw.learn_ranges[:, 0], rw.learn_ranges[:, 1],
                                              (4000, 6))
         q = q[model.on_branch(q)][:300]
@@ -372,7 +373,7 @@ def test_a_model_file_without_arm_inputs_reads_the_inputs_it_was_trained_on(wris
     back, _ = load_model(tmp_path / "old.npz")
     assert back.arm_inputs == LEGACY_ARM_INPUTS
     q = _reachable(model, 20)
-    rb = model.robot
+    rb = model.learning_robot
     f = back._arm_features(rb.fk(q))
     shoulder = rb.frames(q, upto=1)[:, 1, :3, 3]
     distance = np.linalg.norm(model.wrist.centre_of_joints(q[:, :3]) - shoulder, axis=1)

@@ -58,7 +58,7 @@ def feet_receptance(foot: int, modes=FEET_MODES):
 
 
 def tap_structure(modes=TAP_MODES, name="demo tool point"):
-    from mechacell.machining.structure import ModalStructure, Mode
+    from mechacell.structures import ModalStructure, Mode
 
     return ModalStructure(tuple(Mode((1.0, 0.0), f, z, m) for f, z, m in modes), name)
 

@@ -28,17 +28,25 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["MechacellError", "InputError", "DesignError", "ConvergenceError",
+__all__ = ["MechacellError", "InputError", "NotFittedError", "DesignError", "ConvergenceError",
            "SimulationDiverged", "SearchWorkerError", "ToolchainError", "ERROR_CLASSES",
            "EXIT_CODES",
            "EXIT_INTERRUPTED", "require_finite", "require_positive", "require_int"]
 
 
 class MechacellError(Exception):
-    """Base class of the errors mechacell raises on purpose."""
+    """Base class of the errors mechacell raises on purpose.
+
+    ``parameter`` names the library parameter at fault, where one is (the message then
+    begins with that name): the command line turns it into its own flag, so the library
+    never speaks of flags."""
 
     exit_code = 1
     summary = "an error"
+
+    def __init__(self, message: str = "", *, parameter: str | None = None):
+        super().__init__(message)
+        self.parameter = parameter
 
 
 class InputError(MechacellError, ValueError):
@@ -46,6 +54,11 @@ class InputError(MechacellError, ValueError):
 
     exit_code = 2
     summary = "bad input (a file, a value, an output that exists)"
+
+
+class NotFittedError(InputError, AttributeError):
+    """A learned model asked to answer before it was fitted (scikit-learn's name; an
+    :class:`InputError`, so it exits with code 2)."""
 
 
 class DesignError(MechacellError):
@@ -98,9 +111,9 @@ def require_finite(name: str, value: float) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
+        raise InputError(f"{name} must be a number, got {value!r}", parameter=name) from None
     if not math.isfinite(x):
-        raise InputError(f"{name} must be finite, got {value!r}")
+        raise InputError(f"{name} must be finite, got {value!r}", parameter=name)
     return x
 
 
@@ -109,7 +122,7 @@ def require_positive(name: str, value: float, *, allow_zero: bool = False) -> fl
     x = require_finite(name, value)
     if x < 0 or (x == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
-        raise InputError(f"{name} must be {bound}, got {value!r}")
+        raise InputError(f"{name} must be {bound}, got {value!r}", parameter=name)
     return x
 
 
@@ -118,11 +131,11 @@ def require_int(name: str, value: int, *, low: int | None = None,
     """Return ``value`` as int within ``[low, high]`` (either open), else raise
     :class:`InputError` naming ``name`` and the range."""
     if isinstance(value, bool) or int(value) != value:
-        raise InputError(f"{name} must be a whole number, got {value!r}")
+        raise InputError(f"{name} must be a whole number, got {value!r}", parameter=name)
     v = int(value)
     if (low is not None and v < low) or (high is not None and v > high):
         lo = "" if low is None else f">= {low}"
         hi = "" if high is None else f"<= {high}"
         raise InputError(f"{name} must be {' and '.join(s for s in (lo, hi) if s)}, "
-                         f"got {value!r}")
+                         f"got {value!r}", parameter=name)
     return v

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict
+import tomllib
+from pathlib import Path
 
-__all__ = ["StrictModel"]
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from .errors import InputError
+from .io.files import read_text
+
+__all__ = ["StrictModel", "load_toml_file"]
 
 
 class StrictModel(BaseModel):
@@ -12,3 +18,18 @@ class StrictModel(BaseModel):
     rather than ignored."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+def load_toml_file(path: Path, what: str, schema: type[BaseModel]):
+    """The TOML file ``path`` validated by ``schema``; one message naming the file and
+    each bad key where it is not (``what``: "structure file", ...)."""
+    try:
+        raw = tomllib.loads(read_text(path, what))
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"{path}: not valid TOML ({e})") from None
+    try:
+        return schema.model_validate(raw)
+    except ValidationError as e:
+        msgs = "; ".join(f"{'.'.join(map(str, err['loc'])) or 'file'}: {err['msg']}"
+                         for err in e.errors())
+        raise InputError(f"{path}: {msgs}") from None

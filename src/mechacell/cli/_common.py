@@ -6,6 +6,7 @@ import functools
 import json
 import sys
 
+import click
 import numpy as np
 import typer
 from rich.console import Console
@@ -67,6 +68,32 @@ def _fail(message: str, code: int, as_json: bool = False, kind: str = ""):
     raise typer.Exit(code) from None
 
 
+#: library parameters the commands call otherwise
+_FLAG_NAMES = {"overwrite": "force", "modes_hz": "modes"}
+
+
+def with_flag(error: MechacellError) -> str:
+    """The message with the library parameter it names (``error.parameter``) spelt as
+    the running command's flag for it: ``rpm must be ...`` becomes ``--rpm must be ...``,
+    ``... (x_unit)`` ``... (--x-unit)``, another message gains the flag at its end; a
+    parameter the command has no flag for is left as the library names it."""
+    message, name = str(error), error.parameter
+    ctx = click.get_current_context(silent=True)
+    if not name or ctx is None:
+        return message
+    names = {name, _FLAG_NAMES.get(name)}
+    flags = [p.opts for p in ctx.command.params
+             if p.name in names and isinstance(p, click.Option)]
+    if not flags:
+        return message
+    flag = max(flags[0], key=len)
+    if f"({name})" in message:
+        return message.replace(f"({name})", f"({flag})", 1)
+    if message.startswith(name):
+        return flag + message[len(name):]
+    return f"{message} ({flag})"
+
+
 def friendly_errors(fn):
     """Turn library errors into one line on stderr and the error class's exit code (see
     :mod:`mechacell.errors`), file-system errors into exit 2, Ctrl-C into exit 130; never
@@ -78,7 +105,7 @@ def friendly_errors(fn):
         try:
             return fn(*args, **kwargs)
         except MechacellError as e:
-            _fail(str(e), e.exit_code, as_json, type(e).__name__)
+            _fail(with_flag(e), e.exit_code, as_json, type(e).__name__)
         except OSError as e:
             what = f"{e.strerror or e}" if e.filename is None else f"{e.strerror}: {e.filename}"
             _fail(what, EXIT_BAD_INPUT, as_json, "OSError")

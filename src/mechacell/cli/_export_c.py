@@ -23,8 +23,8 @@ CHECK = typer.Option(False, "--check", help="compile with the system C compiler 
 def prepare(out: Path, name: str, prefix: str, force: bool, check: bool) -> None:
     """Refuse a taken folder, a bad prefix and a --check without compiler, before any
     work."""
-    from ..control.codegen import check_export_folder, find_compiler
-    from ..control.codegen.emit import check_prefix
+    from ..codegen import check_export_folder, find_compiler
+    from ..codegen.emit import check_prefix
 
     check_prefix(prefix)
     check_export_folder(out, name, force)
@@ -35,7 +35,7 @@ def prepare(out: Path, name: str, prefix: str, force: bool, check: bool) -> None
 def run(graph, vectors, ports, out: Path, name: str, prefix: str, real: str, force: bool,
         check: bool, json_out: bool) -> None:
     """Export, report; exit 1 when a double export's check misses its bound."""
-    from ..control.codegen import export_c
+    from ..codegen import export_c
 
     res = export_c(graph, out, vectors, name=name, prefix=prefix, real=real, force=force,
                    check=check, ports=ports)

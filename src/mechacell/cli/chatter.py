@@ -89,7 +89,7 @@ def lobes_cmd(structure: Path = _STRUCTURE, process_file: Path = _PROCESS,
     twice the steps until the two agree to 0.3 % (depth_error_mm in --json is the
     difference). See docs/chatter.md."""
     from ..machining import lobes, rpm_grid
-    from ..machining.files import load_structure
+    from ..structures import load_structure
 
     check_outputs(force, plots=[plot])
     if method not in ("sdm", "zoa"):
@@ -168,8 +168,8 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
                  force: bool = FORCE, json_out: bool = _JSON):
     """Simulate one cut in the time domain (teeth leave the cut) and say if it chatters;
     with --device, the device's loop is the structure and its limit events are listed."""
-    from ..machining.files import load_structure
     from ..machining.timedomain import simulate_milling
+    from ..structures import load_structure
 
     check_outputs(force, plots=[plot])
     _device_options(device, controller=controller, tuned_hz=tuned_hz,
@@ -263,7 +263,7 @@ def _loops(device, controller, structure, direction, current_limit, tuned_hz=Non
         from ..scenarios.awh.chatter import awh_milling_loop
 
         if structure is not None:
-            from ..machining.files import load_structure
+            from ..structures import load_structure
 
             camp = AWHCampaign.on_base(load_structure(structure), direction,
                                        device=device_file)
@@ -280,8 +280,8 @@ def _loops(device, controller, structure, direction, current_limit, tuned_hz=Non
 
     campaign = None
     if structure is not None:
-        from ..machining.files import load_structure
         from ..scenarios.spindle.campaign import SpindleCampaign
+        from ..structures import load_structure
 
         campaign = SpindleCampaign.on_structure(load_structure(structure), direction,
                                                 device=device_file)

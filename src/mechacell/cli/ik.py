@@ -119,7 +119,7 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     model = build_model(scheme, len(rb.learn), layers, TrainConfig(**config),
                         teacher=teacher, robot=rb, branch=branch or "wrist+")
     if scheme == "wrist":
-        rb = model.robot
+        rb = model.learning_robot
     ds = dataset_for(model, rb, n=n, seed=seed)
     search_report = None
     if search is not None:
@@ -152,7 +152,7 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
                dataset_meta=ds.meta | {"robot_ref": robot.lower()}, metrics=metrics)
     summary = {"out": str(out), "scheme": scheme, "layers": model.layers,
                "learn_joints": [j + 1 for j in rb.learn],
-               "branch": getattr(model, "branch", None),
+               "branch": model.branch_of(None),
                "test": {k: metrics["test"][k] for k in ("mse_rad2", "rmse_rad", "maxe_rad")},
                "trajectories": trajectory_summary(metrics["trajectories"]),
                "search": None if search_report is None else search_report.as_dict()}
@@ -223,7 +223,7 @@ def _load(model_path: Path):
     from ..ik.persist import load_model, model_robot
 
     model, meta = load_model(model_path)
-    rb = model.robot if model.scheme == "wrist" else model_robot(meta, str(model_path))
+    rb = model.learning_robot if model.scheme == "wrist" else model_robot(meta, str(model_path))
     return model, meta, rb
 
 
@@ -363,7 +363,7 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
     model, _, rb = _load(model_path)
     targets = _poses_from(pose, poses)
     if branch == "all":
-        branches = model.branches() if hasattr(model, "branches") else [None]
+        branches = model.branches()
     else:
         branches = [branch]
     max_step = np.deg2rad(require_positive("--max-turn-step-deg", max_turn_step_deg))
@@ -391,7 +391,7 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
                           "manipulability": float(m), "limit_margin": float(g)}
                      for e, a, m, g in zip(extra, choice.angle, choice.manipulability,
                                            choice.limit_margin, strict=True)]
-        named = getattr(model, "branch", None) if br is None else model.branch_of(br)
+        named = model.branch_of(br)
         for i, (q, e, o, ok, why) in enumerate(zip(sol.q, sol.position_error,
                                                    sol.orientation_error, sol.ok,
                                                    sol.reason, strict=True)):

@@ -192,8 +192,8 @@ def identify_cmd(files: list[Path] = typer.Argument(..., help="tap tests or FRF 
     fit's error against them, and the structure file the chatter commands read; with
     --points, the mode shapes at several points of one test (the structure file carries
     them)."""
-    from ..machining.files import structure_toml
-    from ..modal import IdentifySettings, identify, structure_from_fits
+    from ..modal import IdentifySettings, ShapeFit, identify, structure_from_fits
+    from ..structures import structure_toml
 
     check_outputs(force, plots=[plot], files=[out])
     if direction not in (None, "x", "y"):
@@ -256,7 +256,7 @@ def identify_cmd(files: list[Path] = typer.Argument(..., help="tap tests or FRF 
                         f"{m.mass_kg * (2 * 3.141592653589793 * m.freq_hz) ** 2 / 1e6:.4g}",
                         f"{100 * m.presence:.0f} %")
         console.print(tab)
-        if hasattr(fit, "shapes"):
+        if isinstance(fit, ShapeFit):
             shapes = Table(title=f"shapes per unit motion at {fit.reference}; fit error "
                            + ", ".join(f"{p} {100 * e:.1f} %"
                                        for p, e in fit.fit_errors.items()))

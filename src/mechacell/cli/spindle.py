@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +35,7 @@ def _campaign(structure: Path | None = None, direction: str = "x", device: Path 
 
     if structure is None:
         return SpindleCampaign(SpindleAxis.from_file(device) if device else None)
-    from ..machining.files import load_structure
+    from ..structures import load_structure
 
     return SpindleCampaign.on_structure(load_structure(structure), direction, device=device)
 
@@ -193,8 +194,9 @@ def bode_cmd(controller: str = typer.Option("pd", help="the active loop: pd, p o
                         for k, v in at.items()},
            "eq51_poles_hz": [{"real": float(p.real / (2 * np.pi)),
                               "imag": float(p.imag / (2 * np.pi))} for p in poles],
-           "design": {k: (v if not hasattr(v, "__dict__") else str(v))
-                      for k, v in camp.design(controller).__dict__.items()}}
+           # the design record's fields, a nested record (the inner PI) as its text
+           "design": {k: (str(v) if dataclasses.is_dataclass(v) else v)
+                      for k, v in vars(camp.design(controller)).items()}}
     from ..report import spindle_figures as figs
 
     save_plot(out, "plot", plot, lambda: figs.plot_bode(freqs, curves), force)

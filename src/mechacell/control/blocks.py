@@ -54,21 +54,6 @@ class Controller(abc.ABC):
         return self.kind, np.asarray(self.params(h), dtype=np.float64), np.asarray(
             self.initial_state(), dtype=np.float64)
 
-    def run(self, inputs, h: float, t0: float = 0.0):
-        """Step the block alone over ``inputs`` (samples x n_inputs); returns outputs."""
-        from .graph import ControllerGraph
-
-        u = np.atleast_2d(np.asarray(inputs, dtype=np.float64))
-        if u.shape[0] == 1 and self.n_inputs != 1:
-            u = u.reshape(-1, self.n_inputs)
-        elif self.n_inputs == 1:
-            u = u.reshape(-1, 1)
-        g = ControllerGraph(n_measurements=self.n_inputs, dt=h)
-        outs = g.add(self, *[g.measurement(i) for i in range(self.n_inputs)])
-        g.set_outputs(outs if isinstance(outs, list) else [outs])
-        y, flags = g.compile().run(u, t0=t0)
-        return (y[:, 0] if self.n_outputs == 1 else y), flags[:, 0]
-
 
 @dataclass(frozen=True)
 class PIDParams:
@@ -169,7 +154,8 @@ class PID(Controller):
     Examples
     --------
     >>> pid = PID(PIDParams(kp=2.0, ti=0.01, td=1e-3, n=10, b=1.0, c=0.0))
-    >>> u, flags = pid.run([[1.0, 0.0]] * 5, h=1e-4)
+    >>> from mechacell.control import run_block
+    >>> u, flags = run_block(pid, [[1.0, 0.0]] * 5, h=1e-4)
     """
 
     n_inputs = 2

@@ -5,13 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ..errors import InputError, require_positive
+from ..jit import njit
 from . import kernels as K
 from .blocks import Controller, Linear
 
-__all__ = ["Signal", "ControllerGraph", "CompiledGraph", "PlaceholderCopy", "parallel_graphs"]
+__all__ = ["Signal", "ControllerGraph", "CompiledGraph", "PlaceholderCopy", "parallel_graphs",
+           "run_block"]
 
 
 class PlaceholderCopy(Linear):
@@ -264,3 +265,20 @@ def parallel_graphs(graphs, prefixes) -> CompiledGraph:
         outputs=cat([maps[i][g.outputs] for i, g in enumerate(graphs)]).astype(np.int64),
         names=[f"{pre}{n}" for pre, g in zip(prefixes, graphs, strict=True) for n in g.names],
         blocks=tuple(b for g in graphs for b in g.blocks))
+
+
+def run_block(block: Controller, inputs, h: float, t0: float = 0.0):
+    """Step ``block`` alone over ``inputs`` (samples x n_inputs) at period ``h`` [s]: its
+    outputs and limit flags, through a one-block graph (so a block is stepped by the very
+    loop that steps it in a controller; here, not on the block, so that the blocks need not
+    know the graph)."""
+    u = np.atleast_2d(np.asarray(inputs, dtype=np.float64))
+    if u.shape[0] == 1 and block.n_inputs != 1:
+        u = u.reshape(-1, block.n_inputs)
+    elif block.n_inputs == 1:
+        u = u.reshape(-1, 1)
+    g = ControllerGraph(n_measurements=block.n_inputs, dt=h)
+    outs = g.add(block, *[g.measurement(i) for i in range(block.n_inputs)])
+    g.set_outputs(outs if isinstance(outs, list) else [outs])
+    y, flags = g.compile().run(u, t0=t0)
+    return (y[:, 0] if block.n_outputs == 1 else y), flags[:, 0]

@@ -22,8 +22,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, types
+from numba import types
 from numba.extending import overload
+
+from ..jit import njit
 
 __all__ = ["LTI", "PID", "FIR", "LIN", "PID_SET", "PID_NSTATE", "pid_step", "graph_step",
            "controller_step"]
@@ -182,7 +184,7 @@ def controller_step(blocks, state, k, t, h, bus, flags):
     - ``blocks`` the arrays of a :class:`~mechacell.control.graph.CompiledGraph`: the
       graph is stepped by :func:`graph_step`;
     - ``blocks = (step, switch, read_flags, switch_k, switch_set)`` of exported C code
-      (:class:`mechacell.control.codegen.CController`): ``step(state, bus)`` reads the
+      (:class:`mechacell.codegen.CController`): ``step(state, bus)`` reads the
       inputs at the start of ``bus`` and writes the outputs after them, ``switch(state,
       set)`` is called at the samples ``switch_k`` (the last word of ``state`` counts the
       switches done), and ``read_flags(state, flags)`` gives the blocks' limit flags.

@@ -5,6 +5,7 @@ from __future__ import annotations
 from ..errors import InputError
 from ..robotics.robot import Robot, pose_features
 from ..robotics.trajectories import validation_trajectories
+from .base import IKModel
 from .dataset import SPLIT, IKDataset, make_dataset
 from .metrics import cartesian_metrics, joint_metrics
 from .models import GlobalIK, SequentialIK, parse_layers
@@ -56,14 +57,15 @@ def build_model(scheme: str, n_joints: int, layers: str | None = None,
                         order=scheme.split("-")[1], teacher=teacher, config=config)
 
 
-def dataset_for(model, robot: Robot, n: int = 10_000, seed: int = 0, split=SPLIT) -> IKDataset:
+def dataset_for(model: IKModel, robot: Robot, n: int = 10_000, seed: int = 0,
+                split=SPLIT) -> IKDataset:
     """The data set ``model`` trains on: ``robot``'s learned ranges, or for the wrist
     scheme its own (J1-J3 a little wider, one branch)."""
-    return make_dataset(getattr(model, "data_robot", robot), n=n, seed=seed, split=split,
-                        keep=getattr(model, "on_branch", None))
+    return make_dataset(model.data_robot_for(robot), n=n, seed=seed, split=split,
+                        keep=model.keeps_sample())
 
 
-def evaluate_model(model, robot: Robot, dataset: IKDataset | None = None,
+def evaluate_model(model: IKModel, robot: Robot, dataset: IKDataset | None = None,
                    trajectories=None) -> dict:
     """Joint-space metrics on train/val/test and Cartesian errors on the trajectories.
 
@@ -76,7 +78,7 @@ def evaluate_model(model, robot: Robot, dataset: IKDataset | None = None,
         for part in ("train", "val", "test"):
             x, q = dataset.part(part)
             out[part] = joint_metrics(model.predict(x), q,
-                                      turns=getattr(model, "turn_joints", ()))
+                                      turns=model.turn_joints)
     trajectories = trajectories or validation_trajectories(robot)
     rows = []
     for tr in trajectories:

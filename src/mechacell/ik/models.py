@@ -1,8 +1,9 @@
 """Learned IK models: the thesis's sequential scheme (one network per joint, chained base
 to TCP or TCP to base) and the global scheme (one network for all joints).
 
-Scikit-learn shaped: the constructor stores hyperparameters, :meth:`fit` learns
-(attributes ending in ``_``), :meth:`predict` answers. Networks are tanh multilayer
+On scikit-learn's rules (:class:`~mechacell.ik.base.IKModel`): the constructor stores its
+hyperparameters as given, :meth:`fit` learns (attributes ending in ``_``), :meth:`predict`
+answers. Networks are tanh multilayer
 perceptrons with inputs and outputs scaled to [-1, 1] (MATLAB's ``mapminmax``, which
 the thesis used), trained as :mod:`mechacell.ik.training` describes.
 
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from .base import IKModel
 from .training import TrainConfig, goal_mse, train_network
 
 __all__ = ["Scaler", "TrainConfig", "SequentialIK", "GlobalIK", "parse_layers", "joint_order",
@@ -75,11 +77,19 @@ def outside_span(scaler: Scaler, x, margin: float) -> np.ndarray:
     return np.any((x < scaler.lo - margin * span) | (x > scaler.hi + margin * span), axis=1)
 
 
-class _PoseWorkspace:
-    """The learned workspace of a model that reads the pose features directly."""
+class _PoseModel(IKModel):
+    """A model that reads the pose features directly, its networks trained by ``config``
+    (None: :class:`TrainConfig`'s defaults)."""
+
+    config: TrainConfig | None
+
+    @property
+    def train_config(self) -> TrainConfig:
+        return self.config if self.config is not None else TrainConfig()
 
     def outside_workspace(self, x, margin: float) -> np.ndarray:
         """(N,) bool: poses whose features lie outside the learned workspace."""
+        self.check_fitted()
         return outside_span(self.x_scaler_, np.atleast_2d(x), margin)
 
 
@@ -91,7 +101,7 @@ def _predict_net(net, x):
     return net(np.asarray(x, dtype=float))
 
 
-class SequentialIK(_PoseWorkspace):
+class SequentialIK(_PoseModel):
     """One network per learned joint, chained (thesis Figure 102).
 
     Parameters
@@ -109,10 +119,10 @@ class SequentialIK(_PoseWorkspace):
         if teacher not in ("true", "predicted"):
             raise InputError(f"teacher must be 'true' or 'predicted', got {teacher!r}")
         joint_order(1, order)
-        self.layers = [list(map(int, h)) for h in layers]
+        self.layers = layers
         self.order = order
         self.teacher = teacher
-        self.config = config or TrainConfig()
+        self.config = config
 
     def fit(self, dataset, progress=None):
         """Train the chain; ``progress(network, iteration, validation_mse)`` follows it
@@ -120,8 +130,10 @@ class SequentialIK(_PoseWorkspace):
         x_tr, q_tr = dataset.part("train")
         x_va, q_va = dataset.part("val")
         n = q_tr.shape[1]
-        if len(self.layers) != n:
-            raise InputError(f"{n} learned joints need {n} layer lists, got {len(self.layers)}")
+        layers = [list(map(int, h)) for h in self.layers]
+        if len(layers) != n:
+            raise InputError(f"{n} learned joints need {n} layer lists, got {len(layers)}")
+        cfg = self.train_config
         self.n_joints_ = n
         self.x_scaler_ = Scaler.fit(dataset.x)
         self.q_scaler_ = Scaler.fit(dataset.q)
@@ -135,10 +147,10 @@ class SequentialIK(_PoseWorkspace):
             inp_tr = np.column_stack([xs_tr] + prev_tr)
             inp_va = np.column_stack([xs_va] + prev_va)
             half = 0.5 * (self.q_scaler_.hi[j] - self.q_scaler_.lo[j])
-            net, hist = train_network(self.layers[j], inp_tr, qs_tr[:, [j]], inp_va,
-                                      qs_va[:, [j]], self.config, seed_offset=step,
+            net, hist = train_network(layers[j], inp_tr, qs_tr[:, [j]], inp_va,
+                                      qs_va[:, [j]], cfg, seed_offset=step,
                                       report=_for_network(progress, step),
-                                      goal=goal_mse(self.config, half))
+                                      goal=goal_mse(cfg, half))
             self.nets_[j] = net
             self.history_[j] = hist
             if self.teacher == "true":
@@ -151,6 +163,7 @@ class SequentialIK(_PoseWorkspace):
 
     def predict(self, x) -> np.ndarray:
         """Learned joints [rad] for pose features ``x`` (N, 9), chained as trained."""
+        self.check_fitted()
         xs = self.x_scaler_.forward(np.atleast_2d(np.asarray(x, dtype=float)))
         out = np.empty((xs.shape[0], self.n_joints_))
         prev = []
@@ -161,30 +174,38 @@ class SequentialIK(_PoseWorkspace):
         return self.q_scaler_.inverse(out)
 
 
-class GlobalIK(_PoseWorkspace):
+class GlobalIK(_PoseModel):
     """One network from the pose to all learned joints (the thesis's comparison)."""
 
     scheme = "global"
 
     def __init__(self, layers, config: TrainConfig | None = None):
-        self.layers = list(map(int, layers[0] if layers and isinstance(layers[0], list | tuple)
-                               else layers))
-        self.config = config or TrainConfig()
+        self.layers = layers
+        self.config = config
+
+    def _hidden(self) -> list[int]:
+        """The hidden sizes (``layers`` as one list, or the one list of a list)."""
+        one = self.layers[0] if self.layers and isinstance(self.layers[0], list | tuple) \
+            else self.layers
+        return list(map(int, one))
 
     def fit(self, dataset, progress=None):
         """Train the network; ``progress(0, iteration, validation_mse)`` follows it."""
         x_tr, q_tr = dataset.part("train")
         x_va, q_va = dataset.part("val")
+        cfg = self.train_config
         self.n_joints_ = q_tr.shape[1]
         self.x_scaler_ = Scaler.fit(dataset.x)
         self.q_scaler_ = Scaler.fit(dataset.q)
         self.net_, self.history_ = train_network(
-            self.layers, self.x_scaler_.forward(x_tr), self.q_scaler_.forward(q_tr),
-            self.x_scaler_.forward(x_va), self.q_scaler_.forward(q_va), self.config,
+            self._hidden(), self.x_scaler_.forward(x_tr), self.q_scaler_.forward(q_tr),
+            self.x_scaler_.forward(x_va), self.q_scaler_.forward(q_va), cfg,
             report=_for_network(progress, 0),
-            goal=goal_mse(self.config, 0.5 * (self.q_scaler_.hi - self.q_scaler_.lo)))
+            goal=goal_mse(cfg, 0.5 * (self.q_scaler_.hi - self.q_scaler_.lo)))
         return self
 
     def predict(self, x) -> np.ndarray:
+        """Learned joints [rad] for pose features ``x`` (N, 9)."""
+        self.check_fitted()
         xs = self.x_scaler_.forward(np.atleast_2d(np.asarray(x, dtype=float)))
         return self.q_scaler_.inverse(_predict_net(self.net_, xs))

@@ -87,15 +87,15 @@ def _pack_model(model, arrays, prefix: str = "") -> dict:
     arrays.update({f"{prefix}x_lo": model.x_scaler_.lo, f"{prefix}x_hi": model.x_scaler_.hi,
                    f"{prefix}q_lo": model.q_scaler_.lo, f"{prefix}q_hi": model.q_scaler_.hi})
     nets = {}
+    chain = {"order": None, "teacher": None, "chain": None}
     if model.scheme == "sequential":
         for j, net in model.nets_.items():
             nets[str(j)] = _pack(f"{prefix}net{j}", net, arrays)
+        chain = {"order": model.order, "teacher": model.teacher, "chain": model.chain_}
     else:
         nets["global"] = _pack(f"{prefix}netg", model.net_, arrays)
-    return {"scheme": model.scheme, "layers": model.layers,
-            "order": getattr(model, "order", None), "teacher": getattr(model, "teacher", None),
-            "chain": getattr(model, "chain_", None), "config": vars(model.config),
-            "n_joints": model.n_joints_, "nets": nets}
+    return {"scheme": model.scheme, "layers": model.layers, **chain,
+            "config": vars(model.train_config), "n_joints": model.n_joints_, "nets": nets}
 
 
 def _unpack_model(meta: dict, z, prefix: str = ""):
@@ -137,10 +137,10 @@ def save_model(model, path: str | Path, *, robot_toml: str, robot_sha256: str,
     path = new_file(path, ".npz", overwrite=overwrite)
     arrays: dict = {}
     if model.scheme == "wrist":
-        part = {"scheme": "wrist", "branch": model.branch, "n_joints": model.n_joints_,
-                "arm_ranges": model.robot.learn_ranges[:3].tolist(),
+        part = {"scheme": "wrist", "branch": model.whole_branch, "n_joints": model.n_joints_,
+                "arm_ranges": model.learning_robot.learn_ranges[:3].tolist(),
                 "arm": _pack_model(model.arm, arrays, "arm_"),
-                "arm_inputs": model.arm_inputs,
+                "arm_inputs": model.input_constants,
                 "layers": model.layers, "config": vars(model.config)}
     else:
         part = _pack_model(model, arrays)

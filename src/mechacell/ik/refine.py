@@ -20,16 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
-from ..robotics.ik_numeric import rotation_residual
 from ..robotics.robot import Robot, pose_features, rotation_angles
+from .base import IKModel
+from .newton import ORIENTATION_LENGTH_M
 
 __all__ = ["Solutions", "solve_poses", "ORIENTATION_LENGTH_M"]
-
-
-#: the length that turns a rotation [rad] into a pose error [m] in the full-pose
-#: refinement: 0.1 m, about a wrist-to-tool distance, weighs 0.01 deg like 17 um
-ORIENTATION_LENGTH_M = 0.1
 
 
 @dataclass(frozen=True)
@@ -42,29 +37,7 @@ class Solutions:
     orientation_error: np.ndarray | None = None
 
 
-def _gauss_newton(robot: Robot, q, goal, steps: int, damping: float):
-    """Damped Gauss-Newton on the FK from the learned joints ``q``: the full pose when the
-    robot learns every joint, else the position."""
-    learn = list(robot.learn)
-    full_pose = not robot.held
-    for _ in range(steps):
-        full = robot.full_joints(q)
-        e = goal[:, :3, 3] - robot.position(full)
-        jac = robot.jacobian(full)
-        if full_pose:
-            t = robot.fk(full)
-            turn = rotation_residual(t[:, :3, :3], goal[:, :3, :3])
-            e = np.concatenate([e, ORIENTATION_LENGTH_M * turn], axis=1)
-            jac = np.concatenate([jac[:, :3, learn],
-                                  ORIENTATION_LENGTH_M * jac[:, 3:, learn]], axis=1)
-        else:
-            jac = jac[:, :3, learn]
-        jtj = np.einsum("nki,nkj->nij", jac, jac) + damping * np.eye(len(learn))
-        q = q + np.linalg.solve(jtj, np.einsum("nki,nk->ni", jac, e)[:, :, None])[:, :, 0]
-    return q
-
-
-def solve_poses(model, robot: Robot, poses, *, refine: bool = False, steps: int = 5,
+def solve_poses(model: IKModel, robot: Robot, poses, *, refine: bool = False, steps: int = 5,
                 tol: float = 1e-6, damping: float = 1e-9, workspace_margin: float = 0.02,
                 unrefined_tol: float = 1e-3, tol_rad: float = np.deg2rad(0.01),
                 unrefined_tol_rad: float = np.deg2rad(1.0),
@@ -89,26 +62,16 @@ def solve_poses(model, robot: Robot, poses, *, refine: bool = False, steps: int 
     """
     poses = np.asarray(poses, dtype=float)
     x = pose_features(poses)
-    if branch is not None and not hasattr(model, "branch"):
-        raise InputError(f"--branch is for the wrist scheme; this {model.scheme} model has "
-                         "one branch, that of its learned ranges")
+    if branch is not None:
+        model.branch_of(branch)               # a model of one branch refuses another
     target = poses[:, :3, 3]
-    if hasattr(model, "solve_features"):      # the wrist scheme: its arm's inputs once
-        q, outside = model.solve_features(x, workspace_margin, steps if refine else 0,
-                                          branch)
-    else:
-        outside = model.outside_workspace(x, workspace_margin)
-        q = model.predict(x)
-        if refine and (~outside).any():
-            # a pose outside the learned workspace keeps its (flagged) guess
-            inside = ~outside
-            q[inside] = _gauss_newton(robot, q[inside], poses[inside], steps, damping)
+    q, outside = model.solve_features(x, poses, robot, workspace_margin,
+                                      steps if refine else 0, damping, branch)
     finite = np.all(np.isfinite(q), axis=1)
     reached = robot.fk(robot.full_joints(np.where(finite[:, None], q, 0.0)))
     err = np.where(finite, np.linalg.norm(target - reached[:, :3, 3], axis=1), np.inf)
     ori = np.where(finite, rotation_angles(poses, reached), np.inf)
-    ranges = (model.joint_ranges(branch) if hasattr(model, "joint_ranges")
-              else robot.learn_ranges)
+    ranges = model.joint_ranges(robot, branch)
     rl, rh = ranges[:, 0], ranges[:, 1]
     rspan = rh - rl
     out_of_range = np.any((q < rl - 1e-3 * rspan) | (q > rh + 1e-3 * rspan), axis=1)

@@ -244,8 +244,8 @@ def _prepare(storage, name, resume, seed, trials, baselines=()):
 
     names = [s.study_name for s in optuna.get_all_study_summaries(storage)]
     if name in names and not resume:
-        raise InputError(f"study {name!r} already exists in the storage; pass --resume to "
-                         "continue it (or to join a search running elsewhere)")
+        raise InputError(f"study {name!r} already exists in the storage: continue it, "
+                         "or join a search running elsewhere (resume)", parameter="resume")
     study = optuna.create_study(study_name=name, storage=storage, direction="minimize",
                                 sampler=_sampler(trials, seed), load_if_exists=True)
     if not study.get_trials(deepcopy=False):
@@ -393,4 +393,5 @@ def _run_workers(procs, study, trials, name, on_progress) -> None:
     bad = [p.exitcode for p in procs if p.exitcode not in (0, None)]
     if bad:
         raise SearchWorkerError(f"a search worker of {name} failed (exit {bad[0]}); its "
-                                "finished trials are kept: rerun with --resume")
+                                "finished trials are kept: continue the search (resume)",
+                                parameter="resume")

@@ -99,7 +99,7 @@ def turn_candidates(model, robot: Robot, poses, *, n_angles: int = 180,
     if robot.held:
         held = ", ".join(f"J{j + 1}" for j in robot.held)
         raise InputError(f"the tool-axis freedom needs a model of every joint; this one "
-                         f"holds {held} (ik train --all-joints)")
+                         f"holds {held}: train one on all its joints")
     poses = np.asarray(poses, dtype=float)
     n = poses.shape[0]
     psi = np.arange(n_angles) * (2 * np.pi / n_angles)

@@ -23,6 +23,7 @@ from ..errors import InputError
 from ..robotics.branches import arm_signs, branch_text, parse_branch
 from ..robotics.robot import Robot, learning_every_joint, poses_of_features
 from ..robotics.wrist import spherical_wrist
+from .base import IKModel
 from .dataset import IKDataset
 from .models import outside_span
 
@@ -38,7 +39,7 @@ def wrist_robot(robot: Robot, branch: str = "wrist+") -> Robot:
                                                   wrist.ranges(branch)]))
 
 
-class WristIK:
+class WristIK(IKModel):
     """Learned J1-J3 (``arm``, a 3-joint :class:`SequentialIK` or :class:`GlobalIK`) on the
     wrist centre, J4-J6 in closed form.
 
@@ -63,16 +64,18 @@ class WristIK:
 
     def __init__(self, robot: Robot, arm, branch: str = "wrist+",
                  arm_inputs: dict | None = None):
+        # the parameters as given (scikit-learn's rule), then what the wrist scheme derives
+        # from them here rather than in fit: its data set is drawn on them before fit
+        self.robot, self.arm, self.branch, self.arm_inputs = robot, arm, branch, arm_inputs
         asked = parse_branch(branch)
-        self.robot = wrist_robot(robot, branch_text({"wrist": asked.get("wrist", 1)}))
-        self.wrist = spherical_wrist(self.robot)
-        self.arm = arm
+        self.learning_robot = wrist_robot(robot, branch_text({"wrist": asked.get("wrist", 1)}))
+        self.wrist = spherical_wrist(self.learning_robot)
         if "shoulder" not in asked or "elbow" not in asked:
             for part, sign in zip(("shoulder", "elbow"), self._majority(), strict=True):
                 asked.setdefault(part, sign)
         asked.setdefault("wrist", 1)
         self.signs = asked
-        self.branch = branch_text(asked)
+        self.whole_branch = branch_text(asked)
         if arm_inputs is None:
             self.shoulder_offset, self.elevation_centre = self._shoulder_offset(), 0.0
             self.elbow = None
@@ -85,7 +88,7 @@ class WristIK:
                           else tuple(float(c) for c in arm_inputs["elbow"]))
 
     @property
-    def arm_inputs(self) -> dict:
+    def input_constants(self) -> dict:
         """The constants of the arm's inputs (kept in a model file, so a model answers on
         the inputs it was trained on)."""
         return {"shoulder_offset": self.shoulder_offset,
@@ -101,13 +104,13 @@ class WristIK:
         turns. Measured as the mean over random J1-J3, so an arm that is not planar
         still gets the offset it holds on average (its features stay valid coordinates,
         only less decoupled)."""
-        if self.robot.prismatic[0]:
+        if self.learning_robot.prismatic[0]:
             return 0.0
-        r = self.robot.learn_ranges[:3]
+        r = self.learning_robot.learn_ranges[:3]
         q = np.random.default_rng(1).uniform(r[:, 0], r[:, 1], (256, 3))
-        base = self.robot.base
+        base = self.learning_robot.base
         c = (self.wrist.centre_of_joints(q) - base[:3, 3]) @ base[:3, :3]
-        ang = q[:, 0] + self.robot.theta_offset[0]
+        ang = q[:, 0] + self.learning_robot.theta_offset[0]
         return float(np.mean(-c[:, 0] * np.sin(ang) + c[:, 1] * np.cos(ang)))
 
     def _elevation_centre(self) -> float:
@@ -116,7 +119,7 @@ class WristIK:
         no pose of the branch is. An arm whose J2 sweeps over the top (the KR5: -180 to 65
         deg) otherwise has poses on both sides of the seam, and J2 jumps by a turn in
         its input there."""
-        if self.robot.prismatic[0]:
+        if self.learning_robot.prismatic[0]:
             return 0.0
         rb = self.data_robot
         q = self._branch_joints(rb, 8192, seed=2)
@@ -132,12 +135,12 @@ class WristIK:
         shoulder-to-wrist-centre distance ``s``, fitted over random J1-J3 (exact for an
         arm whose J2 and J3 are parallel; None where J3 slides or the fit leaves more
         than 1e-6 of ``s²``'s spread, an arm that is not planar)."""
-        if self.robot.prismatic[0] or self.robot.prismatic[2]:
+        if self.learning_robot.prismatic[0] or self.learning_robot.prismatic[2]:
             return None
-        q = self._branch_joints(self.robot, 1024, seed=3, arm_only=True)
+        q = self._branch_joints(self.learning_robot, 1024, seed=3, arm_only=True)
         if len(q) < 16:
             return None
-        s2 = self._arm_features(self.robot.fk(q))[:, 3] ** 2
+        s2 = self._arm_features(self.learning_robot.fk(q))[:, 3] ** 2
         a = np.column_stack([np.ones(len(q)), np.cos(q[:, 2]), np.sin(q[:, 2])])
         c, *_ = np.linalg.lstsq(a, s2, rcond=None)
         if np.max(np.abs(a @ c - s2)) > 1e-6 * max(np.ptp(s2), 1e-12) or \
@@ -157,18 +160,24 @@ class WristIK:
 
     def _majority(self) -> tuple[int, int]:
         """The shoulder and elbow branch most of the learned J1-J3 ranges hold."""
-        rb = self.robot
+        rb = self.learning_robot
         q = np.random.default_rng(0).uniform(rb.learn_ranges[:3, 0], rb.learn_ranges[:3, 1],
                                              (4000, 3))
         shoulder, elbow = arm_signs(self.wrist, q)
         return (1 if np.mean(shoulder >= 0) >= 0.5 else -1,
                 1 if np.mean(elbow >= 0) >= 0.5 else -1)
 
+    def data_robot_for(self, robot: Robot) -> Robot:
+        return self.data_robot
+
+    def keeps_sample(self):
+        return self.on_branch
+
     @property
     def data_robot(self) -> Robot:
         """The robot whose ranges the data set is drawn in: J1-J3 widened by
         :attr:`data_margin` (within the limits), J4-J6 the wrist's."""
-        rb = self.robot
+        rb = self.learning_robot
         r = rb.learn_ranges.copy()
         span = r[:3, 1] - r[:3, 0]
         r[:3, 0] = np.maximum(r[:3, 0] - self.data_margin * span, rb.limits[:3, 0])
@@ -189,9 +198,9 @@ class WristIK:
         asked = parse_branch(branch)
         for part in ("shoulder", "elbow"):
             if part in asked and asked[part] != self.signs[part]:
-                raise InputError(f"this model learned the {self.branch} branch; the "
+                raise InputError(f"this model learned the {self.whole_branch} branch; the "
                                  f"{branch_text({part: asked[part]})} {part} needs a model "
-                                 f"trained on it (ik train --branch)")
+                                 f"trained on it (its branch)")
         return branch_text({"wrist": asked.get("wrist", self.signs["wrist"])})
 
     @property
@@ -200,7 +209,7 @@ class WristIK:
 
     @property
     def config(self):
-        return self.arm.config
+        return self.arm.train_config
 
     @staticmethod
     def n_arm_features(robot: Robot) -> int:
@@ -228,12 +237,12 @@ class WristIK:
         the branch), the net alone's p99 position error: Cartesian ``c`` about 13 mm
         (J1 is an arctangent of it), cylinder coordinates 0.8 mm, these five 0.04 mm
         (with :attr:`data_margin`; 0.4 mm without)."""
-        base = self.robot.base
+        base = self.learning_robot.base
         c = (self.wrist.centre(poses) - base[:3, 3]) @ base[:3, :3]
-        if self.robot.prismatic[0]:
+        if self.learning_robot.prismatic[0]:
             return c
-        middle = np.mean(self.robot.learn_ranges[0])
-        ahead = middle + self.robot.theta_offset[0]
+        middle = np.mean(self.learning_robot.learn_ranges[0])
+        ahead = middle + self.learning_robot.theta_offset[0]
         side = self.signs["shoulder"]
         if side < 0:
             ahead += np.pi
@@ -241,7 +250,7 @@ class WristIK:
         reach = np.sqrt(np.maximum(c[:, 0] ** 2 + c[:, 1] ** 2 - d * d, 0.0))
         azimuth = np.angle(np.exp(1j * (np.arctan2(c[:, 1], c[:, 0]) - ahead
                                         - np.arctan2(side * d, reach))))
-        f1 = self.robot.frames((azimuth + middle)[:, None], upto=1)
+        f1 = self.learning_robot.frames((azimuth + middle)[:, None], upto=1)
         shoulder = (f1[:, 1, :3, 3] - base[:3, 3]) @ base[:3, :3]
         forward = (f1[:, 1, :3, 0] @ base[:3, :3]) * side
         v = c - shoulder
@@ -270,14 +279,19 @@ class WristIK:
         self.n_joints_ = 6
         return self
 
+    def is_fitted(self) -> bool:
+        return self.arm.is_fitted() and "n_joints_" in vars(self)
+
     def predict(self, x, branch: str | None = None) -> np.ndarray:
         """All six joints [rad] for pose features ``x`` (N, 9); NaN wrist joints where the
         wrist cannot make the orientation."""
+        self.check_fitted()
         poses = poses_of_features(x)
         q_arm = self.arm.predict(self._arm_features(poses))
         return self._with_wrist(q_arm, poses, branch)
 
-    def solve_features(self, x, margin: float, steps: int = 0,
+    def solve_features(self, x, poses, robot: Robot, margin: float, steps: int = 0,
+                       damping: float = 1e-6,
                        branch: str | None = None) -> tuple[np.ndarray, np.ndarray]:
         """All six joints for pose features ``x`` (N, 9), J1-J3 refined by ``steps``
         Newton steps toward the wrist centre where it lies inside the learned workspace,
@@ -285,8 +299,11 @@ class WristIK:
 
         What :meth:`predict` and :meth:`outside_workspace` give, with the arm's inputs
         found once and the wrist solved once, on ``branch``, after the arm's last step:
-        the full pose exact to rounding in two or three steps.
+        the full pose exact to rounding in two or three steps. Its own wrist centre's
+        Newton steps, not ``robot``'s Gauss-Newton (``robot`` and ``damping`` are the base's
+        and go unused).
         """
+        self.check_fitted()
         poses = poses_of_features(x)
         feats = self._arm_features(poses)
         outside = outside_span(self.arm.x_scaler_, feats, margin)
@@ -325,12 +342,13 @@ class WristIK:
         wrist = parse_branch(self._wrist_branch(branch))["wrist"]
         return branch_text(self.signs | {"wrist": wrist})
 
-    def joint_ranges(self, branch: str | None = None) -> np.ndarray:
+    def joint_ranges(self, robot: Robot | None = None, branch: str | None = None) -> np.ndarray:
         """(6, 2) ranges of the answers on ``branch``: J1-J3 learned, J4-J6 the wrist's."""
-        return np.vstack([self.robot.learn_ranges[:3],
+        return np.vstack([self.learning_robot.learn_ranges[:3],
                           self.wrist.ranges(self._wrist_branch(branch))])
 
     def outside_workspace(self, x, margin: float) -> np.ndarray:
         """(N,) bool: poses whose wrist centre lies outside the arm's learned workspace."""
+        self.check_fitted()
         return outside_span(self.arm.x_scaler_, self._arm_features(poses_of_features(x)),
                             margin)

@@ -66,7 +66,8 @@ def check_output_folder(folder: str | Path, names=(), force: bool = False) -> Pa
         if others:
             shown = ", ".join(others[:3]) + (", ..." if len(others) > 3 else "")
             raise InputError(f"{folder} exists and holds files ({shown}); choose an empty or "
-                             "new folder, or pass --force to replace the command's files")
+                             "new folder, or allow replacing the command's files (force)",
+                             parameter="force")
     for n in names:
         if (folder / n).is_dir():
             raise InputError(f"{folder / n} is a folder; nothing was written")
@@ -95,7 +96,8 @@ def check_new(path: str | Path, suffix: str | None = None, *, overwrite: bool = 
     if path.is_dir():
         raise InputError(f"{what} {path} is a folder; give a file name")
     if path.exists() and not overwrite:
-        raise InputError(f"{path} exists; remove it, choose another name or pass --force")
+        raise InputError(f"{path} exists; remove it, choose another name or allow replacing "
+                         "it (overwrite)", parameter="overwrite")
     check_folder(path.parent, f"the folder of {path}")
     return path
 

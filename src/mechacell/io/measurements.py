@@ -86,7 +86,7 @@ def loop_from_arrays(t, v, x, *, source: str = "", x_scale: float = 1.0) -> Loop
     if np.max(np.abs(x)) > MAX_DISPLACEMENT_M:
         raise InputError(f"{source}: displacement reaches {np.max(np.abs(x)):.3g} m, beyond "
                          f"any piezo stack's stroke ({MAX_DISPLACEMENT_M:g} m); check the "
-                         "unit of x (--x-unit)")
+                         "unit of x (x_unit)", parameter="x_unit")
     if np.max(np.abs(arrays["v"])) > MAX_VOLTAGE_V:
         raise InputError(f"{source}: voltage reaches {np.max(np.abs(arrays['v'])):.3g} V, "
                          f"beyond any piezo amplifier ({MAX_VOLTAGE_V:g} V); check column v")

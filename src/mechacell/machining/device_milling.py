@@ -31,10 +31,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ..control.kernels import controller_step
 from ..errors import InputError
+from ..jit import njit
 from ..sim import layout as L
 from ..sim.engine import DEFAULT_FS, DEFAULT_SUBSTEPS, checked_graph, limit_events, prepare_run
 from ..sim.kernel import (

@@ -24,7 +24,8 @@ are most of the cost and grow as the cube of that size.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from ..jit import njit
 
 __all__ = ["monodromy", "spectral_radius", "multiplier_moduli"]
 

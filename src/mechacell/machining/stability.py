@@ -25,6 +25,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..errors import InputError
+from ..structures import SampledStructure, Structure
 from .border import ISLAND_RTOL, MAX_REFINEMENTS, RESOLUTION_RTOL, find_border
 from .fdm_kernel import monodromy, multiplier_moduli, spectral_radius
 from .process import (
@@ -34,7 +35,6 @@ from .process import (
     mean_directional_matrix,
     tooth_directional_matrix,
 )
-from .structure import SampledStructure
 
 __all__ = ["Lobes", "lobes", "zoa_lobes", "sdm_lobes", "rpm_grid", "spectral_radius_at",
            "zoa_floor"]
@@ -104,55 +104,32 @@ def rpm_grid(spec: str) -> np.ndarray:
     try:
         parts = [float(p) for p in spec.split(":")]
     except ValueError:
-        raise InputError(f"--rpm must be START:STOP:STEP in rpm, got {spec!r}") from None
+        raise InputError(f"rpm must be START:STOP:STEP in rpm, got {spec!r}",
+                         parameter="rpm") from None
     if len(parts) == 1:
         parts = [parts[0], parts[0], 1.0]
     if len(parts) != 3 or not all(math.isfinite(p) for p in parts):
-        raise InputError(f"--rpm must be START:STOP:STEP in rpm, got {spec!r}")
+        raise InputError(f"rpm must be START:STOP:STEP in rpm, got {spec!r}", parameter="rpm")
     lo, hi, step = parts
     if lo <= 0 or step <= 0:
-        raise InputError(f"--rpm needs a positive start and step, got {spec!r}")
+        raise InputError(f"rpm needs a positive start and step, got {spec!r}",
+                         parameter="rpm")
     if hi < lo:
-        raise InputError(f"--rpm's range is reversed ({lo:g} > {hi:g})")
+        raise InputError(f"rpm's range is reversed ({lo:g} > {hi:g})", parameter="rpm")
     n = int(math.floor((hi - lo) / step + 1e-9)) + 1
     if n > 100_000:
-        raise InputError(f"--rpm asks for {n} speeds; at most 100000")
+        raise InputError(f"rpm asks for {n} speeds; at most 100000", parameter="rpm")
     return lo + step * np.arange(n)
 
 
 # --- zeroth order -----------------------------------------------------------------------
-def _freq_grid(structure, n: int = 4000) -> np.ndarray:
-    """A measured FRF's own grid; for a model, a linear grid over its modes plus a dense
-    cluster across each resonance (within ±20 half-bandwidths), where the border's depth
-    runs from infinity down to its lowest in a fraction of a hertz; for a sampled loop,
-    below its Nyquist frequency."""
-    if hasattr(structure, "gxx"):
-        return np.asarray(structure.freq_hz, dtype=float)
-    lam = (structure.poles() if hasattr(structure, "poles")
-           else np.linalg.eigvals(structure.statespace()[0]))
-    lam = lam[lam.imag > 0]
-    if lam.size == 0:
-        raise InputError("the structure has no oscillatory mode to chatter on")
-    fn = np.abs(lam) / (2 * np.pi)
-    zeta = np.clip(-lam.real / np.abs(lam), 1e-4, 0.5)
-    parts = [np.linspace(0.3 * fn.min(), 2.5 * fn.max(), n)]
-    x = np.sinh(np.linspace(-np.arcsinh(20.0), np.arcsinh(20.0), 1201))
-    for f0, z in zip(fn, zeta, strict=True):
-        parts.append(f0 * (1.0 + z * x))
-    f = np.unique(np.concatenate(parts))
-    # a sampled loop's response repeats every sample rate: above Nyquist it is the
-    # image of a lower line, not a mode to chatter on
-    top = 0.5 / structure.dt if hasattr(structure, "dt") else np.inf
-    return f[(f > 0) & (f < top)]
-
-
-def _zoa_eigenvalues(structure, process: Process):
+def _zoa_eigenvalues(structure: Structure, process: Process):
     """The frequency grid and the eigenvalues of ``G H0`` on it, in ``eigvals``' order."""
-    f = _freq_grid(structure)
+    f = structure.response_grid()
     return f, np.linalg.eigvals(structure.frf(f) @ mean_directional_matrix(process))
 
 
-def _zoa_branches(structure, process: Process):
+def _zoa_branches(structure: Structure, process: Process):
     """:func:`_zoa_eigenvalues` with each column one branch followed by continuity:
     ``eigvals`` returns them in no fixed order, and a crossing looked for between two
     different eigenvalues is a false border."""
@@ -181,7 +158,7 @@ def _follow_branches(lam: np.ndarray) -> np.ndarray:
     return np.take_along_axis(lam, order, axis=1)
 
 
-def zoa_floor(structure, process: Process) -> tuple[float, float]:
+def zoa_floor(structure: Structure, process: Process) -> tuple[float, float]:
     """The ZOA's lowest border over all speeds, ``min -1 / (2 Re λ)`` [m], and the
     frequency [Hz] it chatters at there (the least real part over every eigenvalue: the
     branches' order does not matter here, so they are not followed)."""
@@ -199,7 +176,7 @@ def _floor(f, lam) -> tuple[float, float]:
     return float(-1.0 / (2.0 * re.min())), float(f[i])
 
 
-def zoa_lobes(structure, process: Process, rpm) -> Lobes:
+def zoa_lobes(structure: Structure, process: Process, rpm) -> Lobes:
     """The zeroth-order lobes at the speeds ``rpm``.
 
     Per speed, the border is where ``a(ω) = -1 / (λ(ω) (1 - e^{-iωτ}))`` is real and
@@ -221,7 +198,7 @@ def zoa_lobes(structure, process: Process, rpm) -> Lobes:
     Lobes
         Kind ``hopf`` everywhere (the method cannot see period doubling).
     """
-    require_damped(structure)
+    structure.require_damped()
     rpm = np.asarray(rpm, dtype=float)
     f, lam = _zoa_branches(structure, process)
     w = 2 * np.pi * f
@@ -246,7 +223,7 @@ def zoa_lobes(structure, process: Process, rpm) -> Lobes:
         best[i] = depth[j]
         best_hz[i] = f[k[j]] + t[j] * (f[k[j] + 1] - f[k[j]])
     kind = ["hopf" if math.isfinite(d) else "none" for d in best]
-    return Lobes(rpm, best, kind, best_hz, "zoa", getattr(structure, "name", ""),
+    return Lobes(rpm, best, kind, best_hz, "zoa", structure.name,
                  floor_m=_floor(f, lam)[0])
 
 
@@ -359,7 +336,7 @@ def _revolution_nodes(process: Process, steps: int):
     return nodes, [int(round(math.radians(p) / g)) * pts.size for p in tool.pitch_deg]
 
 
-def _period(structure, process: Process, rpm: float, steps: int):
+def _period(structure: Structure, process: Process, rpm: float, steps: int):
     """The discretized period at one speed: Φ and the weights per step, B̃ at each step's
     previous, left and right node, the delays, the period [s] and the mean step [s]."""
     a_mat, b_mat, c_mat = structure.statespace()
@@ -437,13 +414,13 @@ def _moving_directions(c_mat) -> np.ndarray:
     return np.ascontiguousarray(u[:, keep])
 
 
-def _period_sampled(structure, process: Process, rpm: float, steps: int, per_cycle: float,
-                    chatter_hz: float):
+def _period_sampled(structure: SampledStructure, process: Process, rpm: float, steps: int,
+                    per_cycle: float, chatter_hz: float):
     """The discretized period of a sampled loop: uniform sub-steps of the controller
     period (the controller updated on the first of each), forcing linear over each.
 
     An unequal-pitch cutter's period is a revolution, its teeth times the tooth period
-    (whole controller samples, :meth:`~.structure.SampledStructure.snap_rpm`). Each
+    (whole controller samples, :meth:`~mechacell.structures.SampledStructure.snap_rpm`). Each
     tooth sits at its angle rounded to a whole sub-step, and its delay is the step count
     to the tooth ahead: the sub-steps cannot also fall on every edge and pitch, as the
     continuous revolution grid's do, because the controller's samples fix them. The
@@ -492,18 +469,17 @@ def _period_sampled(structure, process: Process, rpm: float, steps: int, per_cyc
             np.asarray(delays, dtype=np.int64), tau * tool.teeth_per_period, h)
 
 
-def spectral_radius_at(structure, process: Process, rpm: float, depth_m: float,
+def spectral_radius_at(structure: Structure, process: Process, rpm: float, depth_m: float,
                        steps: int = DEFAULT_STEPS,
                        steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE) -> float:
     """The largest |Floquet multiplier| of the cut at one speed and depth (< 1: stable)."""
-    if isinstance(structure, SampledStructure):
-        rpm = structure.snap_rpm(rpm, process.tool.teeth)
+    rpm = structure.snap_rpm(rpm, process.tool.teeth)
     mats = _period_mats(structure, process, rpm, steps, steps_per_cycle,
                         _resolved_hz(structure, process))
     return spectral_radius(*mats[:-2], float(depth_m))
 
 
-def _classify(structure, psi: np.ndarray, period: float) -> tuple[str, float]:
+def _classify(structure: Structure, psi: np.ndarray, period: float) -> tuple[str, float]:
     """Kind and chatter frequency [Hz] of the critical multiplier μ. The vibration holds
     the frequencies ``(arg μ / 2π + j) / T`` (j integer); the one the structure answers
     most (largest |G|) dominates, the convention of the multiple-chatter-frequency
@@ -523,15 +499,14 @@ def _classify(structure, psi: np.ndarray, period: float) -> tuple[str, float]:
     return kind, float(cand[int(np.argmax(gain))])
 
 
-def _resolved_hz(structure, process: Process) -> float:
+def _resolved_hz(structure: Structure, process: Process) -> float:
     """The highest frequency [Hz] the discretization must follow: the highest mode that
     matters (its receptance at resonance at least 2 % of the structure's largest), and
     at least the ZOA floor's chatter frequency (a controller's loop may chatter off any
     one mode)."""
     f_ref = zoa_floor(structure, process)[1]
     fn = np.asarray(structure.natural_freqs_hz, dtype=float)
-    if isinstance(structure, SampledStructure):
-        fn = fn[fn < 0.5 / structure.dt]
+    fn = fn[fn < structure.band_limit_hz]
     if fn.size == 0:
         return f_ref
     gain = np.linalg.norm(structure.frf(fn), ord=2, axis=(1, 2))
@@ -539,10 +514,10 @@ def _resolved_hz(structure, process: Process) -> float:
     return float(max(f_ref, keep.max()))
 
 
-def small_gain_depth(structure, process: Process) -> float:
+def small_gain_depth(structure: Structure, process: Process) -> float:
     """``1 / (2 ‖G‖∞ max_t ‖H(t)‖)`` [m]: below it no depth can chatter (the
     regenerative feedback's gain is at most ``2 a max‖H‖``), the border scan's start."""
-    f = _freq_grid(structure)
+    f = structure.response_grid()
     g = float(np.max(np.linalg.norm(structure.frf(f), ord=2, axis=(1, 2))))
     angles = np.linspace(0.0, 2 * np.pi, 4097)
     h = float(np.max(np.linalg.norm(directional_matrix(process, angles), ord=2,
@@ -555,10 +530,10 @@ def small_gain_depth(structure, process: Process) -> float:
 MAX_PERIOD_STEPS = 4000
 
 
-def _period_mats(structure, process: Process, rpm: float, steps: int, per_cycle: float,
+def _period_mats(structure: Structure, process: Process, rpm: float, steps: int, per_cycle: float,
                  f_top: float):
     """The discretized period at one speed (a sampled loop's or a continuous one's)."""
-    if isinstance(structure, SampledStructure):
+    if structure.sampled:
         return _period_sampled(structure, process, rpm, steps, per_cycle, f_top)
     k = _cut_steps(process, rpm, steps, per_cycle, f_top)
     if k > MAX_PERIOD_STEPS:
@@ -569,17 +544,7 @@ def _period_mats(structure, process: Process, rpm: float, steps: int, per_cycle:
     return _period(structure, process, rpm, k)
 
 
-def require_damped(structure) -> None:
-    """Refuse a structure with an undamped mode: it chatters at any depth at the speeds
-    that excite it, and its receptance is infinite there (no lobes to draw)."""
-    for m in getattr(structure, "modes", ()):
-        if m.damping <= 0.0:
-            raise InputError(f"the mode at {m.freq_hz:.4g} Hz has no damping (damping = "
-                             f"{m.damping!r}): lobes need every mode's damping ratio above "
-                             "0 (an undamped mode chatters at any depth)")
-
-
-def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
+def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
               max_depth_m: float = 0.05, rtol: float = 2e-4,
               steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE,
               island_rtol: float = ISLAND_RTOL,
@@ -621,9 +586,9 @@ def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
                     ("resolution_rtol", resolution_rtol), ("rtol", rtol)):
         if not (math.isfinite(v) and v > 0):
             raise InputError(f"{name} must be positive, got {v!r}")
-    require_damped(structure)
+    structure.require_damped()
     rpm = np.asarray(rpm, dtype=float)
-    sampled = isinstance(structure, SampledStructure)
+    sampled = structure.sampled
     notes = []
     if sampled:       # a tooth period of whole controller samples
         snapped = np.unique([structure.snap_rpm(float(r), process.tool.teeth) for r in rpm])
@@ -676,11 +641,11 @@ def sdm_lobes(structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
                      f"{len(unresolved)} speed(s) (first {unresolved[0]:.0f} rpm) after "
                      f"{MAX_REFINEMENTS} doublings of the steps: their error estimate is "
                      "larger")
-    return Lobes(rpm, depth, kinds, hz, "sdm", getattr(structure, "name", ""), max_depth_m,
+    return Lobes(rpm, depth, kinds, hz, "sdm", structure.name, max_depth_m,
                  notes, floor, error, n_steps)
 
 
-def lobes(structure, process: Process, rpm, method: str = "sdm", **kw) -> Lobes:
+def lobes(structure: Structure, process: Process, rpm, method: str = "sdm", **kw) -> Lobes:
     """Lobes by ``method`` (``sdm`` or ``zoa``); a measured FRF allows ``zoa`` only."""
     if method == "zoa":
         return zoa_lobes(structure, process, rpm)

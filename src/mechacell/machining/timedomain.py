@@ -29,9 +29,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ..errors import InputError
+from ..jit import njit
+from ..structures import Structure
 from .process import Process
 
 __all__ = ["MillingRun", "simulate_milling", "judge_run", "check_cut", "cutting_forces",
@@ -162,7 +163,7 @@ class MillingRun:
         return out
 
 
-def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
+def simulate_milling(structure: Structure, process: Process, rpm: float, depth_m: float,
                      periods: int = 300, steps_per_tooth: int | None = None,
                      seed: int = 0) -> MillingRun:
     """Simulate the cut and say whether it chatters.
@@ -170,7 +171,7 @@ def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
     Parameters
     ----------
     structure
-        Anything with ``statespace()`` (modal, state-space, a device's closed loop).
+        Modal, state-space, or a device's sampled loop.
     process
         The cut (unequal pitch allowed: each tooth meets the surface its predecessor left).
     rpm, depth_m
@@ -189,9 +190,8 @@ def simulate_milling(structure, process: Process, rpm: float, depth_m: float,
     """
     check_cut(rpm, depth_m, periods)
     teeth = process.tool.teeth
-    sampled = hasattr(structure, "step_pattern")
-    if sampled:
-        rpm = structure.snap_rpm(rpm, teeth)
+    sampled = structure.sampled
+    rpm = structure.snap_rpm(rpm, teeth)
     tau = process.tooth_period_s(rpm)
     st, ex = process.angles
     if sampled:

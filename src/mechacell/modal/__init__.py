@@ -3,6 +3,8 @@ and clipping rejection), modal identification (LSCF poles from sdypy-EMA, our au
 pole picking and least-squares refinement) and the structure file the chatter and design
 commands read."""
 
+from ..errors import InputError
+from ..structures import ModalStructure
 from .frf import FRF, load_frf, to_receptance
 from .identify import FittedMode, IdentifySettings, ModalFit, Stabilisation, identify
 from .impact import Hit, ImpactSettings, find_hits, impact_frf
@@ -18,12 +20,9 @@ __all__ = ["FRF", "load_frf", "to_receptance", "FittedMode", "IdentifySettings",
 
 
 def structure_from_fits(fits, name: str = ""):
-    """One :class:`~mechacell.machining.structure.ModalStructure` from the fits of the
+    """One :class:`~mechacell.structures.ModalStructure` from the fits of the
     tool point's direct FRFs (x and/or y), each along its FRF's direction; a
     :class:`ShapeFit` (a tap test at several points) gives its modes with their shapes."""
-    from ..errors import InputError
-    from ..machining.structure import ModalStructure
-
     modes = []
     dirs = [f.frf.direction for f in fits]
     if len(fits) > 1 and (None in dirs or len(set(dirs)) != len(dirs)):

@@ -218,7 +218,7 @@ def load_frf(path: str | Path, *, direction: str | None = None,
     -------
     FRF
     """
-    from ..machining.frf_files import read_frf
+    from ..structures.frf_files import read_frf
 
     path = Path(path)
     f, g = read_frf(path)
@@ -297,7 +297,7 @@ def _measured_as(path: Path) -> str:
     displacement."""
     if path.suffix.lower() not in (".uff", ".unv"):
         return "displacement"
-    from ..machining.frf_files import uff_quantity
+    from ..structures.frf_files import uff_quantity
 
     return uff_quantity(path)
 

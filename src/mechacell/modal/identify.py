@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..structures import AXES, Mode
 from .frf import FRF, default_band, low_frequency_slope
 from .taptest import QUANTITIES
 
@@ -106,8 +107,8 @@ class IdentifySettings:
                                  f"{self.band_hz!r}")
         if self.modes_hz is not None:
             if not self.modes_hz or not all(np.isfinite(f) and f > 0 for f in self.modes_hz):
-                raise InputError(f"--modes must list positive frequencies [Hz], got "
-                                 f"{self.modes_hz!r}")
+                raise InputError(f"modes_hz must list positive frequencies [Hz], got "
+                                 f"{self.modes_hz!r}", parameter="modes_hz")
 
 
 @dataclass(frozen=True)
@@ -185,12 +186,11 @@ class ModalFit:
                       self.upper_residual if residuals else 0)
 
     def modes_along(self, direction=None) -> list:
-        """The modes as :class:`~mechacell.machining.structure.Mode` records along
+        """The modes as :class:`~mechacell.structures.Mode` records along
         ``direction`` (``"x"``, ``"y"``, a 2-vector; default: the FRF's own, else x).
 
         Only a driving-point fit has modal masses; a mode with a negative or infinite
         one (a cross FRF's) is refused."""
-        from ..machining.structure import AXES, Mode
 
         d = direction or self.frf.direction or "x"
         vec = AXES.get(d, d) if isinstance(d, str) else d
@@ -606,7 +606,7 @@ def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> Modal
             break
         for i in reversed(drop):
             fz = abs(poles[i]) / (2 * np.pi)
-            why = ("negative modal mass" + (": a cross FRF? (--cross)"
+            why = ("negative modal mass" + (": a cross FRF? (not a driving point)"
                                             if contrib[i] > 0.5 else "")
                    if wrong_sign[i] else "too small a contribution")
             notes.append(f"pole at {fz:.4g} Hz dropped ({why})")

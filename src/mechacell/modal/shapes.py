@@ -106,7 +106,7 @@ class ShapeFit:
                                         strict=True)]
 
     def modes_along(self, direction=None) -> list:
-        """The modes as :class:`~mechacell.machining.structure.Mode` records, their
+        """The modes as :class:`~mechacell.structures.Mode` records, their
         coordinate the motion at the reference, with their shapes at every point."""
         from dataclasses import replace
 

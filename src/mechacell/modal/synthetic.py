@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..structures import ModalStructure, Mode
 from .taptest import Channel, TapTest
 
 __all__ = ["synthetic_tap_test", "hammer_pulse", "random_modal_structure"]
@@ -35,7 +36,7 @@ def synthetic_tap_test(receptance, *, fs: float = 10240.0, hits: int = 5,
     Parameters
     ----------
     receptance
-        Callable ``f_hz -> H(i2πf)`` [m/N] (e.g. a :class:`~mechacell.machining.structure`
+        Callable ``f_hz -> H(i2πf)`` [m/N] (e.g. a :class:`~mechacell.structures`
         object's ``frf(f)[:, 0, 0]``), or a mapping of channel names to such callables:
         several responses to the same hits (a tap test at several points).
     fs, hits, spacing_s
@@ -112,7 +113,6 @@ def random_modal_structure(rng: np.random.Generator, direction=(1.0, 0.0)):
     -------
     ModalStructure
     """
-    from ..machining.structure import ModalStructure, Mode
 
     n = int(rng.integers(2, 6))
     while True:

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from ..jit import njit
 
 __all__ = ["amp_step", "amp_step_settle", "amp_advance", "settle_factor", "amp_run", "FLAG_RANGE",
            "FLAG_CURRENT"]

@@ -23,7 +23,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ..jit import njit
 
 __all__ = ["N_PARAMS", "N_STATE", "bw_slope", "bw_step", "bw_advance", "lag_coeffs",
            "bw_run", "bw_inverse_run"]

@@ -282,7 +282,8 @@ def fit_model(model: str, rec: LoopData, *, validate: LoopData | None = None,
     rec = rec.resampled()
     w_s = warmup_s(rec) if warmup is None else float(warmup)
     if not (math.isfinite(w_s) and w_s >= 0):
-        raise InputError(f"--warmup must be zero or positive, got {warmup!r}")
+        raise InputError(f"warmup must be zero or positive, got {warmup!r}",
+                         parameter="warmup")
     t, v, x = rec.t, rec.v, rec.x
     ident = np.ones(t.size, bool) if validate is not None else \
         t <= t[0] + split * (t[-1] - t[0])
@@ -292,7 +293,7 @@ def fit_model(model: str, rec: LoopData, *, validate: LoopData | None = None,
     if np.count_nonzero(ident & keep) < 20:
         why = ": the input's rest, then half a period of its motion" if warmup is None else ""
         raise InputError(f"the warm-up ({w_s:g} s{why}) leaves too few samples to fit; "
-                         "--warmup sets it")
+                         "a shorter one leaves more (warmup)", parameter="warmup")
     scale = float(np.ptp(x))
     t0 = time.perf_counter()
     if model in PI_MODELS and fixed:

@@ -17,9 +17,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from ..errors import InputError
+from ..jit import njit
 from .hysteresis import HysteresisModel
 
 __all__ = ["PrandtlIshlinskii", "PIModel", "PIHysteresis", "Envelope", "pi_run",

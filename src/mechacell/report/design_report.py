@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..modal.shapes import ShapeFit
 from .figures import plt
 from .html import CSS, data_uri
 
@@ -57,7 +58,7 @@ def _figure(fig, caption: str, tmp: Path, name: str) -> str:
 
 def _shapes(fit) -> str:
     """A tap test at several points: the modes' shapes there and each point's fit."""
-    if not hasattr(fit, "shapes"):
+    if not isinstance(fit, ShapeFit):         # one driving point: no shapes to show
         return ""
     errors = ", ".join(f"{p} {100 * e:.1f} %" for p, e in fit.fit_errors.items())
     return (f"<p>Mode shapes at {', '.join(fit.points)} per unit motion at {fit.reference} "
@@ -179,7 +180,7 @@ def design_files(design, version: str, result: dict | None = None,
     files' comments."""
     import json
 
-    from ..machining.files import structure_toml
+    from ..structures import structure_toml
 
     cut = design.as_dict()["cut"] if result is None else result["cut"]
     where = f" for {source}" if source else ""

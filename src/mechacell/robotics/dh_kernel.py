@@ -10,7 +10,8 @@ compiled loop over poses and links does the whole chain. Measured in
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from ..jit import njit
 
 __all__ = ["dh_frames", "dh_last"]
 

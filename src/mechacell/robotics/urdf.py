@@ -114,8 +114,8 @@ def _chain(model, tip: str | None, source: str) -> tuple[str, str, list]:
     if tip is None:
         if len(leaves) != 1:
             raise InputError(f"{source}: the tree branches into {len(leaves)} tips "
-                             f"({', '.join(leaves[:6])}); name the tool link (mechacell "
-                             "robot import-urdf --tip LINK writes a robot file)")
+                             f"({', '.join(leaves[:6])}); name the tool link (tip)",
+                             parameter="tip")
         tip = leaves[0]
     elif tip not in links:
         raise InputError(f"{source}: no link {tip!r} (links: {', '.join(sorted(links)[:8])}"

@@ -32,6 +32,11 @@ class Disturbance(abc.ABC):
     def __mul__(self, envelope: Disturbance) -> Disturbance:
         return _Product(self, envelope)
 
+    def shared_call(self, t, memo: dict) -> np.ndarray:
+        """``self(t)``, with equal parts evaluated once through ``memo`` (a sum or product
+        overrides it to share its terms)."""
+        return self(t)
+
 
 @dataclass(frozen=True)
 class _Sum(Disturbance):
@@ -41,7 +46,7 @@ class _Sum(Disturbance):
     def __call__(self, t):
         return self.a(t) + self.b(t)
 
-    def _memo_call(self, t, memo):
+    def shared_call(self, t, memo):
         return _evaluate(self.a, t, memo) + _evaluate(self.b, t, memo)
 
 
@@ -53,7 +58,7 @@ class _Product(Disturbance):
     def __call__(self, t):
         return self.a(t) * self.b(t)
 
-    def _memo_call(self, t, memo):
+    def shared_call(self, t, memo):
         return _evaluate(self.a, t, memo) * _evaluate(self.b, t, memo)
 
 
@@ -65,7 +70,8 @@ def _evaluate(d, t, memo):
     except TypeError:           # an unhashable user callable: no sharing
         return d(t)
     if hit is None:
-        hit = d._memo_call(t, memo) if hasattr(d, "_memo_call") else d(t)
+        # a plain callable (a user's force history) is evaluated as it is
+        hit = d.shared_call(t, memo) if isinstance(d, Disturbance) else d(t)
         memo[d] = hit
     return hit
 
@@ -102,9 +108,9 @@ class Sines(Disturbance):
             require_finite("disturbance amplitude", a)
 
     def __call__(self, t):
-        return self._memo_call(t, {})
+        return self.shared_call(t, {})
 
-    def _memo_call(self, t, memo):
+    def shared_call(self, t, memo):
         # unit sines are shared through ``memo`` by every line of a Mix at that frequency
         t = np.asarray(t, dtype=float)
         out = np.zeros_like(t)

@@ -23,9 +23,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from ..control.kernels import controller_step
+from ..jit import njit
 from ..piezo.amplifier_kernel import FLAG_CURRENT, FLAG_RANGE, amp_advance
 from ..piezo.boucwen_kernel import bw_advance
 from ..piezo.prandtl_ishlinskii import envelope_pair, play_clamp

@@ -51,6 +51,7 @@ from ...piezo.amplifier import Amplifier
 from ...piezo.catalog import Actuator, load_actuator, load_amplifier
 from ...piezo.stage import PiezoStage
 from ...sim.plant import ActuatorChannel, Monitor, Plant, Sensor
+from ...structures import modes_along
 from .geometry import ACTUATORS, DOFS, Workspace, t_matrix, workspace
 from .params import load_awh_spec
 from .workpiece import Workpiece
@@ -86,7 +87,7 @@ class AWH:
     sensor_bandwidth_hz: float
     sensor_noise: float = 0.0
     name: str = "AWH"
-    #: the base's modes along the holder's z (:class:`~mechacell.machining.structure.Mode`
+    #: the base's modes along the holder's z (:class:`~mechacell.structures.Mode`
     #: records, their masses as seen along z, their shapes at the feet ``A, B, C`` where
     #: measured); empty: a rigid base
     base: tuple = ()
@@ -158,7 +159,7 @@ class AWH:
         Parameters
         ----------
         structure
-            A modal model (:class:`~mechacell.machining.structure.ModalStructure`).
+            A modal model (:class:`~mechacell.structures.ModalStructure`).
         direction
             ``"x"`` or ``"y"``.
         sensing
@@ -168,15 +169,13 @@ class AWH:
         -------
         AWH
         """
-        from ...machining.structure import modes_along
-
         modes = tuple(modes_along(structure, direction))
         if not modes:
             raise InputError(f"the structure has no mode along {direction}: the base "
                              "would be rigid")
         for m in modes:
             m.shape_at(ACTUATORS)          # a shape at some feet only is refused
-        name = getattr(structure, "name", "") or "a measured base"
+        name = structure.name or "a measured base"
         return replace(self, base=modes, sensing=sensing or self.sensing,
                        name=f"{self.name} on {name}")
 

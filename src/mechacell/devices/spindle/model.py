@@ -38,6 +38,7 @@ from ...piezo.catalog import Actuator, load_actuator, load_amplifier
 from ...piezo.linear import LinearStack
 from ...piezo.stage import eq51_transfer_function
 from ...sim.plant import ActuatorChannel, Monitor, Plant, Sensor
+from ...structures import modes_along
 from .params import load_spindle_spec
 
 __all__ = ["SpindleAxis", "CONFIGURATIONS", "INPUTS", "OUTPUTS", "max_inertial_force",
@@ -150,14 +151,13 @@ class SpindleAxis:
         device's axis ``direction`` (``"x"`` or ``"y"``).
 
         The modes are taken as seen along the axis
-        (:func:`~mechacell.machining.structure.modes_along`); the lowest becomes the
+        (:func:`~mechacell.structures.modes_along`); the lowest becomes the
         primary mode, the others its extra modes.
 
         Parameters
         ----------
         structure
-            Any object with ``modes``, each with ``unit``, ``freq_hz``, ``damping`` and
-            ``mass_kg`` (a :class:`~mechacell.machining.structure.ModalStructure`).
+            A :class:`~mechacell.structures.ModalStructure`.
         direction
             The axis the device acts along.
 
@@ -165,15 +165,13 @@ class SpindleAxis:
         -------
         SpindleAxis
         """
-        from ...machining.structure import modes_along
-
         seen = [(m.freq_hz, m.mass_kg, m.stiffness, m.damping)
                 for m in modes_along(structure, direction)]
         if not seen:
             raise InputError(f"the structure has no mode along {direction}: the device "
                              "would act on nothing")
         (_, m1, k1, z1), rest = seen[0], seen[1:]
-        name = getattr(structure, "name", "") or "measured primary"
+        name = structure.name or "measured primary"
         return replace(self.with_primary(m1, k1, z1, tuple((m, k, z) for _, m, k, z in rest)),
                        name=f"{self.name} on {name}")
 

@@ -198,7 +198,7 @@ class AWHCampaign:
     def run_test(self, test_id: int, *, keep_series: bool = False,
                  c_code: bool = False) -> TestResult:
         """One disturbance test, open and closed loop. ``c_code`` runs the controller's
-        exported C (:class:`~mechacell.control.codegen.CController`, needs a C compiler)
+        exported C (:class:`~mechacell.codegen.CController`, needs a C compiler)
         in place of the Python graph."""
         test = self.spec.get_test(test_id)
         p = self.spec.protocol
@@ -211,7 +211,7 @@ class AWHCampaign:
         dist = self.disturbance(test)(np.arange(n_sub) / (self.spec.fs_hz * DEFAULT_SUBSTEPS))
         graph = self.controller(p.switch_times_s)
         if c_code:
-            from ...control.codegen import CController
+            from ...codegen import CController
 
             graph = CController(graph)
         cl = simulate(plant, graph, p.duration_s,

@@ -27,7 +27,7 @@ import numpy as np
 from scipy.linalg import block_diag
 
 from ...errors import InputError
-from ...machining.structure import SampledStructure, StateSpaceStructure
+from ...structures import ModalStructure, SampledStructure, StateSpaceStructure
 
 __all__ = ["awh_structures", "base_at_point", "base_motion_at", "unstable_loops",
            "awh_milling_loop", "loop_matrices", "LoopMatrices", "tool_point_maps",
@@ -152,7 +152,6 @@ def base_at_point(awh, point=(0.0, 0.0)):
     """
     from dataclasses import replace
 
-    from ...machining.structure import ModalStructure
 
     at = base_motion_at(awh, point)
     modes = tuple(replace(b, direction=(0.0, 1.0), mass_kg=b.mass_kg / float(c) ** 2,

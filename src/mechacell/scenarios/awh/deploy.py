@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...control.codegen import Port, TestVectors, closed_loop_vectors
+from ...codegen import Port, TestVectors, closed_loop_vectors
 from ...errors import require_int
 from ...sim.disturbances import RampIn
 from ...sim.engine import DEFAULT_SUBSTEPS

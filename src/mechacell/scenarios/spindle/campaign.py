@@ -201,7 +201,7 @@ class SpindleCampaign:
             creep: bool = True, keep_series: bool = False, seed: int = 0,
             c_code: bool = False) -> SpindleResult:
         """One test; ``controller`` in :data:`CONTROLLERS` (``ara`` runs the ARA tests).
-        ``c_code`` runs the controller's exported C (:class:`~mechacell.control.codegen.
+        ``c_code`` runs the controller's exported C (:class:`~mechacell.codegen.
         CController`, needs a C compiler) in place of the Python graph."""
         setup = self.active_setup(controller, test_id, hysteresis=hysteresis, creep=creep)
         ax, p = setup.axis, self.spec.protocol
@@ -214,7 +214,7 @@ class SpindleCampaign:
                                    p.duration_s, disturbances=dist, fs=self.spec.fs_hz)
         graph = setup.graph
         if c_code:
-            from ...control.codegen import CController
+            from ...codegen import CController
 
             graph = CController(graph)
         runs["active"] = simulate(setup.plant, graph, p.duration_s, disturbances=dist,

@@ -4,7 +4,7 @@ The spindle platform carries the tool: each of its two axes (x, y; the prototype
 share one design) is the primary structure with the inertial device absent (the primary
 alone), passive (the absorber mass on its flexures, the stack short-circuited), or
 active under a designed controller (P, P/PD, cascade). An active axis is a
-:class:`~mechacell.machining.structure.SampledStructure`: the continuous
+:class:`~mechacell.structures.SampledStructure`: the continuous
 electromechanical plant with its accelerometer band limits, the controller sampled at
 the campaign's rate, its command held. The limits (stroke, voltage, current) are left
 out there: the lobes are the linear border. :func:`spindle_milling_loop` is the device's
@@ -18,7 +18,7 @@ import numpy as np
 from scipy.linalg import block_diag
 
 from ...errors import InputError
-from ...machining.structure import SampledStructure, StateSpaceStructure
+from ...structures import SampledStructure, StateSpaceStructure
 
 __all__ = ["spindle_structures", "spindle_milling_loop", "SPINDLE_CONTROLLERS"]
 
@@ -94,7 +94,7 @@ def ara_tuning(campaign, tuned_hz: float | None) -> float:
 
     if tuned_hz is None:
         return float(campaign.axis.statespace("primary").poles().imag.max() / (2 * np.pi))
-    return require_positive("--tuned-hz", tuned_hz)
+    return require_positive("tuned_hz", tuned_hz)
 
 
 def spindle_structures(controllers=("pd",), campaign=None, tuned_hz: float | None = None,
@@ -111,8 +111,8 @@ def spindle_structures(controllers=("pd",), campaign=None, tuned_hz: float | Non
            "passive": _passive(camp.axis, "passive", "spindle platform, passive")}
     for c in controllers:
         if c not in SPINDLE_CONTROLLERS:
-            raise InputError(f"--controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
-                             f", got {c!r}")
+            raise InputError(f"controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
+                             f", got {c!r}", parameter="controller")
         loop = _active(camp, c, ara_tuning(camp, tuned_hz) if c == "ara" else None)
         out[f"active ({c})"] = loop.with_delay(1) if delay else loop
     return out
@@ -148,8 +148,8 @@ def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
     camp = campaign or SpindleCampaign()
     if configuration == "active":
         if controller not in SPINDLE_CONTROLLERS:
-            raise InputError(f"--controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
-                             f", got {controller!r}")
+            raise InputError(f"controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
+                             f", got {controller!r}", parameter="controller")
         ax = camp.axis_for(controller)
         tuned = ara_tuning(camp, tuned_hz) if controller == "ara" else None
         graph, analog, hysteresis, creep = camp.active_loop(

@@ -9,7 +9,7 @@ names.
 
 from __future__ import annotations
 
-from ...control.codegen import Port, TestVectors, closed_loop_vectors
+from ...codegen import Port, TestVectors, closed_loop_vectors
 from ...errors import InputError, require_int
 from .campaign import CONTROLLERS, SpindleCampaign
 

@@ -100,8 +100,8 @@ class MachineDesign:
     measured = "tool point"
     command = "design spindle"
     contained = "primary's motion"
-    structure_role = ("its primary is the first mode; all modes: structure.toml, with "
-                      "--structure")
+    structure_role = ("its primary is the first mode; all modes: structure.toml, the "
+                      "structure the lobes are drawn on")
 
     def device_rows(self, dev: dict) -> list[tuple[str, str]]:
         """The device's table on the page, quantity and value, from ``as_dict()``'s
@@ -181,8 +181,8 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     from .chatter import SPINDLE_CONTROLLERS, spindle_structures
 
     if controller not in SPINDLE_CONTROLLERS:
-        raise InputError(f"--controller must be one of {', '.join(SPINDLE_CONTROLLERS)}, "
-                         f"got {controller!r}")
+        raise InputError(f"controller must be one of {', '.join(SPINDLE_CONTROLLERS)}, "
+                         f"got {controller!r}", parameter="controller")
     from ...devices.spindle.params import load_spindle_spec
     from .sizing import candidate_axis, size_spindle
 

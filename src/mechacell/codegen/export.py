@@ -12,8 +12,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...errors import InputError
-from ...io.files import check_output_folder
+from ..errors import InputError
+from ..io.files import check_output_folder
 from .emit import CSource, emit_c
 from .harness import harness_c
 from .toolchain import CheckResult, compile_c, run_harness
@@ -90,7 +90,7 @@ def export_c(graph, folder, vectors: TestVectors, *, name: str = "controller",
     -------
     Export
     """
-    from ...io.files import write_text_new
+    from ..io.files import write_text_new
 
     ports = ports or {}
     src = emit_c(graph, name=name, prefix=prefix, real=real,

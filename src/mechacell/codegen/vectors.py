@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import InputError, require_int
-from ..graph import CompiledGraph, ControllerGraph
+from ..control.graph import CompiledGraph, ControllerGraph
+from ..errors import InputError, require_int
+from ..sim.engine import DEFAULT_SUBSTEPS, simulate
 
 __all__ = ["TestVectors", "vectors_from_inputs", "closed_loop_vectors", "active_sets",
            "switch_samples"]
@@ -58,7 +59,7 @@ class TestVectors:
     @classmethod
     def read_csv(cls, path, n_meas: int, n_ref: int, n_out: int) -> TestVectors:
         """Read a vectors file back (checking its columns)."""
-        from ...io.files import read_text
+        from ..io.files import read_text
 
         text = read_text(path, "vectors file").splitlines()
         head = [c.strip() for c in text[0].split(",")] if text else []
@@ -129,8 +130,6 @@ def closed_loop_vectors(plant, graph: ControllerGraph | CompiledGraph, n_samples
     ``simulate_kw`` are :func:`mechacell.sim.simulate`'s (disturbances, references, fs, ...);
     ``disturbances``/``references`` may be longer arrays: they are cut to the run.
     """
-    from ...sim.engine import DEFAULT_SUBSTEPS, simulate
-
     cg = graph.compile() if isinstance(graph, ControllerGraph) else graph
     n = require_int("samples", n_samples, low=1)
     kw = dict(simulate_kw)

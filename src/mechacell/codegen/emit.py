@@ -21,9 +21,9 @@ import re
 import textwrap
 from dataclasses import dataclass, field
 
-from ...errors import InputError
-from .. import kernels as K
-from ..graph import CompiledGraph, ControllerGraph
+from ..control import kernels as K
+from ..control.graph import CompiledGraph, ControllerGraph
+from ..errors import InputError
 from .cblocks import KIND_NAMES, PID_TYPES, block_code, c_number, helpers, is_switchable, substitute
 
 __all__ = ["Port", "CSource", "emit_c", "REAL_TYPES", "check_prefix"]
@@ -177,7 +177,7 @@ def emit_c(graph: ControllerGraph | CompiledGraph, *, name: str = "controller",
 
 
 def _title(name, graph, ports, switch_times, switchable, notes) -> str:
-    from ... import __version__
+    from .. import __version__
 
     lines = [f"{name}: controller exported by mechacell {__version__} from a controller "
              "graph.", "Generated code: change the Python graph and export again rather than "

@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import InputError
-from .. import kernels as K
-from ..blocks import PID, LTIBlock
-from ..graph import PlaceholderCopy
+from ..control import kernels as K
+from ..control.blocks import PID, LTIBlock
+from ..control.graph import PlaceholderCopy
+from ..errors import InputError
 
 __all__ = ["BlockCode", "block_code", "helpers", "c_number", "substitute", "is_switchable",
            "KIND_NAMES", "PID_TYPES"]
@@ -286,9 +286,8 @@ def block_code(block, ident: str, kind: int, params: np.ndarray, inputs: list[st
             lines.append(f"        for (i = 0; i < {nx}; i++)\n            {x}[i] = xn[i];")
         lines += [f"        {o} = y[{i}];" for i, o in enumerate(outputs)]
         lines.append("    }")
-        sys = getattr(block, "system", None)
-        origin = "continuous, discretised by " + block.method if isinstance(
-            block, LTIBlock) and sys is not None and sys.dt in (None, 0) else "discrete"
+        continuous = isinstance(block, LTIBlock) and block.system.dt in (None, 0)
+        origin = "continuous, discretised by " + block.method if continuous else "discrete"
         return BlockCode(
             tables, f"struct {{ {real} x[{nx}]; }} {ident};" if nx else "",
             "\n".join(lines),

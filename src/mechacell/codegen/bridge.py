@@ -18,12 +18,12 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
-from ...errors import InputError
-from .. import kernels as K
-from ..graph import CompiledGraph, ControllerGraph
-from ..kernels import controller_step
+from ..control import kernels as K
+from ..control.graph import CompiledGraph, ControllerGraph
+from ..control.kernels import controller_step
+from ..errors import InputError
+from ..jit import njit
 from .cblocks import substitute
 from .emit import CSource, emit_c
 from .toolchain import compile_c

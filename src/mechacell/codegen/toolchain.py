@@ -15,7 +15,7 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...errors import ToolchainError
+from ..errors import ToolchainError
 
 __all__ = ["find_compiler", "compile_c", "CheckResult", "run_harness", "C_FLAGS"]
 
