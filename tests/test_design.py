@@ -42,7 +42,7 @@ def test_design_spindle_writes_the_page_the_numbers_and_a_structure_file(tmp_pat
     proto = SpindleAxis.from_file().with_primary(*_first_mode(out))
     assert res["sizing"] is None and replace(kept, name=proto.name) == proto
     again = _run("--tap-test", TAP, "--rpm", 6000, "--depth-mm", 1, "--out", out)
-    assert again.exit_code == 2 and "holds files" in again.output
+    assert again.exit_code == 2 and "holds files" in " ".join(again.output.split())
 
 
 def _first_mode(out):

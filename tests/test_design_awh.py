@@ -63,7 +63,7 @@ def test_design_awh_sizes_tunes_and_writes_files_the_other_commands_read(tmp_pat
         assert again[k]["min_critical_depth_mm"] == pytest.approx(
             v["min_critical_depth_mm"], rel=1e-3)
     again = _run("--tap-test", TAP, "--rpm", 6000, "--depth-mm", 0.5, "--out", out)
-    assert again.exit_code == 2 and "holds files" in again.output
+    assert again.exit_code == 2 and "holds files" in " ".join(again.output.split())
 
 
 def test_design_awh_refuses_bad_input_before_any_work(tmp_path):
