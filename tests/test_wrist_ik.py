@@ -397,3 +397,16 @@ def test_cli_searches_the_wrist_schemes_arm(tmp_path):
     assert model.scheme == "wrist"
     assert f"sequential-{model.arm.order}" == got["search"]["scheme"]
     assert [list(x) for x in model.layers] == got["layers"]
+
+
+def test_set_params_rebuilds_what_the_constructor_derives():
+    """A new branch through set_params gives the model that branch (not the old one's
+    derived wrist and signs): the same as a model built with it."""
+    rb = load_robot("irb140")
+    model = build_model("wrist", 6, "5", TrainConfig(epochs=1), robot=rb)
+    model.set_params(branch="wrist-")
+    fresh = build_model("wrist", 6, "5", TrainConfig(epochs=1), robot=rb, branch="wrist-")
+    assert model.branch_of(None) == fresh.branch_of(None)
+    assert model.branch_of(None).endswith("wrist-")
+    np.testing.assert_array_equal(model.learning_robot.learn_ranges,
+                                  fresh.learning_robot.learn_ranges)

@@ -87,6 +87,11 @@ class WristIK(IKModel):
             self.elbow = (None if arm_inputs.get("elbow") is None
                           else tuple(float(c) for c in arm_inputs["elbow"]))
 
+    def _apply_params(self, params: dict) -> None:
+        """New parameters rebuild what the constructor derives from them (the wrist, the
+        whole branch, the arm's input constants): set alone, they would leave it stale."""
+        self.__init__(**(self.get_params() | params))
+
     @property
     def input_constants(self) -> dict:
         """The constants of the arm's inputs (kept in a model file, so a model answers on
