@@ -1,3 +1,13 @@
+import os
+
+# A parallel run's workers share the cores: each gets its share for BLAS and torch before
+# anything loads them (two workers with a pool of one thread per core each run many
+# times slower than one thread each; see mechacell.threads). Subprocesses inherit it.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    from mechacell.threads import limit_threads, share_of_cores
+
+    limit_threads(share_of_cores(int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))))
+
 import numpy as np
 import pytest
 

@@ -19,7 +19,8 @@ ROOT = "mechacell"
 #: and units of lower rank only (same rank = independent of each other). ``io``'s file
 #: readers sit below ``schema`` (which reads files through them), its loaders above it.
 LAYERS: list[tuple[str, ...]] = [
-    ("mechacell", "mechacell.errors", "mechacell.comparison", "mechacell.jit"),
+    ("mechacell", "mechacell.errors", "mechacell.comparison", "mechacell.jit",
+     "mechacell.threads"),
     ("mechacell.io.files", "mechacell.io.cache"),
     ("mechacell.schema",),
     ("mechacell.io",),

@@ -39,6 +39,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..errors import EXIT_INTERRUPTED, InputError, SearchWorkerError, require_int
+from ..threads import limit_threads, share_of_cores
 from .metrics import ga_cost, joint_metrics
 from .models import Scaler, joint_order
 from .search_storage import GRACE_S, fail_stale, heartbeat, make_storage, tally
@@ -206,10 +207,12 @@ def _on_terminate(signum, frame):
     raise KeyboardInterrupt   # Optuna fails the running trial, then the worker exits
 
 
-def _worker(storage_url, study_name, payload, seed, trials, prune, grace_s, parent_pid):
+def _worker(storage_url, study_name, payload, seed, trials, prune, grace_s, parent_pid,
+            threads):
     import optuna
 
     _die_with_parent(parent_pid)
+    limit_threads(threads)   # the workers train side by side: each its share of the cores
     # Ctrl-C reaches every process of the terminal; the parent handles it and stops us
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_terminate)
@@ -323,7 +326,7 @@ def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1
                    ["base", "tcp"], epochs, seed)
         procs = [ctx.Process(target=_worker,
                              args=(storage, name, payload, seed + 100 * k + i, trials, prune,
-                                   grace_s, os.getpid()))
+                                   grace_s, os.getpid(), share_of_cores(workers)))
                  for i in range(workers)]
         _run_workers(procs, study, trials, name, on_progress)
     studies, pruned = {}, {}
