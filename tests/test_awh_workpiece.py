@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import json
 import math
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomli_w
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
@@ -92,8 +94,10 @@ def test_the_device_file_carries_the_workpiece_and_reads_back_the_same_holder(tm
         assert getattr(back, f) == pytest.approx(getattr(awh, f), rel=1e-12), f
     assert np.allclose(back.natural_frequencies_hz(), awh.natural_frequencies_hz(),
                        rtol=1e-12)
-    bad = path.read_text().replace("size_mm = [200.0, 150.0, 50.0]", "size_mm = [200.0, 0.0, 5.0]")
-    path.write_text(bad)
+    data = tomllib.loads(path.read_text())
+    assert data["workpiece"]["size_mm"] == pytest.approx([200.0, 150.0, 50.0])
+    data["workpiece"]["size_mm"] = [200.0, 0.0, 5.0]
+    path.write_text(tomli_w.dumps(data))
     with pytest.raises(InputError, match="size_mm"):
         AWH.from_file(path)
 

@@ -77,7 +77,7 @@ def test_design_spindle_refuses_bad_input_before_any_work(tmp_path):
              tmp_path / "b")
     assert r.exit_code == 2
     r = _run("--tap-test", TAP, "--rpm", "nan", "--depth-mm", 1, "--out", tmp_path / "c")
-    assert r.exit_code == 2 and "--rpm must be positive" in r.output
+    assert r.exit_code == 2 and "--rpm must be a finite number > 0" in " ".join(r.output.split())
     r = _run("--tap-test", TAP, "--rpm", 6000, "--depth-mm", 1, "--method", "x", "--out",
              tmp_path / "d")
     assert r.exit_code == 2

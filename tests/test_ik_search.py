@@ -243,3 +243,16 @@ def test_bad_storage_urls_are_refused_before_any_work(tmp_path):
         with pytest.raises(InputError, match=message) as e:
             make_storage(url)
         assert "secret" not in str(e.value)
+
+
+def test_resume_with_nothing_to_resume_is_refused(tmp_path):
+    """Issue 39: --resume on a storage without the search's study used to start a new one
+    silently."""
+    from mechacell.errors import InputError
+
+    rb = load_robot("irb140")
+    ds = make_dataset(rb, 300, 0)
+    with pytest.raises(InputError, match="nothing to resume") as refused:
+        run_search(rb, ds, scheme="global", trials=2, storage=f"journal:{tmp_path / 'e.log'}",
+                   epochs=2, resume=True)
+    assert refused.value.parameter == "resume"

@@ -8,13 +8,16 @@ import ast
 import re
 from pathlib import Path
 
-import click
 import pytest
+import typer
+from typer.testing import CliRunner
 
-from mechacell.cli._common import with_flag
+from mechacell.cli._common import command_flags, with_flag
+from mechacell.cli.main import app
 from mechacell.errors import InputError
 
 SRC = Path(__file__).resolve().parent.parent / "src" / "mechacell"
+JOG = SRC.parents[1] / "examples" / "data" / "demo_arm_jog.csv"
 FLAG = re.compile(r"(?<![\w-])--[a-z]")
 
 
@@ -59,7 +62,16 @@ def test_the_scan_sees_a_flag():
     ("no parameter", None, "no parameter"),
 ])
 def test_the_cli_spells_the_parameter_as_its_flag(message, parameter, shown):
-    cmd = click.Command("c", params=[click.Option(["--rpm"]),
-                                     click.Option(["--force"], is_flag=True)])
-    with click.Context(cmd):
-        assert with_flag(InputError(message, parameter=parameter)) == shown
+    def cmd(rpm: str = typer.Option(None), force: bool = typer.Option(False, "--force"),
+            path: str = typer.Argument(None)):
+        """A command with two options and an argument (not a flag)."""
+
+    assert with_flag(InputError(message, parameter=parameter), command_flags(cmd)) == shown
+
+
+def test_a_running_command_names_its_flag():
+    """Through the real command line (typer runs its own click: a context lookup from
+    click would find nothing there and leave the library's name)."""
+    res = CliRunner().invoke(app, ["robot", "identify-dh", str(JOG), "--min-samples", "-1"])
+    assert res.exit_code == 2
+    assert "--min-samples must be >= 3" in " ".join(res.output.split())

@@ -124,7 +124,7 @@ _REV = '<limit lower="-1" upper="1" effort="0" velocity="0"/>'
     ('<link name="a"/><link name="b"/>'
      '<joint name="j1" type="fixed"><parent link="a"/><child link="b"/></joint>',
      "no moving joint"),
-    ("<link", "not a readable URDF"),
+    ("<link", "not well-formed XML"),
 ])
 def test_bad_urdf_files_are_one_clear_message(body, match, tmp_path):
     with pytest.raises(InputError, match=match):

@@ -6,7 +6,6 @@ import functools
 import json
 import sys
 
-import click
 import numpy as np
 import typer
 from rich.console import Console
@@ -72,21 +71,34 @@ def _fail(message: str, code: int, as_json: bool = False, kind: str = ""):
 _FLAG_NAMES = {"overwrite": "force", "modes_hz": "modes"}
 
 
-def with_flag(error: MechacellError) -> str:
+def command_flags(fn) -> dict[str, str]:
+    """A command function's options as ``{parameter: its longest --flag}``, read from its
+    signature (typer's ``Option`` defaults), not from the running context: typer runs its
+    own copy of click, whose context click's ``get_current_context`` never sees."""
+    import inspect
+
+    from typer.models import OptionInfo
+
+    flags = {}
+    for name, p in inspect.signature(fn).parameters.items():
+        if isinstance(p.default, OptionInfo):
+            decls = [d for d in (p.default.param_decls or ()) if d.startswith("--")]
+            flags[name] = max(decls, key=len) if decls else "--" + name.replace("_", "-")
+    return flags
+
+
+def with_flag(error: MechacellError, flags: dict[str, str]) -> str:
     """The message with the library parameter it names (``error.parameter``) spelt as
-    the running command's flag for it: ``rpm must be ...`` becomes ``--rpm must be ...``,
-    ``... (x_unit)`` ``... (--x-unit)``, another message gains the flag at its end; a
-    parameter the command has no flag for is left as the library names it."""
+    the command's flag for it (``flags``, :func:`command_flags`): ``rpm must be ...``
+    becomes ``--rpm must be ...``, ``... (x_unit)`` ``... (--x-unit)``, another message
+    gains the flag at its end; a parameter the command has no flag for is left as the
+    library names it."""
     message, name = str(error), error.parameter
-    ctx = click.get_current_context(silent=True)
-    if not name or ctx is None:
+    if not name:
         return message
-    names = {name, _FLAG_NAMES.get(name)}
-    flags = [p.opts for p in ctx.command.params
-             if p.name in names and isinstance(p, click.Option)]
-    if not flags:
+    flag = flags.get(name) or flags.get(_FLAG_NAMES.get(name, ""))
+    if not flag:
         return message
-    flag = max(flags[0], key=len)
     if f"({name})" in message:
         return message.replace(f"({name})", f"({flag})", 1)
     if message.startswith(name):
@@ -99,13 +111,15 @@ def friendly_errors(fn):
     :mod:`mechacell.errors`), file-system errors into exit 2, Ctrl-C into exit 130; never
     a traceback. A command run with ``--json`` also prints the error as JSON on stdout."""
 
+    flags = command_flags(fn)
+
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         as_json = bool(kwargs.get("json_out"))
         try:
             return fn(*args, **kwargs)
         except MechacellError as e:
-            _fail(with_flag(e), e.exit_code, as_json, type(e).__name__)
+            _fail(with_flag(e, flags), e.exit_code, as_json, type(e).__name__)
         except OSError as e:
             what = f"{e.strerror or e}" if e.filename is None else f"{e.strerror}: {e.filename}"
             _fail(what, EXIT_BAD_INPUT, as_json, "OSError")

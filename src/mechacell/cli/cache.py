@@ -10,12 +10,23 @@ app = typer.Typer(help="The on-disk cache of slow results (controller designs)."
                   no_args_is_help=True)
 
 
+def _usable(folder) -> None:
+    """A cache that is not a folder is skipped by the designs (they recompute); asked
+    about it, say so instead of reporting it empty."""
+    from ..errors import InputError
+
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"the cache folder {folder} is a file, so nothing is cached; point "
+                         "MECHACELL_CACHE_DIR at a folder")
+
+
 @app.command("info")
 @friendly_errors
 def info_cmd(json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """The cache folder, its entries and their size."""
     from ..io.cache import cache_dir, cache_entries
 
+    _usable(cache_dir())
     entries = cache_entries()
     out = {"dir": str(cache_dir()), "entries": len(entries),
            "bytes": sum(p.stat().st_size for p in entries)}
@@ -32,6 +43,7 @@ def clear_cmd(json_out: bool = typer.Option(False, "--json", help="print one JSO
     """Remove every cached result (they are recomputed when next needed)."""
     from ..io.cache import cache_dir, clear_cache
 
+    _usable(cache_dir())
     files, size = clear_cache()
     out = {"dir": str(cache_dir()), "removed": files, "bytes": size}
     if json_out:

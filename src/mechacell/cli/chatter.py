@@ -95,7 +95,7 @@ def lobes_cmd(structure: Path = _STRUCTURE, process_file: Path = _PROCESS,
     if method not in ("sdm", "zoa"):
         raise InputError(f"--method must be sdm or zoa, got {method!r}")
     if not (math.isfinite(max_depth_mm) and max_depth_mm > 0):
-        raise InputError(f"--max-depth-mm must be positive, got {max_depth_mm!r}")
+        raise InputError(f"--max-depth-mm must be a finite number > 0, got {max_depth_mm!r}")
     speeds = rpm_grid(rpm)
     cut = _process(process_file, teeth, kt, kn, kte, kre, material, immersion, milling,
                    diameter_mm, feed_mm)

@@ -49,13 +49,17 @@ def _inputs(tap_test, frf, channel, band, modes, process_file, rpm, depth_mm, me
     if not sources or (tap_test and frf):
         raise InputError("give the measurement as --tap-test FILE or --frf FILE (one per "
                          "direction), not both")
+    for flag, paths in (("--tap-test", tap_test or []), ("--frf", frf or [])):
+        for p in paths:
+            if not Path(p).is_file():
+                raise InputError(f"{flag} {p}: no such file")
     if method not in ("zoa", "sdm"):
         raise InputError(f"--method must be zoa or sdm, got {method!r}")
     if direction not in ("x", "y"):
         raise InputError(f"--direction must be x or y, got {direction!r}")
     for name, v in (("--rpm", rpm), ("--depth-mm", depth_mm)):
         if not (v == v and 0 < v < float("inf")):
-            raise InputError(f"{name} must be positive, got {v!r}")
+            raise InputError(f"{name} must be a finite number > 0, got {v!r}")
     if not (containment_pct == containment_pct and 0 < containment_pct <= 100):
         raise InputError(f"--containment must be in (0, 100] %, got {containment_pct!r}")
     folder = check_output_folder(out, FILES, force)
@@ -74,7 +78,7 @@ def _inputs(tap_test, frf, channel, band, modes, process_file, rpm, depth_mm, me
     else:
         fits = [identify(frf_of(p, channel if tap_test else None), settings)
                 for p in sources]
-    return sources, folder, cut, fits, rpm_grid(lobe_rpm) if lobe_rpm else None
+    return sources, folder, cut, fits, rpm_grid(lobe_rpm, "lobe_rpm") if lobe_rpm else None
 
 
 def _write(design, folder, sources, t0, force) -> dict:
@@ -131,7 +135,7 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
     t0 = time.perf_counter()
     kfs = _floats(flexures, "--flexures")
     if kfs is not None and not all(0 < k < float("inf") for k in kfs):
-        raise InputError(f"--flexures must be positive stiffnesses [N/µm], got {flexures!r}")
+        raise InputError(f"--flexures must be finite positive stiffnesses [N/µm], got {flexures!r}")
     sources, folder, cut, fits, speeds = _inputs(tap_test, frf, channel, band, modes,
                                                  process_file, rpm, depth_mm, method,
                                                  direction, containment_pct, lobe_rpm, out,

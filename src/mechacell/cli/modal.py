@@ -9,6 +9,7 @@ import typer
 from rich.table import Table
 
 from ..errors import InputError
+from ..io.files import require_suffix
 from ._common import FORCE, check_outputs, console, friendly_errors, print_json, save_plot
 
 app = typer.Typer(help="Tap tests: FRFs (H1/H2, coherence) and modal identification.",
@@ -128,6 +129,8 @@ def frf_cmd(tap_test: Path = typer.Argument(..., help="tap test: CSV t,force_n,N
     rejected, coherence and the hammer's usable band reported."""
     from ..modal import ImpactSettings, impact_frf, read_tap_test
 
+    if out is not None:
+        require_suffix(out, ".csv", "CSV")
     check_outputs(force, plots=[plot], files=[out])
     if not (math.isfinite(min_coherence) and 0.0 <= min_coherence <= 1.0):
         raise InputError(f"--min-coherence must be in [0, 1] (a coherence), got "
@@ -195,6 +198,8 @@ def identify_cmd(files: list[Path] = typer.Argument(..., help="tap tests or FRF 
     from ..modal import IdentifySettings, ShapeFit, identify, structure_from_fits
     from ..structures import structure_toml
 
+    if out is not None:
+        require_suffix(out, ".toml", "a structure file")
     check_outputs(force, plots=[plot], files=[out])
     if direction not in (None, "x", "y"):
         raise InputError(f"--direction must be x or y, got {direction!r}")

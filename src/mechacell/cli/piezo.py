@@ -8,6 +8,7 @@ import typer
 from rich.table import Table
 
 from ..errors import InputError
+from ..io.files import require_suffix
 from ._common import FORCE, check_outputs, console, friendly_errors, print_json, styled
 
 app = typer.Typer(help="Piezo stack actuators: hysteresis, creep, amplifiers.",
@@ -44,6 +45,8 @@ def fit_hysteresis_cmd(
                                   "too)"),
 ):
     """Fit hysteresis models to a measured record and judge them on data they did not see."""
+    if actuator_section is not None:
+        require_suffix(actuator_section, ".toml", "a TOML section")
     check_outputs(force, plots=[plot], files=[actuator_section])
     from ..io.measurements import read_loop
     from ..piezo.identify import PARAM_UNITS

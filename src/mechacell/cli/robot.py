@@ -9,7 +9,7 @@ import typer
 from rich.table import Table
 
 from ..errors import InputError, require_int, require_positive
-from ..io.files import check_new, write_text_new
+from ..io.files import check_new, require_suffix, write_text_new
 from ._common import FORCE, check_outputs, console, friendly_errors, print_json, styled
 
 app = typer.Typer(help="Serial robots: FK, DH identification, validation trajectories.",
@@ -31,7 +31,8 @@ def _parse_floats(text: str, what: str) -> np.ndarray:
 @app.command("fk")
 @friendly_errors
 def fk_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
-           joints: str = typer.Option(..., help="joint values q1,q2,... [rad]"),
+           joints: str = typer.Option(..., help="joint values q1,q2,... [rad; mm for a "
+                                      "prismatic joint]"),
            json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """Forward kinematics of one joint vector: tool position, rotation and quaternion."""
     from ..robotics import load_robot, rotation_to_quaternion
@@ -40,10 +41,14 @@ def fk_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
     q = _parse_floats(joints, "--joints")
     if q.size != rb.n_joints:
         raise InputError(f"{rb.name} has {rb.n_joints} joints, --joints gave {q.size}")
-    for k, (v, (lo, hi)) in enumerate(zip(q, rb.limits, strict=True)):
+    # a prismatic joint's travel in mm at the edge (DESIGN.md), in metres inside
+    scale = np.where(rb.prismatic, 1e3, 1.0)
+    for k, (v, (lo, hi)) in enumerate(zip(q, rb.limits * scale[:, None], strict=True)):
         if not lo <= v <= hi:
-            raise InputError(f"joint {k + 1} = {v} is outside its limits [{lo}, {hi}]")
-    t = rb.fk(q[None])[0]
+            unit = "mm" if rb.prismatic[k] else "rad"
+            raise InputError(f"joint {k + 1} = {v:g} {unit} is outside its limits "
+                             f"[{lo:g}, {hi:g}] {unit}")
+    t = rb.fk((q / scale)[None])[0]
     out = {"position_mm": (t[:3, 3] * 1e3).tolist(), "rotation": t[:3, :3].tolist(),
            "quaternion": rotation_to_quaternion(t[None, :3, :3])[0].tolist()}
     if json_out:
@@ -78,7 +83,7 @@ def identify_cmd(jog: Path = typer.Argument(..., help="jog CSV: joint, q1..qn [r
     from ..robotics.identify import identify_dh, read_jog
 
     if out is not None:
-        check_new(out, overwrite=force)
+        check_new(require_suffix(out, ".toml", "a robot file"), overwrite=force)
     ident = identify_dh(read_jog(jog), name=f"identified from {jog.name}",
                         min_samples=min_samples, min_sweep=min_sweep)
     rb = ident.robot
@@ -130,7 +135,7 @@ def validate_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
 
     require_positive("--threshold", threshold)
     if out is not None:
-        check_new(out, overwrite=force)
+        check_new(require_suffix(out, ".toml", "a robot file"), overwrite=force)
     ref = load_robot(robot)
     require_int("--min-samples", min_samples, low=3)
     report = validation_workflow(ref, read_jog(jog) if jog else None, threshold_mm=threshold,
@@ -207,7 +212,7 @@ def import_urdf_cmd(urdf: Path = typer.Argument(..., help="URDF file of a serial
     from ..robotics import robot_to_toml
     from ..robotics.urdf import read_urdf
 
-    check_new(out, overwrite=force)
+    check_new(require_suffix(out, ".toml", "a robot file"), overwrite=force)
     imp = read_urdf(urdf, tip=tip, name=name)
     write_text_new(out, robot_to_toml(imp.robot, f"Converted by mechacell from {urdf.name}, "
                                                  f"{imp.root} -> {imp.tip}.\nDH residual "
@@ -233,7 +238,7 @@ def export_urdf_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
     from ..robotics import load_robot
     from ..robotics.urdf import read_urdf, robot_to_urdf
 
-    check_new(out, overwrite=force)
+    check_new(require_suffix(out, ".urdf", "URDF"), overwrite=force)
     rb = load_robot(robot)
     write_text_new(out, robot_to_urdf(rb), overwrite=force)
     back = read_urdf(out).robot

@@ -106,7 +106,7 @@ def budget_cmd(rpm: float = typer.Option(..., "--rpm", help="spindle speed [rpm]
     from ..scenarios.spindle.budget import budget
 
     if not (np.isfinite(depth_mm) and depth_mm > 0):
-        raise InputError(f"--depth-mm must be positive, got {depth_mm!r}")
+        raise InputError(f"--depth-mm must be a finite number > 0, got {depth_mm!r}")
     if not (np.isfinite(containment_pct) and 0 < containment_pct <= 100):
         raise InputError(f"--containment must be in (0, 100] %, got {containment_pct!r}")
     cut = load_process(process_file) if process_file else default_process("spindle-demo")

@@ -12,7 +12,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, ToolchainError
 from ..io.files import check_output_folder
 from .emit import CSource, emit_c
 from .harness import harness_c
@@ -107,7 +107,13 @@ def export_c(graph, folder, vectors: TestVectors, *, name: str = "controller",
     folder = check_output_folder(folder, texts, force)
     folder.mkdir(parents=True, exist_ok=True)
     files = [write_text_new(folder / fn, text, overwrite=force) for fn, text in texts.items()]
-    result = check_folder_sources(folder, name) if check else None
+    try:
+        result = check_folder_sources(folder, name) if check else None
+    except ToolchainError as e:
+        # the export is whole and correct: only its check could not run or build
+        raise ToolchainError(f"{e}; the exported files are kept in {folder}, and a rerun "
+                             "replaces them only when allowed to (force)",
+                             parameter="force") from None
     return Export(folder, files, src, vectors.n, result)
 
 

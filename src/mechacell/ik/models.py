@@ -29,17 +29,27 @@ __all__ = ["Scaler", "TrainConfig", "SequentialIK", "GlobalIK", "parse_layers", 
            "outside_span"]
 
 
+#: the widest hidden layer and the deepest network accepted: far beyond what an IK net
+#: needs (the thesis's are 40-100 wide, 1-5 deep), small enough that a typo cannot ask
+#: for gigabytes (a 10^8-wide layer did: 19 GB before the first epoch)
+MAX_WIDTH, MAX_DEPTH = 4096, 16
+
+
 def parse_layers(text: str, n_nets: int) -> list[list[int]]:
     """``"65,65,45;65,60"`` -> one list of hidden sizes per network."""
     try:
         nets = [[int(v) for v in part.split(",") if v.strip()] for part in text.split(";")]
     except ValueError:
-        raise InputError(f"layers must look like '65,65,45;60,55', got {text!r}") from None
+        raise InputError(f"layers must look like '65,65,45;60,55', got {text!r}",
+                         parameter="layers") from None
     if len(nets) == 1 and n_nets > 1:
         nets = nets * n_nets
     if len(nets) != n_nets or any(not n or min(n) < 1 for n in nets):
         raise InputError(f"layers needs {n_nets} non-empty list(s) of positive sizes, got "
-                         f"{text!r}")
+                         f"{text!r}", parameter="layers")
+    if any(len(n) > MAX_DEPTH or max(n) > MAX_WIDTH for n in nets):
+        raise InputError(f"layers allows at most {MAX_DEPTH} hidden layers of at most "
+                         f"{MAX_WIDTH} neurons each, got {text!r}", parameter="layers")
     return nets
 
 

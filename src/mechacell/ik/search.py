@@ -318,6 +318,12 @@ def run_search(robot, dataset, *, scheme="sequential-base", trials=30, workers=1
             raise InputError(f"baseline layers {baseline} are outside the search space "
                              f"({lo}-{hi} layers of {nlo}-{nhi} neurons in steps of {step})")
     seeds = _baseline_params(baseline, ["base", "tcp"] if sequential else [])
+    if resume:
+        held = {st.study_name for st in optuna.get_all_study_summaries(store)}
+        if not held & {name for name, _ in jobs}:
+            raise InputError(f"nothing to resume: the storage holds no study of this search "
+                             f"({jobs[0][0]}{', ...' if len(jobs) > 1 else ''}); start it "
+                             "without resume", parameter="resume")
     for k, (name, joint) in enumerate(jobs):
         study = _prepare(store, name, resume, seed, trials, seeds)
         if tally(study)[0] >= trials:

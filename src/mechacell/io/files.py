@@ -17,7 +17,8 @@ from pathlib import Path
 from ..errors import InputError
 
 __all__ = ["new_file", "check_new", "check_folder", "atomic_path", "write_text_new",
-           "read_text", "check_output_folder"]
+           "read_text", "check_output_folder", "toml_text",
+           "require_suffix"]
 
 
 def check_folder(path: str | Path, what: str = "output folder") -> Path:
@@ -95,10 +96,25 @@ def check_new(path: str | Path, suffix: str | None = None, *, overwrite: bool = 
         path = path.with_suffix(suffix)
     if path.is_dir():
         raise InputError(f"{what} {path} is a folder; give a file name")
+    if path.is_symlink() and not path.exists() and not overwrite:
+        # a link to nowhere: writing would create its target elsewhere, or fail oddly
+        raise InputError(f"{path} is a symbolic link to a missing file; remove it, choose "
+                         "another name or allow replacing the link (overwrite)",
+                         parameter="overwrite")
     if path.exists() and not overwrite:
         raise InputError(f"{path} exists; remove it, choose another name or allow replacing "
                          "it (overwrite)", parameter="overwrite")
     check_folder(path.parent, f"the folder of {path}")
+    return path
+
+
+def require_suffix(path: str | Path, suffix: str, what: str) -> Path:
+    """``path`` if it ends in ``suffix`` (any case): a file is written in the format its
+    name says, so TOML never lands in ``r.urdf``, nor XML in ``r.toml``."""
+    path = Path(path)
+    if path.suffix.lower() != suffix.lower():
+        raise InputError(f"{path}: the name must end in {suffix}, as the file is written "
+                         f"as {what}", parameter="path")
     return path
 
 
@@ -178,15 +194,19 @@ def read_text(path: str | Path, what: str = "file", fallback: str | None = None)
                          f"{line}); save the {what} as UTF-8") from None
 
 
-_TOML_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n",
-                 "\f": "\\f", "\r": "\\r"}
+def toml_text(data: dict, comments=()) -> str:
+    """``data`` as the text of a TOML file, written by tomli-w (every string and key
+    escaped, so a name with a quote, a newline or a control character reads back as it
+    was), with ``comments`` on top, one ``#`` line per line of each (a comment's control
+    characters are shown as escapes: TOML allows none in a comment)."""
+    import tomli_w
+
+    lines = [f"# {_comment_safe(ln)}".rstrip() for c in comments for ln in
+             str(c).replace("\r\n", "\n").replace("\r", "\n").split("\n")]
+    body = tomli_w.dumps(data)
+    return "\n".join(lines) + ("\n" if lines else "") + body
 
 
-def toml_string(s: str) -> str:
-    """``s`` as a TOML basic string: backslashes, quotes and every control character
-    escaped (a raw newline or \\x01 in a name would make the file unreadable)."""
-    def esc(ch: str) -> str:
-        if ch in _TOML_ESCAPES:
-            return _TOML_ESCAPES[ch]
-        return f"\\u{ord(ch):04X}" if ord(ch) < 0x20 or ord(ch) == 0x7F else ch
-    return '"' + "".join(esc(c) for c in str(s)) + '"'
+def _comment_safe(line: str) -> str:
+    return "".join(ch if ch == "\t" or not (ord(ch) < 0x20 or ord(ch) == 0x7F)
+                   else f"\\u{ord(ch):04X}" for ch in line)

@@ -214,10 +214,14 @@ def _read_mat(path: Path, names: dict[str, str]) -> dict[str, np.ndarray]:
 def _numeric(path: Path, name: str, value) -> np.ndarray:
     """A variable of the file as floats, or a clear error (a string, a struct, a cell)."""
     try:
-        return np.asarray(value, dtype=float)
+        a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise InputError(f"{path}: variable {name!r} is not numeric (it holds "
                          f"{type(value).__name__} {str(value)[:40]!r})") from None
+    if sum(d > 1 for d in a.shape) > 1:     # a row or column vector is a signal; else not
+        raise InputError(f"{path}: variable {name!r} is a {'×'.join(map(str, a.shape))} "
+                         "array; a signal is one row or column")
+    return a.ravel()
 
 
 def _load_mat(path: Path) -> dict:

@@ -445,7 +445,7 @@ def loop_border(loop: DeviceLoop, process: Process, rpm: float, depth_max_m: flo
     LoopBorder
     """
     if not (math.isfinite(depth_max_m) and depth_max_m > 0):
-        raise InputError(f"the largest depth must be positive, got {depth_max_m!r}")
+        raise InputError(f"the largest depth must be a finite number > 0, got {depth_max_m!r}")
     tried: dict[float, tuple[bool, tuple[str, ...]]] = {}
 
     def run(d):

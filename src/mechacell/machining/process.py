@@ -194,6 +194,7 @@ def static_force_harmonics(process: Process, rpm: float, depth_m: float,
     """
     require_positive("the spindle speed", rpm)
     require_positive("the depth of cut", depth_m)
+    harmonics = require_int("harmonics", harmonics, low=1, high=samples // 4)
     c = process.cutting
     phi = 2 * np.pi * np.arange(samples) / samples
     fx = np.zeros(samples)

@@ -99,26 +99,27 @@ class Lobes:
                 "steps": None if self.steps is None else [int(k) for k in self.steps]}
 
 
-def rpm_grid(spec: str) -> np.ndarray:
-    """``"5000:25000:200"`` (start:stop:step, stop included) as speeds [rpm]."""
+def rpm_grid(spec: str, name: str = "rpm") -> np.ndarray:
+    """``"5000:25000:200"`` (start:stop:step, stop included) as speeds [rpm]; ``name``:
+    the parameter the text came in, for the messages."""
     try:
         parts = [float(p) for p in spec.split(":")]
     except ValueError:
-        raise InputError(f"rpm must be START:STOP:STEP in rpm, got {spec!r}",
-                         parameter="rpm") from None
+        raise InputError(f"{name} must be START:STOP:STEP in rpm, got {spec!r}",
+                         parameter=name) from None
     if len(parts) == 1:
         parts = [parts[0], parts[0], 1.0]
     if len(parts) != 3 or not all(math.isfinite(p) for p in parts):
-        raise InputError(f"rpm must be START:STOP:STEP in rpm, got {spec!r}", parameter="rpm")
+        raise InputError(f"{name} must be START:STOP:STEP in rpm, got {spec!r}", parameter=name)
     lo, hi, step = parts
     if lo <= 0 or step <= 0:
-        raise InputError(f"rpm needs a positive start and step, got {spec!r}",
-                         parameter="rpm")
+        raise InputError(f"{name} needs a positive start and step, got {spec!r}",
+                         parameter=name)
     if hi < lo:
-        raise InputError(f"rpm's range is reversed ({lo:g} > {hi:g})", parameter="rpm")
+        raise InputError(f"{name}'s range is reversed ({lo:g} > {hi:g})", parameter=name)
     n = int(math.floor((hi - lo) / step + 1e-9)) + 1
     if n > 100_000:
-        raise InputError(f"rpm asks for {n} speeds; at most 100000", parameter="rpm")
+        raise InputError(f"{name} asks for {n} speeds; at most 100000", parameter=name)
     return lo + step * np.arange(n)
 
 
@@ -585,7 +586,7 @@ def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_
     for name, v in (("max_depth_m", max_depth_m), ("island_rtol", island_rtol),
                     ("resolution_rtol", resolution_rtol), ("rtol", rtol)):
         if not (math.isfinite(v) and v > 0):
-            raise InputError(f"{name} must be positive, got {v!r}")
+            raise InputError(f"{name} must be a finite number > 0, got {v!r}")
     structure.require_damped()
     rpm = np.asarray(rpm, dtype=float)
     sampled = structure.sampled

@@ -244,7 +244,7 @@ def simulate_milling(structure: Structure, process: Process, rpm: float, depth_m
 def check_cut(rpm: float, depth_m: float, periods) -> None:
     """Refuse a speed, depth or run length no cut can have."""
     if not (math.isfinite(rpm) and rpm > 0):
-        raise InputError(f"the spindle speed must be positive, got {rpm!r}")
+        raise InputError(f"the spindle speed must be a finite number > 0, got {rpm!r}")
     if not (math.isfinite(depth_m) and depth_m >= 0):
         raise InputError(f"the depth of cut must be zero or positive, got {depth_m!r}")
     if int(periods) != periods or periods < 20:

@@ -20,7 +20,7 @@ from pydantic import BaseModel, Discriminator, Field, Tag, ValidationError, mode
 
 from ..errors import InputError
 from ..io.files import read_text
-from ..schema import StrictModel
+from ..schema import StrictModel, validate_data
 from .amplifier import Amplifier
 from .creep import CreepLags, LogCreep
 from .hysteresis import BoucWen, HysteresisModel
@@ -205,7 +205,7 @@ def load_spec(kind: str, ref: str | Path, schema: type[BaseModel]):
     returns ``(spec, source)``."""
     raw, source = _resolve(kind, ref)
     try:
-        return schema.model_validate(raw), source
+        return validate_data(schema, raw), source
     except ValidationError as e:
         raise InputError(_format_validation(kind, source, e)) from None
 

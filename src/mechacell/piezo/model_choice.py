@@ -251,6 +251,12 @@ def _residual_warnings(err: np.ndarray, t: np.ndarray, v: np.ndarray, rms: float
     return out
 
 
+def _same_record(a: LoopData, b: LoopData) -> bool:
+    """The same samples (the same file given twice, or a copy of it)."""
+    return a.t.shape == b.t.shape and all(np.array_equal(p, q) for p, q in
+                                          ((a.t, b.t), (a.v, b.v), (a.x, b.x)))
+
+
 def fit_model(model: str, rec: LoopData, *, validate: LoopData | None = None,
               split: float = 0.7, warmup: float | None = None, n_starts: int = 4,
               seed: int = 0, fixed: dict | None = None) -> ModelFit:
@@ -279,6 +285,10 @@ def fit_model(model: str, rec: LoopData, *, validate: LoopData | None = None,
         raise InputError(f"unknown model {model!r}; choose from {', '.join(MODELS)} or auto")
     if not 0.2 <= split <= 0.95:
         raise InputError(f"split must be in [0.2, 0.95], got {split!r}")
+    if validate is not None and _same_record(rec, validate):
+        raise InputError("the validation record is the fitted record, so its error would "
+                         "not be a held-out one; give another record, or none to hold out "
+                         "the last part of this one", parameter="validate")
     rec = rec.resampled()
     w_s = warmup_s(rec) if warmup is None else float(warmup)
     if not (math.isfinite(w_s) and w_s >= 0):

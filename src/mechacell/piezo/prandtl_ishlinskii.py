@@ -438,20 +438,21 @@ class PIHysteresis(HysteresisModel):
 
     def toml_section(self, comment: str = "") -> str:
         """The ``[hysteresis]`` section of an actuator file that loads this modifier."""
-        fmt = ", ".join
-        lines = [f"# {ln}" for ln in comment.splitlines()] if comment else []
-        lines += ["[hysteresis]", 'model = "pi"',
-                  f"thresholds_v = [{fmt(repr(float(v)) for v in self.r)}]",
-                  f"weights = [{fmt(repr(float(v)) for v in self.w)}]"]
+        from ..io.files import toml_text
+
+        section: dict = {"model": "pi", "thresholds_v": [float(v) for v in self.r],
+                         "weights": [float(v) for v in self.w]}
         for key, val in (("c2_per_v", self.c2), ("c3_per_v2", self.c3), ("vc_v", self.vc),
                          ("tau_s", self.tau)):
             if val:
-                lines.append(f"{key} = {float(val)!r}")
+                section[key] = float(val)
+        notes = [comment] if comment else []
         if self.envelope is not None:
-            lines.append("# the generalized plays' envelopes: vc_v, h_v, b_rise, c_rise, "
+            # the file's reader names the envelope's entries in this order
+            notes.append("envelope: the generalized plays' vc_v, h_v, b_rise, c_rise, "
                          "a_fall, b_fall, c_fall, e_fall")
-            lines.append(f"envelope = [{fmt(repr(float(v)) for v in self.env)}]")
-        return "\n".join(lines) + "\n"
+            section["envelope"] = [float(v) for v in self.env]
+        return toml_text({"hysteresis": section}, notes)
 
     def param_vector(self) -> np.ndarray:
         out = np.zeros(5 + 2 * MAX_PLAYS + ENV_LEN)

@@ -22,6 +22,9 @@ def figure_path(path: str | Path, *, overwrite: bool = False) -> Path:
     from ..io.files import check_new
 
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"figure {path} is a folder; give a file name (such as "
+                         f"{path / 'figure.png'})")
     kinds = FigureCanvasBase.get_supported_filetypes()
     if path.suffix.lower().lstrip(".") not in kinds:
         raise InputError(f"cannot write a figure to {str(path)!r}: use one of "

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, require_int, require_positive
 from ..io.files import read_text
 from .robot import Robot
 
@@ -221,6 +221,11 @@ DEFAULT_MIN_SAMPLES = 10
 FEW_SAMPLES = 100
 
 
+#: below this span of the tracked point over a whole jog [m], the positions are likely in
+#: another unit (metres read as mm make a robot a thousand times smaller)
+SMALLEST_JOG_SPAN_M = 0.01
+
+
 def identify_dh(jog: JogData, *, name: str = "identified robot",
                 min_samples: int = DEFAULT_MIN_SAMPLES, min_sweep: float = 0.5,
                 limits=None, parallel_tol: float = 1e-3,
@@ -242,6 +247,8 @@ def identify_dh(jog: JogData, *, name: str = "identified robot",
     limits : joint limits (n, 2) over which to state the expected error (default: the
         jogged ranges widened to +-180 deg, the identified table's placeholders).
     """
+    min_samples = require_int("min_samples", min_samples, low=3)
+    min_sweep = require_positive("min_sweep", min_sweep)
     n = jog.n_joints
     pris = np.zeros(n, bool) if jog.prismatic is None else jog.prismatic
     home = np.empty(n)
@@ -311,6 +318,11 @@ def identify_dh(jog: JogData, *, name: str = "identified robot",
                 f"about {ident.expected_error['jogged'] * 1e3:.3g} mm rms within the jogged "
                 f"ranges and {ident.expected_error['limits'] * 1e3:.3g} mm over the joint "
                 f"limits; jog more samples or wider sweeps for better")
+    span = float(np.max(np.ptp(jog.p, axis=0)))
+    if span < SMALLEST_JOG_SPAN_M:
+        ident.warnings.insert(0, f"the tracked point moves only {span * 1e3:.3g} mm over the "
+                              "whole jog: a robot's tool sweeps hundreds; are the positions "
+                              "in metres? (the jog file's x,y,z are read in mm)")
     return ident
 
 

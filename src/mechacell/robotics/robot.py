@@ -22,6 +22,10 @@ from .dh_kernel import dh_frames, dh_last
 __all__ = ["Robot", "learning_every_joint", "pose_features", "poses_of_features",
            "rotation_angles", "rpy_of", "rotation_to_quaternion", "quaternion_to_rotation"]
 
+#: the largest link length a robot file (and a URDF's joint origin) may give [m]: a larger
+#: one is a unit slip, and lengths near the float limit would give an infinite position
+MAX_LENGTH_M = 100.0
+
 
 @dataclass(frozen=True, eq=False)
 class Robot:

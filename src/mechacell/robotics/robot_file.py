@@ -18,8 +18,8 @@ from pydantic import Field, ValidationError, model_validator
 
 from ..errors import InputError
 from ..io.files import read_text
-from ..schema import StrictModel
-from .robot import Robot, rpy_of
+from ..schema import StrictModel, validate_data
+from .robot import MAX_LENGTH_M, Robot, rpy_of
 
 __all__ = ["load_robot", "read_robot_text", "robot_from_toml", "robot_to_toml", "CATALOG"]
 
@@ -27,9 +27,6 @@ CATALOG = ("irb140", "lrmate200ic")
 _SCALE = {"mm": 1e-3, "m": 1.0}
 
 
-#: the largest link length a robot file may give [m]: a larger one is a unit slip, and
-#: lengths near the float limit would give an infinite position
-MAX_LENGTH_M = 100.0
 
 
 class _Joint(StrictModel):
@@ -167,7 +164,7 @@ def robot_from_toml(text: str, source: str = "(text)") -> Robot:
     except tomllib.TOMLDecodeError as e:
         raise InputError(f"robot file {source} is not valid TOML: {e}") from None
     try:
-        spec = _RobotFile.model_validate(raw)
+        spec = validate_data(_RobotFile, raw)
     except ValidationError as e:
         raise InputError(_format(source, e)) from None
     return _to_robot(spec, hashlib.sha256(text.encode()).hexdigest())
@@ -203,33 +200,32 @@ def _to_robot(spec: _RobotFile, digest: str) -> Robot:
 
 def robot_to_toml(robot: Robot, comment: str = "") -> str:
     """The robot as a TOML robot file (lengths in mm)."""
-    lines = [f"# {ln}" for ln in comment.splitlines()] if comment else []
-    lines += [f'name = "{robot.name}"', 'units = "mm"']
+    from ..io.files import toml_text
+
+    def floats(v):
+        return [float(x) for x in v]
+
+    data: dict = {"name": str(robot.name), "units": "mm"}
     if not np.allclose(robot.base, np.eye(4)):
         b = robot.base.copy()
         b[:3, 3] *= 1e3
-        lines.append("base = [" + ", ".join("[" + ", ".join(repr(float(x)) for x in row) + "]"
-                                            for row in b) + "]")
-    for k in range(robot.n_joints):
-        lim = robot.limits[k] * (1e3 if robot.prismatic[k] else 1.0)
-        lines += ["", "[[joint]]", f"theta_offset = {float(robot.theta_offset[k])!r}",
-                  f"d = {float(robot.d[k]) * 1e3!r}", f"a = {float(robot.a[k]) * 1e3!r}",
-                  f"alpha = {float(robot.alpha[k])!r}",
-                  f'type = "{"prismatic" if robot.prismatic[k] else "revolute"}"',
-                  f"limits = [{float(lim[0])!r}, {float(lim[1])!r}]"]
+        data["base"] = [floats(row) for row in b]
+    data["joint"] = [
+        {"theta_offset": float(robot.theta_offset[k]), "d": float(robot.d[k]) * 1e3,
+         "a": float(robot.a[k]) * 1e3, "alpha": float(robot.alpha[k]),
+         "type": "prismatic" if robot.prismatic[k] else "revolute",
+         "limits": floats(robot.limits[k] * (1e3 if robot.prismatic[k] else 1.0))}
+        for k in range(robot.n_joints)]
     turned = not np.array_equal(robot.tool_rotation, np.eye(3))
     if np.any(robot.tool) or turned:
-        lines += ["", "[tool]", "offset = [" + ", ".join(repr(float(x) * 1e3)
-                                                          for x in robot.tool) + "]"]
+        data["tool"] = {"offset": [float(x) * 1e3 for x in robot.tool]}
         if turned:
-            rpy = rpy_of(robot.tool_rotation)
-            lines.append("rpy = [" + ", ".join(repr(float(x)) for x in rpy) + "]")
+            data["tool"]["rpy"] = floats(rpy_of(robot.tool_rotation))
     if any(robot.trajectory_tilt):
-        lines += ["", "[trajectories]", f"tilt_deg = {list(map(float, robot.trajectory_tilt))}"]
-    lines += ["", "[learn]", f"joints = {[i + 1 for i in robot.learn]}",
-              "ranges = [" + ", ".join(f"[{float(lo)!r}, {float(hi)!r}]"
-                                       for lo, hi in robot.learn_ranges) + "]",
-              f"hold = {[float(h) for h in robot.hold]}", ""]
-    return "\n".join(lines)
+        data["trajectories"] = {"tilt_deg": floats(robot.trajectory_tilt)}
+    data["learn"] = {"joints": [int(i) + 1 for i in robot.learn],
+                     "ranges": [[float(lo), float(hi)] for lo, hi in robot.learn_ranges],
+                     "hold": floats(robot.hold)}
+    return toml_text(data, [comment] if comment else [])
 
 

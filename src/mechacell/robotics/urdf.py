@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .robot import Robot, rotation_angles, rpy_of
+from .robot import MAX_LENGTH_M, Robot, rotation_angles, rpy_of
 
 __all__ = ["read_urdf", "robot_to_urdf", "UrdfImport", "RESIDUAL_TOL_M", "urdf_chain_fk"]
 
@@ -65,6 +65,7 @@ def _parse(path: Path):
 
     if not path.is_file():
         raise InputError(f"URDF file not found: {path}")
+    _check_xml(path)
     import contextlib
     import io
     import logging
@@ -85,7 +86,46 @@ def _parse(path: Path):
         log.setLevel(level)
 
 
+def _unique(names: list[str], what: str, source: str) -> None:
+    seen: set[str] = set()
+    for name in names:
+        if name in seen:
+            raise InputError(f"{source}: two {what}s are named {name!r}; URDF names must be "
+                             "unique")
+        seen.add(name)
+
+
+def _check_xml(path: Path) -> None:
+    """Say what is wrong with a file that is not a URDF's XML before the URDF parser does
+    (it answers every such file with the same TypeError): binary or plain text, a
+    document type (DTDs and entities are refused: expansion and external entities are the
+    known attacks), XML that is not well formed, a root that is not an un-namespaced
+    ``<robot>``."""
+    import xml.etree.ElementTree as ET
+
+    data = path.read_bytes()
+    if b"\0" in data[:4096]:
+        raise InputError(f"{path} is a binary file, not a URDF (XML text)")
+    if b"<!DOCTYPE" in data or b"<!ENTITY" in data:
+        raise InputError(f"{path}: has a document type (<!DOCTYPE> or <!ENTITY>); DTDs and "
+                         "entities are refused in URDFs")
+    try:
+        root = ET.fromstring(data)
+    except ET.ParseError as e:
+        line, col = e.position
+        raise InputError(f"{path} is not well-formed XML (line {line}, column {col + 1}: "
+                         f"{str(e).split(':')[0]})") from None
+    if root.tag.startswith("{"):
+        ns = root.tag[1:].split("}")[0]
+        raise InputError(f"{path}: the root element is in the XML namespace {ns!r}; a URDF's "
+                         "elements have none (remove the xmlns attribute)")
+    if root.tag != "robot":
+        raise InputError(f"{path}: the root element is <{root.tag}>, not <robot>")
+
+
 def _chain(model, tip: str | None, source: str) -> tuple[str, str, list]:
+    _unique([lk.name for lk in model.links], "link", source)
+    _unique([j.name for j in model.joints], "joint", source)
     links = {lk.name for lk in model.links}
     parent_of: dict[str, object] = {}
     children: dict[str, list] = {}
@@ -134,6 +174,13 @@ def _chain_joints(path, source: str) -> tuple[list[_ChainJoint], np.ndarray]:
     out, pending = [], np.eye(4)
     for j in path:
         origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
+        if not np.all(np.isfinite(origin)):
+            raise InputError(f"{source}: joint {j.name!r} has a non-finite origin (xyz "
+                             f"{origin[:3, 3].tolist()})")
+        if np.max(np.abs(origin[:3, 3])) > MAX_LENGTH_M:
+            raise InputError(f"{source}: joint {j.name!r} origin xyz "
+                             f"{origin[:3, 3].tolist()} m is beyond {MAX_LENGTH_M:g} m: "
+                             "check the value and units (URDF lengths are in metres)")
         if j.type == "fixed":
             pending = pending @ origin
             continue
@@ -146,7 +193,7 @@ def _chain_joints(path, source: str) -> tuple[list[_ChainJoint], np.ndarray]:
             raise InputError(f"{source}: joint {j.name!r} ({j.type}) has no limits")
         else:
             lim = (float(j.limit.lower), float(j.limit.upper))
-            if not lim[0] < lim[1]:
+            if not (np.all(np.isfinite(lim)) and lim[0] < lim[1]):
                 raise InputError(f"{source}: joint {j.name!r} limits {list(lim)} need "
                                  "lower < upper")
         out.append(_ChainJoint(j.name, j.type, pending @ origin, axis / np.linalg.norm(axis),
@@ -219,9 +266,25 @@ def read_urdf(path, *, tip: str | None = None, name: str | None = None) -> UrdfI
         raise InputError(f"{source}: the DH table misses the URDF's chain by "
                          f"{res_m * 1e3:.3g} mm, {np.rad2deg(res_rad):.3g} deg; this chain "
                          "is not converted")
+    _within_reader_bounds(dh, source)
     # the pairs' conditioning warnings are about measured axes; these are exact
     pairs = [f"axes {p.joints[0]}-{p.joints[1]}: {p.case}" for p in ident.pairs]
     return UrdfImport(dh, [j.name for j in joints], root, tip, res_m, res_rad, pairs)
+
+
+def _within_reader_bounds(robot: Robot, source: str) -> None:
+    """Refuse a table the robot file's reader would refuse (so a file written here always
+    reads back): lengths beyond its bound, as nearly parallel axes that meet far away give."""
+    for k in range(robot.n_joints):
+        for name, v in (("d", robot.d[k]), ("a", robot.a[k])):
+            if abs(v) > MAX_LENGTH_M:
+                raise InputError(f"{source}: the DH table's joint {k + 1} {name} = {v:.4g} m "
+                                 f"is beyond {MAX_LENGTH_M:g} m (axes nearly parallel that "
+                                 "the table makes meet far away); this chain is not "
+                                 "converted")
+    if np.max(np.abs(robot.tool)) > MAX_LENGTH_M or \
+            np.max(np.abs(robot.base[:3, 3])) > MAX_LENGTH_M:
+        raise InputError(f"{source}: the base or tool offset is beyond {MAX_LENGTH_M:g} m")
 
 
 def _xyz_rpy(t: np.ndarray) -> str:
@@ -248,9 +311,13 @@ def robot_to_urdf(robot: Robot) -> str:
     from xml.sax.saxutils import quoteattr
 
     n = robot.n_joints
-    lines = ['<?xml version="1.0"?>',
-             f"<!-- written by mechacell from the DH table of {robot.name} -->",
-             f"<robot name={quoteattr(robot.name)}>", '  <link name="base_link"/>']
+    # the name only in an attribute (escaped), never in the comment: "--" ends a comment
+    # and "-->" would open the file to elements; XML allows no control character at all,
+    # even escaped, so one is written as the text of its code
+    name = "".join(ch if ch in "\t\n\r" or ord(ch) >= 0x20 else f"\\u{ord(ch):04X}"
+                   for ch in str(robot.name))
+    lines = ['<?xml version="1.0"?>', "<!-- written by mechacell from a DH table -->",
+             f"<robot name={quoteattr(name)}>", '  <link name="base_link"/>']
     lines += [f'  <link name="link{k + 1}"/>' for k in range(n)] + ['  <link name="tool0"/>']
     prev = robot.base
     for k in range(n):

@@ -23,7 +23,7 @@ from typing import Literal
 import numpy as np
 from pydantic import model_validator
 
-from ..io.files import toml_string
+from ..io.files import toml_text
 from ..schema import StrictModel, load_toml_file
 from .measured import MeasuredFRF
 from .modal import AXES, ModalStructure, Mode
@@ -84,16 +84,15 @@ def load_structure(path: str | Path) -> ModalStructure | MeasuredFRF:
 def structure_toml(structure: ModalStructure, comments: list[str] | None = None) -> str:
     """A :class:`ModalStructure` as the text of a structure file (``repr`` precision, so
     it reads back exactly); ``comments`` go on top."""
-    lines = [f"# {c}" for c in comments or []]
-    lines.append(f"name = {toml_string(structure.name or 'structure')}")
+    modes = []
     for m in structure.modes:
         d = m.unit
-        direction = ('"x"' if np.allclose(d, (1, 0)) else '"y"' if np.allclose(d, (0, 1))
-                     else f"[{float(d[0])!r}, {float(d[1])!r}]")
-        lines += ["", "[[mode]]", f"direction = {direction}",
-                  f"freq_hz = {float(m.freq_hz)!r}", f"damping = {float(m.damping)!r}",
-                  f"mass_kg = {float(m.mass_kg)!r}"]
+        entry: dict = {"direction": "x" if np.allclose(d, (1, 0)) else "y"
+                       if np.allclose(d, (0, 1)) else [float(d[0]), float(d[1])],
+                       "freq_hz": float(m.freq_hz), "damping": float(m.damping),
+                       "mass_kg": float(m.mass_kg)}
         if m.shape:
-            lines.append("shape = { " + ", ".join(f"{toml_string(n)} = {float(v)!r}"
-                                                  for n, v in m.shape) + " }")
-    return "\n".join(lines) + "\n"
+            entry["shape"] = {str(n): float(v) for n, v in m.shape}
+        modes.append(entry)
+    return toml_text({"name": str(structure.name or "structure"), "mode": modes},
+                     comments or [])

@@ -43,7 +43,7 @@ class Mode:
                              f"got {self.direction!r}")
         for name, v, lo in (("freq_hz", self.freq_hz, 0.0), ("mass_kg", self.mass_kg, 0.0)):
             if not math.isfinite(v) or v <= lo:
-                raise InputError(f"a mode's {name} must be positive, got {v!r}")
+                raise InputError(f"a mode's {name} must be a finite number > 0, got {v!r}")
         if not math.isfinite(self.damping) or not 0.0 <= self.damping < 1.0:
             raise InputError(f"a mode's damping ratio must be in [0, 1), got "
                              f"{self.damping!r}")

@@ -56,6 +56,10 @@ from .geometry import ACTUATORS, DOFS, Workspace, t_matrix, workspace
 from .params import load_awh_spec
 from .workpiece import Workpiece
 
+#: the largest stack-circle radius accepted [m]: a bound far beyond a holder (the
+#: thesis's is 54 mm), so a unit slip (metres typed as mm) is refused, not studied
+MAX_RADIUS_M = 1.0
+
 __all__ = ["AWH", "SENSING"]
 
 SENSING = ("relative", "absolute")
@@ -101,9 +105,14 @@ class AWH:
     workpiece: Workpiece | None = None
 
     def __post_init__(self):
+        # (tilts shrink as 1/radius: an absurd radius prints a workspace of 0 µrad)
         for f in ("radius", "mass", "inertia_x", "inertia_y", "rod_stiffness", "tip_mass",
                   "sensor_bandwidth_hz"):
             require_positive(f, getattr(self, f))
+        if self.radius > MAX_RADIUS_M:
+            raise InputError(f"radius {self.radius * 1e3:g} mm is beyond {MAX_RADIUS_M * 1e3:g}"
+                             " mm: a holder's stacks sit on a circle of a few centimetres; "
+                             "check the value and units", parameter="radius")
         if self.side is not None:
             require_positive("side", self.side)
         if self.sensing not in SENSING:

@@ -8,7 +8,7 @@ from typing import Literal
 from pydantic import Field
 
 from ...errors import InputError
-from ...io.files import toml_string
+from ...io.files import toml_text
 from ...piezo.catalog import load_spec
 from ...schema import StrictModel
 
@@ -80,20 +80,19 @@ def awh_device_toml(awh, actuator: str, amplifier: str, comments=()) -> str:
     wp = awh.workpiece
     ix = awh.inertia_x - (wp.inertia_x if wp else 0.0)
     iy = awh.inertia_y - (wp.inertia_y if wp else 0.0)
-    lines = [f"# {c}" for c in comments]
-    lines += [f"name = {toml_string(awh.name)}", f"radius_mm = {awh.radius * 1e3!r}",
-              f"actuator = {toml_string(actuator)}", f"amplifier = {toml_string(amplifier)}", "",
-              "[platform]", f"mass_kg = {awh.platform_mass!r}",
-              f"inertia_x_kg_m2 = {ix!r}", f"inertia_y_kg_m2 = {iy!r}",
-              f"damping_ratio = [{', '.join(repr(float(z)) for z in awh.damping_ratio)}]"]
+    platform = {"mass_kg": float(awh.platform_mass), "inertia_x_kg_m2": float(ix),
+                "inertia_y_kg_m2": float(iy),
+                "damping_ratio": [float(z) for z in awh.damping_ratio]}
     if awh.side is not None:
-        lines.append(f"side_mm = {awh.side * 1e3!r}")
+        platform["side_mm"] = float(awh.side * 1e3)
+    data = {"name": str(awh.name), "radius_mm": float(awh.radius * 1e3),
+            "actuator": str(actuator), "amplifier": str(amplifier), "platform": platform}
     if wp is not None:
-        lines += ["", "[workpiece]", f"mass_kg = {wp.mass!r}",
-                  f"size_mm = [{', '.join(repr(v * 1e3) for v in wp.size)}]"]
-    lines += ["", "[full_scheme]", f"rod_stiffness_n_per_um = {awh.rod_stiffness / 1e6!r}",
-              f"tip_mass_kg = {awh.tip_mass!r}",
-              f"tip_damping_ratio = {awh.tip_damping_ratio!r}", "", "[sensor]",
-              f"bandwidth_hz = {awh.sensor_bandwidth_hz!r}",
-              f"noise_um = {awh.sensor_noise * 1e6!r}", f"sensing = {toml_string(awh.sensing)}"]
-    return "\n".join(lines) + "\n"
+        data["workpiece"] = {"mass_kg": float(wp.mass),
+                             "size_mm": [float(v * 1e3) for v in wp.size]}
+    data["full_scheme"] = {"rod_stiffness_n_per_um": float(awh.rod_stiffness / 1e6),
+                           "tip_mass_kg": float(awh.tip_mass),
+                           "tip_damping_ratio": float(awh.tip_damping_ratio)}
+    data["sensor"] = {"bandwidth_hz": float(awh.sensor_bandwidth_hz),
+                      "noise_um": float(awh.sensor_noise * 1e6), "sensing": str(awh.sensing)}
+    return toml_text(data, comments)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from pydantic import Field, model_validator
 
-from ...io.files import toml_string
+from ...io.files import toml_text
 from ...piezo.catalog import load_spec
 from ...schema import StrictModel
 
@@ -72,19 +72,17 @@ def device_toml(axis, actuator: str, amplifier: str, comments=()) -> str:
     (``--structure``)."""
     stroke_um = axis.stack.d33 * (axis.voltage_max - axis.voltage_min) * 1e6
     kf = axis.flexure_stiffness / 1e6
-    lines = [f"# {c}" for c in comments]
-    lines += [f"name = {toml_string(axis.name)}", f"actuator = {toml_string(actuator)}",
-              f"amplifier = {toml_string(amplifier)}", "", "[pea]",
-              f"voltage_used = [{axis.voltage_min!r}, {axis.voltage_max!r}]",
-              f"stroke_um = {stroke_um!r}", "", "[absorber]",
-              f"mass_kg = {axis.absorber_mass!r}",
-              f"flexure_stiffness_n_per_um = {kf!r}",
-              f"flexure_stiffness_fem_n_per_um = {kf!r}",
-              f"damping_ratio = {axis.absorber_damping_ratio!r}", "", "[primary]",
-              f"mass_kg = {axis.primary_mass!r}",
-              f"stiffness_n_per_um = {axis.primary_stiffness / 1e6!r}",
-              f"damping_ratio = {axis.primary_damping_ratio!r}", "", "[coupling]",
-              f"ratio = {axis.coupling_ratio!r}", "", "[sensors]",
-              f"accelerometer_bandwidth_hz = {axis.accel_bandwidth_hz!r}",
-              f"accelerometer_noise_m_s2 = {axis.accel_noise!r}"]
-    return "\n".join(lines) + "\n"
+    data = {"name": str(axis.name), "actuator": str(actuator), "amplifier": str(amplifier),
+            "pea": {"voltage_used": [float(axis.voltage_min), float(axis.voltage_max)],
+                    "stroke_um": float(stroke_um)},
+            "absorber": {"mass_kg": float(axis.absorber_mass),
+                         "flexure_stiffness_n_per_um": float(kf),
+                         "flexure_stiffness_fem_n_per_um": float(kf),
+                         "damping_ratio": float(axis.absorber_damping_ratio)},
+            "primary": {"mass_kg": float(axis.primary_mass),
+                        "stiffness_n_per_um": float(axis.primary_stiffness / 1e6),
+                        "damping_ratio": float(axis.primary_damping_ratio)},
+            "coupling": {"ratio": float(axis.coupling_ratio)},
+            "sensors": {"accelerometer_bandwidth_hz": float(axis.accel_bandwidth_hz),
+                        "accelerometer_noise_m_s2": float(axis.accel_noise)}}
+    return toml_text(data, comments)

@@ -13,7 +13,7 @@ from pydantic import ValidationError, create_model
 from ...comparison import Comparison, limits_cause
 from ...errors import InputError
 from ...io.thesis import thesis_data
-from ...schema import StrictModel
+from ...schema import StrictModel, validate_data
 from .campaign import TestResult
 
 __all__ = ["Reading", "thesis_tables", "thesis_rows", "compare", "to_markdown",
@@ -47,7 +47,7 @@ def thesis_rows(table: int) -> list[tuple[int, float, dict[str, Reading]]]:
     out = []
     for raw in thesis_data("awh")[f"table{table}"]:
         try:
-            row = schema.model_validate(raw)
+            row = validate_data(schema, raw)
         except ValidationError as e:
             raise InputError(f"data/thesis/awh.toml, table{table}: {e}") from None
         readings = {q: Reading(*v) for q, v in row.model_dump(exclude={"test", "freq_hz"},

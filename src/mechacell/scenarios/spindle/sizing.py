@@ -66,7 +66,7 @@ def den_hartog(primary_mass: float, primary_hz: float, mass_ratio: float) -> dic
         height ``sqrt(1 + 2/μ)`` over the static deflection), ``mass_ratio``.
     """
     if not (mass_ratio > 0 and math.isfinite(mass_ratio)):
-        raise InputError(f"the mass ratio must be positive, got {mass_ratio!r}")
+        raise InputError(f"the mass ratio must be a finite number > 0, got {mass_ratio!r}")
     ma = mass_ratio * primary_mass
     f = primary_hz / (1 + mass_ratio)
     zeta_dh = math.sqrt(3 * mass_ratio / (8 * (1 + mass_ratio) ** 3))
@@ -180,7 +180,7 @@ def size_spindle(base: SpindleAxis, components, containment: float, *,
              "inertial actuator, sized by its budget"]
     kfs = sorted(float(k) for k in (flexures or (base.flexure_stiffness,)))
     if not all(math.isfinite(k) and k > 0 for k in kfs):
-        raise InputError(f"flexure stiffnesses must be positive, got {list(flexures)!r}")
+        raise InputError(f"flexure stiffnesses must be finite numbers > 0, got {list(flexures)!r}")
     cands = []
     for m, a, p, kf in itertools.product(sorted(masses), acts, amps, kfs):
         try:
