@@ -93,3 +93,45 @@ def _doc_is_current(tmp_path, args, doc_name):
     assert res.exit_code == 0, res.output
     doc = Path(__file__).parent.parent / "docs" / doc_name
     assert out.read_text() == doc.read_text(), f"regenerate docs/{doc_name}"
+
+
+@pytest.hookimpl(trylast=True)           # after -m has deselected: the blocks are of what runs
+def pytest_collection_modifyitems(config, items):
+    """In a parallel run, order the tests so that each worker starts with its share of the
+    long ones (longest first, shared out by the longest-processing-time rule), as
+    pytest-xdist hands each worker a contiguous block of the collection and lets the
+    others steal from its end: left in file order, the long IK trainings all came last and
+    ran one after another while the other worker idled. The times are those measured on
+    the 2-core VM (tests/durations.json, seconds; a test not listed counts as short); they
+    order the run, they assert nothing. Every worker computes the same order."""
+    import json
+    from pathlib import Path
+
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if workers < 2 or len(items) < 2 * workers:
+        return
+    known = json.loads((Path(__file__).parent / "durations.json").read_text())
+    cost = [known.get(it.nodeid, 0.0) for it in items]
+    bins: list[list[int]] = [[] for _ in range(workers)]
+    load = [0.0] * workers
+    long_first = sorted((i for i in range(len(items)) if cost[i] > 0), key=lambda i: -cost[i])
+    for i in long_first:
+        k = min(range(workers), key=lambda b: (load[b], len(bins[b])))
+        bins[k].append(i)
+        load[k] += cost[i]
+    # the short ones fill the blocks to xdist's counts (each worker in turn gets the
+    # remaining tests divided by the workers still to serve), so block k is exactly bin k
+    sizes, remaining = [], len(items)
+    for k in range(workers):
+        sizes.append(remaining // (workers - k))
+        remaining -= sizes[-1]
+    short = iter(i for i in range(len(items)) if cost[i] == 0)
+    for b, size in zip(bins, sizes, strict=True):
+        while len(b) < size:
+            i = next(short, None)
+            if i is None:
+                break
+            b.append(i)
+    rest = list(short)
+    order = [i for b in bins for i in b] + rest
+    items[:] = [items[i] for i in order]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 from pathlib import Path
 
@@ -10,6 +11,8 @@ import typer
 from ..errors import InputError
 from ._common import FORCE, console, friendly_errors, print_json
 from .modal import _floats, frf_of
+
+log = logging.getLogger(__name__)
 
 app = typer.Typer(help="A device on your machine: tap test or FRF in, the device's "
                        "containment, budget and lobes out.", no_args_is_help=True)
@@ -76,8 +79,10 @@ def _inputs(tap_test, frf, channel, band, modes, process_file, rpm, depth_mm, me
         fits = [shape_fit_of(sources, feet, reference, settings, keys=ACTUATORS,
                              option="--feet")]
     else:
-        fits = [identify(frf_of(p, channel if tap_test else None), settings)
-                for p in sources]
+        fits = []
+        for p in sources:
+            log.info(f"identifying the modes of {p.name}")
+            fits.append(identify(frf_of(p, channel if tap_test else None), settings))
     return sources, folder, cut, fits, rpm_grid(lobe_rpm, "lobe_rpm") if lobe_rpm else None
 
 

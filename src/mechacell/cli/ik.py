@@ -6,6 +6,8 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
+import logging
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +15,7 @@ import typer
 from rich.table import Table
 
 from ..errors import InputError, require_int, require_positive
-from ._common import console, friendly_errors, print_json
+from ._common import console, err_console, friendly_errors, print_json
 
 app = typer.Typer(help="Learned inverse kinematics.", no_args_is_help=True)
 
@@ -170,12 +172,21 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
 @contextlib.contextmanager
 def _search_progress(quiet: bool):
     """A progress bar per study, fed by the search's ``on_progress`` callback."""
-    if quiet:
-        yield None
+    if quiet or not sys.stderr.isatty():
+        # piped or logged (or --json): one line per finished trial, as it happens
+        log = logging.getLogger("mechacell.ik")
+        seen: dict[str, int] = {}
+
+        def on_progress(name, done, total):
+            if seen.get(name) != done:
+                seen[name] = done
+                log.info(f"GA {name}: {done}/{total} trials")
+
+        yield on_progress
         return
     from rich.progress import Progress
 
-    with Progress(transient=True, console=console) as bar:
+    with Progress(transient=True, console=err_console) as bar:
         tasks = {}
 
         def on_progress(name, done, total):
@@ -187,9 +198,19 @@ def _search_progress(quiet: bool):
 
 
 def _fit(model, ds, epochs: int, quiet: bool):
-    """Train with one progress bar per network (iterations and validation MSE)."""
-    if quiet:
-        return model.fit(ds)
+    """Train with one progress bar per network (iterations and validation MSE) on a
+    terminal; piped, logged or with --json, a line on stderr every tenth of each
+    network's budget, as it happens."""
+    if quiet or not sys.stderr.isatty():
+        log = logging.getLogger("mechacell.ik")
+        every = max(1, epochs // 10)
+
+        def lines(k, iteration, val_mse):
+            if iteration <= 1 or iteration % every == 0:
+                log.info(f"training network {k + 1}: iteration {iteration}/{epochs}, "
+                         f"val MSE {val_mse:.2e}")
+
+        return model.fit(ds, progress=lines)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from ..ik.models import joint_order
@@ -201,7 +222,7 @@ def _fit(model, ds, epochs: int, quiet: bool):
     else:
         nets = ["all joints"]
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[val]}"),
-                  TimeElapsedColumn(), console=console) as bar:
+                  TimeElapsedColumn(), console=err_console) as bar:
         tasks = [bar.add_task(f"training the {name} network on {ds.train.size} samples",
                               total=epochs, val="", start=False) for name in nets]
 

@@ -7,6 +7,7 @@ import typer
 from .. import __version__
 from . import awh, cache, chatter, design, ik, modal, piezo, reproduce, robot, spindle
 from ._common import EXIT_EPILOG
+from ._progress import setup_progress
 
 app = typer.Typer(help="mechacell: piezo active vibration control and learned robot inverse "
                        "kinematics for the robotic milling cell.",
@@ -34,6 +35,7 @@ def _version(value: bool):
 def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
                                        help="print the version and exit")):
     """mechacell command line."""
+    setup_progress()
 
 
 def main() -> None:

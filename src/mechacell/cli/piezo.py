@@ -60,6 +60,9 @@ def fit_hysteresis_cmd(
         raise InputError(f"--actuator-section writes PI models ({', '.join(PI_MODELS)}); "
                          f"{model} is a Bouc-Wen variant")
     signals = {"t": t_signal, "v": v_signal, "x": x_signal}
+    import logging
+
+    logging.getLogger("mechacell.piezo").info(f"reading {data.name}")
     rec = read_loop(data, signals=signals, x_unit=x_unit)
     other = read_loop(validate, signals=signals, x_unit=x_unit) if validate else None
     kw = {"validate": other, "split": split, "warmup": warmup, "n_starts": starts,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from ._common import console, friendly_errors, print_json, styled
+from ._common import console, friendly_errors, print_json
 
 
 @friendly_errors
@@ -18,18 +18,21 @@ def reproduce_cmd(profile: str = typer.Option("quick", help="quick (minutes) or 
                   json_out: bool = typer.Option(False, "--json",
                                                 help="print the summary as JSON")):
     """Run the thesis's experiments; write results.json, report.html and the figures."""
+    import logging
+
     from ..report.reproduce import reproduce
 
-    def progress(name, state, res):
-        if json_out:
-            return
+    log = logging.getLogger("mechacell.reproduce")
+
+    def progress(name, state, res):      # on stderr, as every command's progress
         if state == "start":
-            console.print(styled(name, "bold", " ..."))
+            log.info(f"{name} ...")
         elif res.status == "failed":
-            console.print(styled("  failed", "red", f" after {res.seconds:.0f} s: {res.error}"))
+            log.info(f"{name} failed after {res.seconds:.0f} s: {res.error}")
         else:
             ok, n = res.counts()
-            console.print(f"  done in {res.seconds:.0f} s: {ok}/{n} numbers within tolerance")
+            log.info(f"{name} done in {res.seconds:.0f} s: {ok}/{n} numbers within "
+                     "tolerance")
 
     results = reproduce(out, profile=profile, only=only or None, progress=progress)
     summary = {"out": str(out), "report": str(out / "report.html"),

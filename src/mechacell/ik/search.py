@@ -203,7 +203,13 @@ def _die_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
+_TERMINATING = threading.Event()
+
+
 def _on_terminate(signum, frame):
+    # once: a second stop must not interrupt the first one's clean-up
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    _TERMINATING.set()
     raise KeyboardInterrupt   # Optuna fails the running trial, then the worker exits
 
 
@@ -233,6 +239,12 @@ def _worker(storage_url, study_name, payload, seed, trials, prune, grace_s, pare
             study.optimize(objective, n_trials=1, catch=(_Surplus,))
     except KeyboardInterrupt:
         sys.exit(EXIT_INTERRUPTED)
+    except BaseException:
+        # the stop can land inside the storage's file lock, whose clean-up then fails
+        # (a lock file removed twice) in its place: still the stop, not a crash
+        if _TERMINATING.is_set():
+            sys.exit(EXIT_INTERRUPTED)
+        raise
 
 
 def _complete(study):

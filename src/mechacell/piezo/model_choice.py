@@ -16,6 +16,7 @@ the model does not have).
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import time
 from dataclasses import dataclass, field
@@ -35,6 +36,8 @@ from .prandtl_ishlinskii import (
     play_matrix,
     rest_states,
 )
+
+log = logging.getLogger(__name__)
 
 __all__ = ["ModelFit", "MODELS", "fit_model", "choose_model", "fit_pi", "warmup_s", "TIE",
            "Compensation", "compensation_check"]
@@ -285,6 +288,7 @@ def fit_model(model: str, rec: LoopData, *, validate: LoopData | None = None,
         raise InputError(f"unknown model {model!r}; choose from {', '.join(MODELS)} or auto")
     if not 0.2 <= split <= 0.95:
         raise InputError(f"split must be in [0.2, 0.95], got {split!r}")
+    log.info(f"fitting the {model} model to {rec.t.size} samples")
     if validate is not None and _same_record(rec, validate):
         raise InputError("the validation record is the fitted record, so its error would "
                          "not be a held-out one; give another record, or none to hold out "

@@ -12,6 +12,7 @@ window.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -27,6 +28,8 @@ from ...sim.engine import DEFAULT_SUBSTEPS, simulate
 from ...sim.result import LimitEvent, SimResult
 from .spec import CampaignSpec, TestSpec, load_awh_campaign
 from .tuning import Tuning, tune
+
+log = logging.getLogger(__name__)
 
 __all__ = ["AWHCampaign", "TestResult", "StepResult", "step_targets", "design_spec"]
 
@@ -118,6 +121,7 @@ def design_spec(awh: AWH, spec: CampaignSpec) -> CampaignSpec:
 
 @lru_cache(maxsize=8)
 def _tuned(awh: AWH, spec_json: str) -> Tuning:
+    log.info("tuning the workpiece holder's controllers (cached once stored)")
     return tune(awh, CampaignSpec.model_validate_json(spec_json))
 
 

@@ -22,6 +22,7 @@ for its own (:func:`~.campaign.design_spec`).
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 
@@ -35,6 +36,8 @@ from .budget import awh_budget
 from .campaign import AWHCampaign
 from .chatter import unstable_loops
 from .spec import CampaignSpec
+
+log = logging.getLogger(__name__)
 
 __all__ = ["AWHDesign", "design_awh_on_machine", "size_awh", "candidate_awh"]
 
@@ -400,6 +403,7 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
     if keep_device:
         notes.append("the stacks and amplifier are the device file's (kept)")
     else:
+        log.info("sizing the workpiece holder from the catalogue")
         sizing = size_awh(dev, spec0, harm, target_containment, mean_force_n=mean_n,
                           point=point)
         notes += sizing.notes
@@ -428,6 +432,8 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
     speeds = (np.linspace(0.5 * rpm, 1.5 * rpm, 61) if lobe_rpm is None
               else np.asarray(lobe_rpm, dtype=float))
     structures = awh_structures(camp, point)
+    log.info(f"lobes at {len(speeds)} speeds ({method}): the holder absent, passive and "
+             "active")
     gain = device_gain(structures, process, speeds, method)
     notes += [f"the holder must deliver {100 * u:.0f} % of its {k} at {rpm:g} rpm and "
               f"{depth_m * 1e3:g} mm: it will hit that limit" for k, u in b.usage.items()

@@ -9,6 +9,7 @@ device (``design.py``) and serve every test.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
@@ -23,6 +24,8 @@ from ...sim.result import LimitEvent, SimResult
 from .controllers import ara_controller, cascade_graph, held_graph, pd_graph
 from .design import CascadeDesign, PDDesign, tune_cascade, tune_pd
 from .spec import SpindleCampaignSpec, load_spindle_campaign
+
+log = logging.getLogger(__name__)
 
 __all__ = ["SpindleCampaign", "SpindleResult", "ActiveSetup", "CONTROLLERS"]
 
@@ -84,6 +87,8 @@ def _designs(axis: SpindleAxis, spec_json: str):
     spec = SpindleCampaignSpec.model_validate_json(spec_json)
 
     def compute():
+        log.info("designing the spindle platform's controllers (P, P/PD, cascade: about a "
+                 "minute, then cached)")
         p = tune_pd(axis, spec, derivative=False)
         return {"cascade": design.to_dict(tune_cascade(axis, spec)),
                 "pd": design.to_dict(tune_pd(axis, spec, p_design=p)),

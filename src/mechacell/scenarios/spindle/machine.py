@@ -18,6 +18,7 @@ containment that loop reaches at each harmonic: that is the budget the report sh
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,6 +26,8 @@ import numpy as np
 from ...errors import InputError
 from .budget import Budget, budget
 from .campaign import SpindleCampaign
+
+log = logging.getLogger(__name__)
 
 __all__ = ["MachineDesign", "design_on_machine", "linear_containment", "noise_step_v"]
 
@@ -198,6 +201,7 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     if keep_device:
         notes.append("the stack, amplifier and moving mass are the device file's (kept)")
     else:
+        log.info("sizing the spindle platform from the catalogue")
         sizing = size_spindle(camp.axis, harm, target_containment, dt=camp.dt,
                               flexures=flexures)
         notes += sizing.notes
@@ -218,6 +222,8 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     curve = linear_containment(camp, controller, freqs)
     speeds = (np.linspace(0.5 * rpm, 1.5 * rpm, 61) if lobe_rpm is None
               else np.asarray(lobe_rpm, dtype=float))
+    log.info(f"lobes at {speeds.size} speeds ({method}): the device absent, passive and "
+             "active")
     gain = device_gain(spindle_structures((controller,), camp), process, speeds, method)
     notes += [f"the device must deliver {u:.0f} % of its {k} at {rpm:g} rpm and "
               f"{depth_m * 1e3:g} mm: it will hit that limit" for k, u in
