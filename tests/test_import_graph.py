@@ -28,6 +28,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("mechacell.sim", "mechacell.modal", "mechacell.ik"),
     ("mechacell.devices", "mechacell.machining"),
     ("mechacell.codegen",),
+    ("mechacell.cell",),
     ("mechacell.scenarios",),
     ("mechacell.report",),
     ("mechacell.cli",),

@@ -73,8 +73,11 @@ class _PIHysteresisSpec(StrictModel):
 
 
 def _hysteresis_model(v) -> str:
-    return (v.get("model", "bouc-wen") if isinstance(v, dict)
-            else getattr(v, "model", "bouc-wen"))
+    """The variant's tag: a file's table (a dict, ``model`` optional: Bouc-Wen by
+    default), or a spec already built (both kinds declare ``model``)."""
+    if isinstance(v, dict):
+        return v.get("model", "bouc-wen")
+    return v.model
 
 
 _AnyHysteresis = Annotated[

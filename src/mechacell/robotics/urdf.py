@@ -25,7 +25,8 @@ import numpy as np
 from ..errors import InputError
 from .robot import MAX_LENGTH_M, Robot, rotation_angles, rpy_of
 
-__all__ = ["read_urdf", "robot_to_urdf", "UrdfImport", "RESIDUAL_TOL_M", "urdf_chain_fk"]
+__all__ = ["read_urdf", "robot_to_urdf", "UrdfImport", "RESIDUAL_TOL_M", "urdf_chain_fk",
+           "check_urdf_xml"]
 
 #: the largest FK difference [m] (and rotation [rad]) the DH conversion may leave
 RESIDUAL_TOL_M = 1e-9
@@ -65,7 +66,7 @@ def _parse(path: Path):
 
     if not path.is_file():
         raise InputError(f"URDF file not found: {path}")
-    _check_xml(path)
+    check_urdf_xml(path)
     import contextlib
     import io
     import logging
@@ -95,7 +96,7 @@ def _unique(names: list[str], what: str, source: str) -> None:
         seen.add(name)
 
 
-def _check_xml(path: Path) -> None:
+def check_urdf_xml(path: Path) -> None:
     """Say what is wrong with a file that is not a URDF's XML before the URDF parser does
     (it answers every such file with the same TypeError): binary or plain text, a
     document type (DTDs and entities are refused: expansion and external entities are the

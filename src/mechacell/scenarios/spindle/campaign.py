@@ -174,14 +174,16 @@ class SpindleCampaign:
             comps = [(t.freq_hz, ax.force_for_amplitude(t.freq_hz, t.passive_um * 1e-6,
                                                         "passive"))]
             reference = "passive"
+            tuned_hz = t.tuned_hz
         else:
             t = self.spec.get_test(test_id)
             freqs = [c.freq_hz for c in t.components]
             comps = [(c.freq_hz, ax.force_for_amplitude(c.freq_hz, c.primary_um * 1e-6))
                      for c in t.components]
             reference = "primary"
+            tuned_hz = None            # the other tests' controllers are not tuned per test
         graph, analog, hysteresis, creep = self.active_loop(
-            controller, getattr(t, "tuned_hz", None), hysteresis=hysteresis, creep=creep)
+            controller, tuned_hz, hysteresis=hysteresis, creep=creep)
         plant = ax.plant("active", hysteresis=hysteresis, creep=creep,
                          analog_acceleration_gain=analog)
         return ActiveSetup(ax, graph, plant, freqs, comps, reference, hysteresis, analog)

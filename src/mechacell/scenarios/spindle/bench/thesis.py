@@ -71,12 +71,15 @@ class _Test(StrictModel):
 
 
 class _Coupling(StrictModel):
+    #: the thesis ran the coupling and step tests on the low bench only
+    bench: Literal["low"] = "low"
     axis: Literal["x", "y"]
     table: int
     tests: list[tuple[int, list[tuple[float, float, float, float, float]]]]
 
 
 class _Step(StrictModel):
+    bench: Literal["low"] = "low"      # (as the coupling tests)
     axis: Literal["x", "y"]
     table: int
     id: int
@@ -101,7 +104,7 @@ def table_number(kind: str, axis: str, bench: str = "low") -> int:
     tests (Tables 6-11)."""
     key, schema = _KINDS[kind]
     for r in _records(key, schema):
-        if r.axis == axis and getattr(r, "bench", "low") == bench:
+        if r.axis == axis and r.bench == bench:
             return r.table
     raise InputError(f"no {kind} tests for bench {bench!r}, axis {axis!r}")
 

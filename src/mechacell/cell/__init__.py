@@ -1,0 +1,17 @@
+"""The milling cell as one machine: a robot-held spindle whose structure changes with the
+pose (:mod:`.pose_structure`), from the arm's URDF (:mod:`.arm`, pinocchio) and its joints'
+stiffness, given or identified from static deflections (:mod:`.stiffness`)."""
+
+from .arm import ArmDynamics
+from .pose_structure import ArmModes, arm_modes, structure_at, tool_compliance
+from .stiffness import (
+    JointStiffness,
+    StiffnessFit,
+    identify_stiffness,
+    load_joint_stiffness,
+    static_deflection,
+)
+
+__all__ = ["ArmDynamics", "ArmModes", "arm_modes", "structure_at", "tool_compliance",
+           "JointStiffness", "StiffnessFit", "identify_stiffness", "load_joint_stiffness",
+           "static_deflection"]

@@ -1,0 +1,111 @@
+"""An arm's rigid-body dynamics from its URDF, through pinocchio: the joint-space mass
+matrix and the tool frame's Jacobian at a pose.
+
+pinocchio (the ``pin`` package) is the reference implementation of these algorithms
+(Carpentier et al. 2019: CRBA for the mass matrix, the frame Jacobian from the joint
+Jacobians) and reads the links' inertias from the URDF, which mechacell's own DH model
+does not carry. The arm is the chain from the root to ``tip``: joints off that chain (a
+gripper's fingers) are locked at zero, as they do not carry the tool.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["ArmDynamics", "TOOL_POINT"]
+
+#: the frame mechacell adds at the tool point (``tip`` moved by the offset)
+TOOL_POINT = "mechacell_tool_point"
+
+
+@dataclass(frozen=True, eq=False)
+class ArmDynamics:
+    """The chain to ``tip`` of a URDF: ``n`` moving joints (revolute or prismatic)."""
+
+    model: object          # pinocchio.Model, reduced to the chain
+    tip: str
+    joint_names: tuple[str, ...]
+    source: str
+
+    @classmethod
+    def from_urdf(cls, path: str | Path, tip: str, offset=(0.0, 0.0, 0.0)) -> ArmDynamics:
+        """The chain to the link or frame ``tip``; the tool point ``offset`` [m] from it in
+        its axes (a spindle's tool tip; off the last joint's axis, a force there twists
+        that joint too, which the identification needs)."""
+        import pinocchio as pin
+
+        from ..robotics.urdf import check_urdf_xml
+
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"URDF file not found: {path}")
+        check_urdf_xml(path)         # what is wrong with a file that is not a URDF, said
+        try:
+            full = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as e:
+            raise InputError(f"{path}: pinocchio cannot read it ({e})") from None
+        if not full.existFrame(tip):
+            raise InputError(f"{path}: no frame {tip!r}", parameter="tip")
+        frame = full.frames[full.getFrameId(tip)]
+        chain, j = set(), frame.parentJoint
+        while j > 0:
+            chain.add(j)
+            j = full.parents[j]
+        off = [j for j in range(1, full.njoints) if j not in chain]
+        model = pin.buildReducedModel(full, off, pin.neutral(full)) if off else full
+        offset = np.asarray(offset, dtype=float).reshape(-1)
+        if offset.size != 3 or not np.all(np.isfinite(offset)):
+            raise InputError(f"offset must be 3 finite lengths [m], got {offset.tolist()}",
+                             parameter="offset")
+        base = model.frames[model.getFrameId(tip)]
+        model.addFrame(pin.Frame(TOOL_POINT, base.parentJoint, model.getFrameId(tip),
+                                 base.placement * pin.SE3(np.eye(3), offset),
+                                 pin.FrameType.OP_FRAME))
+        if model.nq != model.nv:
+            raise InputError(f"{path}: a continuous (or other multi-coordinate) joint is on "
+                             "the chain to the tip; give it limits (a revolute joint)")
+        names = tuple(model.names[1:])
+        return cls(model, tip, names, str(path))
+
+    @property
+    def n_joints(self) -> int:
+        return int(self.model.nv)
+
+    def _pose(self, q) -> np.ndarray:
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if q.size != self.n_joints or not np.all(np.isfinite(q)):
+            raise InputError(f"a pose of this arm is {self.n_joints} finite joint values "
+                             f"({', '.join(self.joint_names)}), got {q.tolist()}",
+                             parameter="q")
+        return q
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """``M(q)`` [kg m², kg m, kg], (n, n), symmetric positive definite."""
+        import pinocchio as pin
+
+        data = self.model.createData()
+        m = np.array(pin.crba(self.model, data, self._pose(q)))
+        return np.triu(m) + np.triu(m, 1).T      # pinocchio fills the upper triangle
+
+    def jacobian(self, q, *, world: bool = False) -> np.ndarray:
+        """The tool frame's Jacobian (6, n): linear velocity [m/s], then angular [rad/s],
+        per joint rate; in the tool frame's own axes, or the base's (``world``)."""
+        import pinocchio as pin
+
+        data = self.model.createData()
+        fid = self.model.getFrameId(TOOL_POINT)
+        ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED if world else pin.ReferenceFrame.LOCAL
+        return np.array(pin.computeFrameJacobian(self.model, data, self._pose(q), fid, ref))
+
+    def tool_pose(self, q) -> np.ndarray:
+        """The tool point's frame in the base frame (4, 4)."""
+        import pinocchio as pin
+
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, self._pose(q))
+        return np.array(data.oMf[self.model.getFrameId(TOOL_POINT)].homogeneous)

@@ -1,0 +1,145 @@
+"""The joints' stiffness of an arm: from a file, or identified from static deflections.
+
+The model is the one of the robotic-machining literature (Abele, Weigold & Rothenbücher
+2007; Dumas, Caro, Garnier & Furet 2011): links rigid, each joint a torsion (or axial)
+spring ``k_j``, so the tool point's compliance at a pose is ``C = J K⁻¹ Jᵀ`` with
+``J`` the translational rows of the tool's Jacobian. A force ``F`` at the tool moves it by
+``δ = C F = Σ_j c_j J_j (J_jᵀ F)`` with ``c_j = 1/k_j``: linear in the compliances, so
+deflections measured at several poses give them by least squares, with the fit's
+covariance from its residuals.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydantic import Field
+
+from ..errors import InputError
+from ..schema import StrictModel, load_toml_file
+
+__all__ = ["JointStiffness", "load_joint_stiffness", "StiffnessFit", "identify_stiffness",
+           "static_deflection"]
+
+
+@dataclass(frozen=True)
+class JointStiffness:
+    """Per joint: stiffness [N m/rad, or N/m for a sliding joint]; one modal damping
+    ratio for the arm's low modes (joint damping is not separable per joint from tap
+    tests at the tool, so the literature states it per mode)."""
+
+    stiffness: np.ndarray
+    damping_ratio: float = 0.05
+    source: str = ""
+
+    def __post_init__(self):
+        k = np.asarray(self.stiffness, dtype=float).reshape(-1)
+        if k.size == 0 or not np.all(np.isfinite(k)) or np.any(k <= 0):
+            raise InputError(f"joint stiffnesses must be finite and > 0, got {k.tolist()}",
+                             parameter="stiffness")
+        if not (math.isfinite(self.damping_ratio) and 0 < self.damping_ratio < 1):
+            raise InputError(f"damping_ratio must be in (0, 1), got {self.damping_ratio!r}",
+                             parameter="damping_ratio")
+        object.__setattr__(self, "stiffness", k)
+
+
+class _Joint(StrictModel):
+    name: str
+    stiffness_nm_per_rad: float = Field(gt=0)
+
+
+class _StiffnessFile(StrictModel):
+    damping_ratio: float = Field(0.05, gt=0, lt=1)
+    joint: list[_Joint] = Field(min_length=1)
+
+
+def load_joint_stiffness(path: str | Path, joint_names) -> JointStiffness:
+    """A joint-stiffness file (TOML ``[[joint]] name, stiffness_nm_per_rad``;
+    ``damping_ratio``) for the arm whose chain has ``joint_names``, in the chain's order."""
+    data = load_toml_file(Path(path), "joint-stiffness file", _StiffnessFile)
+    given = {j.name: j.stiffness_nm_per_rad for j in data.joint}
+    missing = [n for n in joint_names if n not in given]
+    extra = [n for n in given if n not in joint_names]
+    if missing or extra:
+        raise InputError(f"{path}: the arm's joints are {', '.join(joint_names)}; "
+                         + (f"missing {', '.join(missing)}" if missing else "")
+                         + ("; " if missing and extra else "")
+                         + (f"not on the arm: {', '.join(extra)}" if extra else ""))
+    return JointStiffness(np.array([given[n] for n in joint_names]), data.damping_ratio,
+                          str(path))
+
+
+def static_deflection(jacobian: np.ndarray, stiffness: np.ndarray, force) -> np.ndarray:
+    """``δ = J K⁻¹ Jᵀ F`` [m]: the tool point's deflection under the force ``F`` [N]
+    (``jacobian``: the translational rows, (3, n), in the force's frame)."""
+    j = np.asarray(jacobian, dtype=float)[:3]
+    return j @ ((j.T @ np.asarray(force, dtype=float)) / np.asarray(stiffness, dtype=float))
+
+
+@dataclass(frozen=True)
+class StiffnessFit:
+    """Identified joint stiffnesses with their standard deviations (from the fit's
+    covariance) and the residual of the deflections."""
+
+    stiffness: np.ndarray
+    stiffness_std: np.ndarray
+    residual_rms_m: float
+    measurements: int
+
+    def as_dict(self, joint_names=None) -> dict:
+        names = list(joint_names or [f"joint{k + 1}" for k in range(self.stiffness.size)])
+        return {"joints": [{"name": n, "stiffness_nm_per_rad": float(k),
+                            "std_nm_per_rad": float(s)}
+                           for n, k, s in zip(names, self.stiffness, self.stiffness_std,
+                                              strict=True)],
+                "residual_rms_um": self.residual_rms_m * 1e6,
+                "measurements": self.measurements}
+
+
+def identify_stiffness(jacobians, forces, deflections) -> StiffnessFit:
+    """Joint stiffnesses from static deflections at several poses.
+
+    Parameters
+    ----------
+    jacobians : (P, 3+, n) each pose's tool Jacobian (translational rows first), in the
+        frame the forces and deflections are measured in.
+    forces, deflections : (P, 3) the force applied at the tool [N] and the measured
+        displacement [m] at each pose.
+
+    Returns
+    -------
+    StiffnessFit
+    """
+    from scipy.optimize import lsq_linear
+
+    jac = np.asarray(jacobians, dtype=float)[:, :3, :]
+    f = np.asarray(forces, dtype=float).reshape(-1, 3)
+    d = np.asarray(deflections, dtype=float).reshape(-1, 3)
+    if not (jac.shape[0] == f.shape[0] == d.shape[0]):
+        raise InputError(f"one force and one deflection per pose: {jac.shape[0]} poses, "
+                         f"{f.shape[0]} forces, {d.shape[0]} deflections")
+    if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(f)) and np.all(np.isfinite(d))):
+        raise InputError("the poses, forces and deflections must be finite")
+    n = jac.shape[2]
+    # δ = Σ_j c_j J_j (J_jᵀ F): column j of the design matrix, stacked over the poses
+    a = np.concatenate([jac[p] * (jac[p].T @ f[p])[None, :] for p in range(f.shape[0])])
+    b = d.reshape(-1)
+    if a.shape[0] <= n or np.linalg.matrix_rank(a) < n:
+        raise InputError(f"these {f.shape[0]} poses and forces do not determine the {n} "
+                         "joint compliances (each joint must bend under some force): add "
+                         "poses or force directions")
+    scale = np.linalg.norm(a, axis=0)
+    sol = lsq_linear(a / scale, b, bounds=(0.0, np.inf), method="bvls")
+    c = sol.x / scale
+    if np.any(c <= 0):
+        raise InputError("a joint shows no compliance in these measurements (its stiffness "
+                         "is unbounded): check the signs and units of the deflections")
+    r = a @ c - b
+    dof = max(1, b.size - n)
+    sigma2 = float(r @ r) / dof
+    cov = sigma2 * np.linalg.inv(a.T @ a)
+    c_std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    return StiffnessFit(1.0 / c, c_std / c**2, float(np.sqrt(np.mean(r * r))), f.shape[0])

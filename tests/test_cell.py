@@ -1,0 +1,202 @@
+"""The robot-held spindle's pose-dependent structure (mechacell.cell), against oracles not
+derived from it: a two-link planar arm's closed forms (mass matrix, Jacobian, the 2x2
+eigenproblem's roots), mechacell's own URDF reader (an FK written apart from pinocchio)
+for a vendor arm's Jacobian, a direct inversion of the damped joint-space dynamics for
+the receptance, and synthetic deflections from known stiffnesses for the identification."""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+
+import numpy as np
+import pytest
+
+from mechacell.cell import (
+    ArmDynamics,
+    JointStiffness,
+    arm_modes,
+    identify_stiffness,
+    load_joint_stiffness,
+    static_deflection,
+    structure_at,
+    tool_compliance,
+)
+from mechacell.errors import InputError
+from mechacell.robotics.urdf import read_urdf
+from mechacell.structures import ModalStructure, Mode
+
+L1, L2, M1, M2 = 0.6, 0.4, 12.0, 5.0
+
+
+def _planar(tmp_path):
+    """Two revolute joints about z, point masses at the links' ends, tool at the end."""
+    tiny = 'ixx="1e-9" iyy="1e-9" izz="1e-9" ixy="0" ixz="0" iyz="0"'
+    text = f"""<?xml version="1.0"?>
+<robot name="planar">
+  <link name="base_link"/>
+  <link name="link1"><inertial><origin xyz="{L1} 0 0"/><mass value="{M1}"/>
+    <inertia {tiny}/></inertial></link>
+  <link name="link2"><inertial><origin xyz="{L2} 0 0"/><mass value="{M2}"/>
+    <inertia {tiny}/></inertial></link>
+  <link name="tool0"/>
+  <joint name="j1" type="revolute"><parent link="base_link"/><child link="link1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="link1"/><child link="link2"/>
+    <origin xyz="{L1} 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="tool" type="fixed"><parent link="link2"/><child link="tool0"/>
+    <origin xyz="{L2} 0 0"/></joint>
+</robot>"""
+    path = tmp_path / "planar.urdf"
+    path.write_text(text)
+    return ArmDynamics.from_urdf(path, "tool0")
+
+
+def _ur5():
+    found = [f for f in md.files("example-robot-data") if str(f).endswith("ur5_robot.urdf")]
+    return found[0].locate()
+
+
+def test_a_planar_arm_matches_its_closed_forms(tmp_path):
+    arm = _planar(tmp_path)
+    q = np.array([0.4, 0.9])
+    c2, s1, c1 = np.cos(q[1]), np.sin(q[0]), np.cos(q[0])
+    s12, c12 = np.sin(q.sum()), np.cos(q.sum())
+    m = np.array([[M1 * L1**2 + M2 * (L1**2 + L2**2 + 2 * L1 * L2 * c2),
+                   M2 * (L2**2 + L1 * L2 * c2)],
+                  [M2 * (L2**2 + L1 * L2 * c2), M2 * L2**2]])
+    np.testing.assert_allclose(arm.mass_matrix(q), m, rtol=1e-7)
+    j = np.array([[-L1 * s1 - L2 * s12, -L2 * s12], [L1 * c1 + L2 * c12, L2 * c12],
+                  [0.0, 0.0]])
+    np.testing.assert_allclose(arm.jacobian(q, world=True)[:3], j, atol=1e-12)
+    k = np.array([2.0e5, 8.0e4])
+    modes = arm_modes(arm, JointStiffness(k, 0.04), q)
+    a, b = np.linalg.det(m), k[0] * m[1, 1] + k[1] * m[0, 0]
+    w2 = (b + np.array([-1.0, 1.0]) * np.sqrt(b * b - 4 * a * k[0] * k[1])) / (2 * a)
+    np.testing.assert_allclose(modes.freq_hz, np.sqrt(w2) / (2 * np.pi), rtol=1e-7)
+    # the static compliance J K^-1 J^T in the tool frame, closed form rotated into it
+    rz = np.array([[c12, s12, 0], [-s12, c12, 0], [0, 0, 1.0]])
+    np.testing.assert_allclose(tool_compliance(arm, JointStiffness(k), q),
+                               rz @ (j / k) @ j.T @ rz.T, atol=1e-15)
+
+
+@pytest.mark.parametrize("feed_angle", [0.0, 0.7, -2.0])
+def test_the_structure_is_the_damped_dynamics_at_the_tool(tmp_path, feed_angle):
+    """The modes at the tool point, summed, against (K - w^2 M + i w C)^-1 inverted
+    directly in joint space (C the same modal damping), projected on the cutting plane."""
+    arm = _planar(tmp_path)
+    q = np.array([-0.3, 1.2])
+    k, zeta = np.array([2.0e5, 8.0e4]), 0.04
+    s = structure_at(arm, JointStiffness(k, zeta), q, feed_angle=feed_angle)
+    m = arm.mass_matrix(q)
+    modes = arm_modes(arm, JointStiffness(k, zeta), q)
+    w_r = 2 * np.pi * modes.freq_hz
+    c = m @ modes.joint_shapes @ np.diag(2 * zeta * w_r) @ modes.joint_shapes.T @ m
+    j = arm.jacobian(q)[:3]
+    p = np.array([[np.cos(feed_angle), np.sin(feed_angle), 0.0],
+                  [-np.sin(feed_angle), np.cos(feed_angle), 0.0]])
+    freqs = np.array([5.0, 20.0, modes.freq_hz[0], 60.0, modes.freq_hz[1], 400.0])
+    got = s.frf(freqs)
+    for f, h in zip(freqs, got, strict=True):
+        w = 2 * np.pi * f
+        want = p @ j @ np.linalg.solve(np.diag(k) - w * w * m + 1j * w * c, j.T) @ p.T
+        np.testing.assert_allclose(h, want, rtol=1e-8, atol=1e-14)
+
+
+def test_a_vendor_arms_jacobian_agrees_with_mechacells_own_fk():
+    """UR5 (example-robot-data): pinocchio's world Jacobian against central differences of
+    the DH model mechacell reads from the same URDF (its own chain code)."""
+    path = _ur5()
+    arm = ArmDynamics.from_urdf(path, "tool0")
+    rb = read_urdf(path, tip="tool0").robot
+    assert arm.n_joints == rb.n_joints == 6
+    rng = np.random.default_rng(3)
+    for q in rng.uniform(-2.0, 2.0, (5, 6)):
+        np.testing.assert_allclose(arm.tool_pose(q)[:3, 3], rb.fk(q[None])[0, :3, 3],
+                                   atol=1e-9)
+        h = 1e-6
+        fd = np.stack([(rb.fk((q + h * e)[None])[0, :3, 3] - rb.fk((q - h * e)[None])[0, :3, 3])
+                       / (2 * h) for e in np.eye(6)], axis=1)
+        np.testing.assert_allclose(arm.jacobian(q, world=True)[:3], fd, atol=1e-7)
+        m = arm.mass_matrix(q)
+        assert np.allclose(m, m.T) and np.all(np.linalg.eigvalsh(m) > 0)
+    moved = ArmDynamics.from_urdf(path, "tool0", offset=(0.06, 0.0, 0.15))
+    t = rb.fk(q[None])[0]
+    np.testing.assert_allclose(moved.tool_pose(q)[:3, 3], t[:3, 3] + t[:3, :3] @ [0.06, 0, 0.15],
+                               atol=1e-9)
+
+
+def test_the_ur5s_modes_change_with_the_pose_and_sum_to_its_compliance():
+    """A vendor arm at two poses: the low modes move (the robot is the weak structure),
+    and the modes' static sum is the direct compliance (a consistency check of the modal
+    extraction, not an independent oracle)."""
+    arm = ArmDynamics.from_urdf(_ur5(), "tool0")
+    stiff = JointStiffness(np.array([3e4, 3e4, 2e4, 6e3, 6e3, 6e3]), 0.05)
+    stretched, folded = np.array([0, -0.2, 0.2, 0, 1.5, 0]), np.array([0, -1.6, 2.4, 0, 1.5, 0])
+    f1 = arm_modes(arm, stiff, stretched).freq_hz
+    f2 = arm_modes(arm, stiff, folded).freq_hz
+    assert np.all(np.diff(f1) >= 0) and f1[0] > 0
+    assert abs(f1[0] - f2[0]) / f1[0] > 0.05
+    for q in (stretched, folded):
+        modes = arm_modes(arm, stiff, q)
+        w2 = (2 * np.pi * modes.freq_hz) ** 2
+        summed = (modes.tool_motion / w2) @ modes.tool_motion.T
+        np.testing.assert_allclose(summed, tool_compliance(arm, stiff, q), rtol=1e-8,
+                                   atol=1e-14)
+
+
+def test_the_spindles_modes_join_the_arms_and_turn_with_the_feed(tmp_path):
+    arm = _planar(tmp_path)
+    tool = ModalStructure((Mode((1.0, 0.0), 900.0, 0.03, 0.5),
+                           Mode((0.0, 1.0), 1100.0, 0.03, 0.6)), "spindle")
+    s = structure_at(arm, JointStiffness(np.array([2e5, 8e4])), [0.2, 0.5],
+                     feed_angle=np.pi / 2, tool=tool)
+    assert len(s.modes) == 4
+    spindle = {m.freq_hz: m for m in s.modes if m.freq_hz > 500}
+    np.testing.assert_allclose(spindle[900.0].unit, (0.0, -1.0), atol=1e-12)   # x is normal
+    np.testing.assert_allclose(spindle[1100.0].unit, (1.0, 0.0), atol=1e-12)
+    assert spindle[900.0].mass_kg == 0.5
+
+
+def test_joint_stiffnesses_come_back_from_static_deflections(tmp_path):
+    """Synthetic measurements: known stiffnesses, 20 poses, 200 N in random directions,
+    1 µm noise on the measured deflection. The fit recovers each stiffness within three of
+    its own standard deviations, and those are a few per cent."""
+    arm = ArmDynamics.from_urdf(_ur5(), "tool0", offset=(0.06, 0.0, 0.15))   # off-axis
+    true = np.array([3e5, 2.5e5, 1.5e5, 5e4, 4e4, 3e4])
+    rng = np.random.default_rng(7)
+    poses = rng.uniform(-2.0, 2.0, (20, 6))
+    jacs = np.array([arm.jacobian(q, world=True) for q in poses])
+    forces = 200.0 * rng.normal(size=(20, 3))
+    clean = np.array([static_deflection(j, true, f) for j, f in zip(jacs, forces,
+                                                                     strict=True)])
+    noisy = clean + 1e-6 * rng.normal(size=clean.shape)
+    fit = identify_stiffness(jacs, forces, noisy)
+    assert np.all(np.abs(fit.stiffness - true) <= 3 * fit.stiffness_std), (fit.stiffness,
+                                                                            fit.stiffness_std)
+    assert np.all(fit.stiffness_std / true < 0.1)
+    assert fit.residual_rms_m == pytest.approx(1e-6, rel=0.3)
+    exact = identify_stiffness(jacs, forces, clean)
+    np.testing.assert_allclose(exact.stiffness, true, rtol=1e-8)
+    with pytest.raises(InputError, match="do not determine"):
+        identify_stiffness(jacs[:1], forces[:1], clean[:1])
+    on_axis = ArmDynamics.from_urdf(_ur5(), "tool0")       # wrist 3 cannot bend there
+    jacs = np.array([on_axis.jacobian(q, world=True) for q in poses])
+    with pytest.raises(InputError, match="do not determine"):
+        identify_stiffness(jacs, forces, noisy)
+
+
+def test_a_stiffness_file_names_the_arms_joints(tmp_path):
+    arm = _planar(tmp_path)
+    path = tmp_path / "k.toml"
+    path.write_text('damping_ratio = 0.04\n[[joint]]\nname = "j2"\nstiffness_nm_per_rad = 8e4'
+                    '\n[[joint]]\nname = "j1"\nstiffness_nm_per_rad = 2e5\n')
+    k = load_joint_stiffness(path, arm.joint_names)
+    np.testing.assert_array_equal(k.stiffness, [2e5, 8e4])
+    assert k.damping_ratio == 0.04
+    path.write_text('[[joint]]\nname = "j1"\nstiffness_nm_per_rad = 2e5\n[[joint]]\n'
+                    'name = "j9"\nstiffness_nm_per_rad = 1e5\n')
+    with pytest.raises(InputError, match="missing j2; not on the arm: j9"):
+        load_joint_stiffness(path, arm.joint_names)
+    with pytest.raises(InputError, match="2 finite joint values"):
+        arm.mass_matrix([0.1, np.nan])
