@@ -200,3 +200,35 @@ def test_a_stiffness_file_names_the_arms_joints(tmp_path):
         load_joint_stiffness(path, arm.joint_names)
     with pytest.raises(InputError, match="2 finite joint values"):
         arm.mass_matrix([0.1, np.nan])
+
+
+def test_the_cli_writes_a_pose_structure_the_lobes_read(tmp_path):
+    """`cell structure` at a pose, its file through `chatter lobes`: the arm's low modes
+    set the border (chatter near their frequencies, far below the spindle's)."""
+    import json
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from mechacell.cli.main import app
+
+    root = Path(__file__).resolve().parents[1]
+    runner = CliRunner()
+    out = tmp_path / "pose.toml"
+    args = ["cell", "structure", str(_ur5()), "--tip", "tool0", "--stiffness",
+            str(root / "examples" / "data" / "ur5_joint_stiffness.toml"), "--joints",
+            "0,-1.6,2.4,0,1.5,0", "--offset-mm", "0,0,150", "--out", str(out), "--json"]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.output)
+    assert len(doc["arm_modes_hz"]) == 6 and 5 < doc["arm_modes_hz"][0] < 100
+    res = runner.invoke(app, ["chatter", "lobes", "--structure", str(out), "--process",
+                              str(root / "src" / "mechacell" / "data" / "machining" /
+                                  "processes" / "spindle-demo.toml"), "--rpm", "3000:3000:1",
+                              "--json"])
+    assert res.exit_code == 0, res.output
+    lob = json.loads(res.output)
+    assert lob["chatter_hz"][0] < 2 * max(doc["arm_modes_hz"])
+    res = runner.invoke(app, [a if a != "0,-1.6,2.4,0,1.5,0" else "0,1" for a in args[:-3]])
+    assert res.exit_code == 2 and "6 finite joint values" in " ".join(res.output.split())
+    assert runner.invoke(app, args).exit_code == 2           # the file exists: never replaced

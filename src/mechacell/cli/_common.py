@@ -11,7 +11,7 @@ import typer
 from rich.console import Console
 from rich.text import Text
 
-from ..errors import ERROR_CLASSES, EXIT_INTERRUPTED, MechacellError
+from ..errors import ERROR_CLASSES, EXIT_INTERRUPTED, InputError, MechacellError
 
 # markup off: unit labels such as "[mm]" or "[Hz]" would otherwise be read as style tags
 # and vanish from tables and messages; styled words go through ``styled``
@@ -135,6 +135,17 @@ def friendly_errors(fn):
 
 #: ``--force`` of every command that writes files
 FORCE = typer.Option(False, "--force", help="replace output files that already exist")
+
+
+def parse_floats(text: str, what: str) -> np.ndarray:
+    """``"1,2.5,-3"`` as finite floats, or one message naming ``what`` (a flag)."""
+    try:
+        vals = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise InputError(f"{what} must be comma-separated numbers, got {text!r}") from None
+    if not np.all(np.isfinite(vals)):
+        raise InputError(f"{what} must be finite, got {text!r}")
+    return vals
 
 
 def check_outputs(force: bool, *, plots=(), files=()) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from .. import __version__
-from . import awh, cache, chatter, design, ik, modal, piezo, reproduce, robot, spindle
+from . import awh, cache, cell, chatter, design, ik, modal, piezo, reproduce, robot, spindle
 from ._common import EXIT_EPILOG
 from ._progress import setup_progress
 
@@ -22,6 +22,7 @@ app.add_typer(chatter.app, name="chatter")
 app.add_typer(modal.app, name="modal")
 app.add_typer(design.app, name="design")
 app.add_typer(cache.app, name="cache")
+app.add_typer(cell.app, name="cell")
 app.command("reproduce")(reproduce.reproduce_cmd)
 
 

@@ -10,22 +10,20 @@ from rich.table import Table
 
 from ..errors import InputError, require_int, require_positive
 from ..io.files import check_new, require_suffix, write_text_new
-from ._common import FORCE, check_outputs, console, friendly_errors, print_json, styled
+from ._common import (
+    FORCE,
+    check_outputs,
+    console,
+    friendly_errors,
+    parse_floats,
+    print_json,
+    styled,
+)
 
 app = typer.Typer(help="Serial robots: FK, DH identification, validation trajectories.",
                   no_args_is_help=True)
 
 ROBOT_HELP = "catalog name (irb140, lrmate200ic), a robot TOML file or a URDF (.urdf)"
-
-
-def _parse_floats(text: str, what: str) -> np.ndarray:
-    try:
-        vals = np.array([float(v) for v in text.split(",")])
-    except ValueError:
-        raise InputError(f"{what} must be comma-separated numbers, got {text!r}") from None
-    if not np.all(np.isfinite(vals)):
-        raise InputError(f"{what} must be finite, got {text!r}")
-    return vals
 
 
 @app.command("fk")
@@ -38,7 +36,7 @@ def fk_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
     from ..robotics import load_robot, rotation_to_quaternion
 
     rb = load_robot(robot)
-    q = _parse_floats(joints, "--joints")
+    q = parse_floats(joints, "--joints")
     if q.size != rb.n_joints:
         raise InputError(f"{rb.name} has {rb.n_joints} joints, --joints gave {q.size}")
     # a prismatic joint's travel in mm at the edge (DESIGN.md), in metres inside

@@ -1,0 +1,86 @@
+"""``mechacell cell``: the robot-held spindle as one structure at a pose."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from ..errors import InputError
+from ..io.files import require_suffix
+from ._common import FORCE, check_outputs, console, friendly_errors, parse_floats, print_json
+
+app = typer.Typer(help="The cell as one machine: a robot-held spindle whose structure "
+                       "changes with the pose.", no_args_is_help=True)
+
+
+@app.command("structure")
+@friendly_errors
+def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertias)"),
+                  tip: str = typer.Option(..., help="the link or frame holding the spindle"),
+                  stiffness: Path = typer.Option(..., help="joint-stiffness file (TOML: "
+                                                 "[[joint]] name, stiffness_nm_per_rad; "
+                                                 "damping_ratio)"),
+                  joints: str = typer.Option(..., help="the pose q1,q2,... [rad]"),
+                  offset_mm: str = typer.Option("0,0,0", help="the tool point from the tip, "
+                                                "in its axes [mm]"),
+                  feed_angle_deg: float = typer.Option(0.0, help="the feed's angle from the "
+                                                       "tip frame's x about its z [deg]"),
+                  tool: Path = typer.Option(None, help="the spindle and tool's own modes "
+                                            "(structure TOML, x and y of the tip frame)"),
+                  out: Path = typer.Option(None, help="write the structure here (TOML): "
+                                           "chatter lobes, simulate and the devices read it"),
+                  force: bool = FORCE,
+                  json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """The tool point at a pose: the arm's modes (pinocchio's mass matrix and Jacobian, the
+    joints' springs), its static compliance, and the structure in the cutting plane with
+    the spindle's modes added (docs/cell.md)."""
+    from ..cell import ArmDynamics, arm_modes, load_joint_stiffness, structure_at, tool_compliance
+    from ..structures import ModalStructure, load_structure, structure_toml
+
+    if out is not None:
+        require_suffix(out, ".toml", "a structure file")
+    check_outputs(force, files=[out])
+    if not math.isfinite(feed_angle_deg):
+        raise InputError(f"--feed-angle-deg must be finite, got {feed_angle_deg!r}")
+    arm = ArmDynamics.from_urdf(urdf, tip, parse_floats(offset_mm, "--offset-mm") * 1e-3)
+    k = load_joint_stiffness(stiffness, arm.joint_names)
+    q = parse_floats(joints, "--joints")
+    spindle = None
+    if tool is not None:
+        spindle = load_structure(tool)
+        if not isinstance(spindle, ModalStructure):
+            raise InputError(f"--tool {tool}: give the spindle's modes ([[mode]]), not an FRF")
+    s = structure_at(arm, k, q, feed_angle=math.radians(feed_angle_deg), tool=spindle,
+                     name=f"{urdf.stem} at the pose")
+    modes = arm_modes(arm, k, q)
+    c = tool_compliance(arm, k, q)
+    doc = {"joints": list(arm.joint_names), "pose_rad": q.tolist(),
+           "arm_modes_hz": modes.freq_hz.tolist(),
+           "compliance_um_per_n": (c * 1e6).tolist(),
+           "stiffness_n_per_um_along_tool_axes": (1e-6 / np.diag(c)).tolist(),
+           "modes": [{"freq_hz": m.freq_hz, "damping": m.damping, "mass_kg": m.mass_kg,
+                      "direction": list(m.unit)} for m in s.modes]}
+    if out is not None:
+        from ..io.files import write_text_new
+
+        comments = [f"mechacell cell structure: {urdf.name} to {tip} at q = {q.tolist()} "
+                    f"rad, feed {feed_angle_deg:g} deg from the tip's x; joints from "
+                    f"{stiffness.name}" + (f", spindle from {tool.name}" if tool else "")]
+        doc["out"] = str(write_text_new(out, structure_toml(s, comments), overwrite=force))
+    if json_out:
+        print_json(doc)
+        return
+    tab = Table(title=f"{urdf.stem} to {tip}: the tool point at the pose")
+    for col in ("mode", "f [Hz]", "ζ", "mass [kg]", "direction (feed, normal)"):
+        tab.add_column(col, justify="right")
+    for i, m in enumerate(s.modes):
+        tab.add_row(str(i + 1), f"{m.freq_hz:.1f}", f"{m.damping:.3f}", f"{m.mass_kg:.4g}",
+                    f"({m.unit[0]:+.3f}, {m.unit[1]:+.3f})")
+    console.print(tab)
+    kx, ky, kz = doc["stiffness_n_per_um_along_tool_axes"]
+    console.print(f"static stiffness along the tip's x, y, z: {kx:.3g}, {ky:.3g}, {kz:.3g} "
+                  "N/µm" + (f"; wrote {doc['out']}" if out is not None else ""))
