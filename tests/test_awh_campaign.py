@@ -86,18 +86,18 @@ def test_cli_json_contracts():
     runner = CliRunner()
     res = runner.invoke(app, ["awh", "step", "--axis", "z", "--json"])
     assert res.exit_code == 0, res.output
-    d = json.loads(res.output)
+    d = json.loads(res.stdout)
     assert {"axis", "target", "settling_time_s", "overshoot", "final"} <= d.keys()
     res = runner.invoke(app, ["awh", "run", "--test", "7", "--json"])
     assert res.exit_code == 0, res.output
-    d = json.loads(res.output)
+    d = json.loads(res.stdout)
     assert d["test"] == 7 and "limit_events" in d
     comp = d["components"][0]
     assert set(comp["dof"]) == {"z_um", "theta_x_urad", "theta_y_urad"}
     assert set(comp["actuators"]) == {"A_um", "B_um", "C_um"}
     assert {"ol", "cl", "containment_pct"} <= comp["actuators"]["B_um"].keys()
     res = runner.invoke(app, ["awh", "workspace", "--json"])
-    assert json.loads(res.output)["theta_x_urad"] == pytest.approx(493.83, abs=0.01)
+    assert json.loads(res.stdout)["theta_x_urad"] == pytest.approx(493.83, abs=0.01)
 
 
 def test_cli_bad_test_is_a_clear_error():

@@ -134,7 +134,7 @@ def test_design_awh_with_a_workpiece_sizes_for_what_moves(tmp_path):
              "--lobe-rpm", "5000:7000:1000", "--workpiece-kg", 3, "--workpiece-mm",
              "150,150,50", "--out", out, "--json")
     assert r.exit_code == 0, r.output
-    res = json.loads(r.output)
+    res = json.loads(r.stdout)
     dev = res["device"]
     assert dev["workpiece"] == {"mass_kg": 3.0, "size_mm": [150.0, 150.0, 50.0]}
     assert dev["moving_mass_kg"] == pytest.approx(dev["platform_mass_kg"] + 3.0)

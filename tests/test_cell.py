@@ -220,15 +220,142 @@ def test_the_cli_writes_a_pose_structure_the_lobes_read(tmp_path):
             "0,-1.6,2.4,0,1.5,0", "--offset-mm", "0,0,150", "--out", str(out), "--json"]
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
-    doc = json.loads(res.output)
+    doc = json.loads(res.stdout)
     assert len(doc["arm_modes_hz"]) == 6 and 5 < doc["arm_modes_hz"][0] < 100
     res = runner.invoke(app, ["chatter", "lobes", "--structure", str(out), "--process",
                               str(root / "src" / "mechacell" / "data" / "machining" /
                                   "processes" / "spindle-demo.toml"), "--rpm", "3000:3000:1",
                               "--json"])
     assert res.exit_code == 0, res.output
-    lob = json.loads(res.output)
+    lob = json.loads(res.stdout)
     assert lob["chatter_hz"][0] < 2 * max(doc["arm_modes_hz"])
     res = runner.invoke(app, [a if a != "0,-1.6,2.4,0,1.5,0" else "0,1" for a in args[:-3]])
     assert res.exit_code == 2 and "6 finite joint values" in " ".join(res.output.split())
     assert runner.invoke(app, args).exit_code == 2           # the file exists: never replaced
+
+
+def test_the_bottleneck_plan_is_the_brute_forces_best():
+    """The dynamic programme against every sequence enumerated (small random layers,
+    some steps too large)."""
+    import itertools
+
+    from mechacell.cell import best_sequence
+
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        sizes = rng.integers(1, 4, size=rng.integers(2, 5))
+        values = [rng.uniform(0, 1, s) for s in sizes]
+        joints = [rng.uniform(-1, 1, (s, 2)) for s in sizes]
+        step = 0.9
+        best, arg = -np.inf, None
+        for combo in itertools.product(*[range(s) for s in sizes]):
+            if all(np.max(np.abs(joints[i][combo[i]] - joints[i - 1][combo[i - 1]])) <= step
+                   for i in range(1, len(combo))):
+                v = min(values[i][c] for i, c in enumerate(combo))
+                if v > best:
+                    best, arg = v, combo
+        choice, worst = best_sequence(values, joints, step)
+        if arg is None:
+            assert choice is None and worst == -np.inf
+            continue
+        assert worst == pytest.approx(best)
+        assert min(values[i][c] for i, c in enumerate(choice)) == pytest.approx(best)
+        assert all(np.max(np.abs(joints[i][choice[i]] - joints[i - 1][choice[i - 1]])) <= step
+                   for i in range(1, len(choice)))
+
+
+def test_the_feed_angle_is_the_feed_seen_in_each_turned_frame():
+    from mechacell.cell import tool_frames
+
+    axis, feed = np.array([0.3, -0.2, -1.0]), np.array([1.0, 2.0, 0.5])
+    frames, angles = tool_frames([0.1, 0.2, 0.3], axis, feed, np.linspace(0, 6, 7))
+    z = axis / np.linalg.norm(axis)
+    along = feed - (feed @ z) * z
+    along /= np.linalg.norm(along)
+    for t, a in zip(frames, angles, strict=True):
+        np.testing.assert_allclose(t[:3, :3].T @ t[:3, :3], np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(t[:3, 2], z, atol=1e-12)
+        seen = np.cos(a) * t[:3, 0] + np.sin(a) * t[:3, 1]
+        np.testing.assert_allclose(seen, along, atol=1e-12)
+
+
+def test_a_path_plan_on_a_vendor_arm_reaches_every_point_within_its_steps():
+    """UR5 along a short straight cut: every chosen posture reaches its point with the
+    tool axis as asked (checked by mechacell's own DH FK of the URDF, not pinocchio's),
+    the joints move less than the bound, and the plan's depth is its worst point's (the
+    plan's optimality is the brute-force test's)."""
+    from mechacell.cell import plan_path
+    from mechacell.machining.files import default_process
+
+    arm = ArmDynamics.from_urdf(_ur5(), "tool0", offset=(0, 0, 0.15))
+    rb = read_urdf(_ur5(), tip="tool0").robot
+    stiff = JointStiffness(np.array([3e4, 3e4, 2e4, 6e3, 6e3, 6e3]), 0.05)
+    pts = np.array([[0.45, y, 0.1] for y in (-0.06, 0.0, 0.06)])
+    axes, feeds = np.tile([0, 0, -1.0], (3, 1)), np.tile([0, 1.0, 0], (3, 1))
+    plan = plan_path(arm, stiff, pts, axes, feeds, default_process("spindle-demo"), 3000.0,
+                     rotations=6, max_step=0.6, starts=3)
+    assert len(plan.chosen) == 3 and plan.min_depth_m > 0
+    for p, point in zip(plan.chosen, pts, strict=True):
+        t = rb.fk(p.q[None])[0]
+        np.testing.assert_allclose(t[:3, 3] + t[:3, :3] @ [0, 0, 0.15], point, atol=1e-6)
+        np.testing.assert_allclose(t[:3, 2], [0, 0, -1.0], atol=1e-6)
+    steps = np.abs(np.diff([p.q for p in plan.chosen], axis=0))
+    assert np.all(steps <= 0.6 + 1e-12)
+    assert plan.min_depth_m == min(p.depth_m for p in plan.chosen)
+    assert plan.bottlenecks and all(plan.chosen[i].depth_m == plan.min_depth_m
+                                    for i in plan.bottlenecks)
+    d = plan.as_dict()
+    assert d["min_critical_depth_mm"] == pytest.approx(plan.min_depth_m * 1e3)
+
+
+def test_the_cli_plans_a_path_into_a_joint_trajectory(tmp_path):
+    import csv
+    import json
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from mechacell.cli.main import app
+
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "traj.csv"
+    args = ["cell", "plan", str(_ur5()), "--path",
+            str(root / "examples" / "data" / "ur5_slot_path.csv"), "--tip", "tool0",
+            "--stiffness", str(root / "examples" / "data" / "ur5_joint_stiffness.toml"),
+            "--process", str(root / "src" / "mechacell" / "data" / "machining" /
+                             "processes" / "spindle-demo.toml"), "--rpm", "3000",
+            "--offset-mm", "0,0,150", "--rotations", "4", "--out", str(out), "--json"]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)                    # the progress is on stderr
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) == 5 and "shoulder_pan_joint" in rows[0]
+    depths = [float(r["critical_depth_mm"]) for r in rows]
+    assert min(depths) == pytest.approx(doc["min_critical_depth_mm"], rel=1e-5)
+    assert CliRunner().invoke(app, args).exit_code == 2         # never overwritten
+
+
+def test_hostile_inputs_to_the_cell_are_one_clear_message(tmp_path):
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from mechacell.cli.main import app
+
+    root = Path(__file__).resolve().parents[1]
+    stiff = str(root / "examples" / "data" / "ur5_joint_stiffness.toml")
+    base = ["cell", "structure", str(_ur5()), "--tip", "tool0", "--stiffness", stiff]
+    for args, words in [
+        # mechacell's kinematic UR5 has no <inertial>: no dynamics to speak of
+        (["cell", "structure", str(root / "examples" / "data" / "ur5.urdf"), "--tip",
+          "tool0", "--stiffness", stiff, "--joints", "0,0,0,0,0,0"], "no mass or inertia"),
+        (base + ["--joints", "100,0,0,0,0,0"], "outside its limits"),
+        (base + ["--joints", "0,0,0,0,0,0", "--offset-mm", "1,2"], "needs 3 values"),
+        (base + ["--joints", "0,0,0,0,0,nan"], "must be finite"),
+        (base + ["--joints", "0,0,0,0,0,0", "--out", str(tmp_path / "x.urdf")],
+         "must end in .toml"),
+    ]:
+        res = CliRunner().invoke(app, args)
+        said = " ".join(res.output.split())
+        assert res.exit_code == 2 and words in said and "Traceback" not in said, said
+    assert not (tmp_path / "x.urdf").exists()

@@ -284,7 +284,7 @@ def test_export_c_commands(tmp_path):
     res = runner.invoke(app, ["awh", "export-c", "--out", str(tmp_path / "awh"), "--check",
                               "--samples", "600", "--json"])
     assert res.exit_code == 0, res.output
-    doc = json.loads(res.output)
+    doc = json.loads(res.stdout)
     assert doc["passed"] is True and doc["check"]["relative_to_range"] <= DOUBLE_TOLERANCE
     assert doc["parameter_sets"] == 2 and doc["prefix"] == "awh"
     # a taken folder: one message, exit 2, nothing replaced
@@ -307,7 +307,7 @@ def test_export_c_commands(tmp_path):
     res = runner.invoke(app, ["spindle", "export-c", "--controller", "ara", "--axis", "y",
                               "--out", str(tmp_path / "ara"), "--samples", "600", "--float",
                               "--check", "--json"])
-    doc = json.loads(res.output)
+    doc = json.loads(res.stdout)
     assert res.exit_code == 0 and doc["real"] == "float" and doc["passed"] is None
     assert doc["check"]["relative_to_range"] < 1e-4 and "analog path" in doc["notes"][0]
 

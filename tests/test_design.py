@@ -26,7 +26,7 @@ def test_design_spindle_writes_the_page_the_numbers_and_a_structure_file(tmp_pat
     r = _run("--tap-test", TAP, "--band", "10,800", "--rpm", 6000, "--depth-mm", 1,
              "--lobe-rpm", "3000:9000:300", "--keep-device", "--out", out, "--json")
     assert r.exit_code == 0, r.output
-    res = json.loads(r.output)
+    res = json.loads(r.stdout)
     assert json.loads((out / "design.json").read_text())["budget"] == res["budget"]
     modes = [m["freq_hz"] for m in res["structure"]["modes"]]
     assert modes == pytest.approx([73.0, 410.0], rel=0.005)
@@ -59,7 +59,7 @@ def test_design_spindle_sizes_a_device_within_its_limits(tmp_path):
     r = _run("--tap-test", TAP, "--band", "10,800", "--rpm", 6000, "--depth-mm", 0.1,
              "--lobe-rpm", "4000:8000:1000", "--out", out, "--json")
     assert r.exit_code == 0, r.output
-    res = json.loads(r.output)
+    res = json.loads(r.stdout)
     pick = res["sizing"]["chosen"]
     chosen = [c for c in res["sizing"]["candidates"] if c["actuator"] == pick["actuator"]
               and c["amplifier"] == pick["amplifier"] and c["mass_kg"] == pick["mass_kg"]]

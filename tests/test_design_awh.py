@@ -38,7 +38,7 @@ def test_design_awh_sizes_tunes_and_writes_files_the_other_commands_read(tmp_pat
     r = _run("--tap-test", TAP, "--band", "20,1500", "--rpm", 6000, "--depth-mm", 0.5,
              "--lobe-rpm", "4500:7500:500", "--out", out, "--json")
     assert r.exit_code == 0, r.output
-    res = json.loads(r.output)
+    res = json.loads(r.stdout)
     base = [m["freq_hz"] for m in res["structure"]["modes"]]
     assert base == pytest.approx([180.0, 520.0], rel=0.005)
     pick = res["sizing"]["chosen"]
@@ -58,7 +58,7 @@ def test_design_awh_sizes_tunes_and_writes_files_the_other_commands_read(tmp_pat
                                      str(out / "device.toml"), "--rpm", "4500:7500:500",
                                      "--json"])
     assert lobes.exit_code == 0, lobes.output
-    again = json.loads(lobes.output)["configurations"]
+    again = json.loads(lobes.stdout)["configurations"]
     for k, v in res["lobes"]["configurations"].items():       # the same holder and base
         assert again[k]["min_critical_depth_mm"] == pytest.approx(
             v["min_critical_depth_mm"], rel=1e-3)
@@ -104,7 +104,7 @@ def test_design_awh_on_a_tap_test_at_the_three_feet(tmp_path):
              "20,900", "--rpm", 6000, "--depth-mm", 0.1, "--lobe-rpm", "4500:7500:500",
              "--out", out, "--json")
     assert r.exit_code == 0, r.output
-    res = json.loads(r.output)
+    res = json.loads(r.stdout)
     shapes = [m["shape"] for m in res["structure"]["modes"]]
     assert [round(s["B"], 1) for s in shapes] == [0.9, -0.5, 2.0]
     assert [round(b["feet"]["C"], 1) for b in res["device"]["base"]] == [1.1, -0.5, -1.5]

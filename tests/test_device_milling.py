@@ -287,14 +287,14 @@ def test_cli_simulate_and_compare_with_the_whole_loop(tmp_path):
     res = CliRunner().invoke(app, ["chatter", "simulate", "--device", "spindle", *proc,
                                    "--rpm", "3300", "--depth-mm", "0.3", "--json"])
     assert res.exit_code == 0, res.output
-    out = json.loads(res.output)
+    out = json.loads(res.stdout)
     assert {"chatter", "growth_per_period", "chatter_hz", "limit_events"} <= set(out)
     assert out["rpm"] == pytest.approx(3296.7, abs=0.1) and out["rpm_asked"] == 3300
     assert any(e["kind"] == "controller_saturation" for e in out["limit_events"])
     res = CliRunner().invoke(app, ["chatter", "compare", "--rpm", "3000:3600:300",
                                    "--method", "zoa", "--limits", "--json"])
     assert res.exit_code == 0, res.output
-    loop = json.loads(res.output)["loop"]
+    loop = json.loads(res.stdout)["loop"]
     assert set(loop) == {"passive", "active"}
     assert {"critical_depth_mm", "first_limit_depth_mm", "first_limit",
             "linear_depth_mm", "tried"} <= set(loop["active"])
@@ -302,11 +302,11 @@ def test_cli_simulate_and_compare_with_the_whole_loop(tmp_path):
                                    "--controller", "ara", "--tuned-hz", "200", *proc,
                                    "--rpm", "3000", "--depth-mm", "0.05", "--json"])
     assert res.exit_code == 0, res.output
-    assert json.loads(res.output)["controller"] == "ara"
+    assert json.loads(res.stdout)["controller"] == "ara"
     res = CliRunner().invoke(app, ["chatter", "simulate", "--device", "awh", *proc,
                                    "--rpm", "6000", "--depth-mm", "2", "--json"])
     assert res.exit_code == 0, res.output
-    assert json.loads(res.output)["limit_events"] == []
+    assert json.loads(res.stdout)["limit_events"] == []
     for args, msg in ((["--device", "robot"], "spindle or awh"),
                       (["--device", "awh", "--configuration", "absent"], "configuration"),
                       (["--device", "spindle", "--configuration", "floating"],
@@ -414,7 +414,7 @@ def test_cli_compare_on_the_workpiece_holder():
     res = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--rpm",
                                    "3000:9000:3000", "--json"])
     assert res.exit_code == 0, res.output
-    out = json.loads(res.output)
+    out = json.loads(res.stdout)
     assert set(out["configurations"]) == {"passive", "active"}
     assert out["gain"] is None and out["method"] == "zoa"
     assert all(c["zoa_floor_mm"] > 500 for c in out["configurations"].values())
@@ -423,7 +423,7 @@ def test_cli_compare_on_the_workpiece_holder():
     assert res.exit_code == 0 and "whole loop" in res.output, res.output
     res = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--rpm",
                                    "3000:6000:3000", "--limits", "--json"])
-    active = json.loads(res.output)["loop"]["active"]
+    active = json.loads(res.stdout)["loop"]["active"]
     # no border below the 50 mm searched; the amplifiers' current limit well before it
     # (the whole loop is free of it at 3 mm, current-limited from 4 mm at 6000 rpm)
     assert active["linear_depth_mm"] is None and active["critical_depth_mm"] is None
@@ -431,7 +431,7 @@ def test_cli_compare_on_the_workpiece_holder():
     assert "current" in active["first_limit"]
     res = CliRunner().invoke(app, ["chatter", "compare", "--rpm", "3000:3600:300",
                                    "--method", "zoa", "--computation-delay", "--json"])
-    assert res.exit_code == 0 and json.loads(res.output)["computation_delay"] is True
+    assert res.exit_code == 0 and json.loads(res.stdout)["computation_delay"] is True
     bad = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh",
                                    "--computation-delay"])
     assert bad.exit_code == 2

@@ -67,7 +67,7 @@ def test_a_hostile_name_gives_a_well_formed_urdf(tmp_path):
     assert res.exit_code == 0, res.output
     root = ET.parse(urdf).getroot()                      # well formed
     assert root.get("name") == "a<b&\"c'>]]>--"
-    assert json.loads(res.output)["round_trip_max_diff"] < 1e-9
+    assert json.loads(res.stdout)["round_trip_max_diff"] < 1e-9
 
 
 @pytest.mark.parametrize("command, out", [("import-urdf", "r.urdf"),
@@ -124,7 +124,7 @@ def test_a_prismatic_joint_takes_millimetres_at_the_command_line(tmp_path):
         res = runner.invoke(app, ["robot", "fk", str(path), "--joints",
                                   f"0,0,0,0,0,{travel}", "--json"])
         assert res.exit_code == 0, res.output
-        return np.array(json.loads(res.output)["position_mm"])
+        return np.array(json.loads(res.stdout)["position_mm"])
 
     assert np.linalg.norm(tip(100) - tip(0)) == pytest.approx(100.0, rel=1e-12)
     res = runner.invoke(app, ["robot", "fk", str(path), "--joints", "0,0,0,0,0,300"])
@@ -143,8 +143,8 @@ def test_a_jog_in_metres_is_warned_about(tmp_path):
                                               for k, v in enumerate(r)] for r in rows[1:]])
     res = runner.invoke(app, ["robot", "identify-dh", str(path), "--json"])
     assert res.exit_code == 0, res.output
-    warned = json.loads(res.output)["warnings"]
+    warned = json.loads(res.stdout)["warnings"]
     assert warned and "in metres?" in warned[0]
     res = runner.invoke(app, ["robot", "identify-dh", str(UR5.parent / "demo_arm_jog.csv"),
                               "--json"])
-    assert not any("metres" in w for w in json.loads(res.output)["warnings"])
+    assert not any("metres" in w for w in json.loads(res.stdout)["warnings"])

@@ -139,12 +139,12 @@ def test_identify_and_validate_commands_take_a_short_jog(tmp_path):
     runner = CliRunner()
     res = runner.invoke(app, ["robot", "identify-dh", str(path), "--json"])
     assert res.exit_code == 0, res.output
-    doc = json.loads(res.output)
+    doc = json.loads(res.stdout)
     assert any("few jog samples" in w for w in doc["warnings"])
     assert 0 < doc["expected_error_mm"]["jogged"] < doc["expected_error_mm"]["limits"] < 1.0
     res = runner.invoke(app, ["robot", "validate", "irb140", "--jog", str(path), "--json"])
     assert res.exit_code == 0, res.output
-    ident = json.loads(res.output)["identification"]
+    ident = json.loads(res.stdout)["identification"]
     assert ident["expected_error_mm"]["limits"] > 0
     res = runner.invoke(app, ["robot", "validate", "irb140", "--jog", str(path),
                               "--min-samples", "25"])

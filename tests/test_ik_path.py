@@ -175,7 +175,7 @@ def test_cli_solves_a_path(flange_model, tmp_path):
     res = runner.invoke(app, ["ik", "solve", str(path), "--poses", str(tmp_path / "path.csv"),
                               "--refine", "--path", "--tool-axis-free", "--json"])
     assert res.exit_code == 0, res.output
-    out = json.loads(res.output)
+    out = json.loads(res.stdout)
     assert all(s["ok"] for s in out["solutions"])
     (p,) = out["paths"]
     assert p["turn_jumps"] == [] and p["axis_jumps"] == []

@@ -223,7 +223,7 @@ def test_cli_lobes_json_is_the_contract(tmp_path):
                                    "--milling", "down", "--rpm", "5000:25000:2000",
                                    "--plot", str(tmp_path / "l.png"), "--json"])
     assert res.exit_code == 0, res.output
-    out = json.loads(res.output)
+    out = json.loads(res.stdout)
     assert {"rpm", "critical_depth_mm", "kind", "chatter_hz", "method",
             "min_critical_depth_mm"} <= set(out)
     assert len(out["rpm"]) == len(out["critical_depth_mm"]) == len(out["kind"]) == 11
@@ -240,14 +240,14 @@ def test_cli_kr_alias_process_file_and_zoa():
                                  "--immersion", "1"])
     b = CliRunner().invoke(app, [*base, "--process", str(EXAMPLES / "slot_al7075.toml")])
     assert a.exit_code == 0 and b.exit_code == 0, a.output + b.output
-    assert json.loads(a.output)["critical_depth_mm"] == json.loads(b.output)["critical_depth_mm"]
+    assert json.loads(a.stdout)["critical_depth_mm"] == json.loads(b.stdout)["critical_depth_mm"]
 
 
 def test_cli_simulate_json_is_the_contract(tmp_path):
     args = ["chatter", "simulate", "--structure", str(EXAMPLES / "benchmark_1dof.toml"),
             "--teeth", "2", "--kt", "6e8", "--kn", "2e8", "--immersion", "0.05",
             "--rpm", "12000", "--json"]
-    calm = json.loads(CliRunner().invoke(app, [*args, "--depth-mm", "1.2"]).output)
+    calm = json.loads(CliRunner().invoke(app, [*args, "--depth-mm", "1.2"]).stdout)
     rough = json.loads(CliRunner().invoke(app, [*args, "--depth-mm", "3.0",
                                                 "--plot", str(tmp_path / "s.png")]).output)
     assert {"chatter", "growth_per_period", "chatter_hz"} <= set(calm)

@@ -67,7 +67,7 @@ def test_cli_compare_json(tmp_path):
                                    "--method", "zoa", "--plot", str(tmp_path / "g.png"),
                                    "--json"])
     assert res.exit_code == 0, res.output
-    out = json.loads(res.output)
+    out = json.loads(res.stdout)
     assert set(out["configurations"]) == {"absent", "passive", "active"}
     for conf in out["configurations"].values():
         assert {"min_critical_depth_mm", "lobes"} <= set(conf)

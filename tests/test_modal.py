@@ -226,13 +226,13 @@ def test_cli_frf_and_identify(tmp_path):
     run = CliRunner().invoke
     r = run(app, ["modal", "frf", str(csv), "--out", str(tmp_path / "x.csv"), "--json"])
     assert r.exit_code == 0, r.output
-    out = json.loads(r.output)
+    out = json.loads(r.stdout)
     assert out["n_averaged"] == 3 and out["direction"] == "x"
     assert any("double hit" in n for n in out["notes"])
     r = run(app, ["modal", "identify", str(tmp_path / "x.csv"), "--band", "20,1500",
                   "--out", str(tmp_path / "s.toml"), "--json"])
     assert r.exit_code == 0, r.output
-    modes = json.loads(r.output)["fits"][0]["modes"]
+    modes = json.loads(r.stdout)["fits"][0]["modes"]
     assert [round(m["freq_hz"]) for m in modes] == [150, 600]
     assert load_structure(tmp_path / "s.toml").modes[1].mass_kg == pytest.approx(3.0,
                                                                                  rel=0.02)

@@ -259,7 +259,7 @@ def test_a_fitted_pi_model_becomes_an_actuator_the_devices_run(tmp_path):
                                    "--model", "pi", "--actuator-section", str(section),
                                    "--json"])
     assert res.exit_code == 0, res.output
-    assert json.loads(res.output)["actuator_section"] == str(section)
+    assert json.loads(res.stdout)["actuator_section"] == str(section)
     root = Path(__file__).parent.parent / "src" / "mechacell" / "data"
     base = (root / "actuators" / "pst1000-25-40-vs35.toml").read_text()
     head = base.split("[hysteresis]")[0]

@@ -100,7 +100,7 @@ def test_cli_budget(tmp_path):
     r = CliRunner().invoke(app, ["spindle", "budget", "--rpm", "6000", "--depth-mm", "1",
                                  "--json"])
     assert r.exit_code == 0, r.output
-    out = json.loads(r.output)
+    out = json.loads(r.stdout)
     assert [x["freq_hz"] for x in out["lines"]][:2] == [200.0, 400.0]
     assert set(out["usage_pct"]) == {"stroke", "voltage", "current", "current_step", "force",
                                      "tension"}

@@ -144,7 +144,7 @@ def test_urdf_commands(tmp_path):
     res = runner.invoke(app, ["robot", "import-urdf", str(UR5), "--tip", "tool0", "--out",
                               str(out), "--json"])
     assert res.exit_code == 0, res.output
-    doc = json.loads(res.output)
+    doc = json.loads(res.stdout)
     assert doc["dh_residual_mm"] < 1e-9 and doc["tip"] == "tool0"
     res = runner.invoke(app, ["robot", "import-urdf", str(UR5), "--out", str(out)])
     assert res.exit_code == 2 and "exists" in res.output          # never overwritten
@@ -154,11 +154,11 @@ def test_urdf_commands(tmp_path):
     assert not (tmp_path / "n.toml").exists()
     urdf = tmp_path / "back.urdf"
     res = runner.invoke(app, ["robot", "export-urdf", str(out), "--out", str(urdf), "--json"])
-    assert res.exit_code == 0 and json.loads(res.output)["round_trip_max_diff"] < 1e-12
+    assert res.exit_code == 0 and json.loads(res.stdout)["round_trip_max_diff"] < 1e-12
     # every robot argument takes the URDF itself
     res = runner.invoke(app, ["robot", "fk", str(urdf), "--joints", "0,0,0,0,0,0", "--json"])
     assert res.exit_code == 0
-    pos = np.array(json.loads(res.output)["position_mm"])
+    pos = np.array(json.loads(res.stdout)["position_mm"])
     np.testing.assert_allclose(pos, [817.25, 191.45, -5.491], atol=1e-9)
 
 
@@ -175,7 +175,7 @@ def test_a_urdf_robot_goes_through_the_learned_ik(tmp_path):
     res = runner.invoke(app, ["ik", "solve", str(model), "--pose",
                               "515,0,712,0.5,0.5,0.5,0.5", "--refine", "--json"])
     assert res.exit_code == 0, res.output
-    sol = json.loads(res.output)["solutions"][0]
+    sol = json.loads(res.stdout)["solutions"][0]
     assert len(sol["joints_rad"]) == 6 and "orientation_error_deg" in sol
     # ok only where both the position and the orientation are within their tolerances
     assert not sol["ok"] or (sol["position_error_mm"] <= 1e-3

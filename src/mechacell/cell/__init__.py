@@ -4,6 +4,7 @@ stiffness, given or identified from static deflections (:mod:`.stiffness`)."""
 
 from .arm import ArmDynamics
 from .pose_structure import ArmModes, arm_modes, structure_at, tool_compliance
+from .posture import PathPlan, Posture, best_sequence, plan_path, solve_tool_pose, tool_frames
 from .stiffness import (
     JointStiffness,
     StiffnessFit,
@@ -14,4 +15,5 @@ from .stiffness import (
 
 __all__ = ["ArmDynamics", "ArmModes", "arm_modes", "structure_at", "tool_compliance",
            "JointStiffness", "StiffnessFit", "identify_stiffness", "load_joint_stiffness",
-           "static_deflection"]
+           "static_deflection", "PathPlan", "Posture", "best_sequence", "plan_path",
+           "solve_tool_pose", "tool_frames"]

@@ -82,6 +82,12 @@ class ArmDynamics:
             raise InputError(f"a pose of this arm is {self.n_joints} finite joint values "
                              f"({', '.join(self.joint_names)}), got {q.tolist()}",
                              parameter="q")
+        lo, hi = self.model.lowerPositionLimit, self.model.upperPositionLimit
+        out = [k for k in range(q.size) if not lo[k] - 1e-12 <= q[k] <= hi[k] + 1e-12]
+        if out:
+            k = out[0]
+            raise InputError(f"joint {self.joint_names[k]} = {q[k]:g} is outside its limits "
+                             f"[{lo[k]:g}, {hi[k]:g}]", parameter="q")
         return q
 
     def mass_matrix(self, q) -> np.ndarray:
@@ -90,7 +96,12 @@ class ArmDynamics:
 
         data = self.model.createData()
         m = np.array(pin.crba(self.model, data, self._pose(q)))
-        return np.triu(m) + np.triu(m, 1).T      # pinocchio fills the upper triangle
+        m = np.triu(m) + np.triu(m, 1).T         # pinocchio fills the upper triangle
+        if np.min(np.linalg.eigvalsh(m)) <= 1e-12 * max(1.0, float(np.max(np.abs(m)))):
+            raise InputError(f"{self.source}: the links beyond some joint carry no mass or "
+                             "inertia (<inertial> missing from the URDF), so the arm has no "
+                             "dynamics there; use a URDF with the links' inertias")
+        return m
 
     def jacobian(self, q, *, world: bool = False) -> np.ndarray:
         """The tool frame's Jacobian (6, n): linear velocity [m/s], then angular [rad/s],

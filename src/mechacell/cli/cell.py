@@ -17,6 +17,13 @@ app = typer.Typer(help="The cell as one machine: a robot-held spindle whose stru
                        "changes with the pose.", no_args_is_help=True)
 
 
+def _offset(text: str) -> np.ndarray:
+    mm = parse_floats(text, "--offset-mm")
+    if mm.size != 3:
+        raise InputError(f"--offset-mm needs 3 values x,y,z [mm], got {text!r}")
+    return mm * 1e-3
+
+
 @app.command("structure")
 @friendly_errors
 def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertias)"),
@@ -46,7 +53,7 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
     check_outputs(force, files=[out])
     if not math.isfinite(feed_angle_deg):
         raise InputError(f"--feed-angle-deg must be finite, got {feed_angle_deg!r}")
-    arm = ArmDynamics.from_urdf(urdf, tip, parse_floats(offset_mm, "--offset-mm") * 1e-3)
+    arm = ArmDynamics.from_urdf(urdf, tip, _offset(offset_mm))
     k = load_joint_stiffness(stiffness, arm.joint_names)
     q = parse_floats(joints, "--joints")
     spindle = None
@@ -84,3 +91,77 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
     kx, ky, kz = doc["stiffness_n_per_um_along_tool_axes"]
     console.print(f"static stiffness along the tip's x, y, z: {kx:.3g}, {ky:.3g}, {kz:.3g} "
                   "N/µm" + (f"; wrote {doc['out']}" if out is not None else ""))
+
+
+_PATH_COLUMNS = ("x_mm", "y_mm", "z_mm", "axis_x", "axis_y", "axis_z", "feed_x", "feed_y",
+                 "feed_z")
+
+
+@app.command("plan")
+@friendly_errors
+def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertias)"),
+             path: Path = typer.Option(..., "--path", help="toolpath CSV: x_mm,y_mm,z_mm, "
+                                       "axis_x,axis_y,axis_z (tool axis), feed_x,feed_y,"
+                                       "feed_z (base frame)"),
+             tip: str = typer.Option(..., help="the link or frame holding the spindle"),
+             stiffness: Path = typer.Option(..., help="joint-stiffness file (TOML)"),
+             process_file: Path = typer.Option(..., "--process", help="process file (TOML)"),
+             rpm: float = typer.Option(..., help="spindle speed [rpm]"),
+             offset_mm: str = typer.Option("0,0,0", help="the tool point from the tip [mm]"),
+             rotations: int = typer.Option(36, help="samples of the rotation about the "
+                                           "tool axis over a turn"),
+             max_step_deg: float = typer.Option(30.0, help="largest joint move between "
+                                                "points [deg]"),
+             method: str = typer.Option("zoa", help="lobes: zoa (fast) or sdm"),
+             tool: Path = typer.Option(None, help="the spindle and tool's own modes "
+                                       "(structure TOML)"),
+             out: Path = typer.Option(..., help="joint trajectory CSV to write"),
+             force: bool = FORCE,
+             json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """The posture along a toolpath that cuts deepest: per point the tool-axis rotation
+    and IK branch whose critical depth at --rpm is largest, the path's smallest one
+    maximised under the joint-step bound (dynamic programming; docs/cell.md)."""
+    import csv
+    import io
+
+    from ..cell import ArmDynamics, load_joint_stiffness, plan_path
+    from ..io.files import write_text_new
+    from ..io.measurements import read_csv_columns
+    from ..machining.files import load_process
+    from ..structures import ModalStructure, load_structure
+
+    require_suffix(out, ".csv", "CSV")
+    check_outputs(force, files=[out])
+    if method not in ("zoa", "sdm"):
+        raise InputError(f"--method must be zoa or sdm, got {method!r}")
+    if not (math.isfinite(max_step_deg) and 0 < max_step_deg <= 360):
+        raise InputError(f"--max-step-deg must be in (0, 360], got {max_step_deg!r}")
+    if not (math.isfinite(rpm) and rpm > 0):
+        raise InputError(f"--rpm must be a finite number > 0, got {rpm!r}")
+    cols = read_csv_columns(path, {c: c for c in _PATH_COLUMNS})
+    pts = np.column_stack([cols[c] for c in _PATH_COLUMNS[:3]]) * 1e-3
+    axes = np.column_stack([cols[c] for c in _PATH_COLUMNS[3:6]])
+    feeds = np.column_stack([cols[c] for c in _PATH_COLUMNS[6:]])
+    arm = ArmDynamics.from_urdf(urdf, tip, _offset(offset_mm))
+    k = load_joint_stiffness(stiffness, arm.joint_names)
+    spindle = load_structure(tool) if tool is not None else None
+    if spindle is not None and not isinstance(spindle, ModalStructure):
+        raise InputError(f"--tool {tool}: give the spindle's modes ([[mode]]), not an FRF")
+    plan = plan_path(arm, k, pts, axes, feeds, load_process(process_file), rpm,
+                     rotations=rotations, max_step=math.radians(max_step_deg),
+                     method=method, tool=spindle)
+    text = io.StringIO()
+    w = csv.writer(text, lineterminator="\n")
+    w.writerow(["point", *arm.joint_names, "rotation_deg", "critical_depth_mm", "chatter_hz"])
+    for i, p in enumerate(plan.chosen):
+        w.writerow([i + 1, *(f"{v:.9g}" for v in p.q), f"{math.degrees(p.rotation):.6g}",
+                    f"{p.depth_m * 1e3:.6g}", f"{p.limiting_hz:.6g}"])
+    doc = plan.as_dict() | {"joints": list(arm.joint_names),
+                            "out": str(write_text_new(out, text.getvalue(),
+                                                      overwrite=force))}
+    if json_out:
+        print_json(doc)
+        return
+    console.print(f"{len(plan.chosen)} points: the path's smallest critical depth "
+                  f"{doc['min_critical_depth_mm']:.3g} mm at {rpm:g} rpm, at point(s) "
+                  f"{', '.join(str(i + 1) for i in plan.bottlenecks)}; wrote {out}")

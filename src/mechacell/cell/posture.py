@@ -1,0 +1,216 @@
+"""The posture that cuts deepest along a toolpath.
+
+A milling tool is symmetric about its axis, so at each point of a path the arm may turn
+the tool frame freely about the tool axis: each rotation (sampled) and each IK branch is
+a posture, with its own structure and so its own critical depth. The plan picks one
+posture per point to maximise the path's smallest critical depth, with every joint
+moving at most ``max_step`` between consecutive points: a bottleneck path through the
+layered graph of postures, solved exactly by dynamic programming (value of a posture =
+the best, over the postures of the previous point it can be reached from, of the smaller
+of that one's value and its own depth).
+
+The IK is damped least squares on pinocchio's Jacobian from several starts (the previous
+point's postures first, then fixed spread starts), every answer checked by the arm's FK
+and kept only within the joint limits; distinct answers are the arm's branches that the
+starts found (a numeric solver gives no guarantee of finding every branch).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from .arm import ArmDynamics
+
+log = logging.getLogger(__name__)
+
+__all__ = ["solve_tool_pose", "tool_frames", "best_sequence", "Posture", "PathPlan",
+           "plan_path"]
+
+#: position [m] and orientation [rad] an IK answer must reach to count
+IK_TOL = 1e-7
+
+
+def solve_tool_pose(arm: ArmDynamics, target: np.ndarray, q0, *, iterations: int = 200,
+                    damping: float = 1e-3) -> np.ndarray | None:
+    """Joint values putting the tool point at ``target`` (4x4, base frame) from ``q0``, or
+    ``None`` (no convergence, or outside the joint limits)."""
+    import pinocchio as pin
+
+    lo = np.asarray(arm.model.lowerPositionLimit, dtype=float)
+    hi = np.asarray(arm.model.upperPositionLimit, dtype=float)
+    q = np.clip(np.asarray(q0, dtype=float), lo, hi)
+    for it in range(iterations):
+        t = arm.tool_pose(q)
+        e = np.r_[target[:3, 3] - t[:3, 3], pin.log3(target[:3, :3] @ t[:3, :3].T)]
+        if np.linalg.norm(e[:3]) < IK_TOL and np.linalg.norm(e[3:]) < IK_TOL:
+            return q if np.all((q >= lo) & (q <= hi)) else None
+        if it == iterations // 4 and np.linalg.norm(e) > 1e-2:
+            return None                  # stuck far away (a limit, a singularity): give up
+        j = arm.jacobian(q, world=True)
+        dq = j.T @ np.linalg.solve(j @ j.T + damping**2 * np.eye(6), e)
+        q = np.clip(q + dq, lo, hi)
+    return None
+
+
+def tool_frames(point, axis, feed, rotations) -> tuple[np.ndarray, np.ndarray]:
+    """The tool frames at a path point for each rotation about the tool axis [rad], and the
+    feed's angle in each (about the tool axis, from the frame's x).
+
+    The frame's z is ``axis`` (from the spindle to the work, as a URDF's tool frame
+    points); at rotation 0 its x is the feed's component normal to the axis."""
+    z = np.asarray(axis, dtype=float)
+    z = z / np.linalg.norm(z)
+    f = np.asarray(feed, dtype=float)
+    x0 = f - (f @ z) * z
+    if np.linalg.norm(x0) < 1e-9:
+        raise InputError("the feed direction is along the tool axis: a plunge, not a "
+                         "milling cut", parameter="feed")
+    x0 /= np.linalg.norm(x0)
+    y0 = np.cross(z, x0)
+    frames, angles = [], []
+    for psi in rotations:
+        x = np.cos(psi) * x0 + np.sin(psi) * y0
+        t = np.eye(4)
+        t[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+        t[:3, 3] = point
+        frames.append(t)
+        angles.append(-psi)              # the feed, seen from the turned frame's x
+    return np.array(frames), np.array(angles)
+
+
+def best_sequence(values: list[np.ndarray], joints: list[np.ndarray], max_step: float):
+    """The bottleneck path: one candidate per point maximising the smallest value, with
+    every joint moving at most ``max_step`` between points (the DP of the module).
+
+    Returns ``(choice per point, the path's smallest value)``, or ``(None, -inf)`` when no
+    sequence respects the step bound."""
+    best = np.asarray(values[0], dtype=float).copy()
+    back = []
+    for i in range(1, len(values)):
+        step = np.max(np.abs(joints[i][:, None, :] - joints[i - 1][None, :, :]), axis=2)
+        reach = np.where(step <= max_step, best[None, :], -np.inf)     # (now, before)
+        prev = np.argmax(reach, axis=1)
+        best = np.minimum(reach[np.arange(prev.size), prev], values[i])
+        back.append(prev)
+    if not np.isfinite(best.max()):
+        return None, -np.inf
+    k = int(np.argmax(best))
+    choice = [k]
+    for prev in reversed(back):
+        k = int(prev[k])
+        choice.append(k)
+    return choice[::-1], float(best.max())
+
+
+@dataclass(frozen=True)
+class Posture:
+    """One candidate at a path point."""
+
+    q: np.ndarray
+    rotation: float          # about the tool axis [rad]
+    feed_angle: float        # the feed in the tool frame [rad]
+    depth_m: float           # its critical depth at the plan's speed
+    limiting_hz: float       # the chatter frequency at that depth
+    index: int = 0           # which sampled rotation
+
+
+@dataclass(frozen=True)
+class PathPlan:
+    """The chosen posture per point, the path's smallest depth and where it is reached."""
+
+    chosen: list[Posture]
+    candidates: list[int]
+    min_depth_m: float
+    bottlenecks: list[int]
+
+    def as_dict(self) -> dict:
+        return {"min_critical_depth_mm": self.min_depth_m * 1e3,
+                "bottlenecks": self.bottlenecks, "candidates": self.candidates,
+                "points": [{"joints_rad": p.q.tolist(), "rotation_deg":
+                            float(np.rad2deg(p.rotation)), "critical_depth_mm":
+                            p.depth_m * 1e3, "chatter_hz": p.limiting_hz}
+                           for p in self.chosen]}
+
+
+def _postures(arm, point, axis, feed, rotations, before, spread, keep, score):
+    """The postures at one point: per rotation, the previous point's postures at the same
+    rotation continued first (a path stays on its branch), then the spread starts, at
+    most ``keep`` distinct ones."""
+    frames, angles = tool_frames(point, axis, feed, rotations)
+    out = []
+    for r, (t, psi, ang) in enumerate(zip(frames, rotations, angles, strict=True)):
+        found: list[np.ndarray] = []
+        for s in [p.q for p in before if p.index == r] + spread:
+            if len(found) >= keep:
+                break
+            q = solve_tool_pose(arm, t, s)
+            if q is not None and all(np.max(np.abs(q - f)) > 1e-3 for f in found):
+                found.append(q)
+        for q in found:
+            depth, hz = score(q, float(ang))
+            out.append(Posture(q, float(psi), float(ang), depth, hz, r))
+    return out
+
+
+def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: float, *,
+              rotations: int = 36, max_step: float = 0.5, method: str = "zoa", tool=None,
+              starts: int = 4, seed: int = 0) -> PathPlan:
+    """The deepest-cutting posture sequence along a path (module docstring).
+
+    Parameters
+    ----------
+    arm, stiffness : the arm and its joints' stiffness.
+    points, axes, feeds : (P, 3) the tool positions [m], tool axes and feed directions
+        (base frame).
+    process, rpm : the cut and the spindle speed the depths are found at.
+    rotations : samples of the rotation about the tool axis over a turn.
+    max_step : the largest joint move between consecutive points [rad].
+    method : the lobes' method (``zoa`` fast, ``sdm`` exact).
+    tool : the spindle and tool's own modes (:class:`ModalStructure`), or ``None``.
+    starts : spread IK starts per target, and the most postures kept per rotation.
+    """
+    from ..machining import lobes
+    from .pose_structure import structure_at
+
+    pts, axs, fds = (np.asarray(a, dtype=float).reshape(-1, 3) for a in (points, axes, feeds))
+    if not (pts.shape == axs.shape == fds.shape) or pts.shape[0] == 0:
+        raise InputError("one tool axis and one feed direction per path point")
+    if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(axs)) and np.all(np.isfinite(fds))):
+        raise InputError("the path's points, axes and feeds must be finite")
+    if not (isinstance(rotations, int) and rotations >= 1):
+        raise InputError(f"rotations must be a whole number >= 1, got {rotations!r}",
+                         parameter="rotations")
+    psi = 2 * np.pi * np.arange(rotations) / rotations
+
+    def score(q, feed_angle):
+        lob = lobes(structure_at(arm, stiffness, q, feed_angle=feed_angle, tool=tool),
+                    process, [float(rpm)], method)
+        return float(lob.critical_depth_m[0]), float(lob.chatter_hz[0])
+
+    rng = np.random.default_rng(seed)
+    lo = np.asarray(arm.model.lowerPositionLimit)
+    hi = np.asarray(arm.model.upperPositionLimit)
+    spread = [lo + (hi - lo) * u for u in rng.uniform(0.2, 0.8, (starts, arm.n_joints))]
+    layers: list[list[Posture]] = []
+    for i in range(pts.shape[0]):
+        log.info(f"path point {i + 1}/{pts.shape[0]}: {rotations} rotations")
+        layer = _postures(arm, pts[i], axs[i], fds[i], psi, layers[-1] if layers else [],
+                          spread, starts, score)
+        if not layer:
+            raise InputError(f"path point {i + 1} ({(pts[i] * 1e3).round(1).tolist()} mm): "
+                             "no posture within the joint limits reaches it")
+        layers.append(layer)
+    choice, worst = best_sequence([np.array([p.depth_m for p in layer]) for layer in layers],
+                                  [np.array([p.q for p in layer]) for layer in layers],
+                                  max_step)
+    if choice is None:
+        raise InputError(f"no posture sequence moves every joint less than {max_step:g} "
+                         "rad between points: allow a larger step or sample the path "
+                         "more finely", parameter="max_step")
+    chosen = [layers[i][k] for i, k in enumerate(choice)]
+    low = [i for i, p in enumerate(chosen) if p.depth_m <= worst * (1 + 1e-9)]
+    return PathPlan(chosen, [len(layer) for layer in layers], worst, low)
