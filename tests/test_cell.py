@@ -198,6 +198,10 @@ def test_a_stiffness_file_names_the_arms_joints(tmp_path):
                     'name = "j9"\nstiffness_nm_per_rad = 1e5\n')
     with pytest.raises(InputError, match="missing j2; not on the arm: j9"):
         load_joint_stiffness(path, arm.joint_names)
+    path.write_text('[[joint]]\nname = "j1"\nstiffness_nm_per_rad = 2e5\n[[joint]]\n'
+                    'name = "j1"\nstiffness_nm_per_rad = 1e5\n')
+    with pytest.raises(InputError, match="'j1' is given twice"):
+        load_joint_stiffness(path, arm.joint_names)
     with pytest.raises(InputError, match="2 finite joint values"):
         arm.mass_matrix([0.1, np.nan])
 
@@ -324,7 +328,8 @@ def test_the_cli_plans_a_path_into_a_joint_trajectory(tmp_path):
             "--stiffness", str(root / "examples" / "data" / "ur5_joint_stiffness.toml"),
             "--process", str(root / "src" / "mechacell" / "data" / "machining" /
                              "processes" / "spindle-demo.toml"), "--rpm", "3000",
-            "--offset-mm", "0,0,150", "--rotations", "4", "--out", str(out), "--json"]
+            "--offset-mm", "0,0,150", "--rotations", "4", "--scheduler", "serial", "--out",
+            str(out), "--plot", str(tmp_path / "depth.png"), "--json"]
     res = CliRunner().invoke(app, args)
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)                    # the progress is on stderr
@@ -332,6 +337,10 @@ def test_the_cli_plans_a_path_into_a_joint_trajectory(tmp_path):
     assert len(rows) == 5 and "shoulder_pan_joint" in rows[0]
     depths = [float(r["critical_depth_mm"]) for r in rows]
     assert min(depths) == pytest.approx(doc["min_critical_depth_mm"], rel=1e-5)
+    assert all(w <= d * (1 + 1e-5) and d <= b * (1 + 1e-5) for w, d, b in
+               zip(doc["worst_posture_depth_mm"], depths, doc["best_posture_depth_mm"],
+                   strict=True))
+    assert (tmp_path / "depth.png").stat().st_size > 1000
     assert CliRunner().invoke(app, args).exit_code == 2         # never overwritten
 
 
@@ -359,3 +368,39 @@ def test_hostile_inputs_to_the_cell_are_one_clear_message(tmp_path):
         said = " ".join(res.output.split())
         assert res.exit_code == 2 and words in said and "Traceback" not in said, said
     assert not (tmp_path / "x.urdf").exists()
+    path = tmp_path / "p.csv"
+    path.write_text("x_mm,y_mm,z_mm,axis_x,axis_y,axis_z,feed_x,feed_y,feed_z\n"
+                    "450,0,100,0,0,0,0,1,0\n")
+    res = CliRunner().invoke(app, ["cell", "plan", str(_ur5()), "--path", str(path), "--tip",
+                                   "tool0", "--stiffness", stiff, "--process",
+                                   str(root / "src" / "mechacell" / "data" / "machining" /
+                                       "processes" / "spindle-demo.toml"), "--rpm", "3000",
+                                   "--scheduler", "serial", "--out", str(tmp_path / "t.csv")])
+    said = " ".join(res.output.split())
+    assert res.exit_code == 2 and "point 1: the tool axis is a zero vector" in said, said
+    assert not (tmp_path / "t.csv").exists()
+
+
+def test_the_cutting_planes_principal_stiffness_is_the_compliances_inverse(tmp_path):
+    """Against the planar arm's closed-form compliance: the principal stiffnesses are the
+    inverse eigenvalues of the 2x2 plane compliance, their directions its eigenvectors
+    (angles from the feed), and a slot's mean force points where its components say."""
+    from mechacell.cell import plane_stiffness
+    from mechacell.machining.files import default_process
+    from mechacell.machining.process import static_force_harmonics
+
+    arm = _planar(tmp_path)
+    q, k = np.array([0.4, 0.9]), np.array([2.0e5, 8.0e4])
+    c12, s12 = np.cos(q.sum()), np.sin(q.sum())
+    s1, c1 = np.sin(q[0]), np.cos(q[0])
+    j = np.array([[-L1 * s1 - L2 * s12, -L2 * s12], [L1 * c1 + L2 * c12, L2 * c12]])
+    rz = np.array([[c12, s12], [-s12, c12]])
+    cp = rz @ (j / k) @ j.T @ rz.T                    # the tool frame is the cutting plane
+    w, v = np.linalg.eigh(cp)
+    ps = plane_stiffness(arm, JointStiffness(k), q, process=default_process("spindle-demo"),
+                         rpm=3000.0)
+    np.testing.assert_allclose(ps.stiffness_n_per_m, [1 / w[1], 1 / w[0]], rtol=1e-9)
+    weak = np.array([np.cos(ps.directions_rad[0]), np.sin(ps.directions_rad[0])])
+    assert abs(weak @ v[:, 1]) == pytest.approx(1.0, abs=1e-9)
+    (fx, fy), _ = static_force_harmonics(default_process("spindle-demo"), 3000.0, 1e-3)
+    assert ps.force_angle_rad == pytest.approx(np.arctan2(fy, fx))

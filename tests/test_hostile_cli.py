@@ -125,3 +125,25 @@ def test_a_check_whose_compiler_fails_says_the_export_is_kept(tmp_path, monkeypa
     assert res.exit_code == 7, said
     assert "did not compile" in said and "kept in" in said and "(--force)" in said
     assert len(list(out.glob("*.c"))) == 2               # the export and its harness
+
+
+def test_a_name_that_is_not_utf8_is_one_message(tmp_path):
+    """A command-line byte that is not UTF-8 arrives as a surrogate: refused, no file."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "r.toml"
+    res = subprocess.run([sys.executable, "-m", "mechacell.cli.main", "robot", "import-urdf",
+                          str(ROOT / "examples" / "data" / "ur5.urdf"), "--tip", "tool0",
+                          "--name", b"a\xffb", "--out", str(out)], capture_output=True,
+                         timeout=120)
+    err = res.stderr.decode(errors="replace")
+    assert res.returncode == 2 and "not UTF-8 text" in err and "Traceback" not in err, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("header", ["t,v,v,x", "t,v,x,x"])
+def test_a_column_named_twice_is_refused(tmp_path, header):
+    path = tmp_path / "loop.csv"
+    path.write_text(header + "\n0,1,1,0\n0.1,2,2,1\n0.2,3,3,2\n")
+    _refused(["piezo", "fit-hysteresis", path], "appears twice")

@@ -3,7 +3,14 @@ pose (:mod:`.pose_structure`), from the arm's URDF (:mod:`.arm`, pinocchio) and 
 stiffness, given or identified from static deflections (:mod:`.stiffness`)."""
 
 from .arm import ArmDynamics
-from .pose_structure import ArmModes, arm_modes, structure_at, tool_compliance
+from .pose_structure import (
+    ArmModes,
+    PlaneStiffness,
+    arm_modes,
+    plane_stiffness,
+    structure_at,
+    tool_compliance,
+)
 from .posture import PathPlan, Posture, best_sequence, plan_path, solve_tool_pose, tool_frames
 from .stiffness import (
     JointStiffness,
@@ -16,4 +23,4 @@ from .stiffness import (
 __all__ = ["ArmDynamics", "ArmModes", "arm_modes", "structure_at", "tool_compliance",
            "JointStiffness", "StiffnessFit", "identify_stiffness", "load_joint_stiffness",
            "static_deflection", "PathPlan", "Posture", "best_sequence", "plan_path",
-           "solve_tool_pose", "tool_frames"]
+           "solve_tool_pose", "tool_frames", "PlaneStiffness", "plane_stiffness"]

@@ -24,7 +24,8 @@ from ..structures import ModalStructure, Mode
 from .arm import ArmDynamics
 from .stiffness import JointStiffness
 
-__all__ = ["ArmModes", "arm_modes", "tool_compliance", "structure_at"]
+__all__ = ["ArmModes", "arm_modes", "tool_compliance", "structure_at", "PlaneStiffness",
+           "plane_stiffness"]
 
 #: a mode that moves the tool point less than this share of the largest mode's motion in
 #: the cutting plane is left out (it moves along the tool axis, which the 2-D cut ignores)
@@ -102,3 +103,44 @@ def structure_at(arm: ArmDynamics, stiffness: JointStiffness, q, *, feed_angle: 
             out.append(Mode(tuple(d / np.linalg.norm(d)), m.freq_hz, m.damping, m.mass_kg))
     return ModalStructure(tuple(out), name or f"{arm.tip} at q = "
                           f"{np.round(np.asarray(q, dtype=float), 4).tolist()}")
+
+
+@dataclass(frozen=True)
+class PlaneStiffness:
+    """The tool point's static stiffness in the cutting plane at a pose: its principal
+    stiffnesses [N/m] (weakest first) and their directions [rad from the feed], and the
+    mean cutting force's direction [rad from the feed] where a cut is given. Mode-coupling
+    chatter lives in how these lie against each other (Pan, Zhang, Zhang & Tang 2006: a
+    force between the weak and the stiff axes, at the right side of the weak one, couples
+    the two); the lobes of :func:`structure_at`'s structure include it, as the 2-D model
+    couples the directions, and these numbers say why a posture is weak."""
+
+    stiffness_n_per_m: tuple[float, float]
+    directions_rad: tuple[float, float]
+    force_angle_rad: float | None = None
+
+    def as_dict(self) -> dict:
+        return {"principal_stiffness_n_per_um": [k * 1e-6 for k in self.stiffness_n_per_m],
+                "principal_directions_deg": [float(np.rad2deg(a))
+                                             for a in self.directions_rad],
+                "mean_force_direction_deg": None if self.force_angle_rad is None
+                else float(np.rad2deg(self.force_angle_rad))}
+
+
+def plane_stiffness(arm: ArmDynamics, stiffness: JointStiffness, q, *,
+                    feed_angle: float = 0.0, process=None, rpm: float | None = None
+                    ) -> PlaneStiffness:
+    """:class:`PlaneStiffness` at pose ``q`` (the cut's force at 1 mm depth and ``rpm``
+    for its direction, which does not depend on the depth)."""
+    p = _plane(float(feed_angle))
+    c = p @ tool_compliance(arm, stiffness, q) @ p.T
+    w, v = np.linalg.eigh(c)                      # compliances ascending: stiff first
+    order = [1, 0]                                # weakest (most compliant) first
+    angles = tuple(float(np.arctan2(v[1, k], v[0, k])) for k in order)
+    force = None
+    if process is not None:
+        from ..machining.process import static_force_harmonics
+
+        (fx, fy), _ = static_force_harmonics(process, float(rpm or 3000.0), 1e-3)
+        force = float(np.arctan2(fy, fx))
+    return PlaneStiffness((float(1 / w[1]), float(1 / w[0])), angles, force)

@@ -28,7 +28,7 @@ from .arm import ArmDynamics
 log = logging.getLogger(__name__)
 
 __all__ = ["solve_tool_pose", "tool_frames", "best_sequence", "Posture", "PathPlan",
-           "plan_path"]
+           "plan_path", "critical_at"]
 
 #: position [m] and orientation [rad] an IK answer must reach to count
 IK_TOL = 1e-7
@@ -63,6 +63,9 @@ def tool_frames(point, axis, feed, rotations) -> tuple[np.ndarray, np.ndarray]:
     The frame's z is ``axis`` (from the spindle to the work, as a URDF's tool frame
     points); at rotation 0 its x is the feed's component normal to the axis."""
     z = np.asarray(axis, dtype=float)
+    if not np.linalg.norm(z) > 1e-12:
+        raise InputError(f"the tool axis must be a nonzero vector, got {z.tolist()}",
+                         parameter="axis")
     z = z / np.linalg.norm(z)
     f = np.asarray(feed, dtype=float)
     x0 = f - (f @ z) * z
@@ -126,39 +129,97 @@ class PathPlan:
     candidates: list[int]
     min_depth_m: float
     bottlenecks: list[int]
+    #: per point, the deepest and the shallowest of all its postures (what the choice of
+    #: posture is worth there, before the step bound)
+    best_m: list[float]
+    worst_m: list[float]
 
     def as_dict(self) -> dict:
         return {"min_critical_depth_mm": self.min_depth_m * 1e3,
                 "bottlenecks": self.bottlenecks, "candidates": self.candidates,
+                "best_posture_depth_mm": [v * 1e3 for v in self.best_m],
+                "worst_posture_depth_mm": [v * 1e3 for v in self.worst_m],
                 "points": [{"joints_rad": p.q.tolist(), "rotation_deg":
                             float(np.rad2deg(p.rotation)), "critical_depth_mm":
                             p.depth_m * 1e3, "chatter_hz": p.limiting_hz}
                            for p in self.chosen]}
 
 
-def _postures(arm, point, axis, feed, rotations, before, spread, keep, score):
-    """The postures at one point: per rotation, the previous point's postures at the same
-    rotation continued first (a path stays on its branch), then the spread starts, at
-    most ``keep`` distinct ones."""
+def _postures(arm, point, axis, feed, rotations, before, spread, keep):
+    """The postures at one point, unscored: per rotation, the previous point's postures at
+    the same rotation continued first (a path stays on its branch), then the spread
+    starts, at most ``keep`` distinct ones; as ``(q, rotation, feed angle, index)``."""
     frames, angles = tool_frames(point, axis, feed, rotations)
     out = []
     for r, (t, psi, ang) in enumerate(zip(frames, rotations, angles, strict=True)):
         found: list[np.ndarray] = []
-        for s in [p.q for p in before if p.index == r] + spread:
+        for s in [c[0] for c in before if c[3] == r] + spread:
             if len(found) >= keep:
                 break
             q = solve_tool_pose(arm, t, s)
             if q is not None and all(np.max(np.abs(q - f)) > 1e-3 for f in found):
                 found.append(q)
-        for q in found:
-            depth, hz = score(q, float(ang))
-            out.append(Posture(q, float(psi), float(ang), depth, hz, r))
+        out += [(q, float(psi), float(ang), r) for q in found]
     return out
+
+
+def critical_at(structure, process, rpm: float, method: str) -> tuple[float, float]:
+    """One posture's critical depth [m] and chatter frequency [Hz] at ``rpm``: the unit
+    of work a scheduler runs (a top-level function of picklable arguments)."""
+    from ..machining import lobes
+
+    lob = lobes(structure, process, [float(rpm)], method)
+    return float(lob.critical_depth_m[0]), float(lob.chatter_hz[0])
+
+
+def _critical_in_worker(structure, process, rpm, method):
+    """:func:`critical_at` in a Dask worker process: one single-threaded worker per core,
+    so its BLAS pool is held to one thread (a full pool each would oversubscribe)."""
+    from ..threads import limit_threads
+
+    limit_threads(1)
+    return critical_at(structure, process, rpm, method)
+
+
+def _mapper(scheduler: str | None):
+    """The postures' depths (:func:`critical_at` mapped over them), and what to close:
+    here (``None``, ``"serial"``), on a local Dask cluster (``"local"``: one
+    single-threaded worker process per core) or on a running one (``"tcp://HOST:PORT"``)."""
+    if scheduler in (None, "serial"):
+        return lambda *args: list(map(critical_at, *args)), None
+    if scheduler != "local" and not str(scheduler).startswith("tcp://"):
+        raise InputError(f"scheduler must be serial, local or tcp://HOST:PORT, got "
+                         f"{scheduler!r}", parameter="scheduler")
+    from dask.distributed import Client, LocalCluster
+
+    from ..threads import available_cores
+
+    if scheduler == "local":
+        cluster = LocalCluster(n_workers=available_cores(), threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout=10)
+        except OSError as e:
+            raise InputError(f"no Dask scheduler answers at {scheduler} ({e})",
+                             parameter="scheduler") from None
+        cluster = None
+
+    def run(*args):
+        return client.gather(client.map(_critical_in_worker, *args, pure=False))
+
+    def close():
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+    return run, close
 
 
 def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: float, *,
               rotations: int = 36, max_step: float = 0.5, method: str = "zoa", tool=None,
-              starts: int = 4, seed: int = 0) -> PathPlan:
+              starts: int = 4, seed: int = 0, scheduler: str | None = None) -> PathPlan:
     """The deepest-cutting posture sequence along a path (module docstring).
 
     Parameters
@@ -172,8 +233,10 @@ def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: fl
     method : the lobes' method (``zoa`` fast, ``sdm`` exact).
     tool : the spindle and tool's own modes (:class:`ModalStructure`), or ``None``.
     starts : spread IK starts per target, and the most postures kept per rotation.
+    seed : of the spread starts.
+    scheduler : where the postures' depths are computed: ``None`` or ``"serial"`` here,
+        ``"local"`` a Dask cluster on this machine, ``"tcp://HOST:PORT"`` a running one.
     """
-    from ..machining import lobes
     from .pose_structure import structure_at
 
     pts, axs, fds = (np.asarray(a, dtype=float).reshape(-1, 3) for a in (points, axes, feeds))
@@ -181,36 +244,54 @@ def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: fl
         raise InputError("one tool axis and one feed direction per path point")
     if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(axs)) and np.all(np.isfinite(fds))):
         raise InputError("the path's points, axes and feeds must be finite")
+    for name, v in (("tool axis", axs), ("feed direction", fds)):
+        zero = np.flatnonzero(np.linalg.norm(v, axis=1) < 1e-12)
+        if zero.size:
+            raise InputError(f"path point {zero[0] + 1}: the {name} is a zero vector")
     if not (isinstance(rotations, int) and rotations >= 1):
         raise InputError(f"rotations must be a whole number >= 1, got {rotations!r}",
                          parameter="rotations")
     psi = 2 * np.pi * np.arange(rotations) / rotations
-
-    def score(q, feed_angle):
-        lob = lobes(structure_at(arm, stiffness, q, feed_angle=feed_angle, tool=tool),
-                    process, [float(rpm)], method)
-        return float(lob.critical_depth_m[0]), float(lob.chatter_hz[0])
-
-    rng = np.random.default_rng(seed)
-    lo = np.asarray(arm.model.lowerPositionLimit)
-    hi = np.asarray(arm.model.upperPositionLimit)
-    spread = [lo + (hi - lo) * u for u in rng.uniform(0.2, 0.8, (starts, arm.n_joints))]
-    layers: list[list[Posture]] = []
-    for i in range(pts.shape[0]):
-        log.info(f"path point {i + 1}/{pts.shape[0]}: {rotations} rotations")
-        layer = _postures(arm, pts[i], axs[i], fds[i], psi, layers[-1] if layers else [],
-                          spread, starts, score)
-        if not layer:
-            raise InputError(f"path point {i + 1} ({(pts[i] * 1e3).round(1).tolist()} mm): "
-                             "no posture within the joint limits reaches it")
-        layers.append(layer)
-    choice, worst = best_sequence([np.array([p.depth_m for p in layer]) for layer in layers],
-                                  [np.array([p.q for p in layer]) for layer in layers],
+    run, close = _mapper(scheduler)
+    try:
+        rng = np.random.default_rng(seed)
+        lo = np.asarray(arm.model.lowerPositionLimit)
+        hi = np.asarray(arm.model.upperPositionLimit)
+        spread = [lo + (hi - lo) * u for u in rng.uniform(0.2, 0.8, (starts, arm.n_joints))]
+        # the IK runs point after point (each continues the last one's branches) ...
+        layers: list[list] = []
+        every = max(1, pts.shape[0] // 20)
+        for i in range(pts.shape[0]):
+            if i % every == 0:
+                log.info(f"path point {i + 1}/{pts.shape[0]}: the IK at {rotations} rotations")
+            layer = _postures(arm, pts[i], axs[i], fds[i], psi, layers[-1] if layers else [],
+                              spread, starts)
+            if not layer:
+                raise InputError(f"path point {i + 1} ({(pts[i] * 1e3).round(1).tolist()} "
+                                 "mm): no posture within the joint limits reaches it")
+            layers.append(layer)
+        # ... the depths, most of the work, are independent: all at once, where scheduled
+        flat = [c for layer in layers for c in layer]
+        log.info(f"{pts.shape[0]} path points, {len(flat)} postures: their critical depths "
+                 f"at {rpm:g} rpm ({method})")
+        structures = [structure_at(arm, stiffness, c[0], feed_angle=c[2], tool=tool)
+                      for c in flat]
+        n = len(flat)
+        scored = iter(run(structures, [process] * n, [float(rpm)] * n, [method] * n))
+    finally:
+        if close is not None:
+            close()
+    postures = [[Posture(c[0], c[1], c[2], *next(scored), c[3]) for c in layer]
+                for layer in layers]
+    choice, worst = best_sequence([np.array([p.depth_m for p in layer]) for layer in postures],
+                                  [np.array([p.q for p in layer]) for layer in postures],
                                   max_step)
     if choice is None:
         raise InputError(f"no posture sequence moves every joint less than {max_step:g} "
                          "rad between points: allow a larger step or sample the path "
                          "more finely", parameter="max_step")
-    chosen = [layers[i][k] for i, k in enumerate(choice)]
+    chosen = [postures[i][k] for i, k in enumerate(choice)]
     low = [i for i, p in enumerate(chosen) if p.depth_m <= worst * (1 + 1e-9)]
-    return PathPlan(chosen, [len(layer) for layer in layers], worst, low)
+    depths = [[p.depth_m for p in layer] for layer in postures]
+    return PathPlan(chosen, [len(layer) for layer in postures], worst, low,
+                    [max(d) for d in depths], [min(d) for d in depths])

@@ -60,6 +60,10 @@ def load_joint_stiffness(path: str | Path, joint_names) -> JointStiffness:
     """A joint-stiffness file (TOML ``[[joint]] name, stiffness_nm_per_rad``;
     ``damping_ratio``) for the arm whose chain has ``joint_names``, in the chain's order."""
     data = load_toml_file(Path(path), "joint-stiffness file", _StiffnessFile)
+    names = [j.name for j in data.joint]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InputError(f"{path}: joint {twice[0]!r} is given twice")
     given = {j.name: j.stiffness_nm_per_rad for j in data.joint}
     missing = [n for n in joint_names if n not in given]
     extra = [n for n in given if n not in joint_names]

@@ -123,6 +123,11 @@ def friendly_errors(fn):
         except OSError as e:
             what = f"{e.strerror or e}" if e.filename is None else f"{e.strerror}: {e.filename}"
             _fail(what, EXIT_BAD_INPUT, as_json, "OSError")
+        except UnicodeError as e:
+            # a command-line value with bytes that are not UTF-8 reaches Python as
+            # surrogates, which no file can hold
+            _fail(f"a value is not UTF-8 text ({e.reason} at character {e.start}); give "
+                  "names and paths as UTF-8", EXIT_BAD_INPUT, as_json, "UnicodeError")
         except MemoryError:
             _fail("out of memory: ask for less (fewer samples, speeds or steps)", EXIT_BAD_INPUT,
                   as_json, "MemoryError")

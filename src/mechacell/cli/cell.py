@@ -45,7 +45,14 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
     """The tool point at a pose: the arm's modes (pinocchio's mass matrix and Jacobian, the
     joints' springs), its static compliance, and the structure in the cutting plane with
     the spindle's modes added (docs/cell.md)."""
-    from ..cell import ArmDynamics, arm_modes, load_joint_stiffness, structure_at, tool_compliance
+    from ..cell import (
+        ArmDynamics,
+        arm_modes,
+        load_joint_stiffness,
+        plane_stiffness,
+        structure_at,
+        tool_compliance,
+    )
     from ..structures import ModalStructure, load_structure, structure_toml
 
     if out is not None:
@@ -65,10 +72,12 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
                      name=f"{urdf.stem} at the pose")
     modes = arm_modes(arm, k, q)
     c = tool_compliance(arm, k, q)
+    plane = plane_stiffness(arm, k, q, feed_angle=math.radians(feed_angle_deg))
     doc = {"joints": list(arm.joint_names), "pose_rad": q.tolist(),
            "arm_modes_hz": modes.freq_hz.tolist(),
            "compliance_um_per_n": (c * 1e6).tolist(),
            "stiffness_n_per_um_along_tool_axes": (1e-6 / np.diag(c)).tolist(),
+           "cutting_plane": plane.as_dict(),
            "modes": [{"freq_hz": m.freq_hz, "damping": m.damping, "mass_kg": m.mass_kg,
                       "direction": list(m.unit)} for m in s.modes]}
     if out is not None:
@@ -115,7 +124,12 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
              method: str = typer.Option("zoa", help="lobes: zoa (fast) or sdm"),
              tool: Path = typer.Option(None, help="the spindle and tool's own modes "
                                        "(structure TOML)"),
+             scheduler: str = typer.Option("local", help="where the postures' depths are "
+                                           "computed: local (a Dask cluster of this "
+                                           "machine's cores), serial, or tcp://HOST:PORT (a "
+                                           "running Dask scheduler)"),
              out: Path = typer.Option(..., help="joint trajectory CSV to write"),
+             plot: Path = typer.Option(None, help="write the depth along the path here"),
              force: bool = FORCE,
              json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """The posture along a toolpath that cuts deepest: per point the tool-axis rotation
@@ -131,7 +145,7 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
     from ..structures import ModalStructure, load_structure
 
     require_suffix(out, ".csv", "CSV")
-    check_outputs(force, files=[out])
+    check_outputs(force, plots=[plot], files=[out])
     if method not in ("zoa", "sdm"):
         raise InputError(f"--method must be zoa or sdm, got {method!r}")
     if not (math.isfinite(max_step_deg) and 0 < max_step_deg <= 360):
@@ -149,7 +163,7 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
         raise InputError(f"--tool {tool}: give the spindle's modes ([[mode]]), not an FRF")
     plan = plan_path(arm, k, pts, axes, feeds, load_process(process_file), rpm,
                      rotations=rotations, max_step=math.radians(max_step_deg),
-                     method=method, tool=spindle)
+                     method=method, tool=spindle, scheduler=scheduler)
     text = io.StringIO()
     w = csv.writer(text, lineterminator="\n")
     w.writerow(["point", *arm.joint_names, "rotation_deg", "critical_depth_mm", "chatter_hz"])
@@ -159,6 +173,11 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
     doc = plan.as_dict() | {"joints": list(arm.joint_names),
                             "out": str(write_text_new(out, text.getvalue(),
                                                       overwrite=force))}
+    if plot is not None:
+        from ..report.cell_figures import plot_path_plan
+        from ._common import save_plot
+
+        save_plot(doc, "plot", plot, lambda: plot_path_plan(plan, rpm), force)
     if json_out:
         print_json(doc)
         return
