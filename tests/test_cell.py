@@ -404,3 +404,22 @@ def test_the_cutting_planes_principal_stiffness_is_the_compliances_inverse(tmp_p
     assert abs(weak @ v[:, 1]) == pytest.approx(1.0, abs=1e-9)
     (fx, fy), _ = static_force_harmonics(default_process("spindle-demo"), 3000.0, 1e-3)
     assert ps.force_angle_rad == pytest.approx(np.arctan2(fy, fx))
+
+
+def test_a_local_dask_cluster_gives_the_serial_plan(tmp_path):
+    """The same plan computed here and on a local Dask cluster (equality of the two
+    paths through the code; the plan's correctness is the other tests')."""
+    from mechacell.cell import plan_path
+    from mechacell.machining.files import default_process
+
+    arm = ArmDynamics.from_urdf(_ur5(), "tool0", offset=(0, 0, 0.15))
+    stiff = JointStiffness(np.array([3e4, 3e4, 2e4, 6e3, 6e3, 6e3]), 0.05)
+    pts = np.array([[0.45, y, 0.1] for y in (-0.05, 0.0, 0.05)])
+    axes, feeds = np.tile([0, 0, -1.0], (3, 1)), np.tile([0, 1.0, 0], (3, 1))
+    kw = dict(rotations=3, max_step=0.6, starts=2)
+    cut = default_process("spindle-demo")
+    serial = plan_path(arm, stiff, pts, axes, feeds, cut, 3000.0, **kw)
+    spread = plan_path(arm, stiff, pts, axes, feeds, cut, 3000.0, scheduler="local", **kw)
+    assert [p.depth_m for p in spread.chosen] == [p.depth_m for p in serial.chosen]
+    with pytest.raises(InputError, match="scheduler must be"):
+        plan_path(arm, stiff, pts, axes, feeds, cut, 3000.0, scheduler="nowhere", **kw)

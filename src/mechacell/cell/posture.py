@@ -200,7 +200,7 @@ def _mapper(scheduler: str | None):
         client = Client(cluster)
     else:
         try:
-            client = Client(scheduler, timeout=10)
+            client = Client(scheduler, timeout="5s")
         except OSError as e:
             raise InputError(f"no Dask scheduler answers at {scheduler} ({e})",
                              parameter="scheduler") from None
