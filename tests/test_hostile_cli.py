@@ -147,3 +147,10 @@ def test_a_column_named_twice_is_refused(tmp_path, header):
     path = tmp_path / "loop.csv"
     path.write_text(header + "\n0,1,1,0\n0.1,2,2,1\n0.2,3,3,2\n")
     _refused(["piezo", "fit-hysteresis", path], "appears twice")
+
+
+def test_a_prefix_with_a_trailing_newline_is_not_a_c_identifier(tmp_path):
+    out = tmp_path / "c"
+    _refused(["spindle", "export-c", "--controller", "p", "--bench", "low", "--prefix",
+              "abc\n", "--out", out], "is not a C identifier")
+    assert not out.exists()

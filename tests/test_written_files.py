@@ -114,3 +114,26 @@ def test_a_comment_cannot_add_keys(comment):
     text = robot_to_toml(load_robot("irb140"), comment)
     data = tomllib.loads(text)
     assert "x" not in data and data["name"] == "ABB IRB 140"
+
+
+@SETTINGS
+@given(text=TEXT)
+def test_c_identifiers_are_refused_or_plain_identifiers(text):
+    """Any string as an export's prefix is refused, or is a plain C identifier (a trailing
+    newline once passed: ``$`` matches before it); block names always become distinct
+    identifiers."""
+    import re
+
+    from mechacell.codegen.emit import _idents, check_prefix
+    from mechacell.errors import InputError
+
+    plain = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+    try:
+        assert plain.fullmatch(check_prefix(text))
+    except InputError:
+        pass
+    for name in ("abc\n", "a\nb", "x;int y", "/*", "é"):
+        with pytest.raises(InputError):
+            check_prefix(name)
+    idents = _idents([text, text, "int", ""])
+    assert len(set(idents)) == 4 and all(plain.fullmatch(i) for i in idents)

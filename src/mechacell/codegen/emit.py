@@ -29,7 +29,8 @@ from .cblocks import KIND_NAMES, PID_TYPES, block_code, c_number, helpers, is_sw
 __all__ = ["Port", "CSource", "emit_c", "REAL_TYPES", "check_prefix"]
 
 REAL_TYPES = ("double", "float")
-_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+# matched whole (fullmatch): "$" would let a trailing newline through into the C
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 #: C99's keywords, which a block's name must not become
 _KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto "
@@ -73,7 +74,7 @@ class CSource:
 
 def check_prefix(prefix: str) -> str:
     """``prefix`` if it can start C identifiers (letters, digits, ``_``)."""
-    if not isinstance(prefix, str) or not _IDENT.match(prefix) or len(prefix) > 40 or \
+    if not isinstance(prefix, str) or not _IDENT.fullmatch(prefix) or len(prefix) > 40 or \
             prefix in _KEYWORDS:
         raise InputError(f"prefix {prefix!r} is not a C identifier (letters, digits and _, "
                          "not starting with a digit, at most 40 characters)")
