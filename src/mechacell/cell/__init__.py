@@ -15,6 +15,7 @@ from .posture import PathPlan, Posture, best_sequence, plan_path, solve_tool_pos
 from .stiffness import (
     JointStiffness,
     StiffnessFit,
+    identify_from_modes,
     identify_stiffness,
     load_joint_stiffness,
     static_deflection,
@@ -23,4 +24,5 @@ from .stiffness import (
 __all__ = ["ArmDynamics", "ArmModes", "arm_modes", "structure_at", "tool_compliance",
            "JointStiffness", "StiffnessFit", "identify_stiffness", "load_joint_stiffness",
            "static_deflection", "PathPlan", "Posture", "best_sequence", "plan_path",
-           "solve_tool_pose", "tool_frames", "PlaneStiffness", "plane_stiffness"]
+           "solve_tool_pose", "tool_frames", "PlaneStiffness", "plane_stiffness",
+           "identify_from_modes"]

@@ -22,7 +22,7 @@ from ..errors import InputError
 from ..schema import StrictModel, load_toml_file
 
 __all__ = ["JointStiffness", "load_joint_stiffness", "StiffnessFit", "identify_stiffness",
-           "static_deflection"]
+           "static_deflection", "identify_from_modes"]
 
 
 @dataclass(frozen=True)
@@ -147,3 +147,70 @@ def identify_stiffness(jacobians, forces, deflections) -> StiffnessFit:
     cov = sigma2 * np.linalg.inv(a.T @ a)
     c_std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     return StiffnessFit(1.0 / c, c_std / c**2, float(np.sqrt(np.mean(r * r))), f.shape[0])
+
+
+def identify_from_modes(arm, poses, freqs_hz, guess) -> StiffnessFit:
+    """Joint stiffnesses from the arm's lowest natural frequencies measured at several
+    poses (tap tests at the tool, each fitted by :mod:`mechacell.modal`).
+
+    At each pose ``p`` the ``m_p`` measured frequencies are matched to the model's lowest
+    ``m_p`` modes (``K φ = ω² M(q_p) φ``); the stiffnesses minimise the squared relative
+    misfits (Gauss-Newton on ``log k``, scipy's ``least_squares``), their standard
+    deviations from the fit's covariance. ``residual_rms_m`` is here the relative misfit's
+    rms (no length is measured).
+
+    Parameters
+    ----------
+    arm : :class:`~mechacell.cell.ArmDynamics`.
+    poses : (P, n) joint values.
+    freqs_hz : P sequences of measured natural frequencies [Hz], ascending.
+    guess : the prior stiffnesses (a datasheet's, a static identification's), within a
+        factor of about 3 of the truth: the misfit has local minima.
+    """
+    from scipy.linalg import eigh
+    from scipy.optimize import least_squares
+
+    poses = np.asarray(poses, dtype=float).reshape(-1, arm.n_joints)
+    meas = [np.sort(np.asarray(f, dtype=float).reshape(-1)) for f in freqs_hz]
+    if len(meas) != poses.shape[0]:
+        raise InputError(f"one list of frequencies per pose: {poses.shape[0]} poses, "
+                         f"{len(meas)} lists")
+    if any(f.size == 0 or f.size > arm.n_joints or not np.all(np.isfinite(f) & (f > 0))
+           for f in meas):
+        raise InputError(f"each pose needs 1 to {arm.n_joints} positive finite "
+                         "frequencies")
+    n = arm.n_joints
+    if sum(f.size for f in meas) < n:
+        raise InputError(f"{sum(f.size for f in meas)} measured frequencies cannot "
+                         f"determine {n} joint stiffnesses: measure more modes or poses")
+    masses = [arm.mass_matrix(q) for q in poses]
+
+    def misfit(logk):
+        k = np.exp(np.clip(logk, 0.0, 40.0))     # 1 to 2e17: a start may run away
+        out = []
+        for m, f in zip(masses, meas, strict=True):
+            w2 = eigh(np.diag(k), m, eigvals_only=True)
+            out.append(np.sqrt(np.clip(w2[:f.size], 0, None)) / (2 * np.pi) / f - 1.0)
+        return np.concatenate(out)
+
+    # the misfit has local minima (modes swap order between poses; measured on the UR5,
+    # starts spread over decades land in them): from the prior and seeded starts within
+    # a factor 3 of it, the best fit is kept
+    guess = np.asarray(guess, dtype=float).reshape(-1)
+    if guess.size != n or not np.all(np.isfinite(guess) & (guess > 0)):
+        raise InputError(f"guess needs {n} positive stiffnesses (a datasheet's or a static "
+                         "identification's)", parameter="guess")
+    rng = np.random.default_rng(0)
+    starts = [guess] + [guess * 10.0 ** rng.uniform(-0.5, 0.5, n) for _ in range(6)]
+    sol = min((least_squares(misfit, np.log(s), method="lm") for s in starts),
+              key=lambda s: s.cost)
+    jac = sol.jac
+    if np.linalg.matrix_rank(jac) < n:
+        raise InputError("these poses and modes do not determine every joint's stiffness "
+                         "(a joint that no measured mode bends): add poses or modes")
+    r = sol.fun
+    dof = max(1, r.size - n)
+    cov = (float(r @ r) / dof) * np.linalg.inv(jac.T @ jac)
+    k = np.exp(sol.x)
+    return StiffnessFit(k, k * np.sqrt(np.clip(np.diag(cov), 0, None)),
+                        float(np.sqrt(np.mean(r * r))), len(meas))
