@@ -329,7 +329,8 @@ def test_the_cli_plans_a_path_into_a_joint_trajectory(tmp_path):
             "--process", str(root / "src" / "mechacell" / "data" / "machining" /
                              "processes" / "spindle-demo.toml"), "--rpm", "3000",
             "--offset-mm", "0,0,150", "--rotations", "4", "--scheduler", "serial", "--out",
-            str(out), "--plot", str(tmp_path / "depth.png"), "--json"]
+            str(out), "--plot", str(tmp_path / "depth.png"), "--html",
+            str(tmp_path / "plan.html"), "--json"]
     res = CliRunner().invoke(app, args)
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)                    # the progress is on stderr
@@ -341,6 +342,9 @@ def test_the_cli_plans_a_path_into_a_joint_trajectory(tmp_path):
                zip(doc["worst_posture_depth_mm"], depths, doc["best_posture_depth_mm"],
                    strict=True))
     assert (tmp_path / "depth.png").stat().st_size > 1000
+    page = (tmp_path / "plan.html").read_text()
+    assert "bottleneck" in page and "data:image/png;base64," in page
+    assert page.count("<tr>") == 1 + 5                       # the head and a row per point
     assert CliRunner().invoke(app, args).exit_code == 2         # never overwritten
 
 

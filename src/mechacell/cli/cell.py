@@ -130,6 +130,8 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
                                            "running Dask scheduler)"),
              out: Path = typer.Option(..., help="joint trajectory CSV to write"),
              plot: Path = typer.Option(None, help="write the depth along the path here"),
+             html_page: Path = typer.Option(None, "--html", help="write the plan's page "
+                                            "here (self-contained HTML)"),
              force: bool = FORCE,
              json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """The posture along a toolpath that cuts deepest: per point the tool-axis rotation
@@ -145,7 +147,9 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
     from ..structures import ModalStructure, load_structure
 
     require_suffix(out, ".csv", "CSV")
-    check_outputs(force, plots=[plot], files=[out])
+    if html_page is not None:
+        require_suffix(html_page, ".html", "HTML")
+    check_outputs(force, plots=[plot], files=[out, html_page])
     if method not in ("zoa", "sdm"):
         raise InputError(f"--method must be zoa or sdm, got {method!r}")
     if not (math.isfinite(max_step_deg) and 0 < max_step_deg <= 360):
@@ -178,6 +182,15 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
         from ._common import save_plot
 
         save_plot(doc, "plot", plot, lambda: plot_path_plan(plan, rpm), force)
+    if html_page is not None:
+        from .. import __version__
+        from ..report.cell_report import render_plan_page
+
+        page = render_plan_page(plan, arm.joint_names, rpm, {
+            "arm": urdf.name, "tip": tip, "joint stiffness": stiffness.name,
+            "cut": process_file.name, "path": path.name, "rotations": rotations,
+            "largest joint step": f"{max_step_deg:g}°", "lobes": method}, __version__)
+        doc["html"] = str(write_text_new(html_page, page, overwrite=force))
     if json_out:
         print_json(doc)
         return

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..modal.shapes import ShapeFit
 from .figures import plt
-from .html import CSS, data_uri
+from .html import CSS, html_figure, html_table
 
 __all__ = ["render_design_report", "plot_containment", "design_files"]
 
@@ -39,23 +39,6 @@ def _usage(pct) -> str:
     return "–" if pct is None else f"{pct:.0f}"
 
 
-def _table(head, rows) -> str:
-    th = "".join(f'<th class="{"l" if i == 0 else ""}">{html.escape(h)}</th>'
-                 for i, h in enumerate(head))
-    body = "".join("<tr>" + "".join(f'<td class="{"l" if i == 0 else ""}">{c}</td>'
-                                    for i, c in enumerate(r)) + "</tr>" for r in rows)
-    return f'<div class="scroll"><table><thead><tr>{th}</tr></thead><tbody>{body}' \
-           "</tbody></table></div>"
-
-
-def _figure(fig, caption: str, tmp: Path, name: str) -> str:
-    path = tmp / f"{name}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return (f'<figure><img alt="{html.escape(caption)}" src="{data_uri(str(path))}">'
-            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
-
-
 def _shapes(fit) -> str:
     """A tap test at several points: the modes' shapes there and each point's fit."""
     if not isinstance(fit, ShapeFit):         # one driving point: no shapes to show
@@ -64,7 +47,7 @@ def _shapes(fit) -> str:
     return (f"<p>Mode shapes at {', '.join(fit.points)} per unit motion at {fit.reference} "
             f"(the hammer's point; in brackets the shape's complexity where it shows); "
             f"each point's fit error with the common poles: {errors}</p>"
-            + _table(["freq [Hz]"] + list(fit.points), fit.shape_rows()))
+            + html_table(["freq [Hz]"] + list(fit.points), fit.shape_rows()))
 
 
 def render_design_report(design, version: str) -> str:
@@ -85,20 +68,20 @@ def render_design_report(design, version: str) -> str:
                 f"<p>{html.escape(fit.frf.name)} ({fit.frf.direction or 'x'}), "
                 f"{fit.frf.n_averages} hit(s), {fit.frf.freq_hz[0]:.5g}–"
                 f"{fit.frf.freq_hz[-1]:.5g} Hz, fit error {100 * fit.fit_error:.2f} %</p>"
-                + _table(["freq [Hz]", "damping [%]", "modal mass [kg]", "stiffness [N/µm]",
+                + html_table(["freq [Hz]", "damping [%]", "modal mass [kg]", "stiffness [N/µm]",
                           "stable in"], rows)
                 + _shapes(fit)
                 + "".join(f"<p class=\"note\">{html.escape(n)}</p>"
                           for n in fit.frf.notes + fit.notes)
-                + _figure(plot_modal_fit(fit), "stabilisation diagram and the modal model "
+                + html_figure(plot_modal_fit(fit), "stabilisation diagram and the modal model "
                           "against the measured FRF", tmp, f"fit{i}"))
         parts.append(f"<section><h2>The {design.measured}, measured</h2>" + "".join(fit_parts)
                      + "</section>")
         parts.append(
             "<section><h2>The device on it</h2>"
-            + _table(["quantity", "value"], [[html.escape(k), html.escape(v)]
+            + html_table(["quantity", "value"], [[html.escape(k), html.escape(v)]
                                              for k, v in design.device_rows(d["device"])])
-            + _figure(plot_containment(design), "linear containment of the designed loop",
+            + html_figure(plot_containment(design), "linear containment of the designed loop",
                       tmp, "containment") + "</section>")
         if d["sizing"] is not None:
             sz = d["sizing"]
@@ -127,7 +110,7 @@ def render_design_report(design, version: str) -> str:
                    + (f", {pick['flexure_n_per_um']:.3g} N/µm flexures"
                       if "flexure_n_per_um" in pick else "") + "</p>" if pick
                    else '<p class="failed">no candidate fits</p>')
-                + _table(["stack", "amplifier", "mass [kg]"]
+                + html_table(["stack", "amplifier", "mass [kg]"]
                          + (["flexures [N/µm]"] if flex else [])
                          + ["stroke [%]", "voltage [%]", "current [%]", "rms current [%]",
                             "step current [%]", "force [%]", "tension [%]", "fits"], rows)
@@ -145,7 +128,7 @@ def render_design_report(design, version: str) -> str:
         parts.append(
             f"<section><h2>Budget at {cut['rpm']:g} rpm, {cut['depth_mm']:g} mm "
             f"({html.escape(cut['process'])}, {cut['teeth']} teeth)</h2>"
-            + _table(["Hz", "force [N]", "contained [%]", "elongation [µm]", "voltage [V]",
+            + html_table(["Hz", "force [N]", "contained [%]", "elongation [µm]", "voltage [V]",
                       "current [mA]", "step per sample [V]", "stack force [N]"], rows)
             + f"<ul>{use}</ul></section>")
         lob = d["lobes"]
@@ -157,10 +140,10 @@ def render_design_report(design, version: str) -> str:
         gtxt = gain if isinstance(gain, float) or gain is None else next(iter(gain.values()))
         parts.append(
             f"<section><h2>Stability lobes ({html.escape(lob['method'])})</h2>"
-            + _table(["configuration", "lowest critical depth [mm]", "best pocket"], rows)
+            + html_table(["configuration", "lowest critical depth [mm]", "best pocket"], rows)
             + ("<p>active and passive both stable to the cap</p>" if gtxt is None else
                f"<p>active over passive: ×{gtxt:.3g}</p>")
-            + _figure(plot_lobes(design.gain.lobes, "lobes: device absent, passive, active"),
+            + html_figure(plot_lobes(design.gain.lobes, "lobes: device absent, passive, active"),
                       "stability lobes (stable below each curve)", tmp, "lobes")
             + "</section>")
     parts.append("<section><h2>Notes</h2><ul>" + "".join(

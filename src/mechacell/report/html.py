@@ -9,7 +9,7 @@ from pathlib import Path
 
 from .results import ExperimentResult
 
-__all__ = ["render_report", "CSS", "data_uri"]
+__all__ = ["render_report", "CSS", "data_uri", "html_table", "html_figure"]
 
 CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:0;color:#222;
@@ -35,6 +35,27 @@ def data_uri(path: str) -> str:
     """A PNG file as a data URI, so the page carries its figures."""
     data = base64.b64encode(Path(path).read_bytes()).decode()
     return f"data:image/png;base64,{data}"
+
+
+def html_table(head, rows) -> str:
+    """A scrolling table: ``head`` escaped, the cells as given (HTML)."""
+    th = "".join(f'<th class="{"l" if i == 0 else ""}">{html.escape(h)}</th>'
+                 for i, h in enumerate(head))
+    body = "".join("<tr>" + "".join(f'<td class="{"l" if i == 0 else ""}">{c}</td>'
+                                    for i, c in enumerate(r)) + "</tr>" for r in rows)
+    return f'<div class="scroll"><table><thead><tr>{th}</tr></thead><tbody>{body}' \
+           "</tbody></table></div>"
+
+
+def html_figure(fig, caption: str, tmp: Path, name: str) -> str:
+    """``fig`` saved into ``tmp`` and embedded as a data URI, with its caption."""
+    from .figures import plt
+
+    path = tmp / f"{name}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return (f'<figure><img alt="{html.escape(caption)}" src="{data_uri(str(path))}">'
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
 
 def _fmt(x) -> str:
