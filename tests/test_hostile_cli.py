@@ -19,8 +19,10 @@ def _refused(args, *words):
     said = " ".join(res.output.split())          # rich wraps at the terminal's width
     assert res.exit_code == 2, res.output
     assert "Traceback" not in said and said.count("error") <= 2, said
+    # rich wraps at the terminal's width, even inside a long path: compare without spaces
+    bare = "".join(res.output.split())
     for w in words:
-        assert w in said, said
+        assert "".join(w.split()) in bare, said
     return said
 
 

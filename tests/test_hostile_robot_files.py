@@ -43,9 +43,10 @@ def test_a_broken_urdf_is_refused_naming_the_joint(tmp_path, old, new, words):
     res = _import(_urdf(tmp_path, old, new), out)
     assert res.exit_code == 2, res.output
     assert "Traceback" not in res.output
-    said = " ".join(res.output.split())          # rich wraps at the terminal's width
+    said = " ".join(res.output.split())
+    bare = "".join(res.output.split())          # rich wraps anywhere, even inside a path
     for w in words:
-        assert w in said
+        assert "".join(w.split()) in bare, said
     assert not out.exists()
 
 
