@@ -401,8 +401,7 @@ def test_the_cutting_planes_principal_stiffness_is_the_compliances_inverse(tmp_p
     rz = np.array([[c12, s12], [-s12, c12]])
     cp = rz @ (j / k) @ j.T @ rz.T                    # the tool frame is the cutting plane
     w, v = np.linalg.eigh(cp)
-    ps = plane_stiffness(arm, JointStiffness(k), q, process=default_process("spindle-demo"),
-                         rpm=3000.0)
+    ps = plane_stiffness(arm, JointStiffness(k), q, process=default_process("spindle-demo"))
     np.testing.assert_allclose(ps.stiffness_n_per_m, [1 / w[1], 1 / w[0]], rtol=1e-9)
     weak = np.array([np.cos(ps.directions_rad[0]), np.sin(ps.directions_rad[0])])
     assert abs(weak @ v[:, 1]) == pytest.approx(1.0, abs=1e-9)

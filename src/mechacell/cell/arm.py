@@ -120,3 +120,16 @@ class ArmDynamics:
         data = self.model.createData()
         pin.framesForwardKinematics(self.model, data, self._pose(q))
         return np.array(data.oMf[self.model.getFrameId(TOOL_POINT)].homogeneous)
+
+    def pose_and_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`tool_pose` and the base-axes :meth:`jacobian` from one forward pass (an
+        IK step needs both: apart, the kinematics would run twice)."""
+        import pinocchio as pin
+
+        data = self.model.createData()
+        fid = self.model.getFrameId(TOOL_POINT)
+        pin.computeJointJacobians(self.model, data, self._pose(q))
+        pin.updateFramePlacements(self.model, data)
+        jac = pin.getFrameJacobian(self.model, data, fid,
+                                   pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return np.array(data.oMf[fid].homogeneous), np.array(jac)

@@ -128,10 +128,10 @@ class PlaneStiffness:
 
 
 def plane_stiffness(arm: ArmDynamics, stiffness: JointStiffness, q, *,
-                    feed_angle: float = 0.0, process=None, rpm: float | None = None
-                    ) -> PlaneStiffness:
-    """:class:`PlaneStiffness` at pose ``q`` (the cut's force at 1 mm depth and ``rpm``
-    for its direction, which does not depend on the depth)."""
+                    feed_angle: float = 0.0, process=None) -> PlaneStiffness:
+    """:class:`PlaneStiffness` at pose ``q``; with ``process``, the direction of its mean
+    cutting force (which depends on neither the depth nor the speed: it is taken at 1 mm
+    and 3000 rpm)."""
     p = _plane(float(feed_angle))
     c = p @ tool_compliance(arm, stiffness, q) @ p.T
     w, v = np.linalg.eigh(c)                      # compliances ascending: stiff first
@@ -141,6 +141,6 @@ def plane_stiffness(arm: ArmDynamics, stiffness: JointStiffness, q, *,
     if process is not None:
         from ..machining.process import static_force_harmonics
 
-        (fx, fy), _ = static_force_harmonics(process, float(rpm or 3000.0), 1e-3)
+        (fx, fy), _ = static_force_harmonics(process, 3000.0, 1e-3)
         force = float(np.arctan2(fy, fx))
     return PlaneStiffness((float(1 / w[1]), float(1 / w[0])), angles, force)

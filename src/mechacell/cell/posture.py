@@ -17,8 +17,10 @@ starts found (a numeric solver gives no guarantee of finding every branch).
 
 from __future__ import annotations
 
+import contextlib
 import logging
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -44,13 +46,12 @@ def solve_tool_pose(arm: ArmDynamics, target: np.ndarray, q0, *, iterations: int
     hi = np.asarray(arm.model.upperPositionLimit, dtype=float)
     q = np.clip(np.asarray(q0, dtype=float), lo, hi)
     for it in range(iterations):
-        t = arm.tool_pose(q)
+        t, j = arm.pose_and_jacobian(q)
         e = np.r_[target[:3, 3] - t[:3, 3], pin.log3(target[:3, :3] @ t[:3, :3].T)]
         if np.linalg.norm(e[:3]) < IK_TOL and np.linalg.norm(e[3:]) < IK_TOL:
             return q if np.all((q >= lo) & (q <= hi)) else None
         if it == iterations // 4 and np.linalg.norm(e) > 1e-2:
             return None                  # stuck far away (a limit, a singularity): give up
-        j = arm.jacobian(q, world=True)
         dq = j.T @ np.linalg.solve(j @ j.T + damping**2 * np.eye(6), e)
         q = np.clip(q + dq, lo, hi)
     return None
@@ -145,21 +146,30 @@ class PathPlan:
                            for p in self.chosen]}
 
 
-def _postures(arm, point, axis, feed, rotations, before, spread, keep):
+class _Candidate(NamedTuple):
+    """A posture found by the IK, not yet scored."""
+
+    q: np.ndarray
+    rotation: float
+    feed_angle: float
+    index: int
+
+
+def _postures(arm, point, axis, feed, rotations, before, spread, keep) -> list[_Candidate]:
     """The postures at one point, unscored: per rotation, the previous point's postures at
     the same rotation continued first (a path stays on its branch), then the spread
-    starts, at most ``keep`` distinct ones; as ``(q, rotation, feed angle, index)``."""
+    starts, at most ``keep`` distinct ones."""
     frames, angles = tool_frames(point, axis, feed, rotations)
     out = []
     for r, (t, psi, ang) in enumerate(zip(frames, rotations, angles, strict=True)):
         found: list[np.ndarray] = []
-        for s in [c[0] for c in before if c[3] == r] + spread:
+        for s in [c.q for c in before if c.index == r] + spread:
             if len(found) >= keep:
                 break
             q = solve_tool_pose(arm, t, s)
             if q is not None and all(np.max(np.abs(q - f)) > 1e-3 for f in found):
                 found.append(q)
-        out += [(q, float(psi), float(ang), r) for q in found]
+        out += [_Candidate(q, float(psi), float(ang), r) for q in found]
     return out
 
 
@@ -181,12 +191,15 @@ def _critical_in_worker(structure, process, rpm, method):
     return critical_at(structure, process, rpm, method)
 
 
-def _mapper(scheduler: str | None):
-    """The postures' depths (:func:`critical_at` mapped over them), and what to close:
-    here (``None``, ``"serial"``), on a local Dask cluster (``"local"``: one
-    single-threaded worker process per core) or on a running one (``"tcp://HOST:PORT"``)."""
+@contextlib.contextmanager
+def _scheduled(scheduler: str | None):
+    """A function mapping :func:`critical_at` over the postures' arguments: here
+    (``None``, ``"serial"``), on a local Dask cluster (``"local"``: one single-threaded
+    worker process per core) or on a running one (``"tcp://HOST:PORT"``); the cluster is
+    closed on leaving."""
     if scheduler in (None, "serial"):
-        return lambda *args: list(map(critical_at, *args)), None
+        yield lambda *args: list(map(critical_at, *args))
+        return
     if scheduler != "local" and not str(scheduler).startswith("tcp://"):
         raise InputError(f"scheduler must be serial, local or tcp://HOST:PORT, got "
                          f"{scheduler!r}", parameter="scheduler")
@@ -206,15 +219,12 @@ def _mapper(scheduler: str | None):
                              parameter="scheduler") from None
         cluster = None
 
-    def run(*args):
-        return client.gather(client.map(_critical_in_worker, *args, pure=False))
-
-    def close():
+    try:
+        yield lambda *args: client.gather(client.map(_critical_in_worker, *args, pure=False))
+    finally:
         client.close()
         if cluster is not None:
             cluster.close()
-
-    return run, close
 
 
 def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: float, *,
@@ -252,14 +262,13 @@ def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: fl
         raise InputError(f"rotations must be a whole number >= 1, got {rotations!r}",
                          parameter="rotations")
     psi = 2 * np.pi * np.arange(rotations) / rotations
-    run, close = _mapper(scheduler)
-    try:
+    with _scheduled(scheduler) as run:
         rng = np.random.default_rng(seed)
         lo = np.asarray(arm.model.lowerPositionLimit)
         hi = np.asarray(arm.model.upperPositionLimit)
         spread = [lo + (hi - lo) * u for u in rng.uniform(0.2, 0.8, (starts, arm.n_joints))]
         # the IK runs point after point (each continues the last one's branches) ...
-        layers: list[list] = []
+        layers: list[list[_Candidate]] = []
         every = max(1, pts.shape[0] // 20)
         for i in range(pts.shape[0]):
             if i % every == 0:
@@ -274,14 +283,11 @@ def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: fl
         flat = [c for layer in layers for c in layer]
         log.info(f"{pts.shape[0]} path points, {len(flat)} postures: their critical depths "
                  f"at {rpm:g} rpm ({method})")
-        structures = [structure_at(arm, stiffness, c[0], feed_angle=c[2], tool=tool)
+        structures = [structure_at(arm, stiffness, c.q, feed_angle=c.feed_angle, tool=tool)
                       for c in flat]
         n = len(flat)
         scored = iter(run(structures, [process] * n, [float(rpm)] * n, [method] * n))
-    finally:
-        if close is not None:
-            close()
-    postures = [[Posture(c[0], c[1], c[2], *next(scored), c[3]) for c in layer]
+    postures = [[Posture(c.q, c.rotation, c.feed_angle, *next(scored), c.index) for c in layer]
                 for layer in layers]
     choice, worst = best_sequence([np.array([p.depth_m for p in layer]) for layer in postures],
                                   [np.array([p.q for p in layer]) for layer in postures],

@@ -142,11 +142,16 @@ def identify_stiffness(jacobians, forces, deflections) -> StiffnessFit:
         raise InputError("a joint shows no compliance in these measurements (its stiffness "
                          "is unbounded): check the signs and units of the deflections")
     r = a @ c - b
-    dof = max(1, b.size - n)
-    sigma2 = float(r @ r) / dof
-    cov = sigma2 * np.linalg.inv(a.T @ a)
-    c_std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    c_std = _standard_deviations(a, r)
     return StiffnessFit(1.0 / c, c_std / c**2, float(np.sqrt(np.mean(r * r))), f.shape[0])
+
+
+def _standard_deviations(jac: np.ndarray, residual: np.ndarray) -> np.ndarray:
+    """A least-squares fit's parameter standard deviations: the diagonal of
+    ``σ² (JᵀJ)⁻¹`` with ``σ²`` the residual's variance over the degrees of freedom."""
+    dof = max(1, residual.size - jac.shape[1])
+    cov = (float(residual @ residual) / dof) * np.linalg.inv(jac.T @ jac)
+    return np.sqrt(np.clip(np.diag(cov), 0.0, None))
 
 
 def identify_from_modes(arm, poses, freqs_hz, guess) -> StiffnessFit:
@@ -209,8 +214,6 @@ def identify_from_modes(arm, poses, freqs_hz, guess) -> StiffnessFit:
         raise InputError("these poses and modes do not determine every joint's stiffness "
                          "(a joint that no measured mode bends): add poses or modes")
     r = sol.fun
-    dof = max(1, r.size - n)
-    cov = (float(r @ r) / dof) * np.linalg.inv(jac.T @ jac)
     k = np.exp(sol.x)
-    return StiffnessFit(k, k * np.sqrt(np.clip(np.diag(cov), 0, None)),
-                        float(np.sqrt(np.mean(r * r))), len(meas))
+    return StiffnessFit(k, k * _standard_deviations(jac, r), float(np.sqrt(np.mean(r * r))),
+                        len(meas))

@@ -17,6 +17,18 @@ app = typer.Typer(help="The cell as one machine: a robot-held spindle whose stru
                        "changes with the pose.", no_args_is_help=True)
 
 
+def _spindle_modes(tool: Path | None):
+    """The spindle and tool's own modes (``--tool``), or ``None``."""
+    from ..structures import ModalStructure, load_structure
+
+    if tool is None:
+        return None
+    spindle = load_structure(tool)
+    if not isinstance(spindle, ModalStructure):
+        raise InputError(f"--tool {tool}: give the spindle's modes ([[mode]]), not an FRF")
+    return spindle
+
+
 def _offset(text: str) -> np.ndarray:
     mm = parse_floats(text, "--offset-mm")
     if mm.size != 3:
@@ -53,7 +65,7 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
         structure_at,
         tool_compliance,
     )
-    from ..structures import ModalStructure, load_structure, structure_toml
+    from ..structures import structure_toml
 
     if out is not None:
         require_suffix(out, ".toml", "a structure file")
@@ -63,11 +75,7 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
     arm = ArmDynamics.from_urdf(urdf, tip, _offset(offset_mm))
     k = load_joint_stiffness(stiffness, arm.joint_names)
     q = parse_floats(joints, "--joints")
-    spindle = None
-    if tool is not None:
-        spindle = load_structure(tool)
-        if not isinstance(spindle, ModalStructure):
-            raise InputError(f"--tool {tool}: give the spindle's modes ([[mode]]), not an FRF")
+    spindle = _spindle_modes(tool)
     s = structure_at(arm, k, q, feed_angle=math.radians(feed_angle_deg), tool=spindle,
                      name=f"{urdf.stem} at the pose")
     modes = arm_modes(arm, k, q)
@@ -144,7 +152,6 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
     from ..io.files import write_text_new
     from ..io.measurements import read_csv_columns
     from ..machining.files import load_process
-    from ..structures import ModalStructure, load_structure
 
     require_suffix(out, ".csv", "CSV")
     if html_page is not None:
@@ -162,9 +169,7 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
     feeds = np.column_stack([cols[c] for c in _PATH_COLUMNS[6:]])
     arm = ArmDynamics.from_urdf(urdf, tip, _offset(offset_mm))
     k = load_joint_stiffness(stiffness, arm.joint_names)
-    spindle = load_structure(tool) if tool is not None else None
-    if spindle is not None and not isinstance(spindle, ModalStructure):
-        raise InputError(f"--tool {tool}: give the spindle's modes ([[mode]]), not an FRF")
+    spindle = _spindle_modes(tool)
     plan = plan_path(arm, k, pts, axes, feeds, load_process(process_file), rpm,
                      rotations=rotations, max_step=math.radians(max_step_deg),
                      method=method, tool=spindle, scheduler=scheduler)
