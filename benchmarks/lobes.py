@@ -7,7 +7,8 @@ teeth, 25 % down-milling, Kt 6e8, Kn 2e8 N/m² (the outside check's asymmetric c
 
 * mechacell: ``sdm_lobes`` (second-order full discretization, steps from the highest
   mode, the island-safe depth scan from the small-gain bound, each border checked at
-  twice the steps, compiled kernel);
+  twice the steps, compiled kernel), on one core and then with the speeds on threads,
+  one a core;
 * plain: the first-order semi-discretization of ``tests/sd_reference.py`` (Insperger &
   Stépán, written from the papers in NumPy: a matrix exponential per step, the whole
   period map, LAPACK's eigenvalues) with the same island-safe scan and root
@@ -17,7 +18,7 @@ teeth, 25 % down-milling, Kt 6e8, Kn 2e8 N/m² (the outside check's asymmetric c
   time scaled to the grid.
 
 Accuracy is against the converged reference (the semi-discretization at m, 2m, 4m steps
-extrapolated) on five probe speeds. One core (BLAS threads pinned to 1). Then the cold
+extrapolated) on five probe speeds. BLAS threads pinned to 1 (one a thread). Then the cold
 start: ``mechacell --help``, an error path and a one-speed ``chatter lobes``, each a fresh
 process, best of three. Run: ``python benchmarks/lobes.py [--speeds 200] [--device]``
 (``--device`` also times the spindle platform's active P/PD loop).
@@ -46,6 +47,7 @@ import sd_reference as sd  # noqa: E402
 from mechacell.machining import Cutting, ModalStructure, Mode, Process, Tool  # noqa: E402
 from mechacell.machining.border import scan_first_crossing  # noqa: E402
 from mechacell.machining.stability import sdm_lobes  # noqa: E402
+from mechacell.threads import available_cores  # noqa: E402
 
 MODES = [[1.0, 0.0, 700.0, 0.03, 8e6], [1.0, 0.0, 1300.0, 0.02, 1.2e7],
          [0.0, 1.0, 900.0, 0.02, 1e7]]
@@ -102,8 +104,13 @@ def main():
     rpm = np.linspace(5000, 25000, args.speeds)
     sdm_lobes(STRUCTURE, PROCESS, rpm[:2])                  # compile outside the timing
     t0 = time.perf_counter()
-    ours = sdm_lobes(STRUCTURE, PROCESS, rpm)
+    ours = sdm_lobes(STRUCTURE, PROCESS, rpm, threads=1)
     t_ours = time.perf_counter() - t0
+    cores = available_cores()
+    t0 = time.perf_counter()
+    on_cores = sdm_lobes(STRUCTURE, PROCESS, rpm, threads=cores)
+    t_cores = time.perf_counter() - t0
+    same = np.array_equal(ours.critical_depth_m, on_cores.critical_depth_m, equal_nan=True)
     probe_i = np.linspace(0, len(rpm) - 1, 5).astype(int)
     ref = np.array([sd.border(MODES, rpm[i], TEETH, KT, KN, IMM, MILL)[0] for i in probe_i])
     err_ours = float(np.max(np.abs(ours.critical_depth_m[probe_i] / ref - 1)))
@@ -125,7 +132,9 @@ def main():
           f"   (steps {int(ours.steps.min())}-{int(ours.steps.max())})")
     print(f"  plain NumPy SD (m = {m:3d})  {t_plain:8.2f} s   worst depth error "
           f"{err_plain:.3%}   (timed on {len(block)} neighbouring speeds, scaled)")
-    print(f"  ratio plain / mechacell    {t_plain / t_ours:8.1f}x")
+    print(f"  ratio plain / mechacell    {t_plain / t_ours:8.1f}x   (both on one core)")
+    print(f"  mechacell on {cores} cores     {t_cores:8.2f} s   (speeds on {cores} threads; "
+          f"{'the same' if same else 'NOT the same'} borders as on one)")
     for name, t in cold_start().items():
         print(f"  cold start, {name:16s} {t:6.2f} s")
     if args.device:

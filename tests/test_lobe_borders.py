@@ -24,7 +24,13 @@ import sd_reference
 from mechacell.errors import InputError
 from mechacell.machining import Cutting, ModalStructure, Mode, Process, Tool
 from mechacell.machining.border import ISLAND_RTOL, scan_first_crossing
-from mechacell.machining.fdm_kernel import multiplier_moduli, spectral_radius
+from mechacell.machining.fdm_kernel import (
+    monodromy,
+    multiplier_moduli,
+    multipliers_of,
+    spectral_radius,
+    step_products,
+)
 from mechacell.machining.stability import (
     _period,
     _resolved_hz,
@@ -164,8 +170,68 @@ def test_multiplier_moduli_are_sorted_and_the_radius_is_the_first():
     assert mu[0] == pytest.approx(spectral_radius(*mats[:-2], 5e-3))
 
 
+def _dense_monodromy(phi, wp, w0, wm, bp, bl, br, c, delays, a):
+    """The period map as a product of dense step matrices, written from the scheme's
+    formula (``fdm_kernel``'s docstring), not from the kernel's ring buffer: the state
+    ``[s_i, r_{i-1}, .., r_{i-1-dmax}]``, each step solving for ``s_{i+1}`` and pushing
+    ``r_i = C s_i`` onto the history."""
+    p, n = c.shape
+    steps, hist = phi.shape[0], int(max(delays)) + 1
+    size = n + p * hist
+
+    def slot(k):                        # the columns of r_{i-1-k}
+        return slice(n + p * k, n + p * (k + 1))
+
+    total = np.eye(size)
+    for i in range(steps):
+        lhs = np.eye(n) - a * wp[i] @ br[:, i].sum(0) @ c
+        rhs = np.zeros((n, size))
+        rhs[:, :n] = phi[i] + a * w0[i] @ bl[:, i].sum(0) @ c
+        rhs[:, slot(0)] += a * wm[i] @ bp[:, i].sum(0)
+        for j, d in enumerate(delays):
+            rhs[:, slot(d - 2)] -= a * wp[i] @ br[j, i]      # r_{i+1-d}
+            rhs[:, slot(d - 1)] -= a * w0[i] @ bl[j, i]      # r_{i-d}
+            rhs[:, slot(d)] -= a * wm[i] @ bp[j, i]          # r_{i-1-d}
+        step = np.zeros((size, size))
+        step[:n] = np.linalg.solve(lhs, rhs)
+        step[slot(0), :n] = c                                 # r_i = C s_i
+        for k in range(1, hist):
+            step[slot(k), slot(k - 1)] = np.eye(p)
+        total = step @ total
+    return total
+
+
+@pytest.mark.parametrize("name", ["narrow island", "island below the border"])
+def test_the_compiled_period_map_is_the_dense_product_of_its_steps(name):
+    """The kernel (depth-free products formed once, a ring-buffer history, its own
+    elimination, LAPACK's eigensolver called from compiled code) against the dense
+    product of step matrices from the formula and NumPy's eigenvalues."""
+    structure, cut, c = _case(name)
+    for rpm in (c["rpm"], 0.7 * c["rpm"]):
+        mats = _period(structure, cut, rpm, 30)
+        for a in (1e-3, 4e-3):
+            dense = _dense_monodromy(*mats[:-2], a)
+            fast = monodromy(*mats[:-2], a)
+            assert np.max(np.abs(fast - dense)) <= 1e-10 * np.max(np.abs(dense))
+            mu = multipliers_of(step_products(*mats[:-3]), mats[-4], mats[-3], a)
+            ref = np.linalg.eigvals(dense)
+            ref = ref[np.argsort(-np.abs(ref))][:mu.size]
+            assert np.abs(mu) == pytest.approx(np.abs(ref), rel=1e-9, abs=1e-12)
+
+
+def test_speeds_on_threads_give_the_borders_of_one_thread():
+    """Determinism, not correctness: each speed's search is its own."""
+    structure, cut, c = _case("island below the border")
+    rpm = np.linspace(0.8, 1.2, 7) * c["rpm"]
+    one = sdm_lobes(structure, cut, rpm, threads=1)
+    two = sdm_lobes(structure, cut, rpm, threads=2)
+    assert np.array_equal(one.critical_depth_m, two.critical_depth_m, equal_nan=True)
+    assert one.kind == two.kind
+    assert np.array_equal(one.error_m, two.error_m, equal_nan=True)
+
+
 @pytest.mark.parametrize("kw", [{"island_rtol": 0.0}, {"resolution_rtol": float("nan")},
-                                {"max_depth_m": -1.0}])
+                                {"max_depth_m": -1.0}, {"threads": 0}, {"threads": 1.5}])
 def test_bad_search_settings_name_the_parameter(kw):
     structure, cut, c = _case("narrow island")
     with pytest.raises(InputError, match=next(iter(kw))):

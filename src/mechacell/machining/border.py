@@ -19,7 +19,7 @@ below -1) or Hopf pair can leave the unit circle over a short range of depth and
    least ×(1 + ``island_rtol``), which it is wherever ρ ≥ 1 - ``island_rtol``: so no
    island at least ``island_rtol`` of its depth wide is stepped over (and a narrower one
    only where a multiplier rises faster than any did before it).
-3. **The root**, by Brent's method in the first step that ends unstable.
+3. **The root**, by the Illinois method in the first step that ends unstable.
 4. **The resolution checked after the fact.** The border again with twice the steps (a
    short scan from 5 % below the first border, the full scan where that is already
    unstable); until two successive borders differ by at most ``resolution_rtol`` of the
@@ -35,7 +35,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import InputError
 
@@ -85,7 +84,10 @@ def scan_first_crossing(moduli: Moduli, start: float, cap: float,
         raise InputError(f"the cut is unstable at {a:.3g} m, below the small-gain bound; "
                          "the structure is unstable without cutting")
     min_u, max_u = math.log1p(island_rtol), math.log(MAX_GROWTH)
-    rate = RATE_FLOOR
+    # rates in ln|μ| scale with the period (μ = e^{λT}): the floor is a share of the
+    # distance the largest multiplier has to go, as it would rise on the way
+    floor = RATE_FLOOR * min(1.0, -math.log(max(mu[0], 1e-300)))
+    rate = floor
     while a < cap:
         u = KAPPA * -math.log(max(mu[0], 1e-300)) / rate
         u = min(max(u, min_u), max_u)
@@ -99,13 +101,38 @@ def scan_first_crossing(moduli: Moduli, start: float, cap: float,
         with np.errstate(divide="ignore"):
             rise = (np.log(np.maximum(mu_n[:k], 1e-300)) - np.log(np.maximum(mu[:k], 1e-300)))
         step = math.log(nxt / a)
-        rate = max(RATE_FLOOR, float(np.max(rise)) / step if step > 0 else RATE_FLOOR)
+        rate = max(floor, float(np.max(rise)) / step if step > 0 else floor)
         a, mu = nxt, mu_n
     return None
 
 
 def _root(moduli: Moduli, lo: float, hi: float, rtol: float) -> float:
-    return brentq(lambda x: moduli(x)[0] - 1.0, lo, hi, rtol=rtol)
+    """The depth in ``[lo, hi]`` where ρ = 1 (ρ(lo) < 1 <= ρ(hi)), to ``rtol`` of it: the
+    Illinois method (false position that halves the weight of an end kept twice, so both
+    ends close in, order 1.44). SciPy's Brent does as well, but importing
+    ``scipy.optimize`` was 0.18 s of a one-speed lobe's 1.4 s start."""
+    f_lo, f_hi = moduli(lo)[0] - 1.0, moduli(hi)[0] - 1.0
+    if f_lo >= 0.0 or f_hi < 0.0:
+        raise ValueError(f"no sign change of rho - 1 on [{lo!r}, {hi!r}]")
+    last = 0                       # the end moved last: +1 hi, -1 lo
+    for _ in range(200):
+        if hi - lo <= rtol * hi:
+            break
+        x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        if not lo < x < hi:        # rounding at a flat end: bisect
+            x = 0.5 * (lo + hi)
+        fx = moduli(x)[0] - 1.0
+        if fx >= 0.0:
+            hi, f_hi = x, fx
+            if last == 1:          # lo kept twice: its weight halved
+                f_lo *= 0.5
+            last = 1
+        else:
+            lo, f_lo = x, fx
+            if last == -1:
+                f_hi *= 0.5
+            last = -1
+    return hi - f_hi * (hi - lo) / (f_hi - f_lo)
 
 
 def find_border(moduli_at: Callable[[int], Moduli], start: float, cap: float,

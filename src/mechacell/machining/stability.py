@@ -19,6 +19,7 @@ Two methods on one force model (:mod:`mechacell.machining.process`):
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,8 +27,9 @@ from scipy.linalg import expm
 
 from ..errors import InputError
 from ..structures import SampledStructure, Structure
+from ..threads import share_of_cores
 from .border import ISLAND_RTOL, MAX_REFINEMENTS, RESOLUTION_RTOL, find_border
-from .fdm_kernel import monodromy, multiplier_moduli, spectral_radius
+from .fdm_kernel import multipliers_of, spectral_radius, step_products
 from .process import (
     Process,
     _h,
@@ -41,8 +43,8 @@ __all__ = ["Lobes", "lobes", "zoa_lobes", "sdm_lobes", "rpm_grid", "spectral_rad
 
 #: the discretization's least steps over the cutting part of a period, and its steps per
 #: chatter cycle (tests/test_machining.py measures the convergence)
-DEFAULT_STEPS = 20
-DEFAULT_STEPS_PER_CYCLE = 20.0
+DEFAULT_STEPS = 16
+DEFAULT_STEPS_PER_CYCLE = 16.0
 
 
 @dataclass
@@ -480,12 +482,11 @@ def spectral_radius_at(structure: Structure, process: Process, rpm: float, depth
     return spectral_radius(*mats[:-2], float(depth_m))
 
 
-def _classify(structure: Structure, psi: np.ndarray, period: float) -> tuple[str, float]:
-    """Kind and chatter frequency [Hz] of the critical multiplier μ. The vibration holds
-    the frequencies ``(arg μ / 2π + j) / T`` (j integer); the one the structure answers
-    most (largest |G|) dominates, the convention of the multiple-chatter-frequency
-    analyses (Insperger, Mann, Stépán & Bayly 2003)."""
-    mu = np.linalg.eigvals(psi)
+def _classify(structure: Structure, mu: np.ndarray, period: float) -> tuple[str, float]:
+    """Kind and chatter frequency [Hz] of the critical multiplier, the largest of ``mu``.
+    The vibration holds the frequencies ``(arg μ / 2π + j) / T`` (j integer); the one the
+    structure answers most (largest |G|) dominates, the convention of the
+    multiple-chatter-frequency analyses (Insperger, Mann, Stépán & Bayly 2003)."""
     m_k = mu[int(np.argmax(np.abs(mu)))]
     if abs(m_k.imag) <= 1e-9 * abs(m_k):
         kind = "flip" if m_k.real < 0 else "fold"
@@ -545,11 +546,106 @@ def _period_mats(structure: Structure, process: Process, rpm: float, steps: int,
     return _period(structure, process, rpm, k)
 
 
+@dataclass(frozen=True)
+class _SpeedBorder:
+    """One speed's answer inside :func:`sdm_lobes`."""
+
+    depth_m: float
+    error_m: float
+    steps: int
+    converged: bool
+    kind: str
+    chatter_hz: float
+
+
+@dataclass(frozen=True)
+class _SpeedSearch:
+    """What the border search at each speed shares (its inputs, not its state, so the
+    speeds can run on threads side by side)."""
+
+    structure: Structure
+    process: Process
+    steps: int
+    steps_per_cycle: float
+    f_top: float
+    start: float
+    max_depth_m: float
+    island_rtol: float
+    resolution_rtol: float
+    refinements: int
+    rtol: float
+
+    def at(self, rpm: float) -> _SpeedBorder:
+        mats, products, seen = {}, {}, {}
+
+        def mats_at(level):
+            if level not in mats:
+                mats[level] = _period_mats(self.structure, self.process, rpm,
+                                           self.steps * 2**level,
+                                           self.steps_per_cycle * 2**level, self.f_top)
+            return mats[level]
+
+        def moduli_at(level):
+            m = mats_at(level)
+            if level not in products:
+                products[level] = step_products(*m[:-3])
+            pr, c, delays = products[level], m[-4], m[-3]
+
+            def moduli(a):
+                # the scan and the root ask again for depths they have seen (the bracket)
+                key = (level, float(a))
+                if key not in seen:
+                    seen[key] = multipliers_of(pr, c, delays, float(a))
+                return np.abs(seen[key])
+            return moduli
+
+        # a sampled loop's sub-steps are fixed by its controller's samples (the tests
+        # check them against grids 7-14 times finer); its border is not redone finer
+        b = find_border(moduli_at, self.start, self.max_depth_m, self.island_rtol,
+                        self.resolution_rtol, self.refinements, rtol=self.rtol,
+                        steps_at=lambda lv: int(mats_at(lv)[0].shape[0]))
+        if not math.isfinite(b.depth_m):
+            return _SpeedBorder(math.nan, math.nan, b.steps, b.converged, "none", math.nan)
+        level = max(lv for lv in mats if int(mats[lv][0].shape[0]) == b.steps)
+        # the critical multiplier: at the least depth just above the border (1 %: the
+        # scan's step there) the search saw unstable at its resolution (the bracket's
+        # end), else computed there
+        above = [a for lv, a in seen if lv == level and b.depth_m <= a
+                 <= b.depth_m * (1 + self.island_rtol) and abs(seen[lv, a][0]) >= 1.0]
+        if above:
+            mu = seen[level, min(above)]
+        else:
+            mu = multipliers_of(products[level], mats[level][-4], mats[level][-3],
+                                b.depth_m * (1 + 2 * self.rtol))
+        kind, freq = _classify(self.structure, mu, mats[level][-2])
+        return _SpeedBorder(b.depth_m, b.error_m, b.steps, b.converged, kind, freq)
+
+
+def _each_speed(search: _SpeedSearch, rpm: list[float], threads: int | None) -> list[_SpeedBorder]:
+    """The speeds' borders on ``threads`` threads (None: this process's share of the
+    cores). The compiled kernel and LAPACK release the GIL, so threads run side by side;
+    each speed's answer does not depend on the others', so the result is the same on any
+    number of threads."""
+    threads = min(len(rpm), share_of_cores(1) if threads is None else threads)
+    if threads <= 1:
+        return [search.at(r) for r in rpm]
+    from threadpoolctl import threadpool_limits
+
+    pool = ThreadPoolExecutor(threads)
+    try:
+        # one BLAS thread under each speed's thread, or each LAPACK call would start a
+        # pool per core beside the others
+        with threadpool_limits(1):
+            return list(pool.map(search.at, rpm))
+    finally:          # on Ctrl-C, the speeds not started are dropped, not run to the end
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
 def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
               max_depth_m: float = 0.05, rtol: float = 2e-4,
               steps_per_cycle: float = DEFAULT_STEPS_PER_CYCLE,
               island_rtol: float = ISLAND_RTOL,
-              resolution_rtol: float = RESOLUTION_RTOL) -> Lobes:
+              resolution_rtol: float = RESOLUTION_RTOL, threads: int | None = None) -> Lobes:
     """The full-discretization lobes at the speeds ``rpm``.
 
     Parameters
@@ -574,6 +670,9 @@ def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_
         over (:mod:`mechacell.machining.border`).
     resolution_rtol
         The steps double until two successive borders agree to this.
+    threads
+        Speeds searched side by side (None: this process's share of the cores,
+        :func:`mechacell.threads.share_of_cores`); the answer does not depend on it.
 
     Returns
     -------
@@ -587,6 +686,9 @@ def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_
                     ("resolution_rtol", resolution_rtol), ("rtol", rtol)):
         if not (math.isfinite(v) and v > 0):
             raise InputError(f"{name} must be a finite number > 0, got {v!r}")
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
+                                or threads < 1):
+        raise InputError(f"threads must be a whole number >= 1 or None, got {threads!r}")
     structure.require_damped()
     rpm = np.asarray(rpm, dtype=float)
     sampled = structure.sampled
@@ -601,42 +703,16 @@ def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_
     f_top = _resolved_hz(structure, process)
     start = min(small_gain_depth(structure, process), 0.25 * floor
                 if math.isfinite(floor) else math.inf, 0.5 * max_depth_m)
-    depth = np.full(rpm.shape, np.nan)
-    error = np.full(rpm.shape, np.nan)
-    n_steps = np.zeros(rpm.shape, dtype=int)
-    kinds, hz = [], np.full(rpm.shape, np.nan)
-    unresolved = []
-    for i, r in enumerate(rpm):
-        cache = {}
-
-        def mats_at(level, r=float(r), cache=cache):
-            if level not in cache:
-                cache[level] = _period_mats(structure, process, r, steps * 2**level,
-                                            steps_per_cycle * 2**level, f_top)
-            return cache[level]
-
-        def moduli_at(level):
-            m = mats_at(level)
-            return lambda a: multiplier_moduli(*m[:-2], float(a))
-
-        # a sampled loop's sub-steps are fixed by its controller's samples (the tests
-        # check them against grids 7-14 times finer); its border is not redone finer
-        b = find_border(moduli_at, start, max_depth_m, island_rtol, resolution_rtol,
-                        0 if sampled else MAX_REFINEMENTS, rtol=rtol,
-                        steps_at=lambda lv: int(mats_at(lv)[0].shape[0]))
-        n_steps[i] = b.steps
-        if not b.converged:
-            unresolved.append(float(r))
-        if not math.isfinite(b.depth_m):
-            kinds.append("none")
-            continue
-        depth[i], error[i] = b.depth_m, b.error_m
-        level = max(lv for lv in cache if int(cache[lv][0].shape[0]) == b.steps)
-        m = cache[level]
-        kind, freq = _classify(structure, monodromy(*m[:-2], b.depth_m * (1 + 2 * rtol)),
-                               m[-2])
-        kinds.append(kind)
-        hz[i] = freq
+    search = _SpeedSearch(structure, process, steps, steps_per_cycle, f_top, start,
+                          max_depth_m, island_rtol, resolution_rtol,
+                          0 if sampled else MAX_REFINEMENTS, rtol)
+    found = _each_speed(search, [float(r) for r in rpm], threads)
+    depth = np.array([f.depth_m for f in found])
+    error = np.array([f.error_m for f in found])
+    n_steps = np.array([f.steps for f in found], dtype=int)
+    kinds = [f.kind for f in found]
+    hz = np.array([f.chatter_hz for f in found])
+    unresolved = [float(r) for r, f in zip(rpm, found, strict=True) if not f.converged]
     if unresolved:
         notes.append(f"the discretization did not settle to {resolution_rtol:.1%} at "
                      f"{len(unresolved)} speed(s) (first {unresolved[0]:.0f} rpm) after "
