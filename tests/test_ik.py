@@ -236,6 +236,35 @@ def test_cli_solve_refines_and_flags_the_unreachable(trained):
     assert res.exit_code == 0 and not json.loads(res.stdout)["solutions"][0]["ok"]
 
 
+def test_cli_solve_reads_either_quaternion_order_and_refuses_a_non_unit_one(trained):
+    from mechacell.robotics import rotation_to_quaternion
+
+    model, _ = trained
+    rb = load_robot("irb140")
+    t = rb.fk(rb.full_joints([[0.1, 0.6, -0.2]]))[0]
+    w, x, y, z = rotation_to_quaternion(t[None, :3, :3])[0]
+    at = [*(t[:3, 3] * 1e3)]
+
+    def solve(values, *extra):
+        res = runner.invoke(app, ["ik", "solve", str(model), "--pose",
+                                  ",".join(f"{v:.9f}" for v in values), "--refine", "--json",
+                                  *extra])
+        return res
+
+    first = solve([*at, w, x, y, z])
+    ros = solve([*at, x, y, z, w], "--quat-order", "xyzw")
+    assert first.exit_code == 0 and ros.exit_code == 0, ros.output
+    a, b = (json.loads(r.stdout)["solutions"][0] for r in (first, ros))
+    assert a["ok"] and b["ok"] and a["stage"] in ("learned", "numeric")
+    assert b["joints_rad"] == pytest.approx(a["joints_rad"], abs=1e-9)
+    # a norm of 1.118 is no rounding: refused, not normalised in silence
+    bad = solve([*at, 1.0, 0.0, 0.0, 0.5])
+    assert bad.exit_code != 0 and "norm 1.11803" in bad.output.replace("\n", "")
+    assert "Traceback" not in bad.output
+    order = solve([*at, w, x, y, z], "--quat-order", "zyxw")
+    assert order.exit_code != 0 and "--quat-order" in order.output
+
+
 def test_cli_export_is_checked_by_onnxruntime(trained, tmp_path):
     model, _ = trained
     onnx_path = tmp_path / "m.onnx"

@@ -302,14 +302,19 @@ def _print_tables(name, scheme, tables, rows):
                       + " mm")
 
 
-def _poses_from(pose: str | None, poses: Path | None) -> np.ndarray:
-    from ..robotics.robot import quaternion_to_rotation
+def _poses_from(pose: str | None, poses: Path | None, quat_order: str = "wxyz") -> np.ndarray:
+    from ..robotics.robot import QUATERNION_ORDERS, UNIT_TOLERANCE, quaternion_to_rotation
+
+    if quat_order not in QUATERNION_ORDERS:
+        raise InputError(f"--quat-order must be {' or '.join(QUATERNION_ORDERS)}, got "
+                         f"{quat_order!r}")
 
     if (pose is None) == (poses is None):
         raise InputError("give exactly one of --pose or --poses")
     if pose is not None:
         rows = [pose.split(",")]
         source = "--pose"
+        order = quat_order
     else:
         from ..io.files import read_text
 
@@ -324,16 +329,21 @@ def _poses_from(pose: str | None, poses: Path | None) -> np.ndarray:
             raise InputError(f"{poses}: missing column(s) {', '.join(missing)}")
         rows = [[r[header.index(c)] for c in need] for r in reader[1:] if r]
         source = str(poses)
+        order = "wxyz"                     # the columns are named: read by name
     try:
         arr = np.array([[float(v) for v in r] for r in rows])
     except ValueError:
         raise InputError(f"{source}: poses must be numbers x,y,z,qw,qx,qy,qz") from None
+    written = ",".join(f"q{c}" for c in order)
     if arr.ndim != 2 or arr.shape[1] != 7:
-        raise InputError(f"{source}: a pose is 7 numbers x,y,z [mm], qw,qx,qy,qz")
+        raise InputError(f"{source}: a pose is 7 numbers x,y,z [mm], {written}")
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{source}: poses must be finite")
     t = np.tile(np.eye(4), (arr.shape[0], 1, 1))
-    t[:, :3, :3] = quaternion_to_rotation(arr[:, 3:])
+    try:
+        t[:, :3, :3] = quaternion_to_rotation(arr[:, 3:], order, UNIT_TOLERANCE)
+    except InputError as e:
+        raise InputError(f"{source}: {e}") from None
     t[:, :3, 3] = arr[:, :3] * 1e-3
     return t
 
@@ -341,9 +351,18 @@ def _poses_from(pose: str | None, poses: Path | None) -> np.ndarray:
 @app.command("solve")
 @friendly_errors
 def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
-              pose: str = typer.Option(None, help="x,y,z,qw,qx,qy,qz (mm, unit quaternion)"),
+              pose: str = typer.Option(None, help="x,y,z then the unit quaternion in "
+                                       "--quat-order: x,y,z,qw,qx,qy,qz by default (mm)"),
+              quat_order: str = typer.Option("wxyz", "--quat-order", help="the order of "
+                                             "--pose's quaternion: wxyz (scalar first, the "
+                                             "default) or xyzw (scalar last, as ROS writes "
+                                             "it); a norm off 1 by more than 1e-3 is refused"),
               poses: Path = typer.Option(None, help="CSV with columns x,y,z,qw,qx,qy,qz"),
-              refine: bool = typer.Option(False, help="refine on the FK (Gauss-Newton)"),
+              refine: bool = typer.Option(False, help="refine on the FK (Gauss-Newton), "
+                                          "then solve what the model missed numerically"),
+              numeric: bool = typer.Option(True, help="with --refine: the numeric stage "
+                                           "(multi-start damped least squares) for the "
+                                           "poses the model misses"),
               tol_mm: float = typer.Option(None, "--tol-mm", help="position tolerance of "
                                            "ok [mm] (default 1e-3 refined, 1 unrefined)"),
               tol_deg: float = typer.Option(None, "--tol-deg", help="orientation tolerance "
@@ -382,7 +401,7 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
         deg = require_positive("--tol-deg", tol_deg)
         tols["tol_rad" if refine else "unrefined_tol_rad"] = np.deg2rad(deg)
     model, _, rb = _load(model_path)
-    targets = _poses_from(pose, poses)
+    targets = _poses_from(pose, poses, quat_order)
     if branch == "all":
         branches = model.branches()
     else:
@@ -395,7 +414,8 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
         choice = None
         if path:
             along = solve_path(model, rb, targets, tool_axis_free=tool_axis_free,
-                               max_turn_step=max_step, refine=refine, branch=br, **tols)
+                               max_turn_step=max_step, refine=refine, branch=br,
+                               numeric=numeric, **tols)
             sol, choice = along.solutions, along.tool_axis
             extra = [{"joint_step_deg": float(np.rad2deg(d))} for d in along.step]
             paths.append({**({"branch": model.branch_of(br)} if br else {}),
@@ -403,22 +423,26 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
                           "turn_jumps": along.turn_jumps,
                           **({"axis_jumps": along.axis_jumps} if tool_axis_free else {})})
         elif tool_axis_free:
-            choice = solve_tool_axis_free(model, rb, targets, refine=refine, branch=br, **tols)
+            choice = solve_tool_axis_free(model, rb, targets, refine=refine, branch=br,
+                                          numeric=numeric, **tols)
             sol = choice.solutions
         else:
-            sol = solve_poses(model, rb, targets, refine=refine, branch=br, **tols)
+            sol = solve_poses(model, rb, targets, refine=refine, branch=br,
+                              numeric=numeric, **tols)
         if choice is not None:
             extra = [e | {"tool_axis_angle_deg": float(np.rad2deg(a)),
                           "manipulability": float(m), "limit_margin": float(g)}
                      for e, a, m, g in zip(extra, choice.angle, choice.manipulability,
                                            choice.limit_margin, strict=True)]
         named = model.branch_of(br)
-        for i, (q, e, o, ok, why) in enumerate(zip(sol.q, sol.position_error,
-                                                   sol.orientation_error, sol.ok,
-                                                   sol.reason, strict=True)):
+        stages = sol.stage or ("",) * len(sol.ok)
+        for i, (q, e, o, ok, why, stage) in enumerate(zip(sol.q, sol.position_error,
+                                                          sol.orientation_error, sol.ok,
+                                                          sol.reason, stages, strict=True)):
             rows.append({"pose": i, "joints_rad": rb.full_joints(q[None])[0].tolist(),
                          "position_error_mm": float(e * 1e3),
                          "orientation_error_deg": float(np.rad2deg(o)), "ok": bool(ok),
+                         **({"stage": stage} if stage else {}),
                          **({"branch": named} if named else {}), **extra[i],
                          **({"reason": why} if why else {})})
     rows.sort(key=lambda r: r["pose"])
@@ -427,7 +451,8 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
         print_json(out)
         return
     for s in out["solutions"]:
-        flag = "ok" if s["ok"] else f"NOT OK ({s.get('reason')})"
+        flag = ((f"ok ({s['stage']})" if s.get("stage") else "ok") if s["ok"]
+                else f"NOT OK ({s.get('reason')})")
         where = f" [{s['branch']}]" if "branch" in s else ""
         if "tool_axis_angle_deg" in s:
             where += (f" turned {s['tool_axis_angle_deg']:.1f} deg about the tool axis "

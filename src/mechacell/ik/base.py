@@ -110,6 +110,11 @@ class IKModel(abc.ABC):
         """(n_learn, 2) ranges the answers on ``branch`` should lie in."""
         return robot.learn_ranges
 
+    def on_branch(self, q) -> np.ndarray:
+        """(N,) bool: learned joint vectors (N, n_learn) on the branch this model answers
+        on, beyond what its ranges say (a model of one branch: all)."""
+        return np.ones(np.asarray(q).shape[0], dtype=bool)
+
     def solve_features(self, x, poses, robot: Robot, margin: float, steps: int = 0,
                        damping: float = 1e-6, branch: str | None = None):
         """Learned joints for features ``x`` of ``poses`` (N, 4, 4), refined by ``steps``

@@ -1,4 +1,11 @@
-"""Learned guess, then a few damped Gauss-Newton steps on the FK, with a residual check.
+"""Learned guess, then a few damped Gauss-Newton steps on the FK, then for what the model
+missed a numeric solver, with a residual check.
+
+The learned model is the fast first guess; a pose it does not reach (outside its
+workspace, off by more than the tolerance, past a limit) goes to multi-start damped least
+squares from its guess, the nearest of a table of FK samples and random joints, within
+the model's ranges and on its branch. So the success rate is the numeric solver's, at the
+model's speed on the poses it gets right; ``stage`` says which answered.
 
 ``ok`` means the returned joints reach the whole pose: the position within its
 tolerance *and* the orientation within its own, both measured through the robot's FK.
@@ -24,7 +31,17 @@ from ..robotics.robot import Robot, pose_features, rotation_angles
 from .base import IKModel
 from .newton import ORIENTATION_LENGTH_M
 
-__all__ = ["Solutions", "solve_poses", "ORIENTATION_LENGTH_M"]
+__all__ = ["Solutions", "solve_poses", "ORIENTATION_LENGTH_M", "NUMERIC_RESTARTS", "LIMIT_SLACK"]
+
+
+#: the numeric stage's restarts after the learned guess (the table's nearest FK samples,
+#: then random joints). Measured on 1000 random poses within the limits: the UR5 (±2π)
+#: 1000 of 1000 from 16; the Panda (7 joints, narrow limits) 998 at 16, 999 at 32, 1000
+#: at 64; a pose out of reach then costs about 1 s
+NUMERIC_RESTARTS = 64
+#: an answer this far past a range (a share of its span) is put back on the limit and
+#: checked again through the FK; farther, it is no answer
+LIMIT_SLACK = 1e-3
 
 
 @dataclass(frozen=True)
@@ -35,48 +52,98 @@ class Solutions:
     reason: list                  # why a pose is not ok ("" when ok)
     #: (N,) [rad], the angle between the asked and the reached tool orientation
     orientation_error: np.ndarray | None = None
+    #: (N,) which stage answered: "learned" (the model, refined), "numeric" (the
+    #: multi-start solver, where the model missed), "" (no answer)
+    stage: tuple = ()
+
+    def take(self, rows) -> Solutions:
+        """The answers at ``rows``."""
+        rows = np.asarray(rows)
+        return Solutions(self.q[rows], self.position_error[rows], self.ok[rows],
+                         [self.reason[i] for i in rows],
+                         None if self.orientation_error is None else self.orientation_error[rows],
+                         tuple(self.stage[i] for i in rows) if self.stage else ())
+
+
+def _onto_ranges(q, ranges):
+    """``q`` with overshoots within :data:`LIMIT_SLACK` of a span put on the limit, and
+    (N,) whether every joint then lies within its range (limits are hard)."""
+    lo, hi = ranges[:, 0], ranges[:, 1]
+    slack = LIMIT_SLACK * (hi - lo)
+    near = (q >= lo - slack) & (q <= hi + slack)
+    q = np.where(near, np.clip(q, lo, hi), q)
+    inside = np.all((q >= lo) & (q <= hi), axis=1)
+    return q, inside
+
+
+def _numeric_stage(model: IKModel, robot: Robot, poses, q, rows, ranges, tol, tol_rad,
+                   restarts):
+    """Joints for the poses ``rows`` the model missed: damped least squares from the
+    model's guess, then from the nearest of a table of FK samples and random joints
+    (:func:`~mechacell.robotics.ik_numeric.solve_ik`), within ``ranges``; (rows solved,
+    their joints). An answer off the model's branch is no answer."""
+    from ..robotics.ik_numeric import solve_ik
+
+    res = solve_ik(robot, poses[rows], joints=robot.learn, q0=q[rows], bounds=ranges,
+                   tol=tol, rot_tol=tol_rad, restarts=restarts)
+    got = res.q[:, list(robot.learn)]
+    solved = res.success & model.on_branch(got)
+    return rows[solved], got[solved]
 
 
 def solve_poses(model: IKModel, robot: Robot, poses, *, refine: bool = False, steps: int = 5,
                 tol: float = 1e-6, damping: float = 1e-9, workspace_margin: float = 0.02,
                 unrefined_tol: float = 1e-3, tol_rad: float = np.deg2rad(0.01),
                 unrefined_tol_rad: float = np.deg2rad(1.0),
-                branch: str | None = None) -> Solutions:
-    """IK for poses (N, 4, 4): the model's guess, optionally refined.
+                branch: str | None = None, numeric: bool = True,
+                restarts: int = NUMERIC_RESTARTS) -> Solutions:
+    """IK for poses (N, 4, 4): the model's guess, optionally refined, and where that
+    misses, a numeric solver.
 
     Parameters
     ----------
     model : a trained IK model.
     robot : its robot.
     poses : the asked tool poses (N, 4, 4), base frame, m.
-    refine : Gauss-Newton on the FK from the guess.
+    refine : Gauss-Newton on the FK from the guess, then (with ``numeric``) the numeric
+        stage for every pose still not reached.
     steps, damping : the refinement's iterations and Levenberg damping.
     tol, tol_rad : position [m] and orientation [rad] tolerances of ``ok`` after
         refinement; ``unrefined_tol``, ``unrefined_tol_rad`` without it.
     workspace_margin : share of each feature's training span a pose may lie outside.
     branch : the wrist branch (wrist scheme only; default the model's).
+    numeric : with ``refine``, solve what the model misses by multi-start damped least
+        squares within the model's ranges and on its branch (``stage`` says which).
+    restarts : the numeric stage's starts after the model's guess.
 
     Returns
     -------
     Solutions
+        ``ok`` only where the joints lie within the ranges (an overshoot of at most
+        :data:`LIMIT_SLACK` of a span is put on the limit and checked again) and reach
+        the pose through the FK.
     """
     poses = np.asarray(poses, dtype=float)
     x = pose_features(poses)
     if branch is not None:
         model.branch_of(branch)               # a model of one branch refuses another
-    target = poses[:, :3, 3]
     q, outside = model.solve_features(x, poses, robot, workspace_margin,
                                       steps if refine else 0, damping, branch)
-    finite = np.all(np.isfinite(q), axis=1)
-    reached = robot.fk(robot.full_joints(np.where(finite[:, None], q, 0.0)))
-    err = np.where(finite, np.linalg.norm(target - reached[:, :3, 3], axis=1), np.inf)
-    ori = np.where(finite, rotation_angles(poses, reached), np.inf)
     ranges = model.joint_ranges(robot, branch)
-    rl, rh = ranges[:, 0], ranges[:, 1]
-    rspan = rh - rl
-    out_of_range = np.any((q < rl - 1e-3 * rspan) | (q > rh + 1e-3 * rspan), axis=1)
     limit, limit_rad = (tol, tol_rad) if refine else (unrefined_tol, unrefined_tol_rad)
-    ok = ~outside & ~out_of_range & (err <= limit) & (ori <= limit_rad) & finite
+    stage = np.full(q.shape[0], "learned", dtype=object)
+    check = _Check(robot, poses, ranges, limit, limit_rad)
+    q, err, ori, inside, finite = check(q)
+    ok = ~outside & inside & finite & (err <= limit) & (ori <= limit_rad)
+    if refine and numeric and not ok.all():
+        rows, got = _numeric_stage(model, robot, poses, q, np.flatnonzero(~ok), ranges,
+                                   tol, tol_rad, restarts)
+        if rows.size:
+            q = q.copy()
+            q[rows], stage[rows], outside = got, "numeric", outside & ~np.isin(
+                np.arange(q.shape[0]), rows)
+            q, err, ori, inside, finite = check(q)
+            ok = ~outside & inside & finite & (err <= limit) & (ori <= limit_rad)
     held = ", ".join(f"J{j + 1}" for j in robot.held)
     reason = []
     for i in range(q.shape[0]):
@@ -84,7 +151,7 @@ def solve_poses(model: IKModel, robot: Robot, poses, *, refine: bool = False, st
             reason.append("")
         elif outside[i]:
             reason.append("pose outside the learned workspace")
-        elif not finite[i] or out_of_range[i]:
+        elif not finite[i] or not inside[i]:
             reason.append("joints outside the learned ranges")
         elif err[i] > limit:
             reason.append(f"did not converge ({err[i] * 1e3:.3g} mm)")
@@ -93,4 +160,25 @@ def solve_poses(model: IKModel, robot: Robot, poses, *, refine: bool = False, st
                           f"model holds {held}, so only their fixed orientation is reachable")
         else:
             reason.append(f"orientation not reached ({np.rad2deg(ori[i]):.3g} deg)")
-    return Solutions(q, err, ok, reason, ori)
+    stage[~ok] = ""
+    return Solutions(q, err, ok, reason, ori, tuple(stage))
+
+
+@dataclass(frozen=True)
+class _Check:
+    """The answers put on their ranges and measured through the robot's FK."""
+
+    robot: Robot
+    poses: np.ndarray
+    ranges: np.ndarray
+    limit: float
+    limit_rad: float
+
+    def __call__(self, q):
+        finite = np.all(np.isfinite(q), axis=1)
+        q, inside = _onto_ranges(np.where(finite[:, None], q, np.nan), self.ranges)
+        reached = self.robot.fk(self.robot.full_joints(np.where(finite[:, None], q, 0.0)))
+        err = np.where(finite, np.linalg.norm(self.poses[:, :3, 3] - reached[:, :3, 3],
+                                              axis=1), np.inf)
+        ori = np.where(finite, rotation_angles(self.poses, reached), np.inf)
+        return q, err, ori, inside & finite, finite

@@ -83,9 +83,7 @@ class TurnCandidates:
         """The answers at the turn index ``pick`` (N,) of each pose."""
         n, k = self.ok.shape
         rows = np.arange(n) * k + pick
-        s = self.solutions
-        chosen = Solutions(s.q[rows], s.position_error[rows], s.ok[rows],
-                           [s.reason[i] for i in rows], s.orientation_error[rows])
+        chosen = self.solutions.take(rows)
         at = (np.arange(n), pick)
         return ToolAxisChoice(chosen, self.psi[pick], self.manipulability[at],
                               self.limit_margin[at])

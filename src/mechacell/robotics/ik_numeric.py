@@ -75,6 +75,14 @@ def _nearest_seeds(robot, joints, bounds, q_fixed, pos_t, rot_t, k, table_size=N
     return qs[np.asarray(idx).reshape(pos_t.shape[0], k)]
 
 
+def _into_bounds(q, bounds, turning):
+    """``q`` inside ``bounds``: turned by whole turns where ``turning``, else clipped."""
+    lo, hi = bounds[:, 0], bounds[:, 1]
+    wrapped = lo + np.mod(q - lo, 2 * np.pi)
+    return np.where(turning & ((q < lo) | (q > hi)), np.minimum(wrapped, hi),
+                    np.clip(q, lo, hi))
+
+
 def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bounds=None,
              orientation: bool | None = None, max_iter: int = 100, tol: float = 1e-9,
              rot_tol: float = 1e-7, restarts: int = 4, seed: int = 0) -> IKResult:
@@ -84,12 +92,14 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
     ----------
     joints : indices of the joints to solve (default: the robot's learned joints); the
         others stay at ``q_fixed`` (default: the robot's held values).
-    q0 : initial guesses (N, len(joints)); default the middle of the bounds.
+    q0 : first guesses (N, len(joints)) (a learned model's; NaN: the bounds' middle);
+        default the nearest of a table of FK samples. The restarts take the table's
+        next nearest, then random joints within the bounds.
     bounds : (len(joints), 2); default the learned ranges for learned joints, else limits.
     orientation : match the orientation too; default only when transforms are given and
         six or more joints are free.
     tol, rot_tol : success thresholds on position [m] and orientation [rad] error.
-    restarts : seeded random restarts for the poses that did not converge.
+    restarts : restarts for the poses that did not converge (seeded).
     """
     joints = tuple(robot.learn if joints is None else joints)
     tg = np.asarray(targets, dtype=float)
@@ -118,15 +128,26 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
     elif robot.held:
         full[:, list(robot.held)] = robot.hold
     rng = np.random.default_rng(seed)
-    seeds = None
+
+    def table_seeds(k):
+        return _nearest_seeds(robot, joints, bounds, full[0], pos_t,
+                              rot_t if use_rot else None, k)
+
     if q0 is None:
         # start from the nearest of a table of FK samples; restarts take the next nearest
-        seeds = _nearest_seeds(robot, joints, bounds, full[0], pos_t, rot_t if use_rot else None,
-                               min(restarts + 1, _NN_SEEDS))
+        seeds = table_seeds(min(restarts + 1, _NN_SEEDS))
         q = seeds[:, 0].copy()
     else:
+        # the given guess first (a learned model's); restarts from the table as above
+        seeds = None
         q = np.array(np.broadcast_to(q0, (n, nf)), dtype=float)
-    q = np.clip(q, bounds[:, 0], bounds[:, 1])
+        q[~np.isfinite(q)] = np.broadcast_to(bounds.mean(axis=1), q.shape)[~np.isfinite(q)]
+    # a revolute joint whose range spans a whole turn takes any angle: a step past its
+    # limit is turned back by 2π (the same pose), not stopped there, where the damped
+    # steps would stall against the bound
+    turning = ~np.asarray(robot.prismatic, dtype=bool)[list(joints)] & (
+        bounds[:, 1] - bounds[:, 0] >= 2 * np.pi)
+    q = _into_bounds(q, bounds, turning)
 
     def residual(qq, idx):
         f = full[idx].copy()
@@ -141,8 +162,11 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
     active = np.arange(n)
     for attempt in range(restarts + 1):
         if attempt > 0:
+            if seeds is None:
+                seeds = np.concatenate([q[:, None], table_seeds(min(restarts, _NN_SEEDS))],
+                                       axis=1)
             # the next-nearest table entry (random ones do worse over wide limits)
-            q[active] = (seeds[active, attempt] if seeds is not None and attempt < seeds.shape[1]
+            q[active] = (seeds[active, attempt] if attempt < seeds.shape[1]
                          else rng.uniform(bounds[:, 0], bounds[:, 1], (active.size, nf)))
         # iterate only the poses still unsolved; each keeps its own damping
         work = active.copy()
@@ -155,12 +179,19 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
             jac = robot.jacobian(f)[:, :, list(joints)]
             if not use_rot:
                 jac = jac[:, :3]
-            jtj = np.einsum("nki,nkj->nij", jac, jac)
+            # a joint on a hard limit that the descent pushes past it is held there (its
+            # column dropped), so the others still move: clipped, the damped step would
+            # stall the whole pose against that bound
             g = np.einsum("nki,nk->ni", jac, e)
+            pinned = ~turning & (((qa <= bounds[:, 0]) & (g < 0))
+                                 | ((qa >= bounds[:, 1]) & (g > 0)))
+            jac = np.where(pinned[:, None, :], 0.0, jac)
+            g = np.where(pinned, 0.0, g)
+            jtj = np.einsum("nki,nkj->nij", jac, jac)
             a = jtj + lam[:, None, None] * (np.eye(nf) + np.einsum(
                 "nii->ni", jtj)[:, :, None] * np.eye(nf))
             step = np.linalg.solve(a, g[:, :, None])[:, :, 0]
-            q_new = np.clip(qa + step, bounds[:, 0], bounds[:, 1])
+            q_new = _into_bounds(qa + step, bounds, turning)
             f_new, _, e_new = residual(q_new, work)
             c_new = np.einsum("ni,ni->n", e_new, e_new)
             better = c_new < cost

@@ -20,7 +20,8 @@ from ..errors import InputError
 from .dh_kernel import dh_frames, dh_last
 
 __all__ = ["Robot", "learning_every_joint", "pose_features", "poses_of_features",
-           "rotation_angles", "rpy_of", "rotation_to_quaternion", "quaternion_to_rotation"]
+           "rotation_angles", "rpy_of", "rotation_to_quaternion", "quaternion_to_rotation",
+           "QUATERNION_ORDERS", "UNIT_TOLERANCE"]
 
 #: the largest link length a robot file (and a URDF's joint origin) may give [m]: a larger
 #: one is a unit slip, and lengths near the float limit would give an infinite position
@@ -251,13 +252,32 @@ def rotation_to_quaternion(r) -> np.ndarray:
     return q * np.where(q[:, :1] < 0, -1.0, 1.0)
 
 
-def quaternion_to_rotation(q) -> np.ndarray:
-    """Rotation matrices of quaternions [w, x, y, z] (normalised first)."""
+#: the orders a quaternion is written in: scalar first (this project's, Eigen's
+#: constructor) or last (ROS's geometry_msgs, SciPy's)
+QUATERNION_ORDERS = ("wxyz", "xyzw")
+#: how far a given quaternion's norm may be from 1 (rounded decimals) before it is refused
+#: rather than normalised: a norm far from 1 is a typo or a wrong column, not rounding
+UNIT_TOLERANCE = 1e-3
+
+
+def quaternion_to_rotation(q, order: str = "wxyz",
+                           unit_tol: float | None = None) -> np.ndarray:
+    """Rotation matrices of quaternions (N, 4) written in ``order``, normalised; with
+    ``unit_tol``, one whose norm is farther than that from 1 is refused."""
     from scipy.spatial.transform import Rotation
 
+    if order not in QUATERNION_ORDERS:
+        raise InputError(f"order must be one of {', '.join(QUATERNION_ORDERS)}, got "
+                         f"{order!r}", parameter="order")
     q = np.atleast_2d(np.asarray(q, dtype=float))
     norm = np.linalg.norm(q, axis=1, keepdims=True)
     if np.any(norm < 1e-9) or not np.all(np.isfinite(q)):
         raise InputError("quaternion must be finite and non-zero")
+    if unit_tol is not None and np.any(np.abs(norm - 1.0) > unit_tol):
+        i = int(np.argmax(np.abs(norm[:, 0] - 1.0)))
+        raise InputError(f"quaternion {i} ({order} {q[i].tolist()}) has norm "
+                         f"{float(norm[i, 0]):.6g}, not 1 within {unit_tol:g}: a rotation's "
+                         "quaternion is a unit one (a wrong column or order?)")
     q = q / norm
-    return Rotation.from_quat(np.concatenate([q[:, 1:], q[:, :1]], axis=1)).as_matrix()
+    xyzw = q if order == "xyzw" else np.concatenate([q[:, 1:], q[:, :1]], axis=1)
+    return Rotation.from_quat(xyzw).as_matrix()

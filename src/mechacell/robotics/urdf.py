@@ -138,9 +138,6 @@ def _chain(model, tip: str | None, source: str) -> tuple[str, str, list]:
         if j.type not in (*_MOVING, "fixed"):
             raise InputError(f"{source}: joint {j.name!r} is {j.type}; a serial arm has "
                              "revolute, continuous, prismatic and fixed joints only")
-        if j.mimic is not None:
-            raise InputError(f"{source}: joint {j.name!r} mimics {j.mimic.joint!r}; coupled "
-                             "joints are not a serial chain of independent joints")
         if j.child in parent_of:
             raise InputError(f"{source}: link {j.child!r} has two parent joints "
                              f"({parent_of[j.child].name!r}, {j.name!r}): a closed loop")
@@ -166,6 +163,12 @@ def _chain(model, tip: str | None, source: str) -> tuple[str, str, list]:
         j = parent_of[link]
         path.append(j)
         link = j.parent
+    # a mimic joint off the chain (a gripper's second finger) moves nothing on it
+    for j in path:
+        if j.mimic is not None:
+            raise InputError(f"{source}: joint {j.name!r} on the chain to {tip!r} mimics "
+                             f"{j.mimic.joint!r}; coupled joints are not a serial chain of "
+                             "independent joints")
     return root, tip, path[::-1]
 
 
