@@ -12,9 +12,14 @@ random joints on its branch, against ``ik_LM`` of the same DH model built in
 roboticstoolbox (so both read the same joints). Success there: position within 1e-3 mm
 and orientation within 0.01 deg, through mechacell's FK for both.
 
+The first part is vendor URDFs (example-robot-data's UR5, UR10, Panda with its hand):
+``solve_poses(refine=True)`` (a sequential model, then the numeric stage for what it
+misses) on random poses within the limits (not yet beside ``ik_LM``: see ``vendor_arm``).
+
 Run: ``python benchmarks/ik_speed.py [--model MODEL.npz] [--poses 1000000]
-[--full-pose irb140,lrmate200ic,Puma560,KR5,Stanford]``; without a model a small one is trained
-first (a minute), and a wrist model per robot for the second part (a minute or two each).
+[--full-pose irb140,lrmate200ic,Puma560,KR5,Stanford] [--vendor ur5:tool0,...]``;
+without a model a small one is trained first (a minute), and a wrist model per robot
+for the second part (a minute or two each).
 """
 
 from __future__ import annotations
@@ -47,10 +52,55 @@ def main():
                     help="robots of the full-pose part (catalog names or roboticstoolbox "
                     "DH model names); '' skips it")
     ap.add_argument("--full-pose-epochs", type=int, default=300)
+    ap.add_argument("--vendor", default="ur5:tool0,ur10:tool0,panda:panda_hand",
+                    help="example-robot-data URDFs (name:tip) of the vendor-arm part; '' "
+                    "skips it")
+    ap.add_argument("--vendor-poses", type=int, default=1000)
+    ap.add_argument("--vendor-epochs", type=int, default=100)
     args = ap.parse_args()
+    for spec in filter(None, args.vendor.split(",")):
+        vendor_arm(*spec.split(":"), args)
+    if args.vendor and not args.full_pose:
+        return
     held_wrist(args)
     for name in filter(None, args.full_pose.split(",")):
         full_pose(name, args)
+
+
+def vendor_arm(name, tip, args):
+    """A vendor's URDF: ``solve_poses --refine`` (a sequential model of every joint, then
+    the numeric stage for what it misses) on random poses within the limits, checked
+    through mechacell's FK of the imported robot (itself held to pinocchio's by the
+    tests)."""
+    import importlib.metadata as md
+
+    from mechacell.robotics.urdf import read_urdf
+
+    path = next(f for f in md.files("example-robot-data")
+                if str(f).endswith(f"/{name}_robot.urdf") or str(f).endswith(f"/{name}.urdf"))
+    path = path.locate()
+    rb = read_urdf(path, tip=tip).robot
+    t0 = time.perf_counter()
+    model = build_model("sequential-base", rb.n_joints, "20,20,20",
+                        TrainConfig(epochs=args.vendor_epochs))
+    model.fit(dataset_for(model, rb, 10_000, 0))
+    w_train = time.perf_counter() - t0
+    n = args.vendor_poses
+    q = np.random.default_rng(4).uniform(rb.limits[:, 0], rb.limits[:, 1], (n, rb.n_joints))
+    poses = rb.fk(q)
+    solve_poses(model, rb, poses[:10], refine=True)        # the FK table, outside the timing
+    t0 = time.perf_counter()
+    sol = solve_poses(model, rb, poses, refine=True)
+    w_ours = time.perf_counter() - t0
+    numeric = sum(st == "numeric" for st in sol.stage)
+    print(f"{name} ({path.name}, tip {tip}, {rb.n_joints} joints; model trained in "
+          f"{w_train:.0f} s, {args.vendor_epochs} iterations)")
+    print(f"  mechacell --refine   : {n / w_ours:11.4g} poses/s  success "
+          f"{sol.ok.mean() * 100:6.2f} % of {n}  ({numeric} by the numeric stage)")
+    # Not set beside roboticstoolbox yet: its ik_LM on the same DH model (the tool frame
+    # rotated, as these URDFs' tool0 is) reports success at orientations 90-180 deg off,
+    # and its URDF reader needs the packages of the meshes registered with xacro.
+    print("  roboticstoolbox ik_LM: not compared (see the comment in vendor_arm)")
 
 
 def _robot(name):
