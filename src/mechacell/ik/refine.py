@@ -133,17 +133,15 @@ def solve_poses(model: IKModel, robot: Robot, poses, *, refine: bool = False, st
     limit, limit_rad = (tol, tol_rad) if refine else (unrefined_tol, unrefined_tol_rad)
     stage = np.full(q.shape[0], "learned", dtype=object)
     check = _Check(robot, poses, ranges, limit, limit_rad)
-    q, err, ori, inside, finite = check(q)
-    ok = ~outside & inside & finite & (err <= limit) & (ori <= limit_rad)
+    q, err, ori, inside, finite, ok = check(q, outside)
     if refine and numeric and not ok.all():
         rows, got = _numeric_stage(model, robot, poses, q, np.flatnonzero(~ok), ranges,
                                    tol, tol_rad, restarts)
         if rows.size:
-            q = q.copy()
-            q[rows], stage[rows], outside = got, "numeric", outside & ~np.isin(
-                np.arange(q.shape[0]), rows)
-            q, err, ori, inside, finite = check(q)
-            ok = ~outside & inside & finite & (err <= limit) & (ori <= limit_rad)
+            q, outside = q.copy(), outside.copy()
+            # the numeric stage needs no learned workspace
+            q[rows], stage[rows], outside[rows] = got, "numeric", False
+            q, err, ori, inside, finite, ok = check(q, outside)
     held = ", ".join(f"J{j + 1}" for j in robot.held)
     reason = []
     for i in range(q.shape[0]):
@@ -166,7 +164,9 @@ def solve_poses(model: IKModel, robot: Robot, poses, *, refine: bool = False, st
 
 @dataclass(frozen=True)
 class _Check:
-    """The answers put on their ranges and measured through the robot's FK."""
+    """The answers put on their ranges and measured through the robot's FK, and which
+    are ``ok``: inside the learned workspace (not ``outside``), within the ranges, finite,
+    and reaching the pose within ``limit`` [m] and ``limit_rad``."""
 
     robot: Robot
     poses: np.ndarray
@@ -174,11 +174,13 @@ class _Check:
     limit: float
     limit_rad: float
 
-    def __call__(self, q):
+    def __call__(self, q, outside):
         finite = np.all(np.isfinite(q), axis=1)
+        # a non-finite row is NaN throughout, so it is never inside its ranges
         q, inside = _onto_ranges(np.where(finite[:, None], q, np.nan), self.ranges)
         reached = self.robot.fk(self.robot.full_joints(np.where(finite[:, None], q, 0.0)))
         err = np.where(finite, np.linalg.norm(self.poses[:, :3, 3] - reached[:, :3, 3],
                                               axis=1), np.inf)
         ori = np.where(finite, rotation_angles(self.poses, reached), np.inf)
-        return q, err, ori, inside & finite, finite
+        ok = ~outside & inside & (err <= self.limit) & (ori <= self.limit_rad)
+        return q, err, ori, inside, finite, ok

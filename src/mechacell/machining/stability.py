@@ -585,11 +585,14 @@ class _SpeedSearch:
                                            self.steps_per_cycle * 2**level, self.f_top)
             return mats[level]
 
+        def products_at(level):
+            if level not in products:
+                products[level] = step_products(*mats_at(level)[:-3])
+            return products[level]
+
         def moduli_at(level):
             m = mats_at(level)
-            if level not in products:
-                products[level] = step_products(*m[:-3])
-            pr, c, delays = products[level], m[-4], m[-3]
+            pr, c, delays = products_at(level), m[-4], m[-3]
 
             def moduli(a):
                 # the scan and the root ask again for depths they have seen (the bracket)
@@ -615,7 +618,7 @@ class _SpeedSearch:
         if above:
             mu = seen[level, min(above)]
         else:
-            mu = multipliers_of(products[level], mats[level][-4], mats[level][-3],
+            mu = multipliers_of(products_at(level), mats[level][-4], mats[level][-3],
                                 b.depth_m * (1 + 2 * self.rtol))
         kind, freq = _classify(self.structure, mu, mats[level][-2])
         return _SpeedBorder(b.depth_m, b.error_m, b.steps, b.converged, kind, freq)
