@@ -28,7 +28,7 @@ from scipy.linalg import expm
 from ..errors import InputError
 from ..structures import SampledStructure, Structure
 from ..threads import share_of_cores
-from .border import ISLAND_RTOL, MAX_REFINEMENTS, RESOLUTION_RTOL, find_border
+from .border import ISLAND_RTOL, MAX_REFINEMENTS, RESOLUTION_RTOL, Border, find_border
 from .fdm_kernel import multipliers_of, spectral_radius, step_products
 from .process import (
     Process,
@@ -548,12 +548,10 @@ def _period_mats(structure: Structure, process: Process, rpm: float, steps: int,
 
 @dataclass(frozen=True)
 class _SpeedBorder:
-    """One speed's answer inside :func:`sdm_lobes`."""
+    """One speed's answer inside :func:`sdm_lobes`: the border search's, and the kind and
+    chatter frequency of its critical multiplier (``none``, nan where stable to the cap)."""
 
-    depth_m: float
-    error_m: float
-    steps: int
-    converged: bool
+    border: Border
     kind: str
     chatter_hz: float
 
@@ -608,7 +606,7 @@ class _SpeedSearch:
                         self.resolution_rtol, self.refinements, rtol=self.rtol,
                         steps_at=lambda lv: int(mats_at(lv)[0].shape[0]))
         if not math.isfinite(b.depth_m):
-            return _SpeedBorder(math.nan, math.nan, b.steps, b.converged, "none", math.nan)
+            return _SpeedBorder(b, "none", math.nan)
         level = max(lv for lv in mats if int(mats[lv][0].shape[0]) == b.steps)
         # the critical multiplier: at the least depth just above the border (1 %: the
         # scan's step there) the search saw unstable at its resolution (the bracket's
@@ -621,7 +619,7 @@ class _SpeedSearch:
             mu = multipliers_of(products_at(level), mats[level][-4], mats[level][-3],
                                 b.depth_m * (1 + 2 * self.rtol))
         kind, freq = _classify(self.structure, mu, mats[level][-2])
-        return _SpeedBorder(b.depth_m, b.error_m, b.steps, b.converged, kind, freq)
+        return _SpeedBorder(b, kind, freq)
 
 
 def _each_speed(search: _SpeedSearch, rpm: list[float], threads: int | None) -> list[_SpeedBorder]:
@@ -710,12 +708,15 @@ def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_
                           max_depth_m, island_rtol, resolution_rtol,
                           0 if sampled else MAX_REFINEMENTS, rtol)
     found = _each_speed(search, [float(r) for r in rpm], threads)
-    depth = np.array([f.depth_m for f in found])
-    error = np.array([f.error_m for f in found])
-    n_steps = np.array([f.steps for f in found], dtype=int)
+    borders = [f.border for f in found]
+    stable = np.array([not math.isfinite(b.depth_m) for b in borders])
+    # stable up to the cap: no depth and no error (``nan``), as the JSON says
+    depth = np.where(stable, np.nan, [b.depth_m for b in borders])
+    error = np.where(stable, np.nan, [b.error_m for b in borders])
+    n_steps = np.array([b.steps for b in borders], dtype=int)
     kinds = [f.kind for f in found]
     hz = np.array([f.chatter_hz for f in found])
-    unresolved = [float(r) for r, f in zip(rpm, found, strict=True) if not f.converged]
+    unresolved = [float(r) for r, b in zip(rpm, borders, strict=True) if not b.converged]
     if unresolved:
         notes.append(f"the discretization did not settle to {resolution_rtol:.1%} at "
                      f"{len(unresolved)} speed(s) (first {unresolved[0]:.0f} rpm) after "
