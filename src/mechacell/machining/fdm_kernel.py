@@ -78,16 +78,17 @@ def step_products(phi, wp, w0, wm, bp, bl, br, c):
 
 
 @njit(cache=True, nogil=True)
-def _update(top, g, psi, rows, n):
-    """``top += g @ psi[rows:rows + k]`` (g: (n, k))."""
+def _update(top, scale, g, psi, rows, n):
+    """``top += scale g @ psi[rows:rows + k]`` (g: (n, k); the scale applied in the loop,
+    so a depth's pass allocates nothing per term)."""
     k = g.shape[1]
     size = psi.shape[1]
     if n > SMALL:
-        top += g @ psi[rows:rows + k]
+        top += scale * (g @ psi[rows:rows + k])
         return
     for r in range(n):
         for q in range(k):
-            w = g[r, q]
+            w = scale * g[r, q]
             if w != 0.0:
                 for col in range(size):
                     top[r, col] += w * psi[rows + q, col]
@@ -153,14 +154,14 @@ def monodromy_of(phi, lhs_c, top_c, before, rp, r0, rm, cutting, c, delays, a):
             for q in range(n):
                 g[r, q] = phi[i, r, q] + a * top_c[i, r, q] if cut else phi[i, r, q]
         top[:] = 0.0
-        _update(top, g, psi, 0, n)
+        _update(top, 1.0, g, psi, 0, n)
         if cut:
-            _update(top, a * before[i], psi, n + p * head, n)     # C s_{i-1} = r_{i-1}
+            _update(top, a, before[i], psi, n + p * head, n)     # C s_{i-1} = r_{i-1}
             for j in range(terms):
                 d = delays[j]
-                _update(top, -a * rp[j, i], psi, n + p * ((head + d - 2) % hist), n)
-                _update(top, -a * r0[j, i], psi, n + p * ((head + d - 1) % hist), n)
-                _update(top, -a * rm[j, i], psi, n + p * ((head + d) % hist), n)
+                _update(top, -a, rp[j, i], psi, n + p * ((head + d - 2) % hist), n)
+                _update(top, -a, r0[j, i], psi, n + p * ((head + d - 1) % hist), n)
+                _update(top, -a, rm[j, i], psi, n + p * ((head + d) % hist), n)
         head = (head - 1) % hist           # r_{i-k} becomes slot k of step i + 1 ...
         now = n + p * head                 # ... and r_i, in the oldest's place, slot 0
         for r in range(p):
