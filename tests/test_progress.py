@@ -31,7 +31,11 @@ FIRST_LINE_S = 20.0
      "--storage", "journal:{tmp}/s.log", "--out", "{tmp}/m.npz"],
     ["spindle", "run", "--test", "1", "--controller", "pd"],
     ["piezo", "fit-hysteresis", DATA / "loop.csv", "--model", "auto", "--json"],
-], ids=["design", "reproduce", "ik-search", "spindle-first-design", "fit-hysteresis"])
+    ["chatter", "lobes", "--structure", ROOT / "examples" / "machining" / "benchmark_2dof.toml",
+     "--teeth", "3", "--kt",
+     "6e8", "--kn", "2e8", "--immersion", "0.25", "--rpm", "3000:25000:10", "--json"],
+], ids=["design", "reproduce", "ik-search", "spindle-first-design", "fit-hysteresis",
+        "lobes"])
 def test_a_long_command_piped_says_what_it_does_at_once(tmp_path, args):
     cmd = [sys.executable, "-m", "mechacell.cli.main",
            *[str(a).format(tmp=tmp_path) for a in args]]

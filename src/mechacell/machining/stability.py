@@ -18,6 +18,7 @@ Two methods on one force model (:mod:`mechacell.machining.process`):
 
 from __future__ import annotations
 
+import logging
 import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -40,6 +41,8 @@ from .process import (
 
 __all__ = ["Lobes", "lobes", "zoa_lobes", "sdm_lobes", "rpm_grid", "spectral_radius_at",
            "zoa_floor"]
+
+log = logging.getLogger(__name__)
 
 #: the discretization's least steps over the cutting part of a period, and its steps per
 #: chatter cycle (tests/test_machining.py measures the convergence)
@@ -628,8 +631,10 @@ def _each_speed(search: _SpeedSearch, rpm: list[float], threads: int | None) -> 
     each speed's answer does not depend on the others', so the result is the same on any
     number of threads."""
     threads = min(len(rpm), share_of_cores(1) if threads is None else threads)
+    if len(rpm) >= PROGRESS_FROM:
+        log.info(f"lobes at {len(rpm)} speeds on {threads} thread(s)")
     if threads <= 1:
-        return [search.at(r) for r in rpm]
+        return _counted((search.at(r) for r in rpm), len(rpm))
     from threadpoolctl import threadpool_limits
 
     pool = ThreadPoolExecutor(threads)
@@ -637,9 +642,23 @@ def _each_speed(search: _SpeedSearch, rpm: list[float], threads: int | None) -> 
         # one BLAS thread under each speed's thread, or each LAPACK call would start a
         # pool per core beside the others
         with threadpool_limits(1):
-            return list(pool.map(search.at, rpm))
+            return _counted(pool.map(search.at, rpm), len(rpm))
     finally:          # on Ctrl-C, the speeds not started are dropped, not run to the end
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+#: from this many speeds on, the search says how far it is (a tenth at a time)
+PROGRESS_FROM = 50
+
+
+def _counted(answers, total: int) -> list:
+    """The answers in order, a progress line each tenth of them (from PROGRESS_FROM)."""
+    out, every = [], max(1, total // 10)
+    for a in answers:
+        out.append(a)
+        if total >= PROGRESS_FROM and len(out) % every == 0 and len(out) < total:
+            log.info(f"lobes: {len(out)} of {total} speeds")
+    return out
 
 
 def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_STEPS,
