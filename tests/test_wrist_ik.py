@@ -301,13 +301,15 @@ def test_the_net_alone_on_the_thesis_robots_and_the_puma(name):
     Stanford arm in benchmarks/ik_speed.py, with 300 LM iterations, p99 0.008-0.035 mm,
     since the arm's inputs follow the shoulder offset, the elbow's angle and the
     elevation's gap; before, the LR Mate reached 97.8-98.6 % and the Puma 0.1 %),
-    refined within 1e-3 mm and 0.01 deg, every pose out of reach flagged (2-3 minutes
-    each on 2 cores)."""
+    refined within 1e-3 mm and 0.01 deg, every pose out of reach flagged. Trained on
+    5000 poses for 150 iterations, about a minute each with two at once on the 2-core VM:
+    measured 100 %, 100 % and 99.9 % within, p99 0.022, 0.026 and 0.045 mm (on 10,000
+    poses for 300 iterations, 2-3 minutes each, 100 % on the three)."""
     share = 0.99
     rb = learning_every_joint(load_robot(name) if name in ("irb140", "lrmate200ic")
                               else _rtb(name))
-    model = build_model("wrist", 6, None, TrainConfig(epochs=300), robot=rb)
-    model.fit(dataset_for(model, rb, n=10_000, seed=0))
+    model = build_model("wrist", 6, None, TrainConfig(epochs=150), robot=rb)
+    model.fit(dataset_for(model, rb, n=5000, seed=0))
     rw = model.learning_robot
     poses = rw.fk(_reachable(model, 1000, seed=11))
     net = solve_poses(model, rw, poses)

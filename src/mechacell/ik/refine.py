@@ -64,6 +64,22 @@ class Solutions:
                          None if self.orientation_error is None else self.orientation_error[rows],
                          tuple(self.stage[i] for i in rows) if self.stage else ())
 
+    def put(self, rows, other: Solutions) -> Solutions:
+        """These answers with those at ``rows`` replaced by ``other``'s (in order)."""
+        rows = np.asarray(rows)
+        q, err, ok = self.q.copy(), self.position_error.copy(), self.ok.copy()
+        q[rows], err[rows], ok[rows] = other.q, other.position_error, other.ok
+        reason, stage = list(self.reason), list(self.stage)
+        ori = None
+        if self.orientation_error is not None:
+            ori = self.orientation_error.copy()
+            ori[rows] = other.orientation_error
+        for i, r in enumerate(rows):
+            reason[r] = other.reason[i]
+            if stage:
+                stage[r] = other.stage[i]
+        return Solutions(q, err, ok, reason, ori, tuple(stage))
+
 
 def _onto_ranges(q, ranges):
     """``q`` with overshoots within :data:`LIMIT_SLACK` of a span put on the limit, and

@@ -4,10 +4,12 @@ about the tool's z axis. The choice keeps the arm away from its joint limits and
 singularities.
 
 Every pose is tried at ``n_angles`` turns ``R Rz(psi)`` through the model (refined where
-asked); among the answers that are ``ok`` and clear of every joint limit by
-``clearance`` of its range, the one of largest manipulability ``|det J|`` (Yoshikawa's
-measure of the 6x6 geometric Jacobian, m^3 rad^3: zero at a singularity) is taken; where
-none is clear, the one farthest from its nearest limit. A pose with no ``ok`` turn at
+asked; where the model reaches none of a pose's turns, the numeric stage of
+:func:`~mechacell.ik.refine.solve_poses` tries them all); among the answers that are
+``ok`` and clear of every joint limit by ``clearance`` of its range, the one of largest
+manipulability ``|det J|`` (Yoshikawa's measure of the 6x6 geometric Jacobian, m^3 rad^3:
+zero at a singularity) is taken; where none is clear, the one farthest from its nearest
+limit. A pose with no ``ok`` turn at
 all keeps the asked orientation's answer, flagged with why.
 """
 
@@ -104,7 +106,16 @@ def turn_candidates(model, robot: Robot, poses, *, n_angles: int = 180,
     turn = rotations_z(psi)
     tried = np.repeat(poses, n_angles, axis=0)
     tried[:, :3, :3] = np.einsum("nij,njk->nik", tried[:, :3, :3], np.tile(turn, (n, 1, 1)))
-    sol = solve_poses(model, robot, tried, **solve)
+    numeric = solve.pop("numeric", True)
+    sol = solve_poses(model, robot, tried, **solve, numeric=False)
+    if numeric and solve.get("refine", False):
+        # a turn is one sample of many: the costly multi-start stage runs only for the
+        # poses whose every turn the model missed (a turn it misses where another is
+        # reached is a candidate the search can do without)
+        missed = np.flatnonzero(~sol.ok.reshape(n, n_angles).any(axis=1))
+        if missed.size:
+            rows = (missed[:, None] * n_angles + np.arange(n_angles)).ravel()
+            sol = sol.put(rows, solve_poses(model, robot, tried[rows], **solve))
     q_all = robot.full_joints(np.where(np.isfinite(sol.q), sol.q, 0.0))
     return TurnCandidates(psi, sol, sol.ok.reshape(n, n_angles),
                           manipulability(robot, q_all).reshape(n, n_angles),
