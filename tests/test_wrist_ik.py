@@ -283,6 +283,34 @@ def test_the_tool_axis_turn_keeps_the_axis_and_gains_manipulability(side_spindle
     assert np.mean(free.manipulability[mine] / before) > 1.05
 
 
+def test_a_pose_whose_every_turn_the_model_misses_goes_to_the_numeric_stage():
+    """The turn search sends to the numeric stage only the poses the model reaches at no
+    turn: here a one-iteration model without Gauss-Newton steps misses every turn, and
+    the multi-start stage reaches them (its oracle: the robot's FK)."""
+    from mechacell.ik.tool_axis import turn_candidates
+
+    rb = learning_every_joint(load_robot("irb140"))
+    model = build_model("wrist", 6, "4", TrainConfig(epochs=1), robot=rb)
+    model.fit(dataset_for(model, rb, n=300, seed=0))
+    rw = model.learning_robot
+    poses = rw.fk(_reachable(model, 3, seed=5))
+    alone = turn_candidates(model, rw, poses, n_angles=8, refine=True, steps=0,
+                            numeric=False)
+    assert not alone.ok.any()
+    both = turn_candidates(model, rw, poses, n_angles=8, refine=True, steps=0)
+    assert both.ok.any(axis=1).all()
+    sol = both.solutions
+    assert {sol.stage[i] for i in np.flatnonzero(sol.ok)} == {"numeric"}
+    from mechacell.robotics.wrist import rotations_z
+
+    asked = np.repeat(poses, 8, axis=0)
+    asked[:, :3, :3] = asked[:, :3, :3] @ np.tile(rotations_z(both.psi), (3, 1, 1))
+    reached = rw.fk(sol.q[sol.ok])
+    asked = asked[sol.ok]
+    assert np.max(np.linalg.norm(reached[:, :3, 3] - asked[:, :3, 3], axis=1)) < 1e-6
+    assert np.max(rotation_angles(reached, asked)) < np.deg2rad(0.01)
+
+
 def test_the_tool_axis_freedom_needs_every_joint(wrist_model):
     from mechacell.ik.tool_axis import solve_tool_axis_free
 
