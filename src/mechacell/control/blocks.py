@@ -102,7 +102,11 @@ class PIDParams:
 
             C(z) = Kp [1 + (h/Ti) / (z - 1) + N a (z - 1) / (z - a)],  a = Td / (Td + N h)
         """
-        z = np.exp(2j * np.pi * np.asarray(freqs_hz, dtype=float) * h)
+        return self.response_at(np.exp(2j * np.pi * np.asarray(freqs_hz, dtype=float) * h), h)
+
+    def response_at(self, z, h: float) -> np.ndarray:
+        """:meth:`frequency_response` at the points ``z = exp(j w h)`` (a search that
+        evaluates many sets on one grid computes them once)."""
         c = np.ones_like(z)
         if math.isfinite(self.ti):
             c = c + (h / self.ti) / (z - 1)
@@ -121,9 +125,12 @@ class PIDParams:
         if self.td > 0:                 # + N a (z - 1)/(z - a)
             a = self.td / (self.td + self.n * h)
             pole = np.array([1.0, -a])
-            deriv = self.n * a * np.polymul([1.0, -1.0], den)
-            num = np.polyadd(np.polymul(num, pole), deriv)
-            den = np.polymul(den, pole)
+            # np.convolve, not np.polymul: the same products without polymul's poly1d
+            # objects, which cost more than the arithmetic (a tuning search calls this
+            # about 10^5 times); both terms have the same length here
+            deriv = self.n * a * np.convolve([1.0, -1.0], den)
+            num = np.convolve(num, pole) + deriv
+            den = np.convolve(den, pole)
         return self.kp * num, den
 
     def transfer_function(self, h: float):

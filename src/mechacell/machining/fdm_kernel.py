@@ -28,14 +28,10 @@ updates (:func:`monodromy_of`): a border search evaluates 20-60 depths at each.
 from __future__ import annotations
 
 import numpy as np
-from numba import types
 
-# LAPACK's real eigensolver as numba's own ``np.linalg.eigvals`` calls it (numba's
-# helper, bound to scipy's LAPACK): numba's public ``eigvals`` refuses a real matrix with
-# complex eigenvalues (before NumPy 2.5), and NumPy's holds the GIL, so speeds on threads
-# would wait on each other. Called from compiled code, it runs without the GIL.
-from numba.np.linalg import _LAPACK, ensure_lapack
-
+# the eigenvalues from LAPACK called in compiled code, without the GIL (so that speeds on
+# threads do not wait on each other; mechacell.eigen)
+from ..eigen import eigenvalues
 from ..errors import ConvergenceError
 from ..jit import njit
 
@@ -202,30 +198,10 @@ def monodromy(phi, wp, w0, wm, bp, bl, br, c, delays, a):
     return monodromy_of(*step_products(phi, wp, w0, wm, bp, bl, br, c), c, delays, a)
 
 
-ensure_lapack()
-_GEEV = _LAPACK().numba_ez_rgeev(types.float64)
-_DOUBLE, _NO_VECTORS = ord("d"), ord("N")
-
-
-@njit(cache=True, nogil=True)
-def _eigenvalues(psi):
-    """(real, imaginary parts, LAPACK's info) of the eigenvalues of ``psi`` (overwritten:
-    the eigenvalues of its transpose, its rows as LAPACK's columns, are its own)."""
-    n = psi.shape[0]
-    wr, wi = np.empty(n), np.empty(n)
-    unused = np.empty(1)
-    info = _GEEV(_DOUBLE, _NO_VECTORS, _NO_VECTORS, n, psi.ctypes, n, wr.ctypes,
-                 wi.ctypes, unused.ctypes, 1, unused.ctypes, 1)
-    # .ctypes does not keep an array alive: used after the call, they are
-    if psi.size + unused.size < 0:
-        info = -1
-    return wr, wi, info
-
-
 @njit(cache=True, nogil=True)
 def _multipliers(phi, lhs_c, top_c, before, rp, r0, rm, cutting, c, delays, a, k):
     psi = monodromy_of(phi, lhs_c, top_c, before, rp, r0, rm, cutting, c, delays, a)
-    wr, wi, info = _eigenvalues(psi)
+    wr, wi, info = eigenvalues(psi)
     mu = wr + 1j * wi
     if info != 0 or not np.all(np.isfinite(mu)):
         mu[:] = np.nan

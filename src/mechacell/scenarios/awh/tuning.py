@@ -35,6 +35,7 @@ from scipy.optimize import differential_evolution
 from ...control.blocks import PIDParams
 from ...devices.awh import AWH
 from ...devices.awh.geometry import DOFS
+from ...eigen import roots_inside_unit_circle
 from ...errors import DesignError, InputError
 from ...piezo.amplifier import LowPass, fit_lowpass
 from .spec import CampaignSpec
@@ -149,6 +150,7 @@ class _Loop:
 
         self.h = h
         self.freqs = np.asarray(freqs_hz, dtype=float)
+        self.z = np.exp(2j * np.pi * self.freqs * h)
         self.pd = control.sample_system(plant, h, method="zoh")
         self.g = np.squeeze(control.frequency_response(
             self.pd, 2 * np.pi * self.freqs).complex)
@@ -157,12 +159,21 @@ class _Loop:
         self.den = np.atleast_1d(np.squeeze(tf.den[0][0]))
 
     def sensitivity(self, pid: PIDParams) -> np.ndarray:
-        return 1.0 / (1.0 + pid.frequency_response(self.freqs, self.h) * self.g)
+        return 1.0 / (1.0 + pid.response_at(self.z, self.h) * self.g)
 
     def stable(self, pid: PIDParams) -> bool:
         nc, dc = pid.polynomials(self.h)
-        char = np.polyadd(np.polymul(dc, self.den), np.polymul(nc, self.num))
-        return bool(np.all(np.abs(np.roots(char)) < 1.0))
+        return roots_inside_unit_circle(_added(np.convolve(dc, self.den),
+                                               np.convolve(nc, self.num)))
+
+
+def _added(a, b):
+    """Two polynomials (highest power first) added, as ``np.polyadd`` does."""
+    if a.size < b.size:
+        a, b = b, a
+    out = a.copy()
+    out[a.size - b.size:] += b
+    return out
 
 
 #: how far below the file's bandwidth the tracking set may go (halving) to keep its
