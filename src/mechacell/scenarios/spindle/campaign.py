@@ -15,6 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ...control.response import frequency_response
 from ...devices.spindle import SpindleAxis
 from ...errors import InputError
 from ...sim.analysis import containment_pct
@@ -235,8 +236,6 @@ class SpindleCampaign:
     def bode(self, freqs_hz, controller: str = "pd") -> dict[str, np.ndarray]:
         """|x1 / F_ext| [m/N] of the primary, passive and active configurations, the
         active one with ``controller``'s linear design (Figure 35)."""
-        import control
-
         from .design import closed_loop
 
         ax = self.axis_for(controller)
@@ -250,7 +249,7 @@ class SpindleCampaign:
         else:
             loop = closed_loop(ax, d.controller(), self.dt, ("a1",))
         w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)
-        active = np.abs(control.frequency_response(loop, w, squeeze=False).complex[0, 1])
+        active = np.abs(frequency_response(loop, w)[0, 1])
         return {"primary": np.abs(ax.force_response(freqs_hz, "primary")),
                 "passive": np.abs(ax.force_response(freqs_hz, "passive")),
                 "active": active}

@@ -33,6 +33,7 @@ from functools import lru_cache
 import numpy as np
 
 from ...control.filters import filtered_double_integrator, highpass, lowpass
+from ...control.response import frequency_response
 from ...devices.spindle import INPUTS, OUTPUTS, SpindleAxis
 from ...errors import DesignError
 from .spec import SpindleCampaignSpec
@@ -88,11 +89,8 @@ def closed_loop(axis: SpindleAxis, controller, dt: float, measured=("aa", "a1"))
 
 
 def _x1_gain(loop, freqs_hz):
-    import control
-
     w = 2 * np.pi * np.asarray(freqs_hz, dtype=float)
-    h = control.frequency_response(loop, w, squeeze=False).complex
-    return np.abs(h[0, 1, :])
+    return np.abs(frequency_response(loop, w)[0, 1, :])
 
 
 def containment_curve(axis: SpindleAxis, controller, dt: float, freqs_hz,
@@ -113,7 +111,7 @@ def _stable_and_ms(axis, controller, dt, measured, freqs_hz):
     g = _sampled_plant(axis, dt, measured)[1:, 0]
     lo = _discrete(controller, dt) * g
     w = 2 * np.pi * np.asarray(freqs_hz)
-    ell = control.frequency_response(lo, w, squeeze=False).complex[0, 0]
+    ell = frequency_response(lo, w)[0, 0]
     return True, float(np.max(np.abs(1.0 / (1.0 - ell))))
 
 
