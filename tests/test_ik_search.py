@@ -87,11 +87,14 @@ def test_a_trial_trailing_the_median_is_pruned_at_a_report():
 
 
 def test_kill_9_then_resume_loses_no_finished_trial(tmp_path):
+    """kill -9 of a search (the command and its worker) after two finished trials, then
+    ``--resume``: no finished trial is lost. The trials are small (four iterations on 300
+    poses): what is tested is the bookkeeping, not the networks."""
     out = tmp_path / "m.npz"
     log = tmp_path / "m.search.log"
-    cmd = [sys.executable, "-m", "mechacell.cli.main", "ik", "train", "irb140", "--n", "500",
+    cmd = [sys.executable, "-m", "mechacell.cli.main", "ik", "train", "irb140", "--n", "300",
            "--scheme", "global", "--search", "ga", "--trials", "6", "--workers", "1",
-           "--search-epochs", "30", "--epochs", "5", "--grace-period", "2", "--out", str(out),
+           "--search-epochs", "4", "--epochs", "2", "--grace-period", "2", "--out", str(out),
            "--json"]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
