@@ -21,6 +21,7 @@ ROOT = "mechacell"
 LAYERS: list[tuple[str, ...]] = [
     ("mechacell", "mechacell.errors", "mechacell.comparison", "mechacell.jit",
      "mechacell.threads"),
+    ("mechacell.eigen",),
     ("mechacell.io.files", "mechacell.io.cache"),
     ("mechacell.schema",),
     ("mechacell.io",),

@@ -129,10 +129,18 @@ def rpm_grid(spec: str, name: str = "rpm") -> np.ndarray:
 
 
 # --- zeroth order -----------------------------------------------------------------------
-def _zoa_eigenvalues(structure: Structure, process: Process):
-    """The frequency grid and the eigenvalues of ``G H0`` on it, in ``eigvals``' order."""
+def _grid_frf(structure: Structure):
+    """The structure's response grid and its FRF there (on a sampled loop of many
+    states, tens of thousands of points and seconds: a diagram computes it once)."""
     f = structure.response_grid()
-    return f, np.linalg.eigvals(structure.frf(f) @ mean_directional_matrix(process))
+    return f, structure.frf(f)
+
+
+def _zoa_eigenvalues(structure: Structure, process: Process, grid=None):
+    """The frequency grid and the eigenvalues of ``G H0`` on it, in ``eigvals``' order
+    (``grid``: :func:`_grid_frf`'s answer, where already computed)."""
+    f, g = grid if grid is not None else _grid_frf(structure)
+    return f, np.linalg.eigvals(g @ mean_directional_matrix(process))
 
 
 def _zoa_branches(structure: Structure, process: Process):
@@ -164,11 +172,11 @@ def _follow_branches(lam: np.ndarray) -> np.ndarray:
     return np.take_along_axis(lam, order, axis=1)
 
 
-def zoa_floor(structure: Structure, process: Process) -> tuple[float, float]:
+def zoa_floor(structure: Structure, process: Process, grid=None) -> tuple[float, float]:
     """The ZOA's lowest border over all speeds, ``min -1 / (2 Re λ)`` [m], and the
     frequency [Hz] it chatters at there (the least real part over every eigenvalue: the
     branches' order does not matter here, so they are not followed)."""
-    depth, hz = _floor(*_zoa_eigenvalues(structure, process))
+    depth, hz = _floor(*_zoa_eigenvalues(structure, process, grid))
     return depth, hz if math.isfinite(depth) else float(structure.natural_freqs_hz.max())
 
 
@@ -504,12 +512,13 @@ def _classify(structure: Structure, mu: np.ndarray, period: float) -> tuple[str,
     return kind, float(cand[int(np.argmax(gain))])
 
 
-def _resolved_hz(structure: Structure, process: Process) -> float:
+def _resolved_hz(structure: Structure, process: Process, f_ref: float | None = None) -> float:
     """The highest frequency [Hz] the discretization must follow: the highest mode that
     matters (its receptance at resonance at least 2 % of the structure's largest), and
-    at least the ZOA floor's chatter frequency (a controller's loop may chatter off any
-    one mode)."""
-    f_ref = zoa_floor(structure, process)[1]
+    at least the ZOA floor's chatter frequency ``f_ref`` (a controller's loop may chatter
+    off any one mode; computed where not given)."""
+    if f_ref is None:
+        f_ref = zoa_floor(structure, process)[1]
     fn = np.asarray(structure.natural_freqs_hz, dtype=float)
     fn = fn[fn < structure.band_limit_hz]
     if fn.size == 0:
@@ -519,11 +528,11 @@ def _resolved_hz(structure: Structure, process: Process) -> float:
     return float(max(f_ref, keep.max()))
 
 
-def small_gain_depth(structure: Structure, process: Process) -> float:
+def small_gain_depth(structure: Structure, process: Process, grid=None) -> float:
     """``1 / (2 ‖G‖∞ max_t ‖H(t)‖)`` [m]: below it no depth can chatter (the
     regenerative feedback's gain is at most ``2 a max‖H‖``), the border scan's start."""
-    f = structure.response_grid()
-    g = float(np.max(np.linalg.norm(structure.frf(f), ord=2, axis=(1, 2))))
+    _, frf = grid if grid is not None else _grid_frf(structure)
+    g = float(np.max(np.linalg.norm(frf, ord=2, axis=(1, 2))))
     angles = np.linspace(0.0, 2 * np.pi, 4097)
     h = float(np.max(np.linalg.norm(directional_matrix(process, angles), ord=2,
                                     axis=(1, 2))))
@@ -719,9 +728,10 @@ def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_
             notes.append(f"speeds moved to whole controller samples per tooth period: "
                          f"{snapped.size} distinct of {rpm.size}")
         rpm = snapped
-    floor = zoa_floor(structure, process)[0]
-    f_top = _resolved_hz(structure, process)
-    start = min(small_gain_depth(structure, process), 0.25 * floor
+    grid = _grid_frf(structure)
+    floor, floor_hz = zoa_floor(structure, process, grid)
+    f_top = _resolved_hz(structure, process, floor_hz)
+    start = min(small_gain_depth(structure, process, grid), 0.25 * floor
                 if math.isfinite(floor) else math.inf, 0.5 * max_depth_m)
     search = _SpeedSearch(structure, process, steps, steps_per_cycle, f_top, start,
                           max_depth_m, island_rtol, resolution_rtol,

@@ -7,7 +7,7 @@ from dataclasses import dataclass, replace
 from typing import ClassVar
 
 import numpy as np
-from scipy.linalg import expm, matrix_balance, schur, solve_triangular
+from scipy.linalg import expm, matrix_balance, schur
 
 from ..errors import InputError
 from .base import Structure
@@ -126,20 +126,22 @@ class SampledStructure(Structure):
         # balanced (the loop's entries span 1e-12 .. 1e12: metres against volts per
         # m/s²), then the Schur form once (A_d = D Z T Z^H D^-1, T triangular; stable
         # where eigenvectors are not, as for a delay line's nilpotent block), and one
-        # triangular solve per frequency instead of a dense one
+        # triangular solve per frequency instead of a dense one: a back substitution
+        # row by row over every frequency at once (a Python loop of solves per frequency
+        # cost 3 s on a 150-state loop's 4000-point grid)
         a_b, scale = matrix_balance(phis[0], permute=False)
         t_mat, z_mat = schur(a_b, output="complex")
         b_t = z_mat.conj().T @ np.linalg.solve(scale, m0 @ self.b_full)
         c_t = self.c_full @ scale @ z_mat
-        z = np.exp(2j * np.pi * np.asarray(freq_hz, dtype=float) * self.dt)
-        diag = np.diag_indices(t_mat.shape[0])
-        shifted = -t_mat
-        out = np.empty((z.size, c_t.shape[0], b_t.shape[1]), dtype=complex)
-        for i, zi in enumerate(z):
-            shifted[diag] = zi - t_mat[diag]
-            out[i] = c_t @ solve_triangular(shifted, b_t, check_finite=False)
+        z = np.exp(2j * np.pi * np.asarray(freq_hz, dtype=float).ravel() * self.dt)
+        n = t_mat.shape[0]
+        # (z I - T) x = b, T upper triangular: x_k = (b_k + T[k, k+1:] x[k+1:]) / (z - T_kk)
+        x = np.empty((n, z.size, b_t.shape[1]), dtype=complex)
+        for k in range(n - 1, -1, -1):
+            acc = np.tensordot(t_mat[k, k + 1:], x[k + 1:], axes=1) + b_t[k]
+            x[k] = acc / (z - t_mat[k, k])[:, None]
         # the displacement after the update-and-advance step: one sample's lag, as read
-        return out
+        return np.einsum("ck,knp->ncp", c_t, x)
 
     @property
     def band_limit_hz(self) -> float:
