@@ -25,9 +25,9 @@ def _complete(storage_url, name):
 
 def test_search_runs_resumes_and_refuses_to_clobber(tmp_path):
     rb = load_robot("irb140")
-    ds = make_dataset(rb, 500, 0)
+    ds = make_dataset(rb, 300, 0)          # small: the bookkeeping is tested, not the nets
     url = f"journal:{tmp_path / 'g.log'}"
-    first = run_search(rb, ds, scheme="global", trials=3, workers=2, storage=url, epochs=5)
+    first = run_search(rb, ds, scheme="global", trials=3, workers=2, storage=url, epochs=2)
     assert first.scheme == "global" and first.total_trials + first.total_pruned == 3
     assert list(first.trials) == list(first.pruned)          # one study, by name
     layers = [int(v) for v in first.layers.split(",")]
@@ -37,7 +37,7 @@ def test_search_runs_resumes_and_refuses_to_clobber(tmp_path):
     with pytest.raises(InputError) as refused:
         run_search(rb, ds, scheme="global", trials=3, storage=url, epochs=5)
     assert refused.value.parameter == "resume"
-    more = run_search(rb, ds, scheme="global", trials=5, workers=1, storage=url, epochs=5,
+    more = run_search(rb, ds, scheme="global", trials=5, workers=1, storage=url, epochs=2,
                       resume=True)
     assert more.total_trials == 5
 
