@@ -300,7 +300,8 @@ def test_export_c_commands(tmp_path):
     assert res.exit_code == 2 and "axis must be x or y" in res.output
     res = runner.invoke(app, ["spindle", "export-c", "--controller", "pd", "--bench", "low",
                               "--out", str(tmp_path / "x")])
-    assert res.exit_code == 2 and "has controllers p, not 'pd'" in res.output
+    # the message as words: rich wraps it at the terminal's width
+    assert res.exit_code == 2 and "has controllers p, not 'pd'" in " ".join(res.output.split())
     res = runner.invoke(app, ["spindle", "export-c", "--controller", "ara", "--bench", "low",
                               "--out", str(tmp_path / "x")])
     assert res.exit_code == 2 and "on a bench" in res.output

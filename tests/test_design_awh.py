@@ -91,7 +91,9 @@ def test_design_awh_refuses_bad_input_before_any_work(tmp_path):
         assert r.exit_code == 2 and msg in " ".join(r.output.split()), r.output
     r = _run("--tap-test", TAP, "--tap-test", feet, "--feet", "a,b,c", "--rpm", 6000,
              "--depth-mm", 1, "--out", tmp_path / "g")
-    assert r.exit_code == 2 and "give one tap test with a channel per point" in r.output
+    # the message as words: rich wraps it at the terminal's width
+    assert r.exit_code == 2 and "give one tap test with a channel per point" in " ".join(
+        r.output.split())
     assert not list(tmp_path.iterdir())          # nothing written
 
 

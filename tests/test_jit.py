@@ -72,7 +72,9 @@ def test_the_package_sets_numbas_folder(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["MECHACELL_KERNEL_CACHE_DIR"] = str(tmp_path)
     code = ("import numba, mechacell.sim.kernel; from mechacell.jit import kernel_cache_dir;"
-            "print(numba.config.CACHE_DIR == str(kernel_cache_dir()), numba.config.CACHE_DIR)")
+            "print(numba.config.CACHE_DIR == str(kernel_cache_dir()));"
+            "print(numba.config.CACHE_DIR)")
+    # one answer a line: the folder may hold spaces
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=env, timeout=120, check=True).stdout.split()
+                         env=env, timeout=120, check=True).stdout.splitlines()
     assert out[0] == "True" and out[1].startswith(str(tmp_path))

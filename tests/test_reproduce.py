@@ -5,6 +5,7 @@ import os
 import re
 import shutil
 import subprocess
+import tempfile
 
 import pytest
 from typer.testing import CliRunner
@@ -104,10 +105,15 @@ def test_report_renders_in_headless_chromium(fake, tmp_path):
                          "</script></body>")
     test_page = tmp_path / "probe.html"
     test_page.write_text(probe)
-    out = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu",
-                          "--window-size=1366,768", "--virtual-time-budget=5000",
-                          "--dump-dom", test_page.as_uri()],
-                         capture_output=True, text=True, timeout=120)
+    # Chromium's profile and its singleton socket in a short folder of their own: a
+    # socket's path may hold at most 107 bytes, and a long or spaced temporary folder
+    # (TMPDIR) would break the browser, not the page
+    with tempfile.TemporaryDirectory(prefix="mc-", dir="/tmp") as short:
+        out = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu",
+                              f"--user-data-dir={short}", "--window-size=1366,768",
+                              "--virtual-time-budget=5000", "--dump-dom", test_page.as_uri()],
+                             capture_output=True, text=True, timeout=120,
+                             env={**os.environ, "TMPDIR": short})
     dom = out.stdout
     assert dom, out.stderr[-2000:]
     assert dom.count('class="experiment"') == 2
