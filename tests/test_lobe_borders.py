@@ -201,12 +201,27 @@ def _dense_monodromy(phi, wp, w0, wm, bp, bl, br, c, delays, a):
     return total
 
 
-@pytest.mark.parametrize("name", ["narrow island", "island below the border"])
+def _many_modes():
+    """The narrow-island case with eight more modes (20 states): above the kernel's
+    ``SMALL``, where it multiplies and solves through BLAS and LAPACK."""
+    structure, cut, c = _case("narrow island")
+    rng = np.random.default_rng(4)
+    extra = tuple(Mode((float(np.cos(t)), float(np.sin(t))), f, 0.03, 2e7 / (2 * np.pi * f) ** 2)
+                  for t, f in zip(rng.uniform(0, np.pi, 8), rng.uniform(400, 1500, 8),
+                                  strict=True))
+    return ModalStructure(structure.modes + extra, "many modes"), cut, c
+
+
+@pytest.mark.parametrize("name", ["narrow island", "island below the border", "many modes"])
 def test_the_compiled_period_map_is_the_dense_product_of_its_steps(name):
     """The kernel (depth-free products formed once, a ring-buffer history, its own
-    elimination, LAPACK's eigensolver called from compiled code) against the dense
-    product of step matrices from the formula and NumPy's eigenvalues."""
-    structure, cut, c = _case(name)
+    elimination or LAPACK's above ``SMALL`` states, LAPACK's eigensolver called from
+    compiled code) against the dense product of step matrices from the formula and
+    NumPy's eigenvalues."""
+    from mechacell.machining.fdm_kernel import SMALL
+
+    structure, cut, c = _many_modes() if name == "many modes" else _case(name)
+    assert (structure.statespace()[0].shape[0] > SMALL) == (name == "many modes")
     for rpm in (c["rpm"], 0.7 * c["rpm"]):
         mats = _period(structure, cut, rpm, 30)
         for a in (1e-3, 4e-3):

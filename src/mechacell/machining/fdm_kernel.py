@@ -170,7 +170,12 @@ def monodromy_of(phi, lhs_c, top_c, before, rp, r0, rm, cutting, c, delays, a):
             for r in range(n):
                 for q in range(n):
                     lhs[r, q] = (1.0 if r == q else 0.0) - a * lhs_c[i, r, q]
-            _solve_into(lhs, top, psi[:n])
+            if n > SMALL:
+                # LAPACK's blocked LU: on a device loop's 150 states the loops below
+                # cost most of a depth's evaluation
+                psi[:n] = np.linalg.solve(lhs, top)
+            else:
+                _solve_into(lhs, top, psi[:n])
         else:
             psi[:n] = top
     out = np.empty_like(psi)
