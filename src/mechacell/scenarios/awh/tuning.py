@@ -163,17 +163,8 @@ class _Loop:
 
     def stable(self, pid: PIDParams) -> bool:
         nc, dc = pid.polynomials(self.h)
-        return roots_inside_unit_circle(_added(np.convolve(dc, self.den),
-                                               np.convolve(nc, self.num)))
-
-
-def _added(a, b):
-    """Two polynomials (highest power first) added, as ``np.polyadd`` does."""
-    if a.size < b.size:
-        a, b = b, a
-    out = a.copy()
-    out[a.size - b.size:] += b
-    return out
+        return roots_inside_unit_circle(np.polyadd(np.convolve(dc, self.den),
+                                                   np.convolve(nc, self.num)))
 
 
 #: how far below the file's bandwidth the tracking set may go (halving) to keep its
