@@ -1,9 +1,9 @@
 """Frequency responses of state-space systems over a grid in one batched solve.
 
 python-control's ``frequency_response`` (without slycot, which these machines lack) solves
-``(xI - A) X = B`` one frequency at a time in a Python loop: 8 ms for 300 points of a
-20-state loop, most of a spindle controller search's time (about 3000 such sweeps). The
-same solves batched over the grid cost a tenth of it.
+``(xI - A) X = B`` one frequency at a time in a Python loop, most of a spindle controller
+search's time (about 3000 such sweeps); the same solves batched over the grid save the
+loop's overhead (``benchmarks/tuning_kernels.py`` measures the two on the same systems).
 """
 
 from __future__ import annotations
