@@ -64,10 +64,10 @@ def _run(controller: str, device: str) -> None:
     mark("identification")
     found = [round(m.freq_hz, 1) for m in fit.modes]
     if device == "awh":
-        from mechacell.scenarios.awh.machine import design_awh_on_machine
+        from mechacell.scenarios.awh.machine import design_on_machine
 
-        design = design_awh_on_machine([fit], default_process("spindle-demo"), 6000.0,
-                                       1e-3, lobe_rpm=np.linspace(3000, 9000, 61))
+        design = design_on_machine([fit], default_process("spindle-demo"), 6000.0,
+                                   1e-3, lobe_rpm=np.linspace(3000, 9000, 61))
         mark("sizing and tuning, budget, lobes absent/passive/active")
     else:
         design = _spindle(fit, controller, mark)

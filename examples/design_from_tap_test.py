@@ -28,8 +28,8 @@ from mechacell.io.files import check_output_folder, write_text_new
 from mechacell.machining.files import default_process
 from mechacell.modal import IdentifySettings, identify, identify_shapes, impact_frf, read_tap_test
 from mechacell.report.design_report import design_files
-from mechacell.scenarios.awh.machine import design_awh_on_machine
-from mechacell.scenarios.spindle.machine import design_on_machine
+from mechacell.scenarios.awh import machine as holder
+from mechacell.scenarios.spindle import machine as spindle
 
 HERE = Path(__file__).parent
 
@@ -67,13 +67,13 @@ def main():
         fit = identify(impact_frf(read_tap_test(HERE / "data" / source)),
                        IdentifySettings(band_hz=band))
     if args.device == "awh":
-        design = design_awh_on_machine([fit], cut, 6000.0, args.depth_mm * 1e-3,
-                                       sensing=args.sensing, lobe_rpm=speeds,
-                                       name=Path(source).stem)
+        design = holder.design_on_machine([fit], cut, 6000.0, args.depth_mm * 1e-3,
+                                          sensing=args.sensing, lobe_rpm=speeds,
+                                          name=Path(source).stem)
     else:
-        design = design_on_machine([fit], cut, 6000.0, args.depth_mm * 1e-3,
-                                   controller=args.controller, lobe_rpm=speeds,
-                                   name="tap_spindle")
+        design = spindle.design_on_machine([fit], cut, 6000.0, args.depth_mm * 1e-3,
+                                           controller=args.controller, lobe_rpm=speeds,
+                                           name="tap_spindle")
     res = design.as_dict()
     print("modes: " + ", ".join(f"{m['freq_hz']:.2f} Hz / {m['mass_kg']:.3f} kg"
                                 + (" (shape " + ", ".join(f"{p} {v:+.2f}" for p, v in

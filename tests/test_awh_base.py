@@ -104,7 +104,7 @@ def test_what_each_sensing_holds_on_a_soft_base():
     """On a soft base, with the same rejection loop: the gap sensors hold the gap, the
     workpiece rides the base; absolute sensing holds the workpiece in space, the stacks
     taking up the base's motion. At the band's low end (100 Hz, the base at 60 Hz)."""
-    from mechacell.scenarios.awh.budget import awh_budget
+    from mechacell.scenarios.awh.budget import budget
     from mechacell.scenarios.awh.campaign import AWHCampaign
     from mechacell.scenarios.awh.chatter import awh_structures
 
@@ -114,7 +114,7 @@ def test_what_each_sensing_holds_on_a_soft_base():
         camp = AWHCampaign(AWH.from_file().on_base(base, "x", sensing=sensing))
         s = awh_structures(camp)
         out[sensing] = {k: abs(s[k].frf([100.0])[0, 1, 1]) for k in s}
-        out[sensing]["gap"] = awh_budget(camp, [(100.0, 100.0)]).lines[0].elongation_m
+        out[sensing]["gap"] = budget(camp, [(100.0, 100.0)]).lines[0].elongation_m
     rel, ab = out["relative"], out["absolute"]
     assert set(rel) == {"absent", "passive", "active", "gap"}
     # held gap: the workpiece moves about as the base does
@@ -129,11 +129,11 @@ def test_the_budget_agrees_with_the_campaign_simulation():
     prototype: the budget's sampled closed loop against the nonlinear simulation's
     containment of the lines (hysteresis and creep included), within 3 points; and
     its stroke and current against what the simulation logs."""
-    from mechacell.scenarios.awh.budget import awh_budget
+    from mechacell.scenarios.awh.budget import budget
     from mechacell.scenarios.awh.campaign import AWHCampaign
 
     camp = AWHCampaign()
-    b = awh_budget(camp, [(500.0, 9000.0), (1000.0, 9000.0)])
+    b = budget(camp, [(500.0, 9000.0), (1000.0, 9000.0)])
     run = camp.run_test(3)
     sim = 1 - run.act_cl[:, 0] / run.act_ol[:, 0]
     assert np.allclose(b.containment, sim, atol=0.03)

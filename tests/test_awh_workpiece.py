@@ -127,7 +127,7 @@ def test_design_awh_with_a_workpiece_sizes_for_what_moves(tmp_path):
     predict."""
     from mechacell.machining.files import default_process
     from mechacell.modal import IdentifySettings, identify, impact_frf, read_tap_test
-    from mechacell.scenarios.awh.machine import design_awh_on_machine
+    from mechacell.scenarios.awh.machine import design_on_machine
 
     out = tmp_path / "d"
     r = _run("--tap-test", TAP, "--band", "20,1500", "--rpm", 6000, "--depth-mm", 0.5,
@@ -139,8 +139,9 @@ def test_design_awh_with_a_workpiece_sizes_for_what_moves(tmp_path):
     assert dev["workpiece"] == {"mass_kg": 3.0, "size_mm": [150.0, 150.0, 50.0]}
     assert dev["moving_mass_kg"] == pytest.approx(dev["platform_mass_kg"] + 3.0)
     assert dev["platform_mass_kg"] == pytest.approx(0.8) and dev["radius_mm"] == 54.0
-    assert any("workpiece moves with the platform" in n for n in res["notes"])
-    assert any("SA070718" in n and "passed over" in n for n in res["notes"])
+    codes = [(r["code"], r["values"]) for r in res["note_records"]]
+    assert any(c == "holder.workpiece_moves" and v["mass_kg"] == 3.0 for c, v in codes)
+    assert any(c == "sizing.passed_over" and "SA070718" in v["actuator"] for c, v in codes)
     assert res["sizing"]["chosen"]["actuator"] not in ("sa050536", "sa070718")
     assert res["design"]["min_containment_pct"] >= 27.9
     assert max(res["budget"]["usage_pct"].values()) <= 80
@@ -149,7 +150,7 @@ def test_design_awh_with_a_workpiece_sizes_for_what_moves(tmp_path):
     assert back.workpiece == Workpiece(3.0, (0.15, 0.15, 0.05))
 
     fit = identify(impact_frf(read_tap_test(TAP)), IdentifySettings(band_hz=(20, 1500)))
-    design = design_awh_on_machine([fit], default_process("spindle-demo"), 6000.0, 0.5e-3,
+    design = design_on_machine([fit], default_process("spindle-demo"), 6000.0, 0.5e-3,
                                    lobe_rpm=[6000.0], workpiece=back.workpiece)
     run = design.simulate()
     p = design.campaign.spec.protocol

@@ -34,7 +34,8 @@ def test_design_spindle_writes_the_page_the_numbers_and_a_structure_file(tmp_pat
     assert set(res["budget"]["usage_pct"]) == {"stroke", "voltage", "current",
                                                "current_step", "force", "tension"}
     assert "current" in res["budget"]["exceeded"]            # 60 mA at 400 Hz
-    assert any("current" in n and "hit that limit" in n for n in res["notes"])
+    assert any(r["code"] == "design.over_limit" and r["values"]["limit"] == "current"
+               for r in res["note_records"])
     assert set(res["lobes"]["configurations"]) == {"absent", "passive", "active (pd)"}
     page = (out / "report.html").read_text()
     assert page.count("data:image/png") == 3 and "Budget at 6000 rpm" in page

@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from mechacell.cli.main import app
 from mechacell.devices.awh import AWH
 from mechacell.machining.files import default_process
+from mechacell.machining.gain import BEYOND_REACH
 from mechacell.modal import IdentifySettings, identify, impact_frf, read_tap_test
 from mechacell.structures import load_structure
 
@@ -43,11 +44,12 @@ def test_design_awh_sizes_tunes_and_writes_files_the_other_commands_read(tmp_pat
     assert base == pytest.approx([180.0, 520.0], rel=0.005)
     pick = res["sizing"]["chosen"]
     assert pick["actuator"] == "sa070718"
-    assert any("SA050536" in n and "passed over" in n for n in res["notes"])
+    assert any(r["code"] == "sizing.passed_over" and "SA050536" in r["values"]["actuator"]
+               for r in res["note_records"])
     assert res["design"]["min_containment_pct"] >= 27.9          # the rules' floor
     assert max(res["budget"]["usage_pct"].values()) <= 80
     assert set(res["lobes"]["configurations"]) == {"absent", "passive", "active"}
-    assert any("gap" in n for n in res["notes"])                  # relative sensing
+    assert "holder.gap_sensing" in [r["code"] for r in res["note_records"]]
     dev = AWH.from_file(out / "device.toml")
     assert dev.actuator.name == res["device"]["actuator"] and dev.base == ()
     assert load_structure(out / "structure.toml").modes[0].freq_hz == pytest.approx(base[0])
@@ -158,9 +160,9 @@ def test_no_limit_event_the_report_did_not_predict(depth_mm, keep, sensing):
     limited; at 2 mm it is beyond (140 %) and the simulation is; at 12 mm the budget says
     stroke, voltage and the step current, and the simulation is current limited and
     saturates its command."""
-    from mechacell.scenarios.awh.machine import design_awh_on_machine
+    from mechacell.scenarios.awh.machine import design_on_machine
 
-    design = design_awh_on_machine([_fit()], default_process("spindle-demo"), 6000.0,
+    design = design_on_machine([_fit()], default_process("spindle-demo"), 6000.0,
                                    depth_mm * 1e-3, lobe_rpm=[6000.0], keep_device=keep,
                                    sensing=sensing)
     seen, predicted = _events_in_the_cut(design)
@@ -191,17 +193,17 @@ def test_on_a_rocking_base_the_loops_are_checked_together():
     command): one message, for the kept holder and for the sizing alike."""
     from mechacell.errors import DesignError
     from mechacell.scenarios.awh.chatter import unstable_loops
-    from mechacell.scenarios.awh.machine import design_awh_on_machine
+    from mechacell.scenarios.awh.machine import design_on_machine
 
     cut, fit = default_process("spindle-demo"), _feet_fit()
-    design = design_awh_on_machine([fit], cut, 6000.0, 0.5e-3, lobe_rpm=[6000.0],
+    design = design_on_machine([fit], cut, 6000.0, 0.5e-3, lobe_rpm=[6000.0],
                                    keep_device=True, sensing="relative",
                                    point=(0.0, 0.03))
     assert unstable_loops(design.campaign) == {}
     _events_in_the_cut(design)
     for keep in (True, False):
         with pytest.raises(DesignError, match="the three together are unstable"):
-            design_awh_on_machine([fit], cut, 6000.0, 0.5e-3, lobe_rpm=[6000.0],
+            design_on_machine([fit], cut, 6000.0, 0.5e-3, lobe_rpm=[6000.0],
                                   keep_device=keep, sensing="absolute", point=(0.0, 0.03))
 
 
@@ -210,16 +212,16 @@ def test_absolute_sensing_holds_the_workpiece_and_says_where_the_stroke_ends():
     """On the same table and cut, a loop on the platform's motion in space raises the
     lowest border several times over the held holder, where the gap sensors' loop
     cannot; the page says at which depth the stroke runs out."""
-    from mechacell.scenarios.awh.machine import design_awh_on_machine
+    from mechacell.scenarios.awh.machine import design_on_machine
 
     speeds = np.arange(4500.0, 7501.0, 300.0)
-    out = {s: design_awh_on_machine([_fit()], default_process("spindle-demo"), 6000.0,
+    out = {s: design_on_machine([_fit()], default_process("spindle-demo"), 6000.0,
                                     0.5e-3, lobe_rpm=speeds, sensing=s)
            for s in ("relative", "absolute")}
     assert out["relative"].gain.gain("active") < 1.1
     assert out["absolute"].gain.gain("active") > 2
-    assert any("beyond the holder's reach" in n and "stroke" in n
-               for n in out["absolute"].notes)
+    assert any(n.kind is BEYOND_REACH and n.values["device"] == "holder"
+               and n.values["limit"] == "stroke" for n in out["absolute"].notes)
 
 
 def test_a_holder_no_rule_can_tune_is_one_clear_error(tmp_path):

@@ -416,7 +416,7 @@ def test_cli_compare_on_the_workpiece_holder():
     assert res.exit_code == 0, res.output
     out = json.loads(res.stdout)
     assert set(out["configurations"]) == {"passive", "active"}
-    assert out["gain"] is None and out["method"] == "zoa"
+    assert out["gain"] == {"active": None} and out["method"] == "zoa"
     assert all(c["zoa_floor_mm"] > 500 for c in out["configurations"].values())
     res = CliRunner().invoke(app, ["chatter", "compare", "--device", "awh", "--rpm",
                                    "3000:6000:3000", "--limits"])

@@ -19,8 +19,8 @@ ROOT = "mechacell"
 #: and units of lower rank only (same rank = independent of each other). ``io``'s file
 #: readers sit below ``schema`` (which reads files through them), its loaders above it.
 LAYERS: list[tuple[str, ...]] = [
-    ("mechacell", "mechacell.errors", "mechacell.comparison", "mechacell.jit",
-     "mechacell.threads"),
+    ("mechacell", "mechacell.errors", "mechacell.comparison", "mechacell.notes",
+     "mechacell.jit", "mechacell.threads"),
     ("mechacell.eigen",),
     ("mechacell.io.files", "mechacell.io.cache"),
     ("mechacell.schema",),
@@ -30,6 +30,8 @@ LAYERS: list[tuple[str, ...]] = [
     ("mechacell.devices", "mechacell.machining"),
     ("mechacell.codegen",),
     ("mechacell.cell",),
+    ("mechacell.scenarios.tests", "mechacell.scenarios.pipeline"),
+    ("mechacell.scenarios.spindle", "mechacell.scenarios.awh"),
     ("mechacell.scenarios",),
     ("mechacell.report",),
     ("mechacell.cli",),

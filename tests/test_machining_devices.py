@@ -56,9 +56,10 @@ def test_gain_is_the_ratio_of_lowest_depths(spindle):
     res = device_gain(s, default_process("spindle-demo"), np.arange(1500.0, 6001.0, 1125.0))
     out = res.as_dict()
     low = {k: v["min_critical_depth_mm"] for k, v in out["configurations"].items()}
-    assert out["gain"] == pytest.approx(low["active (pd)"] / low["passive"])
-    assert out["gain_over_absent"] == pytest.approx(low["active (pd)"] / low["absent"])
-    assert out["gain"] > 1.2           # the P/PD raises the lowest border (measured: 1.7)
+    assert out["gain"] == {"active (pd)": pytest.approx(low["active (pd)"] / low["passive"])}
+    assert out["gain_over_absent"] == {
+        "active (pd)": pytest.approx(low["active (pd)"] / low["absent"])}
+    assert out["gain"]["active (pd)"] > 1.2     # the P/PD raises the lowest border (1.7)
 
 
 def test_cli_compare_json(tmp_path):
@@ -71,7 +72,8 @@ def test_cli_compare_json(tmp_path):
     assert set(out["configurations"]) == {"absent", "passive", "active"}
     for conf in out["configurations"].values():
         assert {"min_critical_depth_mm", "lobes"} <= set(conf)
-    assert isinstance(out["gain"], float) and (tmp_path / "g.png").exists()
+    assert set(out["gain"]) == {"active"} and isinstance(out["gain"]["active"], float)
+    assert (tmp_path / "g.png").exists()
     bad = CliRunner().invoke(app, ["chatter", "compare", "--controller", "lqr"])
     assert bad.exit_code == 2 and "must be one of" in bad.output
 

@@ -8,7 +8,8 @@ import pytest
 
 from mechacell.devices.spindle import SpindleAxis
 from mechacell.errors import InputError
-from mechacell.scenarios.spindle.sizing import candidate_axis, den_hartog, size_spindle
+from mechacell.scenarios.pipeline.sizing import NONE_WITHIN
+from mechacell.scenarios.spindle.sizing import INERTIAL, candidate_axis, den_hartog, size_spindle
 
 
 def test_den_hartog_optimum_gives_the_closed_form_peak():
@@ -40,7 +41,7 @@ def test_sizing_picks_the_lightest_candidate_with_margin():
     assert s.chosen is not None and s.chosen.worst <= 0.8
     lighter = [c for c in s.candidates if c.mass_kg < s.chosen.mass_kg]
     assert all(c.worst > 0.8 for c in lighter)
-    assert any("inertial actuator" in n for n in s.notes)
+    assert INERTIAL in [n.kind for n in s.notes]
     ax = candidate_axis(base, s.chosen.actuator, s.chosen.amplifier, s.chosen.mass_kg)
     assert ax.absorber_mass == s.chosen.mass_kg and ax.primary_mass == base.primary_mass
 
@@ -48,7 +49,7 @@ def test_sizing_picks_the_lightest_candidate_with_margin():
 def test_a_disturbance_no_candidate_can_take_is_said():
     s = size_spindle(SpindleAxis.from_file(), _harmonics(200.0), 0.5)
     assert s.chosen is None
-    assert any("no candidate stays below 80 %" in n for n in s.notes)
+    assert any(n.kind is NONE_WITHIN and n.values["max_usage_pct"] == 80 for n in s.notes)
     with pytest.raises(InputError, match="max_usage"):
         size_spindle(SpindleAxis.from_file(), _harmonics(), 0.5, max_usage=1.5)
 

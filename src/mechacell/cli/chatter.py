@@ -10,6 +10,7 @@ import typer
 from rich.table import Table
 
 from ..errors import InputError
+from ..machining.gain import Role
 from ._common import FORCE, check_outputs, console, friendly_errors, print_json, styled
 from ._common import save_plot as _save_plot
 
@@ -301,7 +302,7 @@ def _loop_borders(res, cut, loops) -> dict:
     stable to their cap)."""
     from ..machining.device_milling import loop_border
 
-    name = next(k for k in res.lobes if k.startswith("active"))
+    name = res.active[0]
     lob = res.lobes[name]
     finite = np.isfinite(lob.critical_depth_m)
     i = int(np.argmin(np.where(finite, lob.critical_depth_m, np.inf))) if finite.any() else 0
@@ -392,7 +393,10 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
         title = f"Spindle platform: lobes absent / passive / active ({controller})"
     res = device_gain(structures, cut, speeds, method)
     out = res.as_dict()
-    out["configurations"] = {k.split(" (")[0]: v for k, v in out["configurations"].items()}
+    # one configuration per role here: named by it, in the gains too
+    for key in ("configurations", "gain", "gain_over_absent"):
+        if key in out:
+            out[key] = {Role.of(k).value: v for k, v in out[key].items()}
     out["controller"] = controller
     out["computation_delay"] = computation_delay
     if limits:
@@ -419,8 +423,8 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
     console.print(tab)
     ratio = (lambda v: "undefined (stable to the cap)" if v is None  # noqa: E731
              else f"{v:.2f}")
-    console.print(f"gain (active / passive): {ratio(out['gain'])}"
-                  + (f"; over the bare structure: {ratio(out['gain_over_absent'])}"
+    console.print(f"gain (active / passive): {ratio(out['gain']['active'])}"
+                  + (f"; over the bare structure: {ratio(out['gain_over_absent']['active'])}"
                      if "gain_over_absent" in out else ""))
     for n in res.notes:
         console.print(n)

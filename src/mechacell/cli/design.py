@@ -153,8 +153,8 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
     result = _write(design, folder, sources, t0, force)
     _summary(result, design, folder, json_out,
              f"sized: {{actuator}} + {{amplifier}}, moving mass {{mass_kg:g}} kg, "
-             f"{{flexure_n_per_um:.3g}} N/µm flexures (within 80 % of every limit at "
-             f"{containment_pct:g} % containment)")
+             f"{{flexure_n_per_um:.3g}} N/µm flexures (within {{max_usage_pct:.0f}} % of "
+             f"every limit at {containment_pct:g} % containment)")
 
 
 @app.command("awh")
@@ -201,7 +201,7 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
     the rejection loop tuned for them, the budget of the cut, and the lobes of the base
     alone, the held holder and the active one."""
     from ..devices.awh.model import SENSING
-    from ..scenarios.awh.machine import design_awh_on_machine
+    from ..scenarios.awh.machine import design_on_machine
 
     t0 = time.perf_counter()
     if sensing is not None and sensing not in SENSING:
@@ -215,15 +215,16 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
                                                  process_file, rpm, depth_mm, method,
                                                  direction, containment_pct, lobe_rpm, out,
                                                  force, feet, reference)
-    design = design_awh_on_machine(fits, cut, rpm, depth_mm * 1e-3, direction=direction,
-                                   sensing=sensing, lobe_rpm=speeds, method=method,
-                                   name=sources[0].stem, keep_device=keep_device,
-                                   target_containment=containment_pct / 100, device=device,
-                                   point=point, workpiece=workpiece)
+    design = design_on_machine(fits, cut, rpm, depth_mm * 1e-3, direction=direction,
+                               sensing=sensing, lobe_rpm=speeds, method=method,
+                               name=sources[0].stem, keep_device=keep_device,
+                               target_containment=containment_pct / 100, device=device,
+                               point=point, workpiece=workpiece)
     result = _write(design, folder, sources, t0, force)
     _summary(result, design, folder, json_out,
-             f"sized: 3 × {{actuator}} + {{amplifier}} (within 80 % of every limit at "
-             f"{containment_pct:g} % containment, the loop tuned to the rules' floor)")
+             f"sized: 3 × {{actuator}} + {{amplifier}} (within {{max_usage_pct:.0f}} % of "
+             f"every limit at {containment_pct:g} % containment, the loop tuned to the "
+             "rules' floor)")
 
 
 def _workpiece(mass_kg, size_mm):
@@ -252,10 +253,10 @@ def _summary(result, design, folder, json_out, sized: str):
                   f"device {result['device']['name']}, {design.controller}")
     chosen = (result["sizing"] or {}).get("chosen")
     if chosen:
-        console.print(sized.format(**chosen))
+        console.print(sized.format(**chosen, max_usage_pct=result["sizing"]["max_usage_pct"]))
     console.print("budget: " + ", ".join(f"{k} {u:.0f} %" for k, u in
                                          b["usage_pct"].items()))
-    gain = lob["gain"]
+    gain = next(iter(lob["gain"].values()))     # a design has one active configuration
     console.print("lowest critical depth: " + ", ".join(
         f"{k} {_mm(v['min_critical_depth_mm'])}" for k, v in lob["configurations"].items())
         + ("" if gain is None else f" (active / passive ×{gain:.3g})"))

@@ -6,11 +6,45 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 
+from ..notes import Note, note_kind
 from .process import Process
 from .stability import Lobes, lobes
 
-__all__ = ["DeviceGain", "device_gain"]
+__all__ = ["DeviceGain", "device_gain", "Role", "BEYOND_REACH"]
+
+
+class Role(StrEnum):
+    """What a configuration of a device's structure family is: the structure without the
+    device, the device held (its loop open), or the device's loop closed. A
+    configuration is named by its role, an active one with its controller after it:
+    ``"absent"``, ``"passive"``, ``"active"``, ``"active (pd)"``."""
+
+    ABSENT = "absent"
+    PASSIVE = "passive"
+    ACTIVE = "active"
+
+    @classmethod
+    def of(cls, name: str) -> Role:
+        """The role of the configuration ``name``."""
+        return cls(name.split(" (", 1)[0])
+
+    def named(self, controller: str | None = None) -> str:
+        """The configuration's name: the role, and the controller where given."""
+        return self.value if controller is None else f"{self.value} ({controller})"
+
+
+def _beyond_reach(v) -> str:
+    tail = (f"; below that depth the {v['device']} held is stable already: the loop buys "
+            "no depth here" if v["held_stable"] else "")
+    return (f"{v['configuration']}: the lowest border ({v['border_mm']:.3g} mm) lies "
+            f"beyond the {v['device']}'s reach: at about {v['reach_mm']:.3g} mm the cut "
+            f"takes all of its {v['limit']} (the budget grows with the depth){tail}")
+
+
+#: an active configuration whose lowest border is deeper than the device can cut
+BEYOND_REACH = note_kind("lobes.beyond_reach", render=_beyond_reach)
 
 
 @dataclass
@@ -31,45 +65,45 @@ class DeviceGain:
     def gain(self, name: str, over: str = "passive") -> float:
         return self.min_depth_m(name) / self.min_depth_m(over)
 
-    def reach_notes(self, cap_m: float, limit: str, device: str = "device") -> list[str]:
+    @property
+    def active(self) -> list[str]:
+        """The active configurations' names."""
+        return [k for k in self.lobes if Role.of(k) is Role.ACTIVE]
+
+    def reach_notes(self, cap_m: float, limit: str, device: str = "device") -> list[Note]:
         """A note for each active configuration whose lowest border lies deeper than
         ``cap_m``, the depth at which the device reaches its ``limit`` (the linear lobes
         know no limit)."""
         held = min((lob.min_critical_depth_m for k, lob in self.lobes.items()
-                    if not k.startswith("active")), default=0.0)
-        tail = (f"; below that depth the {device} held is stable already: the loop buys no "
-                "depth here" if cap_m < held else "")
-        return [f"{k}: the lowest border ({lob.min_critical_depth_m * 1e3:.3g} mm) lies "
-                f"beyond the {device}'s reach: at about {cap_m * 1e3:.3g} mm the cut takes "
-                f"all of its {limit} (the budget grows with the depth){tail}"
-                for k, lob in self.lobes.items() if k.startswith("active")
+                    if Role.of(k) is not Role.ACTIVE), default=0.0)
+        return [BEYOND_REACH(configuration=k, border_mm=lob.min_critical_depth_m * 1e3,
+                             device=device, reach_mm=cap_m * 1e3, limit=limit,
+                             held_stable=bool(cap_m < held))
+                for k, lob in self.lobes.items() if k in self.active
                 and math.isfinite(lob.min_critical_depth_m)
                 and lob.min_critical_depth_m > cap_m]
 
     def as_dict(self) -> dict:
         """``{"configurations": {name: {"min_critical_depth_mm", "best_pocket",
-        "lobes"}}, "gain": active over passive, "gain_over_absent", ...}`` (with several
-        active configurations, ``gain`` maps each to its ratio; a ratio is ``None``
-        where both are stable to the cap, ``gain_over_absent`` only where the family has
-        an absent configuration)."""
+        "lobes"}}, "gain": {active name: over passive}, "gain_over_absent": {active name:
+        over absent}, ...}``: ``gain`` maps every active configuration to its ratio, one
+        or several (a ratio is ``None`` where both are stable to the cap);
+        ``gain_over_absent`` only where the family has an absent configuration."""
         conf = {k: {"min_critical_depth_mm": lob.as_dict()["min_critical_depth_mm"],
                     "best_pocket": {"rpm": lob.best_pocket[0],
                                     "depth_mm": _mm(lob.best_pocket[1])},
                     "zoa_floor_mm": _mm(self.floors.get(k, math.nan)),
                     "lobes": lob.as_dict()} for k, lob in self.lobes.items()}
-        active = [k for k in self.lobes if k.startswith("active")]
+        active = self.active
 
         def ratio(k, over):
             g = self.gain(k, over)      # inf / inf where both are stable to the cap
             return float(g) if math.isfinite(g) else None
 
-        gain = {k: ratio(k, "passive") for k in active}
-        one = len(active) == 1
         out = {"method": self.method, "configurations": conf,
-               "gain": gain[active[0]] if one else gain, "notes": self.notes}
+               "gain": {k: ratio(k, "passive") for k in active}, "notes": self.notes}
         if "absent" in self.lobes:
-            over_absent = {k: ratio(k, "absent") for k in active}
-            out["gain_over_absent"] = over_absent[active[0]] if one else over_absent
+            out["gain_over_absent"] = {k: ratio(k, "absent") for k in active}
         return out
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..modal.shapes import ShapeFit
+from ..scenarios.pipeline import LIMITS
 from .figures import plt
 from .html import CSS, html_figure, html_table
 
@@ -85,14 +86,12 @@ def render_design_report(design, version: str) -> str:
                       tmp, "containment") + "</section>")
         if d["sizing"] is not None:
             sz = d["sizing"]
-            opt = sz["passive_optimum"]
+            opt = sz.get("passive_optimum")     # where the device has one (the spindle's)
             flex = any("flexure_n_per_um" in c for c in sz["candidates"])
-            limits = ("stroke", "voltage", "current", "current_rms", "current_step", "force",
-                      "tension")
             rows = [[html.escape(c["actuator"]), html.escape(c["amplifier"]),
                      f"{c['mass_kg']:g}"]
                     + ([f"{c['flexure_n_per_um']:.3g}"] if flex else [])
-                    + [_usage(c["usage_pct"].get(k)) for k in limits]
+                    + [_usage(c["usage_pct"].get(k)) for k in LIMITS]
                     + ["✓" if max(c["usage_pct"].values()) <= sz["max_usage_pct"] else ""]
                     for c in sz["candidates"]]
             pick = sz["chosen"]
@@ -136,8 +135,7 @@ def render_design_report(design, version: str) -> str:
         rows = [[html.escape(k), f"{v['min_critical_depth_mm']:.4g}",
                  f"{v['best_pocket']['depth_mm']:.4g} mm at {v['best_pocket']['rpm']:.0f} rpm"]
                 for k, v in conf.items()]
-        gain = lob["gain"]
-        gtxt = gain if isinstance(gain, float) or gain is None else next(iter(gain.values()))
+        gtxt = next(iter(lob["gain"].values()))     # a design has one active configuration
         parts.append(
             f"<section><h2>Stability lobes ({html.escape(lob['method'])})</h2>"
             + html_table(["configuration", "lowest critical depth [mm]", "best pocket"], rows)

@@ -456,14 +456,13 @@ def chatter(profile: str, out: Path) -> ExperimentResult:
         speed, depth = lob.best_pocket
         res.numbers.append(Comparison(case, f"best pocket (at {speed:.0f} rpm)", None,
                                       depth * 1e3, "mm"))
-        if name.startswith("active"):
+        if name in gains.active:
             res.numbers.append(Comparison(case, "gain in lowest depth over passive", None,
                                           gains.gain(name), "×"))
     # the border checked in time, 10 % either side, at the active designs' lowest points
     agree, tried = 0, 0
-    for name, lob in gains.lobes.items():
-        if not name.startswith("active"):
-            continue
+    for name in gains.active:
+        lob = gains.lobes[name]
         for k in np.argsort(lob.critical_depth_m)[:2]:
             for f in (0.9, 1.1):
                 run = simulate_milling(structures[name], process, float(lob.rpm[k]),

@@ -15,7 +15,8 @@ stacks' voltages:
 
 Per harmonic each quantity is the largest of the three lines (worst case: another line
 may peak), and harmonics add in the worst case, as in the spindle platform's budget
-(:mod:`mechacell.scenarios.spindle.budget`, whose record this is). The cut's mean force
+(:mod:`mechacell.scenarios.spindle.budget`; the record is both devices' one,
+:class:`mechacell.scenarios.pipeline.Budget`). The cut's mean force
 is a static offset: it uses up stroke and voltage on one side, so it comes off the room
 the harmonics have. The limits: the stroke and the voltage about the platform's
 mid-stroke, the amplifier's peak, continuous and step currents (``R0 × I_peak`` for a
@@ -28,9 +29,18 @@ import numpy as np
 from scipy.linalg import expm
 
 from ...errors import InputError
-from ..spindle.budget import Budget, BudgetLine
+from ...notes import note_kind
+from ..pipeline import Budget, BudgetLine
 
-__all__ = ["awh_budget"]
+__all__ = ["budget", "MEAN_FORCE_HOLDS", "MEAN_FORCE_TAKES_ALL"]
+
+MEAN_FORCE_HOLDS = note_kind(
+    "budget.mean_force_holds",
+    "the cut's mean force ({mean_force_n:.3g} N) holds {stroke_um:.2f} µm of the stroke "
+    "and {command_v:.2f} V of the command")
+MEAN_FORCE_TAKES_ALL = note_kind(
+    "budget.mean_force_takes_all",
+    "the cut's mean force alone takes the whole stroke or voltage room")
 
 #: the frequency standing in for the static case [Hz] (the PID's integrator is
 #: singular at 0)
@@ -90,7 +100,7 @@ def _target_states(m, freqs, forces, kappa, lowpass):
     return np.array(xs).T, np.array(us).T, np.array(held).T
 
 
-def awh_budget(campaign, components, *, containment=None, mean_force_n: float = 0.0,
+def budget(campaign, components, *, containment=None, mean_force_n: float = 0.0,
                point=(0.0, 0.0)) -> Budget:
     """The holder's budget against the cut's normal force.
 
@@ -153,11 +163,11 @@ def awh_budget(campaign, components, *, containment=None, mean_force_n: float = 
     e0, v0 = worst[0][0], worst[1][0]    # the static offsets about mid-stroke
     room_e = mid - e0
     room_v = 0.5 * (hi - lo) - v0
-    notes = [f"the cut's mean force ({mean_force_n:.3g} N) holds {e0 * 1e6:.2f} µm of the "
-             f"stroke and {v0:.2f} V of the command"] if mean_force_n and (
+    notes = [MEAN_FORCE_HOLDS(mean_force_n=float(mean_force_n), stroke_um=float(e0 * 1e6),
+                              command_v=float(v0))] if mean_force_n and (
         e0 > 1e-3 * mid or v0 > 1e-3 * (hi - lo)) else []
     if room_e <= 0 or room_v <= 0:
-        notes.append("the cut's mean force alone takes the whole stroke or voltage room")
+        notes.append(MEAN_FORCE_TAKES_ALL())
     limits = {"stroke": 2 * max(room_e, 1e-12), "voltage": max(room_v, 1e-9),
               "current": awh.amplifier.peak_current,
               "force": act.datasheet_blocking_force or act.transformer_ratio * (hi - lo),

@@ -24,22 +24,73 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from ...devices.awh import AWH
 from ...devices.awh.geometry import ACTUATORS
 from ...errors import DesignError, InputError
-from ..spindle.sizing import Candidate, Sizing
-from .budget import awh_budget
+from ...notes import Note, note_kind
+from ..pipeline import MAX_USAGE, Candidate, DeviceDesign, Sizing
+from ..pipeline.sizing import check_max_usage, closest_note, within_margin
+from ..pipeline.stages import (
+    KEPT,
+    NONE_FITS_KEPT,
+    amplified_notes,
+    containment_grid,
+    lobe_speeds,
+    over_limit_notes,
+)
+from .budget import budget
 from .campaign import AWHCampaign
 from .chatter import unstable_loops
 from .spec import CampaignSpec
 
 log = logging.getLogger(__name__)
 
-__all__ = ["AWHDesign", "design_awh_on_machine", "size_awh", "candidate_awh"]
+__all__ = ["HolderDesign", "design_on_machine", "size_awh", "candidate_awh", "PASSED_OVER"]
+
+NO_AMPLIFIER = note_kind("sizing.no_amplifier",
+                         "no catalogue amplifier covers {actuator}'s voltage range: left out")
+#: a stack within the budget whose loop the campaign's rules cannot tune (``why``)
+PASSED_OVER = note_kind("sizing.passed_over", "{actuator} fits the budget, but {why}: "
+                        "passed over")
+NONE_TUNABLE = note_kind("sizing.none_tunable", "no stack that fits the budget lets the "
+                         "campaign's rules tune a loop")
+WORKPIECE_MOVES = note_kind(
+    "holder.workpiece_moves",
+    render=lambda v: f"the {v['mass_kg']:.3g} kg workpiece moves with the platform: its "
+                     "modes (stacks short-circuited) fall from "
+                     + ", ".join(f"{f:.0f}" for f in v["bare_hz"]) + " Hz to "
+                     + ", ".join(f"{f:.0f}" for f in v["loaded_hz"]) + " Hz")
+WIDENED = note_kind(
+    "holder.widened",
+    "the workpiece is {footprint_mm:.4g} mm wide, the platform {side_mm:.4g} mm: the "
+    "platform is made that wide (the plate scaled, its thickness kept: "
+    "{platform_mass_kg:.3g} kg, the stacks on a {radius_mm:.4g} mm radius)")
+SOONER = note_kind(
+    "holder.chatters_sooner",
+    "the active holder chatters sooner than the held one, at {chatter_hz:.0f} Hz: there "
+    "the loop makes the most negative real part of the compliance the cut sees "
+    "{active_nm_per_n:.3g} nm/N, against the held holder's {passive_nm_per_n:.3g} (the "
+    "zeroth-order border is inversely proportional to it)")
+BASE_AT_FEET = note_kind(
+    "holder.base_at_feet",
+    render=lambda v: "the base was measured at the three feet: at the tool point its modes "
+                     "move (per unit at the hammer's foot) "
+                     + ", ".join(f"{f:.4g} Hz {c:+.2f}" for f, c in v["modes"]))
+NODE_NEAR = note_kind(
+    "holder.node_near_tool",
+    render=lambda v: "the base's mode(s) at "
+                     + ", ".join(f"{f:.4g} Hz" for f in v["freqs_hz"])
+                     + " rock the holder with their node near the tool point: the workpiece "
+                       "tilts with them there but hardly moves along the cut's normal")
+GAP_SENSING = note_kind(
+    "holder.gap_sensing",
+    "the sensors read the gap from base to platform: the loop holds the gap, and the "
+    "workpiece rides the base's modes (sensing = absolute would hold it in space)")
 
 def candidate_awh(awh: AWH, actuator: str, amplifier: str) -> AWH:
     """``awh`` with three other catalogue stacks and another amplifier (the platform,
@@ -55,7 +106,7 @@ def candidate_awh(awh: AWH, actuator: str, amplifier: str) -> AWH:
 
 def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
              mean_force_n: float = 0.0, point=(0.0, 0.0), actuators=None, amplifiers=None,
-             max_usage: float = 0.8) -> Sizing:
+             max_usage: float = MAX_USAGE) -> Sizing:
     """Every catalogue stack and amplifier budgeted against the cut, and the pick.
 
     Parameters
@@ -84,8 +135,7 @@ def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
     """
     from ...piezo.catalog import list_catalog, load_actuator
 
-    if not (0 < max_usage <= 1):
-        raise InputError(f"max_usage must be in (0, 1], got {max_usage!r}")
+    check_max_usage(max_usage)
     cat = list_catalog()
     acts = sorted(actuators or cat["actuator"],
                   key=lambda a: load_actuator(a).datasheet_blocking_force
@@ -100,13 +150,12 @@ def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
                 continue
             fitted = True
             camps[a, p] = AWHCampaign.for_device(dev, spec)
-            b = awh_budget(camps[a, p], components, containment=containment,
+            b = budget(camps[a, p], components, containment=containment,
                            mean_force_n=mean_force_n, point=point)
             cands.append(Candidate(a, p, dev.mass, b))
         if not fitted:
-            notes.append(f"no catalogue amplifier covers {load_actuator(a).name}'s voltage "
-                         "range: left out")
-    ok = [c for c in cands if c.worst <= max_usage]
+            notes.append(NO_AMPLIFIER(actuator=load_actuator(a).name))
+    ok = within_margin(cands, max_usage)
     # the smallest stack first, its amplifiers by margin; a stack whose loop the
     # campaign's rules cannot make reach their containment floor is passed over (the
     # amplifier scales out of the normalised loop gain: one try per stack)
@@ -134,47 +183,30 @@ def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
                 break
             why = _unstable_why(growing)
         failed.add(c.actuator)
-        notes.append(f"{dev.actuator.name} fits the budget, but {why}: passed over")
+        notes.append(PASSED_OVER(actuator=dev.actuator.name, why=why))
     if ok and chosen is None:
-        notes.append("no stack that fits the budget lets the campaign's rules tune a loop")
+        notes.append(NONE_TUNABLE())
     elif not ok and cands:
-        best = min(cands, key=lambda c: c.worst)
-        limit = max(best.budget.usage, key=best.budget.usage.get)
-        notes.append(f"no candidate stays below {100 * max_usage:.0f} % of its limits: the "
-                     f"closest ({best.actuator} + {best.amplifier}) needs "
-                     f"{100 * best.budget.usage[limit]:.0f} % of its {limit}")
-    return Sizing(cands, chosen, None, max_usage, notes)
+        notes.append(closest_note(cands, max_usage))
+    return Sizing(cands, chosen, max_usage, notes)
 
 
-@dataclass
-class AWHDesign:
-    """The holder on a measured base: its sizing, loop, containment, budget and lobes."""
+@dataclass(kw_only=True)
+class HolderDesign(DeviceDesign):
+    """The holder on a measured base: its sizing, loop, containment, budget and lobes;
+    the cut's mean normal force [N] and the tool point on the platform [m]."""
 
-    fits: list
-    structure: object
     campaign: AWHCampaign
-    freqs_hz: np.ndarray
-    containment: np.ndarray
-    budget: object
-    gain: object
-    process: object
-    rpm: float
-    depth_m: float
-    sizing: Sizing | None = None
-    device_ids: tuple[str, str] = ("", "")
-    notes: list[str] = field(default_factory=list)
+    controller: str = "rejection PID"
     mean_force_n: float = 0.0
     point: tuple[float, float] = (0.0, 0.0)
-    controller: str = "rejection PID"
-    title = "the workpiece holder"
-    measured = "base"
-    command = "design awh"
-    contained = "sensed lines' motion (z pattern)"
-    structure_role = "its base: structure.toml, the modes along the holder's z"
+    title: ClassVar[str] = "the workpiece holder"
+    measured: ClassVar[str] = "base"
+    command: ClassVar[str] = "design awh"
+    contained: ClassVar[str] = "sensed lines' motion (z pattern)"
+    structure_role: ClassVar[str] = "its base: structure.toml, the modes along the holder's z"
 
     def device_rows(self, d: dict) -> list[tuple[str, str]]:
-        """The device's table on the page, quantity and value, from ``as_dict()``'s
-        ``device``."""
         awh = self.campaign.awh
         wp = awh.workpiece
         rows = [("device", awh.name),
@@ -195,13 +227,9 @@ class AWHDesign:
                    if m.shape else "") for m in awh.base)),
             ("controller", self.controller)]
 
-    def as_dict(self) -> dict:
-        from ..design_record import design_dict
-
-        awh, tu = self.campaign.awh, self.campaign.tuning
-        rej = tu.rejection
-
-        device = {"name": awh.name, "actuator": awh.actuator.name,
+    def device_dict(self) -> dict:
+        awh = self.campaign.awh
+        return {"name": awh.name, "actuator": awh.actuator.name,
                   "amplifier": awh.amplifier.name, "platform_mass_kg": awh.platform_mass,
                   "moving_mass_kg": awh.mass,
                   "workpiece": None if awh.workpiece is None else awh.workpiece.as_dict(),
@@ -214,15 +242,20 @@ class AWHDesign:
                             "mass_kg": m.mass_kg, "feet": dict(zip(ACTUATORS, map(float, f),
                                                                    strict=True))}
                            for m, f in zip(awh.base, awh.base_feet().T, strict=True)]}
-        loop = {"kp": rej.kp, "ti_s": rej.ti, "td_s": rej.td, "n": rej.n,
+
+    def loop_dict(self) -> dict:
+        tu = self.campaign.tuning
+        rej = tu.rejection
+        return {"kp": rej.kp, "ti_s": rej.ti, "td_s": rej.td, "n": rej.n,
                 "peak_sensitivity": tu.rejection_peak_sensitivity,
                 "min_containment_pct": 100 * tu.rejection_min_containment,
                 "low_end_containment_pct": 100 * tu.rejection_low_end_containment,
                 "lowpass": {"gain": tu.lowpass.gain,
                             "cutoff_hz": _finite(tu.lowpass.cutoff_hz)}}
-        return design_dict(self, device, loop,
-                           {"mean_normal_force_n": self.mean_force_n,
-                            "tool_point_mm": [v * 1e3 for v in self.point]})
+
+    def cut_dict(self) -> dict:
+        return {"mean_normal_force_n": self.mean_force_n,
+                "tool_point_mm": [v * 1e3 for v in self.point]}
 
     def simulate(self, *, hysteresis: bool = True, creep: bool = True):
         """The designed holder through the campaign's protocol (positioned to half
@@ -261,7 +294,7 @@ class AWHDesign:
                                comments=comments)
 
 
-def _lobe_notes(gain, budget, depth_m: float, structures) -> list[str]:
+def _lobe_notes(gain, budget, depth_m: float, structures) -> list[Note]:
     """What the lobes leave out: the limits at the active border's depth, and why an
     active holder can chatter sooner than a held one."""
     out = gain.reach_notes(*budget.depth_at_limit(depth_m), "holder")
@@ -271,31 +304,26 @@ def _lobe_notes(gain, budget, depth_m: float, structures) -> list[str]:
         f = np.linspace(0.7 * f0, 1.3 * f0, 601)
         worst = {k: float(np.min(structures[k].frf(f)[:, 1, 1].real))
                  for k in ("active", "passive")}
-        out.append(f"the active holder chatters sooner than the held one, at {f0:.0f} Hz: "
-                   f"there the loop makes the most negative real part of the compliance "
-                   f"the cut sees {worst['active'] * 1e9:.3g} nm/N, against the held "
-                   f"holder's {worst['passive'] * 1e9:.3g} (the zeroth-order border is "
-                   "inversely proportional to it)")
+        out.append(SOONER(chatter_hz=f0, active_nm_per_n=worst["active"] * 1e9,
+                          passive_nm_per_n=worst["passive"] * 1e9))
     return out
 
 
-def _workpiece_notes(awh: AWH, loaded: AWH) -> list[str]:
+def _workpiece_notes(awh: AWH, loaded: AWH) -> list[Note]:
     """What the workpiece does to the platform (``awh`` without it, ``loaded`` with it):
     its modes with and without it, and the platform made wider where the workpiece's
     footprint asks for it."""
     workpiece = loaded.workpiece
 
     def modes(a):
-        return ", ".join(f"{f:.0f}" for f in sorted(set(np.round(
-            a.natural_frequencies_hz(), 6))))
+        return [float(f) for f in sorted(set(np.round(a.natural_frequencies_hz(), 6)))]
 
-    out = [f"the {workpiece.mass:.3g} kg workpiece moves with the platform: its modes "
-           f"(stacks short-circuited) fall from {modes(awh)} Hz to {modes(loaded)} Hz"]
+    out = [WORKPIECE_MOVES(mass_kg=workpiece.mass, bare_hz=modes(awh),
+                           loaded_hz=modes(loaded))]
     if loaded.radius > awh.radius:
-        out.append(f"the workpiece is {workpiece.footprint * 1e3:.4g} mm wide, the "
-                   f"platform {awh.side * 1e3:.4g} mm: the platform is made that wide (the "
-                   f"plate scaled, its thickness kept: {loaded.platform_mass:.3g} kg, the "
-                   f"stacks on a {loaded.radius * 1e3:.4g} mm radius)")
+        out.append(WIDENED(footprint_mm=workpiece.footprint * 1e3, side_mm=awh.side * 1e3,
+                           platform_mass_kg=loaded.platform_mass,
+                           radius_mm=loaded.radius * 1e3))
     return out
 
 
@@ -306,7 +334,7 @@ def _unstable_why(growing: dict[str, float]) -> str:
             f"unstable on this base: the {sets}; the base's modes couple the patterns")
 
 
-def _tilt_notes(awh: AWH, point) -> list[str]:
+def _tilt_notes(awh: AWH, point) -> list[Note]:
     """Where the base was measured at the feet: how much of each mode's motion at the
     hammer's foot reaches the tool point, and the modes with their node near it."""
     if not any(m.shape for m in awh.base):
@@ -314,16 +342,11 @@ def _tilt_notes(awh: AWH, point) -> list[str]:
     from .chatter import base_motion_at
 
     at = base_motion_at(awh, point)
-    shares = ", ".join(f"{m.freq_hz:.4g} Hz {c:+.2f}" for m, c in zip(awh.base, at,
-                                                                     strict=True))
-    out = [f"the base was measured at the three feet: at the tool point its modes move "
-           f"(per unit at the hammer's foot) {shares}"]
-    quiet = [f"{m.freq_hz:.4g} Hz" for m, c in zip(awh.base, at, strict=True)
-             if abs(c) < 0.1]
+    out = [BASE_AT_FEET(modes=[(float(m.freq_hz), float(c))
+                               for m, c in zip(awh.base, at, strict=True)])]
+    quiet = [float(m.freq_hz) for m, c in zip(awh.base, at, strict=True) if abs(c) < 0.1]
     if quiet:
-        out.append(f"the base's mode(s) at {', '.join(quiet)} rock the holder with their "
-                   "node near the tool point: the workpiece tilts with them there but "
-                   "hardly moves along the cut's normal")
+        out.append(NODE_NEAR(freqs_hz=quiet))
     return out
 
 
@@ -331,11 +354,11 @@ def _finite(v: float):
     return float(v) if math.isfinite(v) else None
 
 
-def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
+def design_on_machine(fits, process, rpm: float, depth_m: float, *,
                           direction: str = "x", sensing: str | None = None, lobe_rpm=None,
                           method: str = "zoa", harmonics: int = 5, name: str = "",
                           keep_device: bool = False, target_containment: float = 0.3,
-                          device=None, point=(0.0, 0.0), workpiece=None) -> AWHDesign:
+                          device=None, point=(0.0, 0.0), workpiece=None) -> HolderDesign:
     """The workpiece holder on the base the fits describe.
 
     Parameters
@@ -376,7 +399,7 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
 
     Returns
     -------
-    AWHDesign
+    HolderDesign
     """
     from ...devices.awh.params import load_awh_spec
     from ...machining.gain import device_gain
@@ -401,7 +424,7 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
     mean_n = abs(float(mean[1]))
     sizing = None
     if keep_device:
-        notes.append("the stacks and amplifier are the device file's (kept)")
+        notes.append(KEPT(parts="stacks and amplifier"))
     else:
         log.info("sizing the workpiece holder from the catalogue")
         sizing = size_awh(dev, spec0, harm, target_containment, mean_force_n=mean_n,
@@ -412,7 +435,7 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
             dev = candidate_awh(dev, c.actuator, c.amplifier)
             ids = (c.actuator, c.amplifier)
         else:
-            notes.append("no catalogue candidate fits: the device file's is kept")
+            notes.append(NONE_FITS_KEPT())
     camp = AWHCampaign.for_device(dev, spec0)
     try:
         _ = camp.tuning          # tuned here, so that a failure names the device
@@ -420,34 +443,28 @@ def design_awh_on_machine(fits, process, rpm: float, depth_m: float, *,
         if growing:
             raise DesignError(_unstable_why(growing))
     except DesignError as e:
-        why = "; ".join(n for n in notes if "passed over" in n)
+        why = "; ".join(n.text for n in notes if n.kind is PASSED_OVER)
         raise DesignError(f"the campaign's rules tune no loop for {dev.name} "
                           f"({dev.sensing} sensing): {e}" + (f" (and: {why})" if why else "")
                           ) from None
-    b = awh_budget(camp, harm, mean_force_n=mean_n, point=point)
+    b = budget(camp, harm, mean_force_n=mean_n, point=point)
     f_harm = np.array([f for f, _ in harm])
-    freqs = np.geomspace(max(5.0, 0.2 * min(m.freq_hz for m in structure.modes)),
-                         min(0.45 * camp.spec.fs_hz, 3 * f_harm.max()), 200)
+    freqs = containment_grid(structure, f_harm, 0.45 * camp.spec.fs_hz)
     curve = containment_curve(camp.awh, camp.tuning, freqs) / 100
-    speeds = (np.linspace(0.5 * rpm, 1.5 * rpm, 61) if lobe_rpm is None
-              else np.asarray(lobe_rpm, dtype=float))
+    speeds = lobe_speeds(rpm, lobe_rpm)
     structures = awh_structures(camp, point)
     log.info(f"lobes at {len(speeds)} speeds ({method}): the holder absent, passive and "
              "active")
     gain = device_gain(structures, process, speeds, method)
-    notes += [f"the holder must deliver {100 * u:.0f} % of its {k} at {rpm:g} rpm and "
-              f"{depth_m * 1e3:g} mm: it will hit that limit" for k, u in b.usage.items()
-              if u > 1]
+    notes += over_limit_notes(b, "holder", rpm, depth_m)
     notes += b.notes
-    low = [f"{f:g} Hz" for f, c in zip(f_harm, b.containment, strict=True) if c < 0]
-    if low:
-        notes.append("the loop amplifies the sensed motion at " + ", ".join(low))
+    notes += amplified_notes(f_harm, b.containment, "sensed motion")
     notes += _lobe_notes(gain, b, depth_m, structures)
     notes += _tilt_notes(camp.awh, point)
     if dev.sensing == "relative":
-        notes.append("the sensors read the gap from base to platform: the loop holds the "
-                     "gap, and the workpiece rides the base's modes (sensing = absolute "
-                     "would hold it in space)")
-    return AWHDesign(list(fits), structure, camp, freqs, curve, b, gain, process,
-                     float(rpm), float(depth_m), sizing, ids, notes, mean_n,
-                     tuple(float(v) for v in point))
+        notes.append(GAP_SENSING())
+    return HolderDesign(fits=list(fits), structure=structure, campaign=camp,
+                        freqs_hz=freqs, containment=curve, budget=b, gain=gain,
+                        process=process, rpm=float(rpm), depth_m=float(depth_m),
+                        sizing=sizing, device_ids=ids, notes=notes, mean_force_n=mean_n,
+                        point=tuple(float(v) for v in point))

@@ -36,88 +36,19 @@ A usage above 1 is a limit the device will hit; the simulation's limit events sa
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from ...devices.spindle import SpindleAxis
 from ...devices.spindle.model import response, responses
 from ...errors import InputError
+from ...notes import note_kind
+from ..pipeline import Budget, BudgetLine
 
-__all__ = ["Budget", "BudgetLine", "budget"]
+__all__ = ["budget"]
 
-LIMITS = ("stroke", "voltage", "current", "current_rms", "current_step", "force",
-          "tension")
-
-
-@dataclass(frozen=True)
-class BudgetLine:
-    """One disturbance harmonic: frequency [Hz], force [N] and the amplitudes the device
-    needs there: elongation [m], stack voltage [V], current [A], stack force [N], and the
-    largest change of the held command from one sample to the next [V]."""
-
-    freq_hz: float
-    force_n: float
-    elongation_m: float
-    voltage_v: float
-    current_a: float
-    stack_force_n: float
-    step_v: float = 0.0
-
-
-@dataclass
-class Budget:
-    """The lines, the limits they are set against, and the usage of each limit."""
-
-    lines: list[BudgetLine]
-    containment: np.ndarray
-    limits: dict[str, float]
-    notes: list[str] = field(default_factory=list)
-    noise_step_v: float = 0.0
-
-    @property
-    def usage(self) -> dict[str, float]:
-        """Fraction of each limit the disturbance takes (worst case: amplitudes add)."""
-        force = sum(x.stack_force_n for x in self.lines)
-        need = {"stroke": 2 * sum(x.elongation_m for x in self.lines),
-                "voltage": sum(x.voltage_v for x in self.lines),
-                "current": sum(x.current_a for x in self.lines),
-                "current_rms": float(np.sqrt(sum(x.current_a ** 2 for x in self.lines) / 2)),
-                "current_step": sum(x.step_v for x in self.lines) + self.noise_step_v,
-                "force": force, "tension": force}
-        return {k: need[k] / self.limits[k] for k in LIMITS if self.limits.get(k)}
-
-    @property
-    def exceeded(self) -> list[str]:
-        return [k for k, u in self.usage.items() if u > 1.0]
-
-    def depth_at_limit(self, depth_m: float) -> tuple[float, str]:
-        """The depth of cut [m] at which the first limit is reached, and that limit,
-        for a budget made at ``depth_m``: the cut's force grows with the depth, and so
-        does every need (a linear estimate: the noise's steps, which do not grow, and
-        a mean force's offset, which eats the room, make it a little optimistic)."""
-        use = self.usage
-        limit = max(use, key=use.get)
-        return (depth_m / use[limit] if use[limit] > 0 else float("inf")), limit
-
-    def as_dict(self) -> dict:
-        return {"containment_pct": (100 * self.containment).tolist(),
-                "lines": [{"freq_hz": x.freq_hz, "force_n": x.force_n,
-                           "elongation_um": x.elongation_m * 1e6, "voltage_v": x.voltage_v,
-                           "current_ma": x.current_a * 1e3,
-                           "stack_force_n": x.stack_force_n, "step_v": x.step_v}
-                          for x in self.lines],
-                "limits": {"stroke_um": self.limits["stroke"] * 1e6,
-                           "voltage_v": self.limits["voltage"],
-                           "current_ma": self.limits["current"] * 1e3,
-                           "current_rms_ma": None if self.limits.get("current_rms") is None
-                           else self.limits["current_rms"] * 1e3,
-                           "current_step_v": self.limits.get("current_step"),
-                           "force_n": self.limits["force"],
-                           "tension_n": self.limits.get("tension")},
-                "noise_step_v": self.noise_step_v,
-                "usage_pct": {k: 100 * u for k, u in self.usage.items()},
-                "exceeded": self.exceeded, "notes": list(self.notes)}
+#: the amplifier has no output resistance, so the current is not budgeted
+NO_R0 = note_kind("budget.no_r0",
+                  "the amplifier has no output resistance: the current is not budgeted")
 
 
 def budget(axis: SpindleAxis, components, containment, dt: float | None = None, *,
@@ -188,7 +119,5 @@ def budget(axis: SpindleAxis, components, containment, dt: float | None = None, 
               "current_step": axis.r0 * axis.amplifier.peak_current if dt else None,
               "current_rms": axis.amplifier.mean_current,
               "tension": (axis.actuator.prestress or 0.0) + axis.bias_compression}
-    notes = []
-    if axis.r0 <= 0:
-        notes.append("the amplifier has no output resistance: the current is not budgeted")
+    notes = [NO_R0()] if axis.r0 <= 0 else []
     return Budget(lines, kappa, limits, notes, float(noise_step_v))

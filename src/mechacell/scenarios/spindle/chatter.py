@@ -18,6 +18,7 @@ import numpy as np
 from scipy.linalg import block_diag
 
 from ...errors import InputError
+from ...machining.gain import Role
 from ...structures import SampledStructure, StateSpaceStructure
 
 __all__ = ["spindle_structures", "spindle_milling_loop", "SPINDLE_CONTROLLERS"]
@@ -114,7 +115,7 @@ def spindle_structures(controllers=("pd",), campaign=None, tuned_hz: float | Non
             raise InputError(f"controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
                              f", got {c!r}", parameter="controller")
         loop = _active(camp, c, ara_tuning(camp, tuned_hz) if c == "ara" else None)
-        out[f"active ({c})"] = loop.with_delay(1) if delay else loop
+        out[Role.ACTIVE.named(c)] = loop.with_delay(1) if delay else loop
     return out
 
 

@@ -19,17 +19,27 @@ containment that loop reaches at each harmonic: that is the budget the report sh
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from ...errors import InputError
-from .budget import Budget, budget
+from ..pipeline import DeviceDesign
+from ..pipeline.stages import (
+    KEPT,
+    NONE_FITS_KEPT,
+    amplified_notes,
+    containment_grid,
+    lobe_speeds,
+    over_limit_notes,
+)
+from .budget import budget
 from .campaign import SpindleCampaign
 
 log = logging.getLogger(__name__)
 
-__all__ = ["MachineDesign", "design_on_machine", "linear_containment", "noise_step_v"]
+__all__ = ["SpindleDesign", "design_on_machine", "linear_containment", "noise_step_v"]
 
 #: a Gaussian's peak in one second of 10 kHz samples: exceeded about once in 16,000
 NOISE_PEAK_SIGMAS = 4.0
@@ -81,34 +91,21 @@ def noise_step_v(camp: SpindleCampaign, controller: str, samples: int = 20000) -
     return NOISE_PEAK_SIGMAS * sigma * float(np.sqrt(total))
 
 
-@dataclass
-class MachineDesign:
-    """The device on a measured tool point: its loop, containment, budget and lobes."""
+@dataclass(kw_only=True)
+class SpindleDesign(DeviceDesign):
+    """The spindle platform on a measured tool point: its sizing, loop, containment,
+    budget and lobes."""
 
-    fits: list
-    structure: object
     campaign: SpindleCampaign
-    controller: str
-    freqs_hz: np.ndarray
-    containment: np.ndarray
-    budget: Budget
-    gain: object
-    process: object
-    rpm: float
-    depth_m: float
-    sizing: object = None
-    device_ids: tuple[str, str] = ("", "")
-    notes: list[str] = field(default_factory=list)
-    title = "the spindle platform"
-    measured = "tool point"
-    command = "design spindle"
-    contained = "primary's motion"
-    structure_role = ("its primary is the first mode; all modes: structure.toml, the "
-                      "structure the lobes are drawn on")
+    title: ClassVar[str] = "the spindle platform"
+    measured: ClassVar[str] = "tool point"
+    command: ClassVar[str] = "design spindle"
+    contained: ClassVar[str] = "primary's motion"
+    structure_role: ClassVar[str] = (
+        "its primary is the first mode; all modes: structure.toml, the structure the "
+        "lobes are drawn on")
 
     def device_rows(self, dev: dict) -> list[tuple[str, str]]:
-        """The device's table on the page, quantity and value, from ``as_dict()``'s
-        ``device``."""
         return [("device", dev["name"]),
                 ("stack / amplifier", f"{dev['actuator']} / {dev['amplifier']}"),
                 ("moving mass", f"{dev['absorber_mass_kg']:.4g} kg"),
@@ -123,26 +120,27 @@ class MachineDesign:
 
         return device_toml(self.campaign.axis, *self.device_ids, comments=comments)
 
-    def as_dict(self) -> dict:
-        from ..design_record import design_dict
+    def device_dict(self) -> dict:
+        ax = self.campaign.axis
+        return {"name": ax.name, "actuator": ax.actuator.name,
+                "amplifier": ax.amplifier.name, "absorber_mass_kg": ax.absorber_mass,
+                "flexure_stiffness_n_per_um": ax.flexure_stiffness / 1e6,
+                "absorber_resonance_hz": ax.absorber_resonance_hz,
+                "primary_mass_kg": ax.primary_mass,
+                "primary_freq_hz": float(np.sqrt(ax.primary_stiffness
+                                                 / ax.primary_mass) / 2 / np.pi)}
+
+    def loop_dict(self) -> dict:
         from .design import to_dict
 
-        ax = self.campaign.axis
-        device = {"name": ax.name, "actuator": ax.actuator.name,
-                  "amplifier": ax.amplifier.name, "absorber_mass_kg": ax.absorber_mass,
-                  "flexure_stiffness_n_per_um": ax.flexure_stiffness / 1e6,
-                  "absorber_resonance_hz": ax.absorber_resonance_hz,
-                  "primary_mass_kg": ax.primary_mass,
-                  "primary_freq_hz": float(np.sqrt(ax.primary_stiffness
-                                                   / ax.primary_mass) / 2 / np.pi)}
-        return design_dict(self, device, to_dict(self.campaign.design(self.controller)))
+        return to_dict(self.campaign.design(self.controller))
 
 
 def design_on_machine(fits, process, rpm: float, depth_m: float, *,
                       controller: str = "pd", direction: str = "x", lobe_rpm=None,
                       method: str = "zoa", harmonics: int = 5, name: str = "",
                       keep_device: bool = False, target_containment: float = 0.5,
-                      device=None, flexures=None) -> MachineDesign:
+                      device=None, flexures=None) -> SpindleDesign:
     """The spindle platform on the tool point the fits describe.
 
     Parameters
@@ -176,7 +174,7 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
 
     Returns
     -------
-    MachineDesign
+    SpindleDesign
     """
     from ...machining.gain import device_gain
     from ...machining.process import static_force_harmonics
@@ -199,7 +197,7 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     sizing = None
     notes = []
     if keep_device:
-        notes.append("the stack, amplifier and moving mass are the device file's (kept)")
+        notes.append(KEPT(parts="stack, amplifier and moving mass"))
     else:
         log.info("sizing the spindle platform from the catalogue")
         sizing = size_spindle(camp.axis, harm, target_containment, dt=camp.dt,
@@ -212,25 +210,21 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
                                    camp.spec)
             ids = (c.actuator, c.amplifier)
         else:
-            notes.append("no catalogue candidate fits: the device file's is kept")
+            notes.append(NONE_FITS_KEPT())
     f_harm = np.array([f for f, _ in harm])
     kappa = linear_containment(camp, controller, f_harm)
     b = budget(camp.axis, harm, np.clip(kappa, 0.0, 1.0), camp.dt,
                noise_step_v=noise_step_v(camp, controller))
-    freqs = np.geomspace(max(5.0, 0.2 * min(m.freq_hz for m in structure.modes)),
-                         min(5000.0, 3 * f_harm.max()), 200)
+    freqs = containment_grid(structure, f_harm, 5000.0)
     curve = linear_containment(camp, controller, freqs)
-    speeds = (np.linspace(0.5 * rpm, 1.5 * rpm, 61) if lobe_rpm is None
-              else np.asarray(lobe_rpm, dtype=float))
+    speeds = lobe_speeds(rpm, lobe_rpm)
     log.info(f"lobes at {speeds.size} speeds ({method}): the device absent, passive and "
              "active")
     gain = device_gain(spindle_structures((controller,), camp), process, speeds, method)
-    notes += [f"the device must deliver {u:.0f} % of its {k} at {rpm:g} rpm and "
-              f"{depth_m * 1e3:g} mm: it will hit that limit" for k, u in
-              ((k, 100 * u) for k, u in b.usage.items()) if u > 100]
+    notes += over_limit_notes(b, "device", rpm, depth_m)
     notes += gain.reach_notes(*b.depth_at_limit(depth_m), "device")
-    low = [f"{f:g} Hz" for f, c in zip(f_harm, kappa, strict=True) if c < 0]
-    if low:
-        notes.append("the loop amplifies the primary's motion at " + ", ".join(low))
-    return MachineDesign(list(fits), structure, camp, controller, freqs, curve, b, gain,
-                         process, float(rpm), float(depth_m), sizing, ids, notes)
+    notes += amplified_notes(f_harm, kappa, "primary's motion")
+    return SpindleDesign(fits=list(fits), structure=structure, campaign=camp,
+                         controller=controller, freqs_hz=freqs, containment=curve, budget=b,
+                         gain=gain, process=process, rpm=float(rpm), depth_m=float(depth_m),
+                         sizing=sizing, device_ids=ids, notes=notes)

@@ -35,16 +35,19 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 from ...devices.spindle import SpindleAxis
 from ...errors import InputError
+from ...notes import note_kind
 from ...piezo.catalog import list_catalog, load_actuator, load_amplifier
 from ...piezo.linear import LinearStack
-from .budget import Budget, budget
+from ..pipeline import MAX_USAGE, Candidate, Sizing
+from ..pipeline.sizing import PAIR_LEFT_OUT, check_max_usage, closest_note, within_margin
+from .budget import budget
 
-__all__ = ["Candidate", "Sizing", "den_hartog", "candidate_axis", "size_spindle",
-           "MASSES_KG"]
+__all__ = ["SpindleSizing", "den_hartog", "candidate_axis", "size_spindle", "MASSES_KG",
+           "INERTIAL"]
 
 #: moving masses tried [kg] (the thesis's 1.109 kg among them, from the device file)
 MASSES_KG = (0.25, 0.5, 1.0, 2.0)
@@ -96,49 +99,29 @@ def candidate_axis(base: SpindleAxis, actuator: str, amplifier: str,
                         "flexures")
 
 
-@dataclass(frozen=True)
-class Candidate:
-    actuator: str
-    amplifier: str
-    mass_kg: float
-    budget: Budget
-    #: the flexures' stiffness [N/m] (None: the device's, not sized)
-    flexure_stiffness: float | None = None
-
-    @property
-    def worst(self) -> float:
-        return max(self.budget.usage.values())
+#: why the device is an inertial actuator, not a tuned absorber (Den Hartog's optimum
+#: against the softest stack)
+INERTIAL = note_kind(
+    "sizing.inertial",
+    "a passive absorber of {absorber_mass_kg:.3g} kg tuned to {tuned_hz:.3g} Hz needs "
+    "{stiffness_n_per_um:.3g} N/µm; the stacks alone are stiffer by a factor of "
+    "{ratio:.0f} or more: the device works as an inertial actuator, sized by its budget")
 
 
 @dataclass
-class Sizing:
-    candidates: list[Candidate]
-    chosen: Candidate | None
-    passive_optimum: dict
-    max_usage: float = 0.8
-    notes: list[str] = field(default_factory=list)
+class SpindleSizing(Sizing):
+    """The platform's sizing, with Den Hartog's passive optimum for its primary (where a
+    tuned absorber would start: :func:`den_hartog`)."""
+
+    passive_optimum: dict | None = None
 
     def as_dict(self) -> dict:
-        return {"passive_optimum": self.passive_optimum,
-                "max_usage_pct": 100 * self.max_usage,
-                "candidates": [{**_ids(c),
-                                "usage_pct": {k: 100 * u for k, u in c.budget.usage.items()},
-                                "within_limits": not c.budget.exceeded}
-                               for c in self.candidates],
-                "chosen": None if self.chosen is None else _ids(self.chosen),
-                "notes": list(self.notes)}
-
-
-def _ids(c: Candidate) -> dict:
-    out = {"actuator": c.actuator, "amplifier": c.amplifier, "mass_kg": c.mass_kg}
-    if c.flexure_stiffness is not None:
-        out["flexure_n_per_um"] = c.flexure_stiffness / 1e6
-    return out
+        return {"passive_optimum": self.passive_optimum, **super().as_dict()}
 
 
 def size_spindle(base: SpindleAxis, components, containment: float, *,
                  actuators=None, amplifiers=None, masses=MASSES_KG, flexures=None,
-                 max_usage: float = 0.8, dt: float | None = None) -> Sizing:
+                 max_usage: float = MAX_USAGE, dt: float | None = None) -> SpindleSizing:
     """Every candidate's budget against ``components`` at ``containment``, and the pick.
 
     Parameters
@@ -163,21 +146,20 @@ def size_spindle(base: SpindleAxis, components, containment: float, *,
 
     Returns
     -------
-    Sizing
+    SpindleSizing
         The candidates lightest first; ``chosen`` the lightest within every limit (the
         most margin among equals), or None with a note naming the binding limit.
     """
+    check_max_usage(max_usage)
     cat = list_catalog()
     acts = actuators or [a for a in cat["actuator"] if load_actuator(a).voltage_max <= 200]
     amps = amplifiers or [a for a in cat["amplifier"] if load_amplifier(a).v_max <= 200]
     f1 = math.sqrt(base.primary_stiffness / base.primary_mass) / (2 * math.pi)
     opt = den_hartog(base.primary_mass, f1, base.absorber_mass / base.primary_mass)
     softest = min(load_actuator(a).linear.stiffness for a in acts)
-    notes = [f"a passive absorber of {opt['absorber_mass_kg']:.3g} kg tuned to "
-             f"{opt['tuned_hz']:.3g} Hz needs {opt['stiffness_n_per_m'] / 1e6:.3g} N/µm; "
-             "the stacks alone are stiffer by a factor of "
-             f"{softest / opt['stiffness_n_per_m']:.0f} or more: the device works as an "
-             "inertial actuator, sized by its budget"]
+    notes = [INERTIAL(absorber_mass_kg=opt["absorber_mass_kg"], tuned_hz=opt["tuned_hz"],
+                      stiffness_n_per_um=opt["stiffness_n_per_m"] / 1e6,
+                      ratio=softest / opt["stiffness_n_per_m"])]
     kfs = sorted(float(k) for k in (flexures or (base.flexure_stiffness,)))
     if not all(math.isfinite(k) and k > 0 for k in kfs):
         raise InputError(f"flexure stiffnesses must be finite numbers > 0, got {list(flexures)!r}")
@@ -186,19 +168,13 @@ def size_spindle(base: SpindleAxis, components, containment: float, *,
         try:
             ax = candidate_axis(base, a, p, m, kf)
         except InputError as e:        # the pair's voltage ranges: once per pair
-            if str(e) not in notes:
-                notes.append(str(e))
+            note = PAIR_LEFT_OUT(why=str(e))
+            if note not in notes:
+                notes.append(note)
             continue
         cands.append(Candidate(a, p, m, budget(ax, components, containment, dt), kf))
-    if not (0 < max_usage <= 1):
-        raise InputError(f"max_usage must be in (0, 1], got {max_usage!r}")
-    ok = [c for c in cands if c.worst <= max_usage]
+    ok = within_margin(cands, max_usage)
     chosen = min(ok, key=lambda c: (c.mass_kg, c.worst)) if ok else None
     if chosen is None and cands:
-        best = min(cands, key=lambda c: c.worst)
-        limit = max(best.budget.usage, key=best.budget.usage.get)
-        notes.append(f"no candidate stays below {100 * max_usage:.0f} % of its limits: the "
-                     f"closest ({best.actuator} + {best.amplifier}, {best.mass_kg:g} kg, "
-                     f"{best.flexure_stiffness / 1e6:.3g} N/µm flexures) needs "
-                     f"{100 * best.budget.usage[limit]:.0f} % of its {limit}")
-    return Sizing(cands, chosen, opt, max_usage, notes)
+        notes.append(closest_note(cands, max_usage))
+    return SpindleSizing(cands, chosen, max_usage, notes, passive_optimum=opt)
