@@ -28,7 +28,7 @@ from make_data import tap_structure  # noqa: E402
 def main():
     tap = read_tap_test(HERE / "data" / "tap_spindle.csv")
     frf = impact_frf(tap)
-    print(f"{frf.n_averages} hits averaged; " + "; ".join(frf.notes))
+    print(f"{frf.n_averages} hits averaged; " + "; ".join(n.text for n in frf.notes))
     fit = identify(frf, IdentifySettings(band_hz=(10.0, 800.0)))
     truth = tap_structure()
     for got, true in zip(fit.modes, truth.modes, strict=True):

@@ -181,8 +181,8 @@ def test_a_mode_the_hammer_point_hardly_sees_is_marked():
     fit = identify_shapes({c.name: impact_frf(tap, c.name) for c in tap.channels}, "A",
                           IdentifySettings(band_hz=(20, 1500)))
     assert [round(m.freq_hz) for m in fit.modes] == [180]
-    marked = [n for n in fit.notes if "hit another point" in n]
-    assert [n.split()[3] for n in marked] == ["B", "C"]
+    marked = [n.values["point"] for n in fit.notes if n.code == "shapes.poor_point"]
+    assert marked == ["B", "C"]
 
 
 def test_the_shapes_go_through_the_structure_file_and_onto_the_holder(tmp_path):

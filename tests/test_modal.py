@@ -47,7 +47,9 @@ def test_identification_recovers_random_structures_with_noise_and_a_double_hit()
         tap = synthetic_tap_test(_receptance(st), fs=5120, hits=5, spacing_s=2.0,
                                  width_s=4e-4, noise=0.005, double_hit=2, seed=seed)
         frf = impact_frf(tap)
-        assert frf.n_averages == 4 and any("double hit" in n for n in frf.notes)
+        assert frf.n_averages == 4 and any(n.code == "frf.hit_rejected"
+                                           and n.values["why"].startswith("double hit")
+                                           for n in frf.notes)
         fit = identify(frf, IdentifySettings(band_hz=(20, 2000)))
         ok = len(fit.modes) == len(st.modes)
         for true, got in zip(st.modes, fit.modes, strict=False):
@@ -117,7 +119,8 @@ def test_driving_point_drops_a_negative_mass_and_says_so():
     tap = read_tap_test(DATA / "ladisk_impact.mat")
     fit = identify(impact_frf(tap), IdentifySettings(band_hz=(200, 6000)))
     assert all(m.mass_kg > 0 for m in fit.modes)
-    assert any("negative modal mass" in n for n in fit.notes)
+    assert any(n.code == "fit.pole_dropped" and n.values["why"].startswith("negative_mass")
+               for n in fit.notes)
 
 
 def test_manual_modes_and_a_mode_that_is_not_there():
@@ -179,7 +182,9 @@ def test_clipped_response_is_rejected():
     x[first] = np.clip(x[first], -cap, cap)
     clipped = TapTest(tap.t, tap.force, (Channel("x", "acceleration", x, "m_s2"),), "c")
     frf = impact_frf(clipped)
-    assert frf.n_averages == 2 and any("clipped (x)" in n for n in frf.notes)
+    assert frf.n_averages == 2 and any(n.code == "frf.hit_rejected"
+                                       and n.values["why"] == "clipped (x)"
+                                       for n in frf.notes)
     everything = TapTest(tap.t, tap.force, (Channel("x", "acceleration",
                                                      np.clip(x, -cap, cap), "m_s2"),), "c")
     with pytest.raises(InputError, match="every hit was rejected"):
@@ -228,7 +233,8 @@ def test_cli_frf_and_identify(tmp_path):
     assert r.exit_code == 0, r.output
     out = json.loads(r.stdout)
     assert out["n_averaged"] == 3 and out["direction"] == "x"
-    assert any("double hit" in n for n in out["notes"])
+    assert any(r["code"] == "frf.hit_rejected" and r["values"]["why"].startswith("double hit")
+               for r in out["note_records"])
     r = run(app, ["modal", "identify", str(tmp_path / "x.csv"), "--band", "20,1500",
                   "--out", str(tmp_path / "s.toml"), "--json"])
     assert r.exit_code == 0, r.output
@@ -297,7 +303,7 @@ def test_a_ready_frf_off_the_multiples_of_its_spacing():
                          Mode((1.0, 0.0), 900.0, 0.02, 2.0)), "fixture")
     f = np.linspace(20.0, 1500.0, 1500)
     fit = identify(FRF(f, st.frf(f)[:, 0, 0], name="x"), IdentifySettings())
-    assert any("resampled" in n for n in fit.notes)
+    assert "fit.resampled" in [n.code for n in fit.notes]
     got = [(m.freq_hz, m.damping, m.mass_kg) for m in fit.modes]
     assert len(got) == 2
     for (fr, z, m), (f0, z0, m0) in zip(got, [(250.0, 0.02, 4.0), (900.0, 0.02, 2.0)],
@@ -314,5 +320,6 @@ def test_a_record_too_short_for_the_order_is_capped():
                                         decay_s=0.0))
     bins = round(frf.freq_hz[-1] / frf.df)
     fit = identify(frf, IdentifySettings(min_presence=0.1))
-    assert any(f"LSCF order is capped at {bins - 2}" in n for n in fit.notes)
+    assert {"order": bins - 2, "bins": bins} in [n.values for n in fit.notes
+                                                 if n.code == "fit.order_capped"]
     assert len(fit.stabilisation.orders) == bins - 2

@@ -80,7 +80,7 @@ def test_a_near_dc_rolloff_is_left_out_of_the_default_band():
     assert lo == pytest.approx(105.0, rel=0.01) and hi == F[-1]
     fit = identify(frf)
     assert_true_modes(fit)
-    assert any("chosen from the data" in n for n in fit.notes)
+    assert "fit.band_chosen" in [n.code for n in fit.notes]
     whole = identify(frf, IdentifySettings(band_hz=(0.5, 2000.0)))
     assert len(whole.modes) != 2 or masses(whole) != pytest.approx([0.5, 0.8], rel=0.02)
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..notes import Note
 from .taptest import QUANTITIES
 
 __all__ = ["FRF", "load_frf", "to_receptance"]
@@ -88,7 +89,7 @@ class FRF:
     window_decay_s: float = 0.0
     n_averages: int = 1
     usable_to_hz: float | None = None
-    notes: list[str] = field(default_factory=list)
+    notes: list[Note] = field(default_factory=list)
     measured_as: str = "displacement"
 
     def __post_init__(self):

@@ -42,11 +42,43 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..notes import Note, note_kind, records, texts
 from ..structures import AXES, Mode
 from .frf import FRF, default_band, low_frequency_slope
 from .taptest import QUANTITIES
 
-__all__ = ["IdentifySettings", "FittedMode", "Stabilisation", "ModalFit", "identify"]
+__all__ = ["IdentifySettings", "FittedMode", "Stabilisation", "ModalFit", "identify",
+           "POLE_DROPPED", "SECOND_MODE", "SUSPECT_QUANTITY"]
+
+FLIPPED = note_kind("fit.flipped", "the FRF's sign turned over before the fit (flip_sign)")
+BAND_CHOSEN = note_kind("fit.band_chosen",
+                        "band {low_hz:.4g}–{high_hz:.4g} Hz chosen from the data (from {why})")
+_HELD = {"accelerance": "an accelerance (m/s²/N)", "mobility": "a mobility (m/s/N)"}
+#: the receptance's low-frequency slope says the data is another quantity (``held``)
+SUSPECT_QUANTITY = note_kind(
+    "fit.suspect_quantity",
+    render=lambda v: f"the receptance rises as f^{v['slope']:.1f} below its first "
+                     f"resonance, as {_HELD[v['held']]} read as a receptance does: declare "
+                     "the file's quantity")
+RESAMPLED = note_kind("fit.resampled",
+                      "the FRF was resampled onto a uniform {df_hz:g} Hz grid for LSCF")
+ORDER_CAPPED = note_kind("fit.order_capped", "the LSCF order is capped at {order}: the "
+                         "band's {bins} bins from 0 Hz allow no more")
+BY_HAND = note_kind("fit.by_hand", render=lambda v: "modes chosen by hand: " + ", ".join(
+    f"{f:g}" for f in v["modes_hz"]) + " Hz")
+SECOND_MODE = note_kind(
+    "fit.second_mode",
+    "a second mode next to {near_hz:.4g} Hz ({low_hz:.4g} and {high_hz:.4g} Hz): the "
+    "squared error there falls {error_drop_pct:.0f} %")
+_DROPPED = {"negative_mass": "negative modal mass",
+            "negative_mass_cross": "negative modal mass: a cross FRF? (not a driving point)",
+            "small": "too small a contribution"}
+#: a pole left out of the fit, and why (``negative_mass``, ``negative_mass_cross``,
+#: ``small``)
+POLE_DROPPED = note_kind("fit.pole_dropped", render=lambda v: f"pole at {v['freq_hz']:.4g} "
+                         f"Hz dropped ({_DROPPED[v['why']]})")
+UNDAMPED = note_kind("fit.undamped", "the mode at {freq_hz:.4g} Hz is damped less than the "
+                     "window; its damping is not measured (set to 0)")
 
 _FORMS = {"displacement": "receptance", "velocity": "mobility",
           "acceleration": "accelerance"}
@@ -176,7 +208,7 @@ class ModalFit:
     upper_residual: complex
     fit_error: float
     stabilisation: Stabilisation
-    notes: list[str] = field(default_factory=list)
+    notes: list[Note] = field(default_factory=list)
 
     def reconstruct(self, freq_hz=None, *, residuals: bool = True) -> np.ndarray:
         """The model's receptance at ``freq_hz`` (default: the FRF's), window removed."""
@@ -214,7 +246,7 @@ class ModalFit:
                            "presence": m.presence} for m in self.modes],
                 "lower_residual": [self.lower_residual.real, self.lower_residual.imag],
                 "upper_residual": [self.upper_residual.real, self.upper_residual.imag],
-                "notes": list(self.notes)}
+                "notes": texts(self.notes), "note_records": records(self.notes)}
 
 
 def _synth(f, poles_residues, lr, ur) -> np.ndarray:
@@ -226,7 +258,7 @@ def _synth(f, poles_residues, lr, ur) -> np.ndarray:
         return h + (lr / jw ** 2 if lr else 0) + ur
 
 
-def _uniform(frf: FRF) -> tuple[FRF, list[str]]:
+def _uniform(frf: FRF) -> tuple[FRF, list[Note]]:
     """LSCF needs a uniform grid of multiples of df: resample a ready FRF onto one."""
     if frf.is_uniform() and abs(frf.freq_hz[0] / frf.df - round(frf.freq_hz[0] / frf.df)) \
             < 1e-6:
@@ -240,8 +272,7 @@ def _uniform(frf: FRF) -> tuple[FRF, list[str]]:
 
     h = CubicSpline(frf.freq_hz, frf.h)(f)
     coh = None if frf.coherence is None else np.interp(f, frf.freq_hz, frf.coherence)
-    note = f"the FRF was resampled onto a uniform {df:g} Hz grid for LSCF"
-    return frf.replaced(f, h, coh), [note]
+    return frf.replaced(f, h, coh), [RESAMPLED(df_hz=df)]
 
 
 def _lscf(frf: FRF, max_order: int) -> list[np.ndarray]:
@@ -440,7 +471,7 @@ def _distinct(poles: list[complex], rel: float = 0.003) -> list[complex]:
     return out
 
 
-def _split(frf: FRF, poles: list[complex]) -> tuple[list[complex], list[str]]:
+def _split(frf: FRF, poles: list[complex]) -> tuple[list[complex], list[Note]]:
     """A mode added where the fit leaves a resonance-like residual next to a mode.
 
     A wide band spends LSCF's order on the whole range, so two modes a few percent apart
@@ -482,9 +513,9 @@ def _split(frf: FRF, poles: list[complex]) -> tuple[list[complex], list[str]]:
         after = float(np.sum(_linear_fit(win, trial)[3] ** 2))
         pair = sorted([abs(trial[group.index(k)]), abs(trial[-1])])
         if after < (1 - _SPLIT_GAIN) * before and pair[1] - pair[0] > 0.005 * pair[0]:
-            notes.append(f"a second mode next to {f0:.4g} Hz ({pair[0] / 2 / np.pi:.4g} "
-                         f"and {pair[1] / 2 / np.pi:.4g} Hz): the squared error there "
-                         f"falls {100 * (1 - after / before):.0f} %")
+            notes.append(SECOND_MODE(near_hz=float(f0), low_hz=float(pair[0] / 2 / np.pi),
+                                     high_hz=float(pair[1] / 2 / np.pi),
+                                     error_drop_pct=100 * (1 - after / before)))
             for i, q in zip(group, trial, strict=False):
                 poles[i] = q
             poles.append(trial[-1])
@@ -500,15 +531,14 @@ _SPLIT_FLOOR = 5.0
 _SPLIT_GAIN = 0.2
 
 
-def _suspect_quantity(frf: FRF) -> str | None:
+def _suspect_quantity(frf: FRF) -> Note | None:
     """A note where the receptance's low-frequency slope says the data is another
     quantity than declared (an accelerance read as a receptance rises as f²)."""
     slope = low_frequency_slope(frf)
     if slope is None or slope <= 0.5:
         return None
-    held = "an accelerance (m/s²/N)" if slope > 1.5 else "a mobility (m/s/N)"
-    return (f"the receptance rises as f^{slope:.1f} below its first resonance, as "
-            f"{held} read as a receptance does: declare the file's quantity")
+    return SUSPECT_QUANTITY(slope=float(slope),
+                            held="accelerance" if slope > 1.5 else "mobility")
 
 
 def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> ModalFit:
@@ -529,13 +559,13 @@ def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> Modal
     notes = []
     if settings.flip_sign:
         frf = frf.replaced(frf.freq_hz, -frf.h, frf.coherence)
-        notes.append("the FRF's sign turned over before the fit (flip_sign)")
+        notes.append(FLIPPED())
     if settings.band_hz is not None:
         lo, hi = settings.band_hz
     else:
         lo, hi, why = default_band(frf)
         if lo > float(frf.freq_hz[0]):
-            notes.append(f"band {lo:.4g}–{hi:.4g} Hz chosen from the data (from {why})")
+            notes.append(BAND_CHOSEN(low_hz=float(lo), high_hz=float(hi), why=why))
     suspect = _suspect_quantity(frf)
     if suspect:
         notes.append(suspect)
@@ -551,8 +581,7 @@ def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> Modal
     # (the band's 8 frequencies at least keep it at 6 or more)
     order = min(int(settings.max_order), bins - 2)
     if order < settings.max_order:
-        notes.append(f"the LSCF order is capped at {order}: the band's {bins} bins from "
-                     "0 Hz allow no more")
+        notes.append(ORDER_CAPPED(order=order, bins=bins))
     per_order = _lscf(band, order)
     tracks, stable = _tracks(per_order, settings.freq_tol, settings.damping_tol)
     tracks = _merge_fragments(tracks, settings.freq_tol, settings.damping_tol)
@@ -573,8 +602,7 @@ def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> Modal
                 raise InputError(f"no stable pole within 5 % of {want:g} Hz in "
                                  f"{f_lo:.4g}–{f_hi:.4g} Hz (stable poles at: {have} Hz)")
             chosen.append(max(near, key=lambda tr: (len(tr), -abs(f_of(tr) - want))))
-        notes.append("modes chosen by hand: " + ", ".join(f"{f:g}" for f in
-                                                          settings.modes_hz) + " Hz")
+        notes.append(BY_HAND(modes_hz=[float(f) for f in settings.modes_hz]))
     else:
         need = max(3, int(np.ceil(settings.min_presence * n_orders)))
         chosen = [tr for tr in tracks if len(tr) >= need]
@@ -606,17 +634,16 @@ def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> Modal
             break
         for i in reversed(drop):
             fz = abs(poles[i]) / (2 * np.pi)
-            why = ("negative modal mass" + (": a cross FRF? (not a driving point)"
-                                            if contrib[i] > 0.5 else "")
-                   if wrong_sign[i] else "too small a contribution")
-            notes.append(f"pole at {fz:.4g} Hz dropped ({why})")
+            why = (("negative_mass_cross" if contrib[i] > 0.5 else "negative_mass")
+                   if wrong_sign[i] else "small")
+            notes.append(POLE_DROPPED(freq_hz=float(fz), why=why))
             del poles[i]
         if settings.refine:
             poles = _distinct(_refine(band, poles))
     if settings.driving_point and settings.modes_hz is None and all(wrong_sign):
-        cause = suspect or ("the FRF's sign is turned over (an accelerometer facing the "
-                            "other way, or the force channel's sign): refit with "
-                            "flip_sign")
+        cause = suspect.text if suspect else (
+            "the FRF's sign is turned over (an accelerometer facing the other way, or the "
+            "force channel's sign): refit with flip_sign")
         raise InputError(f"{frf.name or 'FRF'}: every mode of the driving point has a "
                          f"negative modal mass, which a driving point cannot have; {cause}")
     presence = []
@@ -630,8 +657,7 @@ def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> Modal
         true = complex(p.real + shift, p.imag)
         wn = abs(true)
         if true.real >= 0:
-            notes.append(f"the mode at {wn / 2 / np.pi:.4g} Hz is damped less than the "
-                         "window; its damping is not measured (set to 0)")
+            notes.append(UNDAMPED(freq_hz=float(wn / 2 / np.pi)))
             true = complex(0.0, true.imag)
         zeta = -true.real / wn
         mass = -1.0 / (2 * true.imag * ai.imag) if ai.imag != 0 else float("inf")

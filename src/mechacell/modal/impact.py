@@ -28,10 +28,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..notes import note_kind, texts
 from .frf import FRF, to_receptance
 from .taptest import TapTest
 
-__all__ = ["Hit", "ImpactSettings", "find_hits", "impact_frf"]
+__all__ = ["Hit", "ImpactSettings", "find_hits", "impact_frf", "HIT_REJECTED",
+           "USABLE_BAND", "ONE_HIT"]
+
+#: a hit left out of the average, and why (``"double hit"``, ``"clipped (x)"`` ...)
+HIT_REJECTED = note_kind("frf.hit_rejected", "hit {hit} at {t_s:.4g} s rejected: {why}")
+USABLE_BAND = note_kind(
+    "frf.usable_band",
+    "the hammer excites within 20 dB of its low-frequency level up to {usable_hz:.4g} Hz; "
+    "above it the FRF is noise-dominated")
+ONE_HIT = note_kind("frf.one_hit",
+                    "one hit: no coherence (average several hits to measure it)")
 
 
 @dataclass(frozen=True)
@@ -211,13 +222,13 @@ def impact_frf(tap: TapTest, channel: str | None = None,
                    if _clipped(np.asarray(x)[s:s + n], settings.clip_samples)]
             why = f"clipped ({', '.join(bad)})" if bad else ""
         if why:
-            notes.append(f"hit {k + 1} at {tap.t[hit.start]:.4g} s rejected: {why}")
+            notes.append(HIT_REJECTED(hit=k + 1, t_s=float(tap.t[hit.start]), why=why))
             continue
         # the baseline ends where the pulse begins: as far before its first sample above
         # the threshold as the rise to the peak takes
         frames.append((s, max(0, hit.start - s - (hit.peak - hit.start) - 1)))
     if not frames:
-        raise InputError(f"{tap.source}: every hit was rejected ({'; '.join(notes)})")
+        raise InputError(f"{tap.source}: every hit was rejected ({'; '.join(texts(notes))})")
     # where the window starts does not matter: a constant factor cancels in H
     t = np.arange(n) / fs
     tau = t[-1] / np.log(1 / settings.window_end) if settings.window_end < 1 else 0.0
@@ -243,10 +254,9 @@ def impact_frf(tap: TapTest, channel: str | None = None,
                          "the FRF is undefined there (a square force pulse?)")
     usable = _usable_band(freq, gff)
     if usable is not None:
-        notes.append(f"the hammer excites within 20 dB of its low-frequency level up to "
-                     f"{usable:.4g} Hz; above it the FRF is noise-dominated")
+        notes.append(USABLE_BAND(usable_hz=float(usable)))
     if len(frames) == 1:
-        notes.append("one hit: no coherence (average several hits to measure it)")
+        notes.append(ONE_HIT())
     h_rec = to_receptance(freq[keep], h[keep], ch.quantity)
     return FRF(freq[keep], h_rec, coh[keep] if len(frames) > 1 else None, ch.name,
                ch.direction, float(tau), len(frames), usable, notes, ch.quantity)

@@ -27,10 +27,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..notes import Note, note_kind, records, texts
 from .frf import FRF
 from .identify import IdentifySettings, ModalFit, _linear_fit, identify
 
-__all__ = ["ShapeFit", "identify_shapes"]
+__all__ = ["ShapeFit", "identify_shapes", "POOR_POINT", "COMPLEX_SHAPE"]
+
+POOR_POINT = note_kind(
+    "shapes.poor_point",
+    "the fit at {point} leaves {error_pct:.0f} % of its FRF (the driving point's: "
+    "{reference_pct:.0f} %): a mode the hammer's point hardly sees, or a poor channel: "
+    "hit another point")
+COMPLEX_SHAPE = note_kind(
+    "shapes.complex",
+    render=lambda v: f"the shape of the mode at {v['freq_hz']:.4g} Hz is complex at "
+                     f"{', '.join(v['points'])} (phase off 0/180° by more than "
+                     f"{v['limit_deg']:.0f}°): its real part is used")
 
 #: a response whose fit error passes both this and this many times the driving point's
 #: is marked (a mode the hammer's point hardly sees, or a poor channel)
@@ -69,7 +81,7 @@ class ShapeFit:
     shapes: np.ndarray
     complexity: np.ndarray
     fit_errors: dict[str, float]
-    notes: list[str] = field(default_factory=list)
+    notes: list[Note] = field(default_factory=list)
 
     @property
     def frf(self) -> FRF:
@@ -123,7 +135,7 @@ class ShapeFit:
             "shape_complexity": [dict(zip(self.points, map(float, row), strict=True))
                                  for row in self.complexity],
             "point_fit_error_pct": {p: 100 * e for p, e in self.fit_errors.items()},
-            "notes": list(self.notes)}
+            "notes": texts(self.notes), "note_records": records(self.notes)}
 
 
 def _on_band(frf: FRF, band: FRF, point: str) -> FRF:
@@ -191,13 +203,11 @@ def identify_shapes(frfs: dict[str, FRF], reference: str,
     ref_err = errors[reference]
     for p in points:
         if errors[p] > max(_POOR_ERROR, _POOR_RATIO * ref_err):
-            notes.append(f"the fit at {p} leaves {100 * errors[p]:.0f} % of its FRF (the "
-                         f"driving point's: {100 * ref_err:.0f} %): a mode the hammer's "
-                         f"point hardly sees, or a poor channel: hit another point")
+            notes.append(POOR_POINT(point=p, error_pct=100 * errors[p],
+                                    reference_pct=100 * ref_err))
     for k, m in enumerate(fit.modes):
         bad = [p for j, p in enumerate(points) if complexity[k, j] > _COMPLEX]
         if bad:
-            notes.append(f"the shape of the mode at {m.freq_hz:.4g} Hz is complex at "
-                         f"{', '.join(bad)} (phase off 0/180° by more than "
-                         f"{np.degrees(np.arcsin(_COMPLEX)):.0f}°): its real part is used")
+            notes.append(COMPLEX_SHAPE(freq_hz=float(m.freq_hz), points=bad,
+                                       limit_deg=float(np.degrees(np.arcsin(_COMPLEX)))))
     return ShapeFit(fit, reference, points, shapes, complexity, errors, notes)

@@ -23,8 +23,13 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..notes import Note, note_kind
 
-__all__ = ["Channel", "TapTest", "read_tap_test", "QUANTITIES", "G_M_S2"]
+__all__ = ["Channel", "TapTest", "read_tap_test", "QUANTITIES", "G_M_S2", "UNITLESS"]
+
+UNITLESS = note_kind("taptest.unitless_columns",
+                     render=lambda v: "columns without a unit ignored: "
+                                      + ", ".join(v["columns"]))
 
 #: standard gravity [m/s²], for accelerometers read in g
 G_M_S2 = 9.80665
@@ -68,7 +73,7 @@ class TapTest:
     force: np.ndarray
     channels: tuple[Channel, ...]
     source: str = ""
-    notes: list[str] = field(default_factory=list)
+    notes: list[Note] = field(default_factory=list)
 
     def __post_init__(self):
         t = np.asarray(self.t, dtype=float)
@@ -158,7 +163,7 @@ def _from_columns(cols: dict[str, np.ndarray], source: str) -> TapTest:
         raise InputError(f"{source}: the response columns {', '.join(unitless)} have no "
                          "unit: name them NAME_UNIT with UNIT one of "
                          f"{', '.join(_RESPONSE_UNITS)} (e.g. x_m_s2)")
-    notes = [f"columns without a unit ignored: {', '.join(unitless)}"] if unitless else []
+    notes = [UNITLESS(columns=list(unitless))] if unitless else []
     for n in [forces[0], *(n for n in names if n not in ("t", forces[0]))]:
         big = float(np.max(np.abs(cols[n]), initial=0.0))
         if big > MAX_ABS:     # beyond any sensor's range: the products would overflow

@@ -72,7 +72,7 @@ def render_design_report(design, version: str) -> str:
                 + html_table(["freq [Hz]", "damping [%]", "modal mass [kg]", "stiffness [N/µm]",
                           "stable in"], rows)
                 + _shapes(fit)
-                + "".join(f"<p class=\"note\">{html.escape(n)}</p>"
+                + "".join(f"<p class=\"note\">{html.escape(n.text)}</p>"
                           for n in fit.frf.notes + fit.notes)
                 + html_figure(plot_modal_fit(fit), "stabilisation diagram and the modal model "
                           "against the measured FRF", tmp, f"fit{i}"))
