@@ -71,15 +71,15 @@ def test_any_base_leaves_the_holder_stable_and_the_tilts_alone(modes):
     so the tilt pattern's plant is the rigid base's, whichever the sensing."""
     import control
 
-    from mechacell.scenarios.awh.tuning import _pattern_plant
+    from mechacell.scenarios.awh.tuning import pattern_plant
 
     awh = AWH.from_file()
     for sensing in ("relative", "absolute"):
         on = awh.on_base(_base(*modes), "x", sensing=sensing)
         assert np.max(np.linalg.eigvals(np.asarray(on.statespace().A)).real) < 0
         w = 2 * np.pi * np.geomspace(10, 5000, 30)
-        tilt = control.frequency_response(_pattern_plant(on, "theta_x"), w).complex
-        ref = control.frequency_response(_pattern_plant(awh, "theta_x"), w).complex
+        tilt = control.frequency_response(pattern_plant(on, "theta_x"), w).complex
+        ref = control.frequency_response(pattern_plant(awh, "theta_x"), w).complex
         assert np.allclose(tilt, ref, rtol=1e-9)
 
 
@@ -88,13 +88,13 @@ def test_the_pattern_projection_is_the_stage_on_a_rigid_base():
     the thesis's tuning uses: the same response, reduced to the stage's order."""
     import control
 
-    from mechacell.scenarios.awh.tuning import _pattern_plant
+    from mechacell.scenarios.awh.tuning import pattern_plant
 
     awh = AWH.from_file()
     w = 2 * np.pi * np.geomspace(10, 20_000, 60)
     for dof in ("z", "theta_x"):
-        stage = _pattern_plant(awh, dof)
-        proj = _pattern_plant(awh.scaled(sensing="absolute"), dof)
+        stage = pattern_plant(awh, dof)
+        proj = pattern_plant(awh.scaled(sensing="absolute"), dof)
         assert proj.nstates == stage.nstates
         assert np.allclose(control.frequency_response(proj, w).complex,
                            control.frequency_response(stage, w).complex, rtol=1e-9)

@@ -132,7 +132,7 @@ def test_the_rejection_loop_on_a_rocking_base_is_stable():
 
     from mechacell.scenarios.awh.campaign import AWHCampaign
     from mechacell.scenarios.awh.chatter import awh_structures
-    from mechacell.scenarios.awh.tuning import _pattern_plant
+    from mechacell.scenarios.awh.tuning import pattern_plant
 
     base = _base((180.0, 0.04, 60.0, (1.0, 0.9, 1.1)), (260.0, 0.03, 30.0, (1.0, -0.5, -0.5)))
     for sensing in ("relative", "absolute"):
@@ -140,8 +140,8 @@ def test_the_rejection_loop_on_a_rocking_base_is_stable():
         active = awh_structures(AWHCampaign(awh))["active"]
         assert np.max(active.poles().real) < 0, sensing
     w = 2 * np.pi * np.array([200.0, 260.0, 320.0])
-    tilt = control.frequency_response(_pattern_plant(awh, "theta_x"), w).complex
-    rigid = control.frequency_response(_pattern_plant(AWH.from_file().scaled(
+    tilt = control.frequency_response(pattern_plant(awh, "theta_x"), w).complex
+    rigid = control.frequency_response(pattern_plant(AWH.from_file().scaled(
         sensing="absolute"), "theta_x"), w).complex
     assert np.max(np.abs(tilt / rigid - 1)) > 0.05
 

@@ -14,7 +14,7 @@ from mechacell.errors import InputError
 from mechacell.machining.device_milling import DeviceLoop, loop_border
 from mechacell.machining.files import default_process
 from mechacell.machining.process import Tool
-from mechacell.machining.stability import _period_sampled, lobes, spectral_radius_at
+from mechacell.machining.stability import lobes, period_sampled, spectral_radius_at
 from mechacell.machining.timedomain import simulate_milling
 from mechacell.scenarios.spindle.campaign import SpindleCampaign
 from mechacell.scenarios.spindle.chatter import spindle_milling_loop, spindle_structures
@@ -167,7 +167,7 @@ def test_a_sampled_loops_revolution_is_its_tooth_period_squared(active_structure
             rho ** 2, rel=1e-8)
     # a pitch narrower than a sub-step still gets a delay of two or more
     narrow = dc.replace(cut, tool=dc.replace(cut.tool, pitch_deg=(0.5, 359.5)))
-    mats = _period_sampled(active_structure, narrow, r, 20, 20.0, 70.0)
+    mats = period_sampled(active_structure, narrow, r, 20, 20.0, 70.0)
     assert mats[8].min() >= 2 and mats[8].sum() == mats[0].shape[0]
 
 
@@ -449,7 +449,7 @@ def test_the_active_resonator_in_the_cut(campaign):
     import control
 
     from mechacell.control.blocks import FIR
-    from mechacell.scenarios.spindle.chatter import _ara_loop
+    from mechacell.scenarios.spindle.chatter import ara_loop
     from mechacell.scenarios.spindle.controllers import ara_controller
 
     def pulse_response(sys, n):
@@ -459,7 +459,7 @@ def test_the_active_resonator_in_the_cut(campaign):
 
     w = np.array([0.5, -1.0, 2.0, 0.25])
     assert np.allclose(pulse_response(FIR(w).statespace(1e-4), 6), np.r_[w, 0, 0])
-    k, measured, analog = _ara_loop(campaign, 200.0)
+    k, measured, analog = ara_loop(campaign, 200.0)
     graph, _ = ara_controller(campaign.axis_for("ara"), 200.0, campaign.dt)
     meas = np.zeros((40, 2))
     meas[0, 0] = 1.0

@@ -61,15 +61,15 @@ def test_metrics_closed_forms():
 def test_the_lm_jacobian_is_the_networks_derivative():
     """The in-place per-sample Jacobian of the LM training against central differences of
     the network's output in its flat parameters (two outputs, three layers)."""
-    from mechacell.ik.training import _forward_acts, _init, _jacobian
+    from mechacell.ik.training import forward_acts, init_weights, jacobian
 
     rng = np.random.default_rng(0)
-    net = _init([4, 6, 5, 2], rng)
+    net = init_weights([4, 6, 5, 2], rng)
     x = rng.normal(size=(7, 4))
     w = net.flat()
     h = 1e-6
     for k in range(2):
-        jac = _jacobian(net, _forward_acts(net, x), k)
+        jac = jacobian(net, forward_acts(net, x), k)
         fd = np.empty_like(jac)
         for p in range(w.size):
             e = np.zeros_like(w)

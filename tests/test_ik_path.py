@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 
 from mechacell.cli.main import app
 from mechacell.ik.api import build_model, dataset_for
-from mechacell.ik.path import JUMP, TURN_STEP, _viterbi, solve_path, unwrap_turns
+from mechacell.ik.path import JUMP, TURN_STEP, solve_path, unwrap_turns, viterbi
 from mechacell.ik.refine import solve_poses
 from mechacell.ik.tool_axis import solve_tool_axis_free
 from mechacell.ik.training import TrainConfig
@@ -48,7 +48,7 @@ def test_the_path_recursion_finds_the_best_sequence(n, k, window, seed):
     score = rng.normal(size=(n, k))
     score[rng.random((n, k)) < 0.3] = -np.inf      # turns that are no answer
     score[:, rng.integers(k)] = rng.normal(size=n)  # every pose keeps one answer
-    pick, jumps = _viterbi(score, window)
+    pick, jumps = viterbi(score, window)
     best, _ = _brute_force(score, window)
     steps = [min(abs(a - b), k - abs(a - b)) for a, b in itertools.pairwise(pick)]
     got = sum(score[i, j] for i, j in enumerate(pick)) - sum(
@@ -61,7 +61,7 @@ def test_a_pose_without_answers_breaks_the_path_and_the_rest_starts_afresh():
     score = np.array([[0.0, 5.0, -np.inf, 0.0],
                       [-np.inf] * 4,
                       [0.0, -np.inf, 0.0, 9.0]])
-    pick, jumps = _viterbi(score, 1)
+    pick, jumps = viterbi(score, 1)
     assert pick.tolist() == [1, 0, 3] and jumps == []
 
 
@@ -188,5 +188,5 @@ def test_cli_solves_a_path(flange_model, tmp_path):
 
 def test_a_turn_step_beyond_half_a_turn_allows_every_step_and_returns_at_once():
     score = np.random.default_rng(4).normal(size=(50, 8))
-    pick, jumps = _viterbi(score, 10**9)
+    pick, jumps = viterbi(score, 10**9)
     assert np.array_equal(pick, np.argmax(score, axis=1)) and jumps == []

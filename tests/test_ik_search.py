@@ -67,7 +67,7 @@ def test_a_new_search_starts_from_the_baseline_in_both_directions(tmp_path):
 def test_a_trial_trailing_the_median_is_pruned_at_a_report():
     import optuna
 
-    from mechacell.ik.search import PRUNE_EVERY, _reporter
+    from mechacell.ik.search import PRUNE_EVERY, reporter
 
     class Trial:
         reports = []
@@ -78,7 +78,7 @@ def test_a_trial_trailing_the_median_is_pruned_at_a_report():
         def should_prune(self):
             return len(self.reports) >= 2
 
-    rep = _reporter(Trial())
+    rep = reporter(Trial())
     for it in range(1, 2 * PRUNE_EVERY):
         rep(it, 1.0)                       # one report at PRUNE_EVERY, not pruned yet
     assert Trial.reports == [PRUNE_EVERY]

@@ -176,3 +176,41 @@ def test_the_reader_sees_deferred_and_relative_imports(tmp_path):
     modules = {"mechacell.sim.engine": None, "mechacell.errors": None}
     assert _imports("mechacell.piezo.m", mod, modules) == {"mechacell.sim.engine",
                                                            "mechacell.errors"}
+
+
+TESTS = Path(__file__).resolve().parent
+
+
+def _private_imports(source: str, where: str) -> list[str]:
+    """``from X import _name`` of another mechacell module's or test helper's private name
+    (a package's own private module, ``from . import _common``, is the package's; dunders
+    such as ``__version__`` are public; a third-party library's names are its own
+    business)."""
+    bad = []
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, ast.ImportFrom):
+            continue
+        ours = node.level > 0 or (node.module or "").split(".")[0] == ROOT or (
+            node.module or "").startswith("test_")
+        for a in node.names:
+            own_module = node.level == 1 and node.module is None
+            private = a.name.startswith("_") and not a.name.startswith("__")
+            if ours and private and not own_module:
+                    bad.append(f"{where}:{node.lineno} imports {a.name}")
+    return bad
+
+
+def test_no_module_imports_another_modules_private_name():
+    """What a module keeps private (a leading underscore) is free to change; a module or
+    test that imports it ties itself to that module's inside. ``tests/`` included."""
+    bad = []
+    for path in [*(SRC / ROOT).rglob("*.py"), *TESTS.glob("*.py")]:
+        bad += _private_imports(path.read_text(encoding="utf-8"), path.name)
+    assert bad == []
+
+
+def test_the_private_import_check_is_not_blind():
+    src = ("from .stability import _step\nfrom . import _common\n"
+           "from numba.np.linalg import _LAPACK\nfrom mechacell import __version__\n"
+           "def f():\n    from mechacell.ik.training import _init\n")
+    assert _private_imports(src, "m.py") == ["m.py:1 imports _step", "m.py:6 imports _init"]

@@ -32,8 +32,8 @@ from mechacell.machining.fdm_kernel import (
     step_products,
 )
 from mechacell.machining.stability import (
-    _period,
-    _resolved_hz,
+    discretized_period,
+    resolved_hz,
     sdm_lobes,
     small_gain_depth,
     spectral_radius_at,
@@ -121,9 +121,9 @@ def test_no_depth_below_the_border_is_unstable_on_a_dense_scan(name):
     small-gain bound: the first unstable depth is the reported border (to a step)."""
     structure, cut, c = _case(name)
     lob = sdm_lobes(structure, cut, [c["rpm"]])
-    mats = _period(structure, cut, c["rpm"], int(lob.steps[0]) - 1)
+    mats = discretized_period(structure, cut, c["rpm"], int(lob.steps[0]) - 1)
     if mats[0].shape[0] != lob.steps[0]:       # a period of 2 stretches: 1 free step
-        mats = _period(structure, cut, c["rpm"], int(lob.steps[0]))
+        mats = discretized_period(structure, cut, c["rpm"], int(lob.steps[0]))
     ratio = 1.0075
     depths = small_gain_depth(structure, cut) * ratio ** np.arange(2000)
     depths = depths[depths < 1.02 * lob.critical_depth_m[0]]
@@ -156,15 +156,15 @@ def test_the_json_gives_each_speeds_error_and_steps():
 
 def test_the_steps_follow_the_highest_mode_that_matters():
     structure, cut, _ = _case("higher mode under-resolved")
-    assert _resolved_hz(structure, cut) == pytest.approx(1300.0, rel=0.01)
+    assert resolved_hz(structure, cut) == pytest.approx(1300.0, rel=0.01)
     # a mode with a negligible receptance does not drive the step count
     tiny = ModalStructure(structure.modes + (Mode((1.0, 0.0), 9000.0, 0.02, 1e3),))
-    assert _resolved_hz(tiny, cut) == pytest.approx(1300.0, rel=0.01)
+    assert resolved_hz(tiny, cut) == pytest.approx(1300.0, rel=0.01)
 
 
 def test_multiplier_moduli_are_sorted_and_the_radius_is_the_first():
     structure, cut, c = _case("narrow island")
-    mats = _period(structure, cut, c["rpm"], 40)
+    mats = discretized_period(structure, cut, c["rpm"], 40)
     mu = multiplier_moduli(*mats[:-2], 5e-3)
     assert np.all(np.diff(mu) <= 0)
     assert mu[0] == pytest.approx(spectral_radius(*mats[:-2], 5e-3))
@@ -223,7 +223,7 @@ def test_the_compiled_period_map_is_the_dense_product_of_its_steps(name):
     structure, cut, c = _many_modes() if name == "many modes" else _case(name)
     assert (structure.statespace()[0].shape[0] > SMALL) == (name == "many modes")
     for rpm in (c["rpm"], 0.7 * c["rpm"]):
-        mats = _period(structure, cut, rpm, 30)
+        mats = discretized_period(structure, cut, rpm, 30)
         for a in (1e-3, 4e-3):
             dense = _dense_monodromy(*mats[:-2], a)
             fast = monodromy(*mats[:-2], a)

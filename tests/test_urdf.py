@@ -31,7 +31,7 @@ def _same_fk(a: Robot, b: Robot, n: int = 300, seed: int = 0):
             float(np.max(rotation_angles(ta, tb))))
 
 
-def _rtb_robot(model) -> Robot:
+def rtb_robot(model) -> Robot:
     """A roboticstoolbox DH model as a mechacell robot (standard DH, base and tool)."""
     lim = np.array([(-np.pi, np.pi) if lk.qlim is None else lk.qlim for lk in model.links])
     return Robot(model.name, np.array([lk.offset for lk in model.links]),
@@ -59,7 +59,7 @@ def test_a_urdf_round_trip_keeps_the_fk(name, tmp_path):
 def test_robots_of_another_library_as_toml_and_urdf(model, tmp_path):
     rtb = pytest.importorskip("roboticstoolbox")
     peer = getattr(rtb.models.DH, model)()
-    rb = _rtb_robot(peer)
+    rb = rtb_robot(peer)
     q = np.random.default_rng(1).uniform(rb.limits[:, 0], rb.limits[:, 1], (40, 6))
     ref = np.array([peer.fkine(qi).A for qi in q])
     np.testing.assert_allclose(rb.fk(q), ref, rtol=0, atol=1e-12)

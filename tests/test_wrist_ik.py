@@ -27,10 +27,10 @@ runner = CliRunner()
 
 
 def _rtb(model) -> Robot:
-    from test_urdf import _rtb_robot
+    from test_urdf import rtb_robot
 
     rtb = pytest.importorskip("roboticstoolbox")
-    return _rtb_robot(getattr(rtb.models.DH, model)())
+    return rtb_robot(getattr(rtb.models.DH, model)())
 
 
 def _robots():

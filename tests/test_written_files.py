@@ -124,7 +124,7 @@ def test_c_identifiers_are_refused_or_plain_identifiers(text):
     identifiers."""
     import re
 
-    from mechacell.codegen.emit import _idents, check_prefix
+    from mechacell.codegen.emit import c_idents, check_prefix
     from mechacell.errors import InputError
 
     plain = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -135,5 +135,5 @@ def test_c_identifiers_are_refused_or_plain_identifiers(text):
     for name in ("abc\n", "a\nb", "x;int y", "/*", "é"):
         with pytest.raises(InputError):
             check_prefix(name)
-    idents = _idents([text, text, "int", ""])
+    idents = c_idents([text, text, "int", ""])
     assert len(set(idents)) == 4 and all(plain.fullmatch(i) for i in idents)

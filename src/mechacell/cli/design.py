@@ -10,7 +10,7 @@ import typer
 
 from ..errors import InputError
 from ._common import FORCE, console, friendly_errors, print_json
-from .modal import _floats, frf_of
+from .modal import frf_of, parse_floats
 
 log = logging.getLogger(__name__)
 
@@ -67,8 +67,8 @@ def _inputs(tap_test, frf, channel, band, modes, process_file, rpm, depth_mm, me
         raise InputError(f"--containment must be in (0, 100] %, got {containment_pct!r}")
     folder = check_output_folder(out, FILES, force)
     cut = load_process(process_file) if process_file else default_process("spindle-demo")
-    settings = IdentifySettings(band_hz=_floats(band, "--band", 2),
-                                modes_hz=_floats(modes, "--modes"))
+    settings = IdentifySettings(band_hz=parse_floats(band, "--band", 2),
+                                modes_hz=parse_floats(modes, "--modes"))
     if feet is not None:
         from ..devices.awh.geometry import ACTUATORS
         from .modal import shape_fit_of
@@ -138,7 +138,7 @@ def spindle_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="im
     from ..scenarios.spindle.machine import design_on_machine
 
     t0 = time.perf_counter()
-    kfs = _floats(flexures, "--flexures")
+    kfs = parse_floats(flexures, "--flexures")
     if kfs is not None and not all(0 < k < float("inf") for k in kfs):
         raise InputError(f"--flexures must be finite positive stiffnesses [N/µm], got {flexures!r}")
     sources, folder, cut, fits, speeds = _inputs(tap_test, frf, channel, band, modes,
@@ -206,7 +206,7 @@ def awh_cmd(tap_test: list[Path] = typer.Option(None, "--tap-test", help="impact
     t0 = time.perf_counter()
     if sensing is not None and sensing not in SENSING:
         raise InputError(f"--sensing must be one of {', '.join(SENSING)}, got {sensing!r}")
-    point = tuple(v * 1e-3 for v in _floats(point_mm, "--point", 2)) if point_mm else (0, 0)
+    point = tuple(v * 1e-3 for v in parse_floats(point_mm, "--point", 2)) if point_mm else (0, 0)
     workpiece = _workpiece(workpiece_kg, workpiece_mm)
     if reference is not None and feet is None:
         raise InputError("--reference is the hammer's foot of a test at the feet: give "
@@ -236,7 +236,7 @@ def _workpiece(mass_kg, size_mm):
     if mass_kg is None or size_mm is None:
         raise InputError("a workpiece needs both --workpiece-kg and --workpiece-mm "
                          "LX,LY,HEIGHT (its inertia depends on its size)")
-    return Workpiece(mass_kg, tuple(v * 1e-3 for v in _floats(size_mm, "--workpiece-mm",
+    return Workpiece(mass_kg, tuple(v * 1e-3 for v in parse_floats(size_mm, "--workpiece-mm",
                                                                3)))
 
 

@@ -26,7 +26,7 @@ _COHERENCE = typer.Option(0.8, "--min-coherence", help="mark the band where the 
                           "is below this")
 
 
-def _floats(text: str | None, what: str, n: int | None = None) -> tuple[float, ...] | None:
+def parse_floats(text: str | None, what: str, n: int | None = None) -> tuple[float, ...] | None:
     if text is None:
         return None
     try:
@@ -214,9 +214,9 @@ def identify_cmd(files: list[Path] = typer.Argument(..., help="tap tests or FRF 
     if cross and out is not None:
         raise InputError("a cross FRF has no modal masses: --out needs the driving-point "
                          "FRF at the tool (drop --cross)")
-    band_hz = _floats(band, "--band", 2)
+    band_hz = parse_floats(band, "--band", 2)
     settings = IdentifySettings(band_hz=band_hz, max_order=max_order,
-                                modes_hz=_floats(modes, "--modes"), driving_point=not cross,
+                                modes_hz=parse_floats(modes, "--modes"), driving_point=not cross,
                                 flip_sign=flip_sign)
     if points is None:
         if reference is not None:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control import kernels as K
+from ..control import layout as L
 from ..control.blocks import PID, LTIBlock
 from ..control.graph import PlaceholderCopy
 from ..errors import InputError
@@ -213,7 +214,7 @@ def block_code(block, ident: str, kind: int, params: np.ndarray, inputs: list[st
     what = f"block {ident!r}"
     u_list = ", ".join(inputs)
     if kind == K.PID:
-        sets = np.asarray(params[:2 * K.PID_SET]).reshape(2, K.PID_SET)
+        sets = L.pid_sets(params)
         n_sets = 2 if switchable else 1
         rows = ",\n    ".join("{" + ", ".join(c_number(v, what) for v in row) + "}"
                               for row in sets[:n_sets])
@@ -241,10 +242,7 @@ def block_code(block, ident: str, kind: int, params: np.ndarray, inputs: list[st
             f"    s->{ident}.pos = 0;",
             f"{n} taps, sum of weights {_g(float(np.sum(w)))}")
     if kind == K.LIN:
-        ny, nu = int(params[0]), int(params[1])
-        w = params[2:2 + ny * nu]
-        rest = params[2 + ny * nu:]
-        bias, lo, hi = rest[:ny], rest[ny:2 * ny], rest[2 * ny:3 * ny]
+        ny, nu, w, bias, lo, hi = L.lin_unpack(params)
         if isinstance(block, PlaceholderCopy):
             comment = "one-sample placeholder: holds its signal for the next sample"
         else:
@@ -262,11 +260,7 @@ def block_code(block, ident: str, kind: int, params: np.ndarray, inputs: list[st
             + "".join(f"        {o} = y[{i}];\n" for i, o in enumerate(outputs)) + "    }",
             "", comment)
     if kind == K.LTI:
-        nx, nu, ny = int(params[0]), int(params[1]), int(params[2])
-        a = params[3:3 + nx * nx]
-        b = params[3 + nx * nx:3 + nx * nx + nx * nu]
-        c = params[3 + nx * nx + nx * nu:3 + nx * nx + nx * nu + ny * nx]
-        d = params[3 + nx * nx + nx * nu + ny * nx:3 + nx * nx + nx * nu + ny * nx + ny * nu]
+        nx, nu, ny, a, b, c, d = L.lti_unpack(params)
         names = {}
         tables = ""
         for key, arr in (("A", a), ("B", b), ("C", c), ("D", d)):

@@ -81,7 +81,7 @@ def check_prefix(prefix: str) -> str:
     return prefix
 
 
-def _idents(names) -> list[str]:
+def c_idents(names) -> list[str]:
     out, seen = [], set()
     for i, nm in enumerate(names):
         ident = re.sub(r"[^0-9A-Za-z_]", "_", str(nm)).lower() or f"block{i}"
@@ -151,7 +151,7 @@ def emit_c(graph: ControllerGraph | CompiledGraph, *, name: str = "controller",
     ports = {"measurements": _ports(measurements, n_meas, "measurements"),
              "references": _ports(references, n_ref, "references"),
              "outputs": _ports(outputs, n_out, "outputs")}
-    idents = _idents(graph.names)
+    idents = c_idents(graph.names)
     switch_times, switchable = _switch_times(graph, idents)
 
     def slot(i: int) -> str:

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import InputError, require_finite, require_positive
 from . import kernels as K
+from . import layout as L
 
 __all__ = ["Controller", "PIDParams", "PID", "P", "PD", "PI", "LTIBlock", "FIR", "Linear"]
 
@@ -141,14 +142,20 @@ class PIDParams:
         return control.tf(num, den, h)
 
     def vector(self, h: float) -> list[float]:
-        """The set as the compiled PID reads it at sample period ``h`` (kernels.PID_SET)."""
+        """The set as the compiled PID reads it at sample period ``h``
+        (:data:`.layout.PID_SET` slots, filled by name)."""
         tt = self.tracking_time
         has_i = self.ti > 0 and not math.isinf(self.ti)
         ki = self.kp * h / self.ti if has_i else 0.0
         ad = self.td / (self.td + self.n * h) if self.td > 0 else 0.0
         relax = 1.0 - math.exp(-h / tt) if has_i and tt > 0 and not math.isinf(tt) else 0.0
-        return [self.kp, ki, ad, self.kp * self.n * ad, self.b, self.c, relax, self.u_min,
-                self.u_max, 1.0 if has_i else 0.0]
+        out = [0.0] * L.PID_SET
+        for slot, v in ((L.KP, self.kp), (L.KI, ki), (L.AD, ad), (L.BD, self.kp * self.n * ad),
+                        (L.B_WEIGHT, self.b), (L.C_WEIGHT, self.c), (L.RELAX, relax),
+                        (L.U_MIN, self.u_min), (L.U_MAX, self.u_max),
+                        (L.HAS_I, 1.0 if has_i else 0.0)):
+            out[slot] = float(v)
+        return out
 
 
 class PID(Controller):
@@ -235,9 +242,7 @@ class LTIBlock(Controller):
 
     def params(self, h):
         d = self.discrete(h)
-        nx, nu, ny = d.nstates, d.ninputs, d.noutputs
-        return np.concatenate([[nx, nu, ny], np.ravel(d.A), np.ravel(d.B), np.ravel(d.C),
-                               np.ravel(d.D)])
+        return L.lti_pack(d.A, d.B, d.C, d.D)
 
     def initial_state(self):
         return np.zeros(2 * self.system.nstates)  # state and a scratch copy
@@ -293,8 +298,7 @@ class Linear(Controller):
             raise InputError("Linear limits need lo < hi")
 
     def params(self, h):
-        return np.concatenate([[self.n_outputs, self.n_inputs], self.matrix.ravel(), self.bias,
-                               self.lo, self.hi])
+        return L.lin_pack(self.matrix, self.bias, self.lo, self.hi)
 
     def initial_state(self):
         return np.zeros(0)

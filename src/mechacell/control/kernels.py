@@ -26,20 +26,13 @@ from numba import types
 from numba.extending import overload
 
 from ..jit import njit
+from . import layout as L
+from .layout import PID_NSTATE, PID_SET, lin_offsets, lti_offsets
 
 __all__ = ["LTI", "PID", "FIR", "LIN", "PID_SET", "PID_NSTATE", "pid_step", "graph_step",
            "controller_step"]
 
 LTI, PID, FIR, LIN = 0, 1, 2, 3
-
-#: One PID set as the kernel reads it, the sample period folded in once (no division or
-#: exp per sample): Kp, integral gain Kp h / Ti, derivative pole Td / (Td + N h), its gain
-#: Kp N Td / (Td + N h), b, c, back-calculation 1 - exp(-h / Tt), u_min, u_max, and 1
-#: where there is integral action (Ti > 0).
-PID_SET = 10
-#: PID state: integral, derivative, previous (c sp - y), active set, previous output,
-#: initialised flag, index of the next switch
-PID_NSTATE = 7
 
 FLAG_SATURATED = 1
 
@@ -58,38 +51,36 @@ def pid_step(p, s, sp, y, t, h):
     difference for the filtered derivative ``Td s / (1 + Td s / N)``, an exact first-order
     relaxation for the back-calculation.
     """
-    n_switch = int(p[2 * PID_SET])
+    n_switch = int(p[L.PID_SWITCHES])
     switched = False
-    k = int(s[6])
-    while k < n_switch and t >= p[2 * PID_SET + 1 + k] - 1e-12 * h:
-        s[3] = 1.0 - s[3]
+    k = int(s[L.S_SWITCH])
+    while k < n_switch and t >= p[L.PID_SWITCHES + 1 + k] - 1e-12 * h:
+        s[L.S_SET] = 1.0 - s[L.S_SET]
         k += 1
         switched = True
-    s[6] = k
-    o = PID_SET * int(s[3])
-    kp, ki, ad, bd, b, c, relax, umin, umax, has_i = (p[o], p[o + 1], p[o + 2], p[o + 3],
-                                                      p[o + 4], p[o + 5], p[o + 6], p[o + 7],
-                                                      p[o + 8], p[o + 9])
-    ed = c * sp - y
-    if s[5] == 0.0:
-        s[2] = ed
-        s[5] = 1.0
-    if ad > 0.0:
-        s[1] = ad * s[1] - bd * (s[2] - ed)
+    s[L.S_SWITCH] = k
+    o = PID_SET * int(s[L.S_SET])
+    ed = p[o + L.C_WEIGHT] * sp - y
+    if s[L.S_STARTED] == 0.0:
+        s[L.S_ERROR] = ed
+        s[L.S_STARTED] = 1.0
+    if p[o + L.AD] > 0.0:
+        s[L.S_DERIVATIVE] = (p[o + L.AD] * s[L.S_DERIVATIVE]
+                             - p[o + L.BD] * (s[L.S_ERROR] - ed))
     else:
-        s[1] = 0.0
-    s[2] = ed
-    prop = kp * (b * sp - y)
+        s[L.S_DERIVATIVE] = 0.0
+    s[L.S_ERROR] = ed
+    prop = p[o + L.KP] * (p[o + L.B_WEIGHT] * sp - y)
     if switched:
-        s[0] = s[4] - prop - s[1]
-    v = prop + s[0] + s[1]
-    u = min(max(v, umin), umax)
-    if has_i > 0.0:
-        s[0] += ki * (sp - y)
+        s[L.S_INTEGRAL] = s[L.S_OUTPUT] - prop - s[L.S_DERIVATIVE]
+    v = prop + s[L.S_INTEGRAL] + s[L.S_DERIVATIVE]
+    u = min(max(v, p[o + L.U_MIN]), p[o + L.U_MAX])
+    if p[o + L.HAS_I] > 0.0:
+        s[L.S_INTEGRAL] += p[o + L.KI] * (sp - y)
         # relax toward the limit over tt; 1 - exp(-h/tt) ~ h/tt for tt >> h, and unlike
         # h/tt it never overshoots when tt is shorter than a sample
-        s[0] += relax * (u - v)
-    s[4] = u
+        s[L.S_INTEGRAL] += p[o + L.RELAX] * (u - v)
+    s[L.S_OUTPUT] = u
     return u, u != v
 
 
@@ -110,10 +101,7 @@ def _flat_affine(p, m_off, n_off, rows, s, bus, inp, out, out0):
 @njit(cache=True, nogil=True)
 def _lti_step(p, s, bus, inp, out0):
     nx, nu, ny = int(p[0]), int(p[1]), int(p[2])
-    ao = 3
-    bo = ao + nx * nx
-    co = bo + nx * nu
-    do = co + ny * nx
+    ao, bo, co, do, _ = lti_offsets(nx, nu, ny)
     x = s[:nx]
     _flat_affine(p, co, do, ny, x, bus, inp, bus, out0)
     # x+ = A x + B u, into the scratch copy held after the state, then back
@@ -143,10 +131,7 @@ def _fir_step(p, s, u):
 @njit(cache=True, nogil=True)
 def _lin_step(p, bus, inp, out0):
     ny, nu = int(p[0]), int(p[1])
-    wo = 2
-    bo = wo + ny * nu
-    lo = bo + ny
-    ho = lo + ny
+    wo, bo, lo, ho, _ = lin_offsets(ny, nu)
     for i in range(ny):
         acc = p[bo + i]
         for j in range(nu):

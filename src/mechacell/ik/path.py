@@ -144,7 +144,7 @@ def solve_path(model, robot: Robot, poses, *, tool_axis_free: bool = False,
     if tool_axis_free:
         cand = turn_candidates(model, robot, poses, n_angles=n_angles,
                                clearance=clearance, **solve)
-        pick, axis_jumps = _viterbi(cand.score(SHORT_OF_CLEARANCE),
+        pick, axis_jumps = viterbi(cand.score(SHORT_OF_CLEARANCE),
                                     max(1, int(np.floor(max_turn_step / cand.spacing
                                                         + 1e-9))))
         choice = cand.take(pick)
@@ -158,7 +158,7 @@ def solve_path(model, robot: Robot, poses, *, tool_axis_free: bool = False,
     return PathSolution(sol, joint_steps(q), turn_jumps, choice, axis_jumps)
 
 
-def _viterbi(score: np.ndarray, window: int) -> tuple[np.ndarray, list]:
+def viterbi(score: np.ndarray, window: int) -> tuple[np.ndarray, list]:
     """The candidate per pose (N,) maximising the summed ``score`` (N, K; -inf where a
     candidate is no answer) with circular index steps of at most ``window`` between
     neighbours, any larger step costing :data:`JUMP`; and where those jumps are.

@@ -104,7 +104,7 @@ def _pruner(enabled: bool):
                                        interval_steps=PRUNE_EVERY)
 
 
-def _reporter(trial):
+def reporter(trial):
     import optuna
 
     def report(iteration, val_mse):
@@ -161,7 +161,7 @@ def _train_trial(trial, xs, qs, train, val, joint, directions, epochs, seed, n):
     inp = np.column_stack(cols)
     net, _ = train_network(hidden, inp[train], target[train], inp[val], target[val],
                            TrainConfig(epochs=epochs, seed=seed, patience=20),
-                           report=_reporter(trial))
+                           report=reporter(trial))
     m_tr = joint_metrics(net(inp[train]), target[train])
     m_va = joint_metrics(net(inp[val]), target[val])
     trial.set_user_attr("val_nrmse", m_va["nrmse"])

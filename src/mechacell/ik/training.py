@@ -9,18 +9,16 @@ after 400). Larger networks fall back to L-BFGS (torch) after an Adam warm start
 
 Cost of one LM iteration (the IRB140's default J1-J3 training, 7000 samples, 20-20-20
 networks, about 1100 weights): the Gauss-Newton matrix ``J^T J`` (BLAS syrk), the damped
-solves (1.6 per iteration) and building ``J`` took about 35 %, 36 % and 22 %. The solve
-is a Cholesky factor and ``J`` is written in place: the default training (10,000 poses,
-1000 iterations) took 274 s against 412 s before, one sitting on 2 cores, at test RMSE
-1.8e-5 against 1.4e-5 rad (rounding sends LM on another path; one seed). Forming
-``J^T J`` in float32 halves it again (207 s, 1.8e-5 rad on that seed); not adopted: one
-seed is too little evidence that single precision keeps LM's 1e-5 rad elsewhere; it did
-not: in session 17 J2's validation MSE after 1000 iterations came out 5.5× higher.
+solves (1.6 per iteration) and building ``J`` take about 35 %, 36 % and 22 %. The solve
+is a Cholesky factor (half a general solve) and ``J`` is written in place. ``J^T J`` is
+formed in float64: in float32 it takes half the time, but on the IRB140 J2's validation
+MSE after 1000 iterations came out 5.5× higher, so single precision does not keep LM's
+1e-5 rad.
 
-A network stops at :attr:`TrainConfig.goal` (validation RMSE in joint units): the default
-IRB140 training went from 572 s to 161 s with it, J1 and J2 stopping at 130 and 400
-iterations instead of 1000, at a test RMSE of 2.4e-5 against 2.1e-5 rad (the J3 network's
-error, which moves as much between runs; ``docs/learned-ik.md``).
+A network stops at :attr:`TrainConfig.goal` (validation RMSE in joint units): on the
+default IRB140 training J1 and J2 stop at about 130 and 400 iterations instead of 1000,
+3.6× sooner, at the same test error within what moves between runs (the J3 network's;
+``docs/learned-ik.md``).
 """
 
 from __future__ import annotations
@@ -116,7 +114,7 @@ class MLPWeights:
         return torch.nn.Sequential(*mods).to(getattr(torch, dtype))
 
 
-def _init(sizes, rng):
+def init_weights(sizes, rng):
     layers = []
     for a, b in zip(sizes[:-1], sizes[1:], strict=False):
         lim = math.sqrt(6.0 / (a + b))
@@ -124,7 +122,7 @@ def _init(sizes, rng):
     return MLPWeights(layers)
 
 
-def _forward_acts(net: MLPWeights, x):
+def forward_acts(net: MLPWeights, x):
     acts = [x]
     last = len(net.layers) - 1
     for i, (w, b) in enumerate(net.layers):
@@ -133,7 +131,7 @@ def _forward_acts(net: MLPWeights, x):
     return acts
 
 
-def _jacobian(net: MLPWeights, acts, n_out_index=0, out=None):
+def jacobian(net: MLPWeights, acts, n_out_index=0, out=None):
     """d output / d parameters for every sample (N, P), by back-propagating per sample,
     written in place into ``out`` (N, P) when given (in :meth:`MLPWeights.flat` order)."""
     n = acts[0].shape[0]
@@ -176,7 +174,7 @@ def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report, goal=0.0):
     n_out = y_tr.shape[1]
     n = x_tr.shape[0]
     w = net.flat()
-    acts = _forward_acts(net, x_tr)
+    acts = forward_acts(net, x_tr)
     r = (acts[-1] - y_tr).ravel(order="F")
     cost = float(r @ r)
     mu = 1e-2
@@ -186,7 +184,7 @@ def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report, goal=0.0):
     for it in range(cfg.epochs):
         cur = net.with_flat(w)
         for k in range(n_out):
-            _jacobian(cur, acts, k, out=jac[k * n:(k + 1) * n])
+            jacobian(cur, acts, k, out=jac[k * n:(k + 1) * n])
         a = jac.T @ jac
         g = jac.T @ r
         diag = np.diag(a).copy() + 1e-9
@@ -197,7 +195,7 @@ def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report, goal=0.0):
                 mu *= 4
                 continue
             w2 = w - step
-            acts2 = _forward_acts(net.with_flat(w2), x_tr)
+            acts2 = forward_acts(net.with_flat(w2), x_tr)
             r2 = (acts2[-1] - y_tr).ravel(order="F")
             c2 = float(r2 @ r2)
             if c2 < cost:
@@ -284,7 +282,7 @@ def train_network(hidden, x_tr, y_tr, x_va, y_va, cfg: TrainConfig, seed_offset:
     report = report or _silent
     rng = np.random.default_rng(cfg.seed + 1000 * seed_offset)
     sizes = [x_tr.shape[1], *hidden, y_tr.shape[1]]
-    net = _init(sizes, rng)
+    net = init_weights(sizes, rng)
     method = cfg.method
     if method == "auto":
         method = "lm" if net.n_params <= cfg.lm_max_params else "lbfgs"

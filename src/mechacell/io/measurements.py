@@ -199,10 +199,10 @@ def read_csv_columns(path: Path, names: dict[str, str]) -> dict[str, np.ndarray]
 
 
 def _read_mat(path: Path, names: dict[str, str]) -> dict[str, np.ndarray]:
-    content = _load_mat(path)
+    content = load_mat(path)
     if all(n in content for n in names.values()):
-        return {k: _numeric(path, n, content[n]) for k, n in names.items()}
-    rec = _find_dspace(content)
+        return {k: numeric_array(path, n, content[n]) for k, n in names.items()}
+    rec = find_dspace(content)
     if rec is None:
         missing = [n for n in names.values() if n not in content]
         have = ", ".join(sorted(k for k in content if not k.startswith("__"))) or "nothing"
@@ -211,7 +211,7 @@ def _read_mat(path: Path, names: dict[str, str]) -> dict[str, np.ndarray]:
     return _dspace_signals(path, rec, names)
 
 
-def _numeric(path: Path, name: str, value) -> np.ndarray:
+def numeric_array(path: Path, name: str, value) -> np.ndarray:
     """A variable of the file as floats, or a clear error (a string, a struct, a cell)."""
     try:
         a = np.asarray(value, dtype=float)
@@ -224,7 +224,7 @@ def _numeric(path: Path, name: str, value) -> np.ndarray:
     return a.ravel()
 
 
-def _load_mat(path: Path) -> dict:
+def load_mat(path: Path) -> dict:
     from scipy.io import loadmat
 
     try:
@@ -266,15 +266,15 @@ def _h5_value(f, obj):
     return arr.ravel() if arr.ndim == 2 and 1 in arr.shape else arr
 
 
-def _as_list(v):
+def as_list(v):
     return v if isinstance(v, list) else [v]
 
 
-def _find_dspace(content: dict):
+def find_dspace(content: dict):
     for key, val in content.items():
         if key.startswith("__"):
             continue
-        for item in _as_list(val):
+        for item in as_list(val):
             if isinstance(item, dict) and "X" in item and "Y" in item:
                 return item
     return None
@@ -283,10 +283,10 @@ def _find_dspace(content: dict):
 def _dspace_signals(path: Path, rec: dict, names: dict[str, str]) -> dict[str, np.ndarray]:
     signals = []
     for group in ("X", "Y"):
-        for item in _as_list(rec[group]):
+        for item in as_list(rec[group]):
             if isinstance(item, dict) and "Data" in item:
                 label = f"{item.get('Name', '')} {item.get('Path', '')}".strip()
-                signals.append((group, label, _numeric(path, label, item["Data"]).ravel()))
+                signals.append((group, label, numeric_array(path, label, item["Data"]).ravel()))
     out = {}
     for key, wanted in names.items():
         if key == "t" and wanted == "t":  # default: the recording's time axis

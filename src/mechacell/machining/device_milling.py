@@ -236,13 +236,13 @@ def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, 
 def _step_matrices(plant: Plant, h: float, force_map):
     """``[Phi | G_act | G0 | G1]`` and ``[Phi | G_act | Gamma_f]`` of one sub-step: the
     actuators' inputs held, the force ramping linearly (its prediction held)."""
-    from .stability import _step_weights
+    from .stability import step_weights
 
     sys = plant.system
     a = np.asarray(sys.A, dtype=float)
     b = np.asarray(sys.B, dtype=float)
     n_act = len(plant.actuators)
-    phi, lin, _ = _step_weights(a, h)
+    phi, lin, _ = step_weights(a, h)
     m0 = lin[0] + lin[1]                  # ∫ e^{A(h-σ)} dσ: the hold
     g_act = m0 @ b[:, :n_act]
     b_f = b[:, n_act:] @ force_map

@@ -12,7 +12,7 @@ the first step after a tooth enters or leaves:
 ``s_{i+1} = Φ s_i + W+ q_{i+1} + W0 q_i + W- q_{i-1}``,
 
 with ``Φ = e^{AΔt}`` and ``W`` the integrals of ``e^{A(Δt-σ)}`` against the Lagrange
-basis (:func:`mechacell.machining.stability._step_weights`); ``q_{i+1}`` holds
+basis (:func:`mechacell.machining.stability.step_weights`); ``q_{i+1}`` holds
 ``s_{i+1}``, so each step solves ``(I - a W+ B̃_{i+1} C) s_{i+1} = ...``.
 Only the displacement history is kept, not the whole state, and only in the directions
 the structure moves (``p`` = 2, or 1 for a structure flexible along one direction, such

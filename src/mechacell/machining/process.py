@@ -124,7 +124,7 @@ class Process:
         return ((p >= st) & (p <= ex)).astype(float)
 
 
-def _h(phi, kt, kr):
+def force_gradient(phi, kt, kr):
     """Σ of one tooth's force gradient (Kt t + Kr n) nᵀ, shape (..., 2, 2)."""
     s, c = np.sin(phi), np.cos(phi)
     return np.stack([np.stack([kt * s * c + kr * s * s, kt * c * c + kr * s * c], -1),
@@ -147,7 +147,7 @@ def tooth_directional_matrix(process: Process, angle) -> np.ndarray:
     Shape ``angle.shape + (2, 2)``."""
     angle = np.asarray(angle, dtype=float)
     return (process.in_cut(angle)[..., None, None]
-            * _h(angle, process.cutting.kt, process.cutting.kr))
+            * force_gradient(angle, process.cutting.kt, process.cutting.kr))
 
 
 def mean_directional_matrix(process: Process) -> np.ndarray:

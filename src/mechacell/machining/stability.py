@@ -33,8 +33,8 @@ from .border import ISLAND_RTOL, MAX_REFINEMENTS, RESOLUTION_RTOL, Border, find_
 from .fdm_kernel import multipliers_of, spectral_radius, step_products
 from .process import (
     Process,
-    _h,
     directional_matrix,
+    force_gradient,
     mean_directional_matrix,
     tooth_directional_matrix,
 )
@@ -252,7 +252,7 @@ def _cut_steps(process: Process, rpm: float, steps: int, per_cycle: float,
     return max(int(steps), int(math.ceil(per_cycle * chatter_hz * cut_time)))
 
 
-def _step_weights(a_mat: np.ndarray, dt: float):
+def step_weights(a_mat: np.ndarray, dt: float):
     """Φ and the forcing weights (W+, W0, W-) of one step, linear and quadratic, from one
     exponential of a block matrix: its top row holds Φ and the moments
     ``M_k = ∫_0^Δt e^{A(Δt-σ)} (σ/Δt)^k dσ``, k = 0, 1, 2."""
@@ -302,7 +302,7 @@ def _step_set(a_mat, lengths_s, quadratic):
     for dt, quad in zip(lengths_s, quadratic, strict=True):
         key = round(dt, 15)
         if key not in cache:
-            cache[key] = _step_weights(a_mat, dt)
+            cache[key] = step_weights(a_mat, dt)
         phi, lin, qua = cache[key]
         for lst, m in zip(out, (phi, *(qua if quad else lin)), strict=True):
             lst.append(m)
@@ -350,7 +350,7 @@ def _revolution_nodes(process: Process, steps: int):
     return nodes, [int(round(math.radians(p) / g)) * pts.size for p in tool.pitch_deg]
 
 
-def _period(structure: Structure, process: Process, rpm: float, steps: int):
+def discretized_period(structure: Structure, process: Process, rpm: float, steps: int):
     """The discretized period at one speed: Φ and the weights per step, B̃ at each step's
     previous, left and right node, the delays, the period [s] and the mean step [s]."""
     a_mat, b_mat, c_mat = structure.statespace()
@@ -395,7 +395,7 @@ def _period(structure: Structure, process: Process, rpm: float, steps: int):
         for o in tool.tooth_angles():
             right = process.in_cut(at + o + eps)      # in the cut just after a node
             left = process.in_cut(at + o - eps)       # ... and just before it
-            h = _h(at + o, kt, kr)
+            h = force_gradient(at + o, kt, kr)
             hp_.append(right[:-2, None, None] * h[:-2])
             hl_.append(right[1:-1, None, None] * h[1:-1])
             hr_.append(left[2:, None, None] * h[2:])
@@ -428,7 +428,7 @@ def _moving_directions(c_mat) -> np.ndarray:
     return np.ascontiguousarray(u[:, keep])
 
 
-def _period_sampled(structure: SampledStructure, process: Process, rpm: float, steps: int,
+def period_sampled(structure: SampledStructure, process: Process, rpm: float, steps: int,
                     per_cycle: float, chatter_hz: float):
     """The discretized period of a sampled loop: uniform sub-steps of the controller
     period (the controller updated on the first of each), forcing linear over each.
@@ -489,7 +489,7 @@ def spectral_radius_at(structure: Structure, process: Process, rpm: float, depth
     """The largest |Floquet multiplier| of the cut at one speed and depth (< 1: stable)."""
     rpm = structure.snap_rpm(rpm, process.tool.teeth)
     mats = _period_mats(structure, process, rpm, steps, steps_per_cycle,
-                        _resolved_hz(structure, process))
+                        resolved_hz(structure, process))
     return spectral_radius(*mats[:-2], float(depth_m))
 
 
@@ -512,7 +512,7 @@ def _classify(structure: Structure, mu: np.ndarray, period: float) -> tuple[str,
     return kind, float(cand[int(np.argmax(gain))])
 
 
-def _resolved_hz(structure: Structure, process: Process, f_ref: float | None = None) -> float:
+def resolved_hz(structure: Structure, process: Process, f_ref: float | None = None) -> float:
     """The highest frequency [Hz] the discretization must follow: the highest mode that
     matters (its receptance at resonance at least 2 % of the structure's largest), and
     at least the ZOA floor's chatter frequency ``f_ref`` (a controller's loop may chatter
@@ -548,14 +548,14 @@ def _period_mats(structure: Structure, process: Process, rpm: float, steps: int,
                  f_top: float):
     """The discretized period at one speed (a sampled loop's or a continuous one's)."""
     if structure.sampled:
-        return _period_sampled(structure, process, rpm, steps, per_cycle, f_top)
+        return period_sampled(structure, process, rpm, steps, per_cycle, f_top)
     k = _cut_steps(process, rpm, steps, per_cycle, f_top)
     if k > MAX_PERIOD_STEPS:
         raise InputError(f"the structure's mode at {f_top:.4g} Hz needs {k} steps a tooth "
                          f"period at {rpm:g} rpm (at most {MAX_PERIOD_STEPS}): leave modes "
                          "far above the cut's band out of the structure, or raise the "
                          "speed")
-    return _period(structure, process, rpm, k)
+    return discretized_period(structure, process, rpm, k)
 
 
 @dataclass(frozen=True)
@@ -689,7 +689,7 @@ def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_
         The least discretization steps over the cutting part of a period.
     steps_per_cycle
         And at least this many per cycle of the highest mode that matters
-        (:func:`_resolved_hz`); the resolution check doubles both.
+        (:func:`resolved_hz`); the resolution check doubles both.
     max_depth_m
         Depths above this are not searched (reported as stable, ``nan``).
     rtol
@@ -730,7 +730,7 @@ def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_
         rpm = snapped
     grid = _grid_frf(structure)
     floor, floor_hz = zoa_floor(structure, process, grid)
-    f_top = _resolved_hz(structure, process, floor_hz)
+    f_top = resolved_hz(structure, process, floor_hz)
     start = min(small_gain_depth(structure, process, grid), 0.25 * floor
                 if math.isfinite(floor) else math.inf, 0.5 * max_depth_m)
     search = _SpeedSearch(structure, process, steps, steps_per_cycle, f_top, start,

@@ -214,9 +214,9 @@ def simulate_milling(structure: Structure, process: Process, rpm: float, depth_m
         if not process.tool.equal_pitch:     # every pitch a whole number of steps
             steps_per_tooth = max(steps_per_tooth, UNEQUAL_PITCH_STEPS)
         a_mat, b_mat, c_mat = structure.statespace()
-        from .stability import _step_weights
+        from .stability import step_weights
 
-        phi, lin, _ = _step_weights(a_mat, tau / steps_per_tooth)
+        phi, lin, _ = step_weights(a_mat, tau / steps_per_tooth)
         phis = np.ascontiguousarray(phi[None])
         gam = np.ascontiguousarray((lin[0] + lin[1]) @ b_mat)       # M0 B: the hold
         g0, g1 = np.ascontiguousarray(lin[1] @ b_mat), np.ascontiguousarray(lin[0] @ b_mat)

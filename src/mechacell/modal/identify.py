@@ -18,7 +18,7 @@ LSFD residues on LSCF's noise-biased poles miss the damping of close modes (meas
 5. each mode's pole is moved to the least-squares optimum of the FRF in its own window
    (:func:`_refine`), a second mode added where the residual shows one (:func:`_split`);
 6. the residues and the lower/upper residual terms are the linear least-squares fit for
-   those poles (the LSFD step, :func:`_linear_fit`); a mode whose residue cannot belong
+   those poles (the LSFD step, :func:`linear_fit`); a mode whose residue cannot belong
    to a driving-point receptance (a positive imaginary part: negative modal mass) or
    that adds less than ``min_contribution`` of the FRF at its own frequency is dropped,
    and the rest refitted.
@@ -389,7 +389,7 @@ def _basis(f: np.ndarray, poles, power: int) -> np.ndarray:
     return np.vstack([m.real, m.imag])
 
 
-def _linear_fit(frf: FRF, poles):
+def linear_fit(frf: FRF, poles):
     """Residues and residual terms for fixed poles (the LSFD step), and the residual
     vector, in the measured form."""
     power = QUANTITIES[frf.measured_as]
@@ -423,7 +423,7 @@ def _refine_on(frf: FRF, poles: list[complex], free=None) -> list[complex]:
         return out
 
     def res(x):
-        r = _linear_fit(frf, poles_of(x))[3]
+        r = linear_fit(frf, poles_of(x))[3]
         return r if np.all(np.isfinite(r)) else np.full(r.shape, 1e150)
 
     sol = least_squares(res, x0, bounds=(lo, hi), x_scale="jac", max_nfev=30 * len(x0))
@@ -483,7 +483,7 @@ def _split(frf: FRF, poles: list[complex]) -> tuple[list[complex], list[Note]]:
     parameters over ten or more bins)."""
     notes = []
     f = frf.freq_hz
-    r = np.abs(_linear_fit(frf, poles)[3])
+    r = np.abs(linear_fit(frf, poles)[3])
     r = np.hypot(r[:f.size], r[f.size:])
     floor = float(np.median(r))
     for k in range(len(poles)):
@@ -509,8 +509,8 @@ def _split(frf: FRF, poles: list[complex]) -> tuple[list[complex], list[Note]]:
         base = [poles[i] for i in group]
         trial = _refine_on(win, base + [complex(-z * w, w * np.sqrt(1 - z * z))],
                            [group.index(k), len(base)])
-        before = float(np.sum(_linear_fit(win, base)[3] ** 2))
-        after = float(np.sum(_linear_fit(win, trial)[3] ** 2))
+        before = float(np.sum(linear_fit(win, base)[3] ** 2))
+        after = float(np.sum(linear_fit(win, trial)[3] ** 2))
         pair = sorted([abs(trial[group.index(k)]), abs(trial[-1])])
         if after < (1 - _SPLIT_GAIN) * before and pair[1] - pair[0] > 0.005 * pair[0]:
             notes.append(SECOND_MODE(near_hz=float(f0), low_hz=float(pair[0] / 2 / np.pi),
@@ -619,7 +619,7 @@ def identify(frf: FRF, settings: IdentifySettings = IdentifySettings()) -> Modal
             poles, split = _split(band, poles)
             notes += split
     while True:
-        a, lr, ur, _ = _linear_fit(band, poles)
+        a, lr, ur, _ = linear_fit(band, poles)
         # a mode is judged where it lives: its share of the FRF at its own frequency
         contrib = []
         for p, ai in zip(poles, a, strict=False):

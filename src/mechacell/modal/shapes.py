@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import InputError
 from ..notes import Note, note_kind, records, texts
 from .frf import FRF
-from .identify import IdentifySettings, ModalFit, _linear_fit, identify
+from .identify import IdentifySettings, ModalFit, identify, linear_fit
 
 __all__ = ["ShapeFit", "identify_shapes", "POOR_POINT", "COMPLEX_SHAPE"]
 
@@ -191,7 +191,7 @@ def identify_shapes(frfs: dict[str, FRF], reference: str,
             raise InputError(f"the FRF at {p} was windowed otherwise than the driving "
                              f"point's ({frf.window_decay_s} s, {band.window_decay_s} s): "
                              "measure every point with the same window")
-        a, _, _, res = _linear_fit(frf, poles)
+        a, _, _, res = linear_fit(frf, poles)
         meas = frf.as_measured
         errors[p] = float(np.linalg.norm(res) / np.linalg.norm(np.concatenate(
             [meas.real, meas.imag])))

@@ -194,27 +194,27 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
 
 
 def _read_mat(path: Path) -> dict[str, np.ndarray]:
-    from ..io.measurements import _find_dspace, _load_mat, _numeric
+    from ..io.measurements import find_dspace, load_mat, numeric_array
 
-    content = _load_mat(path)
-    rec = _find_dspace(content)
+    content = load_mat(path)
+    rec = find_dspace(content)
     if rec is not None:
         return _dspace_columns(path, rec)
-    return {k.lower(): _numeric(path, k, v).ravel() for k, v in content.items()
+    return {k.lower(): numeric_array(path, k, v).ravel() for k, v in content.items()
             if not k.startswith("__")}
 
 
 def _dspace_columns(path: Path, rec: dict) -> dict[str, np.ndarray]:
-    from ..io.measurements import _as_list, _numeric
+    from ..io.measurements import as_list, numeric_array
 
     out = {}
-    xs = [x for x in _as_list(rec["X"]) if isinstance(x, dict) and "Data" in x]
+    xs = [x for x in as_list(rec["X"]) if isinstance(x, dict) and "Data" in x]
     if xs:
-        out["t"] = _numeric(path, "X", xs[0]["Data"]).ravel()
-    for item in _as_list(rec["Y"]):
+        out["t"] = numeric_array(path, "X", xs[0]["Data"]).ravel()
+    for item in as_list(rec["Y"]):
         if isinstance(item, dict) and "Data" in item:
             name = str(item.get("Name", "")).strip().lower().rsplit("/", 1)[-1]
-            out[name] = _numeric(path, name, item["Data"]).ravel()
+            out[name] = numeric_array(path, name, item["Data"]).ravel()
     return out
 
 

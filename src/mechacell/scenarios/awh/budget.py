@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
+from ...devices.awh.geometry import ACTUATORS
 from ...errors import InputError
 from ...notes import note_kind
 from ..pipeline import Budget, BudgetLine
@@ -147,7 +148,8 @@ def budget(campaign, components, *, containment=None, mean_force_n: float = 0.0,
     sensed = np.max(np.abs(m.c_y @ x), axis=0)[1:]
     held = np.max(np.abs(m.c_y @ x_held), axis=0)[1:]
     reached = 1 - sensed / np.where(held > 0, held, 1.0)
-    gap, f_pea = np.abs(m.c[:3] @ x), np.abs(m.c[6:9] @ x)
+    gap = np.abs(m.output_rows([f"z_{k}" for k in ACTUATORS]) @ x)
+    f_pea = np.abs(m.output_rows([f"F_{k}" for k in ACTUATORS]) @ x)
     # a stack's current is its charge's rate (the charges are the plant's first states)
     q = x[:3] if awh.r0 > 0 else np.zeros((3, freqs.size))
     current = np.abs(1j * 2 * np.pi * freqs * q)

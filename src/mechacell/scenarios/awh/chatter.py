@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import block_diag
 
+from ...devices.awh.geometry import ACTUATORS, DOFS
 from ...errors import InputError
 from ...structures import ModalStructure, SampledStructure, StateSpaceStructure
 
@@ -78,6 +79,16 @@ class LoopMatrices:
     b_v: np.ndarray | None = None
     #: the stacks' fitted low-pass (:class:`~mechacell.piezo.amplifier.LowPass`)
     lowpass: object = None
+    #: the names of ``c``'s rows, the plant's output labels
+    outputs: tuple[str, ...] = ()
+
+    def output_rows(self, names) -> np.ndarray:
+        """The rows of ``c`` of the outputs ``names`` (``"F_A"``, ...)."""
+        try:
+            return self.c[[self.outputs.index(n) for n in names]]
+        except ValueError:
+            raise KeyError(f"outputs {list(names)}: the loop has {list(self.outputs)}"
+                           ) from None
 
 
 def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True,
@@ -96,9 +107,13 @@ def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True,
     plant = awh.plant(hysteresis=False, creep=False).with_sensor_states()
     sys = control.ss(plant.system)
     a, b, c = np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C)
-    dof = slice(3, 6)          # outputs z, theta_x, theta_y
+    out_at = {n: i for i, n in enumerate(sys.output_labels)}
+    in_at = {n: i for i, n in enumerate(sys.input_labels)}
+    dof = [out_at[n] for n in DOFS]                       # z, theta_x, theta_y
+    volts = [in_at[f"v_{x}"] for x in ACTUATORS]
     # force on the tool (Fx, Fy) -> the reaction -Fy along the holder's z at the point
-    b_f = np.column_stack([np.zeros(a.shape[0]), -b[:, 3:6] @ lines])
+    b_f = np.column_stack([np.zeros(a.shape[0]),
+                           -b[:, [in_at[f"f_{x}"] for x in ACTUATORS]] @ lines])
     c_r = np.vstack([np.zeros(a.shape[0]), -row @ c[dof]])
     # the stacks as the campaign linearises their hysteresis (a fitted low-pass on each
     # voltage, what its PIDs were tuned on: on the bare linear stacks the rejection set
@@ -113,13 +128,13 @@ def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True,
     n = a.shape[0]
     if np.isfinite(lp.cutoff_hz):
         wc = 2 * np.pi * lp.cutoff_hz
-        a = np.block([[a, b[:, :3]], [np.zeros((3, n)), -wc * np.eye(3)]])
+        a = np.block([[a, b[:, volts]], [np.zeros((3, n)), -wc * np.eye(3)]])
         b_u = np.vstack([np.zeros((n, 3)), wc * lp.gain * np.eye(3)])
         b_f = np.vstack([b_f, np.zeros((3, 2))])
         c_r = np.hstack([c_r, np.zeros((2, 3))])
         c = np.hstack([c, np.zeros((c.shape[0], 3))])
     else:                        # stacks without a hysteresis model: no low-pass
-        b_u = b[:, :3] * lp.gain
+        b_u = b[:, volts] * lp.gain
     h = 1.0 / camp.spec.fs_hz
     ctrl = None
     if controller:
@@ -131,7 +146,8 @@ def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True,
         k = -awh.amplifier.gain * pid
         ctrl = tuple(block_diag(*[np.asarray(m)] * 3) for m in (k.A, k.B, k.C, k.D))
     c_y = c[[sn.output for sn in plant.sensors]]
-    return LoopMatrices(a, b_f, b_u, c_r, c_y, c, ctrl, h, lines, row, n, b[:, :3], lp)
+    return LoopMatrices(a, b_f, b_u, c_r, c_y, c, ctrl, h, lines, row, n, b[:, volts], lp,
+                        tuple(sys.output_labels))
 
 
 def base_motion_at(awh, point=(0.0, 0.0)) -> np.ndarray:

@@ -67,7 +67,7 @@ def hysteresis_lowpass(awh: AWH, amplitude_v: float, band_hz, *, fs: float = 40_
     return lp
 
 
-def _pattern_plant(awh: AWH, dof: str):
+def pattern_plant(awh: AWH, dof: str):
     """DAC command on the DOF's line pattern to the sensed quantity along it.
 
     On a rigid base with the gap sensed it is the 1-DOF stage (:meth:`AWH.modal_stage`).
@@ -115,7 +115,7 @@ def modal_plant(awh: AWH, dof: str, lowpass: LowPass | None = None):
     sensor."""
     import control
 
-    chain = _pattern_plant(awh, dof) * control.tf(
+    chain = pattern_plant(awh, dof) * control.tf(
         [1.0], [1 / (2 * math.pi * awh.sensor_bandwidth_hz), 1.0])
     if lowpass is not None:
         if math.isfinite(lowpass.cutoff_hz):

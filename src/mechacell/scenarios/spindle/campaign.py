@@ -137,14 +137,14 @@ class SpindleCampaign:
         """The designed feedback loop's controller as a discrete ``control.StateSpace``
         at the campaign's rate, and the accelerometers it reads (the linear analyses'
         view of it: containment, lobes, noise)."""
-        from .design import _discrete, cascade_controller
+        from .design import cascade_controller, discretized
 
         d = self.design(controller)
         if controller == "cascade":
             ctrl = cascade_controller(self.axis_for(controller), d.inner, d.outer_kp,
                                       d.observer_pole_hz, d.integrator_corner_hz, self.dt)
-            return _discrete(ctrl, self.dt), ("aa", "a1")
-        return _discrete(d.controller(), self.dt), ("a1",)
+            return discretized(ctrl, self.dt), ("aa", "a1")
+        return discretized(d.controller(), self.dt), ("a1",)
 
     def disturbance(self, comps):
         """The disturbance inputs of a test's ``(freq_hz, force_n)`` components on the

@@ -41,7 +41,7 @@ def _passive(axis, configuration: str, name: str) -> StateSpaceStructure:
     return StateSpaceStructure(*_two_axes(a, b, c), name=name)
 
 
-def _ara_loop(camp, tuned_hz: float):
+def ara_loop(camp, tuned_hz: float):
     """The active resonator as the linear analyses see it: its distributed delay on the
     mass's acceleration as a discrete state space to the stack voltage (the graph's FIR,
     then ``1/(Tem k)`` to the DAC and the amplifier's ``k``), and the analog mass-term
@@ -63,7 +63,7 @@ def _active(camp, controller: str, tuned_hz: float | None = None) -> SampledStru
     ax = camp.axis_for(controller)
     analog = 0.0
     if controller == "ara":
-        k, measured, analog = _ara_loop(camp, tuned_hz)
+        k, measured, analog = ara_loop(camp, tuned_hz)
     else:
         k, measured = camp.loop_controller(controller)
     sensors = [Sensor(OUTPUTS.index(m), bandwidth_hz=ax.accel_bandwidth_hz, name=m)

@@ -45,7 +45,7 @@ __all__ = ["to_dict", "from_dict", "InnerPI", "CascadeDesign", "PDDesign", "obse
 
 # --- loop analysis ----------------------------------------------------------------------
 @lru_cache(maxsize=8)
-def _sampled_plant(axis: SpindleAxis, dt: float, measured):
+def sampled_plant(axis: SpindleAxis, dt: float, measured):
     """``[v, f_ext] -> [x1, *measured]`` through the accelerometers' first-order band
     limit, zero-order-hold sampled at ``dt`` (the DAC holds each command): the linear
     part of the plant the simulator runs, its band limits as states
@@ -64,7 +64,7 @@ def _sampled_plant(axis: SpindleAxis, dt: float, measured):
     return control.sample_system(plant.system[rows, cols], dt, "zoh")
 
 
-def _discrete(controller, dt: float):
+def discretized(controller, dt: float):
     import control
 
     c = control.ss(controller)
@@ -80,12 +80,12 @@ def closed_loop(axis: SpindleAxis, controller, dt: float, measured=("aa", "a1"))
     the way :class:`~mechacell.control.LTIBlock` samples it)."""
     import control
 
-    cd = _discrete(controller, dt)
+    cd = discretized(controller, dt)
     nm = len(measured)
     k = control.ss(cd.A, np.hstack([np.zeros((cd.nstates, 1)), cd.B]),
                    np.vstack([cd.C, np.zeros((1, cd.nstates))]),
                    np.block([[np.zeros((1, 1)), cd.D], [np.zeros((1, nm + 1))]]), dt)
-    return control.feedback(_sampled_plant(axis, dt, measured), k, sign=+1)
+    return control.feedback(sampled_plant(axis, dt, measured), k, sign=+1)
 
 
 def _x1_gain(loop, freqs_hz):
@@ -108,8 +108,8 @@ def _stable_and_ms(axis, controller, dt, measured, freqs_hz):
     loop = closed_loop(axis, controller, dt, measured)
     if np.any(np.abs(control.poles(loop)) >= 1.0):
         return False, math.inf
-    g = _sampled_plant(axis, dt, measured)[1:, 0]
-    lo = _discrete(controller, dt) * g
+    g = sampled_plant(axis, dt, measured)[1:, 0]
+    lo = discretized(controller, dt) * g
     w = 2 * np.pi * np.asarray(freqs_hz)
     ell = frequency_response(lo, w)[0, 0]
     return True, float(np.max(np.abs(1.0 / (1.0 - ell))))

@@ -66,13 +66,13 @@ def noise_step_v(camp: SpindleCampaign, controller: str, samples: int = 20000) -
     into volt steps)."""
     import control
 
-    from .design import _sampled_plant
+    from .design import sampled_plant
 
     sigma = camp.axis.accel_noise
     if sigma == 0:
         return 0.0
     k, measured = camp.loop_controller(controller)
-    plant = _sampled_plant(camp.axis_for(controller), camp.dt, measured)[1:, 0]  # v -> y
+    plant = sampled_plant(camp.axis_for(controller), camp.dt, measured)[1:, 0]  # v -> y
     loop = control.feedback(k, plant, sign=+1)
     a, b, c, d = (np.atleast_2d(np.asarray(x, dtype=float))
                   for x in (loop.A, loop.B, loop.C, loop.D))
