@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from design_checks import CHECKS, check_design
 
+from mechacell.errors import InputError
 from mechacell.machining.files import default_process
 from mechacell.modal import IdentifySettings, identify, impact_frf, read_tap_test
 from mechacell.notes import note_kind
@@ -126,3 +127,19 @@ def test_a_note_code_is_declared_once():
         note_kind("test.unread", "again")
     assert UNREAD(x=1).text == "1 unread" and UNREAD(x=1).as_dict() == {
         "code": "test.unread", "values": {"x": 1}}
+
+
+@pytest.mark.parametrize("device", [spindle, holder], ids=["spindle", "holder"])
+@pytest.mark.parametrize("kw, parameter", [
+    ({"rpm": float("nan")}, "rpm"), ({"rpm": -6000.0}, "rpm"), ({"depth_m": 0.0}, "depth_m"),
+    ({"depth_m": float("inf")}, "depth_m"), ({"harmonics": 0}, "harmonics"),
+    ({"method": "fdm"}, "method"), ({"lobe_rpm": [6000.0, float("nan")]}, "lobe_rpm"),
+    ({"lobe_rpm": []}, "lobe_rpm")])
+def test_both_designs_check_the_request_before_any_stage(device, kw, parameter):
+    """One request record for both devices: a bad value is refused by its parameter's
+    name before the fit is even looked at (the fits here are none)."""
+    args = {"rpm": 6000.0, "depth_m": 1e-4} | kw
+    with pytest.raises(InputError) as e:
+        device.design_on_machine([], default_process("spindle-demo"), args.pop("rpm"),
+                                 args.pop("depth_m"), **args)
+    assert e.value.parameter == parameter

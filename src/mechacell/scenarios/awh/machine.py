@@ -34,13 +34,13 @@ from ...devices.awh.geometry import ACTUATORS
 from ...errors import DesignError, InputError
 from ...notes import Note, note_kind
 from ..pipeline import MAX_USAGE, Candidate, DeviceDesign, Sizing
+from ..pipeline.request import CutRequest
 from ..pipeline.sizing import check_max_usage, closest_note, within_margin
 from ..pipeline.stages import (
     KEPT,
     NONE_FITS_KEPT,
     amplified_notes,
     containment_grid,
-    lobe_speeds,
     over_limit_notes,
 )
 from .budget import budget
@@ -403,12 +403,12 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     """
     from ...devices.awh.params import load_awh_spec
     from ...machining.gain import device_gain
-    from ...machining.process import static_force_harmonics
     from ...modal import structure_from_fits
     from .chatter import awh_structures
     from .spec import load_awh_campaign
     from .tuning import containment_curve
 
+    cut = CutRequest(process, rpm, depth_m, harmonics, lobe_rpm, method)
     structure = structure_from_fits(fits, name or "measured base")
     spec0 = load_awh_campaign()
     dev = AWH.from_file(device or spec0.device)
@@ -419,7 +419,7 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     dev = dev.on_base(structure, direction, sensing=sensing)
     file_spec = load_awh_spec(device or spec0.device)
     ids = (file_spec.actuator, file_spec.amplifier)
-    mean, comps = static_force_harmonics(process, rpm, depth_m, harmonics)
+    mean, comps = cut.force_harmonics()
     harm = [(c[0], c[2]) for c in comps]        # the normal force: the holder's z
     mean_n = abs(float(mean[1]))
     sizing = None
@@ -451,7 +451,7 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     f_harm = np.array([f for f, _ in harm])
     freqs = containment_grid(structure, f_harm, 0.45 * camp.spec.fs_hz)
     curve = containment_curve(camp.awh, camp.tuning, freqs) / 100
-    speeds = lobe_speeds(rpm, lobe_rpm)
+    speeds = cut.speeds
     structures = awh_structures(camp, point)
     log.info(f"lobes at {len(speeds)} speeds ({method}): the holder absent, passive and "
              "active")

@@ -26,12 +26,12 @@ import numpy as np
 
 from ...errors import InputError
 from ..pipeline import DeviceDesign
+from ..pipeline.request import CutRequest
 from ..pipeline.stages import (
     KEPT,
     NONE_FITS_KEPT,
     amplified_notes,
     containment_grid,
-    lobe_speeds,
     over_limit_notes,
 )
 from .budget import budget
@@ -177,10 +177,10 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     SpindleDesign
     """
     from ...machining.gain import device_gain
-    from ...machining.process import static_force_harmonics
     from ...modal import structure_from_fits
     from .chatter import SPINDLE_CONTROLLERS, spindle_structures
 
+    cut = CutRequest(process, rpm, depth_m, harmonics, lobe_rpm, method)
     if controller not in SPINDLE_CONTROLLERS:
         raise InputError(f"controller must be one of {', '.join(SPINDLE_CONTROLLERS)}, "
                          f"got {controller!r}", parameter="controller")
@@ -191,7 +191,7 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     camp = SpindleCampaign.on_structure(structure, direction, device=device)
     spec = load_spindle_spec(device or camp.spec.device)
     ids = (spec.actuator, spec.amplifier)
-    _, comps = static_force_harmonics(process, rpm, depth_m, harmonics)
+    _, comps = cut.force_harmonics()
     k = 1 if direction == "x" else 2
     harm = [(c[0], c[k]) for c in comps]
     sizing = None
@@ -217,7 +217,7 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
                noise_step_v=noise_step_v(camp, controller))
     freqs = containment_grid(structure, f_harm, 5000.0)
     curve = linear_containment(camp, controller, freqs)
-    speeds = lobe_speeds(rpm, lobe_rpm)
+    speeds = cut.speeds
     log.info(f"lobes at {speeds.size} speeds ({method}): the device absent, passive and "
              "active")
     gain = device_gain(spindle_structures((controller,), camp), process, speeds, method)
