@@ -92,3 +92,20 @@ def test_reproduce_has_a_chatter_section_outside_the_tally(tmp_path):
     assert ("passive", "first limit at") not in by
     assert by[("passive", "zeroth-order floor (any speed)")] > 500.0     # the holder
     assert (tmp_path / "chatter_spindle_lobes.png").exists()
+
+
+def test_a_configurations_lobe_notes_come_through_the_gain_as_records(spindle):
+    """Two speeds one controller sample apart per tooth become one on the sampled active
+    loop: its lobes say so as a record, and the gain passes it on naming the
+    configuration."""
+    _, s = spindle
+    res = device_gain({k: s[k] for k in ("passive", "active (pd)")},
+                      default_process("spindle-demo"), [3000.0, 3000.5], "sdm")
+    lob = res.lobes["active (pd)"]
+    assert [(n.code, dict(n.values)) for n in lob.notes] == [
+        ("lobes.speeds_snapped", {"distinct": 1, "asked": 2})]
+    out = res.as_dict()
+    assert out["note_records"] == [{"code": "lobes.in_configuration", "values": {
+        "configuration": "active (pd)", "code": "lobes.speeds_snapped",
+        "values": {"distinct": 1, "asked": 2}}}]
+    assert out["notes"] == ["active (pd): " + lob.notes[0].text]

@@ -427,7 +427,7 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
                   + (f"; over the bare structure: {ratio(out['gain_over_absent']['active'])}"
                      if "gain_over_absent" in out else ""))
     for n in res.notes:
-        console.print(n)
+        console.print(n.text)
     for name, b in out.get("loop", {}).items():
         crit, first, lin = (b["critical_depth_mm"], b["first_limit_depth_mm"],
                             b["linear_depth_mm"])

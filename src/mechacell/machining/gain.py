@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
-from ..notes import Note, note_kind
+from ..notes import Note, declared, note_kind, records, texts
 from .process import Process
 from .stability import Lobes, lobes
 
@@ -43,6 +43,11 @@ def _beyond_reach(v) -> str:
             f"takes all of its {v['limit']} (the budget grows with the depth){tail}")
 
 
+#: a configuration's own lobe note (``code``, ``values``), said of it
+IN_CONFIGURATION = note_kind(
+    "lobes.in_configuration",
+    render=lambda v: f"{v['configuration']}: {declared(v['code']).text(v['values'])}")
+
 #: an active configuration whose lowest border is deeper than the device can cut
 BEYOND_REACH = note_kind("lobes.beyond_reach", render=_beyond_reach)
 
@@ -54,7 +59,7 @@ class DeviceGain:
     lobes: dict[str, Lobes]
     process: Process
     method: str
-    notes: list[str] = field(default_factory=list)
+    notes: list[Note] = field(default_factory=list)
     #: the zeroth-order method's lowest border over all speeds [m] per configuration
     #: (how far a structure is from chatter at all, where its lobes are off the cap)
     floors: dict[str, float] = field(default_factory=dict)
@@ -101,7 +106,8 @@ class DeviceGain:
             return float(g) if math.isfinite(g) else None
 
         out = {"method": self.method, "configurations": conf,
-               "gain": {k: ratio(k, "passive") for k in active}, "notes": self.notes}
+               "gain": {k: ratio(k, "passive") for k in active}, "notes": texts(self.notes),
+               "note_records": records(self.notes)}
         if "absent" in self.lobes:
             out["gain_over_absent"] = {k: ratio(k, "absent") for k in active}
         return out
@@ -112,7 +118,8 @@ def device_gain(structures: dict, process: Process, rpm, method: str = "sdm",
     """The lobes of every configuration on one speed grid and the gains of the active
     ones over the passive device and over the bare structure."""
     out = {name: lobes(s, process, rpm, method, **kw) for name, s in structures.items()}
-    notes = [f"{k}: {n}" for k, lob in out.items() for n in lob.notes]
+    notes = [IN_CONFIGURATION(configuration=k, code=n.code, values=dict(n.values))
+             for k, lob in out.items() for n in lob.notes]
     floors = {name: lob.floor_m for name, lob in out.items()}
     return DeviceGain(out, process, method, notes, floors)
 

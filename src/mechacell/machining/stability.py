@@ -27,6 +27,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..errors import InputError
+from ..notes import Note, note_kind, records, texts
 from ..structures import SampledStructure, Structure
 from ..threads import share_of_cores
 from .border import ISLAND_RTOL, MAX_REFINEMENTS, RESOLUTION_RTOL, Border, find_border
@@ -41,6 +42,16 @@ from .process import (
 
 __all__ = ["Lobes", "lobes", "zoa_lobes", "sdm_lobes", "rpm_grid", "spectral_radius_at",
            "zoa_floor"]
+
+#: a sampled loop's speeds moved to a whole number of controller samples per tooth
+SPEEDS_SNAPPED = note_kind("lobes.speeds_snapped", "speeds moved to whole controller "
+                           "samples per tooth period: {distinct} distinct of {asked}")
+#: borders whose discretization error did not settle within the doublings allowed
+UNSETTLED = note_kind(
+    "lobes.unsettled",
+    "the discretization did not settle to {rtol:.1%} at {speeds} speed(s) (first "
+    "{first_rpm:.0f} rpm) after {doublings} doublings of the steps: their error estimate "
+    "is larger")
 
 log = logging.getLogger(__name__)
 
@@ -62,7 +73,7 @@ class Lobes:
     method: str
     structure: str = ""
     max_depth_m: float = math.inf
-    notes: list[str] = field(default_factory=list)
+    notes: list[Note] = field(default_factory=list)
     #: the zeroth-order method's lowest border over all speeds [m] (:func:`zoa_floor`),
     #: which both methods compute on the way
     floor_m: float = math.nan
@@ -97,7 +108,8 @@ class Lobes:
                 "kind": list(self.kind), "chatter_hz": hz(self.chatter_hz),
                 "method": self.method,
                 "min_critical_depth_mm": None if not math.isfinite(m) else m * 1e3,
-                "structure": self.structure, "notes": self.notes,
+                "structure": self.structure, "notes": texts(self.notes),
+                "note_records": records(self.notes),
                 "depth_error_mm": (None if self.error_m is None
                                    else mm(np.where(np.isfinite(self.critical_depth_m),
                                                     self.error_m, np.nan))),
@@ -725,8 +737,7 @@ def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_
     if sampled:       # a tooth period of whole controller samples
         snapped = np.unique([structure.snap_rpm(float(r), process.tool.teeth) for r in rpm])
         if snapped.size < rpm.size:
-            notes.append(f"speeds moved to whole controller samples per tooth period: "
-                         f"{snapped.size} distinct of {rpm.size}")
+            notes.append(SPEEDS_SNAPPED(distinct=int(snapped.size), asked=int(rpm.size)))
         rpm = snapped
     grid = _grid_frf(structure)
     floor, floor_hz = zoa_floor(structure, process, grid)
@@ -747,10 +758,8 @@ def sdm_lobes(structure: Structure, process: Process, rpm, steps: int = DEFAULT_
     hz = np.array([f.chatter_hz for f in found])
     unresolved = [float(r) for r, b in zip(rpm, borders, strict=True) if not b.converged]
     if unresolved:
-        notes.append(f"the discretization did not settle to {resolution_rtol:.1%} at "
-                     f"{len(unresolved)} speed(s) (first {unresolved[0]:.0f} rpm) after "
-                     f"{MAX_REFINEMENTS} doublings of the steps: their error estimate is "
-                     "larger")
+        notes.append(UNSETTLED(rtol=float(resolution_rtol), speeds=len(unresolved),
+                               first_rpm=unresolved[0], doublings=MAX_REFINEMENTS))
     return Lobes(rpm, depth, kinds, hz, "sdm", structure.name, max_depth_m,
                  notes, floor, error, n_steps)
 

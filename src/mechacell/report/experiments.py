@@ -486,7 +486,7 @@ def chatter(profile: str, out: Path) -> ExperimentResult:
         "(at the P/PD lobes' lowest speed) have them, with the hysteresis and the noise. "
         "The workpiece holder is the workpiece side with the tool's axis horizontal (the "
         "cut's normal along its z). See docs/chatter.md.")
-    res.notes += gains.notes
+    res.notes += [n.text for n in gains.notes]
     return res
 
 
