@@ -139,9 +139,10 @@ def main():
         print(f"  cold start, {name:16s} {t:6.2f} s")
     if args.device:
         from mechacell.machining.files import default_process
+        from mechacell.scenarios.spindle.campaign import SpindleCampaign
         from mechacell.scenarios.spindle.chatter import spindle_structures
 
-        active = spindle_structures(("pd",))["active (pd)"]
+        active = spindle_structures(("pd",), SpindleCampaign())["active (pd)"]
         grid = np.linspace(1500, 12000, args.speeds)
         t0 = time.perf_counter()
         lob = sdm_lobes(active, default_process("spindle-demo"), grid)

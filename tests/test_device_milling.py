@@ -72,14 +72,14 @@ def test_two_axes_side_by_side_run_as_each_alone(campaign):
     assert len(both.events) == len(r1.events) + len(r2.events)
 
 
-def test_the_linear_loop_agrees_with_the_full_discretization(active_structure):
+def test_the_linear_loop_agrees_with_the_full_discretization(active_structure, campaign):
     """Points 10 % either side of the P/PD border: the loop with a linear chain, a tiny
     feed (its forced motion far from every limit) and no edge forces chatters exactly
     where the FDM on the linear sampled structure says."""
     cut = default_process("spindle-demo")
     cut = dc.replace(cut, feed_per_tooth_m=1e-6,
                      cutting=dc.replace(cut.cutting, kte=0.0, kre=0.0))
-    loop = _linear(spindle_milling_loop("active", "pd", hysteresis=False, creep=False,
+    loop = _linear(spindle_milling_loop(campaign, "active", "pd", hysteresis=False, creep=False,
                                         current_limit=False, accel_noise=0.0))
     agree = 0
     speeds = np.linspace(2400, 5800, 5)
@@ -99,7 +99,7 @@ def test_without_its_limits_the_loop_is_the_linear_structure_at_a_real_feed(
     removed, the loop's motion is the linear sampled structure's (same cut, same
     verdict), so what the limits change is theirs, not the loop's."""
     cut = default_process("spindle-demo")
-    loop = _linear(spindle_milling_loop("active", "pd", hysteresis=False, creep=False,
+    loop = _linear(spindle_milling_loop(campaign, "active", "pd", hysteresis=False, creep=False,
                                         current_limit=False, accel_noise=0.0),
                    unlimited=True, campaign=campaign)
     for depth in (0.5e-3, 0.8e-3):
@@ -135,7 +135,7 @@ def test_an_unequal_pitch_cutter_in_the_loop_cuts_as_on_the_linear_structure(cam
     cut = default_process("spindle-demo")
     uneven = dc.replace(cut, tool=dc.replace(cut.tool, pitch_deg=(170.0, 190.0)))
     passive = spindle_structures((), campaign)["passive"]
-    loop = _linear(spindle_milling_loop("passive", hysteresis=False, creep=False,
+    loop = _linear(spindle_milling_loop(campaign, "passive", hysteresis=False, creep=False,
                                         accel_noise=0.0))
     border = lobes(passive, uneven, [3300.0], "sdm").critical_depth_m[0]
     assert border != lobes(passive, cut, [3300.0], "sdm").critical_depth_m[0]
@@ -189,7 +189,7 @@ def test_a_silent_controller_gives_the_passive_structures_uneven_lobes(campaign,
 
 
 def test_an_unequal_pitch_cutter_on_the_active_loop_agrees_with_the_time_domain(
-        active_structure):
+        active_structure, campaign):
     """170/190 deg on the P/PD loop, 10 % either side of the full discretization's
     border where it is a Hopf one: the linear sampled time domain and the whole loop
     (its chain linear, no noise) agree. The teeth's angles rounded to the controller's
@@ -202,7 +202,7 @@ def test_an_unequal_pitch_cutter_on_the_active_loop_agrees_with_the_time_domain(
     cut = dc.replace(cut, feed_per_tooth_m=1e-6,
                      cutting=dc.replace(cut.cutting, kte=0.0, kre=0.0))
     uneven = dc.replace(cut, tool=dc.replace(cut.tool, pitch_deg=(170.0, 190.0)))
-    loop = _linear(spindle_milling_loop("active", "pd", hysteresis=False, creep=False,
+    loop = _linear(spindle_milling_loop(campaign, "active", "pd", hysteresis=False, creep=False,
                                         current_limit=False, accel_noise=0.0))
     lob = lobes(active_structure, uneven, [2400.0, 3300.0, 4400.0, 5200.0], "sdm")
     even = lobes(active_structure, cut, lob.rpm, "sdm")
@@ -222,9 +222,9 @@ def test_an_unequal_pitch_cutter_on_the_active_loop_agrees_with_the_time_domain(
             assert alone.chatter == whole.chatter == (factor > 1)
 
 
-def test_the_loop_starts_at_rest_and_its_noise_is_not_chatter():
+def test_the_loop_starts_at_rest_and_its_noise_is_not_chatter(campaign):
     cut = default_process("spindle-demo")
-    loop = spindle_milling_loop("active", "pd")          # noise, DAC, hysteresis, creep
+    loop = spindle_milling_loop(campaign, "active", "pd")          # noise, DAC, hysteresis, creep
     idle = loop.simulate(cut, 3300, 0.0)
     assert not idle.chatter and idle.events == []
     # before the kick that starts any chatter (at a fifth of the run): the noise's
@@ -234,17 +234,17 @@ def test_the_loop_starts_at_rest_and_its_noise_is_not_chatter():
     assert not light.chatter and light.events == []
 
 
-def test_the_limits_are_reported_and_the_border_found():
+def test_the_limits_are_reported_and_the_border_found(campaign):
     """The whole chain at the demo process, 3300 rpm: the passive device's border is the
     linear one (the process's own nonlinearity aside); the active one's controller
     saturates on the forced motion well below its linear border, and the search says so."""
     cut = default_process("spindle-demo")
-    structures = spindle_structures(("pd",))
-    passive = loop_border(spindle_milling_loop("passive"), cut, 3300, 1e-3)
+    structures = spindle_structures(("pd",), campaign)
+    passive = loop_border(spindle_milling_loop(campaign, "passive"), cut, 3300, 1e-3)
     linear = lobes(structures["passive"], cut, [passive.rpm], "sdm").critical_depth_m[0]
     assert passive.first_limit == "" and np.isinf(passive.first_limit_depth_m)
     assert abs(passive.critical_depth_m - linear) <= 0.05 * linear
-    active = loop_border(spindle_milling_loop("active", "pd"), cut, 3300, 1.5e-3)
+    active = loop_border(spindle_milling_loop(campaign, "active", "pd"), cut, 3300, 1.5e-3)
     linear_active = lobes(structures["active (pd)"], cut, [active.rpm],
                           "sdm").critical_depth_m[0]
     assert "controller_saturation" in active.first_limit
@@ -255,9 +255,9 @@ def test_the_limits_are_reported_and_the_border_found():
     assert any(t["chatter"] for t in d["tried"]) and any(t["limits"] for t in d["tried"])
 
 
-def test_bad_loops_and_cuts_are_refused():
+def test_bad_loops_and_cuts_are_refused(campaign):
     cut = default_process("spindle-demo")
-    loop = spindle_milling_loop("passive")
+    loop = spindle_milling_loop(campaign, "passive")
     with pytest.raises(InputError, match="force_inputs"):
         DeviceLoop.at(loop.plant, loop.controller, (0, 9), (0, 8))
     with pytest.raises(InputError, match="tool_outputs"):
@@ -271,9 +271,9 @@ def test_bad_loops_and_cuts_are_refused():
     with pytest.raises(InputError, match="depth"):
         loop.simulate(cut, 3000, -1e-4)
     with pytest.raises(InputError, match="configuration"):
-        spindle_milling_loop("floating")
+        spindle_milling_loop(campaign, "floating")
     with pytest.raises(InputError, match="controller"):
-        spindle_milling_loop("active", "lqr")
+        spindle_milling_loop(campaign, "active", "lqr")
 
 
 def test_cli_simulate_and_compare_with_the_whole_loop(tmp_path):
@@ -358,7 +358,7 @@ def test_the_workpiece_holder_is_far_from_chatter_and_holds_its_set_point(awh_ca
         assert zoa_floor(s, cut)[0] > 0.5, name
     mid = awh_campaign.spec.protocol.mid_stroke_um * 1e-6
     for conf in ("passive", "active"):
-        run = awh_milling_loop(conf, awh_campaign).simulate(cut, 6000, 10e-3)
+        run = awh_milling_loop(awh_campaign, conf).simulate(cut, 6000, 10e-3)
         assert not run.chatter
         if conf == "passive":
             assert run.events == []
@@ -368,7 +368,7 @@ def test_the_workpiece_holder_is_far_from_chatter_and_holds_its_set_point(awh_ca
         z = run.samples.output("z")
         assert abs(np.mean(z) - mid) < (0.01 if conf == "active" else 0.1) * mid
     with pytest.raises(InputError, match="configuration"):
-        awh_milling_loop("absent", awh_campaign)
+        awh_milling_loop(awh_campaign, "absent")
 
 
 @pytest.mark.slow
@@ -472,7 +472,7 @@ def test_the_active_resonator_in_the_cut(campaign):
     g_ara = abs(s["active (ara)"].frf(f)[0, 0, 0])
     g_passive = abs(s["passive"].frf(f)[0, 0, 0])
     assert g_ara < 0.3 * g_passive
-    run = spindle_milling_loop("active", "ara", campaign, tuned_hz=200.0).simulate(
+    run = spindle_milling_loop(campaign, "active", "ara", tuned_hz=200.0).simulate(
         default_process("spindle-demo"), 3000, 0.05e-3)
     assert not run.chatter
     with pytest.raises(InputError, match="tuned_hz"):
@@ -497,7 +497,7 @@ def test_the_noise_budget_is_the_simulated_loops_with_and_without_the_current_li
     sigma = noise_step_v(campaign, "pd") / NOISE_PEAK_SIGMAS
 
     def run(current_limit, noise, lumped=False):
-        loop = spindle_milling_loop("active", "pd", campaign, hysteresis=False,
+        loop = spindle_milling_loop(campaign, "active", "pd", hysteresis=False,
                                     creep=False, current_limit=current_limit,
                                     accel_noise=noise)
         if lumped:
@@ -546,7 +546,7 @@ def test_a_computation_delay_enters_the_lobes_as_the_simulator_runs_it(campaign)
                      cutting=dc.replace(cut.cutting, kte=0.0, kre=0.0))
     s = spindle_structures(("pd",), campaign, delay=True)["active (pd)"]
     assert s.name.endswith("1 sample late") and s.sizes[1] == 14
-    loop = _linear(spindle_milling_loop("active", "pd", campaign, hysteresis=False,
+    loop = _linear(spindle_milling_loop(campaign, "active", "pd", hysteresis=False,
                                         creep=False, accel_noise=0.0, delay=True))
     for rpm in (2400.0, 4400.0):
         r = s.snap_rpm(rpm, cut.tool.teeth)

@@ -274,24 +274,24 @@ def _loops(device, controller, structure, direction, current_limit, tuned_hz=Non
             camp = AWHCampaign.for_device(AWH.from_file(device_file))
         else:
             camp = AWHCampaign()
-        return (lambda conf: awh_milling_loop(conf, camp)), camp
+        return (lambda conf: awh_milling_loop(camp, conf)), camp
     if device != "spindle":
         raise InputError(f"--device must be spindle or awh, got {device!r}")
+    from ..scenarios.spindle.campaign import SpindleCampaign
     from ..scenarios.spindle.chatter import spindle_milling_loop
 
-    campaign = None
     if structure is not None:
-        from ..scenarios.spindle.campaign import SpindleCampaign
         from ..structures import load_structure
 
         campaign = SpindleCampaign.on_structure(load_structure(structure), direction,
                                                 device=device_file)
     elif device_file is not None:
         from ..devices.spindle import SpindleAxis
-        from ..scenarios.spindle.campaign import SpindleCampaign
 
         campaign = SpindleCampaign(SpindleAxis.from_file(device_file))
-    return (lambda conf: spindle_milling_loop(conf, controller, campaign,
+    else:                               # the thesis's prototype, as the help says
+        campaign = SpindleCampaign()
+    return (lambda conf: spindle_milling_loop(campaign, conf, controller,
                                               current_limit=current_limit,
                                               tuned_hz=tuned_hz, delay=delay)), campaign
 

@@ -441,13 +441,15 @@ def chatter(profile: str, out: Path) -> ExperimentResult:
     from ..machining.files import default_process
     from ..machining.gain import device_gain
     from ..machining.timedomain import simulate_milling
+    from ..scenarios.spindle.campaign import SpindleCampaign
     from ..scenarios.spindle.chatter import spindle_structures
     from . import chatter_figures as cf
 
     res = ExperimentResult("chatter", "Beyond the thesis: chatter on the spindle platform")
     process = default_process("spindle-demo")
     rpm = rpm_grid("1500:6000:150" if profile == "quick" else "1000:8000:50")
-    structures = spindle_structures(("pd", "cascade"))
+    campaign = SpindleCampaign()
+    structures = spindle_structures(("pd", "cascade"), campaign)
     gains = device_gain(structures, process, rpm, "sdm")
     for name, lob in gains.lobes.items():
         case = {"subject": "spindle platform", "configuration": name}
@@ -472,7 +474,7 @@ def chatter(profile: str, out: Path) -> ExperimentResult:
     res.numbers.append(Comparison({"subject": "spindle platform"},
                                   "time-domain checks agreeing with the border", None,
                                   100.0 * agree / tried, "%"))
-    res.numbers += _whole_loop_numbers(gains, process)
+    res.numbers += _whole_loop_numbers(gains, process, campaign)
     _fig(res, cf.plot_lobes(gains.lobes, "Spindle platform: stable below each curve"),
          out / "chatter_spindle_lobes.png", "Lobes with the device absent, passive and "
          "active (P/PD, cascade), full discretization")
@@ -490,12 +492,13 @@ def chatter(profile: str, out: Path) -> ExperimentResult:
     return res
 
 
-def _whole_loop_numbers(gains, process) -> list:
+def _whole_loop_numbers(gains, process, campaign) -> list:
     """The spindle platform's whole loop at the P/PD lobes' lowest speed (where chatter
     starts and where the first limit is hit), and the workpiece holder's zeroth-order
     floors (how far it is from chatter at any speed)."""
     from ..machining.device_milling import loop_border
     from ..machining.stability import zoa_floor
+    from ..scenarios.awh.campaign import AWHCampaign
     from ..scenarios.awh.chatter import awh_structures
     from ..scenarios.spindle.chatter import spindle_milling_loop
 
@@ -504,7 +507,7 @@ def _whole_loop_numbers(gains, process) -> list:
     speed, depth = float(lob.rpm[k]), float(lob.critical_depth_m[k])
     out = []
     for conf in ("passive", "active"):
-        b = loop_border(spindle_milling_loop(conf, "pd"), process, speed, 3 * depth)
+        b = loop_border(spindle_milling_loop(campaign, conf, "pd"), process, speed, 3 * depth)
         case = {"subject": "spindle platform, whole loop", "configuration": conf,
                 "rpm": round(b.rpm)}
         if np.isfinite(b.critical_depth_m):
@@ -513,7 +516,7 @@ def _whole_loop_numbers(gains, process) -> list:
         if np.isfinite(b.first_limit_depth_m):
             out.append(Comparison(case | {"limit": b.first_limit}, "first limit at", None,
                                   b.first_limit_depth_m * 1e3, "mm"))
-    for conf, s in awh_structures().items():
+    for conf, s in awh_structures(AWHCampaign()).items():
         out.append(Comparison({"subject": "workpiece holder", "configuration": conf},
                               "zeroth-order floor (any speed)", None,
                               zoa_floor(s, process)[0] * 1e3, "mm"))

@@ -91,7 +91,7 @@ class LoopMatrices:
                            ) from None
 
 
-def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True,
+def loop_matrices(campaign, point=(0.0, 0.0), *, controller: bool = True,
                   pid_set: str = "rejection") -> LoopMatrices:
     """The holder's rejection loop at the tool ``point`` [m] as matrices (the campaign's
     rejection PID on each line, the stacks as its tuning linearised them).
@@ -99,9 +99,7 @@ def loop_matrices(campaign=None, point=(0.0, 0.0), *, controller: bool = True,
     ``pid_set="tracking"`` closes the positioning set instead."""
     import control
 
-    from .campaign import AWHCampaign
-
-    camp = campaign or AWHCampaign()
+    camp = campaign
     awh = camp.awh
     lines, row = tool_point_maps(awh, point)
     plant = awh.plant(hysteresis=False, creep=False).with_sensor_states()
@@ -199,14 +197,12 @@ def unstable_loops(campaign) -> dict[str, float]:
     return out
 
 
-def awh_structures(campaign=None, point=(0.0, 0.0)) -> dict:
+def awh_structures(campaign, point=(0.0, 0.0)) -> dict:
     """``{"passive": ..., "active": ...}``: the holder at the tool ``point`` [m] as the
     structure of the chatter methods (force on the tool in, tool-workpiece displacement
     out; flexible along y only). On a flexible base (``AWH.base``) ``absent`` is added:
     the workpiece clamped on the base without the holder."""
-    from .campaign import AWHCampaign
-
-    camp = campaign or AWHCampaign()
+    camp = campaign
     m = loop_matrices(camp, point)
     n = m.n_plant               # the plant without the low-pass (the passive holder)
     out = {}
@@ -219,7 +215,7 @@ def awh_structures(campaign=None, point=(0.0, 0.0)) -> dict:
     return out
 
 
-def awh_milling_loop(configuration: str = "active", campaign=None, point=(0.0, 0.0), *,
+def awh_milling_loop(campaign, configuration: str = "active", point=(0.0, 0.0), *,
                      hysteresis: bool = True, creep: bool = True):
     """The holder's whole sampled loop as the workpiece side of a cut
     (:class:`~mechacell.machining.device_milling.DeviceLoop`): its three stacks with
@@ -230,12 +226,11 @@ def awh_milling_loop(configuration: str = "active", campaign=None, point=(0.0, 0
     protocol's switch, and the cut starts when its disturbance did (the lead-in).
     ``passive`` holds the stacks at the commands that hold mid-stroke."""
     from ...machining.device_milling import DeviceLoop
-    from .campaign import AWHCampaign
 
     if configuration not in AWH_CONFIGURATIONS:
         raise InputError(f"configuration must be one of {', '.join(AWH_CONFIGURATIONS)} for "
                          f"the workpiece holder, got {configuration!r}")
-    camp = campaign or AWHCampaign()
+    camp = campaign
     awh, p = camp.awh, camp.spec.protocol
     lines, row = tool_point_maps(awh, point)
     plant = awh.plant(hysteresis=hysteresis, creep=creep)

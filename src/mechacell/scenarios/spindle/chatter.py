@@ -98,16 +98,14 @@ def ara_tuning(campaign, tuned_hz: float | None) -> float:
     return require_positive("tuned_hz", tuned_hz)
 
 
-def spindle_structures(controllers=("pd",), campaign=None, tuned_hz: float | None = None,
+def spindle_structures(controllers, campaign, tuned_hz: float | None = None,
                        delay: bool = False) -> dict:
     """``{"absent": ..., "passive": ..., "active (pd)": ...}``: the spindle platform's
     primary structure at the tool point in each configuration; the active resonator
     (``"ara"``) tuned to ``tuned_hz`` (default :func:`ara_tuning`'s); with ``delay`` the
     active loops apply their command one sample late (a computation taking the whole
     period)."""
-    from .campaign import SpindleCampaign
-
-    camp = campaign or SpindleCampaign()
+    camp = campaign
     out = {"absent": _passive(camp.axis, "primary", "spindle primary, device absent"),
            "passive": _passive(camp.axis, "passive", "spindle platform, passive")}
     for c in controllers:
@@ -121,8 +119,8 @@ def spindle_structures(controllers=("pd",), campaign=None, tuned_hz: float | Non
 
 
 
-def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
-                         campaign=None, *, hysteresis: bool = True, creep: bool = True,
+def spindle_milling_loop(campaign, configuration: str = "active", controller: str = "pd",
+                         *, hysteresis: bool = True, creep: bool = True,
                          current_limit: bool = False, accel_noise: float | None = None,
                          tuned_hz: float | None = None, delay: bool = False):
     """The spindle platform's two axes as one sampled loop for a cut
@@ -143,10 +141,9 @@ def spindle_milling_loop(configuration: str = "active", controller: str = "pd",
     from ...devices.spindle.model import INPUTS, OUTPUTS
     from ...machining.device_milling import DeviceLoop
     from ...sim.plant import parallel_plants
-    from .campaign import SpindleCampaign
     from .controllers import held_graph
 
-    camp = campaign or SpindleCampaign()
+    camp = campaign
     if configuration == "active":
         if controller not in SPINDLE_CONTROLLERS:
             raise InputError(f"controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
