@@ -229,18 +229,14 @@ def simulate_cmd(structure: Path = typer.Option(None, "--structure", help="struc
         console.print(f"plot: {out['plot']}")
 
 
-#: the options that only a device's loop reads, and the devices that read each
-_DEVICE_ONLY = {"controller": ("spindle",), "tuned_hz": ("spindle",),
-                "computation_delay": ("spindle",), "configuration": ("spindle", "awh"),
-                "current_limit": ("spindle", "awh")}
-
-
 def _device_options(device, **given) -> None:
     """Refuse a device option that the cut would silently ignore: given without
     ``--device``, or for a device that has no such thing (the holder has one controller
     and no tuned resonator)."""
-    if device not in (None, "spindle", "awh"):
-        raise InputError(f"--device must be spindle or awh, got {device!r}")
+    from ..scenarios.devices import DEVICES
+
+    if device is not None and device not in DEVICES:
+        raise InputError(f"--device must be {' or '.join(DEVICES)}, got {device!r}")
     for key, value in given.items():
         if value is None:
             continue
@@ -248,52 +244,25 @@ def _device_options(device, **given) -> None:
         if device is None:
             raise InputError(f"{flag} is an option of a device's loop: give --device "
                              "spindle (or awh), or leave it out")
-        if device not in _DEVICE_ONLY[key]:
-            raise InputError(f"{flag} is for --device spindle; the workpiece holder has "
-                             "no such option")
+        if key not in DEVICES[device].options:
+            takers = [d for d, dev in DEVICES.items() if key in dev.options]
+            raise InputError(f"{flag} is for --device {' or '.join(takers)}; the "
+                             f"{DEVICES[device].label} has no such option")
 
 
 def _loops(device, controller, structure, direction, current_limit, tuned_hz=None,
            delay=False, device_file=None):
-    """``(loop factory by configuration, campaign)`` of a device for the cut: the
-    spindle platform on the thesis's primary or a measured one, or the workpiece holder
-    at its platform's centre, on the thesis's rigid base or a measured one; the device
-    the thesis's or ``device_file`` (e.g. the one ``mechacell design`` wrote)."""
-    if device == "awh":
-        from ..scenarios.awh.campaign import AWHCampaign
-        from ..scenarios.awh.chatter import awh_milling_loop
+    """``(loop factory by configuration, campaign)`` of a device for the cut
+    (:mod:`mechacell.scenarios.devices`): on the thesis's structure or a measured one,
+    the device the thesis's or ``device_file`` (e.g. the one ``mechacell design``
+    wrote)."""
+    from ..scenarios.devices import device as cut_device
 
-        if structure is not None:
-            from ..structures import load_structure
-
-            camp = AWHCampaign.on_base(load_structure(structure), direction,
-                                       device=device_file)
-        elif device_file is not None:
-            from ..devices.awh import AWH
-
-            camp = AWHCampaign.for_device(AWH.from_file(device_file))
-        else:
-            camp = AWHCampaign()
-        return (lambda conf: awh_milling_loop(camp, conf)), camp
-    if device != "spindle":
-        raise InputError(f"--device must be spindle or awh, got {device!r}")
-    from ..scenarios.spindle.campaign import SpindleCampaign
-    from ..scenarios.spindle.chatter import spindle_milling_loop
-
-    if structure is not None:
-        from ..structures import load_structure
-
-        campaign = SpindleCampaign.on_structure(load_structure(structure), direction,
-                                                device=device_file)
-    elif device_file is not None:
-        from ..devices.spindle import SpindleAxis
-
-        campaign = SpindleCampaign(SpindleAxis.from_file(device_file))
-    else:                               # the thesis's prototype, as the help says
-        campaign = SpindleCampaign()
-    return (lambda conf: spindle_milling_loop(campaign, conf, controller,
-                                              current_limit=current_limit,
-                                              tuned_hz=tuned_hz, delay=delay)), campaign
+    dev = cut_device(device)
+    campaign = dev.campaign(structure, direction, device_file)
+    return (lambda conf: dev.milling_loop(campaign, conf, controller,
+                                          current_limit=current_limit, tuned_hz=tuned_hz,
+                                          delay=delay)), campaign
 
 
 def _loop_borders(res, cut, loops) -> dict:
@@ -365,6 +334,7 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
     from ..machining import rpm_grid
     from ..machining.files import default_process, load_process
     from ..machining.gain import device_gain
+    from ..scenarios.devices import device as cut_device
 
     check_outputs(force, plots=[plot])
     _device_options(device, controller=controller, tuned_hz=tuned_hz,
@@ -372,25 +342,18 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
     controller = controller or "pd"
     if direction not in ("x", "y"):
         raise InputError(f"--direction must be x or y, got {direction!r}")
-    method = method or ("zoa" if device == "awh" else "sdm")
+    dev = cut_device(device)
+    method = method or dev.default_method
     if method not in ("sdm", "zoa"):
         raise InputError(f"--method must be sdm or zoa, got {method!r}")
     speeds = rpm_grid(rpm)
     cut = load_process(process_file) if process_file else default_process("spindle-demo")
     loops, campaign = _loops(device, controller, structure, direction, current_limit,
                              tuned_hz, computation_delay, device_file)
-    if device == "awh":
-        from ..scenarios.awh.chatter import awh_structures
-
-        structures = awh_structures(campaign)
-        controller = "rejection PID"
-        title = "Workpiece holder: lobes " + " / ".join(structures)
-    else:
-        from ..scenarios.spindle.chatter import spindle_structures
-
-        structures = spindle_structures((controller,), campaign, tuned_hz,
-                                        computation_delay)
-        title = f"Spindle platform: lobes absent / passive / active ({controller})"
+    structures = dev.structures(campaign, controller, tuned_hz=tuned_hz,
+                                delay=computation_delay)
+    controller = dev.controller_label(controller)
+    title = dev.lobes_title(list(structures), controller)
     res = device_gain(structures, cut, speeds, method)
     out = res.as_dict()
     # one configuration per role here: named by it, in the gains too
