@@ -22,10 +22,10 @@ from mechacell.notes import Note, declared
 from mechacell.piezo.catalog import load_actuator, load_amplifier
 from mechacell.scenarios.pipeline import DESIGN_KEYS, LIMITS, DeviceDesign
 
-_UNITS = {"stroke": ("stroke_um", 1e6), "voltage": ("voltage_v", 1.0),
-          "current": ("current_ma", 1e3), "current_rms": ("current_rms_ma", 1e3),
-          "current_step": ("current_step_v", 1.0), "force": ("force_n", 1.0),
-          "tension": ("tension_n", 1.0)}
+#: each limit's key in design.json's budget limits (in the lines' units)
+_LIMIT_KEYS = {"stroke": "stroke_um", "voltage": "voltage_v", "current": "current_ma",
+               "current_rms": "current_rms_ma", "current_step": "current_step_v",
+               "force": "force_n", "tension": "tension_n"}
 
 
 def _fail(check: str, why: str):
@@ -86,8 +86,7 @@ def _usage(b: dict) -> dict[str, float]:
             "force": force, "tension": force}
     out = {}
     for k in LIMITS:
-        key, _ = _UNITS[k]
-        lim = b["limits"][key]
+        lim = b["limits"][_LIMIT_KEYS[k]]
         if lim:
             out[k] = 100 * need[k] / lim
     return out

@@ -151,7 +151,7 @@ def test_design_awh_with_a_workpiece_sizes_for_what_moves(tmp_path):
 
     fit = identify(impact_frf(read_tap_test(TAP)), IdentifySettings(band_hz=(20, 1500)))
     design = design_on_machine([fit], default_process("spindle-demo"), 6000.0, 0.5e-3,
-                                   lobe_rpm=[6000.0], workpiece=back.workpiece)
+                               lobe_rpm=[6000.0], workpiece=back.workpiece)
     run = design.simulate()
     p = design.campaign.spec.protocol
     seen = {e.kind for e in run.events_between(p.disturbance_start_s, p.disturbance_stop_s)}

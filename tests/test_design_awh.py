@@ -163,8 +163,8 @@ def test_no_limit_event_the_report_did_not_predict(depth_mm, keep, sensing):
     from mechacell.scenarios.awh.machine import design_on_machine
 
     design = design_on_machine([_fit()], default_process("spindle-demo"), 6000.0,
-                                   depth_mm * 1e-3, lobe_rpm=[6000.0], keep_device=keep,
-                                   sensing=sensing)
+                               depth_mm * 1e-3, lobe_rpm=[6000.0], keep_device=keep,
+                               sensing=sensing)
     seen, predicted = _events_in_the_cut(design)
     assert ("current_step" in predicted) == ("amplifier_current_limit" in seen)
     if depth_mm > 10:
@@ -197,14 +197,14 @@ def test_on_a_rocking_base_the_loops_are_checked_together():
 
     cut, fit = default_process("spindle-demo"), _feet_fit()
     design = design_on_machine([fit], cut, 6000.0, 0.5e-3, lobe_rpm=[6000.0],
-                                   keep_device=True, sensing="relative",
-                                   point=(0.0, 0.03))
+                               keep_device=True, sensing="relative",
+                               point=(0.0, 0.03))
     assert unstable_loops(design.campaign) == {}
     _events_in_the_cut(design)
     for keep in (True, False):
         with pytest.raises(DesignError, match="the three together are unstable"):
             design_on_machine([fit], cut, 6000.0, 0.5e-3, lobe_rpm=[6000.0],
-                                  keep_device=keep, sensing="absolute", point=(0.0, 0.03))
+                              keep_device=keep, sensing="absolute", point=(0.0, 0.03))
 
 
 @pytest.mark.slow
@@ -216,7 +216,7 @@ def test_absolute_sensing_holds_the_workpiece_and_says_where_the_stroke_ends():
 
     speeds = np.arange(4500.0, 7501.0, 300.0)
     out = {s: design_on_machine([_fit()], default_process("spindle-demo"), 6000.0,
-                                    0.5e-3, lobe_rpm=speeds, sensing=s)
+                                0.5e-3, lobe_rpm=speeds, sensing=s)
            for s in ("relative", "absolute")}
     assert out["relative"].gain.gain("active") < 1.1
     assert out["absolute"].gain.gain("active") > 2

@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
-__all__ = ["Note", "NoteKind", "note_kind", "declared", "texts", "records"]
+__all__ = ["Note", "NoteKind", "note_kind", "declared", "texts", "records", "notes_json"]
 
 _KINDS: dict[str, NoteKind] = {}
 
@@ -82,3 +82,10 @@ def texts(notes: Iterable[Note]) -> list[str]:
 def records(notes: Iterable[Note]) -> list[dict]:
     """The notes as ``{"code", "values"}`` records, in order."""
     return [n.as_dict() for n in notes]
+
+
+def notes_json(notes) -> dict:
+    """A result's JSON keys for its notes: ``notes`` (the sentences) and
+    ``note_records`` (the records)."""
+    notes = list(notes)
+    return {"notes": texts(notes), "note_records": records(notes)}

@@ -237,7 +237,7 @@ def _workpiece(mass_kg, size_mm):
         raise InputError("a workpiece needs both --workpiece-kg and --workpiece-mm "
                          "LX,LY,HEIGHT (its inertia depends on its size)")
     return Workpiece(mass_kg, tuple(v * 1e-3 for v in parse_floats(size_mm, "--workpiece-mm",
-                                                               3)))
+                                                                    3)))
 
 
 def _mm(v) -> str:

@@ -10,7 +10,7 @@ from rich.table import Table
 
 from ..errors import InputError
 from ..io.files import require_suffix
-from ..notes import records, texts
+from ..notes import notes_json
 from ._common import FORCE, check_outputs, console, friendly_errors, print_json, save_plot
 
 app = typer.Typer(help="Tap tests: FRFs (H1/H2, coherence) and modal identification.",
@@ -113,7 +113,7 @@ def _frf_summary(frf, min_coherence: float) -> dict:
             "n_averaged": frf.n_averages, "df_hz": frf.df,
             "usable_to_hz": frf.usable_to_hz, "window_tau_s": frf.window_decay_s,
             "low_coherence_hz": frf.low_coherence(min_coherence, band),
-            "notes": texts(frf.notes), "note_records": records(frf.notes)}
+            **notes_json(frf.notes)}
 
 
 @app.command("frf")

@@ -60,26 +60,28 @@ def pid_step(p, s, sp, y, t, h):
         switched = True
     s[L.S_SWITCH] = k
     o = PID_SET * int(s[L.S_SET])
-    ed = p[o + L.C_WEIGHT] * sp - y
+    kp, ki, ad, bd = p[o + L.KP], p[o + L.KI], p[o + L.AD], p[o + L.BD]
+    b, c, relax = p[o + L.B_WEIGHT], p[o + L.C_WEIGHT], p[o + L.RELAX]
+    umin, umax, has_i = p[o + L.U_MIN], p[o + L.U_MAX], p[o + L.HAS_I]
+    ed = c * sp - y
     if s[L.S_STARTED] == 0.0:
         s[L.S_ERROR] = ed
         s[L.S_STARTED] = 1.0
-    if p[o + L.AD] > 0.0:
-        s[L.S_DERIVATIVE] = (p[o + L.AD] * s[L.S_DERIVATIVE]
-                             - p[o + L.BD] * (s[L.S_ERROR] - ed))
+    if ad > 0.0:
+        s[L.S_DERIVATIVE] = ad * s[L.S_DERIVATIVE] - bd * (s[L.S_ERROR] - ed)
     else:
         s[L.S_DERIVATIVE] = 0.0
     s[L.S_ERROR] = ed
-    prop = p[o + L.KP] * (p[o + L.B_WEIGHT] * sp - y)
+    prop = kp * (b * sp - y)
     if switched:
         s[L.S_INTEGRAL] = s[L.S_OUTPUT] - prop - s[L.S_DERIVATIVE]
     v = prop + s[L.S_INTEGRAL] + s[L.S_DERIVATIVE]
-    u = min(max(v, p[o + L.U_MIN]), p[o + L.U_MAX])
-    if p[o + L.HAS_I] > 0.0:
-        s[L.S_INTEGRAL] += p[o + L.KI] * (sp - y)
+    u = min(max(v, umin), umax)
+    if has_i > 0.0:
+        s[L.S_INTEGRAL] += ki * (sp - y)
         # relax toward the limit over tt; 1 - exp(-h/tt) ~ h/tt for tt >> h, and unlike
         # h/tt it never overshoots when tt is shorter than a sample
-        s[L.S_INTEGRAL] += p[o + L.RELAX] * (u - v)
+        s[L.S_INTEGRAL] += relax * (u - v)
     s[L.S_OUTPUT] = u
     return u, u != v
 

@@ -145,8 +145,8 @@ def solve_path(model, robot: Robot, poses, *, tool_axis_free: bool = False,
         cand = turn_candidates(model, robot, poses, n_angles=n_angles,
                                clearance=clearance, **solve)
         pick, axis_jumps = viterbi(cand.score(SHORT_OF_CLEARANCE),
-                                    max(1, int(np.floor(max_turn_step / cand.spacing
-                                                        + 1e-9))))
+                                   max(1, int(np.floor(max_turn_step / cand.spacing
+                                                       + 1e-9))))
         choice = cand.take(pick)
         sol = choice.solutions
     else:

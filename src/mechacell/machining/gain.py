@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
-from ..notes import Note, declared, note_kind, records, texts
+from ..notes import Note, declared, note_kind, notes_json
 from .process import Process
 from .stability import Lobes, lobes
 
@@ -79,12 +79,13 @@ class DeviceGain:
         """A note for each active configuration whose lowest border lies deeper than
         ``cap_m``, the depth at which the device reaches its ``limit`` (the linear lobes
         know no limit)."""
+        active = self.active
         held = min((lob.min_critical_depth_m for k, lob in self.lobes.items()
-                    if Role.of(k) is not Role.ACTIVE), default=0.0)
+                    if k not in active), default=0.0)
         return [BEYOND_REACH(configuration=k, border_mm=lob.min_critical_depth_m * 1e3,
                              device=device, reach_mm=cap_m * 1e3, limit=limit,
                              held_stable=bool(cap_m < held))
-                for k, lob in self.lobes.items() if k in self.active
+                for k, lob in self.lobes.items() if k in active
                 and math.isfinite(lob.min_critical_depth_m)
                 and lob.min_critical_depth_m > cap_m]
 
@@ -106,8 +107,7 @@ class DeviceGain:
             return float(g) if math.isfinite(g) else None
 
         out = {"method": self.method, "configurations": conf,
-               "gain": {k: ratio(k, "passive") for k in active}, "notes": texts(self.notes),
-               "note_records": records(self.notes)}
+               "gain": {k: ratio(k, "passive") for k in active}, **notes_json(self.notes)}
         if "absent" in self.lobes:
             out["gain_over_absent"] = {k: ratio(k, "absent") for k in active}
         return out

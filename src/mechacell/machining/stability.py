@@ -27,7 +27,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..errors import InputError
-from ..notes import Note, note_kind, records, texts
+from ..notes import Note, note_kind, notes_json
 from ..structures import SampledStructure, Structure
 from ..threads import share_of_cores
 from .border import ISLAND_RTOL, MAX_REFINEMENTS, RESOLUTION_RTOL, Border, find_border
@@ -108,8 +108,7 @@ class Lobes:
                 "kind": list(self.kind), "chatter_hz": hz(self.chatter_hz),
                 "method": self.method,
                 "min_critical_depth_mm": None if not math.isfinite(m) else m * 1e3,
-                "structure": self.structure, "notes": texts(self.notes),
-                "note_records": records(self.notes),
+                "structure": self.structure, **notes_json(self.notes),
                 "depth_error_mm": (None if self.error_m is None
                                    else mm(np.where(np.isfinite(self.critical_depth_m),
                                                     self.error_m, np.nan))),

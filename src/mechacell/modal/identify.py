@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..notes import Note, note_kind, records, texts
+from ..notes import Note, note_kind, notes_json
 from ..structures import AXES, Mode
 from .frf import FRF, default_band, low_frequency_slope
 from .taptest import QUANTITIES
@@ -246,7 +246,7 @@ class ModalFit:
                            "presence": m.presence} for m in self.modes],
                 "lower_residual": [self.lower_residual.real, self.lower_residual.imag],
                 "upper_residual": [self.upper_residual.real, self.upper_residual.imag],
-                "notes": texts(self.notes), "note_records": records(self.notes)}
+                **notes_json(self.notes)}
 
 
 def _synth(f, poles_residues, lr, ur) -> np.ndarray:

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..notes import Note, note_kind, records, texts
+from ..notes import Note, note_kind, notes_json
 from .frf import FRF
 from .identify import IdentifySettings, ModalFit, identify, linear_fit
 
@@ -135,7 +135,7 @@ class ShapeFit:
             "shape_complexity": [dict(zip(self.points, map(float, row), strict=True))
                                  for row in self.complexity],
             "point_fit_error_pct": {p: 100 * e for p, e in self.fit_errors.items()},
-            "notes": texts(self.notes), "note_records": records(self.notes)}
+            **notes_json(self.notes)}
 
 
 def _on_band(frf: FRF, band: FRF, point: str) -> FRF:

@@ -99,8 +99,7 @@ def loop_matrices(campaign, point=(0.0, 0.0), *, controller: bool = True,
     ``pid_set="tracking"`` closes the positioning set instead."""
     import control
 
-    camp = campaign
-    awh = camp.awh
+    awh = campaign.awh
     lines, row = tool_point_maps(awh, point)
     plant = awh.plant(hysteresis=False, creep=False).with_sensor_states()
     sys = control.ss(plant.system)
@@ -117,11 +116,11 @@ def loop_matrices(campaign, point=(0.0, 0.0), *, controller: bool = True,
     # voltage, what its PIDs were tuned on: on the bare linear stacks the rejection set
     # is unstable)
     if controller:
-        lp = camp.tuning.lowpass
+        lp = campaign.tuning.lowpass
     else:
         from .tuning import hysteresis_lowpass
 
-        rj = camp.spec.controller.rejection
+        rj = campaign.spec.controller.rejection
         lp = hysteresis_lowpass(awh, rj.lowpass_fit_amplitude_v, rj.band_hz)
     n = a.shape[0]
     if np.isfinite(lp.cutoff_hz):
@@ -133,12 +132,12 @@ def loop_matrices(campaign, point=(0.0, 0.0), *, controller: bool = True,
         c = np.hstack([c, np.zeros((c.shape[0], 3))])
     else:                        # stacks without a hysteresis model: no low-pass
         b_u = b[:, volts] * lp.gain
-    h = 1.0 / camp.spec.fs_hz
+    h = 1.0 / campaign.spec.fs_hz
     ctrl = None
     if controller:
         if pid_set not in ("rejection", "tracking"):
             raise InputError(f"pid_set must be rejection or tracking, got {pid_set!r}")
-        pid = control.ss(getattr(camp.tuning, pid_set).transfer_function(h))
+        pid = control.ss(getattr(campaign.tuning, pid_set).transfer_function(h))
         # the line's PID drives its DAC on the error (set-point - measurement); the
         # amplifier's gain turns the command into stack volts
         k = -awh.amplifier.gain * pid
@@ -202,12 +201,11 @@ def awh_structures(campaign, point=(0.0, 0.0)) -> dict:
     structure of the chatter methods (force on the tool in, tool-workpiece displacement
     out; flexible along y only). On a flexible base (``AWH.base``) ``absent`` is added:
     the workpiece clamped on the base without the holder."""
-    camp = campaign
-    m = loop_matrices(camp, point)
+    m = loop_matrices(campaign, point)
     n = m.n_plant               # the plant without the low-pass (the passive holder)
     out = {}
-    if camp.awh.base:
-        out["absent"] = base_at_point(camp.awh, point)
+    if campaign.awh.base:
+        out["absent"] = base_at_point(campaign.awh, point)
     out["passive"] = StateSpaceStructure(m.a[:n, :n], m.b_f[:n], m.c_r[:, :n],
                                          name="workpiece holder, passive")
     out["active"] = SampledStructure(m.a, m.b_f, m.b_u, m.c_r, m.c_y, m.controller, m.h,
@@ -230,8 +228,7 @@ def awh_milling_loop(campaign, configuration: str = "active", point=(0.0, 0.0), 
     if configuration not in AWH_CONFIGURATIONS:
         raise InputError(f"configuration must be one of {', '.join(AWH_CONFIGURATIONS)} for "
                          f"the workpiece holder, got {configuration!r}")
-    camp = campaign
-    awh, p = camp.awh, camp.spec.protocol
+    awh, p = campaign.awh, campaign.spec.protocol
     lines, row = tool_point_maps(awh, point)
     plant = awh.plant(hysteresis=hysteresis, creep=creep)
     ny = plant.system.noutputs
@@ -240,10 +237,10 @@ def awh_milling_loop(campaign, configuration: str = "active", point=(0.0, 0.0), 
     t_map = np.zeros((2, ny))
     t_map[1, 3:6] = -row
     mid = np.array([p.mid_stroke_um * 1e-6, 0.0, 0.0])
-    refs = camp.references([(0.0, mid)])(np.zeros(1))[0]
+    refs = campaign.references([(0.0, mid)])(np.zeros(1))[0]
     if configuration == "active":
-        graph = camp.controller(p.switch_times_s[:1])
-        return DeviceLoop(plant, graph, f_map, t_map, fs=camp.spec.fs_hz,
+        graph = campaign.controller(p.switch_times_s[:1])
+        return DeviceLoop(plant, graph, f_map, t_map, fs=campaign.spec.fs_hz,
                           name="workpiece holder, active (rejection PID)",
                           references=tuple(refs), lead_in_s=p.disturbance_start_s)
     # the held commands: the stack voltages whose static elongations are mid-stroke's
@@ -251,5 +248,5 @@ def awh_milling_loop(campaign, configuration: str = "active", point=(0.0, 0.0), 
     g0 = -(np.asarray(sys.C) @ np.linalg.solve(np.asarray(sys.A), np.asarray(sys.B)))
     volts = np.linalg.solve(g0[:3, :3], awh.t @ mid)
     hold = (volts - awh.amplifier.offset) / awh.amplifier.gain
-    return DeviceLoop(plant, camp._held(hold), f_map, t_map, fs=camp.spec.fs_hz,
+    return DeviceLoop(plant, campaign._held(hold), f_map, t_map, fs=campaign.spec.fs_hz,
                       name="workpiece holder, passive", lead_in_s=p.disturbance_start_s)

@@ -402,7 +402,6 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     HolderDesign
     """
     from ...devices.awh.params import load_awh_spec
-    from ...machining.gain import device_gain
     from ...modal import structure_from_fits
     from .chatter import awh_structures
     from .spec import load_awh_campaign
@@ -451,20 +450,17 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     f_harm = np.array([f for f, _ in harm])
     freqs = containment_grid(structure, f_harm, 0.45 * camp.spec.fs_hz)
     curve = containment_curve(camp.awh, camp.tuning, freqs) / 100
-    speeds = cut.speeds
     structures = awh_structures(camp, point)
-    log.info(f"lobes at {len(speeds)} speeds ({method}): the holder absent, passive and "
-             "active")
-    gain = device_gain(structures, process, speeds, method)
-    notes += over_limit_notes(b, "holder", rpm, depth_m)
+    gain = cut.lobes(structures, "holder")
+    notes += over_limit_notes(b, "holder", cut)
     notes += b.notes
     notes += amplified_notes(f_harm, b.containment, "sensed motion")
-    notes += _lobe_notes(gain, b, depth_m, structures)
+    notes += _lobe_notes(gain, b, cut.depth_m, structures)
     notes += _tilt_notes(camp.awh, point)
     if dev.sensing == "relative":
         notes.append(GAP_SENSING())
     return HolderDesign(fits=list(fits), structure=structure, campaign=camp,
                         freqs_hz=freqs, containment=curve, budget=b, gain=gain,
-                        process=process, rpm=float(rpm), depth_m=float(depth_m),
+                        process=cut.process, rpm=cut.rpm, depth_m=cut.depth_m,
                         sizing=sizing, device_ids=ids, notes=notes, mean_force_n=mean_n,
                         point=tuple(float(v) for v in point))

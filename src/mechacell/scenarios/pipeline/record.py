@@ -11,7 +11,7 @@ import numpy as np
 
 from ...machining.gain import DeviceGain
 from ...machining.process import Process
-from ...notes import Note, records, texts
+from ...notes import Note, notes_json
 from ...structures import ModalStructure
 from .budget import Budget
 from .sizing import Sizing
@@ -106,6 +106,5 @@ class DeviceDesign(ABC):
             "budget": self.budget.as_dict(),
             "sizing": None if self.sizing is None else self.sizing.as_dict(),
             "lobes": self.gain.as_dict(),
-            "notes": texts(self.notes),
-            "note_records": records(self.notes),
+            **notes_json(self.notes),
         }

@@ -3,13 +3,16 @@ once, before any stage runs (both devices' designs start here)."""
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
 
 from ...errors import InputError, require_int, require_positive
+from ...machining.gain import DeviceGain, device_gain
 from ...machining.process import Process, static_force_harmonics
-from .stages import lobe_speeds
+
+log = logging.getLogger(__name__)
 
 __all__ = ["CutRequest", "METHODS"]
 
@@ -48,8 +51,17 @@ class CutRequest:
 
     @property
     def speeds(self) -> np.ndarray:
-        """The lobes' speeds [rpm]."""
-        return lobe_speeds(self.rpm, self.lobe_rpm)
+        """The lobes' speeds [rpm]: ``lobe_rpm``, or 0.5 to 1.5 times ``rpm`` at 61."""
+        return (np.linspace(0.5 * self.rpm, 1.5 * self.rpm, 61) if self.lobe_rpm is None
+                else np.asarray(self.lobe_rpm, dtype=float))
+
+    def lobes(self, structures: dict, device: str) -> DeviceGain:
+        """The lobes of the ``device``'s configurations ``structures`` at :attr:`speeds`
+        by :attr:`method`, what it buys in depth (the stage is logged)."""
+        speeds = self.speeds
+        log.info(f"lobes at {speeds.size} speeds ({self.method}): the {device} absent, "
+                 "passive and active")
+        return device_gain(structures, self.process, speeds, self.method)
 
     def force_harmonics(self):
         """The rigid tool's mean force (Fx, Fy) [N] and ``(freq_hz, |Fx|, |Fy|)`` of the

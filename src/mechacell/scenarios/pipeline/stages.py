@@ -1,5 +1,6 @@
-"""The stages both devices' designs run alike: the speeds of the lobes, the grid of the
-containment curve, and the notes on the budget and the loop that both chains make."""
+"""The stages both devices' designs run alike: the grid of the containment curve and the
+notes on the budget and the loop that both chains make (the cut's own stages, its
+harmonics and lobes, are :class:`~.request.CutRequest`'s)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import numpy as np
 
 from ...notes import Note, note_kind
 
-__all__ = ["lobe_speeds", "containment_grid", "over_limit_notes", "amplified_notes", "KEPT",
+__all__ = ["containment_grid", "over_limit_notes", "amplified_notes", "KEPT",
            "NONE_FITS_KEPT", "OVER_LIMIT", "AMPLIFIES"]
 
 KEPT = note_kind("design.kept", "the {parts} are the device file's (kept)")
@@ -23,12 +24,6 @@ AMPLIFIES = note_kind(
                      + ", ".join(f"{f:g} Hz" for f in v["freqs_hz"]))
 
 
-def lobe_speeds(rpm: float, lobe_rpm=None) -> np.ndarray:
-    """The lobes' speeds [rpm]: ``lobe_rpm``, or 0.5 to 1.5 times ``rpm`` at 61 speeds."""
-    return (np.linspace(0.5 * rpm, 1.5 * rpm, 61) if lobe_rpm is None
-            else np.asarray(lobe_rpm, dtype=float))
-
-
 def containment_grid(structure, harmonics_hz, top_hz: float) -> np.ndarray:
     """The containment curve's 200 frequencies [Hz]: from a fifth of the structure's
     lowest mode (at least 5 Hz) to three times the highest harmonic, at most ``top_hz``."""
@@ -36,10 +31,11 @@ def containment_grid(structure, harmonics_hz, top_hz: float) -> np.ndarray:
                         min(top_hz, 3 * float(np.max(harmonics_hz))), 200)
 
 
-def over_limit_notes(budget, device: str, rpm: float, depth_m: float) -> list[Note]:
-    """A note per limit the cut at ``rpm``, ``depth_m`` takes more than all of."""
-    return [OVER_LIMIT(device=device, usage_pct=100 * u, limit=k, rpm=float(rpm),
-                       depth_mm=depth_m * 1e3) for k, u in budget.usage.items() if u > 1]
+def over_limit_notes(budget, device: str, cut) -> list[Note]:
+    """A note per limit the ``cut`` (:class:`~.request.CutRequest`) takes more than all
+    of."""
+    return [OVER_LIMIT(device=device, usage_pct=100 * u, limit=k, rpm=cut.rpm,
+                       depth_mm=cut.depth_m * 1e3) for k, u in budget.usage.items() if u > 1]
 
 
 def amplified_notes(harmonics_hz, containment, motion: str) -> list[Note]:

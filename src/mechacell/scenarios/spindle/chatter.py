@@ -105,14 +105,13 @@ def spindle_structures(controllers, campaign, tuned_hz: float | None = None,
     (``"ara"``) tuned to ``tuned_hz`` (default :func:`ara_tuning`'s); with ``delay`` the
     active loops apply their command one sample late (a computation taking the whole
     period)."""
-    camp = campaign
-    out = {"absent": _passive(camp.axis, "primary", "spindle primary, device absent"),
-           "passive": _passive(camp.axis, "passive", "spindle platform, passive")}
+    out = {"absent": _passive(campaign.axis, "primary", "spindle primary, device absent"),
+           "passive": _passive(campaign.axis, "passive", "spindle platform, passive")}
     for c in controllers:
         if c not in SPINDLE_CONTROLLERS:
             raise InputError(f"controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
                              f", got {c!r}", parameter="controller")
-        loop = _active(camp, c, ara_tuning(camp, tuned_hz) if c == "ara" else None)
+        loop = _active(campaign, c, ara_tuning(campaign, tuned_hz) if c == "ara" else None)
         out[Role.ACTIVE.named(c)] = loop.with_delay(1) if delay else loop
     return out
 
@@ -143,14 +142,13 @@ def spindle_milling_loop(campaign, configuration: str = "active", controller: st
     from ...sim.plant import parallel_plants
     from .controllers import held_graph
 
-    camp = campaign
     if configuration == "active":
         if controller not in SPINDLE_CONTROLLERS:
             raise InputError(f"controller must be one of {', '.join(SPINDLE_CONTROLLERS)}"
                              f", got {controller!r}", parameter="controller")
-        ax = camp.axis_for(controller)
-        tuned = ara_tuning(camp, tuned_hz) if controller == "ara" else None
-        graph, analog, hysteresis, creep = camp.active_loop(
+        ax = campaign.axis_for(controller)
+        tuned = ara_tuning(campaign, tuned_hz) if controller == "ara" else None
+        graph, analog, hysteresis, creep = campaign.active_loop(
             controller, tuned, hysteresis=hysteresis, creep=creep)
         name = f"spindle platform, active ({controller}" + (
             f" {tuned:g} Hz)" if tuned else ")")
@@ -158,8 +156,8 @@ def spindle_milling_loop(campaign, configuration: str = "active", controller: st
                          current_limit=current_limit, accel_noise=accel_noise,
                          analog_acceleration_gain=analog)
     elif configuration in ("absent", "passive"):
-        ax = camp.axis
-        graph = held_graph(ax, camp.dt)
+        ax = campaign.axis
+        graph = held_graph(ax, campaign.dt)
         plant = ax.plant("primary" if configuration == "absent" else "passive",
                          hysteresis=False, creep=False, accel_noise=accel_noise)
         name = ("spindle primary, device absent" if configuration == "absent"
@@ -173,5 +171,5 @@ def spindle_milling_loop(campaign, configuration: str = "active", controller: st
     ny = len(plant.system.output_labels)
     x1 = OUTPUTS.index("x1")
     return DeviceLoop.at(both, parallel_graphs([graph, graph], ["x_", "y_"]),
-                         (f_ext, n_in + f_ext), (x1, ny + x1), fs=1.0 / camp.dt, name=name,
+                         (f_ext, n_in + f_ext), (x1, ny + x1), fs=1.0 / campaign.dt, name=name,
                          delay=delay)

@@ -176,7 +176,6 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     -------
     SpindleDesign
     """
-    from ...machining.gain import device_gain
     from ...modal import structure_from_fits
     from .chatter import SPINDLE_CONTROLLERS, spindle_structures
 
@@ -217,14 +216,11 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
                noise_step_v=noise_step_v(camp, controller))
     freqs = containment_grid(structure, f_harm, 5000.0)
     curve = linear_containment(camp, controller, freqs)
-    speeds = cut.speeds
-    log.info(f"lobes at {speeds.size} speeds ({method}): the device absent, passive and "
-             "active")
-    gain = device_gain(spindle_structures((controller,), camp), process, speeds, method)
-    notes += over_limit_notes(b, "device", rpm, depth_m)
-    notes += gain.reach_notes(*b.depth_at_limit(depth_m), "device")
+    gain = cut.lobes(spindle_structures((controller,), camp), "device")
+    notes += over_limit_notes(b, "device", cut)
+    notes += gain.reach_notes(*b.depth_at_limit(cut.depth_m), "device")
     notes += amplified_notes(f_harm, kappa, "primary's motion")
     return SpindleDesign(fits=list(fits), structure=structure, campaign=camp,
                          controller=controller, freqs_hz=freqs, containment=curve, budget=b,
-                         gain=gain, process=process, rpm=float(rpm), depth_m=float(depth_m),
+                         gain=gain, process=cut.process, rpm=cut.rpm, depth_m=cut.depth_m,
                          sizing=sizing, device_ids=ids, notes=notes)
