@@ -1,20 +1,23 @@
 """numba's ``njit``, with its on-disk cache keyed to the compiled code.
 
 numba's own cache checks only the file of the function it caches, yet a kernel compiles
-the kernels it calls from other files into itself (the milling loop the actuator chain of
-``sim/kernel.py``, the graph the PID of ``control/kernels.py``): after an edit there, the
-old machine code would be served, and numba freezes the constants a kernel reads from
-another module (``sim/layout.py``'s offsets) into the code. Here the cache folder is named
-by a hash of every module in a package that compiles with numba (``sim``, ``control``,
-``piezo``, ...: the kernels and every module they can read), so an edit to one of them
-starts a fresh folder and recompiles; an unchanged tree finds its folder again. The folder is
-``$MECHACELL_KERNEL_CACHE_DIR/<hash>``, else ``$XDG_CACHE_HOME/mechacell-kernels/<hash>``
-(by default under ``~/.cache``): apart from the design cache, which a test run keeps to
-itself, as machine code keyed by its source is safe to share. ``$NUMBA_CACHE_DIR``, where
-set, is left to rule (numba's own behaviour, for whoever manages the cache by hand).
+the kernels it calls from other files into itself (the loop the milling force's drive of
+``machining/cut_drive.py``, the graph the PID of ``control/kernels.py``): after an edit
+there, the old machine code would be served, and numba freezes the constants a kernel
+reads from another module (``sim/layout.py``'s offsets) into the code. Here the cache
+folder is named by a hash of every module in a package that compiles with numba
+(``sim``, ``control``, ``piezo``, ...: the kernels and every module they can read), so
+an edit to one of them starts a fresh folder and recompiles; an unchanged tree finds its
+folder again. The folder is ``$MECHACELL_KERNEL_CACHE_DIR/<hash>``, else
+``$XDG_CACHE_HOME/mechacell-kernels/<hash>`` (by default under ``~/.cache``): apart from
+the design cache, which a test run keeps to itself, as machine code keyed by its source
+is safe to share. ``$NUMBA_CACHE_DIR``, where set, is left to rule (numba's own
+behaviour, for whoever manages the cache by hand).
 
 Every module that compiles takes ``njit`` from here, never from numba directly, so that
-the folder is set before the first function is decorated (numba picks the folder then).
+the folder is set before the first function is decorated (numba picks the folder then);
+``overload`` (numba's, for the compiled loop's hooks, :mod:`mechacell.sim.drive`) comes
+from here too, so that a drive's module sets the folder before anything compiles.
 """
 
 from __future__ import annotations
@@ -25,8 +28,9 @@ from pathlib import Path
 
 import numba
 from numba import config, njit
+from numba.extending import overload
 
-__all__ = ["njit", "kernel_fingerprint", "kernel_cache_dir"]
+__all__ = ["njit", "overload", "kernel_fingerprint", "kernel_cache_dir"]
 
 
 def kernel_fingerprint(root: Path | None = None) -> str:

@@ -9,9 +9,9 @@ and the monitors of stroke, tension and voltage. The cutting force drives the pl
 disturbance inputs and the tool-workpiece displacement is read from its outputs, each
 through a map (:class:`DeviceLoop`).
 
-Per controller sample the loop is :func:`mechacell.sim.kernel.run_loop`'s (the sensor,
-controller, DAC and log phases are the same compiled functions); the plant then takes
-its sub-steps one at a time, because the force depends on where the tool is: each
+The loop is the device simulations' own, :func:`mechacell.sim.kernel.run_loop`, with
+the cutting force as its drive (:mod:`.cut_drive`): per controller sample the plant
+takes its sub-steps one at a time, because the force depends on where the tool is; each
 sub-step is one cutting step, with the chain's output held (zero-order) and the force
 ramping linearly to a predicted end value, as :mod:`.timedomain` does. The tooth period
 is a whole number of controller samples, so the speed moves to the nearest such one.
@@ -32,30 +32,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.kernels import controller_step
 from ..errors import InputError
-from ..jit import njit
 from ..sim import layout as L
 from ..sim.engine import DEFAULT_FS, DEFAULT_SUBSTEPS, checked_graph, limit_events, prepare_run
-from ..sim.kernel import (
-    DIVERGE_LIMIT,
-    actuator_substep,
-    dac_phase,
-    log_phase,
-    loop_buffers,
-    matvec,
-    plant_outputs,
-    sense_phase,
-)
+from ..sim.kernel import run_loop
 from ..sim.plant import Plant
 from ..sim.result import SimResult
+from .cut_drive import CutDrive, CutGeometry, step_matrices
 from .process import Process
 from .timedomain import (
     MAX_STEPS,
     UNEQUAL_PITCH_STEPS,
     MillingRun,
     check_cut,
-    cutting_forces,
     judge_run,
 )
 
@@ -121,134 +110,6 @@ class DeviceLoop:
 def samples_per_tooth(rpm: float, teeth: int, fs: float) -> int:
     """The whole number of controller samples nearest one tooth period (at least 2)."""
     return max(2, round(60.0 * fs / (teeth * rpm)))
-
-
-@njit(cache=True, nogil=True)
-def _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, x, kick,
-                k_kick, f_map, refs, chains, sensors, mon_p, graph, logs, cut, disp, force,
-                jumps):
-    """Simulate ``n_samples`` controller samples of ``m`` sub-steps, the first ``k_lead``
-    of them before the tool reaches the part (the loop settles on its operating point),
-    each later sub-step a cutting step, the state given a ``kick`` at sample ``k_kick``
-    (what starts any chatter where the sensors are noiseless); returns the cutting step
-    at which the tool left
-    the part or the state diverged, or -1. ``disp`` holds every sub-step, the lead-in's
-    included; ``force`` and ``jumps`` the cutting steps.
-
-    ``step = [Phi | G_act | G0 | G1]`` advances ``[x, u_act, f, f_next]`` one sub-step,
-    ``pred = [Phi | G_act | Gamma_f]`` predicts it with the force held."""
-    act_p, act_s, stack0 = chains
-    sens_p, noise = sensors
-    n_bus, blocks, cstate, outputs = graph
-    (log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
-     mon_flags) = logs
-    (offsets, steps_per_tooth, depth, ramp_steps, kt, kr, kte, kre, st, ex, fz,
-     omega_dt) = cut
-    nx = x.shape[0]
-    nu = dmat.shape[1]
-    ny = cmat.shape[0]
-    n_act = act_p.shape[0]
-    n_mon = mon_p.shape[0]
-    big_t = m * h
-    bins = steps_per_tooth * offsets.size
-    surface = np.full(bins, -1e300)       # nothing cut yet: the first pass cuts the feed
-    feed_per_step = fz / steps_per_tooth
-
-    u, y, bus, dac_prev, dac, stack, amp_v, fl_ctrl = loop_buffers(
-        nu, ny, n_bus, ctrl_flags.shape[1], act_p, act_s, stack0)
-    z = np.zeros(nx + n_act + 4)
-    zp = np.zeros(nx + n_act + 2)
-    xp = np.zeros(nx)
-    r = np.zeros(2)
-    plant_outputs(cmat, dmat, x, u, y)
-    for k in range(n_samples):
-        if k == k_kick:
-            for q in range(nx):
-                x[q] += kick[q]
-        sense_phase(k, y, sens_p, noise, bus, log_meas)
-        for q in range(refs.shape[0]):
-            bus[sens_p.shape[0] + q] = refs[q]
-        controller_step(blocks, cstate, k, k * big_t, big_t, bus, fl_ctrl)
-        for b in range(fl_ctrl.shape[0]):
-            ctrl_flags[k, b] = fl_ctrl[b]
-        dac_phase(k, bus, outputs, act_p, delay, dac, dac_prev, act_flags, log_dac)
-        log_phase(k, y, amp_v, stack, log_y, log_amp, log_stack)
-        for j in range(m):
-            i = (k - k_lead) * m + j
-            for a in range(n_act):
-                v, fl = actuator_substep(act_p, act_s, a, dac[a], h)
-                act_flags[k, a] |= fl
-                u[a] = v
-            matvec(c_tool, x, r)
-            disp[k * m + j, 0] = r[0]
-            disp[k * m + j, 1] = r[1]
-            fx = 0.0
-            fy = 0.0
-            if i >= 0:
-                a_now = depth * min(1.0, (i + 1.0) / ramp_steps)  # the tool enters the part
-                fx, fy, thrown = cutting_forces(r, i, feed_per_step * i, a_now, surface, True,
-                                         offsets, bins, kt, kr, kte, kre, st, ex, fz,
-                                         omega_dt)
-                force[i, 0] = fx
-                force[i, 1] = fy
-                jumps[i] = thrown
-            for q in range(nx):
-                zp[q] = x[q]
-                z[q] = x[q]
-            for a in range(n_act):
-                zp[nx + a] = u[a]
-                z[nx + a] = u[a]
-            zp[nx + n_act] = fx
-            zp[nx + n_act + 1] = fy
-            px = 0.0
-            py = 0.0
-            if i + 1 >= 0:
-                matvec(pred, zp, xp)
-                matvec(c_tool, xp, r)
-                a_next = depth * min(1.0, (i + 2.0) / ramp_steps)
-                px, py, _ = cutting_forces(r, i + 1, feed_per_step * (i + 1), a_next, surface,
-                                    False, offsets, bins, kt, kr, kte, kre, st, ex, fz,
-                                    omega_dt)
-            z[nx + n_act] = fx
-            z[nx + n_act + 1] = fy
-            z[nx + n_act + 2] = px
-            z[nx + n_act + 3] = py
-            matvec(step, z, x)
-            # the outputs at the sub-step's end, under the force it ends on
-            for q in range(f_map.shape[0]):
-                u[n_act + q] = f_map[q, 0] * px + f_map[q, 1] * py
-            plant_outputs(cmat, dmat, x, u, y)
-            for mo in range(n_mon):
-                val = y[int(mon_p[mo, L.MON_OUTPUT])]
-                if val < mon_p[mo, L.MON_LO] or val > mon_p[mo, L.MON_HI]:
-                    mon_flags[k, mo] = 1
-            for q in range(nx):
-                if not (abs(x[q]) < DIVERGE_LIMIT):
-                    return max(i, 0)
-            if i >= 0 and abs(r[0]) + abs(r[1]) > 0.01:   # 10 mm: off the part
-                return i
-        for a in range(n_act):
-            stack[a] = u[a]
-            amp_v[a] = act_s[a, L.S_AMP_V] if act_p[a, L.AMP_ON] > 0.0 else dac[a]
-    return -1
-
-
-def _step_matrices(plant: Plant, h: float, force_map):
-    """``[Phi | G_act | G0 | G1]`` and ``[Phi | G_act | Gamma_f]`` of one sub-step: the
-    actuators' inputs held, the force ramping linearly (its prediction held)."""
-    from .stability import step_weights
-
-    sys = plant.system
-    a = np.asarray(sys.A, dtype=float)
-    b = np.asarray(sys.B, dtype=float)
-    n_act = len(plant.actuators)
-    phi, lin, _ = step_weights(a, h)
-    m0 = lin[0] + lin[1]                  # ∫ e^{A(h-σ)} dσ: the hold
-    g_act = m0 @ b[:, :n_act]
-    b_f = b[:, n_act:] @ force_map
-    step = np.hstack([phi, g_act, lin[1] @ b_f, lin[0] @ b_f])
-    pred = np.hstack([phi, g_act, m0 @ b_f])
-    return np.ascontiguousarray(step), np.ascontiguousarray(pred)
 
 
 def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, depth_m: float,
@@ -346,7 +207,7 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
     # the sensors' band-limit states are outputs after the plant's own
     t_full = np.hstack([t_map, np.zeros((2, sysp.noutputs - ny))])
     c_tool = np.ascontiguousarray(t_full @ cmat)
-    step, pred = _step_matrices(run.plant, h, f_map)
+    step, pred = step_matrices(run.plant, h, f_map)
     x = run.x.copy()
     rng = np.random.default_rng(seed + 1)
     # the kick comes at full depth (the end of the ramp), so that a stable cut is seen to
@@ -362,21 +223,23 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
                        np.zeros((n_samples, n_act), dtype=np.int64),
                        np.zeros((n_samples, graph.kinds.size), dtype=np.int64),
                        np.zeros((n_samples, len(run.plant.monitors)), dtype=np.int64))
-    n_sub = n_cut * m
-    disp = np.zeros((n_samples * m, 2))
-    force = np.zeros((n_sub, 2))
-    jumps = np.zeros(n_sub, dtype=np.int64)
     offsets = np.round(process.tool.tooth_angles() / (2 * np.pi)
                        * steps_per_tooth * teeth).astype(np.int64)
     c = process.cutting
-    cut = (offsets, steps_per_tooth, float(depth_m), max(1, n_sub // 5), c.kt, c.kr,
-           c.kte, c.kre, st, ex, process.feed_per_tooth_m, 2 * np.pi / steps_per_tooth / teeth)
-    fail = _device_cut(n_samples, k_lead, m, h, delay, step, pred, c_tool, cmat, dmat, x,
-                       kick, k_kick, f_map, refs,
-                       L.ChainArrays(run.act_p, run.act_s, run.stack0),
-                       L.SensorArrays(run.sens_p, run.noise), mon_p,
-                       L.GraphArrays(graph.n_bus, graph.arrays, graph.initial_state(),
-                                     graph.outputs), logs, cut, disp, force, jumps)
+    geometry = CutGeometry(offsets, steps_per_tooth, float(depth_m), max(1, n_cut * m // 5),
+                           c.kt, c.kr, c.kte, c.kre, st, ex, process.feed_per_tooth_m,
+                           2 * np.pi / steps_per_tooth / teeth)
+    drive = CutDrive.of(np.tile(refs, (n_samples, 1)), step, pred, c_tool, f_map, k_lead,
+                        k_kick, kick, geometry, n_samples, m)
+    k_stop = run_loop(n_samples, m, h, delay, L.PlantArrays(cmat, dmat, x),
+                      L.ChainArrays(run.act_p, run.act_s, run.stack0),
+                      L.SensorArrays(run.sens_p, run.noise), mon_p, drive,
+                      L.GraphArrays(graph.n_bus, graph.arrays, graph.initial_state(),
+                                    graph.outputs), logs)
+    fail = -1 if k_stop < 0 else int(drive.stop[0])
+    if k_stop >= 0 and fail < 0:           # diverged at a sample's end, in the lead-in
+        fail = max(0, (k_stop - k_lead + 1) * m - 1)
+    disp, force, jumps = drive.disp, drive.force, drive.jumps
     n_done = n_cut if fail < 0 else fail // m + 1
     t = np.arange(n_done) / fs
     cut_logs = [arr[k_lead:k_lead + n_done] for arr in logs]
@@ -384,7 +247,7 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
     samples = SimResult(t, cut_logs[0][:, :ny], list(plant.system.output_labels),
                         cut_logs[1], cut_logs[2], cut_logs[3], cut_logs[4],
                         np.zeros((n_done, 0)), events, 1.0 / fs)
-    k_end = fail + 1 if fail >= 0 else n_sub
+    k_end = fail + 1 if fail >= 0 else n_cut * m
     # what the loop's own noise (sensors, DAC steps) leaves in the once-per-tooth
     # differences with no cut: the lead-in's second half, on the cut's tooth grid
     repeat = steps_per_tooth * process.tool.teeth_per_period

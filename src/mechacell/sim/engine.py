@@ -13,6 +13,7 @@ from ..control.graph import CompiledGraph, ControllerGraph
 from ..control.kernels import FLAG_SATURATED
 from ..errors import InputError, require_positive
 from . import layout as L
+from .drive import recorded_drive
 from .kernel import ACT_FLAG_CURRENT, ACT_FLAG_DAC, ACT_FLAG_RANGE, run_loop
 from .plant import Plant
 from .result import LimitFlags, SimResult, SimulationDiverged
@@ -87,8 +88,6 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     dmat = np.ascontiguousarray(sys.D, dtype=float)
     act_p, act_s, stack0, sens_p, noise = run.act_p, run.act_s, run.stack0, run.sens_p, run.noise
     mon_p = plant.monitor_arrays()
-    sub_rows = np.unique(mon_p[:, L.MON_OUTPUT]).astype(np.int64)
-    lift = plant.lifted(h, substeps, sub_rows)
 
     ny = sys.noutputs
     log_y = np.empty((n, ny))
@@ -101,10 +100,10 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     mon_flags = np.zeros((n, len(plant.monitors)), dtype=np.int64)
     cstate = graph.initial_state()
     k_fail = run_loop(
-        n, substeps, h, delay, L.PlantArrays(lift, cmat, dmat, x),
+        n, substeps, h, delay, L.PlantArrays(cmat, dmat, x),
         L.ChainArrays(act_p, act_s, stack0),
-        L.SensorArrays(sens_p, np.ascontiguousarray(noise)), L.MonitorArrays(mon_p, sub_rows),
-        L.DriveArrays(dist, refs),
+        L.SensorArrays(sens_p, np.ascontiguousarray(noise)), mon_p,
+        recorded_drive(plant, h, substeps, dist, refs),
         L.GraphArrays(graph.n_bus, graph.arrays, cstate, graph.outputs),
         L.LogArrays(log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
                     mon_flags))

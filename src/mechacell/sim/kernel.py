@@ -6,16 +6,18 @@ One call simulates a whole run. Per controller sample k (period T = m h):
    the plant, :meth:`Plant.with_sensor_states`);
 2. references and measurements go on the controller bus; the graph is evaluated;
 3. the DAC commands are clipped and quantised, and held (optionally one sample late);
-4. m plant sub-steps: amplifier, Bouc-Wen and creep per actuator first (the chains do
-   not read the plant), then one *lifted* update: with ``z = [x, u_0 .. u_{m-1}]`` a single
-   dense product ``Lift z`` (:meth:`Plant.lifted`) gives the state after the m exact ZOH
-   sub-steps ``x = Phi x + Gamma u_j``, the outputs after the last one, and the outputs
-   that monitors read after every other one. One long product
-   vectorises where m short ones did not (30 % of a campaign's time).
+4. m sub-steps of the actuator chains: amplifier, Bouc-Wen, Prandtl-Ishlinskii and creep
+   (the chains do not read the plant);
+5. the plant over the sample under the chains' voltages: the *drive*'s part
+   (:mod:`.drive`). Recorded disturbances take one lifted product (:func:`.engine.simulate`);
+   the milling force, which depends on where the tool is, sub-step by sub-step
+   (:mod:`mechacell.machining.cut_drive`). Both run in this loop: one engine, compiled
+   once per drive.
 
 Logged at the sample instants (before the update): outputs, measurements, DAC, amplifier
-and stack voltages, and limit flags. A non-finite or exploding state stops the loop and
-returns the sample index so the caller can say when and where it diverged.
+and stack voltages, and limit flags; the monitors are checked after every sub-step. A
+non-finite or exploding state, or a drive that stops, ends the loop and returns the
+sample index so the caller can say when and where.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from ..jit import njit
 from ..piezo.amplifier_kernel import FLAG_CURRENT, FLAG_RANGE, amp_advance
 from ..piezo.boucwen_kernel import bw_advance
 from ..piezo.prandtl_ishlinskii import envelope_pair, play_clamp
+from .drive import drive_advance, drive_rest, drive_sample
 from .layout import (
     AMP_C_LOAD,
     AMP_ON,
@@ -48,7 +51,6 @@ from .layout import (
     DAC_STEP,
     MON_HI,
     MON_LO,
-    MON_OUTPUT,
     PI_C2,
     PI_C3,
     PI_ENV,
@@ -74,10 +76,10 @@ from .layout import (
     SENS_OUTPUT,
     SENS_RES,
 )
+from .products import plant_outputs
 
-__all__ = ["run_loop", "matvec", "loop_buffers", "plant_outputs", "sense_phase", "dac_phase",
-           "log_phase", "actuator_substep", "ACT_FLAG_DAC", "ACT_FLAG_RANGE",
-           "ACT_FLAG_CURRENT", "DIVERGE_LIMIT"]
+# the phases (sense_phase, dac_phase, ...) are this loop's own: every loop is this one
+__all__ = ["run_loop", "ACT_FLAG_DAC", "ACT_FLAG_RANGE", "ACT_FLAG_CURRENT", "DIVERGE_LIMIT"]
 
 ACT_FLAG_RANGE = FLAG_RANGE
 ACT_FLAG_CURRENT = FLAG_CURRENT
@@ -94,17 +96,6 @@ def _quantise(v, step, lo, hi):
     if step > 0.0:
         v = lo + step * math.floor((v - lo) / step + 0.5)
     return v
-
-
-@njit(cache=True, nogil=True, fastmath={"contract", "reassoc", "nsz", "arcp"})
-def matvec(mat, z, out):
-    """out = mat @ z without temporaries. Reassociation lets the sums vectorise; no
-    nnan/ninf, so a diverging state still reaches the loop's divergence check."""
-    for i in range(out.shape[0]):
-        acc = 0.0
-        for j in range(z.shape[0]):
-            acc += mat[i, j] * z[j]
-        out[i] = acc
 
 
 @njit(cache=True, nogil=True)
@@ -246,93 +237,65 @@ def loop_buffers(nu, ny, n_bus, n_flags, act_p, act_s, stack0):
 
 
 @njit(cache=True, nogil=True)
-def plant_outputs(cmat, dmat, x, u, y):
-    """y = C x + D u in place."""
-    matvec(cmat, x, y)
-    for q in range(y.shape[0]):
-        acc = 0.0
-        for p in range(u.shape[0]):
-            acc += dmat[q, p] * u[p]
-        y[q] += acc
-
-
-@njit(cache=True, nogil=True)
 def run_loop(n_steps, m, h, delay, plant, chains, sensors, monitors, drive, graph, logs):
-    """Simulate ``n_steps`` controller samples; returns -1, or the sample that diverged.
+    """Simulate ``n_steps`` controller samples of ``m`` sub-steps ``h``; returns -1, or
+    the sample at which the state diverged or the drive stopped the loop.
 
-    The records are :mod:`.layout`'s: ``plant.lift`` is :meth:`Plant.lifted` for ``m``
-    and ``monitors.sub_rows`` (the outputs monitors read between samples); ``plant.x``,
-    ``chains.state``, ``graph.state`` and ``logs`` are updated in place."""
-    lift, cmat, dmat, x = plant
+    The records are :mod:`.layout`'s, ``monitors`` the monitor rows and ``drive`` a
+    :mod:`.drive` record (what moves the plant over a sample: recorded disturbances, a
+    cutting force); ``plant.x``, ``chains.state``, ``graph.state``, ``logs`` and the
+    drive's own arrays are updated in place."""
+    cmat, dmat, x = plant
     act_p, act_s, stack0 = chains
     sens_p, noise = sensors
-    mon_p, sub_rows = monitors
-    dist, refs = drive
     n_bus, blocks, cstate, outputs = graph
     (log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
      mon_flags) = logs
+    refs = drive.refs
     nx = x.shape[0]
     nu = dmat.shape[1]
     ny = cmat.shape[0]
     n_act = act_p.shape[0]
     n_sens = sens_p.shape[0]
-    n_mon = mon_p.shape[0]
-    n_dist = nu - n_act
+    n_mon = monitors.shape[0]
     n_ref = refs.shape[1]
     big_t = m * h
 
     u, y, bus, dac_prev, dac, stack, amp_v, fl_ctrl = loop_buffers(
         nu, ny, n_bus, ctrl_flags.shape[1], act_p, act_s, stack0)
-    z = np.zeros(nx + m * nu)
-    out = np.zeros(lift.shape[0])
-    n_sub = sub_rows.shape[0]
-    sub_pos = np.full(ny, -1, dtype=np.int64)   # output -> its place in a sub-step block
-    for r in range(n_sub):
-        sub_pos[sub_rows[r]] = r
-
-    # plant inputs at rest: the chains' initial outputs, the first disturbance sample
-    for d in range(n_dist):
-        u[n_act + d] = dist[0, d]
+    volts = np.zeros((m, n_act))
+    mon_vals = np.zeros((m, n_mon))
+    # plant inputs at rest: the chains' initial outputs and the drive's disturbances
+    drive_rest(drive, u, n_act)
     plant_outputs(cmat, dmat, x, u, y)
 
     for k in range(n_steps):
-        t = k * big_t
+        drive_sample(drive, k, x)
         sense_phase(k, y, sens_p, noise, bus, log_meas)
         for r in range(n_ref):
             bus[n_sens + r] = refs[k, r]
-        controller_step(blocks, cstate, k, t, big_t, bus, fl_ctrl)
+        controller_step(blocks, cstate, k, k * big_t, big_t, bus, fl_ctrl)
         for b in range(fl_ctrl.shape[0]):
             ctrl_flags[k, b] = fl_ctrl[b]
         dac_phase(k, bus, outputs, act_p, delay, dac, dac_prev, act_flags, log_dac)
         log_phase(k, y, amp_v, stack, log_y, log_amp, log_stack)
-        # plant sub-steps: the chains, then the lifted update
+        # the chains' sub-steps (they do not read the plant), then the drive's plant
         for j in range(m):
-            base = nx + j * nu
             for a in range(n_act):
                 v, fl = actuator_substep(act_p, act_s, a, dac[a], h)
                 act_flags[k, a] |= fl
-                z[base + a] = v
-            for d in range(n_dist):
-                z[base + n_act + d] = dist[k * m + j, d]
-        last = nx + (m - 1) * nu
+                volts[j, a] = v
         for a in range(n_act):
-            stack[a] = z[last + a]
+            stack[a] = volts[m - 1, a]
             amp_v[a] = act_s[a, S_AMP_V] if act_p[a, AMP_ON] > 0.0 else dac[a]
-        for i in range(nx):
-            z[i] = x[i]
-        matvec(lift, z, out)
-        for i in range(nx):
-            x[i] = out[i]
-        for i in range(ny):
-            y[i] = out[nx + i]
-        for j in range(m):
-            sub = nx + ny + j * n_sub   # outputs after sub-step j (the last: y)
+        done, stop = drive_advance(drive, k, volts, plant, u, y, monitors, mon_vals)
+        for j in range(done):
             for mo in range(n_mon):
-                r = int(mon_p[mo, MON_OUTPUT])
-                val = y[r] if j == m - 1 else out[sub + sub_pos[r]]
-                if val < mon_p[mo, MON_LO] or val > mon_p[mo, MON_HI]:
+                val = mon_vals[j, mo]
+                if val < monitors[mo, MON_LO] or val > monitors[mo, MON_HI]:
                     mon_flags[k, mo] = 1
-        # divergence
+        if stop:
+            return k
         for i in range(nx):
             if not (abs(x[i]) < DIVERGE_LIMIT):
                 return k

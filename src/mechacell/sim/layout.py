@@ -16,8 +16,8 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["MAX_LAGS", "MAX_PLAYS", "AMP_PARAMS", "BW_PARAMS", "ACT_LEN", "ACT_STATE", "SENS_LEN",
-           "MON_LEN", "PlantArrays", "ChainArrays", "SensorArrays", "MonitorArrays",
-           "DriveArrays", "GraphArrays", "LogArrays"]
+           "MON_LEN", "PlantArrays", "ChainArrays", "SensorArrays", "GraphArrays",
+           "LogArrays"]
 
 #: creep lags an actuator chain may have (the state and parameter rows hold this many)
 MAX_LAGS = 4
@@ -74,9 +74,9 @@ MON_LEN = 3
 
 
 class PlantArrays(NamedTuple):
-    """The linear plant: the lifted sample map, C and D, and the state (updated)."""
+    """The linear plant's outputs, C and D, and its state (updated); how the state moves
+    over a sample is the drive's (:mod:`.drive`)."""
 
-    lift: np.ndarray
     cmat: np.ndarray
     dmat: np.ndarray
     x: np.ndarray
@@ -95,20 +95,6 @@ class SensorArrays(NamedTuple):
 
     params: np.ndarray
     noise: np.ndarray
-
-
-class MonitorArrays(NamedTuple):
-    """Monitor rows and the outputs the lifted map gives between samples."""
-
-    params: np.ndarray
-    sub_rows: np.ndarray
-
-
-class DriveArrays(NamedTuple):
-    """What drives the loop: disturbances per sub-step, references per sample."""
-
-    dist: np.ndarray
-    refs: np.ndarray
 
 
 class GraphArrays(NamedTuple):
