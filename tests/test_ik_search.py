@@ -3,6 +3,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -86,33 +87,49 @@ def test_a_trial_trailing_the_median_is_pruned_at_a_report():
         rep(2 * PRUNE_EVERY, 1.0)
 
 
+#: the trivial study the kill -9 tests run (its trials sleep, then cost an integer)
+TRIVIAL = [sys.executable, str(Path(__file__).with_name("trivial_study.py"))]
+
+
 def test_kill_9_then_resume_loses_no_finished_trial(tmp_path):
-    """kill -9 of a search (the command and its worker) after two finished trials, then
-    ``--resume``: no finished trial is lost. The trials are small (four iterations on 300
-    poses): what is tested is the bookkeeping, not the networks."""
+    """kill -9 of a study (the process and its worker) after two finished trials, then
+    resume: no finished trial is lost, and the study ends with exactly its budget."""
+    url = f"journal:{tmp_path / 't.log'}"
+    cmd = TRIVIAL + [url, "t", "6", "1", "0.3", "4"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120          # bounds a hang only
+    while time.time() < deadline and _complete(url, "t") < 2:
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGKILL)   # the process and its worker, mid-study
+    proc.wait()
+    done_before = _complete(url, "t")
+    assert 2 <= done_before < 6
+    res = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert _complete(url, "t") == 6
+
+
+def test_a_killed_search_leaves_no_model(tmp_path):
+    """kill -9 of ``ik train --search`` after its first finished trial: no model file, no
+    partial one; the journal keeps the trial."""
     out = tmp_path / "m.npz"
-    log = tmp_path / "m.search.log"
     cmd = [sys.executable, "-m", "mechacell.cli.main", "ik", "train", "irb140", "--n", "300",
            "--scheme", "global", "--search", "ga", "--trials", "6", "--workers", "1",
            "--search-epochs", "4", "--epochs", "2", "--grace-period", "2", "--out", str(out),
            "--json"]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
-    rb = load_robot("irb140")
-    name = f"{rb.source_hash[:10]}-0-global"
-    url = f"journal:{log}"
-    # the loop ends at the second finished trial; the deadline only bounds a hang (a
-    # loaded 2-core machine once took more than 120 s to finish two)
-    deadline = time.time() + 480
-    while time.time() < deadline and (not log.exists() or _complete(url, name) < 2):
+    name = f"{load_robot('irb140').source_hash[:10]}-0-global"
+    url = f"journal:{tmp_path / 'm.search.log'}"
+    deadline = time.time() + 240
+    while time.time() < deadline and (not (tmp_path / "m.search.log").exists()
+                                      or _complete(url, name) < 1):
         time.sleep(0.2)
-    os.killpg(proc.pid, signal.SIGKILL)  # the command and its worker, mid-search
+    os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    done_before = _complete(url, name)
-    assert 2 <= done_before < 6 and not out.exists()
-    res = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stderr
-    assert _complete(url, name) >= 6 and out.exists()
+    assert _complete(url, name) >= 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.search.log"]
 
 
 @pytest.mark.skipif(not os.environ.get("MECHACELL_TEST_PG_URL"),
@@ -157,31 +174,25 @@ def _alive(pid):
 
 @pytest.mark.parametrize("kind", _storages())
 def test_kill_9_of_one_search_process_spares_the_others_trials(tmp_path, kind):
-    """Two search processes on one study; the first is killed with kill -9 mid-trial (its
-    main process alone: its worker must die with it). The second's trials all finish,
+    """Two processes on one (trivial) study; the first is killed with kill -9 mid-trial
+    (its main process alone: its worker must die with it). The second's trials all finish,
     the killed trial becomes FAIL only after the grace period, its budget is run again,
     and the study ends with exactly the requested number of finished trials."""
     import optuna
 
     url = (os.environ["MECHACELL_TEST_PG_URL"] if kind == "postgresql"
            else f"journal:{tmp_path / 'shared.log'}")
-    prefix = f"kill9-{os.getpid()}-{int(time.time() * 1000)}"
-    name = f"{prefix}-global"
+    name = f"kill9-{os.getpid()}-{int(time.time() * 1000)}"
     grace = 4
 
-    def cmd(out, *extra):
-        return [sys.executable, "-m", "mechacell.cli.main", "ik", "train", "irb140", "--n",
-                "400", "--scheme", "global", "--search", "ga", "--trials", "4", "--workers",
-                "1", "--search-epochs", "25", "--no-prune", "--epochs", "3", "--storage",
-                url, "--study-prefix", prefix, "--grace-period", str(grace), "--out",
-                str(tmp_path / out), "--json", *extra]
-
-    first = subprocess.Popen(cmd("a.npz"), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    # trials long enough that the second process starts before the first has run them all
+    cmd = TRIVIAL + [url, name, "4", "1", "3", str(grace)]
+    first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.time() + 120
     while time.time() < deadline and not any(
             t.state == optuna.trial.TrialState.RUNNING for t in _trials(url, name)):
         time.sleep(0.2)
-    second = subprocess.Popen(cmd("b.npz", "--resume"), stdout=subprocess.DEVNULL,
+    second = subprocess.Popen(cmd + ["--resume"], stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE)
     victim = None
     while time.time() < deadline and victim is None:
