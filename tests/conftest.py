@@ -95,6 +95,27 @@ def _doc_is_current(tmp_path, args, doc_name):
     assert out.read_text() == doc.read_text(), f"regenerate docs/{doc_name}"
 
 
+def pytest_sessionstart(session):
+    """A parallel run on code whose kernels were never compiled compiles them first, one
+    family per process (mechacell.warmup), before the workers start: left to the
+    workers, every worker, and every command a test starts, compiles the same kernels
+    side by side (a fresh clone's run took a minute longer than a warm one). On code
+    compiled before, nothing is done."""
+    from mechacell.jit import kernel_cache_dir
+
+    workers = getattr(session.config.option, "numprocesses", None) or 0
+    if os.environ.get("PYTEST_XDIST_WORKER") or not isinstance(workers, int) or workers < 2 \
+            or kernel_cache_dir().exists():
+        return
+    from mechacell.warmup import warm
+
+    out = warm(workers)
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        reporter.write_line(f"compiled the kernels ahead ({sum(out['seconds'].values()):.0f} "
+                            f"s of work in {workers} processes) into {out['dir']}")
+
+
 @pytest.hookimpl(trylast=True)           # after -m has deselected: the blocks are of what runs
 def pytest_collection_modifyitems(config, items):
     """In a parallel run, order the tests so that each worker starts with its share of the

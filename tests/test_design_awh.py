@@ -29,6 +29,7 @@ def _run(*args):
     return CliRunner().invoke(app, ["design", "awh", *map(str, args)])
 
 
+@pytest.mark.slow
 def test_design_awh_sizes_tunes_and_writes_files_the_other_commands_read(tmp_path):
     """The shipped table (60 kg at 180 Hz, 25 kg at 520 Hz), a light cut: the smallest
     stack whose loop the campaign's rules can tune is taken (the softest SA stack puts
@@ -99,6 +100,7 @@ def test_design_awh_refuses_bad_input_before_any_work(tmp_path):
     assert not list(tmp_path.iterdir())          # nothing written
 
 
+@pytest.mark.slow
 def test_design_awh_on_a_tap_test_at_the_three_feet(tmp_path):
     """The shipped plate tapped at A with an accelerometer on each foot: the structure
     file carries the shapes (a bounce, two rockings), the holder's base has them at its

@@ -188,6 +188,7 @@ def test_a_silent_controller_gives_the_passive_structures_uneven_lobes(campaign,
     assert np.allclose(a, b, rtol=3e-3)
 
 
+@pytest.mark.slow
 def test_an_unequal_pitch_cutter_on_the_active_loop_agrees_with_the_time_domain(
         active_structure, campaign):
     """170/190 deg on the P/PD loop, 10 % either side of the full discretization's
@@ -276,6 +277,7 @@ def test_bad_loops_and_cuts_are_refused(campaign):
         spindle_milling_loop(campaign, "active", "lqr")
 
 
+@pytest.mark.slow
 def test_cli_simulate_and_compare_with_the_whole_loop(tmp_path):
     import json
 
@@ -404,6 +406,7 @@ def test_the_holder_on_a_soft_table_agrees_with_the_time_domain(tmp_path):
     assert len(agree) == 20 and np.mean(agree) >= 0.95
 
 
+@pytest.mark.slow
 def test_cli_compare_on_the_workpiece_holder():
     import json
 

@@ -15,13 +15,21 @@ from mechacell.cli.main import app
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = sorted((ROOT / "docs").glob("*.md"))
+#: the blocks and examples that run whole designs, searches or trainings (7-20 s each on
+#: the 2-core VM): in the full run (.ci/run), out of the quick default one
+LONG = {"design-1", "design-3", "scaling-search-0", "learned-ik-0", "design_from_tap_test.py",
+        "awh_radius.py", "new_robot_ik.py"}
+
+
+def _param(value, name):
+    return pytest.param(value, id=name, marks=[pytest.mark.slow] if name in LONG else [])
 
 
 def _blocks(lang):
     out = []
     for page in DOCS:
         for i, block in enumerate(re.findall(rf"```{lang}\n(.*?)```", page.read_text(), re.S)):
-            out.append(pytest.param(block, id=f"{page.stem}-{i}"))
+            out.append(_param(block, f"{page.stem}-{i}"))
     return out
 
 
@@ -55,7 +63,8 @@ def test_documented_python_runs(block, workdir):
     exec(compile(block, "<docs>", "exec"), {})
 
 
-@pytest.mark.parametrize("script", sorted(p.name for p in (ROOT / "examples").glob("*.py")))
+@pytest.mark.parametrize("script", [_param(p.name, p.name) for p in
+                                    sorted((ROOT / "examples").glob("*.py"))])
 def test_examples_run(script, workdir):
     env = dict(os.environ, MECHACELL_EXAMPLES_FAST="1")
     res = subprocess.run([sys.executable, str(ROOT / "examples" / script)], cwd=workdir,

@@ -24,6 +24,7 @@ def _complete(storage_url, name):
     return sum(t.state in done for t in study.get_trials())
 
 
+@pytest.mark.slow
 def test_search_runs_resumes_and_refuses_to_clobber(tmp_path):
     rb = load_robot("irb140")
     ds = make_dataset(rb, 300, 0)          # small: the bookkeeping is tested, not the nets
@@ -172,6 +173,7 @@ def _alive(pid):
         return fh.read().split(")")[-1].split()[0] != "Z"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", _storages())
 def test_kill_9_of_one_search_process_spares_the_others_trials(tmp_path, kind):
     """Two processes on one (trivial) study; the first is killed with kill -9 mid-trial

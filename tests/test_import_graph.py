@@ -20,7 +20,7 @@ ROOT = "mechacell"
 #: readers sit below ``schema`` (which reads files through them), its loaders above it.
 LAYERS: list[tuple[str, ...]] = [
     ("mechacell", "mechacell.errors", "mechacell.comparison", "mechacell.notes",
-     "mechacell.jit", "mechacell.threads"),
+     "mechacell.jit", "mechacell.threads", "mechacell.children"),
     ("mechacell.eigen",),
     ("mechacell.io.files", "mechacell.io.cache"),
     ("mechacell.schema",),
@@ -33,7 +33,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("mechacell.scenarios.tests", "mechacell.scenarios.pipeline"),
     ("mechacell.scenarios.spindle", "mechacell.scenarios.awh"),
     ("mechacell.scenarios",),
-    ("mechacell.report",),
+    ("mechacell.report", "mechacell.warmup"),
     ("mechacell.cli",),
 ]
 RANK = {unit: r for r, units in enumerate(LAYERS) for unit in units}

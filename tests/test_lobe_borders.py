@@ -55,6 +55,7 @@ def _case(name):
     return ModalStructure(modes, name), cut, c
 
 
+@pytest.mark.slow
 def test_the_reference_file_is_the_reference_codes_output():
     c = REFERENCE["higher mode under-resolved"]
     depth, err, _ = sd_reference.border(c["modes"], c["rpm"], c["teeth"], c["kt"], c["kn"],

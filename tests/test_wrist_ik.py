@@ -411,6 +411,7 @@ def test_a_model_file_without_arm_inputs_reads_the_inputs_it_was_trained_on(wris
     assert np.all(np.abs(f[:, 4]) <= np.pi)
 
 
+@pytest.mark.slow
 def test_cli_searches_the_wrist_schemes_arm(tmp_path):
     """--search ga on the wrist scheme tunes the arm's networks on the arm's inputs, in
     studies of their own, and the model keeps the direction the search chose."""

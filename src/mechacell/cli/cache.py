@@ -1,4 +1,5 @@
-"""``mechacell cache``: where the design cache lives, and emptying it."""
+"""``mechacell cache``: where the design cache lives, emptying it, and compiling the
+kernels ahead."""
 
 from __future__ import annotations
 
@@ -6,7 +7,8 @@ import typer
 
 from ._common import console, friendly_errors, print_json
 
-app = typer.Typer(help="The on-disk cache of slow results (controller designs).",
+app = typer.Typer(help="The on-disk caches: slow results (controller designs) and the "
+                  "compiled kernels.",
                   no_args_is_help=True)
 
 
@@ -50,3 +52,21 @@ def clear_cmd(json_out: bool = typer.Option(False, "--json", help="print one JSO
         print_json(out)
         return
     console.print(f"removed {files} entries ({size / 1024:.1f} KiB) from {out['dir']}")
+
+
+@app.command("warm")
+@friendly_errors
+def warm_cmd(processes: int = typer.Option(2, "--processes", help="processes compiling at "
+                                           "once (one core each)"),
+             json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """Compile the kernels now (about a minute the first commands would otherwise pay
+    after an install or an upgrade); what is compiled already is only loaded."""
+    from ..warmup import warm
+
+    out = warm(processes)
+    if json_out:
+        print_json(out)
+        return
+    total = sum(out["seconds"].values())
+    console.print(f"compiled kernels are in {out['dir']} ({len(out['seconds'])} families, "
+                  f"{total:.0f} s of work in {out['processes']} processes)")

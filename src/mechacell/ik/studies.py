@@ -29,6 +29,7 @@ import time
 from collections.abc import Callable
 from typing import Protocol
 
+from ..children import die_with_parent
 from ..errors import EXIT_INTERRUPTED, InputError, SearchWorkerError
 from ..threads import limit_threads, share_of_cores
 from .search_storage import fail_stale, heartbeat, make_storage, tally
@@ -105,28 +106,6 @@ def sampler(trials: int, seed: int):
 _POLL_S = 0.5
 
 
-def _die_with_parent(parent_pid: int) -> None:
-    """End this worker when the search process that started it ends, even by kill -9:
-    Linux's parent-death signal where there is one, and a watcher thread everywhere."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        try:
-            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() != parent_pid:   # the parent died before the signal was set
-        os._exit(1)
-
-    def watch():
-        while True:
-            time.sleep(1.0)
-            if os.getppid() != parent_pid:
-                os._exit(1)
-
-    threading.Thread(target=watch, daemon=True).start()
-
-
 _TERMINATING = threading.Event()
 
 
@@ -141,7 +120,7 @@ def _worker(storage_url, study_name, work, seed, trials, prune, grace_s, parent_
             threads):
     import optuna
 
-    _die_with_parent(parent_pid)
+    die_with_parent(parent_pid)
     limit_threads(threads)   # the workers train side by side: each its share of the cores
     # Ctrl-C reaches every process of the terminal; the parent handles it and stops us
     signal.signal(signal.SIGINT, signal.SIG_IGN)
