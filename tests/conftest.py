@@ -104,8 +104,9 @@ def pytest_sessionstart(session):
     from mechacell.jit import kernel_cache_dir
 
     workers = getattr(session.config.option, "numprocesses", None) or 0
+    # numba makes the folders as the kernels are declared: compiled ones have an index
     if os.environ.get("PYTEST_XDIST_WORKER") or not isinstance(workers, int) or workers < 2 \
-            or kernel_cache_dir().exists():
+            or any(kernel_cache_dir().rglob("*.nbi")):
         return
     from mechacell.warmup import warm
 

@@ -86,13 +86,13 @@ def _hysteresis() -> None:
 
     t = np.arange(0.0, 0.05, 1e-4)
     v = 75.0 + 75.0 * np.sin(2 * np.pi * 20.0 * t)
-    bw = BoucWen(1.0, -0.2, 0.016, -0.0107, 1.0, tau=1e-4)
+    bw = BoucWen(1.0, -0.3, 0.02, -0.01, 1.0, tau=1e-4)  # any loop: only the types count
     bw.inverse(bw.run(v, 1e-4)[0], 1e-4)
     pi = PIModel("pi-rate", PrandtlIshlinskii(np.linspace(0.0, 50.0, 6), np.full(6, 1e-8)),
                  c2=1e-12, tau=1e-4, v_range=(0.0, 150.0))
     pi.inverse(pi.run(v, 1e-4), 1e-4)
-    Amplifier(gain=7.5, offset=75.0, v_min=-30.0, v_max=150.0, peak_current=0.06,
-              output_resistance=4.42).run(v / 10.0, 1e-4, 14.4e-6)
+    Amplifier(gain=10.0, offset=50.0, v_min=-20.0, v_max=120.0, peak_current=0.05,
+              output_resistance=5.0).run(v / 10.0, 1e-4, 1e-5)
 
 
 def _robots() -> None:
