@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..robotics.urdf import check_urdf_xml
 
 __all__ = ["ArmDynamics", "TOOL_POINT"]
 
@@ -39,7 +40,6 @@ class ArmDynamics:
         that joint too, which the identification needs)."""
         import pinocchio as pin
 
-        from ..robotics.urdf import check_urdf_xml
 
         path = Path(path)
         if not path.is_file():

@@ -25,7 +25,10 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import InputError
+from ..machining import lobes
+from ..threads import available_cores, limit_threads
 from .arm import ArmDynamics
+from .pose_structure import structure_at
 
 log = logging.getLogger(__name__)
 
@@ -176,7 +179,6 @@ def _postures(arm, point, axis, feed, rotations, before, spread, keep) -> list[_
 def critical_at(structure, process, rpm: float, method: str) -> tuple[float, float]:
     """One posture's critical depth [m] and chatter frequency [Hz] at ``rpm``: the unit
     of work a scheduler runs (a top-level function of picklable arguments)."""
-    from ..machining import lobes
 
     lob = lobes(structure, process, [float(rpm)], method)
     return float(lob.critical_depth_m[0]), float(lob.chatter_hz[0])
@@ -185,7 +187,6 @@ def critical_at(structure, process, rpm: float, method: str) -> tuple[float, flo
 def _critical_in_worker(structure, process, rpm, method):
     """:func:`critical_at` in a Dask worker process: one single-threaded worker per core,
     so its BLAS pool is held to one thread (a full pool each would oversubscribe)."""
-    from ..threads import limit_threads
 
     limit_threads(1)
     return critical_at(structure, process, rpm, method)
@@ -205,7 +206,6 @@ def _scheduled(scheduler: str | None):
                          f"{scheduler!r}", parameter="scheduler")
     from dask.distributed import Client, LocalCluster
 
-    from ..threads import available_cores
 
     if scheduler == "local":
         cluster = LocalCluster(n_workers=available_cores(), threads_per_worker=1,
@@ -247,7 +247,6 @@ def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: fl
     scheduler : where the postures' depths are computed: ``None`` or ``"serial"`` here,
         ``"local"`` a Dask cluster on this machine, ``"tcp://HOST:PORT"`` a running one.
     """
-    from .pose_structure import structure_at
 
     pts, axs, fds = (np.asarray(a, dtype=float).reshape(-1, 3) for a in (points, axes, feeds))
     if not (pts.shape == axs.shape == fds.shape) or pts.shape[0] == 0:

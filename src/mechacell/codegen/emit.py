@@ -21,6 +21,7 @@ import re
 import textwrap
 from dataclasses import dataclass, field
 
+from .. import __version__
 from ..control import kernels as K
 from ..control.graph import CompiledGraph, ControllerGraph
 from ..errors import InputError
@@ -178,7 +179,6 @@ def emit_c(graph: ControllerGraph | CompiledGraph, *, name: str = "controller",
 
 
 def _title(name, graph, ports, switch_times, switchable, notes) -> str:
-    from .. import __version__
 
     lines = [f"{name}: controller exported by mechacell {__version__} from a controller "
              "graph.", "Generated code: change the Python graph and export again rather than "

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError, ToolchainError
-from ..io.files import check_output_folder
+from ..io.files import check_output_folder, write_text_new
 from .emit import CSource, emit_c
 from .harness import harness_c
 from .toolchain import CheckResult, compile_c, run_harness
@@ -90,7 +90,6 @@ def export_c(graph, folder, vectors: TestVectors, *, name: str = "controller",
     -------
     Export
     """
-    from ..io.files import write_text_new
 
     ports = ports or {}
     src = emit_c(graph, name=name, prefix=prefix, real=real,

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..control.graph import CompiledGraph, ControllerGraph
 from ..errors import InputError, require_int
+from ..io.files import read_text
 from ..sim.engine import DEFAULT_SUBSTEPS, simulate
 
 __all__ = ["TestVectors", "vectors_from_inputs", "closed_loop_vectors", "active_sets",
@@ -59,7 +60,6 @@ class TestVectors:
     @classmethod
     def read_csv(cls, path, n_meas: int, n_ref: int, n_out: int) -> TestVectors:
         """Read a vectors file back (checking its columns)."""
-        from ..io.files import read_text
 
         text = read_text(path, "vectors file").splitlines()
         head = [c.strip() for c in text[0].split(",")] if text else []

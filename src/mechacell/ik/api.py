@@ -5,6 +5,7 @@ from __future__ import annotations
 from ..errors import InputError
 from ..robotics.robot import Robot, pose_features
 from ..robotics.trajectories import validation_trajectories
+from ..robotics.wrist import has_spherical_wrist
 from .base import IKModel
 from .dataset import SPLIT, IKDataset, make_dataset
 from .metrics import cartesian_metrics, joint_metrics
@@ -28,7 +29,6 @@ def baseline_layers(scheme: str) -> list[int]:
 def default_scheme(robot: Robot) -> str:
     """``wrist`` for a robot that learns all six joints of an arm with a spherical wrist
     (the better of the two full-pose schemes, docs/ik.md), else ``sequential-base``."""
-    from ..robotics.wrist import has_spherical_wrist
 
     whole = len(robot.learn) == robot.n_joints == 6
     return "wrist" if whole and has_spherical_wrist(robot) else "sequential-base"

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import InputError, require_positive
 from ..robotics.robot import Robot
+from .metrics import cartesian_metrics
 from .refine import Solutions, solve_poses
 from .tool_axis import ToolAxisChoice, turn_candidates
 
@@ -224,7 +225,6 @@ def tool_path_metrics(model, robot: Robot, trajectory, *, n_angles: int = 72) ->
     chosen along the path: position errors through the FK (mm, over the answered points),
     the largest tool-axis error [deg], the largest joint step between neighbours [deg],
     and how many points have no answer within the unrefined tolerances."""
-    from .metrics import cartesian_metrics
 
     poses = tool_path(robot, trajectory)
     along = solve_path(model, robot, poses, tool_axis_free=True, n_angles=n_angles)

@@ -19,6 +19,7 @@ from .. import __version__
 from ..errors import InputError
 from ..io.files import new_file
 from ..robotics.robot import Robot
+from ..robotics.robot_file import robot_from_toml
 from .models import GlobalIK, Scaler, SequentialIK
 from .training import MLPWeights, TrainConfig
 
@@ -118,7 +119,6 @@ def _unpack_model(meta: dict, z, prefix: str = ""):
 def model_robot(meta: dict, source: str = "model") -> Robot:
     """The robot a model file was trained for: its embedded file, checked against its
     hash, with the learned joints and ranges of the model's data set."""
-    from ..robotics.robot_file import robot_from_toml
 
     rb = robot_from_toml(meta["robot_toml"], f"{source} (embedded)")
     if rb.source_hash != meta["robot_sha256"]:

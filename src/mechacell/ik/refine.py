@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..robotics.ik_numeric import solve_ik
 from ..robotics.robot import Robot, pose_features, rotation_angles
 from .base import IKModel
 from .newton import ORIENTATION_LENGTH_M
@@ -98,7 +99,6 @@ def _numeric_stage(model: IKModel, robot: Robot, poses, q, rows, ranges, tol, to
     model's guess, then from the nearest of a table of FK samples and random joints
     (:func:`~mechacell.robotics.ik_numeric.solve_ik`), within ``ranges``; (rows solved,
     their joints). An answer off the model's branch is no answer."""
-    from ..robotics.ik_numeric import solve_ik
 
     res = solve_ik(robot, poses[rows], joints=robot.learn, q0=q[rows], bounds=ranges,
                    tol=tol, rot_tol=tol_rad, restarts=restarts)

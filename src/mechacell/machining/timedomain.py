@@ -32,6 +32,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..jit import njit
+from ..sim.analysis import spectrum
 from ..structures import Structure
 from .process import Process
 
@@ -335,7 +336,6 @@ def _chatter_lines(t, y, tooth_hz: float, keep: float = 0.1) -> list[float]:
     """Spectral lines of the last half of the run away from the tooth-passing harmonics,
     above ``keep`` of the largest line (harmonics included): the chatter frequencies
     [Hz], at most five."""
-    from ..sim.analysis import spectrum
 
     half = t >= t[len(t) // 2]
     lines = []

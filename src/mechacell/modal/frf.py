@@ -14,7 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..io.files import write_text_new
+from ..io.measurements import read_csv_columns
 from ..notes import Note
+from ..structures.frf_files import read_frf, uff_quantity
 from .taptest import QUANTITIES
 
 __all__ = ["FRF", "load_frf", "to_receptance"]
@@ -172,7 +175,6 @@ class FRF:
     def save(self, path: str | Path, *, overwrite: bool = False) -> Path:
         """Write ``freq_hz,re,im[,coherence]`` (receptance, m/N) with ``repr`` precision,
         atomically; an existing file only with ``overwrite``."""
-        from ..io.files import write_text_new
 
         return write_text_new(path, self.csv_text(), overwrite=overwrite)
 
@@ -219,7 +221,6 @@ def load_frf(path: str | Path, *, direction: str | None = None,
     -------
     FRF
     """
-    from ..structures.frf_files import read_frf
 
     path = Path(path)
     f, g = read_frf(path)
@@ -298,7 +299,6 @@ def _measured_as(path: Path) -> str:
     displacement."""
     if path.suffix.lower() not in (".uff", ".unv"):
         return "displacement"
-    from ..structures.frf_files import uff_quantity
 
     return uff_quantity(path)
 
@@ -306,7 +306,6 @@ def _measured_as(path: Path) -> str:
 def _csv_extras(path: Path) -> tuple[np.ndarray | None, float, str | None]:
     """Coherence column, window τ and measured quantity of a CSV that :meth:`FRF.save`
     wrote (its first line says them); plain CSVs give ``None, 0, None``."""
-    from ..io.measurements import read_csv_columns
 
     text = path.read_text(encoding="utf-8", errors="replace")
     first = text.splitlines()[0] if text else ""

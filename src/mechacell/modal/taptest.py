@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..io.measurements import as_list, csv_table, find_dspace, load_mat, numeric_array
 from ..notes import Note, note_kind
 
 __all__ = ["Channel", "TapTest", "read_tap_test", "QUANTITIES", "G_M_S2", "UNITLESS"]
@@ -174,7 +175,6 @@ def _from_columns(cols: dict[str, np.ndarray], source: str) -> TapTest:
 
 
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
-    from ..io.measurements import csv_table
 
     header, rows = csv_table(path, "tap test")
     if not rows:
@@ -194,7 +194,6 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
 
 
 def _read_mat(path: Path) -> dict[str, np.ndarray]:
-    from ..io.measurements import find_dspace, load_mat, numeric_array
 
     content = load_mat(path)
     rec = find_dspace(content)
@@ -205,7 +204,6 @@ def _read_mat(path: Path) -> dict[str, np.ndarray]:
 
 
 def _dspace_columns(path: Path, rec: dict) -> dict[str, np.ndarray]:
-    from ..io.measurements import as_list, numeric_array
 
     out = {}
     xs = [x for x in as_list(rec["X"]) if isinstance(x, dict) and "Data" in x]

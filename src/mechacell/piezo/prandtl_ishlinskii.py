@@ -19,7 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..io.files import toml_text
 from ..jit import njit
+from .boucwen_kernel import lag_coeffs
 from .hysteresis import HysteresisModel
 
 __all__ = ["PrandtlIshlinskii", "PIModel", "PIHysteresis", "Envelope", "pi_run",
@@ -438,7 +440,6 @@ class PIHysteresis(HysteresisModel):
 
     def toml_section(self, comment: str = "") -> str:
         """The ``[hysteresis]`` section of an actuator file that loads this modifier."""
-        from ..io.files import toml_text
 
         section: dict = {"model": "pi", "thresholds_v": [float(v) for v in self.r],
                          "weights": [float(v) for v in self.w]}
@@ -472,7 +473,6 @@ class PIHysteresis(HysteresisModel):
                      + self.c3 * d * d * d)
 
     def run(self, v, dt: float, state: np.ndarray | None = None):
-        from .boucwen_kernel import lag_coeffs
 
         v = np.ascontiguousarray(v, dtype=float)
         st = self.initial_state(v[0]) if state is None else np.array(state, dtype=float)

@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
 from ..errors import InputError
-from ..io.files import read_text
+from ..io.files import read_text, toml_text
 from ..schema import StrictModel, validate_data
 from .robot import MAX_LENGTH_M, Robot, rpy_of
 
@@ -200,7 +200,6 @@ def _to_robot(spec: _RobotFile, digest: str) -> Robot:
 
 def robot_to_toml(robot: Robot, comment: str = "") -> str:
     """The robot as a TOML robot file (lengths in mm)."""
-    from ..io.files import toml_text
 
     def floats(v):
         return [float(x) for x in v]

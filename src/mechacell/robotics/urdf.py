@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .identify import AxisFit, dh_from_axes
 from .robot import MAX_LENGTH_M, Robot, rotation_angles, rpy_of
 
 __all__ = ["read_urdf", "robot_to_urdf", "UrdfImport", "RESIDUAL_TOL_M", "urdf_chain_fk",
@@ -238,7 +239,6 @@ def read_urdf(path, *, tip: str | None = None, name: str | None = None) -> UrdfI
     -------
     UrdfImport
     """
-    from .identify import AxisFit, dh_from_axes
 
     path = Path(path)
     model = _parse(path)

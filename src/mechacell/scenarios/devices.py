@@ -9,7 +9,10 @@ from abc import ABC, abstractmethod
 from typing import ClassVar
 
 from ..errors import InputError
-from .awh.chatter import AWH_CONFIGURATIONS
+from .awh.campaign import AWHCampaign
+from .awh.chatter import AWH_CONFIGURATIONS, awh_milling_loop, awh_structures
+from .spindle.campaign import SpindleCampaign
+from .spindle.chatter import spindle_milling_loop, spindle_structures
 
 __all__ = ["CutDevice", "SpindlePlatform", "WorkpieceHolder", "DEVICES", "device"]
 
@@ -65,7 +68,6 @@ class SpindlePlatform(CutDevice):
         return f"Spindle platform: lobes absent / passive / active ({controller})"
 
     def campaign(self, structure=None, direction="x", device_file=None):
-        from .spindle.campaign import SpindleCampaign
 
         if structure is not None:
             from ..structures import load_structure
@@ -79,13 +81,11 @@ class SpindlePlatform(CutDevice):
         return SpindleCampaign()
 
     def structures(self, campaign, controller="pd", *, tuned_hz=None, delay=False):
-        from .spindle.chatter import spindle_structures
 
         return spindle_structures((controller,), campaign, tuned_hz, delay)
 
     def milling_loop(self, campaign, configuration, controller="pd", *,
                      current_limit=False, tuned_hz=None, delay=False):
-        from .spindle.chatter import spindle_milling_loop
 
         return spindle_milling_loop(campaign, configuration, controller,
                                     current_limit=current_limit, tuned_hz=tuned_hz,
@@ -108,7 +108,6 @@ class WorkpieceHolder(CutDevice):
         return "Workpiece holder: lobes " + " / ".join(configurations)
 
     def campaign(self, structure=None, direction="x", device_file=None):
-        from .awh.campaign import AWHCampaign
 
         if structure is not None:
             from ..structures import load_structure
@@ -122,13 +121,11 @@ class WorkpieceHolder(CutDevice):
         return AWHCampaign()
 
     def structures(self, campaign, controller="pd", *, tuned_hz=None, delay=False):
-        from .awh.chatter import awh_structures
 
         return awh_structures(campaign)
 
     def milling_loop(self, campaign, configuration, controller="pd", *,
                      current_limit=False, tuned_hz=None, delay=False):
-        from .awh.chatter import awh_milling_loop
 
         return awh_milling_loop(campaign, configuration)
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError, SimulationDiverged
+from .analysis import sine_amplitudes
 
 __all__ = ["LimitEvent", "LimitFlags", "SimResult", "SimulationDiverged", "events_from_flags"]
 
@@ -101,7 +102,6 @@ class SimResult:
                    t_end: float | None = None) -> np.ndarray:
         """Steady-state amplitude of output ``name`` at ``freqs`` [Hz] (sine fit); a list
         of names gives (n_freq, n_names) from one fit."""
-        from .analysis import sine_amplitudes
 
         y = (self.output(name) if isinstance(name, str)
              else np.column_stack([self.output(n) for n in name]))

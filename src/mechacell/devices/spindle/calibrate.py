@@ -17,6 +17,7 @@ import math
 import numpy as np
 from scipy.optimize import least_squares
 
+from ...io.thesis import spindle_rows
 from .model import SpindleAxis
 
 __all__ = ["CALIBRATION_TESTS", "calibration_points", "passive_rows", "passive_ratio",
@@ -29,7 +30,6 @@ CALIBRATION_TESTS = (1, 3)
 def passive_rows() -> list[tuple[int, float, float, float]]:
     """Every (cascade test, frequency [Hz], primary [um], passive [um]) the thesis
     publishes (``data/thesis/spindle.toml``), hysteresis on."""
-    from ...io.thesis import spindle_rows
 
     return [(r.test, c.freq_hz, c.primary_um, c.passive_um) for r in spindle_rows()
             if r.controller == "cascade" and r.hysteresis

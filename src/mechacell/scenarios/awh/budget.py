@@ -32,6 +32,7 @@ from ...devices.awh.geometry import ACTUATORS
 from ...errors import InputError
 from ...notes import note_kind
 from ..pipeline import Budget, BudgetLine
+from .chatter import loop_matrices
 
 __all__ = ["budget", "MEAN_FORCE_HOLDS", "MEAN_FORCE_TAKES_ALL"]
 
@@ -124,7 +125,6 @@ def budget(campaign, components, *, containment=None, mean_force_n: float = 0.0,
     Budget
         Its ``containment`` the sensed lines' containment the budget was made at.
     """
-    from .chatter import loop_matrices
 
     comps = [(float(f), float(a)) for f, a in components]
     if not comps:

@@ -22,6 +22,7 @@ from ...control.blocks import PID, Linear
 from ...control.graph import ControllerGraph
 from ...devices.awh import ACTUATORS, AWH, DOFS
 from ...errors import InputError
+from ...io.thesis import thesis_data
 from ...sim.analysis import containment_pct, overshoot, settling_time
 from ...sim.disturbances import Mix, RampIn, Sines
 from ...sim.engine import DEFAULT_SUBSTEPS, simulate
@@ -37,7 +38,6 @@ __all__ = ["AWHCampaign", "TestResult", "StepResult", "step_targets", "design_sp
 def step_targets() -> dict[str, tuple[float, float, float]]:
     """The thesis's step set-points (§4.3.2, ``data/thesis/awh.toml``) in SI:
     [z m, theta_x rad, theta_y rad] per stepped axis."""
-    from ...io.thesis import thesis_data
 
     # shifting the decimal exponent keeps the published decimal exact (v * 1e-6 rounds
     # twice and lands an ulp off)

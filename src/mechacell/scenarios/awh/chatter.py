@@ -28,6 +28,7 @@ from scipy.linalg import block_diag
 
 from ...devices.awh.geometry import ACTUATORS, DOFS
 from ...errors import InputError
+from ...machining.device_milling import DeviceLoop
 from ...structures import ModalStructure, SampledStructure, StateSpaceStructure
 
 __all__ = ["awh_structures", "base_at_point", "base_motion_at", "unstable_loops",
@@ -223,7 +224,6 @@ def awh_milling_loop(campaign, configuration: str = "active", point=(0.0, 0.0), 
     set moves the platform to mid-stroke, the rejection set takes over at the
     protocol's switch, and the cut starts when its disturbance did (the lead-in).
     ``passive`` holds the stacks at the commands that hold mid-stroke."""
-    from ...machining.device_milling import DeviceLoop
 
     if configuration not in AWH_CONFIGURATIONS:
         raise InputError(f"configuration must be one of {', '.join(AWH_CONFIGURATIONS)} for "

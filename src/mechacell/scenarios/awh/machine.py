@@ -31,8 +31,13 @@ import numpy as np
 
 from ...devices.awh import AWH
 from ...devices.awh.geometry import ACTUATORS
+from ...devices.awh.params import awh_device_toml, load_awh_spec
 from ...errors import DesignError, InputError
+from ...modal import structure_from_fits
 from ...notes import Note, note_kind
+from ...piezo.catalog import list_catalog, load_actuator, load_amplifier
+from ...sim.disturbances import Constant, Mix, RampIn, Sines
+from ...sim.engine import simulate
 from ..pipeline import MAX_USAGE, Candidate, DeviceDesign, Sizing
 from ..pipeline.request import CutRequest
 from ..pipeline.sizing import check_max_usage, closest_note, within_margin
@@ -45,8 +50,9 @@ from ..pipeline.stages import (
 )
 from .budget import budget
 from .campaign import AWHCampaign
-from .chatter import unstable_loops
-from .spec import CampaignSpec
+from .chatter import awh_structures, base_motion_at, tool_point_maps, unstable_loops
+from .spec import CampaignSpec, load_awh_campaign
+from .tuning import containment_curve
 
 log = logging.getLogger(__name__)
 
@@ -95,7 +101,6 @@ GAP_SENSING = note_kind(
 def candidate_awh(awh: AWH, actuator: str, amplifier: str) -> AWH:
     """``awh`` with three other catalogue stacks and another amplifier (the platform,
     sensors and base kept). The amplifier must cover the stack's whole voltage range."""
-    from ...piezo.catalog import load_actuator, load_amplifier
 
     act, amp = load_actuator(actuator), load_amplifier(amplifier)
     if amp.v_min > act.voltage_min or amp.v_max < act.voltage_max:
@@ -133,7 +138,6 @@ def size_awh(awh: AWH, spec: CampaignSpec, components, containment: float, *,
         within every limit (the most margin among its amplifiers) whose loop the
         campaign's rules can tune to their containment floor, or None with a note.
     """
-    from ...piezo.catalog import list_catalog, load_actuator
 
     check_max_usage(max_usage)
     cat = list_catalog()
@@ -268,9 +272,6 @@ class HolderDesign(DeviceDesign):
         SimResult
             Its ``events`` are the limits the holder met.
         """
-        from ...sim.disturbances import Constant, Mix, RampIn, Sines
-        from ...sim.engine import simulate
-        from .chatter import tool_point_maps
 
         camp, p = self.campaign, self.campaign.spec.protocol
         lines, _ = tool_point_maps(camp.awh, self.point)
@@ -288,7 +289,6 @@ class HolderDesign(DeviceDesign):
                         disturbances=dist, references=refs, fs=camp.spec.fs_hz)
 
     def device_toml(self, comments=()) -> str:
-        from ...devices.awh.params import awh_device_toml
 
         return awh_device_toml(self.campaign.awh.scaled(base=()), *self.device_ids,
                                comments=comments)
@@ -339,7 +339,6 @@ def _tilt_notes(awh: AWH, point) -> list[Note]:
     hammer's foot reaches the tool point, and the modes with their node near it."""
     if not any(m.shape for m in awh.base):
         return []
-    from .chatter import base_motion_at
 
     at = base_motion_at(awh, point)
     out = [BASE_AT_FEET(modes=[(float(m.freq_hz), float(c))
@@ -401,11 +400,6 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     -------
     HolderDesign
     """
-    from ...devices.awh.params import load_awh_spec
-    from ...modal import structure_from_fits
-    from .chatter import awh_structures
-    from .spec import load_awh_campaign
-    from .tuning import containment_curve
 
     cut = CutRequest(process, rpm, depth_m, harmonics, lobe_rpm, method)
     structure = structure_from_fits(fits, name or "measured base")

@@ -35,9 +35,11 @@ from scipy.optimize import differential_evolution
 from ...control.blocks import PIDParams
 from ...devices.awh import AWH
 from ...devices.awh.geometry import DOFS
+from ...devices.awh.model import SENSED_OUTPUT
 from ...eigen import roots_inside_unit_circle
 from ...errors import DesignError, InputError
 from ...piezo.amplifier import LowPass, fit_lowpass
+from ...sim.analysis import margins
 from .spec import CampaignSpec
 
 __all__ = ["hysteresis_lowpass", "modal_plant", "Tuning", "tune", "containment_curve"]
@@ -78,7 +80,6 @@ def pattern_plant(awh: AWH, dof: str):
     pattern its shape has a share of."""
     import control
 
-    from ...devices.awh.model import SENSED_OUTPUT
 
     if not awh.base and awh.sensing == "relative":
         return awh.modal_stage(dof).statespace()[0, 0]
@@ -178,7 +179,6 @@ def _tracking(awh, spec: CampaignSpec, plants, h) -> tuple[PIDParams, dict]:
     assumes), at half of it, and so on ``TRACKING_HALVINGS`` times."""
     import control
 
-    from ...sim.analysis import margins
 
     tr = spec.controller.tracking
     lo, hi = spec.controller.command_limits_v

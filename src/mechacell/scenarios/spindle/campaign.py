@@ -18,12 +18,22 @@ import numpy as np
 from ...control.response import frequency_response
 from ...devices.spindle import SpindleAxis
 from ...errors import InputError
+from ...io.cache import cached_json
 from ...sim.analysis import containment_pct
 from ...sim.disturbances import RampIn, Sines
 from ...sim.engine import DEFAULT_SUBSTEPS, simulate
 from ...sim.result import LimitEvent, SimResult
+from . import design
 from .controllers import ara_controller, cascade_graph, held_graph, pd_graph
-from .design import CascadeDesign, PDDesign, tune_cascade, tune_pd
+from .design import (
+    CascadeDesign,
+    PDDesign,
+    cascade_controller,
+    closed_loop,
+    discretized,
+    tune_cascade,
+    tune_pd,
+)
 from .spec import SpindleCampaignSpec, load_spindle_campaign
 
 log = logging.getLogger(__name__)
@@ -82,8 +92,6 @@ class ActiveSetup:
 def _designs(axis: SpindleAxis, spec_json: str):
     """The three feedback designs; stored on disk (keyed by the device, the campaign file
     and the package's fingerprint, :mod:`mechacell.io.cache`), since they take seconds."""
-    from ...io.cache import cached_json
-    from . import design
 
     spec = SpindleCampaignSpec.model_validate_json(spec_json)
 
@@ -137,7 +145,6 @@ class SpindleCampaign:
         """The designed feedback loop's controller as a discrete ``control.StateSpace``
         at the campaign's rate, and the accelerometers it reads (the linear analyses'
         view of it: containment, lobes, noise)."""
-        from .design import cascade_controller, discretized
 
         d = self.design(controller)
         if controller == "cascade":
@@ -236,7 +243,6 @@ class SpindleCampaign:
     def bode(self, freqs_hz, controller: str = "pd") -> dict[str, np.ndarray]:
         """|x1 / F_ext| [m/N] of the primary, passive and active configurations, the
         active one with ``controller``'s linear design (Figure 35)."""
-        from .design import closed_loop
 
         ax = self.axis_for(controller)
         d = self.design(controller)

@@ -17,9 +17,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import block_diag
 
-from ...errors import InputError
+from ...control.graph import parallel_graphs
+from ...devices.spindle.model import INPUTS, OUTPUTS
+from ...errors import InputError, require_positive
+from ...machining.device_milling import DeviceLoop
 from ...machining.gain import Role
+from ...sim.plant import Sensor, parallel_plants
 from ...structures import SampledStructure, StateSpaceStructure
+from .controllers import ara_controller, held_graph
 
 __all__ = ["spindle_structures", "spindle_milling_loop", "SPINDLE_CONTROLLERS"]
 
@@ -32,7 +37,6 @@ def _two_axes(a, b, c) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _passive(axis, configuration: str, name: str) -> StateSpaceStructure:
-    from ...devices.spindle.model import INPUTS, OUTPUTS
 
     ss = axis.statespace(configuration)
     a = np.asarray(ss.A)
@@ -46,7 +50,6 @@ def ara_loop(camp, tuned_hz: float):
     mass's acceleration as a discrete state space to the stack voltage (the graph's FIR,
     then ``1/(Tem k)`` to the DAC and the amplifier's ``k``), and the analog mass-term
     gain the plant carries."""
-    from .controllers import ara_controller
 
     ax = camp.axis_for("ara")
     graph, analog = ara_controller(ax, tuned_hz, camp.dt)
@@ -57,8 +60,6 @@ def ara_loop(camp, tuned_hz: float):
 def _active(camp, controller: str, tuned_hz: float | None = None) -> SampledStructure:
     import control
 
-    from ...devices.spindle.model import INPUTS, OUTPUTS
-    from ...sim.plant import Sensor
 
     ax = camp.axis_for(controller)
     analog = 0.0
@@ -91,7 +92,6 @@ def _active(camp, controller: str, tuned_hz: float | None = None) -> SampledStru
 def ara_tuning(campaign, tuned_hz: float | None) -> float:
     """The active resonator's frequency [Hz]: ``tuned_hz``, or the primary's first
     mode (the one the absorber was sized for)."""
-    from ...errors import require_positive
 
     if tuned_hz is None:
         return float(campaign.axis.statespace("primary").poles().imag.max() / (2 * np.pi))
@@ -136,11 +136,6 @@ def spindle_milling_loop(campaign, configuration: str = "active", controller: st
     overrides the device file's accelerometer noise; ``delay`` sends the command one
     sample late (a computation taking the whole period). The x and y axes share one design,
     each with its own stack, amplifier, sensors and controller."""
-    from ...control.graph import parallel_graphs
-    from ...devices.spindle.model import INPUTS, OUTPUTS
-    from ...machining.device_milling import DeviceLoop
-    from ...sim.plant import parallel_plants
-    from .controllers import held_graph
 
     if configuration == "active":
         if controller not in SPINDLE_CONTROLLERS:

@@ -18,6 +18,7 @@ import numpy as np
 
 from ...control.ara import ActiveResonator
 from ...control.blocks import FIR, PID, Linear, LTIBlock, PIDParams
+from ...control.filters import filtered_double_integrator
 from ...control.graph import ControllerGraph
 from ...devices.spindle import SpindleAxis
 from .design import CascadeDesign, PDDesign, observer_system
@@ -94,7 +95,6 @@ def cascade_graph(axis: SpindleAxis, design: CascadeDesign, dt: float) -> Contro
     """Outer P on the double-integrated ``a1``; inner PI on the observed elongation,
     through its command filter; the observer is told the voltage commanded one sample
     earlier."""
-    from ...control.filters import filtered_double_integrator
 
     k, bias, lo, hi = _dac(axis)
     e_mid = axis.stroke / 2

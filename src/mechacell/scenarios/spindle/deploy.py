@@ -10,7 +10,12 @@ names.
 from __future__ import annotations
 
 from ...codegen import Port, TestVectors, closed_loop_vectors
+from ...devices.spindle.bench import BenchAxis
 from ...errors import InputError, require_int
+from ...sim.disturbances import Sines
+from .bench.graphs import bench_graph
+from .bench.runners import ramped_disturbance, substep_grid
+from .bench.thesis import bench_tests
 from .campaign import CONTROLLERS, SpindleCampaign
 
 __all__ = ["export_graph", "bench_export_graph", "AXES", "DEFAULT_VECTOR_SAMPLES"]
@@ -62,11 +67,6 @@ def bench_export_graph(bench: str, controller: str, axis: str = "x",
     """``(graph, vectors, ports)`` of a bench twin's P or PD (the thesis's dSPACE loop on
     the eddy sensor), its axes each with their own gains; the vectors from the bench's
     first thesis test (the disturbance ramping in from rest)."""
-    from ...devices.spindle.bench import BenchAxis
-    from ...sim.disturbances import Sines
-    from .bench.graphs import bench_graph
-    from .bench.runners import ramped_disturbance, substep_grid
-    from .bench.thesis import bench_tests
 
     if axis not in AXES:
         raise InputError(f"axis must be x or y, got {axis!r}")

@@ -36,6 +36,7 @@ from ...control.filters import filtered_double_integrator, highpass, lowpass
 from ...control.response import frequency_response
 from ...devices.spindle import INPUTS, OUTPUTS, SpindleAxis
 from ...errors import DesignError
+from ...sim.plant import Sensor
 from .spec import SpindleCampaignSpec
 
 __all__ = ["to_dict", "from_dict", "InnerPI", "CascadeDesign", "PDDesign", "observer_system",
@@ -53,7 +54,6 @@ def sampled_plant(axis: SpindleAxis, dt: float, measured):
     design search reads the same one; ``measured`` is a tuple."""
     import control
 
-    from ...sim.plant import Sensor
 
     sensors = [Sensor(OUTPUTS.index(m), bandwidth_hz=axis.accel_bandwidth_hz, name=m)
                for m in measured]

@@ -24,7 +24,9 @@ from typing import ClassVar
 
 import numpy as np
 
+from ...devices.spindle.params import device_toml, load_spindle_spec
 from ...errors import InputError
+from ...modal import structure_from_fits
 from ..pipeline import DeviceDesign
 from ..pipeline.request import CutRequest
 from ..pipeline.stages import (
@@ -36,6 +38,9 @@ from ..pipeline.stages import (
 )
 from .budget import budget
 from .campaign import SpindleCampaign
+from .chatter import SPINDLE_CONTROLLERS, spindle_structures
+from .design import containment_curve, sampled_plant, to_dict
+from .sizing import candidate_axis, size_spindle
 
 log = logging.getLogger(__name__)
 
@@ -48,7 +53,6 @@ NOISE_PEAK_SIGMAS = 4.0
 def linear_containment(camp: SpindleCampaign, controller: str, freqs_hz) -> np.ndarray:
     """The designed loop's containment [fraction] of the primary's motion at
     ``freqs_hz`` (linear, sampled loop, against the primary alone)."""
-    from .design import containment_curve
 
     k, measured = camp.loop_controller(controller)
     return containment_curve(camp.axis_for(controller), k, camp.dt, freqs_hz, measured)
@@ -66,7 +70,6 @@ def noise_step_v(camp: SpindleCampaign, controller: str, samples: int = 20000) -
     into volt steps)."""
     import control
 
-    from .design import sampled_plant
 
     sigma = camp.axis.accel_noise
     if sigma == 0:
@@ -116,7 +119,6 @@ class SpindleDesign(DeviceDesign):
                 ("controller", self.controller)]
 
     def device_toml(self, comments=()) -> str:
-        from ...devices.spindle.params import device_toml
 
         return device_toml(self.campaign.axis, *self.device_ids, comments=comments)
 
@@ -131,7 +133,6 @@ class SpindleDesign(DeviceDesign):
                                                  / ax.primary_mass) / 2 / np.pi)}
 
     def loop_dict(self) -> dict:
-        from .design import to_dict
 
         return to_dict(self.campaign.design(self.controller))
 
@@ -176,15 +177,11 @@ def design_on_machine(fits, process, rpm: float, depth_m: float, *,
     -------
     SpindleDesign
     """
-    from ...modal import structure_from_fits
-    from .chatter import SPINDLE_CONTROLLERS, spindle_structures
 
     cut = CutRequest(process, rpm, depth_m, harmonics, lobe_rpm, method)
     if controller not in SPINDLE_CONTROLLERS:
         raise InputError(f"controller must be one of {', '.join(SPINDLE_CONTROLLERS)}, "
                          f"got {controller!r}", parameter="controller")
-    from ...devices.spindle.params import load_spindle_spec
-    from .sizing import candidate_axis, size_spindle
 
     structure = structure_from_fits(fits, name or "measured tool point")
     camp = SpindleCampaign.on_structure(structure, direction, device=device)

@@ -8,6 +8,7 @@ from functools import cache
 
 import numpy as np
 
+from ....devices.spindle import SpindleAxis
 from ....devices.spindle.bench import BenchAxis, load_benches, thesis_bench_data
 from ....sim.analysis import sine_amplitudes
 from ....sim.engine import DEFAULT_FS, DEFAULT_SUBSTEPS
@@ -35,7 +36,6 @@ def _fit_amplifier(spec):
 
 @cache
 def _moving_mass(device: str) -> float:
-    from ....devices.spindle import SpindleAxis
 
     return SpindleAxis.from_file(device).absorber_mass
 

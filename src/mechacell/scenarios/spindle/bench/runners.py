@@ -8,7 +8,7 @@ import numpy as np
 
 from ....devices.spindle.bench import BenchAxis, load_benches
 from ....errors import InputError
-from ....sim.analysis import sine_amplitudes
+from ....sim.analysis import sine_amplitudes, spectrum
 from ....sim.disturbances import RampIn, Sines
 from ....sim.engine import DEFAULT_FS, DEFAULT_SUBSTEPS, simulate
 from ....sim.result import LimitEvent, SimResult
@@ -31,7 +31,6 @@ class BenchResult:
     def side_peak(self, window=None, guard_hz: float = 4.0):
         """The largest spectral line of the closed loop away from the disturbance lines
         (``(freq_hz, amplitude_m)``): the P controller's "new peaks" (§5.5)."""
-        from ....sim.analysis import spectrum
 
         if self.series is None:
             raise InputError("run with keep_series=True to look at the spectrum")
