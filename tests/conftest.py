@@ -96,17 +96,21 @@ def _doc_is_current(tmp_path, args, doc_name):
 
 
 def pytest_sessionstart(session):
-    """A parallel run on code whose kernels were never compiled compiles them first, one
-    family per process (mechacell.warmup), before the workers start: left to the
-    workers, every worker, and every command a test starts, compiles the same kernels
-    side by side (a fresh clone's run took a minute longer than a warm one). On code
-    compiled before, nothing is done."""
+    """A quick parallel run (the default, slow tests left out) on code whose kernels
+    were never compiled compiles them first, one family per process (mechacell.warmup),
+    before the workers start: left to the workers, every worker, and every command a
+    test starts, compiles the same kernels side by side (a fresh clone's run took a
+    minute longer than a warm one). On code compiled before, nothing is done."""
     from mechacell.jit import kernel_cache_dir
 
     workers = getattr(session.config.option, "numprocesses", None) or 0
+    # a run with the slow tests (-m "") starts with the IK trainings, which compile
+    # nothing: the other worker compiles meanwhile, and a warm-up first only delays them
+    # (measured: .ci/run 45 s longer)
+    quick = "not slow" in (session.config.option.markexpr or "")
     # numba makes the folders as the kernels are declared: compiled ones have an index
     if os.environ.get("PYTEST_XDIST_WORKER") or not isinstance(workers, int) or workers < 2 \
-            or any(kernel_cache_dir().rglob("*.nbi")):
+            or not quick or any(kernel_cache_dir().rglob("*.nbi")):
         return
     from mechacell.warmup import warm
 

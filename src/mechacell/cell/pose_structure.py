@@ -20,6 +20,7 @@ import numpy as np
 from scipy.linalg import eigh
 
 from ..errors import InputError
+from ..machining.process import static_force_harmonics
 from ..structures import ModalStructure, Mode
 from .arm import ArmDynamics
 from .stiffness import JointStiffness
@@ -139,8 +140,6 @@ def plane_stiffness(arm: ArmDynamics, stiffness: JointStiffness, q, *,
     angles = tuple(float(np.arctan2(v[1, k], v[0, k])) for k in order)
     force = None
     if process is not None:
-        from ..machining.process import static_force_harmonics
-
         (fx, fy), _ = static_force_harmonics(process, 3000.0, 1e-3)
         force = float(np.arctan2(fy, fx))
     return PlaneStiffness((float(1 / w[1]), float(1 / w[0])), angles, force)

@@ -179,7 +179,6 @@ def emit_c(graph: ControllerGraph | CompiledGraph, *, name: str = "controller",
 
 
 def _title(name, graph, ports, switch_times, switchable, notes) -> str:
-
     lines = [f"{name}: controller exported by mechacell {__version__} from a controller "
              "graph.", "Generated code: change the Python graph and export again rather than "
              "edit it.", "",

@@ -12,6 +12,7 @@ from .metrics import cartesian_metrics, joint_metrics
 from .models import GlobalIK, SequentialIK, parse_layers
 from .path import tool_path_metrics
 from .training import TrainConfig
+from .wrist_ik import WristIK
 
 __all__ = ["SCHEMES", "DEFAULT_LAYERS", "baseline_layers", "build_model", "dataset_for",
            "default_scheme", "evaluate_model"]
@@ -44,8 +45,6 @@ def build_model(scheme: str, n_joints: int, layers: str | None = None,
     if scheme not in SCHEMES:
         raise InputError(f"unknown scheme {scheme!r}; choose from {', '.join(SCHEMES)}")
     if scheme == "wrist":
-        from .wrist_ik import WristIK
-
         if robot is None:
             raise InputError("the wrist scheme needs the robot")
         arm = SequentialIK(parse_layers(layers or DEFAULT_LAYERS["sequential"], 3),

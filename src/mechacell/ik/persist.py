@@ -22,6 +22,7 @@ from ..robotics.robot import Robot
 from ..robotics.robot_file import robot_from_toml
 from .models import GlobalIK, Scaler, SequentialIK
 from .training import MLPWeights, TrainConfig
+from .wrist_ik import WristIK
 
 __all__ = ["save_model", "load_model", "model_robot", "FORMAT"]
 
@@ -165,8 +166,6 @@ def load_model(path: str | Path, *, robot_sha256: str | None = None):
         if meta.get("format") != FORMAT:
             raise InputError(f"{path} is not a mechacell IK model file")
         if meta["scheme"] == "wrist":
-            from .wrist_ik import WristIK
-
             rb = model_robot(meta, str(path))    # learning the data set's wider ranges
             rb = replace(rb, learn_ranges=np.vstack([meta["arm_ranges"],
                                                      rb.learn_ranges[3:]]))

@@ -35,6 +35,7 @@ from ..jit import njit
 from ..sim.analysis import spectrum
 from ..structures import Structure
 from .process import Process
+from .stability import step_weights
 
 __all__ = ["MillingRun", "simulate_milling", "judge_run", "check_cut", "cutting_forces",
            "MAX_STEPS", "NOISE_MARGIN"]
@@ -215,7 +216,6 @@ def simulate_milling(structure: Structure, process: Process, rpm: float, depth_m
         if not process.tool.equal_pitch:     # every pitch a whole number of steps
             steps_per_tooth = max(steps_per_tooth, UNEQUAL_PITCH_STEPS)
         a_mat, b_mat, c_mat = structure.statespace()
-        from .stability import step_weights
 
         phi, lin, _ = step_weights(a_mat, tau / steps_per_tooth)
         phis = np.ascontiguousarray(phi[None])

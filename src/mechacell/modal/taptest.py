@@ -175,7 +175,6 @@ def _from_columns(cols: dict[str, np.ndarray], source: str) -> TapTest:
 
 
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
-
     header, rows = csv_table(path, "tap test")
     if not rows:
         raise InputError(f"{path}: the tap test has no data rows")
@@ -194,7 +193,6 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
 
 
 def _read_mat(path: Path) -> dict[str, np.ndarray]:
-
     content = load_mat(path)
     rec = find_dspace(content)
     if rec is not None:
@@ -204,7 +202,6 @@ def _read_mat(path: Path) -> dict[str, np.ndarray]:
 
 
 def _dspace_columns(path: Path, rec: dict) -> dict[str, np.ndarray]:
-
     out = {}
     xs = [x for x in as_list(rec["X"]) if isinstance(x, dict) and "Data" in x]
     if xs:

@@ -23,8 +23,9 @@ from ..io.files import read_text
 from ..schema import StrictModel, validate_data
 from .amplifier import Amplifier
 from .creep import CreepLags, LogCreep
-from .hysteresis import BoucWen, HysteresisModel
+from .hysteresis import BoucWen, HysteresisModel, as_samples
 from .linear import LinearStack
+from .prandtl_ishlinskii import Envelope, PIHysteresis
 
 __all__ = ["Actuator", "load_actuator", "load_amplifier", "list_catalog", "load_spec",
            "ACTUATOR_ALIASES"]
@@ -159,8 +160,6 @@ class Actuator:
         if hysteresis and self.hysteresis is not None:
             v_eff, _ = self.hysteresis.run(v, dt)
         else:
-            from .hysteresis import as_samples
-
             v_eff = as_samples("voltage", v)
         return self.linear.d33 * v_eff
 
@@ -222,8 +221,6 @@ def load_actuator(ref: str | Path) -> Actuator:
     hyst = None
     h = spec.hysteresis
     if isinstance(h, _PIHysteresisSpec):
-        from .prandtl_ishlinskii import Envelope, PIHysteresis
-
         try:
             env = None if h.envelope is None else Envelope(*h.envelope)
             hyst = PIHysteresis(h.thresholds_v, h.weights, h.c2_per_v, h.c3_per_v2, h.vc_v,

@@ -26,7 +26,7 @@ from scipy.optimize import lsq_linear
 
 from ..errors import InputError
 from ..io.measurements import LoopData
-from .identify import bounds_reached
+from .identify import bounds_reached, fit_hysteresis
 from .prandtl_ishlinskii import (
     NO_ENVELOPE,
     Envelope,
@@ -341,8 +341,6 @@ def fit_model(model: str, rec: LoopData, *, validate: LoopData | None = None,
             params["envelope"] = dataclasses.asdict(pi.envelope)
             n_params += len(ENVELOPE_BOUNDS)
     else:
-        from .identify import fit_hysteresis
-
         part = LoopData(t[ident], v[ident], x[ident], rec.source)
         bw = fit_hysteresis(part, model, n_starts=n_starts, seed=seed, warmup_s=w_s,
                             fixed=fixed)

@@ -473,7 +473,6 @@ class PIHysteresis(HysteresisModel):
                      + self.c3 * d * d * d)
 
     def run(self, v, dt: float, state: np.ndarray | None = None):
-
         v = np.ascontiguousarray(v, dtype=float)
         st = self.initial_state(v[0]) if state is None else np.array(state, dtype=float)
         a, b = lag_coeffs(self.tau, dt)

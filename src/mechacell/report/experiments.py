@@ -4,6 +4,9 @@ Each experiment is a function ``(profile, out_dir) -> ExperimentResult`` that ca
 library, puts every published number beside mechacell's (``Comparison``), draws the figures
 the thesis shows and states each mismatch with its cause. ``quick`` trims only what
 costs time and does not change the model (data set sizes, training iterations).
+
+Each experiment imports what it runs inside its function: ``reproduce --only NAME`` then
+loads only that experiment's part of the library (torch for the IK ones alone).
 """
 
 from __future__ import annotations

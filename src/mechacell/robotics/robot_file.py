@@ -20,6 +20,7 @@ from ..errors import InputError
 from ..io.files import read_text, toml_text
 from ..schema import StrictModel, validate_data
 from .robot import MAX_LENGTH_M, Robot, rpy_of
+from .urdf import read_urdf
 
 __all__ = ["load_robot", "read_robot_text", "robot_from_toml", "robot_to_toml", "CATALOG"]
 
@@ -138,8 +139,6 @@ def read_robot_text(ref: str | Path) -> tuple[str, str]:
     (``.urdf``) is converted to the TOML of its DH table (:mod:`.urdf`)."""
     path = Path(ref)
     if path.suffix.lower() == ".urdf":
-        from .urdf import read_urdf
-
         imp = read_urdf(path)
         return robot_to_toml(imp.robot, f"Converted by mechacell from {path.name} (DH "
                                         f"residual {imp.residual_m * 1e3:.2g} mm)."), str(path)

@@ -8,7 +8,10 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from typing import ClassVar
 
+from ..devices.awh import AWH
+from ..devices.spindle import SpindleAxis
 from ..errors import InputError
+from ..structures import load_structure
 from .awh.campaign import AWHCampaign
 from .awh.chatter import AWH_CONFIGURATIONS, awh_milling_loop, awh_structures
 from .spindle.campaign import SpindleCampaign
@@ -68,25 +71,18 @@ class SpindlePlatform(CutDevice):
         return f"Spindle platform: lobes absent / passive / active ({controller})"
 
     def campaign(self, structure=None, direction="x", device_file=None):
-
         if structure is not None:
-            from ..structures import load_structure
-
             return SpindleCampaign.on_structure(load_structure(structure), direction,
                                                 device=device_file)
         if device_file is not None:
-            from ..devices.spindle import SpindleAxis
-
             return SpindleCampaign(SpindleAxis.from_file(device_file))
         return SpindleCampaign()
 
     def structures(self, campaign, controller="pd", *, tuned_hz=None, delay=False):
-
         return spindle_structures((controller,), campaign, tuned_hz, delay)
 
     def milling_loop(self, campaign, configuration, controller="pd", *,
                      current_limit=False, tuned_hz=None, delay=False):
-
         return spindle_milling_loop(campaign, configuration, controller,
                                     current_limit=current_limit, tuned_hz=tuned_hz,
                                     delay=delay)
@@ -108,25 +104,18 @@ class WorkpieceHolder(CutDevice):
         return "Workpiece holder: lobes " + " / ".join(configurations)
 
     def campaign(self, structure=None, direction="x", device_file=None):
-
         if structure is not None:
-            from ..structures import load_structure
-
             return AWHCampaign.on_base(load_structure(structure), direction,
                                        device=device_file)
         if device_file is not None:
-            from ..devices.awh import AWH
-
             return AWHCampaign.for_device(AWH.from_file(device_file))
         return AWHCampaign()
 
     def structures(self, campaign, controller="pd", *, tuned_hz=None, delay=False):
-
         return awh_structures(campaign)
 
     def milling_loop(self, campaign, configuration, controller="pd", *,
                      current_limit=False, tuned_hz=None, delay=False):
-
         return awh_milling_loop(campaign, configuration)
 
 

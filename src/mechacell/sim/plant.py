@@ -27,6 +27,7 @@ from ..piezo.amplifier_kernel import settle_factor
 from ..piezo.boucwen_kernel import lag_coeffs
 from ..piezo.creep import CreepLags
 from ..piezo.hysteresis import BoucWen, HysteresisModel
+from ..piezo.prandtl_ishlinskii import ENV_LEN, MAX_PLAYS, PIHysteresis
 from . import layout as L
 
 __all__ = ["with_acceleration_outputs", "Quantizer", "ActuatorChannel", "Sensor", "Monitor",
@@ -295,8 +296,6 @@ class Plant:
                 v0 = amp.offset if commands0 is None else amp.gain * commands0[i] + amp.offset
                 s[i, L.S_AMP_V] = float(np.clip(v0, amp.v_min, amp.v_max))
             if ch.hysteresis is not None and not isinstance(ch.hysteresis, BoucWen):
-                from ..piezo.prandtl_ishlinskii import ENV_LEN, MAX_PLAYS, PIHysteresis
-
                 if (not isinstance(ch.hysteresis, PIHysteresis) or MAX_PLAYS != L.MAX_PLAYS
                         or ENV_LEN != L.ENV_LEN):
                     raise InputError(f"actuator {ch.name!r}: the simulator runs Bouc-Wen or "

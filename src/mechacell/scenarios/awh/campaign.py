@@ -18,6 +18,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ...codegen import CController
 from ...control.blocks import PID, Linear
 from ...control.graph import ControllerGraph
 from ...devices.awh import ACTUATORS, AWH, DOFS
@@ -215,8 +216,6 @@ class AWHCampaign:
         dist = self.disturbance(test)(np.arange(n_sub) / (self.spec.fs_hz * DEFAULT_SUBSTEPS))
         graph = self.controller(p.switch_times_s)
         if c_code:
-            from ...codegen import CController
-
             graph = CController(graph)
         cl = simulate(plant, graph, p.duration_s,
                       disturbances=dist, references=refs, fs=self.spec.fs_hz)

@@ -30,6 +30,7 @@ from ...devices.awh.geometry import ACTUATORS, DOFS
 from ...errors import InputError
 from ...machining.device_milling import DeviceLoop
 from ...structures import ModalStructure, SampledStructure, StateSpaceStructure
+from .tuning import hysteresis_lowpass
 
 __all__ = ["awh_structures", "base_at_point", "base_motion_at", "unstable_loops",
            "awh_milling_loop", "loop_matrices", "LoopMatrices", "tool_point_maps",
@@ -119,8 +120,6 @@ def loop_matrices(campaign, point=(0.0, 0.0), *, controller: bool = True,
     if controller:
         lp = campaign.tuning.lowpass
     else:
-        from .tuning import hysteresis_lowpass
-
         rj = campaign.spec.controller.rejection
         lp = hysteresis_lowpass(awh, rj.lowpass_fit_amplitude_v, rj.band_hz)
     n = a.shape[0]

@@ -289,7 +289,6 @@ class HolderDesign(DeviceDesign):
                         disturbances=dist, references=refs, fs=camp.spec.fs_hz)
 
     def device_toml(self, comments=()) -> str:
-
         return awh_device_toml(self.campaign.awh.scaled(base=()), *self.device_ids,
                                comments=comments)
 

@@ -15,6 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ...codegen import CController
 from ...control.response import frequency_response
 from ...devices.spindle import SpindleAxis
 from ...errors import InputError
@@ -229,8 +230,6 @@ class SpindleCampaign:
                                    p.duration_s, disturbances=dist, fs=self.spec.fs_hz)
         graph = setup.graph
         if c_code:
-            from ...codegen import CController
-
             graph = CController(graph)
         runs["active"] = simulate(setup.plant, graph, p.duration_s, disturbances=dist,
                                   fs=self.spec.fs_hz, seed=seed)
@@ -247,8 +246,6 @@ class SpindleCampaign:
         ax = self.axis_for(controller)
         d = self.design(controller)
         if controller == "cascade":
-            from .design import cascade_controller
-
             ctrl = cascade_controller(ax, d.inner, d.outer_kp, d.observer_pole_hz,
                                       d.integrator_corner_hz, self.dt)
             loop = closed_loop(ax, ctrl, self.dt, ("aa", "a1"))

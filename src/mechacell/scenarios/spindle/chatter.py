@@ -37,7 +37,6 @@ def _two_axes(a, b, c) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _passive(axis, configuration: str, name: str) -> StateSpaceStructure:
-
     ss = axis.statespace(configuration)
     a = np.asarray(ss.A)
     b = np.asarray(ss.B)[:, [INPUTS.index("f_ext")]]

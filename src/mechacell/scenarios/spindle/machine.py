@@ -119,7 +119,6 @@ class SpindleDesign(DeviceDesign):
                 ("controller", self.controller)]
 
     def device_toml(self, comments=()) -> str:
-
         return device_toml(self.campaign.axis, *self.device_ids, comments=comments)
 
     def device_dict(self) -> dict:
@@ -133,7 +132,6 @@ class SpindleDesign(DeviceDesign):
                                                  / ax.primary_mass) / 2 / np.pi)}
 
     def loop_dict(self) -> dict:
-
         return to_dict(self.campaign.design(self.controller))
 
 

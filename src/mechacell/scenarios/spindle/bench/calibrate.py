@@ -36,7 +36,6 @@ def _fit_amplifier(spec):
 
 @cache
 def _moving_mass(device: str) -> float:
-
     return SpindleAxis.from_file(device).absorber_mass
 
 
