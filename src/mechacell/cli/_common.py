@@ -61,7 +61,10 @@ def print_json(obj) -> None:
 def _fail(message: str, code: int, as_json: bool = False, kind: str = ""):
     """One line on stderr; with ``--json`` also ``{"error": {...}}`` on stdout, so a
     script reading the JSON learns what went wrong."""
-    err_console.print(styled("error:", "bold red", f" {message}"), highlight=False)
+    # one line, whatever the terminal's width: a path or a name broken across lines is
+    # neither readable nor searchable (the terminal wraps it for the eye)
+    err_console.print(styled("error:", "bold red", f" {message}"), highlight=False,
+                      soft_wrap=True)
     if as_json:
         print_json({"error": {"message": message, "exit_code": code, "kind": kind}})
     raise typer.Exit(code) from None
