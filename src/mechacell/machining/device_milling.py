@@ -217,12 +217,8 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
             / max(1.0, float(np.abs(c_tool).max())))
     mon_p = run.plant.monitor_arrays()
     n_sens, nyp = len(run.plant.sensors), sysp.noutputs
-    logs = L.LogArrays(np.empty((n_samples, nyp)), np.empty((n_samples, n_sens)),
-                       np.empty((n_samples, n_act)), np.empty((n_samples, n_act)),
-                       np.empty((n_samples, n_act)),
-                       np.zeros((n_samples, n_act), dtype=np.int64),
-                       np.zeros((n_samples, graph.kinds.size), dtype=np.int64),
-                       np.zeros((n_samples, len(run.plant.monitors)), dtype=np.int64))
+    logs = L.LogArrays.empty(n_samples, nyp, n_sens, n_act, graph.kinds.size,
+                             len(run.plant.monitors))
     offsets = np.round(process.tool.tooth_angles() / (2 * np.pi)
                        * steps_per_tooth * teeth).astype(np.int64)
     c = process.cutting

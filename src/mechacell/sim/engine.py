@@ -89,15 +89,8 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
     act_p, act_s, stack0, sens_p, noise = run.act_p, run.act_s, run.stack0, run.sens_p, run.noise
     mon_p = plant.monitor_arrays()
 
-    ny = sys.noutputs
-    log_y = np.empty((n, ny))
-    log_meas = np.empty((n, n_sens))
-    log_dac = np.empty((n, n_act))
-    log_amp = np.empty((n, n_act))
-    log_stack = np.empty((n, n_act))
-    act_flags = np.zeros((n, n_act), dtype=np.int64)
-    ctrl_flags = np.zeros((n, graph.kinds.size), dtype=np.int64)
-    mon_flags = np.zeros((n, len(plant.monitors)), dtype=np.int64)
+    logs = L.LogArrays.empty(n, sys.noutputs, n_sens, n_act, graph.kinds.size,
+                             len(plant.monitors))
     cstate = graph.initial_state()
     k_fail = run_loop(
         n, substeps, h, delay, L.PlantArrays(cmat, dmat, x),
@@ -105,17 +98,16 @@ def simulate(plant: Plant, controller: ControllerGraph | CompiledGraph, duration
         L.SensorArrays(sens_p, np.ascontiguousarray(noise)), mon_p,
         recorded_drive(plant, h, substeps, dist, refs),
         L.GraphArrays(graph.n_bus, graph.arrays, cstate, graph.outputs),
-        L.LogArrays(log_y, log_meas, log_dac, log_amp, log_stack, act_flags, ctrl_flags,
-                    mon_flags))
+        logs)
     if k_fail >= 0:
         names = list(sys.state_labels)
         bad = int(np.argmax(~(np.abs(x) < 1e30)))
         raise SimulationDiverged(
             f"the simulation diverged at t = {k_fail * big_t:.6g} s: state {names[bad]!r} "
             f"reached {x[bad]:.3g} (is the loop unstable?)")
-    flags = limit_flags(t, plant, graph, act_flags, ctrl_flags, mon_flags)
-    return SimResult(t, log_y[:, :ny_plant], y_labels, log_meas, log_dac, log_amp,
-                     log_stack, refs, flags.events(), big_t, flags)
+    flags = limit_flags(t, plant, graph, logs.act_flags, logs.ctrl_flags, logs.mon_flags)
+    return SimResult(t, logs.y[:, :ny_plant], y_labels, logs.meas, logs.dac, logs.amp,
+                     logs.stack, refs, flags.events(), big_t, flags)
 
 
 def checked_graph(plant: Plant, controller, fs: float) -> CompiledGraph:

@@ -119,3 +119,13 @@ class LogArrays(NamedTuple):
     act_flags: np.ndarray
     ctrl_flags: np.ndarray
     mon_flags: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int, n_outputs: int, n_sensors: int, n_actuators: int,
+              n_blocks: int, n_monitors: int) -> LogArrays:
+        """The logs of ``n`` samples, to be filled by the loop (the flags at nought)."""
+        f = (n, n_actuators)
+        return cls(np.empty((n, n_outputs)), np.empty((n, n_sensors)), np.empty(f),
+                   np.empty(f), np.empty(f), np.zeros(f, dtype=np.int64),
+                   np.zeros((n, n_blocks), dtype=np.int64),
+                   np.zeros((n, n_monitors), dtype=np.int64))
