@@ -20,7 +20,7 @@ ROOT = "mechacell"
 #: readers sit below ``schema`` (which reads files through them), its loaders above it.
 LAYERS: list[tuple[str, ...]] = [
     ("mechacell", "mechacell.errors", "mechacell.comparison", "mechacell.notes",
-     "mechacell.jit", "mechacell.threads", "mechacell.children"),
+     "mechacell.jit", "mechacell.threads", "mechacell.children", "mechacell.interrupts"),
     ("mechacell.eigen",),
     ("mechacell.io.files", "mechacell.io.cache"),
     ("mechacell.schema",),

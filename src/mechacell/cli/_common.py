@@ -12,6 +12,7 @@ from rich.console import Console
 from rich.text import Text
 
 from ..errors import ERROR_CLASSES, EXIT_INTERRUPTED, InputError, MechacellError
+from ..interrupts import interrupts_delivered
 
 # markup off: unit labels such as "[mm]" or "[Hz]" would otherwise be read as style tags
 # and vanish from tables and messages; styled words go through ``styled``
@@ -120,7 +121,8 @@ def friendly_errors(fn):
     def wrapper(*args, **kwargs):
         as_json = bool(kwargs.get("json_out"))
         try:
-            return fn(*args, **kwargs)
+            with interrupts_delivered():
+                return fn(*args, **kwargs)
         except MechacellError as e:
             _fail(with_flag(e, flags), e.exit_code, as_json, type(e).__name__)
         except OSError as e:

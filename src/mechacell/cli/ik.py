@@ -17,6 +17,9 @@ from rich.table import Table
 from ..errors import InputError, require_int, require_positive
 from ._common import console, err_console, friendly_errors, print_json
 
+#: progress lines when piped (the library's own are "mechacell.ik.*")
+log = logging.getLogger("mechacell.ik")
+
 app = typer.Typer(help="Learned inverse kinematics.", no_args_is_help=True)
 
 
@@ -122,6 +125,7 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
                         teacher=teacher, robot=rb, branch=branch or "wrist+")
     if scheme == "wrist":
         rb = model.learning_robot
+    log.info(f"sampling {n} poses of {rb.name} to learn from")
     ds = dataset_for(model, rb, n=n, seed=seed)
     search_report = None
     if search is not None:
@@ -174,7 +178,6 @@ def _search_progress(quiet: bool):
     """A progress bar per study, fed by the search's ``on_progress`` callback."""
     if quiet or not sys.stderr.isatty():
         # piped or logged (or --json): one line per finished trial, as it happens
-        log = logging.getLogger("mechacell.ik")
         seen: dict[str, int] = {}
 
         def on_progress(name, done, total):
@@ -202,7 +205,6 @@ def _fit(model, ds, epochs: int, quiet: bool):
     terminal; piped, logged or with --json, a line on stderr every tenth of each
     network's budget, as it happens."""
     if quiet or not sys.stderr.isatty():
-        log = logging.getLogger("mechacell.ik")
         every = max(1, epochs // 10)
 
         def lines(k, iteration, val_mse):

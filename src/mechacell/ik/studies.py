@@ -31,6 +31,7 @@ from typing import Protocol
 
 from ..children import die_with_parent
 from ..errors import EXIT_INTERRUPTED, InputError, SearchWorkerError
+from ..interrupts import interrupts_delivered
 from ..threads import limit_threads, share_of_cores
 from .search_storage import fail_stale, heartbeat, make_storage, tally
 
@@ -109,11 +110,16 @@ _POLL_S = 0.5
 _TERMINATING = threading.Event()
 
 
+#: set once the worker's own clean-up runs: a second stop must not interrupt it
+_CLEANING = threading.Event()
+
+
 def _on_terminate(signum, frame):
-    # once: a second stop must not interrupt the first one's clean-up
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     _TERMINATING.set()
-    raise KeyboardInterrupt   # Optuna fails the running trial, then the worker exits
+    if not _CLEANING.is_set():
+        # Optuna fails the running trial, then the worker exits; a stop that a callback
+        # dropped (mechacell.interrupts) comes here again
+        raise KeyboardInterrupt
 
 
 def _worker(storage_url, study_name, work, seed, trials, prune, grace_s, parent_pid,
@@ -127,27 +133,37 @@ def _worker(storage_url, study_name, work, seed, trials, prune, grace_s, parent_
     signal.signal(signal.SIGTERM, _on_terminate)
     optuna.logging.set_verbosity(optuna.logging.ERROR)
     try:
-        storage = make_storage(storage_url, grace_s=grace_s)
-        study = optuna.load_study(study_name=study_name, storage=storage,
-                                  sampler=sampler(trials, seed), pruner=pruner(prune))
-        objective = _guarded(work.prepare(), trials, storage, grace_s)
-        while True:
-            fail_stale(study, storage, grace_s)
-            done, running = tally(study)
-            if done >= trials:
-                return
-            if done + running >= trials:   # the rest is running, here or elsewhere
-                time.sleep(_POLL_S)
-                continue
-            study.optimize(objective, n_trials=1, catch=(_Surplus,))
+        with interrupts_delivered(signal.SIGTERM):
+            _run_trials(storage_url, study_name, work, seed, trials, prune, grace_s)
     except KeyboardInterrupt:
+        _CLEANING.set()
         sys.exit(EXIT_INTERRUPTED)
     except BaseException:
+        _CLEANING.set()
         # the stop can land inside the storage's file lock, whose clean-up then fails
         # (a lock file removed twice) in its place: still the stop, not a crash
         if _TERMINATING.is_set():
             sys.exit(EXIT_INTERRUPTED)
         raise
+
+
+def _run_trials(storage_url, study_name, work, seed, trials, prune, grace_s):
+    """A worker's trials, one at a time, until the study holds ``trials`` finished."""
+    import optuna
+
+    storage = make_storage(storage_url, grace_s=grace_s)
+    study = optuna.load_study(study_name=study_name, storage=storage,
+                              sampler=sampler(trials, seed), pruner=pruner(prune))
+    objective = _guarded(work.prepare(), trials, storage, grace_s)
+    while True:
+        fail_stale(study, storage, grace_s)
+        done, running = tally(study)
+        if done >= trials:
+            return
+        if done + running >= trials:   # the rest is running, here or elsewhere
+            time.sleep(_POLL_S)
+            continue
+        study.optimize(objective, n_trials=1, catch=(_Surplus,))
 
 
 def completed(study):

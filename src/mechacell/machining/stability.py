@@ -20,8 +20,10 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from itertools import chain
 
 import numpy as np
 from scipy.linalg import expm
@@ -596,10 +598,17 @@ class _SpeedSearch:
     refinements: int
     rtol: float
 
-    def at(self, rpm: float) -> _SpeedBorder:
+    def at(self, rpm: float, stop: threading.Event | None = None) -> _SpeedBorder:
+        """The border at ``rpm``; :class:`_Stopped` at the next kernel call once ``stop``
+        is set (a thread cannot be interrupted: Ctrl-C reaches the main thread only)."""
         mats, products, seen = {}, {}, {}
 
+        def check():
+            if stop is not None and stop.is_set():
+                raise _Stopped
+
         def mats_at(level):
+            check()
             if level not in mats:
                 mats[level] = _period_mats(self.structure, self.process, rpm,
                                            self.steps * 2**level,
@@ -608,6 +617,7 @@ class _SpeedSearch:
 
         def products_at(level):
             if level not in products:
+                check()
                 products[level] = step_products(*mats_at(level)[:-3])
             return products[level]
 
@@ -619,6 +629,7 @@ class _SpeedSearch:
                 # the scan and the root ask again for depths they have seen (the bracket)
                 key = (level, float(a))
                 if key not in seen:
+                    check()
                     seen[key] = multipliers_of(pr, c, delays, float(a))
                 return np.abs(seen[key])
             return moduli
@@ -645,6 +656,10 @@ class _SpeedSearch:
         return _SpeedBorder(b, kind, freq)
 
 
+class _Stopped(Exception):
+    """A speed's search given up because the others were stopped (Ctrl-C)."""
+
+
 def _each_speed(search: _SpeedSearch, rpm: list[float], threads: int | None) -> list[_SpeedBorder]:
     """The speeds' borders on ``threads`` threads (None: this process's share of the
     cores). The compiled kernel and LAPACK release the GIL, so threads run side by side;
@@ -657,13 +672,22 @@ def _each_speed(search: _SpeedSearch, rpm: list[float], threads: int | None) -> 
         return _counted((search.at(r) for r in rpm), len(rpm))
     from threadpoolctl import threadpool_limits
 
+    stop = threading.Event()
     pool = ThreadPoolExecutor(threads)
     try:
         # one BLAS thread under each speed's thread, or each LAPACK call would start a
         # pool per core beside the others
         with threadpool_limits(1):
-            return _counted(pool.map(search.at, rpm), len(rpm))
-    finally:          # on Ctrl-C, the speeds not started are dropped, not run to the end
+            # the first speed on this thread: it compiles the kernels where the cache is
+            # cold (a minute on a busy machine), and a thread that compiles cannot be
+            # stopped, where Ctrl-C stops this one
+            first = search.at(rpm[0])
+            rest = pool.map(lambda r: search.at(r, stop), rpm[1:])
+            return _counted(chain([first], rest), len(rpm))
+    finally:
+        # on Ctrl-C the speeds not started are dropped and the running ones give up at
+        # their next kernel call, rather than run to the end
+        stop.set()
         pool.shutdown(wait=True, cancel_futures=True)
 
 
