@@ -21,6 +21,8 @@ DEMO = ROOT / "examples" / "data"
 KEEP = b"an earlier result: must survive\n"
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "data"
 _DEMO_TEXT = (DEMO / "demo_arm.toml").read_text()
+#: a joints file of one vector (robot fk --joints-file)
+_JOINTS = "q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0\n"
 _DEMO_RANGES = _DEMO_TEXT[_DEMO_TEXT.index("ranges = "):_DEMO_TEXT.index("\nhold")]
 
 
@@ -104,11 +106,30 @@ CASES = [
     ("actuator-binary", {"a.toml": b"name = \"\xff\"\n"},
      ["piezo", "loop", "--actuator", "a.toml", "--amplitude", "1", "--freq", "1", "--out",
       "x.png"], 2, "not UTF-8 text"),
+    ("fk-joints-file-binary", {"q.csv": b"q1,q2\n\xff\n"},
+     ["robot", "fk", "irb140", "--joints-file", "q.csv"], 2, "not UTF-8 text"),
+    ("fk-poses-exist", {"p.csv": KEEP, "q.csv": _JOINTS},
+     ["robot", "fk", "irb140", "--joints-file", "q.csv", "--out", "p.csv"], 2, "p.csv exists"),
     # --- values that would give a silent wrong result ------------------------------
     ("robot-missing-d", {"r.toml": _robot_text(d=("d = 300.0\n", ""))},
      ["robot", "fk", "r.toml", "--joints", "0,0,0,0,0,0"], 2, "joint[1].d: Field required"),
     ("robot-d-huge", {"r.toml": _robot_text(d=("d = 300.0", "d = 1e308"))},
      ["robot", "fk", "r.toml", "--joints", "0,0,0,0,0,0"], 2, "beyond 100 m"),
+    ("fk-joints-file-columns", {"q.csv": "q1,q2,q3\n0,0,0\n"},
+     ["robot", "fk", "irb140", "--joints-file", "q.csv"], 2, "missing column(s) q4, q5, q6"),
+    ("fk-joints-file-nan", {"q.csv": _JOINTS + "0,0,nan,0,0,0\n"},
+     ["robot", "fk", "irb140", "--joints-file", "q.csv"], 2, "joint vector 2: q3 is not finite"),
+    ("fk-joints-file-word", {"q.csv": _JOINTS + "0,zero,0,0,0,0\n"},
+     ["robot", "fk", "irb140", "--joints-file", "q.csv"], 2, "line 3 needs a number"),
+    ("fk-joints-file-short-row", {"q.csv": _JOINTS + "0,0,0\n"},
+     ["robot", "fk", "irb140", "--joints-file", "q.csv"], 2, "line 3 needs a number"),
+    ("fk-joints-file-beyond-limit", {"q.csv": _JOINTS + "0,0,0,0,0,9\n"},
+     ["robot", "fk", "irb140", "--joints-file", "q.csv"], 2, "joint vector 2: joint 6 = 9 rad"),
+    ("fk-joints-file-header-only", {"q.csv": "q1,q2,q3,q4,q5,q6\n"},
+     ["robot", "fk", "irb140", "--joints-file", "q.csv"], 2, "no joint vectors"),
+    ("fk-joints-and-file", {"q.csv": _JOINTS},
+     ["robot", "fk", "irb140", "--joints-file", "q.csv", "--joints", "0,0,0,0,0,0"], 2,
+     "exactly one of --joints or --joints-file"),
     ("validate-threshold-nan", {},
      ["robot", "validate", "irb140", "--threshold", "nan"], 2, "--threshold must be finite"),
     ("validate-threshold-negative", {},

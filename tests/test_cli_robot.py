@@ -5,6 +5,7 @@ from importlib import resources
 
 import numpy as np
 import pytest
+from dh_oracle import dh_fk
 from typer.testing import CliRunner
 
 from mechacell.cli.main import app
@@ -82,3 +83,44 @@ def test_bad_robot_file_min_above_max(tmp_path):
     p.write_text('name = "x"\n[[joint]]\na = 100.0\nlimits = [1.0, -1.0]\n')
     res = run("robot", "fk", p, "--joints", "0")
     assert res.exit_code == 2 and "joint[1]" in res.output
+
+
+def test_fk_of_a_joints_file_is_the_poses_file_ik_solve_reads(tmp_path):
+    """``robot fk --joints-file``: every row's pose as the textbook DH product gives it
+    (1e-9 mm; the quaternion as SciPy's), the same on stdout and in ``--out``, and a
+    file ``ik solve --poses`` reads and solves back to the same poses."""
+    from scipy.spatial.transform import Rotation
+
+    rb = load_robot("irb140")
+    # J1-J3 within the ranges the robot file's model learns, J4-J6 where it holds them:
+    # poses ik solve answers
+    ranges = rb.learn_ranges
+    q = rb.full_joints(np.random.default_rng(3).uniform(ranges[:, 0], ranges[:, 1], (40, 3)))
+    qfile = tmp_path / "q.csv"
+    # columns in another order, an extra one, a comment and a blank line: read by name
+    rows = "\n".join(",".join(f"{v:.17g}" for v in [k, *r[::-1]]) for k, r in enumerate(q))
+    qfile.write_text("# joints\nid,q6,q5,q4,q3,q2,q1\n" + rows + "\n\n")
+    res = run("robot", "fk", "irb140", "--joints-file", qfile, "--out", tmp_path / "p.csv")
+    assert res.exit_code == 0, res.output
+    text = (tmp_path / "p.csv").read_text()
+    assert text.splitlines()[0] == "x,y,z,qw,qx,qy,qz"
+    poses = np.loadtxt(tmp_path / "p.csv", delimiter=",", skiprows=1)
+    t = dh_fk(rb, q)
+    assert np.max(np.abs(poses[:, :3] - t[:, :3, 3] * 1e3)) <= 1e-9
+    xyzw = Rotation.from_matrix(t[:, :3, :3]).as_quat()
+    quat = np.c_[xyzw[:, 3:], xyzw[:, :3]] * np.sign(xyzw[:, 3:])
+    assert np.max(np.abs(poses[:, 3:] - quat)) <= 1e-12
+    piped = run("robot", "fk", "irb140", "--joints-file", qfile)
+    assert piped.exit_code == 0 and piped.stdout == text
+    js = json.loads(run("robot", "fk", "irb140", "--joints-file", qfile, "--json").stdout)
+    assert js["n"] == 40 and np.allclose(js["poses"], poses, rtol=0, atol=1e-12)
+    model = tmp_path / "m.npz"
+    # a few seconds' model: the solve's numeric stage makes up what it misses
+    assert run("ik", "train", "irb140", "--n", "300", "--epochs", "5", "--out", model,
+               "--json").exit_code == 0
+    res = run("ik", "solve", model, "--poses", tmp_path / "p.csv", "--refine", "--json")
+    assert res.exit_code == 0, res.output
+    sols = json.loads(res.stdout)["solutions"]
+    assert all(s["ok"] for s in sols)
+    back = dh_fk(rb, [s["joints_rad"] for s in sols])
+    assert np.max(np.abs(back[:, :3, 3] * 1e3 - poses[:, :3])) <= 1e-3

@@ -3,12 +3,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from dh_oracle import dh_fk, dh_link
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mechacell.errors import InputError
 from mechacell.ik import load_dataset, make_dataset
 from mechacell.robotics import Robot, load_robot, robot_to_toml, rotation_to_quaternion
+from mechacell.robotics.dh_kernel import dh_last, dh_last_numpy
 from mechacell.robotics.ik_numeric import solve_ik
 from mechacell.robotics.trajectories import PATHS, path_points, validation_trajectories
 
@@ -33,12 +35,6 @@ def test_fk_prismatic_joint():
     assert rb.position(np.array([[0.2]]))[0, 2] == pytest.approx(0.3)
 
 
-def _dh_link(theta, d, a, alpha):
-    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
-    return np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
-                     [0, sa, ca, d], [0, 0, 0, 1.0]])
-
-
 @settings(max_examples=25, deadline=None)
 @given(st.integers(1, 7), st.integers(0, 10**6))
 def test_compiled_frames_are_the_product_of_the_dh_links(n, seed):
@@ -60,7 +56,7 @@ def test_compiled_frames_are_the_product_of_the_dh_links(n, seed):
         for k in range(n):
             th = rb.theta_offset[k] + (0 if rb.prismatic[k] else q[i, k])
             dk = rb.d[k] + (q[i, k] if rb.prismatic[k] else 0)
-            t = t @ _dh_link(th, dk, rb.a[k], rb.alpha[k])
+            t = t @ dh_link(th, dk, rb.a[k], rb.alpha[k])
             if k < n - 1:
                 np.testing.assert_allclose(frames[i, k + 1], t, atol=1e-12)
         tool = t.copy()
@@ -68,6 +64,32 @@ def test_compiled_frames_are_the_product_of_the_dh_links(n, seed):
         np.testing.assert_allclose(frames[i, -1], tool, atol=1e-12)
         np.testing.assert_allclose(rb.fk(q[i:i + 1])[0], tool, atol=1e-12)
     np.testing.assert_allclose(rb.frames(q, upto=n - 1), frames[:, :n], atol=0)
+    # the NumPy twin the first calls of a process take (robot.NUMPY_FK_CALLS): the
+    # kernel's products in the kernel's order
+    chain = rb.dh_arrays
+    np.testing.assert_allclose(dh_last_numpy(*chain, q), dh_last(*chain, q), atol=1e-15)
+    np.testing.assert_allclose(rb.fk(q), dh_fk(rb, q), atol=1e-12)
+
+
+def test_quaternions_are_scipys():
+    """Shepperd's method against SciPy's ``from_matrix`` (the oracle) on random
+    rotations and on the half turns, where a naive ``w = sqrt(1 + trace) / 2`` divides by
+    zero."""
+    from scipy.spatial.transform import Rotation
+
+    turns = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0], [1, 0, 1], [0, 1, 1],
+                      [1, 1, 1], [1e-9, 0, 1]], dtype=float)
+    rots = Rotation.concatenate([Rotation.random(5000, random_state=2),
+                                 Rotation.from_rotvec(np.pi * turns / np.linalg.norm(
+                                     turns, axis=1, keepdims=True)),
+                                 Rotation.identity(1)])
+    ours = rotation_to_quaternion(rots.as_matrix())
+    xyzw = rots.as_quat()
+    ref = np.c_[xyzw[:, 3:], xyzw[:, :3]]
+    ref *= np.where(ref[:, :1] < 0, -1.0, 1.0)
+    # at w = 0 a quaternion and its negative are the same rotation, and either may come
+    err = np.minimum(np.abs(ours - ref).max(axis=1), np.abs(ours + ref).max(axis=1))
+    assert err.max() <= 1e-15 and np.all(ours[:, 0] >= 0)
 
 
 def test_irb140_matches_roboticstoolbox():

@@ -10,7 +10,6 @@ import typer
 from rich.table import Table
 
 from ..errors import InputError
-from ..machining.gain import Role
 from ._common import FORCE, check_outputs, console, friendly_errors, print_json, styled
 from ._common import save_plot as _save_plot
 
@@ -333,7 +332,7 @@ def compare_cmd(device: str = typer.Option("spindle", "--device",
     """Lobes with the device absent, passive and active: what the device buys in depth."""
     from ..machining import rpm_grid
     from ..machining.files import default_process, load_process
-    from ..machining.gain import device_gain
+    from ..machining.gain import Role, device_gain
     from ..scenarios.devices import device as cut_device
 
     check_outputs(force, plots=[plot])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -29,31 +30,61 @@ ROBOT_HELP = "catalog name (irb140, lrmate200ic), a robot TOML file or a URDF (.
 @app.command("fk")
 @friendly_errors
 def fk_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
-           joints: str = typer.Option(..., help="joint values q1,q2,... [rad; mm for a "
+           joints: str = typer.Option(None, help="joint values q1,q2,... [rad; mm for a "
                                       "prismatic joint]"),
+           joints_file: Path = typer.Option(None, "--joints-file", help="CSV with columns "
+                                            "q1..qn, a joint vector a row (units as "
+                                            "--joints): its poses as CSV x,y,z,qw,qx,qy,qz "
+                                            "[mm], the columns ik solve --poses reads"),
+           out: Path = typer.Option(None, help="with --joints-file: write the poses CSV "
+                                    "here (default: stdout)"),
+           force: bool = FORCE,
            json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
-    """Forward kinematics of one joint vector: tool position, rotation and quaternion."""
+    """Forward kinematics of a joint vector (tool position, rotation and quaternion), or
+    of every row of --joints-file at once."""
     from ..robotics import load_robot, rotation_to_quaternion
+    from ..robotics.joints_file import (
+        POSE_COLUMNS,
+        pose_rows,
+        poses_csv,
+        read_joints,
+        require_within_limits,
+    )
 
+    if (joints is None) == (joints_file is None):
+        raise InputError("give exactly one of --joints or --joints-file")
+    if out is not None and joints_file is None:
+        raise InputError("--out is for --joints-file (one pose prints)")
+    if out is not None:
+        check_new(require_suffix(out, ".csv", "CSV"), overwrite=force)
     rb = load_robot(robot)
+    if joints_file is not None:
+        rows = pose_rows(rb.fk(read_joints(joints_file, rb)))
+        if out is not None:
+            write_text_new(out, poses_csv(rows), overwrite=force)
+        if json_out:
+            print_json({"robot": rb.name, "n": len(rows),
+                        **({"out": str(out)} if out is not None else
+                           {"columns": list(POSE_COLUMNS), "poses": rows.tolist()})})
+        elif out is None:
+            sys.stdout.write(poses_csv(rows))
+        else:
+            console.print(f"wrote {out}: {len(rows)} poses of {rb.name}")
+        return
     q = parse_floats(joints, "--joints")
     if q.size != rb.n_joints:
         raise InputError(f"{rb.name} has {rb.n_joints} joints, --joints gave {q.size}")
     # a prismatic joint's travel in mm at the edge (DESIGN.md), in metres inside
-    scale = np.where(rb.prismatic, 1e3, 1.0)
-    for k, (v, (lo, hi)) in enumerate(zip(q, rb.limits * scale[:, None], strict=True)):
-        if not lo <= v <= hi:
-            unit = "mm" if rb.prismatic[k] else "rad"
-            raise InputError(f"joint {k + 1} = {v:g} {unit} is outside its limits "
-                             f"[{lo:g}, {hi:g}] {unit}")
-    t = rb.fk((q / scale)[None])[0]
-    out = {"position_mm": (t[:3, 3] * 1e3).tolist(), "rotation": t[:3, :3].tolist(),
+    q = q / np.where(rb.prismatic, 1e3, 1.0)
+    require_within_limits(rb, q)
+    t = rb.fk(q[None])[0]
+    res = {"position_mm": (t[:3, 3] * 1e3).tolist(), "rotation": t[:3, :3].tolist(),
            "quaternion": rotation_to_quaternion(t[None, :3, :3])[0].tolist()}
     if json_out:
-        print_json(out)
+        print_json(res)
         return
-    console.print(f"{rb.name}: position [mm] {np.round(out['position_mm'], 4).tolist()}")
-    console.print(f"quaternion [w, x, y, z] {np.round(out['quaternion'], 6).tolist()}")
+    console.print(f"{rb.name}: position [mm] {np.round(res['position_mm'], 4).tolist()}")
+    console.print(f"quaternion [w, x, y, z] {np.round(res['quaternion'], 6).tolist()}")
 
 
 def _dh_table(rb, title):

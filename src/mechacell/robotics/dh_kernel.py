@@ -13,7 +13,7 @@ import numpy as np
 
 from ..jit import njit
 
-__all__ = ["dh_frames", "dh_last"]
+__all__ = ["dh_frames", "dh_last", "dh_last_numpy"]
 
 
 @njit(cache=True, inline="always")
@@ -63,3 +63,28 @@ def dh_last(base, theta_offset, d, a, alpha, prismatic, q):
             _step(t, np.cos(th), np.sin(th), ca[k], sa[k], a[k], dk, out[p])
             t[:] = out[p]
     return out
+
+
+def dh_last_numpy(base, theta_offset, d, a, alpha, prismatic, q):
+    """:func:`dh_last` in NumPy: the same products in the same order, over the poses at
+    once (equal to the kernel's within rounding; bitwise on this project's machines).
+    About 200 us a call where the kernel takes 4 us, but no compiled code to load: the
+    kernel's first call in a process costs about 0.5 s (numba loading its own modules),
+    on a cold cache seconds of compiling."""
+    n, m = q.shape
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    t = np.broadcast_to(base, (n, 4, 4)).copy()
+    out = np.empty_like(t)
+    for k in range(m):
+        if prismatic[k]:
+            th, dk = np.full(n, theta_offset[k]), q[:, k] + d[k]
+        else:
+            th, dk = q[:, k] + theta_offset[k], np.full(n, d[k])
+        ct, st = np.cos(th)[:, None], np.sin(th)[:, None]
+        t0, t1, t2 = t[:, :, 0], t[:, :, 1], t[:, :, 2]
+        out[:, :, 0] = t0 * ct + t1 * st
+        out[:, :, 1] = (t1 * ct - t0 * st) * ca[k] + t2 * sa[k]
+        out[:, :, 2] = (t0 * st - t1 * ct) * sa[k] + t2 * ca[k]
+        out[:, :, 3] = a[k] * (t0 * ct + t1 * st) + t2 * dk[:, None] + t[:, :, 3]
+        t, out = out, t
+    return t

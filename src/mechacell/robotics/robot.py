@@ -12,12 +12,13 @@ have nearby encodings: a network's input is continuous in the pose.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from ..errors import InputError
-from .dh_kernel import dh_frames, dh_last
+from .dh_kernel import dh_frames, dh_last, dh_last_numpy
 
 __all__ = ["Robot", "learning_every_joint", "pose_features", "poses_of_features",
            "rotation_angles", "rpy_of", "rotation_to_quaternion", "quaternion_to_rotation",
@@ -26,6 +27,14 @@ __all__ = ["Robot", "learning_every_joint", "pose_features", "poses_of_features"
 #: the largest link length a robot file (and a URDF's joint origin) may give [m]: a larger
 #: one is a unit slip, and lengths near the float limit would give an infinite position
 MAX_LENGTH_M = 100.0
+
+
+#: the first forward kinematics of a process go through NumPy (``dh_last_numpy``): a
+#: command that asks for a few poses (``robot fk``, even of 10^5 vectors at once) answers
+#: without loading the compiled kernel (0.5 s) or compiling it on a cold cache; the calls
+#: after them, a solver's loop, through the kernel (4 us a call against 200 us)
+NUMPY_FK_CALLS = 16
+_FK_CALLS = itertools.count()
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,11 +115,13 @@ class Robot:
             raise InputError(f"{self.name} has {self.n_joints} joints, got {q.shape[1]} values")
         if not np.all(np.isfinite(q)):
             raise InputError("joint values must be finite")
-        return self._with_tool(dh_last(*self._dh, np.ascontiguousarray(q)))
+        chain = dh_last_numpy if next(_FK_CALLS) < NUMPY_FK_CALLS else dh_last
+        return self._with_tool(chain(*self.dh_arrays, np.ascontiguousarray(q)))
 
     @property
-    def _dh(self) -> tuple:
-        """The chain's arrays as the compiled kernels take them."""
+    def dh_arrays(self) -> tuple:
+        """The chain's arrays as the kernels of :mod:`.dh_kernel` take them (base,
+        theta offsets, d, a, alpha, prismatic)."""
         return (np.ascontiguousarray(self.base, dtype=float),
                 np.ascontiguousarray(self.theta_offset, dtype=float),
                 np.ascontiguousarray(self.d, dtype=float),
@@ -136,7 +147,7 @@ class Robot:
         if q.shape[1] < count:
             raise InputError(f"{self.name}: frames up to {count} need {count} joint values, "
                              f"got {q.shape[1]}")
-        out = dh_frames(*self._dh, np.ascontiguousarray(q), count)
+        out = dh_frames(*self.dh_arrays, np.ascontiguousarray(q), count)
         if count == self.n_joints:
             out[:, -1] = self._with_tool(out[:, -1])
         return out
@@ -244,11 +255,29 @@ def rpy_of(r) -> np.ndarray:
 
 
 def rotation_to_quaternion(r) -> np.ndarray:
-    """Unit quaternions [w, x, y, z] (w >= 0) of rotation matrices (N, 3, 3)."""
-    from scipy.spatial.transform import Rotation
-
-    q = Rotation.from_matrix(np.asarray(r)).as_quat()  # x, y, z, w
-    q = np.concatenate([q[:, 3:], q[:, :3]], axis=1)
+    """Unit quaternions [w, x, y, z] (w >= 0) of rotation matrices (N, 3, 3), by
+    Shepperd's method (each from the largest of its four diagonal sums, so no division
+    by a small number): within 4e-16 of SciPy's ``Rotation.from_matrix`` (measured on
+    2*10^5 random rotations and the half turns), twice as fast, and without importing
+    SciPy's spatial package (0.1 s of ``robot fk``'s start)."""
+    r = np.asarray(r, dtype=float)
+    d0, d1, d2 = r[:, 0, 0], r[:, 1, 1], r[:, 2, 2]
+    # 4 w^2, 4 x^2, 4 y^2, 4 z^2 less one, each a sum of the diagonal's terms
+    sums = np.stack([d0 + d1 + d2, d0 - d1 - d2, d1 - d0 - d2, d2 - d0 - d1], axis=1)
+    big = np.argmax(sums, axis=1)
+    s21, s12 = r[:, 2, 1], r[:, 1, 2]
+    s02, s20 = r[:, 0, 2], r[:, 2, 0]
+    s10, s01 = r[:, 1, 0], r[:, 0, 1]
+    # 4 times each product of two components: w x, w y, w z, x y, x z, y z
+    wx, wy, wz = s21 - s12, s02 - s20, s10 - s01
+    xy, xz, yz = s01 + s10, s02 + s20, s12 + s21
+    q = np.empty((r.shape[0], 4))
+    sq = np.take_along_axis(sums, big[:, None], axis=1)[:, 0] + 1.0
+    for k, row in enumerate(((sq, wx, wy, wz), (wx, sq, xy, xz), (wy, xy, sq, yz),
+                             (wz, xz, yz, sq))):
+        on = big == k
+        q[on] = np.stack([c[on] for c in row], axis=1)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
     return q * np.where(q[:, :1] < 0, -1.0, 1.0)
 
 

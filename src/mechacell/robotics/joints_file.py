@@ -1,0 +1,109 @@
+"""Joint vectors in and poses out as CSV, many at once (``mechacell robot fk
+--joints-file``).
+
+A joints file has a header naming the columns ``q1``..``qn`` (any order, other columns
+ignored), then one joint vector a row: radians, millimetres for a prismatic joint (the
+units of the command line, DESIGN.md). A poses file has the columns
+``x,y,z,qw,qx,qy,qz`` (mm, the unit quaternion scalar first), the ones ``ik solve
+--poses`` reads, so the FK of a joints file is a poses file the IK answers.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..io.files import read_text
+from .robot import Robot, rotation_to_quaternion
+
+__all__ = ["read_joints", "require_within_limits", "pose_rows", "poses_csv",
+           "POSE_COLUMNS"]
+
+#: a poses file's columns, in the order written
+POSE_COLUMNS = ("x", "y", "z", "qw", "qx", "qy", "qz")
+
+
+def read_joints(path: str | Path, robot: Robot) -> np.ndarray:
+    """The joint vectors of a joints file (module docstring) as an (N, n) array in SI
+    units (m for a prismatic joint), each checked within ``robot``'s limits."""
+    path = Path(path)
+    lines = read_text(path, "joints file").splitlines()
+    start = next((i for i, line in enumerate(lines)
+                  if line.strip() and not line.lstrip().startswith("#")), None)
+    if start is None:
+        raise InputError(f"{path}: the file is empty")
+    header = [h.strip().lower() for h in next(csv.reader([lines[start]]))]
+    names = [f"q{k + 1}" for k in range(robot.n_joints)]
+    missing = [c for c in names if c not in header]
+    if missing:
+        raise InputError(f"{path}: missing column(s) {', '.join(missing)} ({robot.name} has "
+                         f"{robot.n_joints} joints; the header has: {', '.join(header)})")
+    cols = [header.index(c) for c in names]
+    body = lines[start + 1:]
+    if not any(line.strip() and not line.lstrip().startswith("#") for line in body):
+        raise InputError(f"{path}: no joint vectors below the header")
+    try:
+        # NumPy's reader (C): 10^5 rows in a quarter of a second, blank and # lines skipped
+        q = np.loadtxt(body, delimiter=",", usecols=cols, comments="#", quotechar='"',
+                       ndmin=2)
+    except ValueError:
+        q = _csv_rows(path, body, start + 2, cols, robot.n_joints)
+    bad = ~np.isfinite(q)
+    if bad.any():
+        i, k = np.argwhere(bad)[0]
+        raise InputError(f"{path}: joint vector {i + 1}: q{k + 1} is not finite")
+    q = q / np.where(robot.prismatic, 1e3, 1.0)
+    require_within_limits(robot, q, rows=f"{path}: joint vector ")
+    return q
+
+
+def _csv_rows(path, body, first_line, cols, n) -> np.ndarray:
+    """The joint vectors of ``body`` read by the csv module (what NumPy's reader does not
+    take), or :class:`InputError` at the first line without a number in each column."""
+    q = []
+    for i, line in enumerate(body):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        row = next(csv.reader([line]))
+        try:
+            q.append([float(row[c]) for c in cols])
+        except (ValueError, IndexError):
+            raise InputError(f"{path}: line {first_line + i} needs a number in each of "
+                             f"q1..q{n}, got {line[:80]!r}") from None
+    return np.array(q)
+
+
+def require_within_limits(robot: Robot, q, rows: str | None = None) -> None:
+    """:class:`InputError` naming the first joint value of ``q`` (N, n) [SI] outside
+    ``robot``'s limits, in the command line's units; ``rows`` prefixes the vector's
+    number (from 1) for many vectors."""
+    q = np.atleast_2d(q)
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    out = (q < lo) | (q > hi)
+    if not out.any():
+        return
+    i, k = np.argwhere(out)[0]
+    scale, unit = (1e3, "mm") if robot.prismatic[k] else (1.0, "rad")
+    where = "" if rows is None else f"{rows}{i + 1}: "
+    raise InputError(f"{where}joint {k + 1} = {q[i, k] * scale:g} {unit} is outside its "
+                     f"limits [{lo[k] * scale:g}, {hi[k] * scale:g}] {unit}")
+
+
+def pose_rows(t: np.ndarray) -> np.ndarray:
+    """Tool transforms (N, 4, 4) as rows x, y, z [mm], qw, qx, qy, qz (:data:`POSE_COLUMNS`)."""
+    rows = np.empty((t.shape[0], 7))
+    rows[:, :3] = t[:, :3, 3] * 1e3
+    rows[:, 3:] = rotation_to_quaternion(t[:, :3, :3])
+    return rows
+
+
+def poses_csv(rows: np.ndarray) -> str:
+    """Pose rows (:func:`pose_rows`) as a poses file's text, every number to the float's
+    full precision (a pose read back is the same float)."""
+    # one format operation for the whole file: a quarter faster than np.savetxt's
+    # line by line
+    line = ",".join(["%.17g"] * len(POSE_COLUMNS)) + "\n"
+    return ",".join(POSE_COLUMNS) + "\n" + (line * len(rows)) % tuple(rows.ravel().tolist())
