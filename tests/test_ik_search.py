@@ -130,7 +130,10 @@ def test_a_killed_search_leaves_no_model(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     assert _complete(url, name) >= 1
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.search.log"]
+    # the journal, and where the kill lands while a process holds it, the journal's lock
+    # (Optuna takes a lock older than its grace period, 30 s, as stale)
+    assert sorted(p.name for p in tmp_path.iterdir()) in (["m.search.log"],
+                                                         ["m.search.log", "m.search.log.lock"])
 
 
 @pytest.mark.skipif(not os.environ.get("MECHACELL_TEST_PG_URL"),

@@ -166,6 +166,59 @@ def test_unreachable_poses_and_other_branches_are_flagged(wrist_model):
         solve_poses(model, rb, far, branch="back,wrist-")
 
 
+
+def test_near_answers_on_the_branch_and_the_turn_of_the_asked_joints(wrist_model):
+    """``solve_near``: the oracle is the joints each pose was made from. Asked near them
+    (within 0.05 rad), the answer is them, on their branch; asked near the other wrist's
+    answer, that one; asked a turn of J6 away (its limits span two), the answer turns."""
+    from mechacell.ik.nearest import solve_near
+
+    model, _ = wrist_model
+    rb = model.learning_robot
+    q = _reachable(model, 12, seed=5)
+    poses = rb.fk(q)
+    rng = np.random.default_rng(0)
+    for k in range(len(q)):
+        near = q[k] + rng.uniform(-0.05, 0.05, 6)
+        got = solve_near(model, rb, poses[k:k + 1], near, refine=True)
+        assert got.solutions.ok[0] and got.branch[0] == model.branch_of(None)
+        np.testing.assert_allclose(got.solutions.q[0], q[k], atol=1e-6)
+        assert got.distance[0] == pytest.approx(np.linalg.norm(got.solutions.q[0] - near))
+    other = solve_poses(model, rb, poses, refine=True, branch="wrist-")
+    assert other.ok.all()
+    for k in range(len(q)):
+        got = solve_near(model, rb, poses[k:k + 1], other.q[k], refine=True)
+        assert got.branch[0] == model.branch_of("wrist-")
+        np.testing.assert_allclose(got.solutions.q[0], other.q[k], atol=1e-6)
+    turned = q.copy()
+    turned[:, 5] += np.where(q[:, 5] < 0, 2 * np.pi, -2 * np.pi)   # still within ±2 pi
+    got = solve_near(model, rb, poses, turned[0], refine=True)
+    assert got.solutions.ok[0]
+    np.testing.assert_allclose(got.solutions.q[0], turned[0], atol=1e-6)
+    with pytest.raises(InputError) as err:
+        solve_near(model, rb, poses, q[0, :3], refine=True)
+    assert err.value.parameter == "near"
+
+
+def test_cli_solves_near_the_asked_joints(trained_cli):
+    path, _ = trained_cli
+    rb = learning_every_joint(load_robot("irb140"))
+    q = np.array([0.3, 0.6, -0.2, 0.4, 0.9, -0.3])
+    t = rb.fk(q[None])[0]
+    pose = ",".join(f"{v:.12g}" for v in [*(t[:3, 3] * 1e3),
+                                          *rotation_to_quaternion(t[None, :3, :3])[0]])
+    near = ",".join(f"{v:.6g}" for v in q + 0.02)
+    res = runner.invoke(app, ["ik", "solve", str(path), "--pose", pose, "--refine",
+                              "--near", near, "--json"])
+    assert res.exit_code == 0, res.output
+    (sol,) = json.loads(res.stdout)["solutions"]
+    assert sol["ok"] and sol["branch"] == "front,elbow+,wrist+"
+    np.testing.assert_allclose(sol["joints_rad"], q, atol=1e-6)
+    assert sol["distance_from_near"] == pytest.approx(0.02 * np.sqrt(6), rel=1e-3)
+    bad = runner.invoke(app, ["ik", "solve", str(path), "--pose", pose, "--near", near,
+                              "--branch", "wrist-"])
+    assert bad.exit_code == 2 and "--near" in bad.output
+
 def test_a_saved_wrist_model_answers_the_same(wrist_model, tmp_path):
     model, ds = wrist_model
     path = save_model(model, tmp_path / "w.npz", robot_toml=_irb140_text(),

@@ -99,10 +99,12 @@ def _robots() -> None:
     import numpy as np
 
     from .robotics import load_robot
+    from .robotics.dh_kernel import dh_last
 
     rb = load_robot("irb140")
     q = np.zeros((4, rb.n_joints))
-    rb.fk(q)
+    # the kernel itself: a process's first Robot.fk calls go through NumPy
+    dh_last(*rb.dh_arrays, q)
     rb.jacobian(q)
 
 

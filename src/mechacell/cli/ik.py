@@ -15,7 +15,7 @@ import typer
 from rich.table import Table
 
 from ..errors import InputError, require_int, require_positive
-from ._common import console, err_console, friendly_errors, print_json
+from ._common import console, err_console, friendly_errors, parse_floats, print_json
 
 #: progress lines when piped (the library's own are "mechacell.ik.*")
 log = logging.getLogger("mechacell.ik")
@@ -386,10 +386,16 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
                                                       help="with --path --tool-axis-free: "
                                                       "the largest change of the turn "
                                                       "between neighbours [deg]"),
+              near: str = typer.Option(None, help="joints q1,..,qn [rad; mm for a "
+                                       "prismatic joint] to answer nearest: per pose, of "
+                                       "every branch the model has, the answer closest to "
+                                       "them, turn joints shifted toward them (the next "
+                                       "pose of a path from where the robot stands)"),
               json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """Joint solutions for poses. ok means the returned joints reach the position within
     --tol-mm and the orientation within --tol-deg; any other pose is flagged with why.
-    Every answer of one call is on one branch (or, with --branch all, one per branch)."""
+    Every answer of one call is on one branch (or, with --branch all, one per branch;
+    with --near, each pose's nearest)."""
     from ..errors import require_positive
     from ..ik.path import solve_path
     from ..ik.refine import solve_poses
@@ -404,6 +410,23 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
         tols["tol_rad" if refine else "unrefined_tol_rad"] = np.deg2rad(deg)
     model, _, rb = _load(model_path)
     targets = _poses_from(pose, poses, quat_order)
+    if near is not None:
+        if branch is not None or path or tool_axis_free:
+            raise InputError("--near chooses each pose's branch and turns: it takes no "
+                             "--branch, --path or --tool-axis-free")
+        from ..ik.nearest import solve_near
+
+        q_near = parse_floats(near, "--near")
+        if q_near.size != rb.n_joints:
+            raise InputError(f"{rb.name} has {rb.n_joints} joints, --near gave {q_near.size}")
+        q_near = (q_near / np.where(rb.prismatic, 1e3, 1.0))[list(rb.learn)]
+        found = solve_near(model, rb, targets, q_near, refine=refine, numeric=numeric, **tols)
+        rows = _solution_rows(rb, found.solutions,
+                              [model.branch_of(b) for b in found.branch],
+                              [{"distance_from_near": float(d)} if np.isfinite(d) else {}
+                               for d in found.distance])
+        _print_solutions({"solutions": rows}, json_out)
+        return
     if branch == "all":
         branches = model.branches()
     else:
@@ -436,19 +459,29 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
                           "manipulability": float(m), "limit_margin": float(g)}
                      for e, a, m, g in zip(extra, choice.angle, choice.manipulability,
                                            choice.limit_margin, strict=True)]
-        named = model.branch_of(br)
-        stages = sol.stage or ("",) * len(sol.ok)
-        for i, (q, e, o, ok, why, stage) in enumerate(zip(sol.q, sol.position_error,
-                                                          sol.orientation_error, sol.ok,
-                                                          sol.reason, stages, strict=True)):
-            rows.append({"pose": i, "joints_rad": rb.full_joints(q[None])[0].tolist(),
-                         "position_error_mm": float(e * 1e3),
-                         "orientation_error_deg": float(np.rad2deg(o)), "ok": bool(ok),
-                         **({"stage": stage} if stage else {}),
-                         **({"branch": named} if named else {}), **extra[i],
-                         **({"reason": why} if why else {})})
+        rows += _solution_rows(rb, sol, [model.branch_of(br)] * len(sol.ok), extra)
     rows.sort(key=lambda r: r["pose"])
-    out = {"solutions": rows, **({"paths": paths} if path else {})}
+    _print_solutions({"solutions": rows, **({"paths": paths} if path else {})}, json_out)
+
+
+def _solution_rows(rb, sol, named, extra) -> list[dict]:
+    """One JSON row per pose of ``sol``: its joints, errors, stage, branch (``named``,
+    per pose) and ``extra`` (per pose)."""
+    stages = sol.stage or ("",) * len(sol.ok)
+    rows = []
+    for i, (q, e, o, ok, why, stage) in enumerate(zip(sol.q, sol.position_error,
+                                                      sol.orientation_error, sol.ok,
+                                                      sol.reason, stages, strict=True)):
+        rows.append({"pose": i, "joints_rad": rb.full_joints(q[None])[0].tolist(),
+                     "position_error_mm": float(e * 1e3),
+                     "orientation_error_deg": float(np.rad2deg(o)), "ok": bool(ok),
+                     **({"stage": stage} if stage else {}),
+                     **({"branch": named[i]} if named[i] else {}), **extra[i],
+                     **({"reason": why} if why else {})})
+    return rows
+
+
+def _print_solutions(out: dict, json_out: bool) -> None:
     if json_out:
         print_json(out)
         return
