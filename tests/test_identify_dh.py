@@ -1,8 +1,11 @@
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
+from mechacell.cli.main import app
 from mechacell.errors import InputError
 from mechacell.robotics import load_robot
 from mechacell.robotics.identify import (
@@ -15,6 +18,8 @@ from mechacell.robotics.identify import (
 from mechacell.robotics.validation import fk_validation, validation_workflow
 
 TOOL = np.array([0.05, 0.0, 0.03])
+ROOT = Path(__file__).resolve().parents[1]
+runner = CliRunner()
 
 
 @pytest.mark.parametrize("name", ["irb140", "lrmate200ic"])
@@ -152,3 +157,35 @@ def test_identify_and_validate_commands_take_a_short_jog(tmp_path):
     res = runner.invoke(app, ["robot", "validate", "irb140", "--jog", str(path),
                               "--min-samples", "2"])
     assert res.exit_code == 2 and "--min-samples" in res.output
+
+
+@pytest.mark.parametrize("samples", [20, 30])
+def test_parallel_axes_of_a_short_jog_stay_parallel(tmp_path, samples):
+    """Issue 38's UR5 case: jogs of +-15 deg, 20-30 samples a joint at 0.02 mm noise.
+    J2-J4 are parallel, but the fit's axes come out up to 0.19 deg apart (their
+    uncertainty at such sweeps), and taken as skew they put the common normal tens of
+    metres away (d = +-18 m, +-48 m before). Within three standard errors of the fit, or
+    with a normal beyond the jog's own size, they are parallel; the oracle is the URDF's
+    own chain, which the identified model must follow over the jogged ranges, and the
+    written file reads back."""
+    from mechacell.robotics.urdf import read_urdf
+
+    ur5 = read_urdf(ROOT / "examples" / "data" / "ur5.urdf", tip="tool0").robot
+    home = np.array([0.0, -1.2, 1.0, -1.3, -1.5, 0.3])
+    half = np.deg2rad(15.0)
+    tool = np.array([0.04, -0.025, 0.1])
+    jog = synthetic_jog(ur5, tool=tool, home=home, sweep=[(h - half, h + half) for h in home],
+                        samples=samples, noise=2e-5, seed=samples)
+    ident = identify_dh(jog, min_sweep=0.1)
+    assert [p.case for p in ident.pairs[1:3]] == ["parallel", "parallel"]
+    assert np.max(np.abs(ident.robot.d)) < 1.0
+    q = np.random.default_rng(1).uniform(home - half, home + half, (200, 6))
+    t = ur5.fk(q)
+    truth = t[:, :3, 3] + np.einsum("nij,j->ni", t[:, :3, :3], tool)
+    assert np.max(np.linalg.norm(ident.robot.fk(q)[:, :3, 3] - truth, axis=1)) < 2e-4
+    path = tmp_path / "j.csv"
+    write_jog(path, jog)
+    res = runner.invoke(app, ["robot", "identify-dh", str(path), "--min-sweep", "0.1",
+                              "--out", str(tmp_path / "r.toml")])
+    assert res.exit_code == 0, res.output
+    assert load_robot(tmp_path / "r.toml").n_joints == 6

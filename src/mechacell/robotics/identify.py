@@ -133,6 +133,9 @@ class AxisFit:
     rms_residual: float
     samples: int
     sweep: float
+    #: the direction's standard error [rad] from the fit's noise and the swept angle (0:
+    #: an exact axis, a URDF's)
+    direction_sigma: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -183,7 +186,7 @@ def _fit_axis(i, q, p, prismatic, min_samples, min_sweep):
         coef, *_ = np.linalg.lstsq(a, p, rcond=None)
         e = coef[1]
         res = p - a @ coef
-        return coef[0], e / np.linalg.norm(e), 0.0, float(np.sqrt(np.mean(res**2)))
+        return coef[0], e / np.linalg.norm(e), 0.0, float(np.sqrt(np.mean(res**2))), 0.0
     a = np.column_stack([np.ones_like(q), np.cos(q), np.sin(q)])
     cond = np.linalg.cond(a)
     if cond > 1e8:
@@ -197,7 +200,13 @@ def _fit_axis(i, q, p, prismatic, min_samples, min_sweep):
     if np.linalg.norm(normal) < 1e-12 or radius < max(10 * rms, 1e-6):
         raise InputError(f"joint {i + 1}: the tracked points are collinear or do not circle "
                          "the axis (is the tool point on the axis?)")
-    return c, normal / np.linalg.norm(normal), radius, rms
+    # the normal tilts by the fitted cos and sin terms' errors along it over the radius;
+    # their variances are the noise's (per coordinate, from the residual) times the
+    # least-squares inverse, large where the sweep is short (cos q barely leaves 1)
+    sigma = rms / math.sqrt(3.0) * math.sqrt(nsamp / max(nsamp - 3, 1))
+    inv = np.linalg.inv(a.T @ a)
+    tilt = sigma / radius * math.sqrt(inv[1, 1] + inv[2, 2])
+    return c, normal / np.linalg.norm(normal), radius, rms, float(tilt)
 
 
 def _closest_points(pa, da, pb, db):
@@ -269,8 +278,8 @@ def identify_dh(jog: JogData, *, name: str = "identified robot",
             k = k if k < i else k + 1
             raise InputError(f"joint {k + 1} moves during the jog of joint {i + 1}; jog one "
                              "joint at a time")
-        c, direction, radius, rms = _fit_axis(i, qi[:, i], jog.p[rows], pris[i], min_samples,
-                                              min_sweep)
+        c, direction, radius, rms, tilt = _fit_axis(i, qi[:, i], jog.p[rows], pris[i],
+                                                    min_samples, min_sweep)
         # bring the axis back to the home configuration of the joints before it
         pts = np.array([c, c + direction])
         for j in range(i):
@@ -283,7 +292,7 @@ def identify_dh(jog: JogData, *, name: str = "identified robot",
                 pts = _rotate_about(axes[j].point, axes[j].direction, -delta, pts)
         d = pts[1] - pts[0]
         axes.append(AxisFit(i, pts[0], d / np.linalg.norm(d), radius, rms, int(rows.sum()),
-                            float(np.ptp(qi[:, i]))))
+                            float(np.ptp(qi[:, i])), tilt))
     # the tool point at home, from the last joint's jog
     last = jog.joint == n - 1
     ql = jog.q[last]
@@ -300,7 +309,7 @@ def identify_dh(jog: JogData, *, name: str = "identified robot",
                 axes[j].point, axes[j].direction, -delta, tool_pts)
     tool = tool_pts[0]
     ident = dh_from_axes(name, axes, tool, home, pris, parallel_tol, intersect_tol,
-                          warn_angle_deg)
+                          warn_angle_deg, extent=float(np.linalg.norm(np.ptp(jog.p, axis=0))))
     if refine:
         frozen = [k for k, pc in enumerate(ident.pairs) if pc.case in ("parallel",
                                                                           "coincident")]
@@ -407,13 +416,21 @@ def _refine(robot: Robot, jog: JogData, frozen_d):
     return build(sol.x), rms(r0), rms(sol.fun), _Calibration(build, sol.x, cov)
 
 
+#: consecutive axes are parallel within this many standard errors of their angle
+PARALLEL_SIGMAS = 3.0
+
+
 def dh_from_axes(name, axes, tool, home, pris, parallel_tol: float = 1e-3,
-                 intersect_tol: float = 1e-5, warn_angle_deg: float = 2.0
-                 ) -> DHIdentification:
+                 intersect_tol: float = 1e-5, warn_angle_deg: float = 2.0,
+                 extent: float | None = None) -> DHIdentification:
     """The standard DH table whose joint axes are the lines ``axes`` (at the joint values
     ``home``) and whose last frame's origin is ``tool`` [m], with the base transform that
-    puts axis 1 in place; consecutive axes closer than ``parallel_tol`` [rad] are taken as
-    parallel, closer than ``intersect_tol`` [m] as intersecting."""
+    puts axis 1 in place; consecutive axes closer than ``intersect_tol`` [m] are taken as
+    intersecting, and as parallel where their angle is below ``parallel_tol`` [rad] or
+    within :data:`PARALLEL_SIGMAS` of its standard error (the axes'
+    ``direction_sigma``), or where, taken as skew, their common normal would lie farther
+    than ``extent`` [m] (the jog's own size) from the previous origin: a fit that cannot
+    tell them from parallel."""
     n = len(axes)
     z0 = axes[0].direction
     o0 = axes[0].point - (axes[0].point @ z0) * z0  # foot of the world origin on axis 1
@@ -435,7 +452,13 @@ def dh_from_axes(name, axes, tool, home, pris, parallel_tol: float = 1e-3,
         ang = math.asin(min(1.0, float(np.linalg.norm(cross))))
         if z_prev @ zb < 0:
             ang = math.pi - ang
-        near_par = min(ang, math.pi - ang) < parallel_tol
+        off = min(ang, math.pi - ang)
+        sigma = (math.hypot(axes[k].direction_sigma, axes[k + 1].direction_sigma)
+                 if k < n - 1 else 0.0)
+        near_par = off < max(parallel_tol, PARALLEL_SIGMAS * sigma)
+        if not near_par and k < n - 1 and extent is not None:
+            foot_a, _ = _closest_points(o_prev, z_prev, pb, zb)
+            near_par = float(np.linalg.norm(foot_a - o_prev)) > extent
         if near_par or k == n - 1:
             foot_a = o_prev
             rel = pb - o_prev
