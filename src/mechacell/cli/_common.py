@@ -158,6 +158,15 @@ def parse_floats(text: str, what: str) -> np.ndarray:
     return vals
 
 
+def parse_joints(text: str, robot, what: str) -> np.ndarray:
+    """``"q1,..,qn"`` of ``robot`` in the command line's units (rad; mm for a prismatic
+    joint, DESIGN.md) as its joint vector in SI units, or one message naming ``what``."""
+    q = parse_floats(text, what)
+    if q.size != robot.n_joints:
+        raise InputError(f"{robot.name} has {robot.n_joints} joints, {what} gave {q.size}")
+    return q / np.where(robot.prismatic, 1e3, 1.0)
+
+
 def check_outputs(force: bool, *, plots=(), files=()) -> None:
     """Check every output path before the work (format, folder, not existing unless
     ``force``), so a bad or taken name costs no computation. ``None`` entries are skipped."""

@@ -15,7 +15,7 @@ import typer
 from rich.table import Table
 
 from ..errors import InputError, require_int, require_positive
-from ._common import console, err_console, friendly_errors, parse_floats, print_json
+from ._common import console, err_console, friendly_errors, parse_joints, print_json
 
 #: progress lines when piped (the library's own are "mechacell.ik.*")
 log = logging.getLogger("mechacell.ik")
@@ -305,6 +305,7 @@ def _print_tables(name, scheme, tables, rows):
 
 
 def _poses_from(pose: str | None, poses: Path | None, quat_order: str = "wxyz") -> np.ndarray:
+    from ..robotics.joints_file import POSE_COLUMNS
     from ..robotics.robot import QUATERNION_ORDERS, UNIT_TOLERANCE, quaternion_to_rotation
 
     if quat_order not in QUATERNION_ORDERS:
@@ -325,7 +326,7 @@ def _poses_from(pose: str | None, poses: Path | None, quat_order: str = "wxyz") 
         if not reader:
             raise InputError(f"{poses}: the file is empty")
         header = [h.strip().lower() for h in reader[0]]
-        need = ["x", "y", "z", "qw", "qx", "qy", "qz"]
+        need = list(POSE_COLUMNS)
         missing = [c for c in need if c not in header]
         if missing:
             raise InputError(f"{poses}: missing column(s) {', '.join(missing)}")
@@ -416,10 +417,7 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
                              "--branch, --path or --tool-axis-free")
         from ..ik.nearest import solve_near
 
-        q_near = parse_floats(near, "--near")
-        if q_near.size != rb.n_joints:
-            raise InputError(f"{rb.name} has {rb.n_joints} joints, --near gave {q_near.size}")
-        q_near = (q_near / np.where(rb.prismatic, 1e3, 1.0))[list(rb.learn)]
+        q_near = parse_joints(near, rb, "--near")[list(rb.learn)]
         found = solve_near(model, rb, targets, q_near, refine=refine, numeric=numeric, **tols)
         rows = _solution_rows(rb, found.solutions,
                               [model.branch_of(b) for b in found.branch],

@@ -16,7 +16,7 @@ from ._common import (
     check_outputs,
     console,
     friendly_errors,
-    parse_floats,
+    parse_joints,
     print_json,
     styled,
 )
@@ -71,11 +71,7 @@ def fk_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
         else:
             console.print(f"wrote {out}: {len(rows)} poses of {rb.name}")
         return
-    q = parse_floats(joints, "--joints")
-    if q.size != rb.n_joints:
-        raise InputError(f"{rb.name} has {rb.n_joints} joints, --joints gave {q.size}")
-    # a prismatic joint's travel in mm at the edge (DESIGN.md), in metres inside
-    q = q / np.where(rb.prismatic, 1e3, 1.0)
+    q = parse_joints(joints, rb, "--joints")
     require_within_limits(rb, q)
     t = rb.fk(q[None])[0]
     res = {"position_mm": (t[:3, 3] * 1e3).tolist(), "rotation": t[:3, :3].tolist(),

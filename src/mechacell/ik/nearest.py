@@ -11,9 +11,10 @@ import numpy as np
 from ..errors import InputError
 from ..robotics.robot import Robot
 from .base import IKModel
+from .path import toward
 from .refine import Solutions, solve_poses
 
-__all__ = ["NearSolutions", "solve_near", "toward"]
+__all__ = ["NearSolutions", "solve_near"]
 
 
 @dataclass(frozen=True)
@@ -26,24 +27,6 @@ class NearSolutions:
     #: (N,) the answer's distance from the asked joints [rad, m for a sliding joint]
     #: (the Euclidean norm over the learned joints; inf where no branch answers)
     distance: np.ndarray
-
-
-def toward(robot: Robot, q, near) -> np.ndarray:
-    """``q`` (N, n_learn) with each revolute joint shifted by whole turns toward
-    ``near`` (n_learn,) as far as its limits allow (the pose is the same: a revolute
-    joint's FK has period 2 pi)."""
-    q = np.asarray(q, dtype=float)
-    learn = list(robot.learn)
-    lo, hi = robot.limits[learn, 0], robot.limits[learn, 1]
-    turns = ~np.asarray(robot.prismatic)[learn]
-    k = np.where(turns, np.round((near - q) / (2 * np.pi)), 0.0)
-    k = np.nan_to_num(k)
-    while True:
-        v = q + 2 * np.pi * k
-        past = ((v < lo - 1e-12) | (v > hi + 1e-12)) & (k != 0)
-        if not past.any():
-            return v
-        k = np.where(past, k - np.sign(k), k)     # one turn less, toward q itself
 
 
 def solve_near(model: IKModel, robot: Robot, poses, near, **solve) -> NearSolutions:

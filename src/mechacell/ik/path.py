@@ -32,7 +32,7 @@ from .metrics import cartesian_metrics
 from .refine import Solutions, solve_poses
 from .tool_axis import ToolAxisChoice, turn_candidates
 
-__all__ = ["PathSolution", "solve_path", "unwrap_turns", "joint_steps", "tool_path",
+__all__ = ["PathSolution", "solve_path", "unwrap_turns", "toward", "joint_steps", "tool_path",
            "tool_path_metrics"]
 
 #: score lost by a turn that keeps the path but is short of the joint-limit clearance:
@@ -76,9 +76,27 @@ def joint_steps(q) -> np.ndarray:
     return out
 
 
+def toward(robot: Robot, q, near) -> np.ndarray:
+    """``q`` (N, n_learn) with each revolute joint shifted by whole turns toward
+    ``near`` (n_learn,) as far as its limits allow (the pose is the same: a revolute
+    joint's FK has period 2 pi)."""
+    q = np.asarray(q, dtype=float)
+    learn = list(robot.learn)
+    lo, hi = robot.limits[learn, 0], robot.limits[learn, 1]
+    turns = ~np.asarray(robot.prismatic)[learn]
+    k = np.where(turns, np.round((near - q) / (2 * np.pi)), 0.0)
+    k = np.nan_to_num(k)
+    while True:
+        v = q + 2 * np.pi * k
+        past = ((v < lo - 1e-12) | (v > hi + 1e-12)) & (k != 0)
+        if not past.any():
+            return v
+        k = np.where(past, k - np.sign(k), k)     # one turn less, toward q itself
+
+
 def unwrap_turns(robot: Robot, q) -> tuple[np.ndarray, list]:
     """Shift each learned revolute joint by whole turns toward the previous pose's answer,
-    where its limits allow (the pose is the same: a revolute joint's FK has period 2π).
+    where its limits allow (:func:`toward`).
 
     Parameters
     ----------
@@ -92,27 +110,17 @@ def unwrap_turns(robot: Robot, q) -> tuple[np.ndarray, list]:
         previous answer (its limits hold no nearer copy).
     """
     q = np.array(q, dtype=float)
-    learn = list(robot.learn)
-    lo, hi = robot.limits[learn, 0], robot.limits[learn, 1]
-    turns = ~np.asarray(robot.prismatic)[learn]
+    turns = ~np.asarray(robot.prismatic)[list(robot.learn)]
     jumps = []
     last = None
     for i in range(len(q)):
-        row = q[i]
-        if not np.all(np.isfinite(row)):
+        if not np.all(np.isfinite(q[i])):
             continue
         if last is not None:
-            k = np.round((last - row) / (2 * np.pi))
-            for j in np.flatnonzero(turns & (k != 0)):
-                # the nearest shift within the limits, toward the previous answer
-                for kk in np.arange(k[j], 0, -np.sign(k[j])):
-                    v = row[j] + 2 * np.pi * kk
-                    if lo[j] - 1e-12 <= v <= hi[j] + 1e-12:
-                        row[j] = v
-                        break
-            if np.any(np.abs(row - last)[turns] > np.pi):
+            q[i] = toward(robot, q[i:i + 1], last)[0]
+            if np.any(np.abs(q[i] - last)[turns] > np.pi):
                 jumps.append(i)
-        last = row
+        last = q[i]
     return q, jumps
 
 

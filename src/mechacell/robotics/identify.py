@@ -456,9 +456,12 @@ def dh_from_axes(name, axes, tool, home, pris, parallel_tol: float = 1e-3,
         sigma = (math.hypot(axes[k].direction_sigma, axes[k + 1].direction_sigma)
                  if k < n - 1 else 0.0)
         near_par = off < max(parallel_tol, PARALLEL_SIGMAS * sigma)
-        if not near_par and k < n - 1 and extent is not None:
-            foot_a, _ = _closest_points(o_prev, z_prev, pb, zb)
-            near_par = float(np.linalg.norm(foot_a - o_prev)) > extent
+        feet = None
+        if not near_par and k < n - 1:
+            feet = _closest_points(o_prev, z_prev, pb, zb)
+            # taken as skew, a normal farther away than the jog reaches: the fit
+            # cannot tell the axes from parallel
+            near_par = extent is not None and float(np.linalg.norm(feet[0] - o_prev)) > extent
         if near_par or k == n - 1:
             foot_a = o_prev
             rel = pb - o_prev
@@ -474,7 +477,7 @@ def dh_from_axes(name, axes, tool, home, pris, parallel_tol: float = 1e-3,
                 case, x_k, a_k = "parallel", perp / dist, dist
             o_k = foot_a + perp
         else:
-            foot_a, foot_b = _closest_points(o_prev, z_prev, pb, zb)
+            foot_a, foot_b = feet
             dist = float(np.linalg.norm(foot_b - foot_a))
             if dist < intersect_tol:
                 case, x_k, a_k = "intersecting", cross / np.linalg.norm(cross), 0.0

@@ -31,8 +31,7 @@ def read_joints(path: str | Path, robot: Robot) -> np.ndarray:
     units (m for a prismatic joint), each checked within ``robot``'s limits."""
     path = Path(path)
     lines = read_text(path, "joints file").splitlines()
-    start = next((i for i, line in enumerate(lines)
-                  if line.strip() and not line.lstrip().startswith("#")), None)
+    start = next((i for i, line in enumerate(lines) if _is_data(line)), None)
     if start is None:
         raise InputError(f"{path}: the file is empty")
     header = [h.strip().lower() for h in next(csv.reader([lines[start]]))]
@@ -43,7 +42,7 @@ def read_joints(path: str | Path, robot: Robot) -> np.ndarray:
                          f"{robot.n_joints} joints; the header has: {', '.join(header)})")
     cols = [header.index(c) for c in names]
     body = lines[start + 1:]
-    if not any(line.strip() and not line.lstrip().startswith("#") for line in body):
+    if not any(_is_data(line) for line in body):
         raise InputError(f"{path}: no joint vectors below the header")
     try:
         # NumPy's reader (C): 10^5 rows in a quarter of a second, blank and # lines skipped
@@ -60,12 +59,17 @@ def read_joints(path: str | Path, robot: Robot) -> np.ndarray:
     return q
 
 
+def _is_data(line: str) -> bool:
+    """Not blank and not a ``#`` comment (the lines NumPy's reader skips too)."""
+    return bool(line.strip()) and not line.lstrip().startswith("#")
+
+
 def _csv_rows(path, body, first_line, cols, n) -> np.ndarray:
     """The joint vectors of ``body`` read by the csv module (what NumPy's reader does not
     take), or :class:`InputError` at the first line without a number in each column."""
     q = []
     for i, line in enumerate(body):
-        if not line.strip() or line.lstrip().startswith("#"):
+        if not _is_data(line):
             continue
         row = next(csv.reader([line]))
         try:

@@ -102,7 +102,6 @@ class SimResult:
                    t_end: float | None = None) -> np.ndarray:
         """Steady-state amplitude of output ``name`` at ``freqs`` [Hz] (sine fit); a list
         of names gives (n_freq, n_names) from one fit."""
-
         y = (self.output(name) if isinstance(name, str)
              else np.column_stack([self.output(n) for n in name]))
         return sine_amplitudes(self.t, y, freqs, t_start=t_start, t_end=t_end)
