@@ -429,22 +429,24 @@ def test_a_local_dask_cluster_gives_the_serial_plan(tmp_path):
 
 
 def test_joint_stiffnesses_come_back_from_tapped_modes_at_several_poses():
-    """Synthetic tap tests: the UR5's three lowest frequencies at 8 poses from known
-    stiffnesses, with 0.3 % noise, from a prior within a factor 2; the fit recovers them
-    within three of its standard deviations; exactly without noise. The truth is the
-    oracle."""
+    """Synthetic tap tests: the UR5's six natural frequencies at 5 poses from known
+    stiffnesses, with 0.5 % noise, from a prior within a factor 2; the fit recovers them
+    within 5 % and within three of its standard deviations; exactly without noise. The
+    truth is the oracle. (With only the 4 lowest modes at 5 poses the fit is not
+    determined: a median error of 72 % over 15 draws, docs/cell.md.)"""
     from mechacell.cell import identify_from_modes
 
     arm = ArmDynamics.from_urdf(_ur5(), "tool0", offset=(0, 0, 0.15))
     true = np.array([4e4, 3e4, 2e4, 8e3, 6e3, 5e3])
     rng = np.random.default_rng(5)
-    poses = rng.uniform(-2.0, 2.0, (8, 6))
-    clean = [arm_modes(arm, JointStiffness(true), q).freq_hz[:4] for q in poses]
+    poses = rng.uniform(-2.0, 2.0, (5, 6))
+    clean = [arm_modes(arm, JointStiffness(true), q).freq_hz for q in poses]
     prior = true * 10.0 ** rng.uniform(-0.3, 0.3, 6)      # a datasheet within a factor 2
     exact = identify_from_modes(arm, poses, clean, prior)
     np.testing.assert_allclose(exact.stiffness, true, rtol=1e-6)
-    noisy = [f * (1 + 3e-3 * rng.normal(size=f.size)) for f in clean]
+    noisy = [f * (1 + 5e-3 * rng.normal(size=f.size)) for f in clean]
     fit = identify_from_modes(arm, poses, noisy, prior)
+    assert np.all(np.abs(fit.stiffness / true - 1) < 0.05), fit.stiffness / true
     assert np.all(np.abs(fit.stiffness - true) <= 3 * fit.stiffness_std), (fit.stiffness,
                                                                             fit.stiffness_std)
     with pytest.raises(InputError, match="cannot determine"):

@@ -1,8 +1,17 @@
 """The milling cell as one machine: a robot-held spindle whose structure changes with the
 pose (:mod:`.pose_structure`), from the arm's URDF (:mod:`.arm`, pinocchio) and its joints'
-stiffness, given or identified from static deflections (:mod:`.stiffness`)."""
+stiffness (:mod:`.stiffness`), given, or identified from static deflections
+(:mod:`.deflections`) or tap tests."""
 
 from .arm import ArmDynamics
+from .deflections import (
+    DeflectionData,
+    deflection_poses,
+    identify_arm_stiffness,
+    identify_stiffness,
+    read_deflections,
+    stiffness_toml,
+)
 from .pose_structure import (
     ArmModes,
     PlaneStiffness,
@@ -16,7 +25,6 @@ from .stiffness import (
     JointStiffness,
     StiffnessFit,
     identify_from_modes,
-    identify_stiffness,
     load_joint_stiffness,
     static_deflection,
 )
@@ -25,4 +33,5 @@ __all__ = ["ArmDynamics", "ArmModes", "arm_modes", "structure_at", "tool_complia
            "JointStiffness", "StiffnessFit", "identify_stiffness", "load_joint_stiffness",
            "static_deflection", "PathPlan", "Posture", "best_sequence", "plan_path",
            "solve_tool_pose", "tool_frames", "PlaneStiffness", "plane_stiffness",
-           "identify_from_modes"]
+           "identify_from_modes", "DeflectionData", "deflection_poses",
+           "identify_arm_stiffness", "read_deflections", "stiffness_toml"]

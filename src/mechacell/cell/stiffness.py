@@ -21,8 +21,8 @@ from pydantic import Field
 from ..errors import InputError
 from ..schema import StrictModel, load_toml_file
 
-__all__ = ["JointStiffness", "load_joint_stiffness", "StiffnessFit", "identify_stiffness",
-           "static_deflection", "identify_from_modes"]
+__all__ = ["JointStiffness", "load_joint_stiffness", "StiffnessFit", "static_deflection",
+           "identify_from_modes", "standard_deviations"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,9 @@ class JointStiffness:
 class _Joint(StrictModel):
     name: str
     stiffness_nm_per_rad: float = Field(gt=0)
+    # an identified file's standard deviation (mechacell cell identify-stiffness): read, kept
+    # with the file, not used by the model
+    std_nm_per_rad: float | None = Field(None, ge=0)
 
 
 class _StiffnessFile(StrictModel):
@@ -86,12 +89,14 @@ def static_deflection(jacobian: np.ndarray, stiffness: np.ndarray, force) -> np.
 @dataclass(frozen=True)
 class StiffnessFit:
     """Identified joint stiffnesses with their standard deviations (from the fit's
-    covariance) and the residual of the deflections."""
+    covariance) and the residual: of the deflections [m] (and of the rotations [rad]
+    where they were measured), or the tapped frequencies' relative misfit."""
 
     stiffness: np.ndarray
     stiffness_std: np.ndarray
     residual_rms_m: float
     measurements: int
+    residual_rms_rad: float | None = None
 
     def as_dict(self, joint_names=None) -> dict:
         names = list(joint_names or [f"joint{k + 1}" for k in range(self.stiffness.size)])
@@ -100,53 +105,12 @@ class StiffnessFit:
                            for n, k, s in zip(names, self.stiffness, self.stiffness_std,
                                               strict=True)],
                 "residual_rms_um": self.residual_rms_m * 1e6,
+                "residual_rms_urad": (None if self.residual_rms_rad is None
+                                      else self.residual_rms_rad * 1e6),
                 "measurements": self.measurements}
 
 
-def identify_stiffness(jacobians, forces, deflections) -> StiffnessFit:
-    """Joint stiffnesses from static deflections at several poses.
-
-    Parameters
-    ----------
-    jacobians : (P, 3+, n) each pose's tool Jacobian (translational rows first), in the
-        frame the forces and deflections are measured in.
-    forces, deflections : (P, 3) the force applied at the tool [N] and the measured
-        displacement [m] at each pose.
-
-    Returns
-    -------
-    StiffnessFit
-    """
-    from scipy.optimize import lsq_linear
-
-    jac = np.asarray(jacobians, dtype=float)[:, :3, :]
-    f = np.asarray(forces, dtype=float).reshape(-1, 3)
-    d = np.asarray(deflections, dtype=float).reshape(-1, 3)
-    if not (jac.shape[0] == f.shape[0] == d.shape[0]):
-        raise InputError(f"one force and one deflection per pose: {jac.shape[0]} poses, "
-                         f"{f.shape[0]} forces, {d.shape[0]} deflections")
-    if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(f)) and np.all(np.isfinite(d))):
-        raise InputError("the poses, forces and deflections must be finite")
-    n = jac.shape[2]
-    # δ = Σ_j c_j J_j (J_jᵀ F): column j of the design matrix, stacked over the poses
-    a = np.concatenate([jac[p] * (jac[p].T @ f[p])[None, :] for p in range(f.shape[0])])
-    b = d.reshape(-1)
-    if a.shape[0] <= n or np.linalg.matrix_rank(a) < n:
-        raise InputError(f"these {f.shape[0]} poses and forces do not determine the {n} "
-                         "joint compliances (each joint must bend under some force): add "
-                         "poses or force directions")
-    scale = np.linalg.norm(a, axis=0)
-    sol = lsq_linear(a / scale, b, bounds=(0.0, np.inf), method="bvls")
-    c = sol.x / scale
-    if np.any(c <= 0):
-        raise InputError("a joint shows no compliance in these measurements (its stiffness "
-                         "is unbounded): check the signs and units of the deflections")
-    r = a @ c - b
-    c_std = _standard_deviations(a, r)
-    return StiffnessFit(1.0 / c, c_std / c**2, float(np.sqrt(np.mean(r * r))), f.shape[0])
-
-
-def _standard_deviations(jac: np.ndarray, residual: np.ndarray) -> np.ndarray:
+def standard_deviations(jac: np.ndarray, residual: np.ndarray) -> np.ndarray:
     """A least-squares fit's parameter standard deviations: the diagonal of
     ``σ² (JᵀJ)⁻¹`` with ``σ²`` the residual's variance over the degrees of freedom."""
     dof = max(1, residual.size - jac.shape[1])
@@ -215,5 +179,5 @@ def identify_from_modes(arm, poses, freqs_hz, guess) -> StiffnessFit:
                          "(a joint that no measured mode bends): add poses or modes")
     r = sol.fun
     k = np.exp(sol.x)
-    return StiffnessFit(k, k * _standard_deviations(jac, r), float(np.sqrt(np.mean(r * r))),
+    return StiffnessFit(k, k * standard_deviations(jac, r), float(np.sqrt(np.mean(r * r))),
                         len(meas))

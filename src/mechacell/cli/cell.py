@@ -110,6 +110,67 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
                   "N/µm" + (f"; wrote {doc['out']}" if out is not None else ""))
 
 
+@app.command("identify-stiffness")
+@friendly_errors
+def identify_stiffness_cmd(
+        deflections: Path = typer.Argument(..., help="deflection CSV: the joints (named as "
+                                           "in the URDF) [rad], fx_n,fy_n,fz_n "
+                                           "[,mx_nm,my_nm,mz_nm], dx_um,dy_um,dz_um "
+                                           "[,rx_urad,ry_urad,rz_urad], base frame"),
+        robot: Path = typer.Option(..., "--robot", help="the arm's URDF"),
+        tip: str = typer.Option(..., help="the link or frame the load is applied through"),
+        offset_mm: str = typer.Option("0,0,0", help="where the load is applied and the "
+                                      "displacement measured, from the tip [mm]"),
+        damping_ratio: float = typer.Option(None, help="the arm modes' damping ratio to write "
+                                            "(a static test measures none)"),
+        out: Path = typer.Option(..., help="joint-stiffness file to write (TOML): cell "
+                                 "structure and cell plan read it"),
+        force: bool = FORCE,
+        json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
+    """The joints' stiffnesses from static deflections at several poses: least squares on
+    the joint compliances, each with its standard deviation (docs/cell.md). Measure the
+    rotations too where you can: they carry the wrist."""
+    from ..cell import ArmDynamics, identify_arm_stiffness, read_deflections, stiffness_toml
+    from ..io.files import write_text_new
+
+    require_suffix(out, ".toml", "a joint-stiffness file")
+    check_outputs(force, files=[out])
+    if damping_ratio is not None and not (math.isfinite(damping_ratio)
+                                          and 0 < damping_ratio < 1):
+        raise InputError(f"--damping-ratio must be in (0, 1), got {damping_ratio!r}")
+    arm = ArmDynamics.from_urdf(robot, tip, _offset(offset_mm))
+    data = read_deflections(deflections, arm.joint_names)
+    fit = identify_arm_stiffness(arm, data)
+    comments = [f"mechacell cell identify-stiffness: {robot.name} to {tip}, "
+                f"{fit.measurements} measurements of {deflections.name}; residual "
+                f"{fit.residual_rms_m * 1e6:.3g} um rms"
+                + ("" if fit.residual_rms_rad is None
+                   else f", {fit.residual_rms_rad * 1e6:.3g} urad rms"),
+                "std_nm_per_rad: each stiffness's standard deviation from the fit"]
+    if damping_ratio is None:
+        comments.append("damping_ratio not measured (a static test): the reader's default "
+                        "0.05 applies until tap tests give it")
+    doc = fit.as_dict(arm.joint_names)
+    doc["out"] = str(write_text_new(out, stiffness_toml(fit, arm.joint_names,
+                                                        damping_ratio=damping_ratio,
+                                                        comments=comments),
+                                    overwrite=force))
+    if json_out:
+        print_json(doc)
+        return
+    tab = Table(title=f"{robot.stem}: joint stiffness from {fit.measurements} deflections")
+    for col in ("joint", "k [N m/rad]", "± std", "± %"):
+        tab.add_column(col, justify="right")
+    for j in doc["joints"]:
+        k, s = j["stiffness_nm_per_rad"], j["std_nm_per_rad"]
+        tab.add_row(j["name"], f"{k:.4g}", f"{s:.2g}", f"{100 * s / k:.2g}")
+    console.print(tab)
+    console.print(f"residual {doc['residual_rms_um']:.3g} µm rms"
+                  + ("" if fit.residual_rms_rad is None
+                     else f", {doc['residual_rms_urad']:.3g} µrad rms")
+                  + f"; wrote {doc['out']}")
+
+
 _PATH_COLUMNS = ("x_mm", "y_mm", "z_mm", "axis_x", "axis_y", "axis_z", "feed_x", "feed_y",
                  "feed_z")
 
