@@ -451,3 +451,47 @@ def test_joint_stiffnesses_come_back_from_tapped_modes_at_several_poses():
                                                                             fit.stiffness_std)
     with pytest.raises(InputError, match="cannot determine"):
         identify_from_modes(arm, poses[:1], [clean[0][:2]], prior)
+
+
+def test_the_pose_sets_regeneration_beside_mode_coupling(tmp_path):
+    """`cell structure --process --rpm`: the critical depth is `chatter lobes` on the
+    written structure file with the same process, and the mode-coupling depth is the
+    lobes with the process file's overlap set to 0, the same at any speed (the lobes'
+    own test, tests/test_mode_coupling.py, checks those against the closed form)."""
+    import json
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from mechacell.cli.main import app
+
+    root = Path(__file__).resolve().parents[1]
+    demo = root / "src" / "mechacell" / "data" / "machining" / "processes" / "spindle-demo.toml"
+    runner = CliRunner()
+    out = tmp_path / "pose.toml"
+    args = ["cell", "structure", str(_ur5()), "--tip", "tool0", "--stiffness",
+            str(root / "examples" / "data" / "ur5_joint_stiffness.toml"), "--joints",
+            "0,-1.6,2.4,0,1.5,0", "--offset-mm", "0,0,150", "--process", str(demo),
+            "--rpm", "3000", "--out", str(out), "--json"]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    cut = json.loads(res.stdout)["chatter"]
+    uncoupled = tmp_path / "no-regeneration.toml"
+    uncoupled.write_text(demo.read_text() + "\noverlap = 0.0\n")
+
+    def lobes_mm(process, rpm):
+        r = runner.invoke(app, ["chatter", "lobes", "--structure", str(out), "--process",
+                                str(process), "--rpm", f"{rpm}:{rpm}:1", "--method", "zoa",
+                                "--json"])
+        assert r.exit_code == 0, r.output
+        return json.loads(r.stdout)["critical_depth_mm"][0]
+
+    assert cut["overlap"] == 1.0
+    assert cut["critical_depth_mm"] == pytest.approx(lobes_mm(demo, 3000), rel=1e-9)
+    for rpm in (1000, 3000, 9000):
+        assert cut["mode_coupling_depth_mm"] == pytest.approx(lobes_mm(uncoupled, rpm),
+                                                              rel=1e-6)
+    assert 10 < cut["mode_coupling_hz"] < 100
+    res = runner.invoke(app, [a for a in args if a not in ("--process", str(demo), "--out",
+                                                           str(out))])
+    assert res.exit_code == 2 and "--rpm needs --process" in res.output

@@ -12,6 +12,7 @@ from .deflections import (
     read_deflections,
     stiffness_toml,
 )
+from .pose_chatter import PoseChatter, chatter_at
 from .pose_structure import (
     ArmModes,
     PlaneStiffness,
@@ -34,4 +35,5 @@ __all__ = ["ArmDynamics", "ArmModes", "arm_modes", "structure_at", "tool_complia
            "static_deflection", "PathPlan", "Posture", "best_sequence", "plan_path",
            "solve_tool_pose", "tool_frames", "PlaneStiffness", "plane_stiffness",
            "identify_from_modes", "DeflectionData", "deflection_poses",
-           "identify_arm_stiffness", "read_deflections", "stiffness_toml"]
+           "identify_arm_stiffness", "read_deflections", "stiffness_toml", "PoseChatter",
+           "chatter_at"]

@@ -52,14 +52,22 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
                                             "(structure TOML, x and y of the tip frame)"),
                   out: Path = typer.Option(None, help="write the structure here (TOML): "
                                            "chatter lobes, simulate and the devices read it"),
+                  process_file: Path = typer.Option(None, "--process", help="a process file "
+                                                    "(TOML): adds the mode-coupling depth "
+                                                    "and the mean force's direction"),
+                  rpm: float = typer.Option(None, help="with --process: the critical depth "
+                                            "at this speed [rpm]"),
+                  method: str = typer.Option("zoa", help="with --rpm: the lobes' method, zoa "
+                                             "or sdm"),
                   force: bool = FORCE,
                   json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
     """The tool point at a pose: the arm's modes (pinocchio's mass matrix and Jacobian, the
     joints' springs), its static compliance, and the structure in the cutting plane with
-    the spindle's modes added (docs/cell.md)."""
+    the spindle's modes added; with a process, its chatter there (docs/cell.md)."""
     from ..cell import (
         ArmDynamics,
         arm_modes,
+        chatter_at,
         load_joint_stiffness,
         plane_stiffness,
         structure_at,
@@ -72,6 +80,12 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
     check_outputs(force, files=[out])
     if not math.isfinite(feed_angle_deg):
         raise InputError(f"--feed-angle-deg must be finite, got {feed_angle_deg!r}")
+    if rpm is not None and process_file is None:
+        raise InputError("--rpm needs --process (the cut whose depth it is)")
+    if rpm is not None and not (math.isfinite(rpm) and rpm > 0):
+        raise InputError(f"--rpm must be a finite number > 0, got {rpm!r}")
+    if method not in ("zoa", "sdm"):
+        raise InputError(f"--method must be zoa or sdm, got {method!r}")
     arm = ArmDynamics.from_urdf(urdf, tip, _offset(offset_mm))
     k = load_joint_stiffness(stiffness, arm.joint_names)
     q = parse_floats(joints, "--joints")
@@ -88,6 +102,15 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
            "cutting_plane": plane.as_dict(),
            "modes": [{"freq_hz": m.freq_hz, "damping": m.damping, "mass_kg": m.mass_kg,
                       "direction": list(m.unit)} for m in s.modes]}
+    cut = None
+    if process_file is not None:
+        from ..machining.files import load_process
+
+        cut = chatter_at(arm, k, q, load_process(process_file), rpm=rpm,
+                         feed_angle=math.radians(feed_angle_deg), tool=spindle,
+                         method=method)
+        doc["chatter"] = cut.as_dict()
+        doc["cutting_plane"] = doc["chatter"]["cutting_plane"]
     if out is not None:
         from ..io.files import write_text_new
 
@@ -108,6 +131,16 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
     kx, ky, kz = doc["stiffness_n_per_um_along_tool_axes"]
     console.print(f"static stiffness along the tip's x, y, z: {kx:.3g}, {ky:.3g}, {kz:.3g} "
                   "N/µm" + (f"; wrote {doc['out']}" if out is not None else ""))
+    if cut is not None:
+        c = doc["chatter"]
+        couple = ("no mode coupling" if c["mode_coupling_depth_mm"] is None else
+                  f"mode coupling from {c['mode_coupling_depth_mm']:.3g} mm "
+                  f"({c['mode_coupling_hz']:.1f} Hz)")
+        at = ("" if rpm is None else f"no chatter at any depth at {rpm:g} rpm; "
+              if c["critical_depth_mm"] is None else
+              f"critical depth {c['critical_depth_mm']:.3g} mm at {rpm:g} rpm "
+              f"({c['chatter_hz']:.1f} Hz, overlap {c['overlap']:g}); ")
+        console.print(at + couple)
 
 
 @app.command("identify-stiffness")

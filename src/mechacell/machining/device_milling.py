@@ -151,7 +151,7 @@ def simulate_device_milling(loop: DeviceLoop, process: Process, rpm: float, dept
         logs as a :class:`~mechacell.sim.result.SimResult`), both from the tool's entry
         (t = 0) on.
     """
-    check_cut(rpm, depth_m, periods)
+    check_cut(process, rpm, depth_m, periods)
     plant, fs = loop.plant, float(loop.fs)
     graph = checked_graph(plant, loop.controller, fs)
     refs = np.asarray(loop.references, dtype=float).reshape(-1)

@@ -10,6 +10,7 @@ Process file::
     immersion = 0.5             # ae / D in (0, 1]
     milling = "down"            # or "up"
     feed_per_tooth_mm = 0.1
+    overlap = 1.0               # optional: 1 regeneration, 0 none (mode coupling alone)
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ class _ProcessFile(StrictModel):
     immersion: float
     milling: Literal["down", "up"] = "down"
     feed_per_tooth_mm: float = 0.1
+    overlap: float = 1.0
 
     @model_validator(mode="after")
     def _coefficients(self):
@@ -73,7 +75,7 @@ def load_process(path: str | Path) -> Process:
     tool = Tool(p.teeth, p.diameter_mm * 1e-3,
                 tuple(p.pitch_deg) if p.pitch_deg is not None else None)
     return Process(tool, cutting, p.immersion, p.milling, p.feed_per_tooth_mm * 1e-3,
-                   name=path.stem)
+                   p.overlap, name=path.stem)
 
 
 def default_process(name: str) -> Process:

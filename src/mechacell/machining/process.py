@@ -88,6 +88,13 @@ class Process:
 
     Down-milling cuts from ``φ_st = arccos(2 ae/D - 1)`` to ``φ_ex = π``; up-milling from 0
     to ``arccos(1 - 2 ae/D)``. ``feed_per_tooth_m`` only sets the static force.
+
+    ``overlap`` μ is the share of the dynamic chip the previous tooth's surface sets:
+    ``h = n·(μ r(t - τ) - r(t))`` (the overlap factor of Tlusty and of the robotic
+    milling literature). 1, milling's usual, is regeneration; 0 leaves the present
+    vibration alone, the mode coupling of Tlusty & Polacek and of Pan et al. (2006),
+    whose border does not depend on the speed. The linear methods take any μ in
+    [0, 1]; the time-domain cut follows the surface it leaves, μ = 1.
     """
 
     tool: Tool
@@ -95,6 +102,7 @@ class Process:
     immersion: float
     milling: Literal["down", "up"] = "down"
     feed_per_tooth_m: float = 1e-4
+    overlap: float = 1.0
     name: str = field(default="", compare=False)
 
     def __post_init__(self):
@@ -105,6 +113,10 @@ class Process:
         if self.milling not in ("down", "up"):
             raise InputError(f"milling must be 'down' or 'up', got {self.milling!r}")
         require_positive("the feed per tooth", self.feed_per_tooth_m, allow_zero=True)
+        mu = float(self.overlap)
+        if not (math.isfinite(mu) and 0.0 <= mu <= 1.0):
+            raise InputError(f"the overlap must be in [0, 1], got {self.overlap!r}",
+                             parameter="overlap")
 
     @property
     def angles(self) -> tuple[float, float]:

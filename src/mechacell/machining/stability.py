@@ -14,6 +14,12 @@ Two methods on one force model (:mod:`mechacell.machining.process`):
   checked at twice the steps; the crossing multiplier tells the kind (``hopf`` for a complex pair,
   ``flip`` (period doubling) for a real one below -1) and, with its eigenvector, the
   chatter frequency.
+
+Both take the process's overlap μ (:class:`~mechacell.machining.process.Process`): the
+delayed displacement enters as ``μ r(t - τ)``, so the zeroth order solves
+``det(I + a (1 - μ e^{-iωτ}) G H0) = 0`` and the discretization scales its delayed terms.
+At μ = 0 (no regeneration) the border is where an eigenvalue of ``G H0`` is real and
+negative, ``a = -1 / λ``, at every speed: the mode-coupling limit.
 """
 
 from __future__ import annotations
@@ -33,7 +39,7 @@ from ..notes import Note, note_kind, notes_json
 from ..structures import SampledStructure, Structure
 from ..threads import share_of_cores
 from .border import ISLAND_RTOL, MAX_REFINEMENTS, RESOLUTION_RTOL, Border, find_border
-from .fdm_kernel import multipliers_of, spectral_radius, step_products
+from .fdm_kernel import multipliers_of, step_products
 from .process import (
     Process,
     directional_matrix,
@@ -189,25 +195,47 @@ def zoa_floor(structure: Structure, process: Process, grid=None) -> tuple[float,
     """The ZOA's lowest border over all speeds, ``min -1 / (2 Re λ)`` [m], and the
     frequency [Hz] it chatters at there (the least real part over every eigenvalue: the
     branches' order does not matter here, so they are not followed)."""
-    depth, hz = _floor(*_zoa_eigenvalues(structure, process, grid))
+    depth, hz = _floor(*_zoa_eigenvalues(structure, process, grid), process.overlap)
     return depth, hz if math.isfinite(depth) else float(structure.natural_freqs_hz.max())
 
 
-def _floor(f, lam) -> tuple[float, float]:
-    """``min -1 / (2 Re λ)`` over the branches and its frequency (``inf``, ``nan`` where
-    no branch has a negative real part)."""
-    re = np.where(lam.real < 0, lam.real, 0.0)
-    if not np.any(re < 0):
+def _floor(f, lam, overlap: float = 1.0) -> tuple[float, float]:
+    """The lowest border over every speed and its frequency (``inf``, ``nan`` where none).
+
+    At ω the speed sets ``z = 1 - μ e^{-iωτ}`` anywhere on the circle about 1 of radius
+    μ, and a border needs ``z = -1 / (a λ)``: the ray of ``-1/λ`` meets that circle at
+    ``t = Re d ± √(Re² d - 1 + μ²)`` (``d`` its direction), the depth ``1 / (t |λ|)``
+    least at the far point: ``1 / (-Re λ + √(Re² λ - (1 - μ²) |λ|²))``, which is
+    ``-1 / (2 Re λ)`` at μ = 1. Below μ = 1 that needs λ near the negative real axis,
+    which a grid may step over, so the branches' crossings of it count too
+    (``1 / ((1 + μ) |λ|)`` there)."""
+    re, mag = lam.real, np.abs(lam)
+    disc = re * re - (1.0 - overlap * overlap) * mag * mag
+    ok = (re < 0) & (disc >= 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        depth = np.where(ok, 1.0 / (-re + np.sqrt(np.where(ok, disc, 0.0))), np.inf)
+    im = lam.imag
+    k, b = np.nonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (re[:-1] < 0) & (re[1:] < 0))
+    at_hz = f[np.unravel_index(np.argmin(depth), depth.shape)[0]]
+    best = float(np.min(depth))
+    if k.size and overlap < 1.0:      # at μ = 1 the grid's own least is the method's
+        t = im[k, b] / (im[k, b] - im[k + 1, b])
+        cross = -(re[k, b] + t * (re[k + 1, b] - re[k, b]))          # |λ| there
+        d = 1.0 / ((1.0 + overlap) * cross)
+        j = int(np.argmin(d))
+        if d[j] < best:
+            best, at_hz = float(d[j]), f[k[j]] + t[j] * (f[k[j] + 1] - f[k[j]])
+    if not math.isfinite(best):
         return math.inf, math.nan
-    i, _ = np.unravel_index(np.argmin(re), re.shape)
-    return float(-1.0 / (2.0 * re.min())), float(f[i])
+    return best, float(at_hz)
 
 
 def zoa_lobes(structure: Structure, process: Process, rpm) -> Lobes:
     """The zeroth-order lobes at the speeds ``rpm``.
 
-    Per speed, the border is where ``a(ω) = -1 / (λ(ω) (1 - e^{-iωτ}))`` is real and
-    positive (λ an eigenvalue of ``G H0``); the lowest such a over the frequency grid,
+    Per speed, the border is where ``a(ω) = -1 / (λ(ω) (1 - μ e^{-iωτ}))`` is real and
+    positive (λ an eigenvalue of ``G H0``, μ the overlap); the lowest such a over the
+    frequency grid,
     its crossing interpolated between grid points. Solving per speed, rather than
     tracing lobe curves, keeps the cusps where two lobes meet.
 
@@ -233,7 +261,7 @@ def zoa_lobes(structure: Structure, process: Process, rpm) -> Lobes:
     best_hz = np.full(rpm.shape, np.nan)
     usable = np.abs(lam) > 0
     for i, r in enumerate(rpm):
-        z = 1.0 - np.exp(-1j * w * process.tooth_period_s(float(r)))
+        z = 1.0 - process.overlap * np.exp(-1j * w * process.tooth_period_s(float(r)))
         with np.errstate(divide="ignore", invalid="ignore"):
             a = np.where(usable, -1.0 / (lam * z[:, None]), np.nan)
         im, re = a.imag, a.real
@@ -251,7 +279,7 @@ def zoa_lobes(structure: Structure, process: Process, rpm) -> Lobes:
         best_hz[i] = f[k[j]] + t[j] * (f[k[j] + 1] - f[k[j]])
     kind = ["hopf" if math.isfinite(d) else "none" for d in best]
     return Lobes(rpm, best, kind, best_hz, "zoa", structure.name,
-                 floor_m=_floor(f, lam)[0])
+                 floor_m=_floor(f, lam, process.overlap)[0])
 
 
 # --- full discretization ----------------------------------------------------------------
@@ -503,7 +531,18 @@ def spectral_radius_at(structure: Structure, process: Process, rpm: float, depth
     rpm = structure.snap_rpm(rpm, process.tool.teeth)
     mats = _period_mats(structure, process, rpm, steps, steps_per_cycle,
                         resolved_hz(structure, process))
-    return spectral_radius(*mats[:-2], float(depth_m))
+    products = overlapped(step_products(*mats[:-3]), process.overlap)
+    return float(abs(multipliers_of(products, mats[-4], mats[-3], float(depth_m), 1)[0]))
+
+
+def overlapped(products: tuple, overlap: float) -> tuple:
+    """:func:`~.fdm_kernel.step_products`' answer with its delayed terms (the history's
+    weights ``W B̃_j``) scaled by the overlap μ: ``q = a B̃ (C s - μ r(t - τ))``. The
+    present state's products (``lhs``, ``top``, ``before``) are kept."""
+    if overlap == 1.0:
+        return products
+    phi, lhs, top, before, rp, r0, rm, cutting = products
+    return phi, lhs, top, before, rp * overlap, r0 * overlap, rm * overlap, cutting
 
 
 def _classify(structure: Structure, mu: np.ndarray, period: float) -> tuple[str, float]:
@@ -542,14 +581,15 @@ def resolved_hz(structure: Structure, process: Process, f_ref: float | None = No
 
 
 def small_gain_depth(structure: Structure, process: Process, grid=None) -> float:
-    """``1 / (2 ‖G‖∞ max_t ‖H(t)‖)`` [m]: below it no depth can chatter (the
-    regenerative feedback's gain is at most ``2 a max‖H‖``), the border scan's start."""
+    """``1 / ((1 + μ) ‖G‖∞ max_t ‖H(t)‖)`` [m]: below it no depth can chatter (the
+    regenerative feedback's gain is at most ``(1 + μ) a max‖H‖``, μ the overlap), the
+    border scan's start."""
     _, frf = grid if grid is not None else _grid_frf(structure)
     g = float(np.max(np.linalg.norm(frf, ord=2, axis=(1, 2))))
     angles = np.linspace(0.0, 2 * np.pi, 4097)
     h = float(np.max(np.linalg.norm(directional_matrix(process, angles), ord=2,
                                     axis=(1, 2))))
-    return 1.0 / (2.0 * g * h)
+    return 1.0 / ((1.0 + process.overlap) * g * h)
 
 
 #: the most steps a period may take (a mode far above the cut's band would ask for
@@ -618,7 +658,8 @@ class _SpeedSearch:
         def products_at(level):
             if level not in products:
                 check()
-                products[level] = step_products(*mats_at(level)[:-3])
+                products[level] = overlapped(step_products(*mats_at(level)[:-3]),
+                                             self.process.overlap)
             return products[level]
 
         def moduli_at(level):

@@ -190,7 +190,7 @@ def simulate_milling(structure: Structure, process: Process, rpm: float, depth_m
     -------
     MillingRun
     """
-    check_cut(rpm, depth_m, periods)
+    check_cut(process, rpm, depth_m, periods)
     teeth = process.tool.teeth
     sampled = structure.sampled
     rpm = structure.snap_rpm(rpm, teeth)
@@ -242,8 +242,13 @@ def simulate_milling(structure: Structure, process: Process, rpm: float, depth_m
     return judge_run(out, force, jumps, fail, dt, tau, steps_per_tooth, process)
 
 
-def check_cut(rpm: float, depth_m: float, periods) -> None:
-    """Refuse a speed, depth or run length no cut can have."""
+def check_cut(process: Process, rpm: float, depth_m: float, periods) -> None:
+    """Refuse a speed, depth or run length no cut can have, and an overlap below 1: the
+    time-domain cut takes its chip from the surface the last tooth left, whole."""
+    if process.overlap != 1.0:
+        raise InputError(f"the time-domain cut follows the surface each tooth leaves "
+                         f"(overlap 1); overlap {process.overlap:g} is for the lobes "
+                         "(zoa, sdm)", parameter="overlap")
     if not (math.isfinite(rpm) and rpm > 0):
         raise InputError(f"the spindle speed must be a finite number > 0, got {rpm!r}")
     if not (math.isfinite(depth_m) and depth_m >= 0):
