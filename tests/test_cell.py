@@ -294,22 +294,35 @@ def test_a_path_plan_on_a_vendor_arm_reaches_every_point_within_its_steps():
     arm = ArmDynamics.from_urdf(_ur5(), "tool0", offset=(0, 0, 0.15))
     rb = read_urdf(_ur5(), tip="tool0").robot
     stiff = JointStiffness(np.array([3e4, 3e4, 2e4, 6e3, 6e3, 6e3]), 0.05)
-    pts = np.array([[0.45, y, 0.1] for y in (-0.06, 0.0, 0.06)])
-    axes, feeds = np.tile([0, 0, -1.0], (3, 1)), np.tile([0, 1.0, 0], (3, 1))
+    # the fourth point lies 3 m out, beyond the arm's reach: said, not a failed plan
+    pts = np.array([[0.45, -0.06, 0.1], [0.45, 0.0, 0.1], [0.45, 0.06, 0.1], [3.0, 0.0, 0.1],
+                    [0.45, 0.09, 0.1]])
+    axes, feeds = np.tile([0, 0, -1.0], (5, 1)), np.tile([0, 1.0, 0], (5, 1))
     plan = plan_path(arm, stiff, pts, axes, feeds, default_process("spindle-demo"), 3000.0,
                      rotations=6, max_step=0.6, starts=3)
-    assert len(plan.chosen) == 3 and plan.min_depth_m > 0
+    assert len(plan.chosen) == 5 and plan.min_depth_m > 0
+    assert plan.unreachable == [3] and plan.chosen[3] is None and plan.candidates[3] == 0
     for p, point in zip(plan.chosen, pts, strict=True):
+        if p is None:
+            continue
         t = rb.fk(p.q[None])[0]
         np.testing.assert_allclose(t[:3, 3] + t[:3, :3] @ [0, 0, 0.15], point, atol=1e-6)
         np.testing.assert_allclose(t[:3, 2], [0, 0, -1.0], atol=1e-6)
-    steps = np.abs(np.diff([p.q for p in plan.chosen], axis=0))
+    steps = np.abs(np.diff([p.q for p in plan.chosen[:3]], axis=0))
     assert np.all(steps <= 0.6 + 1e-12)
-    assert plan.min_depth_m == min(p.depth_m for p in plan.chosen)
+    reached = [p for p in plan.chosen if p is not None]
+    assert plan.min_depth_m == min(p.depth_m for p in reached)
     assert plan.bottlenecks and all(plan.chosen[i].depth_m == plan.min_depth_m
                                     for i in plan.bottlenecks)
+    # holding the rotation can only lose depth; the shallowest posture is the floor
+    # (at rotation 0 this path has no plan within the step: -inf, said as such)
+    assert plan.fixed_depth_m <= plan.best_fixed_depth_m
+    assert plan.shallowest_m <= plan.best_fixed_depth_m <= plan.min_depth_m
+    assert plan.shallowest_m == min(w for w in plan.worst_m if np.isfinite(w))
     d = plan.as_dict()
     assert d["min_critical_depth_mm"] == pytest.approx(plan.min_depth_m * 1e3)
+    assert d["unreachable"] == [3] and d["points"][3] is None
+    assert d["best_fixed_rotation_depth_mm"] == pytest.approx(plan.best_fixed_depth_m * 1e3)
 
 
 def test_the_cli_plans_a_path_into_a_joint_trajectory(tmp_path):
@@ -345,6 +358,9 @@ def test_the_cli_plans_a_path_into_a_joint_trajectory(tmp_path):
     page = (tmp_path / "plan.html").read_text()
     assert "bottleneck" in page and "data:image/png;base64," in page
     assert page.count("<tr>") == 1 + 5                       # the head and a row per point
+    assert "Holding the rotation about the tool axis at 0°" in page
+    assert doc["shallowest_posture_depth_mm"] <= doc["min_critical_depth_mm"]
+    assert doc["unreachable"] == []
     assert CliRunner().invoke(app, args).exit_code == 2         # never overwritten
 
 
@@ -495,3 +511,62 @@ def test_the_pose_sets_regeneration_beside_mode_coupling(tmp_path):
     res = runner.invoke(app, [a for a in args if a not in ("--process", str(demo), "--out",
                                                            str(out))])
     assert res.exit_code == 2 and "--rpm needs --process" in res.output
+
+
+def _damped_poles(arm, k, c, q):
+    """The exact modes of ``M θ'' + C θ' + K θ = 0`` (state-space eigenvalues, no modal
+    approximation): natural frequencies [Hz] and damping ratios, ascending."""
+    m = arm.mass_matrix(q)
+    n = k.size
+    a = np.block([[np.zeros((n, n)), np.eye(n)],
+                  [-np.linalg.solve(m, np.diag(k)), -np.linalg.solve(m, np.diag(c))]])
+    lam = np.linalg.eigvals(a)
+    lam = lam[lam.imag > 0]
+    lam = lam[np.argsort(np.abs(lam))]
+    return np.abs(lam) / (2 * np.pi), -lam.real / np.abs(lam)
+
+
+def test_joint_dampings_come_back_from_tapped_damping_ratios(tmp_path):
+    """Synthetic tap tests from known joint springs and dampers, their modes the exact
+    damped eigenvalues of the joint-space dynamics (the oracle: no modal approximation),
+    at 5 poses: the stiffnesses from the frequencies, then the dampings from the ratios
+    with 3 % noise within 10 % (0.6 % without noise: the modal projection's own error),
+    and a file with those dampings gives each mode's ratio at a new pose within 3 %."""
+    from mechacell.cell import identify_damping, identify_from_modes
+
+    arm = ArmDynamics.from_urdf(_ur5(), "tool0", offset=(0, 0, 0.15))
+    k = np.array([4e4, 3e4, 2e4, 8e3, 6e3, 5e3])
+    c = np.array([30.0, 20.0, 12.0, 2.0, 1.5, 1.0])
+    rng = np.random.default_rng(8)
+    poses = rng.uniform(-2.0, 2.0, (5, 6))
+    taps = [_damped_poles(arm, k, c, q) for q in poses]
+    prior = k * 10.0 ** rng.uniform(-0.3, 0.3, 6)
+    stiff = identify_from_modes(arm, poses, [f for f, _ in taps], prior)
+    np.testing.assert_allclose(stiff.stiffness, k, rtol=0.01)
+    known = JointStiffness(stiff.stiffness)
+    exact = identify_damping(arm, known, poses, [z for _, z in taps])
+    np.testing.assert_allclose(exact.damping, c, rtol=0.01)
+    noisy = [z * (1 + 0.03 * rng.normal(size=z.size)) for _, z in taps]
+    fit = identify_damping(arm, known, poses, noisy)
+    np.testing.assert_allclose(fit.damping, c, rtol=0.10)
+    assert np.all(np.abs(fit.damping - c) <= 3 * fit.damping_std + 0.01 * c)
+    path = tmp_path / "k.toml"
+    path.write_text("".join(f'[[joint]]\nname = "{n}"\nstiffness_nm_per_rad = {kk}\n'
+                            f"damping_nms_per_rad = {cc}\n"
+                            for n, kk, cc in zip(arm.joint_names, k, fit.damping,
+                                                 strict=True)))
+    loaded = load_joint_stiffness(path, arm.joint_names)
+    q = np.array([0.3, -1.2, 1.9, -0.4, 1.1, 0.2])
+    np.testing.assert_allclose(arm_modes(arm, loaded, q).damping_ratio,
+                               _damped_poles(arm, k, c, q)[1], rtol=0.03)
+    assert len({round(m.damping, 6) for m in structure_at(arm, loaded, q).modes}) > 1
+    with pytest.raises(InputError, match="cannot determine"):
+        identify_damping(arm, known, poses[:1], [noisy[0][:3]])
+    path.write_text(path.read_text().replace("damping_nms_per_rad", "# no", 1))
+    with pytest.raises(InputError, match="for every joint or for none"):
+        load_joint_stiffness(path, arm.joint_names)
+    path.write_text("damping_ratio = 0.03\n" + "".join(
+        f'[[joint]]\nname = "{n}"\nstiffness_nm_per_rad = 1e4\ndamping_nms_per_rad = 1\n'
+        for n in arm.joint_names))
+    with pytest.raises(InputError, match="not both"):
+        load_joint_stiffness(path, arm.joint_names)

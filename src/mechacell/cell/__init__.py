@@ -23,8 +23,10 @@ from .pose_structure import (
 )
 from .posture import PathPlan, Posture, best_sequence, plan_path, solve_tool_pose, tool_frames
 from .stiffness import (
+    DampingFit,
     JointStiffness,
     StiffnessFit,
+    identify_damping,
     identify_from_modes,
     load_joint_stiffness,
     static_deflection,
@@ -36,4 +38,4 @@ __all__ = ["ArmDynamics", "ArmModes", "arm_modes", "structure_at", "tool_complia
            "solve_tool_pose", "tool_frames", "PlaneStiffness", "plane_stiffness",
            "identify_from_modes", "DeflectionData", "deflection_poses",
            "identify_arm_stiffness", "read_deflections", "stiffness_toml", "PoseChatter",
-           "chatter_at"]
+           "chatter_at", "DampingFit", "identify_damping"]

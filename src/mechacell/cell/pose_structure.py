@@ -23,7 +23,7 @@ from ..errors import InputError
 from ..machining.process import static_force_harmonics
 from ..structures import ModalStructure, Mode
 from .arm import ArmDynamics
-from .stiffness import JointStiffness
+from .stiffness import JointStiffness, modal_damping
 
 __all__ = ["ArmModes", "arm_modes", "tool_compliance", "structure_at", "PlaneStiffness",
            "plane_stiffness"]
@@ -36,13 +36,13 @@ MIN_SHARE = 1e-6
 @dataclass(frozen=True)
 class ArmModes:
     """The arm's modes at a pose: natural frequencies [Hz] (ascending), joint shapes
-    (n, n; column r, mass-normalised) and the tool point's motion per mode (3, n; tool
-    frame)."""
+    (n, n; column r, mass-normalised), the tool point's motion per mode (3, n; tool
+    frame) and each mode's damping ratio."""
 
     freq_hz: np.ndarray
     joint_shapes: np.ndarray
     tool_motion: np.ndarray
-    damping_ratio: float
+    damping_ratio: np.ndarray
 
 
 def _checked(arm: ArmDynamics, stiffness: JointStiffness) -> np.ndarray:
@@ -58,9 +58,16 @@ def arm_modes(arm: ArmDynamics, stiffness: JointStiffness, q) -> ArmModes:
     k = _checked(arm, stiffness)
     m = arm.mass_matrix(q)
     w2, phi = eigh(np.diag(k), m)                    # K φ = ω² M φ, φᵀ M φ = I
+    w = np.sqrt(np.clip(w2, 0.0, None))
+    zeta = modal_damping(stiffness, phi, w)
+    if not np.all(np.isfinite(zeta) & (zeta > 0) & (zeta < 1)):
+        r = int(np.flatnonzero(~(np.isfinite(zeta) & (zeta > 0) & (zeta < 1)))[0])
+        raise InputError(f"the joints' damping gives mode {r + 1} ({w[r] / (2 * np.pi):.3g} Hz) "
+                         f"a damping ratio of {zeta[r]:.3g} at this pose: the modal model "
+                         "needs each in (0, 1) (an undamped joint the mode bends alone, or "
+                         "one damped past critical)", parameter="stiffness")
     j = arm.jacobian(q)[:3]
-    return ArmModes(np.sqrt(np.clip(w2, 0.0, None)) / (2 * np.pi), phi, j @ phi,
-                    stiffness.damping_ratio)
+    return ArmModes(w / (2 * np.pi), phi, j @ phi, zeta)
 
 
 def tool_compliance(arm: ArmDynamics, stiffness: JointStiffness, q) -> np.ndarray:
@@ -95,7 +102,8 @@ def structure_at(arm: ArmDynamics, stiffness: JointStiffness, q, *, feed_angle: 
     plane = _plane(float(feed_angle))
     seen = plane @ modes.tool_motion                  # (2, n) in the cutting plane
     size = np.linalg.norm(seen, axis=0)
-    out = [Mode(tuple(seen[:, r] / size[r]), float(modes.freq_hz[r]), modes.damping_ratio,
+    out = [Mode(tuple(seen[:, r] / size[r]), float(modes.freq_hz[r]),
+                float(modes.damping_ratio[r]),
                 float(1.0 / size[r] ** 2))
            for r in range(size.size) if size[r] > MIN_SHARE * size.max()]
     if tool is not None:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -127,23 +128,52 @@ class Posture:
 
 @dataclass(frozen=True)
 class PathPlan:
-    """The chosen posture per point, the path's smallest depth and where it is reached."""
+    """The chosen posture per point (``None`` where no posture reaches it), the path's
+    smallest depth and where it is reached, and what the choice is worth against a
+    planner that holds the rotation about the tool axis fixed."""
 
-    chosen: list[Posture]
+    chosen: list[Posture | None]
     candidates: list[int]
     min_depth_m: float
     bottlenecks: list[int]
     #: per point, the deepest and the shallowest of all its postures (what the choice of
-    #: posture is worth there, before the step bound)
+    #: posture is worth there, before the step bound); nan where unreachable
     best_m: list[float]
     worst_m: list[float]
+    #: the best plan's smallest depth with the rotation held at 0 (the tool frame's x
+    #: along the feed) the whole path, and at the best fixed rotation [rad]; -inf where
+    #: no such sequence respects the step bound
+    fixed_depth_m: float = -math.inf
+    best_fixed_rotation: float = math.nan
+    best_fixed_depth_m: float = -math.inf
+
+    @property
+    def unreachable(self) -> list[int]:
+        """The points (from 0) no posture within the joint limits reaches."""
+        return [i for i, p in enumerate(self.chosen) if p is None]
+
+    @property
+    def shallowest_m(self) -> float:
+        """The shallowest posture anywhere on the path: what a careless choice risks."""
+        return float(np.nanmin(self.worst_m))
 
     def as_dict(self) -> dict:
+        def mm(v):
+            return v * 1e3 if math.isfinite(v) else None
+
         return {"min_critical_depth_mm": self.min_depth_m * 1e3,
-                "bottlenecks": self.bottlenecks, "candidates": self.candidates,
-                "best_posture_depth_mm": [v * 1e3 for v in self.best_m],
-                "worst_posture_depth_mm": [v * 1e3 for v in self.worst_m],
-                "points": [{"joints_rad": p.q.tolist(), "rotation_deg":
+                "fixed_rotation_depth_mm": mm(self.fixed_depth_m),
+                "best_fixed_rotation_deg": (float(np.rad2deg(self.best_fixed_rotation))
+                                            if math.isfinite(self.best_fixed_rotation)
+                                            else None),
+                "best_fixed_rotation_depth_mm": mm(self.best_fixed_depth_m),
+                "shallowest_posture_depth_mm": self.shallowest_m * 1e3,
+                "bottlenecks": self.bottlenecks, "unreachable": self.unreachable,
+                "candidates": self.candidates,
+                "best_posture_depth_mm": [mm(v) for v in self.best_m],
+                "worst_posture_depth_mm": [mm(v) for v in self.worst_m],
+                "points": [None if p is None else
+                           {"joints_rad": p.q.tolist(), "rotation_deg":
                             float(np.rad2deg(p.rotation)), "critical_depth_mm":
                             p.depth_m * 1e3, "chatter_hz": p.limiting_hz}
                            for p in self.chosen]}
@@ -274,10 +304,13 @@ def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: fl
                 log.info(f"path point {i + 1}/{pts.shape[0]}: the IK at {rotations} rotations")
             layer = _postures(arm, pts[i], axs[i], fds[i], psi, layers[-1] if layers else [],
                               spread, starts)
-            if not layer:
-                raise InputError(f"path point {i + 1} ({(pts[i] * 1e3).round(1).tolist()} "
-                                 "mm): no posture within the joint limits reaches it")
+            if not layer:          # said in the plan (unreachable), the rest still planned
+                log.info(f"path point {i + 1} ({(pts[i] * 1e3).round(1).tolist()} mm): no "
+                         "posture within the joint limits reaches it")
             layers.append(layer)
+        if not any(layers):
+            raise InputError("no posture within the joint limits reaches any point of the "
+                             "path: check its frame and units (mm) against the arm's reach")
         # ... the depths, most of the work, are independent: all at once, where scheduled
         flat = [c for layer in layers for c in layer]
         log.info(f"{pts.shape[0]} path points, {len(flat)} postures: their critical depths "
@@ -288,15 +321,52 @@ def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: fl
         scored = iter(run(structures, [process] * n, [float(rpm)] * n, [method] * n))
     postures = [[Posture(c.q, c.rotation, c.feed_angle, *next(scored), c.index) for c in layer]
                 for layer in layers]
-    choice, worst = best_sequence([np.array([p.depth_m for p in layer]) for layer in postures],
-                                  [np.array([p.q for p in layer]) for layer in postures],
-                                  max_step)
-    if choice is None:
-        raise InputError(f"no posture sequence moves every joint less than {max_step:g} "
-                         "rad between points: allow a larger step or sample the path "
-                         "more finely", parameter="max_step")
-    chosen = [postures[i][k] for i, k in enumerate(choice)]
-    low = [i for i, p in enumerate(chosen) if p.depth_m <= worst * (1 + 1e-9)]
+    chosen, low = _plan(postures, max_step)
+    worst = min(p.depth_m for p in chosen if p is not None)
+    # a fixed rotation that misses a point the free choice reaches is no plan of the path
+    fixed = [_plan([[p for p in layer if p.index == r] for layer in postures], max_step,
+                   required=False)[0]
+             if all(any(p.index == r for p in layer) for layer in postures if layer)
+             else None for r in range(rotations)]
+    fixed_depth = [min((p.depth_m for p in f if p is not None), default=-math.inf)
+                   if f is not None else -math.inf for f in fixed]
+    r_best = int(np.argmax(fixed_depth))
     depths = [[p.depth_m for p in layer] for layer in postures]
     return PathPlan(chosen, [len(layer) for layer in postures], worst, low,
-                    [max(d) for d in depths], [min(d) for d in depths])
+                    [max(d, default=math.nan) for d in depths],
+                    [min(d, default=math.nan) for d in depths], fixed_depth[0],
+                    float(psi[r_best]) if math.isfinite(fixed_depth[r_best]) else math.nan,
+                    fixed_depth[r_best])
+
+
+def _plan(postures: list[list[Posture]], max_step: float, required: bool = True):
+    """The bottleneck plan over each run of consecutive reachable points (an unreachable
+    point breaks the path; the runs are planned apart), and the points at the smallest
+    depth: ``(chosen per point or None, bottlenecks)``; ``(None, [])`` where a run has no
+    sequence within the step bound and not ``required``."""
+    chosen: list[Posture | None] = [None] * len(postures)
+    i = 0
+    while i < len(postures):
+        if not postures[i]:
+            i += 1
+            continue
+        j = i
+        while j < len(postures) and postures[j]:
+            j += 1
+        run = postures[i:j]
+        choice, _ = best_sequence([np.array([p.depth_m for p in layer]) for layer in run],
+                                  [np.array([p.q for p in layer]) for layer in run],
+                                  max_step)
+        if choice is None:
+            if not required:
+                return None, []
+            raise InputError(f"no posture sequence over points {i + 1}-{j} moves every "
+                             f"joint less than {max_step:g} rad between points: allow a "
+                             "larger step or sample the path more finely",
+                             parameter="max_step")
+        for k, c in enumerate(choice):
+            chosen[i + k] = run[k][c]
+        i = j
+    worst = min(p.depth_m for p in chosen if p is not None)
+    return chosen, [i for i, p in enumerate(chosen)
+                    if p is not None and p.depth_m <= worst * (1 + 1e-9)]

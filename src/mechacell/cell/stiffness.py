@@ -22,18 +22,21 @@ from ..errors import InputError
 from ..schema import StrictModel, load_toml_file
 
 __all__ = ["JointStiffness", "load_joint_stiffness", "StiffnessFit", "static_deflection",
-           "identify_from_modes", "standard_deviations"]
+           "identify_from_modes", "standard_deviations", "DampingFit", "identify_damping",
+           "modal_damping"]
 
 
 @dataclass(frozen=True)
 class JointStiffness:
-    """Per joint: stiffness [N m/rad, or N/m for a sliding joint]; one modal damping
-    ratio for the arm's low modes (joint damping is not separable per joint from tap
-    tests at the tool, so the literature states it per mode)."""
+    """Per joint: stiffness [N m/rad, or N/m for a sliding joint] and, where known, a
+    viscous damping [N m s/rad, N s/m] (:func:`identify_damping` fits it to tap tests at
+    several poses; each mode's ratio then changes with the pose, :func:`modal_damping`);
+    else one modal damping ratio for every low mode, as the literature often states it."""
 
     stiffness: np.ndarray
     damping_ratio: float = 0.05
     source: str = ""
+    damping: np.ndarray | None = None
 
     def __post_init__(self):
         k = np.asarray(self.stiffness, dtype=float).reshape(-1)
@@ -44,6 +47,12 @@ class JointStiffness:
             raise InputError(f"damping_ratio must be in (0, 1), got {self.damping_ratio!r}",
                              parameter="damping_ratio")
         object.__setattr__(self, "stiffness", k)
+        if self.damping is not None:
+            c = np.asarray(self.damping, dtype=float).reshape(-1)
+            if c.size != k.size or not np.all(np.isfinite(c)) or np.any(c < 0):
+                raise InputError(f"joint dampings must be {k.size} finite values >= 0, got "
+                                 f"{c.tolist()}", parameter="damping")
+            object.__setattr__(self, "damping", c)
 
 
 class _Joint(StrictModel):
@@ -52,16 +61,18 @@ class _Joint(StrictModel):
     # an identified file's standard deviation (mechacell cell identify-stiffness): read, kept
     # with the file, not used by the model
     std_nm_per_rad: float | None = Field(None, ge=0)
+    damping_nms_per_rad: float | None = Field(None, ge=0)
 
 
 class _StiffnessFile(StrictModel):
-    damping_ratio: float = Field(0.05, gt=0, lt=1)
+    damping_ratio: float | None = Field(None, gt=0, lt=1)
     joint: list[_Joint] = Field(min_length=1)
 
 
 def load_joint_stiffness(path: str | Path, joint_names) -> JointStiffness:
-    """A joint-stiffness file (TOML ``[[joint]] name, stiffness_nm_per_rad``;
-    ``damping_ratio``) for the arm whose chain has ``joint_names``, in the chain's order."""
+    """A joint-stiffness file (TOML ``[[joint]] name, stiffness_nm_per_rad`` and optionally
+    ``damping_nms_per_rad``, every joint's or none; else ``damping_ratio``, 0.05 where
+    absent) for the arm whose chain has ``joint_names``, in the chain's order."""
     data = load_toml_file(Path(path), "joint-stiffness file", _StiffnessFile)
     names = [j.name for j in data.joint]
     twice = sorted({n for n in names if names.count(n) > 1})
@@ -75,8 +86,18 @@ def load_joint_stiffness(path: str | Path, joint_names) -> JointStiffness:
                          + (f"missing {', '.join(missing)}" if missing else "")
                          + ("; " if missing and extra else "")
                          + (f"not on the arm: {', '.join(extra)}" if extra else ""))
-    return JointStiffness(np.array([given[n] for n in joint_names]), data.damping_ratio,
-                          str(path))
+    damped = {j.name: j.damping_nms_per_rad for j in data.joint
+              if j.damping_nms_per_rad is not None}
+    if damped and len(damped) != len(given):
+        raise InputError(f"{path}: give damping_nms_per_rad for every joint or for none "
+                         f"(missing for {', '.join(n for n in joint_names if n not in damped)})")
+    if damped and data.damping_ratio is not None:
+        raise InputError(f"{path}: give the joints' damping_nms_per_rad or one damping_ratio, "
+                         "not both (the joints' damping sets each mode's ratio)")
+    return JointStiffness(np.array([given[n] for n in joint_names]),
+                          0.05 if data.damping_ratio is None else data.damping_ratio,
+                          str(path),
+                          np.array([damped[n] for n in joint_names]) if damped else None)
 
 
 def static_deflection(jacobian: np.ndarray, stiffness: np.ndarray, force) -> np.ndarray:
@@ -181,3 +202,71 @@ def identify_from_modes(arm, poses, freqs_hz, guess) -> StiffnessFit:
     k = np.exp(sol.x)
     return StiffnessFit(k, k * standard_deviations(jac, r), float(np.sqrt(np.mean(r * r))),
                         len(meas))
+
+
+def modal_damping(stiffness: JointStiffness, shapes: np.ndarray, omega: np.ndarray):
+    """Each mode's damping ratio: the joints' damping projected on it,
+    ``ζ_r = φ_rᵀ C φ_r / (2 ω_r)`` (``φ`` mass-normalised, the off-diagonal coupling of a
+    damping that is not proportional left out: second order in the damping), or the one
+    modal ratio where the joints' damping is not given."""
+    if stiffness.damping is None:
+        return np.full(omega.size, stiffness.damping_ratio)
+    with np.errstate(divide="ignore"):
+        return np.einsum("jr,j,jr->r", shapes, stiffness.damping, shapes) / (2.0 * omega)
+
+
+@dataclass(frozen=True)
+class DampingFit:
+    """Identified joint dampings [N m s/rad, N s/m] with their standard deviations, the
+    ratios' relative misfit (rms) and the count of modes measured."""
+
+    damping: np.ndarray
+    damping_std: np.ndarray
+    residual_rel_rms: float
+    measurements: int
+
+
+def identify_damping(arm, stiffness: JointStiffness, poses, ratios) -> DampingFit:
+    """Joint dampings from the damping ratios of the arm's lowest modes measured at
+    several poses (tap tests, each fitted by :mod:`mechacell.modal`), the stiffnesses
+    known (:func:`identify_from_modes`, or a static identification).
+
+    The ratio of mode ``r`` at a pose is linear in the dampings (:func:`modal_damping`),
+    so they come by bounded least squares on the relative misfits, with standard
+    deviations from the fit's covariance.
+
+    Parameters
+    ----------
+    arm : :class:`~mechacell.cell.ArmDynamics`.
+    stiffness : the joints' stiffnesses (its damping is not used).
+    poses : (P, n) joint values.
+    ratios : P sequences of the measured damping ratios of the lowest modes, in the order
+        of their frequencies.
+    """
+    from scipy.linalg import eigh
+    from scipy.optimize import lsq_linear
+
+    poses = np.asarray(poses, dtype=float).reshape(-1, arm.n_joints)
+    meas = [np.asarray(z, dtype=float).reshape(-1) for z in ratios]
+    n = arm.n_joints
+    if len(meas) != poses.shape[0]:
+        raise InputError(f"one list of damping ratios per pose: {poses.shape[0]} poses, "
+                         f"{len(meas)} lists", parameter="ratios")
+    if any(z.size == 0 or z.size > n or not np.all(np.isfinite(z) & (z > 0) & (z < 1))
+           for z in meas):
+        raise InputError(f"each pose needs 1 to {n} damping ratios in (0, 1)",
+                         parameter="ratios")
+    rows = []
+    for q, z in zip(poses, meas, strict=True):
+        w2, phi = eigh(np.diag(stiffness.stiffness), arm.mass_matrix(q))
+        w = np.sqrt(np.clip(w2[:z.size], 1e-300, None))
+        rows.append((phi[:, :z.size] ** 2).T / (2.0 * w[:, None]) / z[:, None])
+    a = np.concatenate(rows)
+    b = np.ones(a.shape[0])
+    if a.shape[0] <= n or np.linalg.matrix_rank(a) < n:
+        raise InputError(f"{a.shape[0]} measured ratios cannot determine {n} joint dampings: "
+                         "measure more modes or poses", parameter="ratios")
+    scale = np.linalg.norm(a, axis=0)
+    c = lsq_linear(a / scale, b, bounds=(0.0, np.inf), method="bvls").x / scale
+    r = a @ c - b
+    return DampingFit(c, standard_deviations(a, r), float(np.sqrt(np.mean(r * r))), a.shape[0])

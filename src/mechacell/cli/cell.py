@@ -271,6 +271,9 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
     w = csv.writer(text, lineterminator="\n")
     w.writerow(["point", *arm.joint_names, "rotation_deg", "critical_depth_mm", "chatter_hz"])
     for i, p in enumerate(plan.chosen):
+        if p is None:        # unreachable: a row of blanks keeps the points numbered
+            w.writerow([i + 1, *([""] * (arm.n_joints + 3))])
+            continue
         w.writerow([i + 1, *(f"{v:.9g}" for v in p.q), f"{math.degrees(p.rotation):.6g}",
                     f"{p.depth_m * 1e3:.6g}", f"{p.limiting_hz:.6g}"])
     doc = plan.as_dict() | {"joints": list(arm.joint_names),
@@ -293,6 +296,13 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
     if json_out:
         print_json(doc)
         return
+    fixed = doc["fixed_rotation_depth_mm"]
     console.print(f"{len(plan.chosen)} points: the path's smallest critical depth "
                   f"{doc['min_critical_depth_mm']:.3g} mm at {rpm:g} rpm, at point(s) "
-                  f"{', '.join(str(i + 1) for i in plan.bottlenecks)}; wrote {out}")
+                  f"{', '.join(str(i + 1) for i in plan.bottlenecks)}; the rotation held "
+                  "at 0: " + ("no plan within the step" if fixed is None else
+                              f"{fixed:.3g} mm") + "; the shallowest posture: "
+                  f"{doc['shallowest_posture_depth_mm']:.3g} mm; wrote {out}")
+    if plan.unreachable:
+        console.print("unreachable (no posture within the joint limits): point(s) "
+                      + ", ".join(str(i + 1) for i in plan.unreachable))

@@ -21,7 +21,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Literal
 
-from pydantic import model_validator
+from pydantic import Field, model_validator
 
 from ..errors import InputError
 from ..schema import StrictModel, load_toml_file
@@ -42,7 +42,7 @@ class _ProcessFile(StrictModel):
     immersion: float
     milling: Literal["down", "up"] = "down"
     feed_per_tooth_mm: float = 0.1
-    overlap: float = 1.0
+    overlap: float = Field(1.0, ge=0.0, le=1.0)
 
     @model_validator(mode="after")
     def _coefficients(self):
