@@ -305,3 +305,43 @@ def test_a_pitch_that_does_not_fit_the_teeth_is_one_plain_message():
     for bad in ((-10.0, 370.0), (float("nan"), 180.0), (180.0, 170.0)):
         with pytest.raises(InputError, match="summing to 360"):
             Tool(2, pitch_deg=bad)
+
+
+def test_the_closed_form_eigenvalues_are_lapacks():
+    """The zeroth order's 2x2 eigenvalues in closed form against numpy's LAPACK ones, on
+    random complex matrices, rank-one ones (a structure flexible along one direction)
+    and ones whose eigenvalues differ by 12 orders of magnitude (cancellation)."""
+    from mechacell.machining.stability import eigvals_2x2
+
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(500, 2, 2)) + 1j * rng.normal(size=(500, 2, 2))
+    u = rng.normal(size=(200, 2, 1)) + 1j * rng.normal(size=(200, 2, 1))
+    v = rng.normal(size=(200, 1, 2))
+    scale = np.diag([1.0, 1e-12])
+    q = np.linalg.qr(rng.normal(size=(200, 2, 2)))[0]
+    stiff = q @ scale @ np.transpose(q, (0, 2, 1))
+    for m in (a, u @ v, stiff.astype(complex)):
+        ours, theirs = eigvals_2x2(m), np.linalg.eigvals(m)
+        for o, t, mm in zip(ours, theirs, m, strict=True):
+            size = np.linalg.norm(mm)
+            got, want = sorted(o, key=abs), sorted(t, key=abs)
+            np.testing.assert_allclose(got[1], want[1], rtol=1e-12, atol=1e-14 * size)
+            # the small one: relative to itself where LAPACK resolves it
+            np.testing.assert_allclose(got[0], want[0], rtol=1e-6, atol=1e-14 * size)
+
+
+def test_two_branches_are_followed_as_the_general_matching_does():
+    """The two-branch shortcut (counting swaps) against the general composition of the
+    permutations row by row, on eigenvalues that cross and swap."""
+    from mechacell.machining import stability
+
+    rng = np.random.default_rng(4)
+    t = np.linspace(0, 1, 3000)
+    lam = np.stack([np.exp(2j * np.pi * t) + 0.01 * rng.normal(size=t.size),
+                    0.5 * np.exp(-4j * np.pi * t)], axis=1)
+    shuffled = np.where(rng.random(t.size)[:, None] < 0.5, lam, lam[:, ::-1])
+    fast = stability._follow_branches(shuffled)
+    three = np.concatenate([shuffled, np.full((t.size, 1), 50.0 + 0j)], axis=1)
+    slow = stability._follow_branches(three)[:, :2]            # the general loop
+    np.testing.assert_array_equal(fast, slow)
+    np.testing.assert_array_equal(fast, lam)
