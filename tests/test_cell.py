@@ -10,6 +10,7 @@ import importlib.metadata as md
 
 import numpy as np
 import pytest
+from planar_arm import L1, L2, M1, M2, planar_urdf
 
 from mechacell.cell import (
     ArmDynamics,
@@ -25,31 +26,9 @@ from mechacell.errors import InputError
 from mechacell.robotics.urdf import read_urdf
 from mechacell.structures import ModalStructure, Mode
 
-L1, L2, M1, M2 = 0.6, 0.4, 12.0, 5.0
-
 
 def _planar(tmp_path):
-    """Two revolute joints about z, point masses at the links' ends, tool at the end."""
-    tiny = 'ixx="1e-9" iyy="1e-9" izz="1e-9" ixy="0" ixz="0" iyz="0"'
-    text = f"""<?xml version="1.0"?>
-<robot name="planar">
-  <link name="base_link"/>
-  <link name="link1"><inertial><origin xyz="{L1} 0 0"/><mass value="{M1}"/>
-    <inertia {tiny}/></inertial></link>
-  <link name="link2"><inertial><origin xyz="{L2} 0 0"/><mass value="{M2}"/>
-    <inertia {tiny}/></inertial></link>
-  <link name="tool0"/>
-  <joint name="j1" type="revolute"><parent link="base_link"/><child link="link1"/>
-    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <joint name="j2" type="revolute"><parent link="link1"/><child link="link2"/>
-    <origin xyz="{L1} 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <joint name="tool" type="fixed"><parent link="link2"/><child link="tool0"/>
-    <origin xyz="{L2} 0 0"/></joint>
-</robot>"""
-    path = tmp_path / "planar.urdf"
-    path.write_text(text)
-    return ArmDynamics.from_urdf(path, "tool0")
+    return ArmDynamics.from_urdf(planar_urdf(tmp_path), "tool0")
 
 
 def _ur5():
@@ -383,6 +362,12 @@ def test_hostile_inputs_to_the_cell_are_one_clear_message(tmp_path):
         (base + ["--joints", "0,0,0,0,0,nan"], "must be finite"),
         (base + ["--joints", "0,0,0,0,0,0", "--out", str(tmp_path / "x.urdf")],
          "must end in .toml"),
+        (base + ["--joints", "0,0,0,0,0,0", "--tool-rpy-deg", "0,90"], "needs 3 angles"),
+        (base + ["--joints", "0,0,0,0,0,0", "--inertias", str(tmp_path / "none.toml")],
+         "link-inertia file not found"),
+        (base + ["--joints", "0,0,0,0,0,0", "--inertias", stiff], "joint: Extra inputs"),
+        (base + ["--joints", "0,0,0,0,0,0", "--rpm", "3000"], "--rpm needs --process"),
+        (base + ["--joints", "0,0,0,0,0,0", "--process", stiff], "teeth: Field required"),
     ]:
         res = CliRunner().invoke(app, args)
         said = " ".join(res.output.split())

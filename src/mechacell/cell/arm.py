@@ -34,19 +34,31 @@ class ArmDynamics:
     source: str
 
     @classmethod
-    def from_urdf(cls, path: str | Path, tip: str, offset=(0.0, 0.0, 0.0)) -> ArmDynamics:
+    def from_urdf(cls, path: str | Path, tip: str, offset=(0.0, 0.0, 0.0),
+                  inertias: str | Path | None = None, tool_rpy=(0.0, 0.0, 0.0)) -> ArmDynamics:
         """The chain to the link or frame ``tip``; the tool point ``offset`` [m] from it in
         its axes (a spindle's tool tip; off the last joint's axis, a force there twists
-        that joint too, which the identification needs)."""
+        that joint too, which the identification needs), its frame turned by
+        ``tool_rpy`` [rad] (roll, pitch, yaw about the tip's x, y, z as a URDF's joint
+        origin: a spindle mounted across the flange has its axis, the tool frame's z,
+        off the last joint's); the links' masses and inertias
+        from ``inertias`` (a link-inertia file, :mod:`.inertias`) in place of the URDF's
+        where given. A URDF whose inertias are placeholders (every link alike) is
+        refused: its modes would not be the arm's."""
         import pinocchio as pin
 
+        from .inertias import load_link_inertias, placeholder_inertias, with_inertias
 
         path = Path(path)
         if not path.is_file():
             raise InputError(f"URDF file not found: {path}")
         check_urdf_xml(path)         # what is wrong with a file that is not a URDF, said
+        # the inertia file's own errors are its, said before pinocchio reads the URDF
+        xml = (None if inertias is None else
+               with_inertias(path.read_bytes(), load_link_inertias(inertias), str(inertias)))
         try:
-            full = pin.buildModelFromUrdf(str(path))
+            full = (pin.buildModelFromUrdf(str(path)) if xml is None
+                    else pin.buildModelFromXML(xml))
         except (RuntimeError, ValueError) as e:
             raise InputError(f"{path}: pinocchio cannot read it ({e})") from None
         if not full.existFrame(tip):
@@ -58,13 +70,24 @@ class ArmDynamics:
             j = full.parents[j]
         off = [j for j in range(1, full.njoints) if j not in chain]
         model = pin.buildReducedModel(full, off, pin.neutral(full)) if off else full
+        fake = placeholder_inertias(model)
+        if fake:
+            raise InputError(f"{path}: the URDF's inertias are placeholders ({fake}), so the "
+                             "arm's modes cannot come from it: give the links' masses and "
+                             "inertias from CAD or the datasheet in a link-inertia file "
+                             "(docs/cell.md)", parameter="inertias")
         offset = np.asarray(offset, dtype=float).reshape(-1)
         if offset.size != 3 or not np.all(np.isfinite(offset)):
             raise InputError(f"offset must be 3 finite lengths [m], got {offset.tolist()}",
                              parameter="offset")
+        rpy = np.asarray(tool_rpy, dtype=float).reshape(-1)
+        if rpy.size != 3 or not np.all(np.isfinite(rpy)):
+            raise InputError(f"tool_rpy must be 3 finite angles [rad], got {rpy.tolist()}",
+                             parameter="tool_rpy")
         base = model.frames[model.getFrameId(tip)]
+        turn = pin.rpy.rpyToMatrix(*rpy)
         model.addFrame(pin.Frame(TOOL_POINT, base.parentJoint, model.getFrameId(tip),
-                                 base.placement * pin.SE3(np.eye(3), offset),
+                                 base.placement * pin.SE3(turn, offset),
                                  pin.FrameType.OP_FRAME))
         if model.nq != model.nv:
             raise InputError(f"{path}: a continuous (or other multi-coordinate) joint is on "

@@ -29,6 +29,13 @@ def _spindle_modes(tool: Path | None):
     return spindle
 
 
+def _rpy(text: str) -> np.ndarray:
+    deg = parse_floats(text, "--tool-rpy-deg")
+    if deg.size != 3:
+        raise InputError(f"--tool-rpy-deg needs 3 angles roll,pitch,yaw [deg], got {text!r}")
+    return np.radians(deg)
+
+
 def _offset(text: str) -> np.ndarray:
     mm = parse_floats(text, "--offset-mm")
     if mm.size != 3:
@@ -46,6 +53,12 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
                   joints: str = typer.Option(..., help="the pose q1,q2,... [rad]"),
                   offset_mm: str = typer.Option("0,0,0", help="the tool point from the tip, "
                                                 "in its axes [mm]"),
+                  inertias: Path = typer.Option(None, help="the links' masses and inertias "
+                                                "(TOML [[link]] name, mass_kg, com_m, "
+                                                "inertia_kgm2) in place of the URDF's"),
+                  tool_rpy_deg: str = typer.Option("0,0,0", help="the tool frame turned from "
+                                                   "the tip's: roll,pitch,yaw [deg] (its z "
+                                                   "is the spindle's axis)"),
                   feed_angle_deg: float = typer.Option(0.0, help="the feed's angle from the "
                                                        "tip frame's x about its z [deg]"),
                   tool: Path = typer.Option(None, help="the spindle and tool's own modes "
@@ -86,7 +99,7 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
         raise InputError(f"--rpm must be a finite number > 0, got {rpm!r}")
     if method not in ("zoa", "sdm"):
         raise InputError(f"--method must be zoa or sdm, got {method!r}")
-    arm = ArmDynamics.from_urdf(urdf, tip, _offset(offset_mm))
+    arm = ArmDynamics.from_urdf(urdf, tip, _offset(offset_mm), inertias, _rpy(tool_rpy_deg))
     k = load_joint_stiffness(stiffness, arm.joint_names)
     q = parse_floats(joints, "--joints")
     spindle = _spindle_modes(tool)
@@ -154,6 +167,10 @@ def identify_stiffness_cmd(
         tip: str = typer.Option(..., help="the link or frame the load is applied through"),
         offset_mm: str = typer.Option("0,0,0", help="where the load is applied and the "
                                       "displacement measured, from the tip [mm]"),
+        inertias: Path = typer.Option(None, help="the links' masses and inertias (TOML) in "
+                                      "place of the URDF's"),
+        tool_rpy_deg: str = typer.Option("0,0,0", help="the load point's frame turned "
+                                         "from the tip's: roll,pitch,yaw [deg]"),
         damping_ratio: float = typer.Option(None, help="the arm modes' damping ratio to write "
                                             "(a static test measures none)"),
         out: Path = typer.Option(..., help="joint-stiffness file to write (TOML): cell "
@@ -171,7 +188,7 @@ def identify_stiffness_cmd(
     if damping_ratio is not None and not (math.isfinite(damping_ratio)
                                           and 0 < damping_ratio < 1):
         raise InputError(f"--damping-ratio must be in (0, 1), got {damping_ratio!r}")
-    arm = ArmDynamics.from_urdf(robot, tip, _offset(offset_mm))
+    arm = ArmDynamics.from_urdf(robot, tip, _offset(offset_mm), inertias, _rpy(tool_rpy_deg))
     data = read_deflections(deflections, arm.joint_names)
     fit = identify_arm_stiffness(arm, data)
     comments = [f"mechacell cell identify-stiffness: {robot.name} to {tip}, "
@@ -219,6 +236,11 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
              process_file: Path = typer.Option(..., "--process", help="process file (TOML)"),
              rpm: float = typer.Option(..., help="spindle speed [rpm]"),
              offset_mm: str = typer.Option("0,0,0", help="the tool point from the tip [mm]"),
+             inertias: Path = typer.Option(None, help="the links' masses and inertias "
+                                           "(TOML) in place of the URDF's"),
+             tool_rpy_deg: str = typer.Option("0,0,0", help="the tool frame turned from "
+                                              "the tip's: roll,pitch,yaw [deg] (its z is "
+                                              "the spindle's axis)"),
              rotations: int = typer.Option(36, help="samples of the rotation about the "
                                            "tool axis over a turn"),
              max_step_deg: float = typer.Option(30.0, help="largest joint move between "
@@ -261,7 +283,7 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
     pts = np.column_stack([cols[c] for c in _PATH_COLUMNS[:3]]) * 1e-3
     axes = np.column_stack([cols[c] for c in _PATH_COLUMNS[3:6]])
     feeds = np.column_stack([cols[c] for c in _PATH_COLUMNS[6:]])
-    arm = ArmDynamics.from_urdf(urdf, tip, _offset(offset_mm))
+    arm = ArmDynamics.from_urdf(urdf, tip, _offset(offset_mm), inertias, _rpy(tool_rpy_deg))
     k = load_joint_stiffness(stiffness, arm.joint_names)
     spindle = _spindle_modes(tool)
     plan = plan_path(arm, k, pts, axes, feeds, load_process(process_file), rpm,
