@@ -188,21 +188,36 @@ class _Candidate(NamedTuple):
     index: int
 
 
-def _postures(arm, point, axis, feed, rotations, before, spread, keep) -> list[_Candidate]:
+#: the spread starts are tried again every this many points (and wherever a branch the
+#: previous point had is lost): between, the previous point's postures are continued
+#: alone. A point's spread starts that find nothing new cost most of a path's IK (a
+#: failed start runs a quarter of its iterations), so looking for new branches at every
+#: point tripled the IK's time for the branches it found (measured on the UR5 slot)
+RESPREAD = 10
+
+
+def _postures(arm, point, axis, feed, rotations, before, spread, keep,
+              look: bool = True) -> list[_Candidate]:
     """The postures at one point, unscored: per rotation, the previous point's postures at
-    the same rotation continued first (a path stays on its branch), then the spread
-    starts, at most ``keep`` distinct ones."""
+    the same rotation continued first (a path stays on its branch), then, where ``look``
+    or a continued branch was lost, the spread starts, at most ``keep`` distinct ones."""
     frames, angles = tool_frames(point, axis, feed, rotations)
     out = []
     for r, (t, psi, ang) in enumerate(zip(frames, rotations, angles, strict=True)):
         found: list[np.ndarray] = []
-        for s in [c.q for c in before if c.index == r] + spread:
-            if len(found) >= keep:
-                break
+        carried = [c.q for c in before if c.index == r]
+        for s in carried:
             q = solve_tool_pose(arm, t, s)
             if q is not None and all(np.max(np.abs(q - f)) > 1e-3 for f in found):
                 found.append(q)
-        out += [_Candidate(q, float(psi), float(ang), r) for q in found]
+        if look or len(found) < len(carried) or not carried:
+            for s in spread:
+                if len(found) >= keep:
+                    break
+                q = solve_tool_pose(arm, t, s)
+                if q is not None and all(np.max(np.abs(q - f)) > 1e-3 for f in found):
+                    found.append(q)
+        out += [_Candidate(q, float(psi), float(ang), r) for q in found[:keep]]
     return out
 
 
@@ -303,7 +318,7 @@ def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: fl
             if i % every == 0:
                 log.info(f"path point {i + 1}/{pts.shape[0]}: the IK at {rotations} rotations")
             layer = _postures(arm, pts[i], axs[i], fds[i], psi, layers[-1] if layers else [],
-                              spread, starts)
+                              spread, starts, look=i % RESPREAD == 0)
             if not layer:          # said in the plan (unreachable), the rest still planned
                 log.info(f"path point {i + 1} ({(pts[i] * 1e3).round(1).tolist()} mm): no "
                          "posture within the joint limits reaches it")
