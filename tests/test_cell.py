@@ -427,6 +427,16 @@ def test_a_local_dask_cluster_gives_the_serial_plan(tmp_path):
     assert [p.depth_m for p in spread.chosen] == [p.depth_m for p in serial.chosen]
     with pytest.raises(InputError, match="scheduler must be"):
         plan_path(arm, stiff, pts, axes, feeds, cut, 3000.0, scheduler="nowhere", **kw)
+    one = plan_path(arm, stiff, pts, axes, feeds, cut, 3000.0, scheduler="local", workers=1,
+                    **kw)                       # one worker: serially, no cluster started
+    assert [p.depth_m for p in one.chosen] == [p.depth_m for p in serial.chosen]
+    for bad, words in ((0, "workers must be"), (2.5, "workers must be")):
+        with pytest.raises(InputError, match=words):
+            plan_path(arm, stiff, pts, axes, feeds, cut, 3000.0, scheduler="local",
+                      workers=bad, **kw)
+    with pytest.raises(InputError, match="a running scheduler has its own workers"):
+        plan_path(arm, stiff, pts, axes, feeds, cut, 3000.0, scheduler="tcp://h:1",
+                  workers=2, **kw)
 
 
 def test_joint_stiffnesses_come_back_from_tapped_modes_at_several_poses():

@@ -229,33 +229,55 @@ def critical_at(structure, process, rpm: float, method: str) -> tuple[float, flo
     return float(lob.critical_depth_m[0]), float(lob.chatter_hz[0])
 
 
-def _critical_in_worker(structure, process, rpm, method):
-    """:func:`critical_at` in a Dask worker process: one single-threaded worker per core,
-    so its BLAS pool is held to one thread (a full pool each would oversubscribe)."""
+def _critical_in_worker(structures, process, rpm, method):
+    """:func:`critical_at` over a chunk of postures in a Dask worker process: one
+    single-threaded worker per core, so its BLAS pool is held to one thread (a full pool
+    each would oversubscribe). A chunk, not a posture, a task: at 10 ms of work a
+    posture, the scheduler's own cost per task (a few ms) and the transfers were more
+    than the work."""
 
     limit_threads(1)
-    return critical_at(structure, process, rpm, method)
+    return [critical_at(s, process, rpm, method) for s in structures]
 
 
 @contextlib.contextmanager
-def _scheduled(scheduler: str | None):
-    """A function mapping :func:`critical_at` over the postures' arguments: here
-    (``None``, ``"serial"``), on a local Dask cluster (``"local"``: one single-threaded
-    worker process per core) or on a running one (``"tcp://HOST:PORT"``); the cluster is
-    closed on leaving."""
-    if scheduler in (None, "serial"):
-        yield lambda *args: list(map(critical_at, *args))
-        return
-    if scheduler != "local" and not str(scheduler).startswith("tcp://"):
+def _scheduled(scheduler: str | None, process, rpm: float, method: str,
+               workers: int | None = None):
+    """``(submit, collect)``: ``submit(structures)`` starts the postures' depths
+    (:func:`critical_at` at the cut, speed and method) and returns a handle,
+    ``collect(handles)`` their answers, in order. Here (``None``, ``"serial"``: at once),
+    on a local Dask cluster (``"local"``: one single-threaded worker process per core) or
+    on a running one (``"tcp://HOST:PORT"``), where the IK of the next points runs on
+    while the workers score the last ones'; the cluster is closed on leaving."""
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise InputError(f"workers must be a whole number >= 1, got {workers!r}",
+                         parameter="workers")
+    if workers is not None and str(scheduler).startswith("tcp://"):
+        raise InputError("workers sets the local cluster's size; a running scheduler has "
+                         "its own workers", parameter="workers")
+    if scheduler not in (None, "serial", "local") and not str(scheduler).startswith("tcp://"):
         raise InputError(f"scheduler must be serial, local or tcp://HOST:PORT, got "
                          f"{scheduler!r}", parameter="scheduler")
+    if scheduler in (None, "serial") or workers == 1:
+        yield ((lambda structures: [critical_at(st, process, rpm, method)
+                                    for st in structures]),
+               (lambda handles: [d for h in handles for d in h]))
+        return
     from dask.distributed import Client, LocalCluster
 
 
     if scheduler == "local":
-        cluster = LocalCluster(n_workers=available_cores(), threads_per_worker=1,
-                               processes=True, dashboard_address=None)
-        client = Client(cluster)
+        import dask
+
+        # measured on 2 cores, 100 postures a worker: 3.0 s with Dask's defaults, 1.7 s
+        # with these, 1.0 s in a plain process pool. Dask's workers trim the heap at every
+        # 64 KiB freed (MALLOC_TRIM_THRESHOLD_), which a posture's hundreds of 0.3 MB
+        # temporaries pay for in page faults, and sample the task's stack every 10 ms
+        with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_":
+                              1 << 27, "distributed.worker.profile.enabled": False}):
+            cluster = LocalCluster(n_workers=workers or available_cores(), threads_per_worker=1,
+                                   processes=True, dashboard_address=None)
+            client = Client(cluster)
     else:
         try:
             client = Client(scheduler, timeout="5s")
@@ -265,7 +287,19 @@ def _scheduled(scheduler: str | None):
         cluster = None
 
     try:
-        yield lambda *args: client.gather(client.map(_critical_in_worker, *args, pure=False))
+        running = max(1, len(client.scheduler_info().get("workers", {})))
+
+        def submit(structures):
+            # a point's postures share the cut: one chunk a worker, one chunk a task
+            size = max(1, -(-len(structures) // running))
+            chunks = [structures[i:i + size] for i in range(0, len(structures), size)]
+            return client.map(_critical_in_worker, chunks, process=process, rpm=rpm,
+                              method=method, pure=False)
+
+        def collect(handles):
+            return [d for h in handles for part in client.gather(h) for d in part]
+
+        yield submit, collect
     finally:
         client.close()
         if cluster is not None:
@@ -274,7 +308,8 @@ def _scheduled(scheduler: str | None):
 
 def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: float, *,
               rotations: int = 36, max_step: float = 0.5, method: str = "zoa", tool=None,
-              starts: int = 4, seed: int = 0, scheduler: str | None = None) -> PathPlan:
+              starts: int = 4, seed: int = 0, scheduler: str | None = None,
+              workers: int | None = None) -> PathPlan:
     """The deepest-cutting posture sequence along a path (module docstring).
 
     Parameters
@@ -291,6 +326,11 @@ def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: fl
     seed : of the spread starts.
     scheduler : where the postures' depths are computed: ``None`` or ``"serial"`` here,
         ``"local"`` a Dask cluster on this machine, ``"tcp://HOST:PORT"`` a running one.
+    workers : the local cluster's worker processes (default: one per core); 1 runs
+        serially. On 2 cores the local cluster was slower than serial (10 points x 72
+        rotations on the UR5: 18 s against 15 s; 40 points: 109 s against 92 s), a Dask
+        worker scoring a posture 1.7x slower than a plain process: it pays on more cores
+        or a remote cluster.
     """
 
     pts, axs, fds = (np.asarray(a, dtype=float).reshape(-1, 3) for a in (points, axes, feeds))
@@ -306,34 +346,32 @@ def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: fl
         raise InputError(f"rotations must be a whole number >= 1, got {rotations!r}",
                          parameter="rotations")
     psi = 2 * np.pi * np.arange(rotations) / rotations
-    with _scheduled(scheduler) as run:
+    with _scheduled(scheduler, process, float(rpm), method, workers) as (submit, collect):
         rng = np.random.default_rng(seed)
         lo = np.asarray(arm.model.lowerPositionLimit)
         hi = np.asarray(arm.model.upperPositionLimit)
         spread = [lo + (hi - lo) * u for u in rng.uniform(0.2, 0.8, (starts, arm.n_joints))]
-        # the IK runs point after point (each continues the last one's branches) ...
+        # the IK runs point after point (each continues the last one's branches); each
+        # point's postures are scored where scheduled as soon as they are found
         layers: list[list[_Candidate]] = []
+        handles = []
         every = max(1, pts.shape[0] // 20)
         for i in range(pts.shape[0]):
             if i % every == 0:
-                log.info(f"path point {i + 1}/{pts.shape[0]}: the IK at {rotations} rotations")
+                log.info(f"path point {i + 1}/{pts.shape[0]}: the IK at {rotations} "
+                         f"rotations, the postures' depths at {rpm:g} rpm ({method})")
             layer = _postures(arm, pts[i], axs[i], fds[i], psi, layers[-1] if layers else [],
                               spread, starts, look=i % RESPREAD == 0)
             if not layer:          # said in the plan (unreachable), the rest still planned
                 log.info(f"path point {i + 1} ({(pts[i] * 1e3).round(1).tolist()} mm): no "
                          "posture within the joint limits reaches it")
             layers.append(layer)
+            handles.append(submit([structure_at(arm, stiffness, c.q, feed_angle=c.feed_angle,
+                                                tool=tool) for c in layer]))
         if not any(layers):
             raise InputError("no posture within the joint limits reaches any point of the "
                              "path: check its frame and units (mm) against the arm's reach")
-        # ... the depths, most of the work, are independent: all at once, where scheduled
-        flat = [c for layer in layers for c in layer]
-        log.info(f"{pts.shape[0]} path points, {len(flat)} postures: their critical depths "
-                 f"at {rpm:g} rpm ({method})")
-        structures = [structure_at(arm, stiffness, c.q, feed_angle=c.feed_angle, tool=tool)
-                      for c in flat]
-        n = len(flat)
-        scored = iter(run(structures, [process] * n, [float(rpm)] * n, [method] * n))
+        scored = iter(collect(handles))
     postures = [[Posture(c.q, c.rotation, c.feed_angle, *next(scored), c.index) for c in layer]
                 for layer in layers]
     chosen, low = _plan(postures, max_step)

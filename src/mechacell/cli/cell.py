@@ -252,6 +252,9 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
                                            "computed: local (a Dask cluster of this "
                                            "machine's cores), serial, or tcp://HOST:PORT (a "
                                            "running Dask scheduler)"),
+             workers: int = typer.Option(None, help="the local cluster's worker processes "
+                                         "(default: one per core); 1 runs serially (on 2 "
+                                         "cores, faster than the cluster: docs/cell.md)"),
              out: Path = typer.Option(..., help="joint trajectory CSV to write"),
              plot: Path = typer.Option(None, help="write the depth along the path here"),
              html_page: Path = typer.Option(None, "--html", help="write the plan's page "
@@ -288,7 +291,8 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
     spindle = _spindle_modes(tool)
     plan = plan_path(arm, k, pts, axes, feeds, load_process(process_file), rpm,
                      rotations=rotations, max_step=math.radians(max_step_deg),
-                     method=method, tool=spindle, scheduler=scheduler)
+                     method=method, tool=spindle, scheduler=scheduler,
+                     workers=workers)
     text = io.StringIO()
     w = csv.writer(text, lineterminator="\n")
     w.writerow(["point", *arm.joint_names, "rotation_deg", "critical_depth_mm", "chatter_hz"])
