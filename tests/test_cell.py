@@ -443,8 +443,8 @@ def test_joint_stiffnesses_come_back_from_tapped_modes_at_several_poses():
     """Synthetic tap tests: the UR5's six natural frequencies at 5 poses from known
     stiffnesses, with 0.5 % noise, from a prior within a factor 2; the fit recovers them
     within 5 % and within three of its standard deviations; exactly without noise. The
-    truth is the oracle. (With only the 4 lowest modes at 5 poses the fit is not
-    determined: a median error of 72 % over 15 draws, docs/cell.md.)"""
+    truth is the oracle. With only the 4 lowest modes at 5 poses the fit is not
+    determined (a median error of 72 % over 15 draws): refused, saying so."""
     from mechacell.cell import identify_from_modes
 
     arm = ArmDynamics.from_urdf(_ur5(), "tool0", offset=(0, 0, 0.15))
@@ -462,6 +462,9 @@ def test_joint_stiffnesses_come_back_from_tapped_modes_at_several_poses():
                                                                             fit.stiffness_std)
     with pytest.raises(InputError, match="cannot determine"):
         identify_from_modes(arm, poses[:1], [clean[0][:2]], prior)
+    # the 4 lowest modes at the same poses: determined in rank, not in fact
+    with pytest.raises(InputError, match="hardly determine joint"):
+        identify_from_modes(arm, poses, [f[:4] for f in noisy], prior)
 
 
 def test_the_pose_sets_regeneration_beside_mode_coupling(tmp_path):

@@ -139,6 +139,13 @@ def standard_deviations(jac: np.ndarray, residual: np.ndarray) -> np.ndarray:
     return np.sqrt(np.clip(np.diag(cov), 0.0, None))
 
 
+#: the most a stiffness tapped from modes may move per unit of relative error in the
+#: frequencies before the fit is refused as not determined (20: 1 % gives 20 %)
+MAX_NOISE_GAIN = 20.0
+#: the farthest a tapped stiffness may land from its prior (given within a factor 3)
+MAX_FROM_PRIOR = 30.0
+
+
 def identify_from_modes(arm, poses, freqs_hz, guess) -> StiffnessFit:
     """Joint stiffnesses from the arm's lowest natural frequencies measured at several
     poses (tap tests at the tool, each fitted by :mod:`mechacell.modal`).
@@ -198,6 +205,22 @@ def identify_from_modes(arm, poses, freqs_hz, guess) -> StiffnessFit:
     if np.linalg.matrix_rank(jac) < n:
         raise InputError("these poses and modes do not determine every joint's stiffness "
                          "(a joint that no measured mode bends): add poses or modes")
+    # what a 1 % error in every frequency does to each stiffness, in per cent: the rank
+    # test passes on fits that are determined in name only (the UR5's 4 lowest modes at
+    # 5 poses: 32-18000 here, errors of 25 % to runaway; all 6 modes: 1.2-2.6), and a
+    # fit's own standard deviations vanish with its residual on clean data
+    gain = np.sqrt(np.clip(np.diag(np.linalg.pinv(jac.T @ jac)), 0.0, None))
+    # ... and a stiffness run far from a prior given within a factor of 3 is a fit that
+    # found another minimum, not the arm (measured: 4 modes at 1 % noise, wrist 3 at
+    # 4e8 times the truth with a 1 % "standard deviation")
+    far = np.abs(np.log10(np.exp(sol.x) / guess)) > np.log10(MAX_FROM_PRIOR)
+    weak = [arm.joint_names[j] for j in np.flatnonzero((gain > MAX_NOISE_GAIN) | far)]
+    if weak:
+        raise InputError(f"these poses and modes hardly determine joint(s) {', '.join(weak)} "
+                         f"(1 % error in a frequency would move its stiffness by "
+                         f"{100 * float(gain.max()):.0f} % or more, or the fit ran more "
+                         f"than {MAX_FROM_PRIOR:g} times from the prior): measure more of "
+                         "the arm's modes at each pose, or more poses")
     r = sol.fun
     k = np.exp(sol.x)
     return StiffnessFit(k, k * standard_deviations(jac, r), float(np.sqrt(np.mean(r * r))),
