@@ -251,3 +251,33 @@ def test_robots_compare_and_hash_by_value():
 
     moved = replace(a, d=a.d + np.r_[1e-9, np.zeros(a.n_joints - 1)])
     assert moved != a
+
+
+def test_a_poses_file_reads_back_the_transforms_scipy_made(tmp_path):
+    """Transforms from scipy's random rotations, written as a poses file and read by
+    name with the columns shuffled and one extra column: the same transforms (to the
+    float); the xyzw order of a ROS user reads the same rotation."""
+    from scipy.spatial.transform import Rotation
+
+    from mechacell.robotics.joints_file import (
+        POSE_COLUMNS,
+        pose_rows,
+        poses_csv,
+        poses_from_rows,
+        read_poses,
+    )
+
+    rot = Rotation.random(20, random_state=3)
+    t = np.tile(np.eye(4), (20, 1, 1))
+    t[:, :3, :3] = rot.as_matrix()
+    t[:, :3, 3] = np.random.default_rng(3).uniform(-1, 1, (20, 3))
+    rows = pose_rows(t)
+    lines = poses_csv(rows).splitlines()
+    order = [6, 0, 4, 1, 5, 2, 3]
+    path = tmp_path / "p.csv"
+    path.write_text("\n".join(",".join(["note", *(ln.split(",")[k] for k in order)])
+                              for ln in lines) + "\n")
+    np.testing.assert_allclose(read_poses(path), t, rtol=0, atol=1e-15)
+    xyzw = np.column_stack([rows[:, :3], rot.as_quat()])           # scipy's x, y, z, w
+    np.testing.assert_allclose(poses_from_rows(xyzw, "xyzw"), t, rtol=0, atol=1e-12)
+    assert list(POSE_COLUMNS) == lines[0].split(",")

@@ -4,8 +4,6 @@ solving poses and ONNX export of learned IK models."""
 from __future__ import annotations
 
 import contextlib
-import csv
-import io
 import logging
 import sys
 from pathlib import Path
@@ -305,50 +303,18 @@ def _print_tables(name, scheme, tables, rows):
 
 
 def _poses_from(pose: str | None, poses: Path | None, quat_order: str = "wxyz") -> np.ndarray:
-    from ..robotics.joints_file import POSE_COLUMNS
-    from ..robotics.robot import QUATERNION_ORDERS, UNIT_TOLERANCE, quaternion_to_rotation
+    """The targets of ``--pose`` (in ``--quat-order``) or of a ``--poses`` file."""
+    from ..robotics.joints_file import poses_from_rows, read_poses
+    from ..robotics.robot import QUATERNION_ORDERS
 
     if quat_order not in QUATERNION_ORDERS:
         raise InputError(f"--quat-order must be {' or '.join(QUATERNION_ORDERS)}, got "
                          f"{quat_order!r}")
-
     if (pose is None) == (poses is None):
         raise InputError("give exactly one of --pose or --poses")
     if pose is not None:
-        rows = [pose.split(",")]
-        source = "--pose"
-        order = quat_order
-    else:
-        from ..io.files import read_text
-
-        reader = [r for r in csv.reader(io.StringIO(read_text(poses, "poses file"),
-                                                    newline="")) if r]
-        if not reader:
-            raise InputError(f"{poses}: the file is empty")
-        header = [h.strip().lower() for h in reader[0]]
-        need = list(POSE_COLUMNS)
-        missing = [c for c in need if c not in header]
-        if missing:
-            raise InputError(f"{poses}: missing column(s) {', '.join(missing)}")
-        rows = [[r[header.index(c)] for c in need] for r in reader[1:] if r]
-        source = str(poses)
-        order = "wxyz"                     # the columns are named: read by name
-    try:
-        arr = np.array([[float(v) for v in r] for r in rows])
-    except ValueError:
-        raise InputError(f"{source}: poses must be numbers x,y,z,qw,qx,qy,qz") from None
-    written = ",".join(f"q{c}" for c in order)
-    if arr.ndim != 2 or arr.shape[1] != 7:
-        raise InputError(f"{source}: a pose is 7 numbers x,y,z [mm], {written}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{source}: poses must be finite")
-    t = np.tile(np.eye(4), (arr.shape[0], 1, 1))
-    try:
-        t[:, :3, :3] = quaternion_to_rotation(arr[:, 3:], order, UNIT_TOLERANCE)
-    except InputError as e:
-        raise InputError(f"{source}: {e}") from None
-    t[:, :3, 3] = arr[:, :3] * 1e-3
-    return t
+        return poses_from_rows([pose.split(",")], quat_order, "--pose")
+    return read_poses(poses)
 
 
 @app.command("solve")

@@ -20,7 +20,7 @@ from ..io.files import read_text
 from .robot import Robot, rotation_to_quaternion
 
 __all__ = ["read_joints", "require_within_limits", "pose_rows", "poses_csv",
-           "POSE_COLUMNS"]
+           "POSE_COLUMNS", "read_poses", "poses_from_rows"]
 
 #: a poses file's columns, in the order written
 POSE_COLUMNS = ("x", "y", "z", "qw", "qx", "qy", "qz")
@@ -111,3 +111,42 @@ def poses_csv(rows: np.ndarray) -> str:
     # line by line
     line = ",".join(["%.17g"] * len(POSE_COLUMNS)) + "\n"
     return ",".join(POSE_COLUMNS) + "\n" + (line * len(rows)) % tuple(rows.ravel().tolist())
+
+
+def poses_from_rows(rows, order: str = "wxyz", source: str = "poses") -> np.ndarray:
+    """Poses ``x,y,z`` [mm] and a unit quaternion (in ``order``) as (N, 4, 4) transforms
+    [m]; ``rows`` (N, 7) numbers or their text, ``source`` names them in a message."""
+    from .robot import UNIT_TOLERANCE, quaternion_to_rotation
+
+    try:
+        arr = np.array([[float(v) for v in r] for r in rows])
+    except ValueError:
+        raise InputError(f"{source}: poses must be numbers x,y,z,q{',q'.join(order)}") from None
+    if arr.ndim != 2 or arr.shape[1] != 7:
+        raise InputError(f"{source}: a pose is 7 numbers x,y,z [mm], q{',q'.join(order)}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{source}: poses must be finite")
+    t = np.tile(np.eye(4), (arr.shape[0], 1, 1))
+    try:
+        t[:, :3, :3] = quaternion_to_rotation(arr[:, 3:], order, UNIT_TOLERANCE)
+    except InputError as e:
+        raise InputError(f"{source}: {e}") from None
+    t[:, :3, 3] = arr[:, :3] * 1e-3
+    return t
+
+
+def read_poses(path: str | Path) -> np.ndarray:
+    """A poses file (module docstring: the columns named, read by name) as (N, 4, 4)."""
+    import io
+
+    reader = [r for r in csv.reader(io.StringIO(read_text(path, "poses file"), newline=""))
+              if r]
+    if not reader:
+        raise InputError(f"{path}: the file is empty")
+    header = [h.strip().lower() for h in reader[0]]
+    missing = [c for c in POSE_COLUMNS if c not in header]
+    if missing:
+        raise InputError(f"{path}: missing column(s) {', '.join(missing)}")
+    rows = [[r[header.index(c)] if header.index(c) < len(r) else "" for c in POSE_COLUMNS]
+            for r in reader[1:] if r]
+    return poses_from_rows(rows, "wxyz", str(path))
