@@ -12,7 +12,7 @@ from .deflections import (
     read_deflections,
     stiffness_toml,
 )
-from .pose_chatter import PoseChatter, chatter_at
+from .pose_chatter import PoseChatter, chatter_at, chatter_of
 from .pose_structure import (
     ArmModes,
     PlaneStiffness,
@@ -38,4 +38,4 @@ __all__ = ["ArmDynamics", "ArmModes", "arm_modes", "structure_at", "tool_complia
            "solve_tool_pose", "tool_frames", "PlaneStiffness", "plane_stiffness",
            "identify_from_modes", "DeflectionData", "deflection_poses",
            "identify_arm_stiffness", "read_deflections", "stiffness_toml", "PoseChatter",
-           "chatter_at", "DampingFit", "identify_damping"]
+           "chatter_at", "chatter_of", "DampingFit", "identify_damping"]

@@ -96,11 +96,12 @@ def identify_stiffness(jacobians, forces, deflections) -> StiffnessFit:
     kinds = [slice(0, 3)] + ([slice(3, 6)] if m == 6 else [])
     # each kind weighed by its noise: first by its own size, then by the residual's
     scales = [max(float(np.sqrt(np.mean(d[:, s] ** 2))), 1e-300) for s in kinds]
-    for _ in range(2):
+    for refit in range(2):
         weight = np.concatenate([np.full(3, 1.0 / s) for s in scales])[:m]
         aw = (a * weight[None, :, None]).reshape(-1, n)
         bw = (d * weight[None, :]).reshape(-1)
-        if aw.shape[0] <= n or np.linalg.matrix_rank(aw) < n:
+        # the rank under the first weights is the rank under any (each kind one scale)
+        if not refit and (aw.shape[0] <= n or np.linalg.matrix_rank(aw) < n):
             raise InputError(f"these {d.shape[0]} poses and forces do not determine the {n} "
                              "joint compliances (each joint must bend under some force): "
                              "add poses or force directions")

@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 from ..errors import InputError
 from .pose_structure import PlaneStiffness, plane_stiffness, structure_at
 
-__all__ = ["PoseChatter", "chatter_at"]
+__all__ = ["PoseChatter", "chatter_at", "chatter_of"]
 
 
 @dataclass(frozen=True)
@@ -40,20 +40,29 @@ class PoseChatter:
                 "cutting_plane": self.plane.as_dict()}
 
 
-def chatter_at(arm, stiffness, q, process, *, rpm: float | None = None,
-               feed_angle: float = 0.0, tool=None, method: str = "zoa") -> PoseChatter:
-    """:class:`PoseChatter` at pose ``q`` for ``process`` (at ``rpm`` where given, by
-    ``method``; the mode-coupling limit by the zeroth order, exact for it)."""
+def chatter_of(structure, plane: PlaneStiffness, process, *, rpm: float | None = None,
+               method: str = "zoa") -> PoseChatter:
+    """:class:`PoseChatter` of a pose's structure (:func:`structure_at`) and its cutting
+    plane (:func:`plane_stiffness` with ``process``): at ``rpm`` where given, by
+    ``method``; the mode-coupling limit by the zeroth order, exact for it."""
     from ..machining import lobes
 
     if rpm is not None and not (math.isfinite(rpm) and rpm > 0):
         raise InputError(f"rpm must be a finite number > 0, got {rpm!r}", parameter="rpm")
-    s = structure_at(arm, stiffness, q, feed_angle=feed_angle, tool=tool)
-    plane = plane_stiffness(arm, stiffness, q, feed_angle=feed_angle, process=process)
-    coupled = lobes(s, replace(process, overlap=0.0), [rpm or 3000.0], "zoa")
+    coupled = lobes(structure, replace(process, overlap=0.0), [rpm or 3000.0], "zoa")
     depth = hz = None
     if rpm is not None:
-        lob = lobes(s, process, [float(rpm)], method)
+        lob = lobes(structure, process, [float(rpm)], method)
         depth, hz = float(lob.critical_depth_m[0]), float(lob.chatter_hz[0])
     return PoseChatter(depth, hz, float(coupled.critical_depth_m[0]),
                        float(coupled.chatter_hz[0]), plane, float(process.overlap))
+
+
+def chatter_at(arm, stiffness, q, process, *, rpm: float | None = None,
+               feed_angle: float = 0.0, tool=None, method: str = "zoa") -> PoseChatter:
+    """:class:`PoseChatter` at pose ``q`` for ``process`` (:func:`chatter_of` of the
+    pose's structure and cutting plane)."""
+    return chatter_of(structure_at(arm, stiffness, q, feed_angle=feed_angle, tool=tool),
+                      plane_stiffness(arm, stiffness, q, feed_angle=feed_angle,
+                                      process=process),
+                      process, rpm=rpm, method=method)

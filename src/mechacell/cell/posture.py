@@ -374,15 +374,12 @@ def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: fl
         scored = iter(collect(handles))
     postures = [[Posture(c.q, c.rotation, c.feed_angle, *next(scored), c.index) for c in layer]
                 for layer in layers]
-    chosen, low = _plan(postures, max_step)
-    worst = min(p.depth_m for p in chosen if p is not None)
+    chosen, low, worst = _plan(postures, max_step)
     # a fixed rotation that misses a point the free choice reaches is no plan of the path
-    fixed = [_plan([[p for p in layer if p.index == r] for layer in postures], max_step,
-                   required=False)[0]
-             if all(any(p.index == r for p in layer) for layer in postures if layer)
-             else None for r in range(rotations)]
-    fixed_depth = [min((p.depth_m for p in f if p is not None), default=-math.inf)
-                   if f is not None else -math.inf for f in fixed]
+    fixed_depth = [_plan([[p for p in layer if p.index == r] for layer in postures],
+                         max_step, required=False)[2]
+                   if all(any(p.index == r for p in layer) for layer in postures if layer)
+                   else -math.inf for r in range(rotations)]
     r_best = int(np.argmax(fixed_depth))
     depths = [[p.depth_m for p in layer] for layer in postures]
     return PathPlan(chosen, [len(layer) for layer in postures], worst, low,
@@ -395,8 +392,9 @@ def plan_path(arm: ArmDynamics, stiffness, points, axes, feeds, process, rpm: fl
 def _plan(postures: list[list[Posture]], max_step: float, required: bool = True):
     """The bottleneck plan over each run of consecutive reachable points (an unreachable
     point breaks the path; the runs are planned apart), and the points at the smallest
-    depth: ``(chosen per point or None, bottlenecks)``; ``(None, [])`` where a run has no
-    sequence within the step bound and not ``required``."""
+    depth, and that depth: ``(chosen per point or None, bottlenecks, smallest)``;
+    ``(None, [], -inf)`` where a run has no sequence within the step bound and not
+    ``required``."""
     chosen: list[Posture | None] = [None] * len(postures)
     i = 0
     while i < len(postures):
@@ -412,7 +410,7 @@ def _plan(postures: list[list[Posture]], max_step: float, required: bool = True)
                                   max_step)
         if choice is None:
             if not required:
-                return None, []
+                return None, [], -math.inf
             raise InputError(f"no posture sequence over points {i + 1}-{j} moves every "
                              f"joint less than {max_step:g} rad between points: allow a "
                              "larger step or sample the path more finely",
@@ -422,4 +420,4 @@ def _plan(postures: list[list[Posture]], max_step: float, required: bool = True)
         i = j
     worst = min(p.depth_m for p in chosen if p is not None)
     return chosen, [i for i, p in enumerate(chosen)
-                    if p is not None and p.depth_m <= worst * (1 + 1e-9)]
+                    if p is not None and p.depth_m <= worst * (1 + 1e-9)], worst

@@ -235,7 +235,13 @@ def modal_damping(stiffness: JointStiffness, shapes: np.ndarray, omega: np.ndarr
     if stiffness.damping is None:
         return np.full(omega.size, stiffness.damping_ratio)
     with np.errstate(divide="ignore"):
-        return np.einsum("jr,j,jr->r", shapes, stiffness.damping, shapes) / (2.0 * omega)
+        return _damping_rows(shapes, omega) @ stiffness.damping
+
+
+def _damping_rows(shapes: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """The linear map from the joints' dampings to the modes' ratios, (modes, joints):
+    ``φ_jr² / (2 ω_r)``."""
+    return (shapes ** 2).T / (2.0 * omega[:, None])
 
 
 @dataclass(frozen=True)
@@ -283,7 +289,7 @@ def identify_damping(arm, stiffness: JointStiffness, poses, ratios) -> DampingFi
     for q, z in zip(poses, meas, strict=True):
         w2, phi = eigh(np.diag(stiffness.stiffness), arm.mass_matrix(q))
         w = np.sqrt(np.clip(w2[:z.size], 1e-300, None))
-        rows.append((phi[:, :z.size] ** 2).T / (2.0 * w[:, None]) / z[:, None])
+        rows.append(_damping_rows(phi[:, :z.size], w) / z[:, None])
     a = np.concatenate(rows)
     b = np.ones(a.shape[0])
     if a.shape[0] <= n or np.linalg.matrix_rank(a) < n:

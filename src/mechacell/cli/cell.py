@@ -29,11 +29,23 @@ def _spindle_modes(tool: Path | None):
     return spindle
 
 
-def _rpy(text: str) -> np.ndarray:
-    deg = parse_floats(text, "--tool-rpy-deg")
+#: the options every cell command takes for the arm: its links' inertias and the tool
+#: frame's mount
+_INERTIAS = typer.Option(None, help="the links' masses and inertias (TOML [[link]] name, "
+                         "mass_kg, com_m, inertia_kgm2) in place of the URDF's")
+_TOOL_RPY = typer.Option("0,0,0", help="the tool frame (the load point's) turned from the "
+                         "tip's: roll,pitch,yaw [deg] (its z is the spindle's axis)")
+
+
+def _arm(urdf: Path, tip: str, offset_mm: str, inertias: Path | None, tool_rpy_deg: str):
+    """The arm the cell commands' flags describe (:class:`~mechacell.cell.ArmDynamics`)."""
+    from ..cell import ArmDynamics
+
+    deg = parse_floats(tool_rpy_deg, "--tool-rpy-deg")
     if deg.size != 3:
-        raise InputError(f"--tool-rpy-deg needs 3 angles roll,pitch,yaw [deg], got {text!r}")
-    return np.radians(deg)
+        raise InputError(f"--tool-rpy-deg needs 3 angles roll,pitch,yaw [deg], got "
+                         f"{tool_rpy_deg!r}")
+    return ArmDynamics.from_urdf(urdf, tip, _offset(offset_mm), inertias, np.radians(deg))
 
 
 def _offset(text: str) -> np.ndarray:
@@ -53,12 +65,8 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
                   joints: str = typer.Option(..., help="the pose q1,q2,... [rad]"),
                   offset_mm: str = typer.Option("0,0,0", help="the tool point from the tip, "
                                                 "in its axes [mm]"),
-                  inertias: Path = typer.Option(None, help="the links' masses and inertias "
-                                                "(TOML [[link]] name, mass_kg, com_m, "
-                                                "inertia_kgm2) in place of the URDF's"),
-                  tool_rpy_deg: str = typer.Option("0,0,0", help="the tool frame turned from "
-                                                   "the tip's: roll,pitch,yaw [deg] (its z "
-                                                   "is the spindle's axis)"),
+                  inertias: Path = _INERTIAS,
+                  tool_rpy_deg: str = _TOOL_RPY,
                   feed_angle_deg: float = typer.Option(0.0, help="the feed's angle from the "
                                                        "tip frame's x about its z [deg]"),
                   tool: Path = typer.Option(None, help="the spindle and tool's own modes "
@@ -78,9 +86,8 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
     joints' springs), its static compliance, and the structure in the cutting plane with
     the spindle's modes added; with a process, its chatter there (docs/cell.md)."""
     from ..cell import (
-        ArmDynamics,
         arm_modes,
-        chatter_at,
+        chatter_of,
         load_joint_stiffness,
         plane_stiffness,
         structure_at,
@@ -99,7 +106,7 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
         raise InputError(f"--rpm must be a finite number > 0, got {rpm!r}")
     if method not in ("zoa", "sdm"):
         raise InputError(f"--method must be zoa or sdm, got {method!r}")
-    arm = ArmDynamics.from_urdf(urdf, tip, _offset(offset_mm), inertias, _rpy(tool_rpy_deg))
+    arm = _arm(urdf, tip, offset_mm, inertias, tool_rpy_deg)
     k = load_joint_stiffness(stiffness, arm.joint_names)
     q = parse_floats(joints, "--joints")
     spindle = _spindle_modes(tool)
@@ -107,7 +114,13 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
                      name=f"{urdf.stem} at the pose")
     modes = arm_modes(arm, k, q)
     c = tool_compliance(arm, k, q)
-    plane = plane_stiffness(arm, k, q, feed_angle=math.radians(feed_angle_deg))
+    cut_process = None
+    if process_file is not None:
+        from ..machining.files import load_process
+
+        cut_process = load_process(process_file)
+    plane = plane_stiffness(arm, k, q, feed_angle=math.radians(feed_angle_deg),
+                            process=cut_process)
     doc = {"joints": list(arm.joint_names), "pose_rad": q.tolist(),
            "arm_modes_hz": modes.freq_hz.tolist(),
            "compliance_um_per_n": (c * 1e6).tolist(),
@@ -116,14 +129,9 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
            "modes": [{"freq_hz": m.freq_hz, "damping": m.damping, "mass_kg": m.mass_kg,
                       "direction": list(m.unit)} for m in s.modes]}
     cut = None
-    if process_file is not None:
-        from ..machining.files import load_process
-
-        cut = chatter_at(arm, k, q, load_process(process_file), rpm=rpm,
-                         feed_angle=math.radians(feed_angle_deg), tool=spindle,
-                         method=method)
+    if cut_process is not None:
+        cut = chatter_of(s, plane, cut_process, rpm=rpm, method=method)
         doc["chatter"] = cut.as_dict()
-        doc["cutting_plane"] = doc["chatter"]["cutting_plane"]
     if out is not None:
         from ..io.files import write_text_new
 
@@ -167,10 +175,8 @@ def identify_stiffness_cmd(
         tip: str = typer.Option(..., help="the link or frame the load is applied through"),
         offset_mm: str = typer.Option("0,0,0", help="where the load is applied and the "
                                       "displacement measured, from the tip [mm]"),
-        inertias: Path = typer.Option(None, help="the links' masses and inertias (TOML) in "
-                                      "place of the URDF's"),
-        tool_rpy_deg: str = typer.Option("0,0,0", help="the load point's frame turned "
-                                         "from the tip's: roll,pitch,yaw [deg]"),
+        inertias: Path = _INERTIAS,
+        tool_rpy_deg: str = _TOOL_RPY,
         damping_ratio: float = typer.Option(None, help="the arm modes' damping ratio to write "
                                             "(a static test measures none)"),
         out: Path = typer.Option(..., help="joint-stiffness file to write (TOML): cell "
@@ -180,7 +186,7 @@ def identify_stiffness_cmd(
     """The joints' stiffnesses from static deflections at several poses: least squares on
     the joint compliances, each with its standard deviation (docs/cell.md). Measure the
     rotations too where you can: they carry the wrist."""
-    from ..cell import ArmDynamics, identify_arm_stiffness, read_deflections, stiffness_toml
+    from ..cell import identify_arm_stiffness, read_deflections, stiffness_toml
     from ..io.files import write_text_new
 
     require_suffix(out, ".toml", "a joint-stiffness file")
@@ -188,7 +194,7 @@ def identify_stiffness_cmd(
     if damping_ratio is not None and not (math.isfinite(damping_ratio)
                                           and 0 < damping_ratio < 1):
         raise InputError(f"--damping-ratio must be in (0, 1), got {damping_ratio!r}")
-    arm = ArmDynamics.from_urdf(robot, tip, _offset(offset_mm), inertias, _rpy(tool_rpy_deg))
+    arm = _arm(robot, tip, offset_mm, inertias, tool_rpy_deg)
     data = read_deflections(deflections, arm.joint_names)
     fit = identify_arm_stiffness(arm, data)
     comments = [f"mechacell cell identify-stiffness: {robot.name} to {tip}, "
@@ -236,11 +242,8 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
              process_file: Path = typer.Option(..., "--process", help="process file (TOML)"),
              rpm: float = typer.Option(..., help="spindle speed [rpm]"),
              offset_mm: str = typer.Option("0,0,0", help="the tool point from the tip [mm]"),
-             inertias: Path = typer.Option(None, help="the links' masses and inertias "
-                                           "(TOML) in place of the URDF's"),
-             tool_rpy_deg: str = typer.Option("0,0,0", help="the tool frame turned from "
-                                              "the tip's: roll,pitch,yaw [deg] (its z is "
-                                              "the spindle's axis)"),
+             inertias: Path = _INERTIAS,
+             tool_rpy_deg: str = _TOOL_RPY,
              rotations: int = typer.Option(36, help="samples of the rotation about the "
                                            "tool axis over a turn"),
              max_step_deg: float = typer.Option(30.0, help="largest joint move between "
@@ -267,7 +270,7 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
     import csv
     import io
 
-    from ..cell import ArmDynamics, load_joint_stiffness, plan_path
+    from ..cell import load_joint_stiffness, plan_path
     from ..io.files import write_text_new
     from ..io.measurements import read_csv_columns
     from ..machining.files import load_process
@@ -286,7 +289,7 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
     pts = np.column_stack([cols[c] for c in _PATH_COLUMNS[:3]]) * 1e-3
     axes = np.column_stack([cols[c] for c in _PATH_COLUMNS[3:6]])
     feeds = np.column_stack([cols[c] for c in _PATH_COLUMNS[6:]])
-    arm = ArmDynamics.from_urdf(urdf, tip, _offset(offset_mm), inertias, _rpy(tool_rpy_deg))
+    arm = _arm(urdf, tip, offset_mm, inertias, tool_rpy_deg)
     k = load_joint_stiffness(stiffness, arm.joint_names)
     spindle = _spindle_modes(tool)
     plan = plan_path(arm, k, pts, axes, feeds, load_process(process_file), rpm,

@@ -39,7 +39,7 @@ from ..notes import Note, note_kind, notes_json
 from ..structures import SampledStructure, Structure
 from ..threads import share_of_cores
 from .border import ISLAND_RTOL, MAX_REFINEMENTS, RESOLUTION_RTOL, Border, find_border
-from .fdm_kernel import multipliers_of, step_products
+from .fdm_kernel import moduli_of, multipliers_of, step_products
 from .process import (
     Process,
     directional_matrix,
@@ -557,7 +557,7 @@ def spectral_radius_at(structure: Structure, process: Process, rpm: float, depth
     mats = _period_mats(structure, process, rpm, steps, steps_per_cycle,
                         resolved_hz(structure, process))
     products = overlapped(step_products(*mats[:-3]), process.overlap)
-    return float(abs(multipliers_of(products, mats[-4], mats[-3], float(depth_m), 1)[0]))
+    return float(moduli_of(products, mats[-4], mats[-3], float(depth_m), 1)[0])
 
 
 def overlapped(products: tuple, overlap: float) -> tuple:
