@@ -560,6 +560,11 @@ def test_joint_dampings_come_back_from_tapped_damping_ratios(tmp_path):
     assert len({round(m.damping, 6) for m in structure_at(arm, loaded, q).modes}) > 1
     with pytest.raises(InputError, match="cannot determine"):
         identify_damping(arm, known, poses[:1], [noisy[0][:3]])
+    # ratios no positive damping explains (the first mode's cut to a fifth at every pose): the fit
+    # would end on the bound of none, said rather than returned
+    fifth = [np.r_[z[0] * 0.2, z[1:]] for _, z in taps]
+    with pytest.raises(InputError, match="on the bound of no damping"):
+        identify_damping(arm, known, poses, fifth)
     path.write_text(path.read_text().replace("damping_nms_per_rad", "# no", 1))
     with pytest.raises(InputError, match="for every joint or for none"):
         load_joint_stiffness(path, arm.joint_names)

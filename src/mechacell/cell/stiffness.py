@@ -297,5 +297,11 @@ def identify_damping(arm, stiffness: JointStiffness, poses, ratios) -> DampingFi
                          "measure more modes or poses", parameter="ratios")
     scale = np.linalg.norm(a, axis=0)
     c = lsq_linear(a / scale, b, bounds=(0.0, np.inf), method="bvls").x / scale
+    on_bound = [arm.joint_names[j] for j in np.flatnonzero(c <= 0)]
+    if on_bound:
+        raise InputError(f"the fit puts joint(s) {', '.join(on_bound)} on the bound of no "
+                         "damping at all (the ratios ask for less than none there): check "
+                         "the ratios' matching to the modes, or measure more of them",
+                         parameter="ratios")
     r = a @ c - b
     return DampingFit(c, standard_deviations(a, r), float(np.sqrt(np.mean(r * r))), a.shape[0])
