@@ -69,8 +69,9 @@ def structure_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with in
                   tool_rpy_deg: str = _TOOL_RPY,
                   feed_angle_deg: float = typer.Option(0.0, help="the feed's angle from the "
                                                        "tip frame's x about its z [deg]"),
-                  tool: Path = typer.Option(None, help="the spindle and tool's own modes "
-                                            "(structure TOML, x and y of the tip frame)"),
+                  tool: Path = typer.Option(None, "--tool", "--spindle", help="the spindle "
+                                            "and tool's own modes (structure TOML, x and y "
+                                            "of the tip frame)"),
                   out: Path = typer.Option(None, help="write the structure here (TOML): "
                                            "chatter lobes, simulate and the devices read it"),
                   process_file: Path = typer.Option(None, "--process", help="a process file "
@@ -249,8 +250,8 @@ def plan_cmd(urdf: Path = typer.Argument(..., help="the arm's URDF (with inertia
              max_step_deg: float = typer.Option(30.0, help="largest joint move between "
                                                 "points [deg]"),
              method: str = typer.Option("zoa", help="lobes: zoa (fast) or sdm"),
-             tool: Path = typer.Option(None, help="the spindle and tool's own modes "
-                                       "(structure TOML)"),
+             tool: Path = typer.Option(None, "--tool", "--spindle", help="the spindle and "
+                                       "tool's own modes (structure TOML)"),
              scheduler: str = typer.Option("local", help="where the postures' depths are "
                                            "computed: local (a Dask cluster of this "
                                            "machine's cores), serial, or tcp://HOST:PORT (a "
