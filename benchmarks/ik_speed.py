@@ -12,12 +12,13 @@ random joints on its branch, against ``ik_LM`` of the same DH model built in
 roboticstoolbox (so both read the same joints). Success there: position within 1e-3 mm
 and orientation within 0.01 deg, through mechacell's FK for both.
 
-The first part is vendor URDFs (example-robot-data's UR5, UR10, Panda with its hand):
-``solve_poses(refine=True)`` (a sequential model, then the numeric stage for what it
-misses) on random poses within the limits (not yet beside ``ik_LM``: see ``vendor_arm``).
+The first part is vendor URDFs (example-robot-data's UR5, UR10, Panda with its hand;
+rtb-data's KUKA KR16-2, KR210 L150 and LBR iiwa 14): ``solve_poses(refine=True)`` (the
+default scheme's model, then the numeric stage for what it misses) on random poses within
+the limits, beside ``ik_LM`` on the same poses.
 
 Run: ``python benchmarks/ik_speed.py [--model MODEL.npz] [--poses 1000000]
-[--full-pose irb140,lrmate200ic,Puma560,KR5,Stanford] [--vendor ur5:tool0,...]``;
+[--full-pose irb140,lrmate200ic,Puma560,KR5,Stanford] [--vendor ur5,kr16,...]``;
 without a model a small one is trained first (a minute), and a wrist model per robot
 for the second part (a minute or two each).
 """
@@ -27,6 +28,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -52,14 +54,14 @@ def main():
                     help="robots of the full-pose part (catalog names or roboticstoolbox "
                     "DH model names); '' skips it")
     ap.add_argument("--full-pose-epochs", type=int, default=300)
-    ap.add_argument("--vendor", default="ur5:tool0,ur10:tool0,panda:panda_hand",
-                    help="example-robot-data URDFs (name:tip) of the vendor-arm part; '' "
-                    "skips it")
+    ap.add_argument("--vendor", default="ur5,ur10,panda,kr16,kr210,iiwa14",
+                    help="vendor URDFs of the vendor-arm part (tests/vendor_urdfs.py's "
+                    "names); '' skips it")
     ap.add_argument("--vendor-poses", type=int, default=1000)
     ap.add_argument("--vendor-epochs", type=int, default=100)
     args = ap.parse_args()
-    for spec in filter(None, args.vendor.split(",")):
-        vendor_arm(*spec.split(":"), args)
+    for name in filter(None, args.vendor.split(",")):
+        vendor_arm(name, args)
     if args.vendor and not args.full_pose:
         return
     held_wrist(args)
@@ -67,22 +69,29 @@ def main():
         full_pose(name, args)
 
 
-def vendor_arm(name, tip, args):
-    """A vendor's URDF: ``solve_poses --refine`` (a sequential model of every joint, then
-    the numeric stage for what it misses) on random poses within the limits, checked
-    through mechacell's FK of the imported robot (itself held to pinocchio's by the
-    tests)."""
-    import importlib.metadata as md
+def vendor_arm(name, args):
+    """A vendor's URDF: ``solve_poses --refine`` (the default scheme's model: the wrist
+    scheme on a spherical wrist, else a sequential model of every joint; then the
+    numeric stage for what it misses) on random poses within the limits, beside
+    roboticstoolbox's ``ik_LM`` on the first ``--peer-poses`` of them, both judged by
+    mechacell's FK of the imported robot (itself held to pinocchio's by the tests)."""
+    import sys
+    from pathlib import Path
 
+    from mechacell.ik.api import default_scheme
+    from mechacell.robotics.robot import learning_every_joint, rotation_angles
     from mechacell.robotics.urdf import read_urdf
 
-    path = next(f for f in md.files("example-robot-data")
-                if str(f).endswith(f"/{name}_robot.urdf") or str(f).endswith(f"/{name}.urdf"))
-    path = path.locate()
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from vendor_urdfs import ARMS, urdf_path
+
+    fname, tip = ARMS[name]
+    path = urdf_path(fname)
     rb = read_urdf(path, tip=tip).robot
+    scheme = default_scheme(learning_every_joint(rb))
     t0 = time.perf_counter()
-    model = build_model("sequential-base", rb.n_joints, "20,20,20",
-                        TrainConfig(epochs=args.vendor_epochs))
+    model = build_model(scheme, rb.n_joints, "20,20,20", TrainConfig(epochs=args.vendor_epochs),
+                        robot=learning_every_joint(rb) if scheme == "wrist" else None)
     model.fit(dataset_for(model, rb, 10_000, 0))
     w_train = time.perf_counter() - t0
     n = args.vendor_poses
@@ -93,14 +102,34 @@ def vendor_arm(name, tip, args):
     sol = solve_poses(model, rb, poses, refine=True)
     w_ours = time.perf_counter() - t0
     numeric = sum(st == "numeric" for st in sol.stage)
-    print(f"{name} ({path.name}, tip {tip}, {rb.n_joints} joints; model trained in "
-          f"{w_train:.0f} s, {args.vendor_epochs} iterations)")
-    print(f"  mechacell --refine   : {n / w_ours:11.4g} poses/s  success "
-          f"{sol.ok.mean() * 100:6.2f} % of {n}  ({numeric} by the numeric stage)")
-    # Not set beside roboticstoolbox yet: its ik_LM on the same DH model (the tool frame
-    # rotated, as these URDFs' tool0 is) reports success at orientations 90-180 deg off,
-    # and its URDF reader needs the packages of the meshes registered with xacro.
-    print("  roboticstoolbox ik_LM: not compared (see the comment in vendor_arm)")
+    closed = sum(st == "analytic" for st in sol.stage)
+    ours = n / w_ours
+    print(f"{name} ({path.name}, tip {tip}, {rb.n_joints} joints; {scheme} model trained "
+          f"in {w_train:.0f} s, {args.vendor_epochs} iterations)")
+    print(f"  mechacell --refine   : {ours:11.4g} poses/s  success "
+          f"{sol.ok.mean() * 100:6.2f} % of {n}  ({closed} by the closed form, {numeric} "
+          "by the numeric stage)")
+    # ik_LM on the flange: these URDFs' tool0 is turned half a turn about z, and ik_LM
+    # with that tool frame on the robot calls answers 180 deg off the asked orientation
+    # successes; asked for the flange pose (the same problem) it does not. Its tol is on
+    # 0.5 |e|^2, so 1e-14 asks |e| below 1.4e-7 (m, rad), within the 1e-3 mm and 0.01 deg
+    # both are judged by.
+    peer = _as_rtb(replace(rb, tool=np.zeros(3), tool_rotation=np.eye(3)))
+    tool = np.eye(4)
+    tool[:3, :3], tool[:3, 3] = rb.tool_rotation, rb.tool
+    flange = poses @ np.linalg.inv(tool)
+    m = min(args.peer_poses, n)
+    qs = np.zeros((m, rb.n_joints))
+    t0 = time.perf_counter()
+    for i in range(m):
+        qs[i] = np.asarray(peer.ik_LM(flange[i], tol=1e-14, joint_limits=True)[0])
+    w = time.perf_counter() - t0
+    got = rb.fk(qs)
+    inside = np.all((qs >= rb.limits[:, 0]) & (qs <= rb.limits[:, 1]), axis=1)
+    ok = (inside & (np.linalg.norm(got[:, :3, 3] - poses[:m, :3, 3], axis=1) < TOL)
+          & (np.rad2deg(rotation_angles(got, poses[:m])) < 0.01))
+    print(f"  roboticstoolbox ik_LM: {m / w:11.4g} poses/s  success {ok.mean() * 100:6.2f} % "
+          f"of {m}  (refined mechacell is {ours / (m / w):.1f}x faster)")
 
 
 def _robot(name):

@@ -152,6 +152,15 @@ def check_branches(model, data, robot):
         if ranges.shape != (data.q.shape[1], 2) or np.any(ranges[:, 1] < ranges[:, 0]):
             _fail("branches", f"joint ranges of {b!r} have shape {ranges.shape} or are "
                   "reversed")
+    # the joints of its own data set (on its branch, inside its ranges) are named as its
+    # branch on every row; a row with no answer (NaN) still gets a name
+    _, q = data.part("train")
+    r = model.joint_ranges(robot, None)
+    q = q[np.all((q >= r[:, 0]) & (q <= r[:, 1]), axis=1) & model.on_branch(q)][:20]
+    named = model.branches_at(np.vstack([q, np.full((1, q.shape[1]), np.nan)]))
+    if len(named) != q.shape[0] + 1 or set(named[:-1]) - {model.branch_of(None)}:
+        _fail("branches", f"its own joints named {sorted(set(map(str, named)))}, not its "
+              f"branch {model.branch_of(None)!r}")
     if branches == [None]:
         try:
             model.branch_of("wrist-")

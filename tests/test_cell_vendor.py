@@ -7,7 +7,6 @@ for the turned tool frame (not pinocchio's)."""
 from __future__ import annotations
 
 import csv
-import importlib.metadata as md
 import json
 import math
 from pathlib import Path
@@ -15,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from typer.testing import CliRunner
+from vendor_urdfs import ARMS, urdf_path
 
 from mechacell.cell import ArmDynamics
 from mechacell.cli.main import app
@@ -29,14 +29,7 @@ TCP = (0.25, 0.0, 0.10)
 
 
 def _kr16() -> Path:
-    try:
-        files = md.files("rtb-data") or []
-    except md.PackageNotFoundError:
-        files = []
-    found = [f for f in files if str(f).endswith("kr16_2.urdf")]
-    if not found:
-        pytest.skip("rtb-data (roboticstoolbox's URDFs) is not installed")
-    return Path(found[0].locate())
+    return urdf_path(ARMS["kr16"][0])
 
 
 def test_placeholder_inertias_are_refused_and_a_file_replaces_them():

@@ -180,7 +180,9 @@ def test_parallel_axes_of_a_short_jog_stay_parallel(tmp_path, samples):
     assert [p.case for p in ident.pairs[1:3]] == ["parallel", "parallel"]
     assert np.max(np.abs(ident.robot.d)) < 1.0
     q = np.random.default_rng(1).uniform(home - half, home + half, (200, 6))
-    t = ur5.fk(q)
+    # the jog's tool point is fixed in the last DH frame (synthetic_jog's tool), which
+    # this URDF's tool0 turns half a turn
+    t = replace(ur5, tool_rotation=np.eye(3)).fk(q)
     truth = t[:, :3, 3] + np.einsum("nij,j->ni", t[:, :3, :3], tool)
     assert np.max(np.linalg.norm(ident.robot.fk(q)[:, :3, 3] - truth, axis=1)) < 2e-4
     path = tmp_path / "j.csv"

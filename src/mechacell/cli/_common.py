@@ -145,6 +145,8 @@ def friendly_errors(fn):
 
 #: ``--force`` of every command that writes files
 FORCE = typer.Option(False, "--force", help="replace output files that already exist")
+#: a URDF robot's tool link, wherever a URDF is accepted as the robot
+TIP = typer.Option(None, "--tip", help="a URDF robot's tool link (default: its only leaf)")
 
 
 def parse_floats(text: str, what: str) -> np.ndarray:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -13,8 +14,10 @@ import typer
 from rich.table import Table
 
 from ..errors import InputError, require_int, require_positive
-from ._common import console, err_console, friendly_errors, parse_joints, print_json
+from ._common import TIP, console, err_console, friendly_errors, parse_joints, print_json
 
+#: the share of ``ik train --time-budget`` kept for evaluating and saving the model
+AFTER_TRAINING_SHARE = 0.05
 #: progress lines when piped (the library's own are "mechacell.ik.*")
 log = logging.getLogger("mechacell.ik")
 
@@ -23,7 +26,9 @@ app = typer.Typer(help="Learned inverse kinematics.", no_args_is_help=True)
 
 @app.command("dataset")
 @friendly_errors
-def dataset_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML file"),
+def dataset_cmd(robot: str = typer.Argument(..., help="catalog name, robot TOML file "
+                                                   "or URDF (.urdf)"),
+                tip: str = TIP,
                 n: int = typer.Option(10_000, help="number of unique joint samples"),
                 seed: int = typer.Option(0, help="random seed"),
                 out: Path = typer.Option(..., help="output .npz file (not overwritten)"),
@@ -34,7 +39,7 @@ def dataset_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOM
     from ..robotics import load_robot
 
     check_new(out, ".npz")    # before the work: a taken name costs nothing
-    ds = make_dataset(load_robot(robot), n=n, seed=seed)
+    ds = make_dataset(load_robot(robot, tip), n=n, seed=seed)
     path = ds.save(out)
     summary = {"out": str(path), "n": n, "train": int(ds.train.size), "val": int(ds.val.size),
                "test": int(ds.test.size), "meta": ds.meta}
@@ -47,7 +52,9 @@ def dataset_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOM
 
 @app.command("train")
 @friendly_errors
-def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML file"),
+def train_cmd(robot: str = typer.Argument(..., help="catalog name, robot TOML file "
+                                                 "or URDF (.urdf)"),
+              tip: str = TIP,
               scheme: str = typer.Option("auto", help="sequential-base | sequential-tcp | "
                                          "global | wrist | auto (wrist for all six joints "
                                          "of an arm with a spherical wrist, else "
@@ -63,6 +70,12 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
               n: int = typer.Option(10_000, help="data set size"),
               seed: int = typer.Option(0, help="seed of data, split and initial weights"),
               epochs: int = typer.Option(1000, help="training iterations per network"),
+              time_budget: float = typer.Option(None, "--time-budget", help="minutes the "
+                                                "whole command may take (sampling, "
+                                                "training, evaluating, saving): the "
+                                                "networks share what sampling leaves, "
+                                                "each stopping at its share with its "
+                                                "best weights"),
               goal: float = typer.Option(None, help="stop a network once its validation "
                                          "RMSE is at or below this [rad; m for a sliding "
                                          "joint]; 0 runs every iteration (default 1e-5)"),
@@ -73,7 +86,9 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
               workers: int = typer.Option(1, help="parallel search workers (processes)"),
               storage: str = typer.Option(None, help="optuna storage URL (default: a journal "
                                           "file next to --out)"),
-              resume: bool = typer.Option(False, help="continue an interrupted search"),
+              resume: bool = typer.Option(False, help="continue an interrupted search, "
+                                          "or a training from the networks it finished "
+                                          "(kept beside --out, same settings)"),
               search_epochs: int = typer.Option(150, help="training iterations per trial"),
               baseline: bool = typer.Option(True, help="start a new search from the default "
                                             "layers (enqueued as its first trials)"),
@@ -97,6 +112,7 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
         evaluate_model,
         trajectory_summary,
     )
+    from ..ik.checkpoint import TrainingCheckpoint, checkpoint_key
     from ..ik.persist import save_model
     from ..ik.training import TrainConfig
     from ..io.files import new_file
@@ -104,14 +120,20 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     from ..robotics.robot import learning_every_joint
     from ..robotics.robot_file import read_robot_text
 
+    started = time.monotonic()
     require_int("--epochs", epochs, low=1)
     require_int("--seed", seed, low=0)
     config = {"epochs": epochs, "seed": seed}
+    if time_budget is not None:
+        budget_s = require_positive("--time-budget", time_budget) * 60.0
+        if search is not None:
+            raise InputError("--time-budget bounds the training; a --search is bounded by "
+                             "its --trials and --search-epochs")
     if goal is not None:
         config["goal"] = require_positive("--goal", goal, allow_zero=True)
     if search is not None and search != "ga":
         raise InputError(f"--search takes 'ga', got {search!r}")
-    rb = load_robot(robot)
+    rb = load_robot(robot, tip)
     if all_joints:
         rb = learning_every_joint(rb)
     if scheme == "auto":
@@ -119,12 +141,32 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
     if branch is not None and scheme != "wrist":
         raise InputError(f"--branch is for the wrist scheme, not {scheme}")
     out = new_file(out, ".npz")   # before the work; its folder also holds the journal
-    model = build_model(scheme, len(rb.learn), layers, TrainConfig(**config),
-                        teacher=teacher, robot=rb, branch=branch or "wrist+")
+    kept = out.with_name(f"{out.stem}.checkpoint.npz")
+    if kept.exists() and not resume:
+        raise InputError(f"{kept} holds the networks an interrupted training finished: "
+                         "--resume continues it (with the same settings), or remove it")
+    if resume and search is None and not kept.exists():
+        raise InputError(f"nothing to resume: no {kept.name} beside --out (a training keeps "
+                         "its finished networks there until it is done)")
+
+    def build():
+        return build_model(scheme, len(rb_asked.learn), layers, TrainConfig(**config),
+                           teacher=teacher, robot=rb_asked, branch=branch or "wrist+")
+
+    rb_asked = rb
+    model = build()
     if scheme == "wrist":
         rb = model.learning_robot
     log.info(f"sampling {n} poses of {rb.name} to learn from")
     ds = dataset_for(model, rb, n=n, seed=seed)
+    if time_budget is not None:
+        # what sampling left, less the evaluation's and saving's share
+        left = budget_s * (1.0 - AFTER_TRAINING_SHARE) - (time.monotonic() - started)
+        if left <= 0:
+            raise InputError(f"--time-budget {time_budget:g} min was spent sampling {n} "
+                             "poses: give more time or a smaller --n")
+        config["time_budget_s"] = left
+        model = build()
     search_report = None
     if search is not None:
         from ..ik.search import run_search
@@ -150,16 +192,23 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name or robot TOML 
             scheme = search_report.scheme
             model = build_model(scheme, len(rb.learn), layers,
                                 TrainConfig(**config), teacher=teacher)
-    _fit(model, ds, epochs, quiet=json_out)
+    checkpoint = TrainingCheckpoint(kept, checkpoint_key(
+        robot=rb.source_hash, scheme=model.scheme, layers=model.layers, teacher=teacher,
+        branch=model.branch_of(None), data=ds.meta,
+        config={k: v for k, v in config.items() if k != "time_budget_s"}))
+    _fit(model, ds, epochs, quiet=json_out, checkpoint=checkpoint)
     metrics = evaluate_model(model, rb, ds)
-    save_model(model, out, robot_toml=read_robot_text(robot)[0], robot_sha256=rb.source_hash,
+    save_model(model, out, robot_toml=read_robot_text(robot, tip)[0], robot_sha256=rb.source_hash,
                dataset_meta=ds.meta | {"robot_ref": robot.lower()}, metrics=metrics)
+    checkpoint.remove()
     summary = {"out": str(out), "scheme": scheme, "layers": model.layers,
                "learn_joints": [j + 1 for j in rb.learn],
                "branch": model.branch_of(None),
                "test": {k: metrics["test"][k] for k in ("mse_rad2", "rmse_rad", "maxe_rad")},
                "trajectories": trajectory_summary(metrics["trajectories"]),
-               "search": None if search_report is None else search_report.as_dict()}
+               "search": None if search_report is None else search_report.as_dict(),
+               "time_budget_s": None if time_budget is None else budget_s,
+               "wall_s": time.monotonic() - started}
     if json_out:
         print_json(summary)
         return
@@ -198,7 +247,7 @@ def _search_progress(quiet: bool):
         yield on_progress
 
 
-def _fit(model, ds, epochs: int, quiet: bool):
+def _fit(model, ds, epochs: int, quiet: bool, checkpoint=None):
     """Train with one progress bar per network (iterations and validation MSE) on a
     terminal; piped, logged or with --json, a line on stderr every tenth of each
     network's budget, as it happens."""
@@ -210,7 +259,7 @@ def _fit(model, ds, epochs: int, quiet: bool):
                 log.info(f"training network {k + 1}: iteration {iteration}/{epochs}, "
                          f"val MSE {val_mse:.2e}")
 
-        return model.fit(ds, progress=lines)
+        return model.fit(ds, progress=lines, checkpoint=checkpoint)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from ..ik.models import joint_order
@@ -233,7 +282,7 @@ def _fit(model, ds, epochs: int, quiet: bool):
                     bar.update(t, total=bar.tasks[t].completed)
             bar.update(tasks[k], completed=iteration, val=f"val MSE {val_mse:.2e}")
 
-        model.fit(ds, progress=progress)
+        model.fit(ds, progress=progress, checkpoint=checkpoint)
         for t in tasks:
             bar.update(t, total=bar.tasks[t].completed)
     return model
@@ -423,7 +472,12 @@ def solve_cmd(model_path: Path = typer.Argument(..., metavar="MODEL"),
                           "manipulability": float(m), "limit_margin": float(g)}
                      for e, a, m, g in zip(extra, choice.angle, choice.manipulability,
                                            choice.limit_margin, strict=True)]
-        rows += _solution_rows(rb, sol, [model.branch_of(br)] * len(sol.ok), extra)
+        # an answer's own branch: without --branch, a pose off the model's is solved on
+        # another
+        asked = model.branch_of(br)
+        named = [b if ok else asked for b, ok in zip(model.branches_at(sol.q), sol.ok,
+                                                     strict=True)]
+        rows += _solution_rows(rb, sol, named, extra)
     rows.sort(key=lambda r: r["pose"])
     _print_solutions({"solutions": rows, **({"paths": paths} if path else {})}, json_out)
 

@@ -13,6 +13,7 @@ from ..errors import InputError, require_int, require_positive
 from ..io.files import check_new, require_suffix, write_text_new
 from ._common import (
     FORCE,
+    TIP,
     check_outputs,
     console,
     friendly_errors,
@@ -30,6 +31,7 @@ ROBOT_HELP = "catalog name (irb140, lrmate200ic), a robot TOML file or a URDF (.
 @app.command("fk")
 @friendly_errors
 def fk_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
+           tip: str = TIP,
            joints: str = typer.Option(None, help="joint values q1,q2,... [rad; mm for a "
                                       "prismatic joint]"),
            joints_file: Path = typer.Option(None, "--joints-file", help="CSV with columns "
@@ -57,7 +59,7 @@ def fk_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
         raise InputError("--out is for --joints-file (one pose prints)")
     if out is not None:
         check_new(require_suffix(out, ".csv", "CSV"), overwrite=force)
-    rb = load_robot(robot)
+    rb = load_robot(robot, tip)
     if joints_file is not None:
         rows = pose_rows(rb.fk(read_joints(joints_file, rb)))
         if out is not None:
@@ -147,6 +149,7 @@ def identify_cmd(jog: Path = typer.Argument(..., help="jog CSV: joint, q1..qn [r
 @app.command("validate")
 @friendly_errors
 def validate_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
+                 tip: str = TIP,
                  jog: Path = typer.Option(None, help="jog CSV to identify and validate"),
                  threshold: float = typer.Option(0.06, help="largest acceptable MEE [mm]"),
                  min_samples: int = typer.Option(10, help="least samples per joint jog"),
@@ -161,7 +164,7 @@ def validate_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
     require_positive("--threshold", threshold)
     if out is not None:
         check_new(require_suffix(out, ".toml", "a robot file"), overwrite=force)
-    ref = load_robot(robot)
+    ref = load_robot(robot, tip)
     require_int("--min-samples", min_samples, low=3)
     report = validation_workflow(ref, read_jog(jog) if jog else None, threshold_mm=threshold,
                                  min_samples=min_samples)
@@ -196,6 +199,7 @@ def validate_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
 @app.command("trajectories")
 @friendly_errors
 def trajectories_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
+                     tip: str = TIP,
                      plot: Path = typer.Option(..., help="PNG of the workspace and paths"),
                      force: bool = FORCE,
                      json_out: bool = typer.Option(False, "--json",
@@ -207,7 +211,7 @@ def trajectories_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
     from ..robotics import load_robot
     from ..robotics.trajectories import validation_trajectories
 
-    rb = load_robot(robot)
+    rb = load_robot(robot, tip)
     trs = validation_trajectories(rb)
     save(plot_workspace_and_trajectories(rb, trs), plot, overwrite=force)
     rows = [{"name": t.name, "level": t.level, "points": int(t.points.shape[0]),
@@ -256,6 +260,7 @@ def import_urdf_cmd(urdf: Path = typer.Argument(..., help="URDF file of a serial
 @app.command("export-urdf")
 @friendly_errors
 def export_urdf_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
+                    tip: str = TIP,
                     out: Path = typer.Option(..., help="URDF file to write"),
                     force: bool = FORCE,
                     json_out: bool = typer.Option(False, "--json", help="print one JSON object")):
@@ -264,7 +269,7 @@ def export_urdf_cmd(robot: str = typer.Argument(..., help=ROBOT_HELP),
     from ..robotics.urdf import read_urdf, robot_to_urdf
 
     check_new(require_suffix(out, ".urdf", "URDF"), overwrite=force)
-    rb = load_robot(robot)
+    rb = load_robot(robot, tip)
     write_text_new(out, robot_to_urdf(rb), overwrite=force)
     back = read_urdf(out).robot
     q = np.random.default_rng(0).uniform(rb.limits[:, 0], rb.limits[:, 1], (256, rb.n_joints))

@@ -71,10 +71,11 @@ class IKModel(abc.ABC):
 
     # -- learning and answering -----------------------------------------------------------
     @abc.abstractmethod
-    def fit(self, dataset, progress=None) -> IKModel:
+    def fit(self, dataset, progress=None, checkpoint=None) -> IKModel:
         """Learn from ``dataset`` (an :class:`~mechacell.ik.dataset.IKDataset`; its train
         and validation parts); ``progress(network, iteration, validation_mse)`` follows
-        it. Returns the model."""
+        it; a :class:`~mechacell.ik.checkpoint.TrainingCheckpoint` keeps each finished
+        network and gives back those a killed run finished. Returns the model."""
 
     @abc.abstractmethod
     def predict(self, x) -> np.ndarray:
@@ -105,6 +106,11 @@ class IKModel(abc.ABC):
             raise InputError(f"branch is for the wrist scheme; this {self.scheme} model has "
                              "one branch, that of its learned ranges", parameter="branch")
         return None
+
+    def branches_at(self, q) -> list[str | None]:
+        """The whole branch each learned joint vector of ``q`` (N, n_learn) lies on (a
+        model of one branch: None, that of its learned ranges)."""
+        return [None] * np.asarray(q).shape[0]
 
     def joint_ranges(self, robot: Robot, branch: str | None = None) -> np.ndarray:
         """(n_learn, 2) ranges the answers on ``branch`` should lie in."""

@@ -17,13 +17,14 @@ iterations): test RMSE 1.67e-5 rad (true) vs 1.56e-5 rad (predicted), trajectory
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import InputError
 from .base import IKModel
-from .training import TrainConfig, goal_mse, train_network
+from .training import TrainConfig, goal_mse, network_deadline, train_network
 
 __all__ = ["Scaler", "TrainConfig", "SequentialIK", "GlobalIK", "parse_layers", "joint_order",
            "outside_span"]
@@ -134,9 +135,10 @@ class SequentialIK(_PoseModel):
         self.teacher = teacher
         self.config = config
 
-    def fit(self, dataset, progress=None):
+    def fit(self, dataset, progress=None, checkpoint=None):
         """Train the chain; ``progress(network, iteration, validation_mse)`` follows it
-        (``network`` counts from 0 in chain order)."""
+        (``network`` counts from 0 in chain order); ``checkpoint`` keeps each network as
+        it finishes, and those it already holds are not trained again."""
         x_tr, q_tr = dataset.part("train")
         x_va, q_va = dataset.part("val")
         n = q_tr.shape[1]
@@ -153,14 +155,23 @@ class SequentialIK(_PoseModel):
         self.nets_ = {}
         self.history_ = {}
         prev_tr, prev_va = [], []
+        kept = {} if checkpoint is None else checkpoint.load()
+        start = time.monotonic()
         for step, j in enumerate(self.chain_):
             inp_tr = np.column_stack([xs_tr] + prev_tr)
             inp_va = np.column_stack([xs_va] + prev_va)
             half = 0.5 * (self.q_scaler_.hi[j] - self.q_scaler_.lo[j])
-            net, hist = train_network(layers[j], inp_tr, qs_tr[:, [j]], inp_va,
-                                      qs_va[:, [j]], cfg, seed_offset=step,
-                                      report=_for_network(progress, step),
-                                      goal=goal_mse(cfg, half))
+            if j in kept:
+                net, hist = kept[j]
+            else:
+                left = n - step - sum(k in kept for k in self.chain_[step:])
+                net, hist = train_network(layers[j], inp_tr, qs_tr[:, [j]], inp_va,
+                                          qs_va[:, [j]], cfg, seed_offset=step,
+                                          report=_for_network(progress, step),
+                                          goal=goal_mse(cfg, half),
+                                          deadline=network_deadline(start, cfg, left))
+                if checkpoint is not None:
+                    checkpoint.save(j, net, hist)
             self.nets_[j] = net
             self.history_[j] = hist
             if self.teacher == "true":
@@ -199,11 +210,13 @@ class GlobalIK(_PoseModel):
             else self.layers
         return list(map(int, one))
 
-    def fit(self, dataset, progress=None):
-        """Train the network; ``progress(0, iteration, validation_mse)`` follows it."""
+    def fit(self, dataset, progress=None, checkpoint=None):
+        """Train the network; ``progress(0, iteration, validation_mse)`` follows it. One
+        network has no finished part to keep: ``checkpoint`` is not used."""
         x_tr, q_tr = dataset.part("train")
         x_va, q_va = dataset.part("val")
         cfg = self.train_config
+        start = time.monotonic()
         self.n_joints_ = q_tr.shape[1]
         self.x_scaler_ = Scaler.fit(dataset.x)
         self.q_scaler_ = Scaler.fit(dataset.q)
@@ -211,7 +224,8 @@ class GlobalIK(_PoseModel):
             self._hidden(), self.x_scaler_.forward(x_tr), self.q_scaler_.forward(q_tr),
             self.x_scaler_.forward(x_va), self.q_scaler_.forward(q_va), cfg,
             report=_for_network(progress, 0),
-            goal=goal_mse(cfg, 0.5 * (self.q_scaler_.hi - self.q_scaler_.lo)))
+            goal=goal_mse(cfg, 0.5 * (self.q_scaler_.hi - self.q_scaler_.lo)),
+            deadline=network_deadline(start, cfg, 1))
         return self
 
     def predict(self, x) -> np.ndarray:

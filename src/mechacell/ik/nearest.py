@@ -9,9 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..robotics.robot import Robot
+from ..robotics.robot import Robot, toward
 from .base import IKModel
-from .path import toward
 from .refine import Solutions, solve_poses
 
 __all__ = ["NearSolutions", "solve_near"]

@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import InputError, require_positive
-from ..robotics.robot import Robot
+from ..robotics.robot import Robot, toward
 from .metrics import cartesian_metrics
 from .refine import Solutions, solve_poses
 from .tool_axis import ToolAxisChoice, turn_candidates
@@ -74,24 +74,6 @@ def joint_steps(q) -> np.ndarray:
     if rows.size > 1:
         out[rows[1:]] = np.max(np.abs(np.diff(q[rows], axis=0)), axis=1)
     return out
-
-
-def toward(robot: Robot, q, near) -> np.ndarray:
-    """``q`` (N, n_learn) with each revolute joint shifted by whole turns toward
-    ``near`` (n_learn,) as far as its limits allow (the pose is the same: a revolute
-    joint's FK has period 2 pi)."""
-    q = np.asarray(q, dtype=float)
-    learn = list(robot.learn)
-    lo, hi = robot.limits[learn, 0], robot.limits[learn, 1]
-    turns = ~np.asarray(robot.prismatic)[learn]
-    k = np.where(turns, np.round((near - q) / (2 * np.pi)), 0.0)
-    k = np.nan_to_num(k)
-    while True:
-        v = q + 2 * np.pi * k
-        past = ((v < lo - 1e-12) | (v > hi + 1e-12)) & (k != 0)
-        if not past.any():
-            return v
-        k = np.where(past, k - np.sign(k), k)     # one turn less, toward q itself
 
 
 def unwrap_turns(robot: Robot, q) -> tuple[np.ndarray, list]:

@@ -2,10 +2,12 @@
 missed a numeric solver, with a residual check.
 
 The learned model is the fast first guess; a pose it does not reach (outside its
-workspace, off by more than the tolerance, past a limit) goes to multi-start damped least
+workspace, off by more than the tolerance, past a limit) goes to the arm's closed form
+where it has one (parallel J2-J4: the UR family), then to multi-start damped least
 squares from its guess, the nearest of a table of FK samples and random joints, within
-the model's ranges and on its branch. So the success rate is the numeric solver's, at the
-model's speed on the poses it gets right; ``stage`` says which answered.
+the model's ranges and on its branch (on any branch when none is asked). So the success
+rate is the numeric solver's, at the model's speed on the poses it gets right; ``stage``
+says which answered.
 
 ``ok`` means the returned joints reach the whole pose: the position within its
 tolerance *and* the orientation within its own, both measured through the robot's FK.
@@ -27,8 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..robotics.closed_form import SOLUTIONS, ParallelAxesIK
 from ..robotics.ik_numeric import solve_ik
-from ..robotics.robot import Robot, pose_features, rotation_angles
+from ..robotics.robot import Robot, pose_features, rotation_angles, toward
 from .base import IKModel
 from .newton import ORIENTATION_LENGTH_M
 
@@ -53,8 +56,9 @@ class Solutions:
     reason: list                  # why a pose is not ok ("" when ok)
     #: (N,) [rad], the angle between the asked and the reached tool orientation
     orientation_error: np.ndarray | None = None
-    #: (N,) which stage answered: "learned" (the model, refined), "numeric" (the
-    #: multi-start solver, where the model missed), "" (no answer)
+    #: (N,) which stage answered: "learned" (the model, refined), "analytic" (the arm's
+    #: closed form, where the model missed), "numeric" (the multi-start solver, where
+    #: those missed), "" (no answer)
     stage: tuple = ()
 
     def take(self, rows) -> Solutions:
@@ -93,18 +97,62 @@ def _onto_ranges(q, ranges):
     return q, inside
 
 
-def _numeric_stage(model: IKModel, robot: Robot, poses, q, rows, ranges, tol, tol_rad,
-                   restarts):
-    """Joints for the poses ``rows`` the model missed: damped least squares from the
-    model's guess, then from the nearest of a table of FK samples and random joints
-    (:func:`~mechacell.robotics.ik_numeric.solve_ik`), within ``ranges``; (rows solved,
-    their joints). An answer off the model's branch is no answer."""
-
-    res = solve_ik(robot, poses[rows], joints=robot.learn, q0=q[rows], bounds=ranges,
+def _any_branch_stage(robot: Robot, poses, q, rows, ranges, tol, tol_rad, restarts):
+    """The rows of ``rows`` solved within the robot's own ranges on any branch, where
+    those differ from the model's ``ranges``; their joints are written into ``q``."""
+    wide = robot.learn_ranges
+    if np.array_equal(wide, ranges) or not rows.size:
+        return rows[:0]
+    res = solve_ik(robot, poses[rows], joints=robot.learn, q0=q[rows], bounds=wide,
                    tol=tol, rot_tol=tol_rad, restarts=restarts)
-    got = res.q[:, list(robot.learn)]
-    solved = res.success & model.on_branch(got)
-    return rows[solved], got[solved]
+    q[rows[res.success]] = res.q[res.success][:, list(robot.learn)]
+    return rows[res.success]
+
+
+def _numeric_stage(model: IKModel, robot: Robot, poses, q, rows, ranges, tol, tol_rad,
+                   restarts, any_branch: bool = False) -> dict:
+    """Joints for the poses ``rows`` the model missed, within ``ranges``: the closed form
+    where the arm has one (:class:`~mechacell.robotics.closed_form.ParallelAxesIK`, the
+    candidate nearest the model's guess), then damped least squares from the model's
+    guess, the nearest of a table of FK samples and random joints
+    (:func:`~mechacell.robotics.ik_numeric.solve_ik`). An answer off the model's branch
+    is no answer unless ``any_branch``. {stage: (rows solved, their joints)}."""
+    found = {}
+    closed = ParallelAxesIK.of(robot)
+    if closed is not None and rows.size:
+        hit, got = _closed_form(closed, model, robot, poses[rows], q[rows], ranges, tol,
+                                tol_rad, any_branch)
+        found["analytic"] = (rows[hit], got[hit])
+        rows = rows[~hit]
+    if rows.size:
+        res = solve_ik(robot, poses[rows], joints=robot.learn, q0=q[rows], bounds=ranges,
+                       tol=tol, rot_tol=tol_rad, restarts=restarts)
+        got = res.q[:, list(robot.learn)]
+        solved = res.success & (any_branch | model.on_branch(got))
+        found["numeric"] = (rows[solved], got[solved])
+    return found
+
+
+def _closed_form(closed: ParallelAxesIK, model: IKModel, robot: Robot, poses, guess, ranges,
+                 tol, tol_rad, any_branch):
+    """(N,) whether a closed-form candidate reaches each pose within ``ranges`` (and on
+    the model's branch unless ``any_branch``), and (N, 6) the one nearest ``guess``, its
+    turns shifted toward it."""
+    n = poses.shape[0]
+    flat = closed.solve(poses).reshape(n * SOLUTIONS, -1)
+    near = np.repeat(np.nan_to_num(guess), SOLUTIONS, axis=0)
+    finite = np.all(np.isfinite(flat), axis=1)
+    flat = toward(robot, np.where(finite[:, None], flat, 0.0), near)
+    reached = robot.fk(flat)
+    asked = np.repeat(poses, SOLUTIONS, axis=0)
+    good = (finite & (np.linalg.norm(reached[:, :3, 3] - asked[:, :3, 3], axis=1) <= tol)
+            & (rotation_angles(reached, asked) <= tol_rad)
+            & np.all((flat >= ranges[:, 0]) & (flat <= ranges[:, 1]), axis=1)
+            & (any_branch | model.on_branch(flat)))
+    dist = np.where(good, np.linalg.norm(flat - near, axis=1), np.inf).reshape(n, SOLUTIONS)
+    pick = np.argmin(dist, axis=1)
+    rows = np.arange(n)
+    return np.isfinite(dist[rows, pick]), flat.reshape(n, SOLUTIONS, -1)[rows, pick]
 
 
 def solve_poses(model: IKModel, robot: Robot, poses, *, refine: bool = False, steps: int = 5,
@@ -127,9 +175,12 @@ def solve_poses(model: IKModel, robot: Robot, poses, *, refine: bool = False, st
     tol, tol_rad : position [m] and orientation [rad] tolerances of ``ok`` after
         refinement; ``unrefined_tol``, ``unrefined_tol_rad`` without it.
     workspace_margin : share of each feature's training span a pose may lie outside.
-    branch : the wrist branch (wrist scheme only; default the model's).
-    numeric : with ``refine``, solve what the model misses by multi-start damped least
-        squares within the model's ranges and on its branch (``stage`` says which).
+    branch : the wrist branch (wrist scheme only). Without it the model's branch is
+        tried first, and with ``refine`` and ``numeric`` a pose it cannot reach is solved
+        on any branch within the robot's ranges (``model.branches_at`` names it).
+    numeric : with ``refine``, solve what the model misses by the arm's closed form where
+        it has one, then multi-start damped least squares, within the model's ranges and
+        on its branch (``stage`` says which).
     restarts : the numeric stage's starts after the model's guess.
 
     Returns
@@ -151,13 +202,27 @@ def solve_poses(model: IKModel, robot: Robot, poses, *, refine: bool = False, st
     check = _Check(robot, poses, ranges, limit, limit_rad)
     q, err, ori, inside, finite, ok = check(q, outside)
     if refine and numeric and not ok.all():
-        rows, got = _numeric_stage(model, robot, poses, q, np.flatnonzero(~ok), ranges,
-                                   tol, tol_rad, restarts)
-        if rows.size:
+        found = _numeric_stage(model, robot, poses, q, np.flatnonzero(~ok), ranges,
+                               tol, tol_rad, restarts, any_branch=branch is None)
+        if any(rows.size for rows, _ in found.values()):
             q, outside = q.copy(), outside.copy()
-            # the numeric stage needs no learned workspace
-            q[rows], stage[rows], outside[rows] = got, "numeric", False
+            for name, (rows, got) in found.items():
+                # the numeric stage needs no learned workspace
+                q[rows], stage[rows], outside[rows] = got, name, False
             q, err, ori, inside, finite, ok = check(q, outside)
+    if refine and numeric and branch is None and not ok.all():
+        # no branch asked: a pose the model's branch cannot reach is solved on any other
+        # the robot's ranges allow (the wrist scheme's model holds one shoulder, elbow
+        # and wrist side; a solver answers every reachable pose)
+        outside = outside.copy()
+        rows = _any_branch_stage(robot, poses, q, np.flatnonzero(~ok), ranges, tol, tol_rad,
+                                 restarts)
+        if rows.size:
+            wide = _Check(robot, poses[rows], robot.learn_ranges, limit, limit_rad)
+            found = wide(q[rows], np.zeros(rows.size, dtype=bool))
+            for whole, part in zip((q, err, ori, inside, finite, ok), found, strict=True):
+                whole[rows] = part
+            stage[rows], outside[rows] = "numeric", False
     held = ", ".join(f"J{j + 1}" for j in robot.held)
     reason = []
     for i in range(q.shape[0]):

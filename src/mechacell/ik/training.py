@@ -24,11 +24,13 @@ default IRB140 training J1 and J2 stop at about 130 and 400 iterations instead o
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["TrainConfig", "MLPWeights", "train_network", "goal_mse", "GOAL"]
+__all__ = ["TrainConfig", "MLPWeights", "train_network", "goal_mse", "network_deadline",
+           "GOAL"]
 
 #: the default :attr:`TrainConfig.goal` [rad]: below what the IRB140's default J3 network
 #: reaches (2-4e-5 rad, the part of the chain that sets its test error), so the networks
@@ -49,6 +51,10 @@ class TrainConfig:
     seed: int = 0
     #: a network's validation RMSE [rad, or m for a sliding joint] at which LM stops
     goal: float = GOAL
+    #: the wall time [s] a model's whole fit may take (None: no bound), shared among its
+    #: networks as each starts (:func:`network_deadline`); a network past its share stops
+    #: after the iteration it is in, keeping its best weights so far
+    time_budget_s: float | None = None
 
 
 def tanh_inplace(a: np.ndarray) -> np.ndarray:
@@ -170,7 +176,21 @@ def _damped_step(a, diag, mu, g):
     return solve_triangular(low.T, y, lower=False, check_finite=False)
 
 
-def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report, goal=0.0):
+def network_deadline(start: float, cfg: TrainConfig, left: int) -> float | None:
+    """The ``time.monotonic()`` at which a network starting now stops, when ``left``
+    networks (this one included) share what is left of the fit's budget from ``start``:
+    a network that stops early leaves its time to the later ones."""
+    if cfg.time_budget_s is None:
+        return None
+    now = time.monotonic()
+    return now + max(0.0, start + cfg.time_budget_s - now) / max(1, left)
+
+
+def _out_of_time(deadline: float | None) -> bool:
+    return deadline is not None and time.monotonic() >= deadline
+
+
+def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report, goal=0.0, deadline=None):
     n_out = y_tr.shape[1]
     n = x_tr.shape[0]
     w = net.flat()
@@ -209,12 +229,12 @@ def _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report, goal=0.0):
         report(it + 1, v)
         if v < best[0] * (1 - 1e-9):
             best = (v, w.copy(), it)
-        if not improved or it - best[2] > cfg.patience or v <= goal:
+        if not improved or it - best[2] > cfg.patience or v <= goal or _out_of_time(deadline):
             break
     return net.with_flat(best[1]), history
 
 
-def _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg, report):
+def _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg, report, deadline=None):
     import torch
 
     mod = net.torch_module("float64")
@@ -231,10 +251,12 @@ def _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg, report):
         report(it + 10, v)
         if v < best[0] * (1 - 1e-9):
             best[:] = [v, [p.detach().clone() for p in mod.parameters()], it]
-        return it - best[2] > cfg.patience
+        return it - best[2] > cfg.patience or _out_of_time(deadline)
 
     opt = torch.optim.Adam(mod.parameters(), lr=cfg.adam_lr)
     for _ in range(cfg.adam_steps):
+        if _out_of_time(deadline):
+            break
         opt.zero_grad()
         loss = mse(mod(xt), yt)
         loss.backward()
@@ -275,10 +297,11 @@ def goal_mse(cfg: TrainConfig, half_ranges) -> float:
 
 
 def train_network(hidden, x_tr, y_tr, x_va, y_va, cfg: TrainConfig, seed_offset: int = 0,
-                  report=None, goal: float = 0.0):
+                  report=None, goal: float = 0.0, deadline: float | None = None):
     """Train one MLP on scaled arrays; returns ``(weights, validation history)`` with the
     best-validation weights. ``report(iteration, validation_mse)`` is called as it goes;
-    LM stops once the validation MSE is at or below ``goal`` (scaled, :func:`goal_mse`)."""
+    LM stops once the validation MSE is at or below ``goal`` (scaled, :func:`goal_mse`),
+    and either method at ``deadline`` (``time.monotonic()``; None: none)."""
     report = report or _silent
     rng = np.random.default_rng(cfg.seed + 1000 * seed_offset)
     sizes = [x_tr.shape[1], *hidden, y_tr.shape[1]]
@@ -287,7 +310,7 @@ def train_network(hidden, x_tr, y_tr, x_va, y_va, cfg: TrainConfig, seed_offset:
     if method == "auto":
         method = "lm" if net.n_params <= cfg.lm_max_params else "lbfgs"
     if method == "lm":
-        return _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report, goal)
+        return _train_lm(net, x_tr, y_tr, x_va, y_va, cfg, report, goal, deadline)
     if method == "lbfgs":
-        return _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg, report)
+        return _train_lbfgs(net, x_tr, y_tr, x_va, y_va, cfg, report, deadline)
     raise ValueError(f"unknown training method {method!r}")

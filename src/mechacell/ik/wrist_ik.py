@@ -275,12 +275,13 @@ class WristIK(IKModel):
         return IKDataset(dataset.q[:, :3], self._arm_features(poses_of_features(dataset.x)),
                          dataset.train, dataset.val, dataset.test, dataset.meta)
 
-    def fit(self, dataset: IKDataset, progress=None):
-        """Train the arm's networks on the wrist centres of ``dataset`` (six joints)."""
+    def fit(self, dataset: IKDataset, progress=None, checkpoint=None):
+        """Train the arm's networks on the wrist centres of ``dataset`` (six joints),
+        each kept in ``checkpoint`` as it finishes."""
         if dataset.q.shape[1] != 6:
             raise InputError(f"the wrist scheme needs a data set of all six joints, got "
                              f"{dataset.q.shape[1]}")
-        self.arm.fit(self.arm_dataset(dataset), progress=progress)
+        self.arm.fit(self.arm_dataset(dataset), progress=progress, checkpoint=checkpoint)
         self.n_joints_ = 6
         return self
 
@@ -340,6 +341,17 @@ class WristIK(IKModel):
     def branches(self) -> list[str]:
         """Every branch this model answers on (its shoulder and elbow, both wrists)."""
         return [self.branch_of(w) for w in ("wrist+", "wrist-")]
+
+    def branches_at(self, q) -> list[str]:
+        """The whole branch of each joint vector (N, 6): its shoulder and elbow signs and
+        the side of the wrist singularity (theta5's sign); a sign on a singularity (or
+        of a row with no answer) counts as +."""
+        q = np.nan_to_num(np.asarray(q, dtype=float))       # no answer: any name will do
+        shoulder, elbow = arm_signs(self.wrist, q[:, :3])
+        wrist = np.sign(np.sin(q[:, 4] + self.learning_robot.theta_offset[4]))
+        return [branch_text({"shoulder": int(s or 1), "elbow": int(e or 1),
+                             "wrist": int(w or 1)})
+                for s, e, w in zip(shoulder, elbow, wrist, strict=True)]
 
     def branch_of(self, branch: str) -> str:
         """The whole branch an asked one means for this model (``wrist-`` ->

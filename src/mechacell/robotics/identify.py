@@ -19,7 +19,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -116,7 +116,9 @@ def synthetic_jog(robot: Robot, *, tool=(0.05, 0.0, 0.03), home=None, sweep=None
         rows_j.append(np.full(samples, i))
         rows_q.append(q)
     q = np.concatenate(rows_q)
-    t = robot.fk(q)
+    # the offset in the last DH frame, as the robot's own tool offset (not the URDF tip
+    # frame's turn of it)
+    t = replace(robot, tool_rotation=np.eye(3)).fk(q)
     p = t[:, :3, 3] + np.einsum("nij,j->ni", t[:, :3, :3], np.asarray(tool, dtype=float))
     p = p + noise * rng.standard_normal(p.shape)
     return JogData(np.concatenate(rows_j), q, p, robot.prismatic.copy())

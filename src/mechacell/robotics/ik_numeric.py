@@ -45,6 +45,14 @@ def rotation_residual(r, rd):
 
 _TABLES: dict = {}
 _NN_SEEDS = 5
+#: restarts side by side for each pose still unsolved, round after round: one batch of
+#: several starts pays the Python loop's overhead once where starts one after another
+#: pay it each time (the tail of hard poses dominated the time), and widening rounds
+#: spend few starts on the many poses that need few
+_PARALLEL_STARTS = (1, 1, 2, 4, 8, 16)
+#: a start is given up when its cost has not fallen below this share of itself over
+#: this many iterations
+_STALL_ITERATIONS, _STALL_RATIO = 10, 0.8
 
 
 def _nearest_seeds(robot, joints, bounds, q_fixed, pos_t, rot_t, k, table_size=None):
@@ -159,22 +167,19 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
         return f, t, e
 
     total_iter = 0
-    active = np.arange(n)
-    for attempt in range(restarts + 1):
-        if attempt > 0:
-            if seeds is None:
-                seeds = np.concatenate([q[:, None], table_seeds(min(restarts, _NN_SEEDS))],
-                                       axis=1)
-            # the next-nearest table entry (random ones do worse over wide limits)
-            q[active] = (seeds[active, attempt] if attempt < seeds.shape[1]
-                         else rng.uniform(bounds[:, 0], bounds[:, 1], (active.size, nf)))
-        # iterate only the poses still unsolved; each keeps its own damping
-        work = active.copy()
+
+    def descend(qa, idx):
+        """Damped least squares from joints ``qa`` (m, n_free) toward the targets ``idx``
+        (m,; one target may appear in several rows): each row's final joints."""
+        nonlocal total_iter
+        qa = qa.copy()
+        out = qa.copy()
+        work = np.arange(qa.shape[0])
         lam = np.full(work.size, 1e-3)
-        qa = q[work]
-        f, _, e = residual(qa, work)
+        f, _, e = residual(qa, idx)
         cost = np.einsum("ni,ni->n", e, e)
-        for _ in range(max_iter):
+        before = cost.copy()
+        for it in range(max_iter):
             total_iter += 1
             jac = robot.jacobian(f)[:, :, list(joints)]
             if not use_rot:
@@ -192,7 +197,7 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
                 "nii->ni", jtj)[:, :, None] * np.eye(nf))
             step = np.linalg.solve(a, g[:, :, None])[:, :, 0]
             q_new = _into_bounds(qa + step, bounds, turning)
-            f_new, _, e_new = residual(q_new, work)
+            f_new, _, e_new = residual(q_new, idx[work])
             c_new = np.einsum("ni,ni->n", e_new, e_new)
             better = c_new < cost
             qa[better], f[better], e[better], cost[better] = (q_new[better], f_new[better],
@@ -202,24 +207,56 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
             if use_rot:
                 done &= np.linalg.norm(e[:, 3:], axis=1) < rot_tol
             stuck = lam >= 1e12
+            if it % _STALL_ITERATIONS == _STALL_ITERATIONS - 1:
+                # a start whose cost has not halved in that many iterations sits in a
+                # local minimum (converging, even slowly near a singularity, it falls
+                # by orders): the next start is the better use of the time
+                stuck |= cost > _STALL_RATIO * before
+                before = cost.copy()
             finished = done | stuck
             if finished.any():
-                q[work[finished]] = qa[finished]
+                out[work[finished]] = qa[finished]
                 keep = ~finished
-                work, qa, f, e, cost, lam = (work[keep], qa[keep], f[keep], e[keep], cost[keep],
-                                             lam[keep])
+                work, qa, f, e, cost, lam, before = (work[keep], qa[keep], f[keep], e[keep],
+                                                     cost[keep], lam[keep], before[keep])
             if work.size == 0:
                 break
-        q[work] = qa
-        full_now = full[active].copy()
-        full_now[:, list(joints)] = q[active]
-        t_now = robot.fk(full_now)
-        ok = np.linalg.norm(pos_t[active] - t_now[:, :3, 3], axis=1) < tol
+        out[work] = qa
+        return out
+
+    def reached(qq, idx):
+        f = full[idx].copy()
+        f[:, list(joints)] = qq
+        t = robot.fk(f)
+        ok = np.linalg.norm(pos_t[idx] - t[:, :3, 3], axis=1) < tol
         if use_rot:
-            ok &= orientation_error(t_now[:, :3, :3], rot_t[active]) < rot_tol
-        active = active[~ok]
-        if active.size == 0:
-            break
+            ok &= orientation_error(t[:, :3, :3], rot_t[idx]) < rot_tol
+        return ok
+
+    q = descend(q, np.arange(n))
+    active = np.flatnonzero(~reached(q, np.arange(n)))
+    used = rounds = 0
+    while active.size and used < restarts:
+        # the next starts of every pose still unsolved side by side, :data:`_PARALLEL_STARTS`
+        # at a time (one batch, not one start after another): the table's next nearest,
+        # then random joints (random ones alone do worse over wide limits)
+        if seeds is None:
+            seeds = np.concatenate([q[:, None], table_seeds(min(restarts, _NN_SEEDS))],
+                                   axis=1)
+        width = min(_PARALLEL_STARTS[min(rounds, len(_PARALLEL_STARTS) - 1)],
+                    restarts - used)
+        rounds += 1
+        starts = np.stack([seeds[active, a] if a < seeds.shape[1] else
+                           rng.uniform(bounds[:, 0], bounds[:, 1], (active.size, nf))
+                           for a in range(used + 1, used + 1 + width)], axis=1)
+        rows = np.repeat(active, width)
+        got = descend(_into_bounds(starts.reshape(-1, nf), bounds, turning), rows)
+        ok = reached(got, rows).reshape(active.size, width)
+        hit = ok.any(axis=1)
+        first = np.argmax(ok, axis=1)                # the first start that reached it
+        q[active[hit]] = got.reshape(active.size, width, nf)[np.flatnonzero(hit), first[hit]]
+        active = active[~hit]
+        used += width
     full[:, list(joints)] = q
     t = robot.fk(full)
     pe = np.linalg.norm(pos_t - t[:, :3, 3], axis=1)

@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import InputError
 from .dh_kernel import dh_frames, dh_last, dh_last_numpy
 
-__all__ = ["Robot", "learning_every_joint", "pose_features", "poses_of_features",
+__all__ = ["Robot", "toward", "learning_every_joint", "pose_features", "poses_of_features",
            "rotation_angles", "rpy_of", "rotation_to_quaternion", "quaternion_to_rotation",
            "QUATERNION_ORDERS", "UNIT_TOLERANCE"]
 
@@ -61,9 +61,17 @@ class Robot:
     #: the tool frame's rotation in the last frame (a URDF's tool link; identity: the
     #: tool frame is the last DH frame moved to the tool point)
     tool_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    #: the joints' names, in chain order (a URDF's, kept through the robot file and back
+    #: to URDF); empty where none were given
+    joint_names: tuple[str, ...] = ()
 
     def __post_init__(self):
         n = len(self.d)
+        names = tuple(str(x) for x in self.joint_names)
+        if names and (len(names) != n or len(set(names)) != n):
+            raise InputError(f"joint_names needs {n} distinct names, got {list(names)}",
+                             parameter="joint_names")
+        object.__setattr__(self, "joint_names", names)
         if self.prismatic is None:
             object.__setattr__(self, "prismatic", np.zeros(n, dtype=bool))
         if not self.learn:
@@ -310,3 +318,20 @@ def quaternion_to_rotation(q, order: str = "wxyz",
     q = q / norm
     xyzw = q if order == "xyzw" else np.concatenate([q[:, 1:], q[:, :1]], axis=1)
     return Rotation.from_quat(xyzw).as_matrix()
+
+
+def toward(robot: Robot, q, near) -> np.ndarray:
+    """``q`` (N, n_learn) with each revolute joint shifted by whole turns toward
+    ``near`` (n_learn,) as far as its limits allow (the pose is the same: a revolute
+    joint's FK has period 2 pi)."""
+    q = np.asarray(q, dtype=float)
+    learn = list(robot.learn)
+    lo, hi = robot.limits[learn, 0], robot.limits[learn, 1]
+    turns = ~np.asarray(robot.prismatic)[learn]
+    # the whole turns that keep each joint within its limits, and of those the one
+    # nearest the wanted shift (none fits: no shift)
+    lowest = np.ceil((lo - 1e-12 - q) / (2 * np.pi))
+    highest = np.floor((hi + 1e-12 - q) / (2 * np.pi))
+    wanted = np.nan_to_num(np.round((near - q) / (2 * np.pi)))
+    k = np.where(turns & (lowest <= highest), np.clip(wanted, lowest, highest), 0.0)
+    return q + 2 * np.pi * np.nan_to_num(k)

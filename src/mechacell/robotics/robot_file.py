@@ -31,6 +31,8 @@ _SCALE = {"mm": 1e-3, "m": 1.0}
 
 
 class _Joint(StrictModel):
+    #: the joint's name (a URDF's); every joint named or none
+    name: str | None = Field(default=None, min_length=1)
     # d, a and alpha are required: a forgotten one silently taken as 0 is another robot
     theta_offset: float = 0.0
     d: float
@@ -88,6 +90,15 @@ class _RobotFile(StrictModel):
         return self
 
     @model_validator(mode="after")
+    def _names(self):
+        names = [j.name for j in self.joint]
+        if any(names) and not all(names):
+            raise ValueError("joint names: name every joint or none")
+        if all(names) and len(set(names)) != len(names):
+            raise ValueError(f"joint names must be distinct, got {names}")
+        return self
+
+    @model_validator(mode="after")
     def _consistent(self):
         n = len(self.joint)
         if self.learn is None:
@@ -134,14 +145,19 @@ def _format(source: str, err: ValidationError) -> str:
     return f"robot file {source}: " + "; ".join(parts)
 
 
-def read_robot_text(ref: str | Path) -> tuple[str, str]:
+def read_robot_text(ref: str | Path, tip: str | None = None) -> tuple[str, str]:
     """The robot file's text and a name for messages, by catalog name or path; a URDF
-    (``.urdf``) is converted to the TOML of its DH table (:mod:`.urdf`)."""
+    (``.urdf``) is converted to the TOML of its DH table from its root to ``tip`` (a
+    link; default its only leaf, :mod:`.urdf`)."""
     path = Path(ref)
     if path.suffix.lower() == ".urdf":
-        imp = read_urdf(path)
-        return robot_to_toml(imp.robot, f"Converted by mechacell from {path.name} (DH "
-                                        f"residual {imp.residual_m * 1e3:.2g} mm)."), str(path)
+        imp = read_urdf(path, tip=tip)
+        return robot_to_toml(imp.robot, f"Converted by mechacell from {path.name}, "
+                                        f"{imp.root} -> {imp.tip} (DH residual "
+                                        f"{imp.residual_m * 1e3:.2g} mm)."), str(path)
+    if tip is not None:
+        raise InputError(f"tip names a URDF link; robot {str(ref)!r} is not a URDF (.urdf)",
+                         parameter="tip")
     if str(ref).lower() in CATALOG:
         entry = resources.files("mechacell") / "data" / "robots" / f"{str(ref).lower()}.toml"
         return entry.read_text(), f"catalog:{str(ref).lower()}"
@@ -151,9 +167,10 @@ def read_robot_text(ref: str | Path) -> tuple[str, str]:
                      "nor a file")
 
 
-def load_robot(ref: str | Path) -> Robot:
-    """Load a robot by catalog name or TOML path, validated, in SI units."""
-    return robot_from_toml(*read_robot_text(ref))
+def load_robot(ref: str | Path, tip: str | None = None) -> Robot:
+    """Load a robot by catalog name, TOML path or URDF path (to the link ``tip``),
+    validated, in SI units."""
+    return robot_from_toml(*read_robot_text(ref, tip))
 
 
 def robot_from_toml(text: str, source: str = "(text)") -> Robot:
@@ -194,7 +211,8 @@ def _to_robot(spec: _RobotFile, digest: str) -> Robot:
     return Robot(spec.name, np.array([j.theta_offset for j in js]),
                  np.array([j.d for j in js]) * s, np.array([j.a for j in js]) * s,
                  np.array([j.alpha for j in js]), limits, pris, learn, ranges, hold, base,
-                 tool, tilt, digest, rot)
+                 tool, tilt, digest, rot,
+                 tuple(j.name for j in js) if all(j.name for j in js) else ())
 
 
 def robot_to_toml(robot: Robot, comment: str = "") -> str:
@@ -209,7 +227,8 @@ def robot_to_toml(robot: Robot, comment: str = "") -> str:
         b[:3, 3] *= 1e3
         data["base"] = [floats(row) for row in b]
     data["joint"] = [
-        {"theta_offset": float(robot.theta_offset[k]), "d": float(robot.d[k]) * 1e3,
+        {**({"name": robot.joint_names[k]} if robot.joint_names else {}),
+         "theta_offset": float(robot.theta_offset[k]), "d": float(robot.d[k]) * 1e3,
          "a": float(robot.a[k]) * 1e3, "alpha": float(robot.alpha[k]),
          "type": "prismatic" if robot.prismatic[k] else "revolute",
          "limits": floats(robot.limits[k] * (1e3 if robot.prismatic[k] else 1.0))}

@@ -260,7 +260,8 @@ def read_urdf(path, *, tip: str | None = None, name: str | None = None) -> UrdfI
     # the tool frame: the tip link's rotation in the last DH frame (constant: both are
     # fixed to the last link)
     last = dh.fk(zero)[0]
-    dh = replace(dh, tool_rotation=last[:3, :3].T @ tip0[:3, :3])
+    dh = replace(dh, tool_rotation=last[:3, :3].T @ tip0[:3, :3],
+                 joint_names=tuple(j.name for j in joints))
     q = np.random.default_rng(0).uniform(limits[:, 0], limits[:, 1], (256, n))
     want, got = urdf_chain_fk(joints, tip_fixed, q), dh.fk(q)
     res_m = float(np.max(np.linalg.norm(want[:, :3, 3] - got[:, :3, 3], axis=1)))
@@ -310,26 +311,37 @@ def _rot_z(theta: float) -> np.ndarray:
     return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
 
 
+def _xml_text(text) -> str:
+    """``text`` as XML allows it in an attribute: no control character at all, even
+    escaped, so one is written as the text of its code."""
+    return "".join(ch if ch in "\t\n\r" or ord(ch) >= 0x20 else f"\\u{ord(ch):04X}"
+                   for ch in str(text))
+
+
 def robot_to_urdf(robot: Robot) -> str:
-    """The robot as URDF text: links ``base_link``, ``link1..n``, ``tool0``."""
+    """The robot as URDF text: links ``base_link``, ``link1..n``, ``tool0``; joints by the
+    robot's names (joint1..n where it has none)."""
     from xml.sax.saxutils import quoteattr
 
     n = robot.n_joints
     # the name only in an attribute (escaped), never in the comment: "--" ends a comment
     # and "-->" would open the file to elements; XML allows no control character at all,
     # even escaped, so one is written as the text of its code
-    name = "".join(ch if ch in "\t\n\r" or ord(ch) >= 0x20 else f"\\u{ord(ch):04X}"
-                   for ch in str(robot.name))
     lines = ['<?xml version="1.0"?>', "<!-- written by mechacell from a DH table -->",
-             f"<robot name={quoteattr(name)}>", '  <link name="base_link"/>']
+             f"<robot name={quoteattr(_xml_text(robot.name))}>", '  <link name="base_link"/>']
     lines += [f'  <link name="link{k + 1}"/>' for k in range(n)] + ['  <link name="tool0"/>']
+    # the robot's own joint names where it has them (a URDF's, kept), else joint1..n; the
+    # fixed joint to tool0 takes a name none of them has
+    joint_names = list(robot.joint_names) or [f"joint{k + 1}" for k in range(n)]
+    fixed = next(f"tool0_joint{'_' * i}" for i in range(n + 1)
+                 if f"tool0_joint{'_' * i}" not in joint_names)
     prev = robot.base
     for k in range(n):
         origin = prev @ _rot_z(robot.theta_offset[k])
         kind = "prismatic" if robot.prismatic[k] else "revolute"
         parent = "base_link" if k == 0 else f"link{k}"
         lo, hi = robot.limits[k]
-        lines += [f'  <joint name="joint{k + 1}" type="{kind}">',
+        lines += [f'  <joint name={quoteattr(_xml_text(joint_names[k]))} type="{kind}">',
                   f'    <parent link="{parent}"/>', f'    <child link="link{k + 1}"/>',
                   f"    {_xyz_rpy(origin)}", '    <axis xyz="0 0 1"/>',
                   f'    <limit lower="{float(lo)!r}" upper="{float(hi)!r}" effort="0" '
@@ -340,7 +352,7 @@ def robot_to_urdf(robot: Robot) -> str:
     tool_t[:3, :3] = robot.tool_rotation
     tool_t[:3, 3] = robot.tool
     tool = tool @ tool_t
-    lines += ['  <joint name="tool0_joint" type="fixed">', f'    <parent link="link{n}"/>',
+    lines += [f"  <joint name={quoteattr(fixed)} type=\"fixed\">", f'    <parent link="link{n}"/>',
               '    <child link="tool0"/>', f"    {_xyz_rpy(tool)}", "  </joint>", "</robot>",
               ""]
     return "\n".join(lines)

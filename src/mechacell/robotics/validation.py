@@ -34,7 +34,10 @@ def jog_tool_point(reference: Robot, jog: JogData) -> tuple[np.ndarray, float]:
     With flange transforms ``(R_k, p_k)`` and measurements ``m_k``, ``m_k = p_k + R_k t``
     is linear in ``t``: one least-squares solve over every sample.
     """
-    flange = replace(reference, tool=np.zeros(3)).fk(jog.q)
+    # the last DH frame, where a robot's tool offset applies (Robot.tool), not the tool
+    # frame a URDF's tip turns it into: fitted in one and applied in the other, a UR5's
+    # perfect jog missed by twice the offset
+    flange = replace(reference, tool=np.zeros(3), tool_rotation=np.eye(3)).fk(jog.q)
     r, p = flange[:, :3, :3], flange[:, :3, 3]
     t, *_ = np.linalg.lstsq(r.reshape(-1, 3), (jog.p - p).reshape(-1), rcond=None)
     residual = jog.p - p - np.einsum("nij,j->ni", r, t)
