@@ -97,7 +97,11 @@ def vendor_arm(name, args):
     n = args.vendor_poses
     q = np.random.default_rng(4).uniform(rb.limits[:, 0], rb.limits[:, 1], (n, rb.n_joints))
     poses = rb.fk(q)
-    solve_poses(model, rb, poses[:10], refine=True)        # the FK table, outside the timing
+    # the first call builds the numeric stage's FK table (once a process, for the
+    # robot and ranges), timed apart; the rate is that of the calls after it
+    t0 = time.perf_counter()
+    solve_poses(model, rb, poses, refine=True)
+    w_first = time.perf_counter() - t0
     t0 = time.perf_counter()
     sol = solve_poses(model, rb, poses, refine=True)
     w_ours = time.perf_counter() - t0
@@ -108,7 +112,7 @@ def vendor_arm(name, args):
           f"in {w_train:.0f} s, {args.vendor_epochs} iterations)")
     print(f"  mechacell --refine   : {ours:11.4g} poses/s  success "
           f"{sol.ok.mean() * 100:6.2f} % of {n}  ({closed} by the closed form, {numeric} "
-          "by the numeric stage)")
+          f"by the numeric stage; the first call {n / w_first:.4g} poses/s)")
     # ik_LM on the flange: these URDFs' tool0 is turned half a turn about z, and ik_LM
     # with that tool frame on the robot calls answers 180 deg off the asked orientation
     # successes; asked for the flange pose (the same problem) it does not. Its tol is on

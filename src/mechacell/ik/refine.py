@@ -39,9 +39,10 @@ __all__ = ["Solutions", "solve_poses", "ORIENTATION_LENGTH_M", "NUMERIC_RESTARTS
 
 
 #: the numeric stage's restarts after the learned guess (the table's nearest FK samples,
-#: then random joints). Measured on 1000 random poses within the limits: the UR5 (±2π)
-#: 1000 of 1000 from 16; the Panda (7 joints, narrow limits) 998 at 16, 999 at 32, 1000
-#: at 64; a pose out of reach then costs about 1 s
+#: then random joints; and for the few still unsolved, 16 more that are never given up).
+#: Measured on 1000 random poses within the limits (before the starts ran side by side):
+#: the UR5 (±2π) 1000 of 1000 from 16; the Panda (7 joints, narrow limits) 998 at 16,
+#: 999 at 32, 1000 at 64
 NUMERIC_RESTARTS = 64
 #: an answer this far past a range (a share of its span) is put back on the limit and
 #: checked again through the FK; farther, it is no answer

@@ -50,9 +50,12 @@ _NN_SEEDS = 5
 #: pay it each time (the tail of hard poses dominated the time), and widening rounds
 #: spend few starts on the many poses that need few
 _PARALLEL_STARTS = (1, 1, 2, 4, 8, 16)
+#: then the poses still unsolved get this many starts that are never given up
+_PATIENT_STARTS = 16
 #: a start is given up when its cost has not fallen below this share of itself over
-#: this many iterations
-_STALL_ITERATIONS, _STALL_RATIO = 10, 0.8
+#: this many iterations (on 1000 Panda poses behind a sequential model: 7 and 0.7 solved
+#: all 864 it missed, at 2809 poses/s; 10 and 0.8 all at 2534; 5 and 0.6 missed one)
+_STALL_ITERATIONS, _STALL_RATIO = 7, 0.7
 
 
 def _nearest_seeds(robot, joints, bounds, q_fixed, pos_t, rot_t, k, table_size=None):
@@ -158,30 +161,34 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
     q = _into_bounds(q, bounds, turning)
 
     def residual(qq, idx):
+        """Every frame (for the Jacobian) and the residual at joints ``qq`` of targets
+        ``idx``."""
         f = full[idx].copy()
         f[:, list(joints)] = qq
-        t = robot.fk(f)
+        fr = robot.frames(f)
+        t = fr[:, -1]
         e = pos_t[idx] - t[:, :3, 3]
         if use_rot:
             e = np.concatenate([e, rotation_residual(t[:, :3, :3], rot_t[idx])], axis=1)
-        return f, t, e
+        return fr, e
 
     total_iter = 0
 
-    def descend(qa, idx):
+    def descend(qa, idx, stall=True):
         """Damped least squares from joints ``qa`` (m, n_free) toward the targets ``idx``
-        (m,; one target may appear in several rows): each row's final joints."""
+        (m,; one target may appear in several rows): each row's final joints. With
+        ``stall``, a start whose cost stalls is given up."""
         nonlocal total_iter
         qa = qa.copy()
         out = qa.copy()
         work = np.arange(qa.shape[0])
         lam = np.full(work.size, 1e-3)
-        f, _, e = residual(qa, idx)
+        f, e = residual(qa, idx)
         cost = np.einsum("ni,ni->n", e, e)
         before = cost.copy()
         for it in range(max_iter):
             total_iter += 1
-            jac = robot.jacobian(f)[:, :, list(joints)]
+            jac = robot.jacobian_of_frames(f)[:, :, list(joints)]
             if not use_rot:
                 jac = jac[:, :3]
             # a joint on a hard limit that the descent pushes past it is held there (its
@@ -197,7 +204,7 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
                 "nii->ni", jtj)[:, :, None] * np.eye(nf))
             step = np.linalg.solve(a, g[:, :, None])[:, :, 0]
             q_new = _into_bounds(qa + step, bounds, turning)
-            f_new, _, e_new = residual(q_new, idx[work])
+            f_new, e_new = residual(q_new, idx[work])
             c_new = np.einsum("ni,ni->n", e_new, e_new)
             better = c_new < cost
             qa[better], f[better], e[better], cost[better] = (q_new[better], f_new[better],
@@ -207,7 +214,7 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
             if use_rot:
                 done &= np.linalg.norm(e[:, 3:], axis=1) < rot_tol
             stuck = lam >= 1e12
-            if it % _STALL_ITERATIONS == _STALL_ITERATIONS - 1:
+            if stall and it % _STALL_ITERATIONS == _STALL_ITERATIONS - 1:
                 # a start whose cost has not halved in that many iterations sits in a
                 # local minimum (converging, even slowly near a singularity, it falls
                 # by orders): the next start is the better use of the time
@@ -237,9 +244,10 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
     active = np.flatnonzero(~reached(q, np.arange(n)))
     used = rounds = 0
     while active.size and used < restarts:
-        # the next starts of every pose still unsolved side by side, :data:`_PARALLEL_STARTS`
-        # at a time (one batch, not one start after another): the table's next nearest,
-        # then random joints (random ones alone do worse over wide limits)
+        # the next starts of every pose still unsolved side by side, in the widening
+        # rounds of :data:`_PARALLEL_STARTS` (one batch, not one start after another):
+        # the table's next nearest, then random joints (random ones alone do worse over
+        # wide limits)
         if seeds is None:
             seeds = np.concatenate([q[:, None], table_seeds(min(restarts, _NN_SEEDS))],
                                    axis=1)
@@ -257,6 +265,17 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
         q[active[hit]] = got.reshape(active.size, width, nf)[np.flatnonzero(hit), first[hit]]
         active = active[~hit]
         used += width
+    if active.size and restarts:
+        # the few poses left get starts that are not given up when they stall (a slow
+        # descent along a narrow valley, near the limits of a 7-joint arm)
+        width = min(_PATIENT_STARTS, restarts)
+        starts = rng.uniform(bounds[:, 0], bounds[:, 1], (active.size * width, nf))
+        rows = np.repeat(active, width)
+        got = descend(starts, rows, stall=False)
+        ok = reached(got, rows).reshape(active.size, width)
+        hit = ok.any(axis=1)
+        first = np.argmax(ok, axis=1)
+        q[active[hit]] = got.reshape(active.size, width, nf)[np.flatnonzero(hit), first[hit]]
     full[:, list(joints)] = q
     t = robot.fk(full)
     pe = np.linalg.norm(pos_t - t[:, :3, 3], axis=1)

@@ -165,17 +165,18 @@ class Robot:
 
     def jacobian(self, q) -> np.ndarray:
         """Geometric Jacobian (N, 6, n): rows linear then angular velocity."""
-        f = self.frames(q)
-        pe = f[:, -1, :3, 3]
-        jac = np.empty((f.shape[0], 6, self.n_joints))
-        for k in range(self.n_joints):
-            z = f[:, k, :3, 2]
-            if self.prismatic[k]:
-                jac[:, :3, k] = z
-                jac[:, 3:, k] = 0.0
-            else:
-                jac[:, :3, k] = np.cross(z, pe - f[:, k, :3, 3])
-                jac[:, 3:, k] = z
+        return self.jacobian_of_frames(self.frames(q))
+
+    def jacobian_of_frames(self, f) -> np.ndarray:
+        """The geometric Jacobian (N, 6, n) of frames (N, n+1, 4, 4) from :meth:`frames`
+        (a solver that has them for its residual need not compute them again)."""
+        n = self.n_joints
+        z = f[:, :n, :3, 2]                                   # (N, n, 3) joint axes
+        lever = f[:, -1, None, :3, 3] - f[:, :n, :3, 3]
+        pris = np.asarray(self.prismatic, dtype=bool)
+        jac = np.empty((f.shape[0], 6, n))
+        jac[:, :3] = np.swapaxes(np.where(pris[:, None], z, np.cross(z, lever)), 1, 2)
+        jac[:, 3:] = np.swapaxes(np.where(pris[:, None], 0.0, z), 1, 2)
         return jac
 
     def fk_torch(self, q):
