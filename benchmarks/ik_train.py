@@ -4,8 +4,9 @@ included), and whether ``--time-budget`` is kept.
 1. The default training (``--n 10000 --epochs 1000``, the goal on) of six-joint arms:
    the KR16-2 of rtb-data (the wrist scheme: three networks) and the UR5 of
    example-robot-data (a sequential model of six). The issue's bound: 5 min on 2 cores.
-2. ``--time-budget MIN`` with nothing else to stop the networks (``--goal 0``, 10^5
-   iterations): the command's wall time against the budget (the bound: within 10 %).
+2. ``--time-budget MIN`` with the goal off and 10^5 iterations (only the patience rule,
+   50 iterations without improvement, and the budget stop a network): the command's
+   wall time against the budget (the bound: within 10 %).
 
 Run: ``python benchmarks/ik_train.py [--arms kr16,ur5] [--budget-min 1]``.
 """
@@ -52,7 +53,7 @@ def main():
         budget = args.budget_min * 60
         wall, doc = _train(name, ["--time-budget", f"{args.budget_min:g}", "--goal", "0",
                                   "--epochs", "100000"], folder)
-        print(f"{name}: --time-budget {args.budget_min:g} min with nothing else to stop: "
+        print(f"{name}: --time-budget {args.budget_min:g} min, goal off, 10^5 iterations: "
               f"{wall:.1f} s wall, {100 * (wall - budget) / budget:+.1f} % of the budget "
               f"({'within' if abs(wall - budget) <= 0.1 * budget else 'NOT within'} 10 %)")
 

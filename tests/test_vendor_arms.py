@@ -281,3 +281,30 @@ def test_joint_names_go_from_urdf_to_the_robot_file_and_back(tmp_path):
     from mechacell.robotics.robot_file import robot_from_toml
 
     assert list(robot_from_toml(robot_to_toml(named)).joint_names) == odd
+
+
+def test_ik_train_says_when_a_joint_learned_little(tmp_path):
+    """The UR5's every joint spans +-2 pi: a briefly trained sequential model explains
+    almost none of its joints (R^2 near 0 on the test poses), and ik train says so for
+    each, on stderr and under "warnings" in --json; the IRB140's J1 (one turn, an
+    azimuth) is learned well enough in as short a run, and not named."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from mechacell.cli.main import app
+    from mechacell.ik.persist import load_model
+
+    def train(robot, *extra):
+        out = tmp_path / f"{len(list(tmp_path.iterdir()))}.npz"
+        res = CliRunner().invoke(app, ["ik", "train", str(robot), *extra, "--epochs", "10",
+                                       "--n", "1000", "--out", str(out), "--json"])
+        assert res.exit_code == 0, res.output
+        return json.loads(res.stdout), load_model(out)[1]
+
+    doc, meta = train(_urdf("ur5_robot.urdf"), "--tip", "tool0")
+    r2 = [b["r2"] for b in meta["metrics"]["test"]["per_joint"]]
+    named = [int(w.split(" ")[0][1:]) for w in doc["warnings"]]
+    assert named == [j + 1 for j, r in enumerate(r2) if r < 0.5] and len(named) >= 3
+    doc, _ = train("irb140")
+    assert not any(w.startswith("J1 ") for w in doc["warnings"])

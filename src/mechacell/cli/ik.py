@@ -16,6 +16,9 @@ from rich.table import Table
 from ..errors import InputError, require_int, require_positive
 from ._common import TIP, console, err_console, friendly_errors, parse_joints, print_json
 
+#: a learned joint whose test R^2 stays below this is said to have learned little (the
+#: UR5's sequential networks, every joint +-2 pi: about 0)
+R2_FLOOR = 0.5
 #: the share of ``ik train --time-budget`` kept for evaluating and saving the model
 AFTER_TRAINING_SHARE = 0.05
 #: progress lines when piped (the library's own are "mechacell.ik.*")
@@ -201,6 +204,11 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name, robot TOML fi
     save_model(model, out, robot_toml=read_robot_text(robot, tip)[0], robot_sha256=rb.source_hash,
                dataset_meta=ds.meta | {"robot_ref": robot.lower()}, metrics=metrics)
     checkpoint.remove()
+    warnings = [f"J{rb.learn[j] + 1} learned little (test R^2 {b['r2']:.2f} < {R2_FLOOR:g}): "
+                "the model's answers there are only a first guess for ik solve --refine"
+                for j, b in enumerate(metrics["test"]["per_joint"]) if b["r2"] < R2_FLOOR]
+    for w in warnings:
+        log.warning(w)
     summary = {"out": str(out), "scheme": scheme, "layers": model.layers,
                "learn_joints": [j + 1 for j in rb.learn],
                "branch": model.branch_of(None),
@@ -208,7 +216,7 @@ def train_cmd(robot: str = typer.Argument(..., help="catalog name, robot TOML fi
                "trajectories": trajectory_summary(metrics["trajectories"]),
                "search": None if search_report is None else search_report.as_dict(),
                "time_budget_s": None if time_budget is None else budget_s,
-               "wall_s": time.monotonic() - started}
+               "wall_s": time.monotonic() - started, "warnings": warnings}
     if json_out:
         print_json(summary)
         return
