@@ -308,3 +308,24 @@ def test_ik_train_says_when_a_joint_learned_little(tmp_path):
     assert named == [j + 1 for j, r in enumerate(r2) if r < 0.5] and len(named) >= 3
     doc, _ = train("irb140")
     assert not any(w.startswith("J1 ") for w in doc["warnings"])
+
+
+@pytest.mark.parametrize("name", ["iiwa14", "panda"])
+def test_the_validation_trajectories_are_placed_for_a_seven_joint_arm(name):
+    """The placement grid moves J2 and J3 with the later joints at mid-range: the iiwa
+    then stands straight (J4 = 0) and reaches no placement, so ik train trained all
+    seven networks and exited 2. Now a placement is found over every learned range,
+    and each trajectory's reference joints reach its points through pinocchio's FK."""
+    from mechacell.robotics.trajectories import validation_trajectories
+
+    fname, tip = ARMS[name]
+    path = _urdf(fname)
+    imp = read_urdf(path, tip=tip)
+    ref = _Pinocchio(path, tip, imp.joints)
+    trs = validation_trajectories(imp.robot)
+    assert len(trs) == 12
+    lim = imp.robot.limits
+    for tr in trs:
+        assert np.all((tr.q >= lim[:, 0]) & (tr.q <= lim[:, 1]))
+        reached = ref.fk(tr.q)[:, :3, 3]
+        assert np.max(np.linalg.norm(reached - tr.points, axis=1)) < 1e-6

@@ -49,9 +49,10 @@ class TrainingCheckpoint:
             with np.load(self.path, allow_pickle=False) as z:
                 meta = json.loads(str(z["meta"]))
                 arrays = {k: z[k] for k in z.files if k != "meta"}
-        except (OSError, ValueError, KeyError, json.JSONDecodeError) as e:
-            raise InputError(f"{self.path}: not a training checkpoint ({e}); remove it to "
-                             "train from the start") from None
+        except (OSError, ValueError, KeyError, json.JSONDecodeError):
+            # numpy's own words for a file that is no archive speak of pickles
+            raise InputError(f"{self.path}: not a training checkpoint (no .npz archive of "
+                             "one); remove it to train from the start") from None
         if meta.get("format") != _FORMAT:
             raise InputError(f"{self.path}: not a training checkpoint; remove it to train "
                              "from the start")

@@ -126,12 +126,36 @@ def _find_center(robot, local, inner):
             cands.append(robot.position(robot.full_joints(ql[None]))[0])
     cands = np.array(cands)
     reach = np.hypot(cands[:, 0], cands[:, 1])
+    found = _first_reachable(robot, allpts, inner, cands[np.argsort(-reach)])
+    if found is None and len(robot.learn) > 3:
+        # the grid moves J2 and J3 only, the later joints at mid-range: a redundant arm
+        # whose elbow is J4 (the iiwa, the Panda) then stands straight and reaches none.
+        # Joints drawn over every learned range instead, J1 still in the middle, the
+        # placements of middling reach first
+        rng = np.random.default_rng(0)
+        ql = rng.uniform(inner[:, 0], inner[:, 1], (_REDUNDANT_CANDIDATES, len(robot.learn)))
+        ql[:, 0] = j1
+        more = robot.position(robot.full_joints(ql))
+        far = np.hypot(more[:, 0], more[:, 1])
+        found = _first_reachable(robot, allpts, inner,
+                                 more[np.argsort(np.abs(far - np.median(far)))])
+    if found is None:
+        raise InputError(f"no placement of the validation trajectories is reachable by the "
+                         f"learned joints of {robot.name}")
+    return found
+
+
+#: placements drawn for an arm the J2-J3 grid finds none for
+_REDUNDANT_CANDIDATES = 300
+
+
+def _first_reachable(robot, allpts, inner, cands):
+    """The first of the centres ``cands`` that puts every point within reach, or None."""
     coarse = allpts[::9]
-    for c in cands[np.argsort(-reach)]:
+    for c in cands:
         # a cheap look at a ninth of the points rejects most candidates
         if not solve_ik(robot, coarse + c, bounds=inner, restarts=0, max_iter=40).success.all():
             continue
         if solve_ik(robot, allpts + c, bounds=inner, restarts=2).success.all():
             return c
-    raise InputError(f"no placement of the validation trajectories is reachable by the "
-                     f"learned joints of {robot.name}")
+    return None
