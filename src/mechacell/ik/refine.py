@@ -98,18 +98,6 @@ def _onto_ranges(q, ranges):
     return q, inside
 
 
-def _any_branch_stage(robot: Robot, poses, q, rows, ranges, tol, tol_rad, restarts):
-    """The rows of ``rows`` solved within the robot's own ranges on any branch, where
-    those differ from the model's ``ranges``; their joints are written into ``q``."""
-    wide = robot.learn_ranges
-    if np.array_equal(wide, ranges) or not rows.size:
-        return rows[:0]
-    res = solve_ik(robot, poses[rows], joints=robot.learn, q0=q[rows], bounds=wide,
-                   tol=tol, rot_tol=tol_rad, restarts=restarts)
-    q[rows[res.success]] = res.q[res.success][:, list(robot.learn)]
-    return rows[res.success]
-
-
 def _numeric_stage(model: IKModel, robot: Robot, poses, q, rows, ranges, tol, tol_rad,
                    restarts, any_branch: bool = False) -> dict:
     """Joints for the poses ``rows`` the model missed, within ``ranges``: the closed form
@@ -211,19 +199,22 @@ def solve_poses(model: IKModel, robot: Robot, poses, *, refine: bool = False, st
                 # the numeric stage needs no learned workspace
                 q[rows], stage[rows], outside[rows] = got, name, False
             q, err, ori, inside, finite, ok = check(q, outside)
-    if refine and numeric and branch is None and not ok.all():
+    wide = robot.learn_ranges
+    if refine and numeric and branch is None and not ok.all() and not np.array_equal(wide,
+                                                                                   ranges):
         # no branch asked: a pose the model's branch cannot reach is solved on any other
         # the robot's ranges allow (the wrist scheme's model holds one shoulder, elbow
         # and wrist side; a solver answers every reachable pose)
+        found = _numeric_stage(model, robot, poses, q, np.flatnonzero(~ok), wide, tol,
+                               tol_rad, restarts, any_branch=True)
         outside = outside.copy()
-        rows = _any_branch_stage(robot, poses, q, np.flatnonzero(~ok), ranges, tol, tol_rad,
-                                 restarts)
-        if rows.size:
-            wide = _Check(robot, poses[rows], robot.learn_ranges, limit, limit_rad)
-            found = wide(q[rows], np.zeros(rows.size, dtype=bool))
-            for whole, part in zip((q, err, ori, inside, finite, ok), found, strict=True):
-                whole[rows] = part
-            stage[rows], outside[rows] = "numeric", False
+        for name, (rows, got) in found.items():
+            if rows.size:
+                part = _Check(robot, poses[rows], wide, limit, limit_rad)(
+                    got, np.zeros(rows.size, dtype=bool))
+                for whole, new in zip((q, err, ori, inside, finite, ok), part, strict=True):
+                    whole[rows] = new
+                stage[rows], outside[rows] = name, False
     held = ", ".join(f"J{j + 1}" for j in robot.held)
     reason = []
     for i in range(q.shape[0]):

@@ -215,9 +215,10 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
                 done &= np.linalg.norm(e[:, 3:], axis=1) < rot_tol
             stuck = lam >= 1e12
             if stall and it % _STALL_ITERATIONS == _STALL_ITERATIONS - 1:
-                # a start whose cost has not halved in that many iterations sits in a
-                # local minimum (converging, even slowly near a singularity, it falls
-                # by orders): the next start is the better use of the time
+                # a start whose cost has not fallen below that share in that many
+                # iterations sits in a local minimum (converging, even slowly near a
+                # singularity, it falls by orders): the next start is the better use of
+                # the time
                 stuck |= cost > _STALL_RATIO * before
                 before = cost.copy()
             finished = done | stuck
@@ -240,6 +241,19 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
             ok &= orientation_error(t[:, :3, :3], rot_t[idx]) < rot_tol
         return ok
 
+    def try_starts(starts, active, stall=True):
+        """Descend from ``starts`` (len(active), width, n_free), the starts of the poses
+        ``active`` side by side; each pose reached takes its first start that reached it.
+        The poses still unsolved."""
+        width = starts.shape[1]
+        rows = np.repeat(active, width)
+        got = descend(_into_bounds(starts.reshape(-1, nf), bounds, turning), rows, stall)
+        ok = reached(got, rows).reshape(active.size, width)
+        hit = ok.any(axis=1)
+        first = np.argmax(ok, axis=1)
+        q[active[hit]] = got.reshape(active.size, width, nf)[np.flatnonzero(hit), first[hit]]
+        return active[~hit]
+
     q = descend(q, np.arange(n))
     active = np.flatnonzero(~reached(q, np.arange(n)))
     used = rounds = 0
@@ -257,25 +271,14 @@ def solve_ik(robot: Robot, targets, *, joints=None, q0=None, q_fixed=None, bound
         starts = np.stack([seeds[active, a] if a < seeds.shape[1] else
                            rng.uniform(bounds[:, 0], bounds[:, 1], (active.size, nf))
                            for a in range(used + 1, used + 1 + width)], axis=1)
-        rows = np.repeat(active, width)
-        got = descend(_into_bounds(starts.reshape(-1, nf), bounds, turning), rows)
-        ok = reached(got, rows).reshape(active.size, width)
-        hit = ok.any(axis=1)
-        first = np.argmax(ok, axis=1)                # the first start that reached it
-        q[active[hit]] = got.reshape(active.size, width, nf)[np.flatnonzero(hit), first[hit]]
-        active = active[~hit]
+        active = try_starts(starts, active)
         used += width
     if active.size and restarts:
         # the few poses left get starts that are not given up when they stall (a slow
         # descent along a narrow valley, near the limits of a 7-joint arm)
         width = min(_PATIENT_STARTS, restarts)
-        starts = rng.uniform(bounds[:, 0], bounds[:, 1], (active.size * width, nf))
-        rows = np.repeat(active, width)
-        got = descend(starts, rows, stall=False)
-        ok = reached(got, rows).reshape(active.size, width)
-        hit = ok.any(axis=1)
-        first = np.argmax(ok, axis=1)
-        q[active[hit]] = got.reshape(active.size, width, nf)[np.flatnonzero(hit), first[hit]]
+        try_starts(rng.uniform(bounds[:, 0], bounds[:, 1], (active.size, width, nf)), active,
+                   stall=False)
     full[:, list(joints)] = q
     t = robot.fk(full)
     pe = np.linalg.norm(pos_t - t[:, :3, 3], axis=1)
